@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.25)
+project(gradcomp VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(GRADCOMP_WERROR "Treat compiler warnings as errors" OFF)
+option(GRADCOMP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GRADCOMP_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(GRADCOMP_BUILD_BENCH "Build the Google Benchmark suite" ON)
+
+# Warnings for our own targets only; third-party headers come in as SYSTEM.
+add_library(gradcomp_warnings INTERFACE)
+target_compile_options(gradcomp_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual)
+if(GRADCOMP_WERROR)
+  target_compile_options(gradcomp_warnings INTERFACE -Werror)
+endif()
+if(GRADCOMP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(Ceres 2.1 REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(Pagmo REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+
+# Git commit for the run manifest (empty when not a checkout).
+execute_process(COMMAND git rev-parse --short=12 HEAD
+                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                OUTPUT_VARIABLE GRADCOMP_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+
+add_subdirectory(model)
+add_subdirectory(estimators)
+add_subdirectory(experiments)
+
+if(GRADCOMP_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(GRADCOMP_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,1 @@
+add_library(gradcomp_estimators INTERFACE)

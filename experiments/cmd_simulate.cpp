@@ -1,0 +1,69 @@
+#include <fmt/format.h>
+#include <optional>
+
+#include "experiments/commands.hpp"
+#include "experiments/config.hpp"
+#include "model/compensation.hpp"
+#include "model/recording.hpp"
+
+namespace gradcomp::cli {
+
+namespace {
+struct SimulateArgs {
+  std::string scenario, out;
+  std::optional<long long> samples;
+  std::optional<long long> seed;
+};
+}  // namespace
+
+Runner AddSimulate(CLI::App& app) {
+  auto args = std::make_shared<SimulateArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "simulate", "Simulate a scenario (an experiment file) and write a Recording CSV with truth columns");
+  sub->add_option("scenario", args->scenario, "Scenario/experiment TOML file")->required();
+  sub->add_option("--out", args->out, "Recording CSV to write")->required();
+  sub->add_option("--samples", args->samples,
+                  "Number of rows (default: calibration.samples + calibration.test_samples)");
+  sub->add_option("--seed", args->seed, "Random seed (default: the file's seed)");
+  return [sub, args]() -> int {
+    if (!sub->parsed()) return -1;
+    const ExperimentConfig cfg = LoadExperiment(args->scenario);
+    std::size_t n = cfg.TotalSamples();
+    if (args->samples) {
+      if (*args->samples < 1 || *args->samples > 100000000)
+        throw InputError(fmt::format("--samples: expected an integer from 1 to 1e8, got {}", *args->samples));
+      n = static_cast<std::size_t>(*args->samples);
+    }
+    std::uint64_t seed = cfg.seed;
+    if (args->seed) {
+      if (*args->seed < 0) throw InputError("--seed: expected a non-negative integer");
+      seed = static_cast<std::uint64_t>(*args->seed);
+    }
+    const auto samples = Simulate(cfg.scenario, n, seed);
+    WriteRecordingCsv(args->out, samples,
+                      fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n));
+
+    // Summary: how strong the interference is against the target signal.
+    const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
+    double interference = 0, signal = 0, residual_truth = 0;
+    for (const auto& s : samples) {
+      interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
+      signal += SpectralNorm(s.gref);
+      residual_truth += SpectralNorm(s.gref - s.gtrue);
+    }
+    const double m = static_cast<double>(n);
+    const Coefficients truth = TrueCoefficients(cfg.scenario.vehicle);
+    fmt::print("wrote {}: {} samples ({} calibration + {} test), seed {}\n", args->out, n,
+               cfg.calibration.samples, cfg.calibration.test_samples, seed);
+    fmt::print("trajectory {}, {} target(s), noise sigma {} nT\n", ToString(cfg.scenario.trajectory.kind),
+               cfg.scenario.targets.size(), cfg.scenario.noise.sigma_nT);
+    fmt::print("mean ||G_m - G_ref||_2 (interference) {:.3f} nT/m\n", interference / m);
+    fmt::print("mean ||G_ref||_2 (target signal)      {:.3f} nT/m\n", signal / m);
+    fmt::print("mean ||G_ref - G_true||_2 (finite baseline) {:.3f} nT/m\n", residual_truth / m);
+    fmt::print("true coefficients: |k|max {:.3g}, |b|max {:.3g} nT\n", truth.k.cwiseAbs().maxCoeff(),
+               truth.b_nT.cwiseAbs().maxCoeff());
+    return 0;
+  };
+}
+
+}  // namespace gradcomp::cli

@@ -1,0 +1,260 @@
+#include "experiments/config.hpp"
+
+#include <fmt/format.h>
+
+#include "experiments/toml_reader.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+std::array<Vec3, 4> ArrayPositions(TomlReader& r) {
+  const bool has_positions = r.Has("positions_m"), has_layout = r.Has("layout");
+  if (has_positions == has_layout)
+    throw InputError(fmt::format("{}: [array] needs exactly one of positions_m = [[x,y,z] x4] or "
+                                 "layout = \"trirectangular\" with baseline_m",
+                                 r.file()));
+  std::array<Vec3, 4> p;
+  if (has_positions) {
+    auto v = r.Vectors3("positions_m", 4);
+    for (int i = 0; i < 4; ++i) p[i] = (*v)[i];
+  } else {
+    const std::string layout = *r.String("layout");
+    if (layout != "trirectangular") r.Fail("layout", "\"trirectangular\"");
+    const auto d = r.Number("baseline_m");
+    if (!d) throw InputError(fmt::format("{}: missing key {} (m)", r.file(), r.Path("baseline_m")));
+    if (!(*d > 0)) r.Fail("baseline_m", "a positive number of metres");
+    p = {Vec3::Zero(), Vec3(*d, 0, 0), Vec3(0, *d, 0), Vec3(0, 0, *d)};
+  }
+  r.RejectUnknown();
+  return p;
+}
+
+Gradiometer CheckedGradiometer(const std::array<Vec3, 4>& p, const std::string& where) {
+  try {
+    return Gradiometer::FromPositions(p);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", where, e.what()));
+  }
+}
+
+Vehicle ParseVehicle(TomlReader& r) {
+  Vehicle v;
+  auto preset = r.String("preset");
+  const bool has_k = r.Has("K"), has_bh = r.Has("Bh_nT");
+  if (preset) {
+    try {
+      v = VehiclePreset(*preset);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: {}", r.Where("preset"), e.what()));
+    }
+  } else if (!has_k || !has_bh) {
+    throw InputError(fmt::format("{}: [vehicle] needs preset = \"lv2013\" or both K (4 symmetric "
+                                 "3x3 matrices) and Bh_nT (4 vectors of 3)",
+                                 r.file()));
+  }
+  if (auto k = r.Matrices3("K", 4))
+    for (int i = 0; i < 4; ++i) v.K[i] = (*k)[i];
+  if (auto bh = r.Vectors3("Bh_nT", 4))
+    for (int i = 0; i < 4; ++i) v.Bh_nT[i] = (*bh)[i];
+  try {
+    v.Validate("vehicle");
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", r.Where("K"), e.what()));
+  }
+  return v;
+}
+
+TrajectoryConfig ParseTrajectory(TomlReader& r) {
+  TrajectoryConfig c;
+  if (auto kind = r.String("kind")) {
+    try {
+      c.kind = TrajectoryKindFromString(*kind);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: {}", r.Where("kind"), e.what()));
+    }
+  }
+  auto num = [&](const char* key, double& field) { field = r.Number(key, field); };
+  auto integer = [&](const char* key, int& field) {
+    if (auto v = r.Integer(key)) {
+      if (*v < 1 || *v > 1000000) r.Fail(key, "an integer from 1 to 1000000");
+      field = static_cast<int>(*v);
+    }
+  };
+  num("rate_hz", c.rate_hz);
+  if (auto v = r.Vector3("center_m")) c.center_m = *v;
+  num("spread_m", c.spread_m);
+  num("roll_amplitude_deg", c.roll_amplitude_deg);
+  num("pitch_amplitude_deg", c.pitch_amplitude_deg);
+  num("yaw_amplitude_deg", c.yaw_amplitude_deg);
+  num("period_s", c.period_s);
+  integer("cycles", c.cycles);
+  num("heading_deg", c.heading_deg);
+  num("speed_mps", c.speed_mps);
+  num("line_length_m", c.line_length_m);
+  num("line_spacing_m", c.line_spacing_m);
+  integer("lines", c.lines);
+  num("offset_m", c.offset_m);
+  num("depth_m", c.depth_m);
+  if (auto b = r.Bool("alternate")) c.alternate = *b;
+  r.RejectUnknown();
+  try {
+    c.Validate("trajectory.");
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", r.file(), e.what()));
+  }
+  return c;
+}
+
+int PositiveCount(TomlReader& r, const char* key, int fallback, int minimum) {
+  auto v = r.Integer(key);
+  if (!v) return fallback;
+  if (*v < minimum || *v > 100000000)
+    r.Fail(key, fmt::format("an integer of at least {}, got {}", minimum, *v));
+  return static_cast<int>(*v);
+}
+
+}  // namespace
+
+Gradiometer ParseArray(const toml::table& t, const std::string& file, const std::string& prefix) {
+  TomlReader r(t, file, prefix);
+  return CheckedGradiometer(ArrayPositions(r), fmt::format("{}: [{}]", file, prefix));
+}
+
+Gradiometer LoadArray(const std::string& path) {
+  const toml::table t = ParseTomlFile(path);
+  const toml::table* a = t["array"].as_table();
+  if (!a) throw InputError(fmt::format("{}: no [array] table; expected positions_m or layout", path));
+  return ParseArray(*a, path, "array");
+}
+
+ExperimentConfig ParseExperiment(const toml::table& table, const std::string& file) {
+  ExperimentConfig cfg;
+  cfg.file = file;
+  cfg.raw = table;
+  TomlReader top(table, file, "");
+  if (auto v = top.String("name")) {
+    if (v->empty() || v->find('/') != std::string::npos) top.Fail("name", "a non-empty name without '/'");
+    cfg.name = *v;
+  }
+  if (auto v = top.Integer("seed")) {
+    if (*v < 0) top.Fail("seed", "a non-negative integer");
+    cfg.seed = static_cast<std::uint64_t>(*v);
+  }
+  cfg.repetitions = PositiveCount(top, "repetitions", cfg.repetitions, 1);
+  if (auto v = top.Number("time_budget_s")) {
+    if (!(*v > 0)) top.Fail("time_budget_s", "a positive number of seconds");
+    cfg.time_budget_s = *v;
+  }
+
+  const toml::table* array = top.Table("array");
+  if (!array) throw InputError(fmt::format("{}: missing required table [array]", file));
+  {
+    TomlReader r(*array, file, "array");
+    cfg.scenario.positions_m = ArrayPositions(r);
+    CheckedGradiometer(cfg.scenario.positions_m, fmt::format("{}: [array]", file));
+  }
+
+  const toml::table* vehicle = top.Table("vehicle");
+  if (!vehicle) throw InputError(fmt::format("{}: missing required table [vehicle]", file));
+  {
+    TomlReader r(*vehicle, file, "vehicle");
+    cfg.scenario.vehicle = ParseVehicle(r);
+    if (auto d = r.String("induced_driver")) {
+      if (*d == "reference_total") cfg.scenario.induced_driver = InducedDriver::kReferenceTotal;
+      else if (*d == "earth") cfg.scenario.induced_driver = InducedDriver::kEarthOnly;
+      else r.Fail("induced_driver", "\"reference_total\" (seed eq. 13) or \"earth\"");
+    }
+    r.RejectUnknown();
+  }
+
+  if (const toml::table* bg = top.Table("background")) {
+    TomlReader r(*bg, file, "background");
+    auto& e = cfg.scenario.background;
+    e.intensity_nT = r.Number("intensity_nT", e.intensity_nT);
+    if (!(e.intensity_nT >= 0) || e.intensity_nT > 1e6)
+      r.Fail("intensity_nT", "a field intensity from 0 to 1e6 nT");
+    e.inclination_deg = r.Number("inclination_deg", e.inclination_deg);
+    if (std::fabs(e.inclination_deg) > 90) r.Fail("inclination_deg", "an angle from -90 to 90 degrees");
+    e.declination_deg = r.Number("declination_deg", e.declination_deg);
+    r.RejectUnknown();
+  }
+
+  if (const toml::array* targets = top.Array("target")) {
+    for (std::size_t i = 0; i < targets->size(); ++i) {
+      const toml::table* t = (*targets)[i].as_table();
+      const std::string prefix = fmt::format("target[{}]", i);
+      if (!t) throw InputError(fmt::format("{}: {}: expected a table [[target]]", file, prefix));
+      TomlReader r(*t, file, prefix);
+      Dipole d;
+      auto pos = r.Vector3("position_m");
+      auto mom = r.Vector3("moment_Am2");
+      if (!pos || !mom)
+        throw InputError(fmt::format("{}: {}: needs position_m = [x, y, z] (m) and moment_Am2 = "
+                                     "[mx, my, mz] (A m^2)",
+                                     file, prefix));
+      d.position_m = *pos;
+      d.moment_Am2 = *mom;
+      r.RejectUnknown();
+      cfg.scenario.targets.push_back(d);
+    }
+  }
+
+  if (const toml::table* tr = top.Table("trajectory")) {
+    TomlReader r(*tr, file, "trajectory");
+    cfg.scenario.trajectory = ParseTrajectory(r);
+  }
+
+  if (const toml::table* nz = top.Table("noise")) {
+    TomlReader r(*nz, file, "noise");
+    cfg.scenario.noise.sigma_nT = r.Number("sigma_nT", 0.0);
+    if (!(cfg.scenario.noise.sigma_nT >= 0)) r.Fail("sigma_nT", "a non-negative number (nT)");
+    if (auto b = r.Vectors3("bias_nT", 4)) {
+      std::array<Vec3, 4> bias;
+      for (int i = 0; i < 4; ++i) bias[i] = (*b)[i];
+      cfg.scenario.noise.bias_nT = bias;
+    }
+    r.RejectUnknown();
+  }
+
+  if (const toml::table* cal = top.Table("calibration")) {
+    TomlReader r(*cal, file, "calibration");
+    if (auto m = r.Strings("mode")) {
+      if (m->empty()) r.Fail("mode", "\"constraint\", \"reference\" or a list of them");
+      for (const auto& s : *m)
+        if (s != "constraint" && s != "reference")
+          r.Fail("mode", fmt::format("\"constraint\" or \"reference\", got \"{}\"", s));
+      cfg.calibration.modes = *m;
+    }
+    cfg.calibration.samples = PositiveCount(r, "samples", cfg.calibration.samples, 1);
+    cfg.calibration.test_samples = PositiveCount(r, "test_samples", cfg.calibration.test_samples, 0);
+    if (auto b = r.String("bounds")) {
+      if (*b != "paper" && *b != "none") r.Fail("bounds", "\"paper\" or \"none\"");
+      cfg.calibration.bounds = *b;
+    }
+    r.RejectUnknown();
+  }
+
+  if (const toml::table* est = top.Table("estimators")) {
+    TomlReader r(*est, file, "estimators");
+    if (auto names = r.Strings("names")) cfg.estimators.names = *names;
+    for (const auto& [k, v] : *est) {
+      const std::string key(k.str());
+      if (key == "names") continue;
+      r.MarkUsed(key);
+      const toml::table* opts = v.as_table();
+      if (!opts) r.Fail(key, "a table of options for estimator '" + key + "'");
+      cfg.estimators.options[key] = *opts;
+    }
+  }
+
+  if (const toml::table* sw = top.Table("sweep")) cfg.sweep = *sw;
+  top.RejectUnknown();
+  return cfg;
+}
+
+ExperimentConfig LoadExperiment(const std::string& path) {
+  return ParseExperiment(ParseTomlFile(path), path);
+}
+
+}  // namespace gradcomp

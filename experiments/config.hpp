@@ -1,0 +1,55 @@
+// The experiment file (SPEC "Experiment file"): scenario, calibration protocol,
+// estimators and sweep. Also read as a scenario by simulate and as an array file.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <toml++/toml.h>
+#include <vector>
+
+#include "model/gradiometer.hpp"
+#include "model/simulator.hpp"
+
+namespace gradcomp {
+
+struct CalibrationConfig {
+  std::vector<std::string> modes = {"constraint"};  // "constraint" and/or "reference"
+  int samples = 50;                                 // calibration set
+  int test_samples = 100;                           // test set, after the calibration set
+  std::string bounds = "paper";                     // "paper" or "none"
+};
+
+struct EstimatorsConfig {
+  std::vector<std::string> names;
+  // Per-estimator option tables, [estimators.NAME], kept for the estimator layer.
+  std::map<std::string, toml::table> options;
+};
+
+struct ExperimentConfig {
+  std::string file;  // where it was read from
+  std::string name = "experiment";
+  std::uint64_t seed = 1;
+  int repetitions = 1;
+  double time_budget_s = 60.0;  // per estimator per trial
+  Scenario scenario;
+  CalibrationConfig calibration;
+  EstimatorsConfig estimators;
+  toml::table sweep;  // the raw [sweep] table (dotted key -> array of scalars)
+  toml::table raw;    // the whole file as read (sweep values not applied)
+
+  std::size_t TotalSamples() const {
+    return static_cast<std::size_t>(calibration.samples + calibration.test_samples);
+  }
+};
+
+// Reads and validates an experiment file; InputError names file, line and key.
+ExperimentConfig LoadExperiment(const std::string& path);
+ExperimentConfig ParseExperiment(const toml::table& table, const std::string& file);
+
+// Reads the [array] table of any TOML file (an experiment file works as one).
+Gradiometer LoadArray(const std::string& path);
+Gradiometer ParseArray(const toml::table& array_table, const std::string& file,
+                       const std::string& prefix);
+
+}  // namespace gradcomp

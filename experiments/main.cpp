@@ -1,0 +1,44 @@
+// gradcomp: calibration and compensation of vehicle magnetic interference for a
+// four-fluxgate gradient-tensor gradiometer.
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <fmt/format.h>
+#include <vector>
+
+#include "experiments/commands.hpp"
+#include "model/common.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "gradcomp: calibrate and compensate the vehicle's magnetic interference on a "
+      "four-sensor gradient-tensor gradiometer (Lv et al. 2013 model, many estimators)."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "gradcomp " GRADCOMP_VERSION);
+  std::vector<gradcomp::cli::Runner> runners;
+  runners.push_back(gradcomp::cli::AddSimulate(app));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  try {
+    for (auto& run : runners) {
+      const int rc = run();
+      if (rc >= 0) return rc;
+    }
+    return 2;
+  } catch (const gradcomp::InputError& e) {
+    fmt::print(stderr, "gradcomp: error: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "gradcomp: internal error: {}\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,56 @@
+#include "model/atomic_file.hpp"
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include "model/common.hpp"
+
+namespace gradcomp {
+
+AtomicOutputFile::AtomicOutputFile(std::string path) : path_(std::move(path)) {
+  std::string templ = path_ + ".tmp.XXXXXX";
+  const int fd = mkstemp(templ.data());
+  if (fd < 0)
+    throw InputError(fmt::format("{}: cannot create output file: {}", path_, std::strerror(errno)));
+  tmp_ = templ;
+  f_ = fdopen(fd, "wb");
+  if (!f_) {
+    ::close(fd);
+    std::remove(tmp_.c_str());
+    throw InputError(fmt::format("{}: cannot open output file: {}", path_, std::strerror(errno)));
+  }
+  std::setvbuf(f_, nullptr, _IOFBF, 1 << 20);
+}
+
+AtomicOutputFile::~AtomicOutputFile() {
+  if (f_) std::fclose(f_);
+  if (!committed_ && !tmp_.empty()) std::remove(tmp_.c_str());
+}
+
+void AtomicOutputFile::Write(std::string_view s) {
+  if (s.empty()) return;
+  if (std::fwrite(s.data(), 1, s.size(), f_) != s.size())
+    throw InputError(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));
+}
+
+void AtomicOutputFile::Commit() {
+  const bool ok = std::fflush(f_) == 0 && !std::ferror(f_);
+  const int close_rc = std::fclose(f_);
+  f_ = nullptr;
+  if (!ok || close_rc != 0)
+    throw InputError(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));
+  if (std::rename(tmp_.c_str(), path_.c_str()) != 0)
+    throw InputError(fmt::format("{}: cannot rename into place: {}", path_, std::strerror(errno)));
+  committed_ = true;
+}
+
+void WriteFileAtomically(const std::string& path, std::string_view content) {
+  AtomicOutputFile f(path);
+  f.Write(content);
+  f.Commit();
+}
+
+}  // namespace gradcomp

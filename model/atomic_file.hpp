@@ -1,0 +1,33 @@
+// Output files that appear whole or not at all: written to a temporary file in the
+// same directory, then renamed over the target on Commit().
+#pragma once
+
+#include <cstdio>
+#include <string>
+#include <string_view>
+
+namespace gradcomp {
+
+class AtomicOutputFile {
+ public:
+  // Throws InputError when the directory cannot be written.
+  explicit AtomicOutputFile(std::string path);
+  ~AtomicOutputFile();  // removes the temporary file unless committed
+  AtomicOutputFile(const AtomicOutputFile&) = delete;
+  AtomicOutputFile& operator=(const AtomicOutputFile&) = delete;
+
+  void Write(std::string_view s);
+  // Flushes, checks for write errors and renames into place. Throws on failure.
+  void Commit();
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_, tmp_;
+  std::FILE* f_ = nullptr;
+  bool committed_ = false;
+};
+
+// Writes a whole string atomically.
+void WriteFileAtomically(const std::string& path, std::string_view content);
+
+}  // namespace gradcomp

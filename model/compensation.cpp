@@ -1,0 +1,40 @@
+#include "model/compensation.hpp"
+
+namespace gradcomp {
+
+Theta Coefficients::ToTheta() const {
+  Theta t;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 9; ++c) t[9 * r + c] = k(r, c);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) t[27 + 3 * r + c] = b_nT(r, c);
+  return t;
+}
+
+Coefficients Coefficients::FromTheta(const Theta& t) {
+  Coefficients c;
+  for (int r = 0; r < 3; ++r)
+    for (int j = 0; j < 9; ++j) c.k(r, j) = t[9 * r + j];
+  for (int r = 0; r < 3; ++r)
+    for (int j = 0; j < 3; ++j) c.b_nT(r, j) = t[27 + 3 * r + j];
+  return c;
+}
+
+Coefficients TrueCoefficients(const Vehicle& v) {
+  Coefficients c;
+  const Mat3 inv = (Mat3::Identity() + v.K[0]).inverse();
+  for (int i = 1; i < 4; ++i) {
+    const Mat3 ki1 = (v.K[i] - v.K[0]) * inv;
+    c.k.block<3, 3>(0, 3 * (i - 1)) = ki1;
+    c.b_nT.col(i - 1) = (v.Bh_nT[i] - v.Bh_nT[0]) - ki1 * v.Bh_nT[0];
+  }
+  return c;
+}
+
+Mat3 InterferenceTensor(const Coefficients& c, const Vec3& b1, const Mat3& a) {
+  Mat3 m;
+  for (int j = 0; j < 3; ++j) m.col(j) = c.k.block<3, 3>(0, 3 * j) * b1 + c.b_nT.col(j);
+  return m * a;
+}
+
+}  // namespace gradcomp

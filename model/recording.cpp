@@ -1,0 +1,280 @@
+#include "model/recording.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fmt/format.h>
+#include <fstream>
+#include <iterator>
+#include <unordered_map>
+
+#include "model/atomic_file.hpp"
+
+namespace gradcomp {
+
+const std::array<std::string, 12>& RequiredColumns() {
+  static const std::array<std::string, 12> cols = {"b1x", "b1y", "b1z", "b2x", "b2y", "b2z",
+                                                   "b3x", "b3y", "b3z", "b4x", "b4y", "b4z"};
+  return cols;
+}
+
+Mat3 Recording::TensorAt(const std::vector<double>& v, std::size_t s) {
+  Mat3 g;
+  const double* p = v.data() + 9 * s;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) g(r, c) = p[3 * r + c];
+  return g;
+}
+
+Recording Recording::Slice(std::size_t first, std::size_t count) const {
+  Recording out;
+  out.source = source;
+  out.rows = count;
+  auto copy = [&](const std::vector<double>& in, std::vector<double>& o, std::size_t width) {
+    if (in.empty()) return;
+    o.assign(in.begin() + static_cast<std::ptrdiff_t>(first * width),
+             in.begin() + static_cast<std::ptrdiff_t>((first + count) * width));
+  };
+  copy(b_nT, out.b_nT, 12);
+  out.has_gref = has_gref, out.has_gtrue = has_gtrue, out.has_t = has_t,
+  out.has_attitude = has_attitude;
+  copy(gref, out.gref, 9);
+  copy(gtrue, out.gtrue, 9);
+  copy(t_s, out.t_s, 1);
+  copy(attitude, out.attitude, 3);
+  out.header_line = header_line;
+  if (!lines.empty())
+    out.lines.assign(lines.begin() + static_cast<std::ptrdiff_t>(first),
+                     lines.begin() + static_cast<std::ptrdiff_t>(first + count));
+  return out;
+}
+
+namespace {
+
+// Where a column's values go.
+enum class Slot : std::uint8_t { kIgnore, kB, kGref, kGtrue, kT, kAttitude };
+struct Target {
+  Slot slot = Slot::kIgnore;
+  std::uint8_t index = 0;
+};
+
+constexpr double kMaxAbsValue = 1e9;
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+bool IsBlank(std::string_view s) { return Trim(s).empty(); }
+
+class LineReader {
+ public:
+  explicit LineReader(std::string_view text) : text_(text) {
+    if (text_.size() >= 3 && std::memcmp(text_.data(), "\xEF\xBB\xBF", 3) == 0) text_.remove_prefix(3);
+  }
+  bool Next(std::string_view* line) {
+    if (pos_ >= text_.size()) return false;
+    const char* start = text_.data() + pos_;
+    const void* nl = std::memchr(start, '\n', text_.size() - pos_);
+    std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - start)
+                         : text_.size() - pos_;
+    pos_ += len + 1;
+    if (len > 0 && start[len - 1] == '\r') --len;
+    *line = std::string_view(start, len);
+    ++line_no_;
+    return true;
+  }
+  std::size_t line_no() const { return line_no_; }
+
+ private:
+  std::string_view text_;
+  std::size_t pos_ = 0, line_no_ = 0;
+};
+
+}  // namespace
+
+Recording ParseRecordingCsv(std::string_view text, const std::string& source,
+                            const ReadOptions& opt) {
+  Recording rec;
+  rec.source = source;
+  LineReader reader(text);
+  std::string_view line;
+  bool have_header = false;
+  while (reader.Next(&line)) {
+    if (IsBlank(line) || Trim(line).front() == '#') continue;
+    have_header = true;
+    break;
+  }
+  if (!have_header)
+    throw InputError(fmt::format(
+        "{}: empty file: expected a header row naming at least the columns b1x..b4z", source));
+  const std::size_t header_line_no = reader.line_no();
+
+  // Header.
+  std::vector<std::string> names;
+  for (std::size_t start = 0;;) {
+    const std::size_t comma = line.find(',', start);
+    names.emplace_back(Trim(line.substr(start, comma == std::string_view::npos ? line.npos : comma - start)));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  std::unordered_map<std::string, std::size_t> seen;
+  for (std::size_t c = 0; c < names.size(); ++c) {
+    if (names[c].empty())
+      throw InputError(fmt::format("{}: line {}, column {}: empty column name in the header", source,
+                                   header_line_no, c + 1));
+    auto [it, fresh] = seen.emplace(names[c], c);
+    if (!fresh)
+      throw InputError(fmt::format("{}: line {}: column name '{}' appears twice (columns {} and {})",
+                                   source, header_line_no, names[c], it->second + 1, c + 1));
+  }
+  std::vector<Target> targets(names.size());
+  auto find = [&](const std::string& n) -> long {
+    auto it = seen.find(n);
+    return it == seen.end() ? -1 : static_cast<long>(it->second);
+  };
+  std::vector<std::string> missing;
+  for (std::size_t i = 0; i < 12; ++i) {
+    const long c = find(RequiredColumns()[i]);
+    if (c < 0) missing.push_back(RequiredColumns()[i]);
+    else targets[static_cast<std::size_t>(c)] = {Slot::kB, static_cast<std::uint8_t>(i)};
+  }
+  if (!missing.empty())
+    throw InputError(fmt::format("{}: line {}: missing required column(s) {}; a recording needs "
+                                 "b1x,b1y,b1z,b2x,b2y,b2z,b3x,b3y,b3z,b4x,b4y,b4z (nT)",
+                                 source, header_line_no, fmt::join(missing, ", ")));
+  // Optional groups: all members or none.
+  auto group = [&](const std::string& what, const std::vector<std::string>& members, Slot slot) {
+    std::vector<std::string> absent;
+    std::size_t present = 0;
+    for (std::size_t i = 0; i < members.size(); ++i) {
+      const long c = find(members[i]);
+      if (c < 0) {
+        absent.push_back(members[i]);
+      } else {
+        ++present;
+        targets[static_cast<std::size_t>(c)] = {slot, static_cast<std::uint8_t>(i)};
+      }
+    }
+    if (present != 0 && present != members.size())
+      throw InputError(fmt::format("{}: line {}: incomplete {} columns: missing {}", source,
+                                   header_line_no, what, fmt::join(absent, ", ")));
+    return present == members.size();
+  };
+  std::vector<std::string> gref_names, gtrue_names;
+  for (const char* s : kTensorSuffix) {
+    gref_names.push_back(std::string("gref_") + s);
+    gtrue_names.push_back(std::string("gtrue_") + s);
+  }
+  rec.has_gref = group("gref", gref_names, Slot::kGref);
+  rec.has_gtrue = group("gtrue", gtrue_names, Slot::kGtrue);
+  rec.has_attitude = group("attitude", {"roll", "pitch", "yaw"}, Slot::kAttitude);
+  rec.has_t = group("time", {"t"}, Slot::kT);
+  if (opt.keep_lines) rec.header_line = std::string(line);
+
+  // Rows.
+  const std::size_t estimate =
+      static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
+  rec.b_nT.reserve(12 * estimate);
+  if (rec.has_gref) rec.gref.reserve(9 * estimate);
+  if (rec.has_gtrue) rec.gtrue.reserve(9 * estimate);
+  const std::size_t ncol = names.size();
+  double b[12], gr[9], gt[9], att[3], t = 0.0;
+  while (reader.Next(&line)) {
+    if (IsBlank(line)) continue;
+    std::size_t col = 0, start = 0;
+    const std::size_t len = line.size();
+    while (true) {
+      const void* cp = std::memchr(line.data() + start, ',', len - start);
+      const std::size_t end = cp ? static_cast<std::size_t>(static_cast<const char*>(cp) - line.data()) : len;
+      if (col >= ncol)
+        throw InputError(fmt::format("{}: line {}: too many fields: expected {} as in the header",
+                                     source, reader.line_no(), ncol));
+      const Target tg = targets[col];
+      if (tg.slot != Slot::kIgnore) {
+        std::string_view field = Trim(line.substr(start, end - start));
+        if (!field.empty() && field.front() == '+') field.remove_prefix(1);
+        double v = 0.0;
+        const auto res = std::from_chars(field.data(), field.data() + field.size(), v);
+        if (field.empty() || res.ec == std::errc::invalid_argument || res.ptr != field.data() + field.size())
+          throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'",
+                                       source, reader.line_no(), col + 1, names[col],
+                                       line.substr(start, end - start)));
+        if (res.ec == std::errc::result_out_of_range || !std::isfinite(v))
+          throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",
+                                       source, reader.line_no(), col + 1, names[col], field));
+        const bool bounded = tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue;
+        if (bounded && std::fabs(v) > kMaxAbsValue)
+          throw InputError(fmt::format("{}: line {}, column {} ({}): value {} is out of range (|x| <= {:g})",
+                                       source, reader.line_no(), col + 1, names[col], field, kMaxAbsValue));
+        switch (tg.slot) {
+          case Slot::kB: b[tg.index] = v; break;
+          case Slot::kGref: gr[tg.index] = v; break;
+          case Slot::kGtrue: gt[tg.index] = v; break;
+          case Slot::kAttitude: att[tg.index] = v; break;
+          case Slot::kT: t = v; break;
+          case Slot::kIgnore: break;
+        }
+      }
+      ++col;
+      if (!cp) break;
+      start = end + 1;
+    }
+    if (col != ncol)
+      throw InputError(fmt::format("{}: line {}: too few fields: expected {} as in the header, found {}",
+                                   source, reader.line_no(), ncol, col));
+    rec.b_nT.insert(rec.b_nT.end(), b, b + 12);
+    if (rec.has_gref) rec.gref.insert(rec.gref.end(), gr, gr + 9);
+    if (rec.has_gtrue) rec.gtrue.insert(rec.gtrue.end(), gt, gt + 9);
+    if (rec.has_attitude) rec.attitude.insert(rec.attitude.end(), att, att + 3);
+    if (rec.has_t) rec.t_s.push_back(t);
+    if (opt.keep_lines) rec.lines.emplace_back(line);
+    ++rec.rows;
+  }
+  if (rec.rows == 0)
+    throw InputError(fmt::format("{}: no data rows after the header (line {})", source, header_line_no));
+  return rec;
+}
+
+Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+  std::string text;
+  char buf[1 << 16];
+  std::size_t n;
+  if (std::fseek(f, 0, SEEK_END) == 0) {
+    const long size = std::ftell(f);
+    if (size > 0) text.reserve(static_cast<std::size_t>(size));
+    std::fseek(f, 0, SEEK_SET);
+  }
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
+  const bool err = std::ferror(f);
+  std::fclose(f);
+  if (err) throw InputError(fmt::format("{}: read error", path));
+  return ParseRecordingCsv(text, path, opt);
+}
+
+void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
+                       const std::string& comment) {
+  fmt::memory_buffer out;
+  auto it = std::back_inserter(out);
+  if (!comment.empty()) fmt::format_to(it, "# {}\n", comment);
+  fmt::format_to(it, "t,roll,pitch,yaw,{}", fmt::join(RequiredColumns(), ","));
+  for (const char* s : kTensorSuffix) fmt::format_to(it, ",gref_{}", s);
+  for (const char* s : kTensorSuffix) fmt::format_to(it, ",gtrue_{}", s);
+  fmt::format_to(it, "\n");
+  for (const auto& smp : samples) {
+    fmt::format_to(it, "{},{},{},{}", smp.pose.t_s, smp.pose.attitude.roll_deg,
+                   smp.pose.attitude.pitch_deg, smp.pose.attitude.yaw_deg);
+    for (const auto& b : smp.b_nT) fmt::format_to(it, ",{},{},{}", b[0], b[1], b[2]);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) fmt::format_to(it, ",{}", smp.gref(r, c));
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) fmt::format_to(it, ",{}", smp.gtrue(r, c));
+    fmt::format_to(it, "\n");
+  }
+  WriteFileAtomically(path, std::string_view(out.data(), out.size()));
+}
+
+}  // namespace gradcomp

@@ -1,0 +1,65 @@
+// Recording CSV (SPEC): the one reader every command uses, and the writer of simulate.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "model/common.hpp"
+#include "model/simulator.hpp"
+
+namespace gradcomp {
+
+struct Recording {
+  std::string source;  // file name, for messages
+  std::size_t rows = 0;
+  // b1x,b1y,b1z,...,b4z per row (nT): rows x 12, row-major.
+  std::vector<double> b_nT;
+  bool has_gref = false, has_gtrue = false, has_t = false, has_attitude = false;
+  std::vector<double> gref;      // rows x 9 (nT/m)
+  std::vector<double> gtrue;     // rows x 9 (nT/m)
+  std::vector<double> t_s;       // rows
+  std::vector<double> attitude;  // rows x 3: roll, pitch, yaw (deg)
+  // Only with ReadOptions::keep_lines: the header and each data row as written
+  // (without line ending), so that compensate can keep every input column.
+  std::string header_line;
+  std::vector<std::string> lines;
+
+  const double* Row(std::size_t s) const { return b_nT.data() + 12 * s; }
+  Vec3 B(std::size_t s, int sensor) const {  // sensor 0..3
+    const double* p = Row(s) + 3 * sensor;
+    return Vec3(p[0], p[1], p[2]);
+  }
+  Mat3 Gref(std::size_t s) const { return TensorAt(gref, s); }
+  Mat3 Gtrue(std::size_t s) const { return TensorAt(gtrue, s); }
+  // Rows [first, first + count) as a new recording (keeps lines when present).
+  Recording Slice(std::size_t first, std::size_t count) const;
+
+ private:
+  static Mat3 TensorAt(const std::vector<double>& v, std::size_t s);
+};
+
+struct ReadOptions {
+  bool keep_lines = false;
+};
+
+// Throws InputError with file, line and column on any bad input: missing required
+// column, duplicated header name, non-numeric, NaN/Inf or out-of-range value (|x| > 1e9
+// in a field or tensor column), short or long row, empty file or no data rows.
+// Accepts a UTF-8 byte-order mark, CRLF line endings, '#' comment lines before the
+// header, blank lines, any column order and unknown columns.
+Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt = {});
+// The same from text already in memory; `source` names it in messages.
+Recording ParseRecordingCsv(std::string_view text, const std::string& source,
+                            const ReadOptions& opt = {});
+
+// Columns: t, roll, pitch, yaw, b1x..b4z, gref_xx..gref_zz, gtrue_xx..gtrue_zz.
+// Written atomically; numbers in shortest round-trip form (byte-identical per seed).
+void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
+                       const std::string& comment = "");
+
+// Required column names in SPEC order.
+const std::array<std::string, 12>& RequiredColumns();
+
+}  // namespace gradcomp

@@ -1,0 +1,47 @@
+#include "model/simulator.hpp"
+
+#include "model/rng.hpp"
+
+namespace gradcomp {
+
+std::array<Vec3, 4> TrueSensorFields(const Scenario& sc, const Pose& pose) {
+  const Mat3& r = pose.body_to_ned;
+  const Vec3 earth_body = r.transpose() * sc.background.Ned_nT();
+  std::array<Vec3, 4> b;
+  for (int i = 0; i < 4; ++i) {
+    const Vec3 world = pose.position_m + r * sc.positions_m[i];
+    b[i] = earth_body + r.transpose() * DipoleField_nT(sc.targets, world);
+  }
+  return b;
+}
+
+std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::uint64_t seed) {
+  const Gradiometer grad = Gradiometer::FromPositions(sc.positions_m);
+  Rng traj_rng(DeriveSeed({seed, 1}));
+  Rng noise_rng(DeriveSeed({seed, 2}));
+  const std::vector<Pose> poses = GenerateTrajectory(sc.trajectory, n, traj_rng);
+  const Vec3 earth_ned = sc.background.Ned_nT();
+  const Vec3 centroid = grad.Centroid_m();
+
+  std::vector<SimulatedSample> out(n);
+  for (std::size_t s = 0; s < n; ++s) {
+    SimulatedSample& smp = out[s];
+    smp.pose = poses[s];
+    const Mat3& r = smp.pose.body_to_ned;
+    const std::array<Vec3, 4> b_true = TrueSensorFields(sc, smp.pose);
+    const Vec3 driver = sc.induced_driver == InducedDriver::kReferenceTotal
+                            ? b_true[0]
+                            : Vec3(r.transpose() * earth_ned);
+    smp.b_nT = sc.vehicle.Measure(b_true, driver);
+    for (int i = 0; i < 4; ++i) {
+      for (int c = 0; c < 3; ++c) smp.b_nT[i][c] += sc.noise.sigma_nT * noise_rng.Normal();
+      if (sc.noise.bias_nT) smp.b_nT[i] += (*sc.noise.bias_nT)[i];
+    }
+    smp.gref = grad.DifferenceTensor(b_true);
+    const Vec3 centroid_world = smp.pose.position_m + r * centroid;
+    smp.gtrue = r.transpose() * DipoleGradient_nT_m(sc.targets, centroid_world) * r;
+  }
+  return out;
+}
+
+}  // namespace gradcomp

@@ -1,0 +1,34 @@
+// Vehicle interference model (seed eq. 6-8) and its presets.
+#pragma once
+
+#include <array>
+#include <string>
+
+#include "model/common.hpp"
+
+namespace gradcomp {
+
+// What drives the induced field K_i B^b of every sensor.
+enum class InducedDriver {
+  kReferenceTotal,  // B^b = true total field at sensor 1 (seed eq. 13): eq. 14-18 exact
+  kEarthOnly,       // B^b = earth field only: model mismatch near a target
+};
+
+struct Vehicle {
+  std::array<Mat3, 4> K;     // induced coefficient matrices K_i (symmetric, dimensionless)
+  std::array<Vec3, 4> Bh_nT; // permanent fields B_i^h in the body frame
+
+  // Seed eq. 8: B_i' = B_i + K_i B^b + B_i^h.
+  std::array<Vec3, 4> Measure(const std::array<Vec3, 4>& true_b_nT, const Vec3& driver_nT) const;
+
+  // Throws InputError naming `where` when a K_i is not symmetric (to 1e-12 relative)
+  // or a value is not finite.
+  void Validate(const std::string& where) const;
+};
+
+// The seed's eq. 22 vehicle. See vehicle.cpp for the choice of B_2^h.
+Vehicle Lv2013Vehicle();
+// Throws InputError listing the valid names.
+Vehicle VehiclePreset(const std::string& name);
+
+}  // namespace gradcomp
