@@ -1,1 +1,14 @@
-add_library(gradcomp_estimators INTERFACE)
+# estimators: the calibration problem and every estimator behind one interface.
+add_library(gradcomp_estimators
+  problem.cpp
+  estimator.cpp
+  registry.cpp
+  lls.cpp
+  ga.cpp
+  ceres_estimator.cpp
+  ipopt_estimator.cpp
+  nlopt_estimator.cpp
+  cmaes_estimator.cpp)
+target_link_libraries(gradcomp_estimators
+  PUBLIC gradcomp_model
+  PRIVATE gradcomp_warnings Ceres::ceres NLopt::nlopt Pagmo::pagmo PkgConfig::IPOPT)

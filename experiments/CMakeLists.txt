@@ -2,9 +2,13 @@
 add_library(gradcomp_experiments
   toml_reader.cpp
   config.cpp
-  cmd_simulate.cpp)
+  coefficients_io.cpp
+  cmd_simulate.cpp
+  cmd_calibrate.cpp
+  cmd_compensate.cpp
+  cmd_estimators.cpp)
 target_link_libraries(gradcomp_experiments
-  PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus CLI11::CLI11 fmt::fmt
+  PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json
   PRIVATE gradcomp_warnings)
 
 add_executable(gradcomp main.cpp)

@@ -4,11 +4,21 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
+#include <vector>
+
+#include "estimators/estimator.hpp"
 
 namespace gradcomp::cli {
 
 // Registers a subcommand on app; the returned function runs it when it was chosen.
 using Runner = std::function<int()>;
 Runner AddSimulate(CLI::App& app);
+Runner AddCalibrate(CLI::App& app);
+Runner AddCompensate(CLI::App& app);
+Runner AddEstimators(CLI::App& app);
+
+// KEY=VALUE items of --set into estimator settings.
+Settings ParseSettings(const std::vector<std::string>& kv);
 
 }  // namespace gradcomp::cli

@@ -16,6 +16,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "gradcomp " GRADCOMP_VERSION);
   std::vector<gradcomp::cli::Runner> runners;
   runners.push_back(gradcomp::cli::AddSimulate(app));
+  runners.push_back(gradcomp::cli::AddCalibrate(app));
+  runners.push_back(gradcomp::cli::AddCompensate(app));
+  runners.push_back(gradcomp::cli::AddEstimators(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,136 @@
+#include "estimators/estimator.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <exception>
+#include <fmt/format.h>
+#include <vector>
+
+namespace gradcomp {
+
+const char* ToString(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::kConverged: return "converged";
+    case SolveStatus::kMaxIterations: return "max_iterations";
+    case SolveStatus::kMaxEvaluations: return "max_evaluations";
+    case SolveStatus::kTimeBudget: return "time_budget";
+    case SolveStatus::kNumericalFailure: return "numerical_failure";
+    case SolveStatus::kFailed: return "failed";
+  }
+  return "?";
+}
+
+double Settings::Number(const std::string& key, double fallback) const {
+  auto it = values_.find(key);
+  if (it == values_.end()) return fallback;
+  double v = 0;
+  const std::string& s = it->second;
+  auto res = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (res.ec != std::errc() || res.ptr != s.data() + s.size() || !std::isfinite(v))
+    throw InputError(fmt::format("estimator setting '{}': expected a finite number, got '{}'", key, s));
+  return v;
+}
+
+long long Settings::Integer(const std::string& key, long long fallback) const {
+  auto it = values_.find(key);
+  if (it == values_.end()) return fallback;
+  long long v = 0;
+  const std::string& s = it->second;
+  auto res = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (res.ec != std::errc() || res.ptr != s.data() + s.size())
+    throw InputError(fmt::format("estimator setting '{}': expected an integer, got '{}'", key, s));
+  return v;
+}
+
+std::string Settings::String(const std::string& key, const std::string& fallback) const {
+  auto it = values_.find(key);
+  return it == values_.end() ? fallback : it->second;
+}
+
+bool Settings::Bool(const std::string& key, bool fallback) const {
+  auto it = values_.find(key);
+  if (it == values_.end()) return fallback;
+  if (it->second == "true" || it->second == "1") return true;
+  if (it->second == "false" || it->second == "0") return false;
+  throw InputError(fmt::format("estimator setting '{}': expected true or false, got '{}'", key, it->second));
+}
+
+void Settings::RejectUnknown(const std::string& estimator,
+                             std::initializer_list<const char*> known) const {
+  for (const auto& [k, v] : values_) {
+    bool ok = false;
+    for (const char* n : known) ok = ok || k == n;
+    if (!ok) {
+      std::vector<std::string> names(known.begin(), known.end());
+      throw InputError(fmt::format("estimator '{}': unknown setting '{}'; known settings: {}", estimator,
+                                   k, names.empty() ? std::string("none") : fmt::format("{}", fmt::join(names, ", "))));
+    }
+  }
+}
+
+bool EstimatorOptions::IsValid(std::string* error) const {
+  auto fail = [&](std::string msg) {
+    if (error) *error = std::move(msg);
+    return false;
+  };
+  if (max_iterations < 0) return fail(fmt::format("max_iterations must be >= 0, got {}", max_iterations));
+  if (max_evaluations < 0) return fail(fmt::format("max_evaluations must be >= 0, got {}", max_evaluations));
+  if (!(time_budget_s > 0) || !std::isfinite(time_budget_s))
+    return fail(fmt::format("time_budget_s must be a positive number of seconds, got {}", time_budget_s));
+  if (!(function_tolerance >= 0) || !std::isfinite(function_tolerance))
+    return fail(fmt::format("function_tolerance must be >= 0, got {}", function_tolerance));
+  if (!(parameter_tolerance >= 0) || !std::isfinite(parameter_tolerance))
+    return fail(fmt::format("parameter_tolerance must be >= 0, got {}", parameter_tolerance));
+  for (int i = 0; i < kNumTheta; ++i) {
+    if (std::isnan(bounds.lower[i]) || std::isnan(bounds.upper[i]) || !(bounds.lower[i] <= bounds.upper[i]))
+      return fail(fmt::format("bounds of theta[{}] are invalid: [{}, {}]", i, bounds.lower[i], bounds.upper[i]));
+  }
+  return true;
+}
+
+std::string EstimatorSummary::BriefReport() const {
+  std::string s = fmt::format("{}: F = {:.6g}, {} iterations, {} evaluations, {:.3g} s", ToString(status),
+                              objective, iterations, evaluations, solve_time_s);
+  if (rank >= 0) s += fmt::format(", rank {} of 36", rank);
+  if (!message.empty()) s += " (" + message + ")";
+  return s;
+}
+
+EstimatorSummary Estimator::Solve(const CalibrationProblem& problem, const EstimatorOptions& options) {
+  std::string err;
+  if (!options.IsValid(&err)) throw InputError(fmt::format("estimator '{}': {}", Info().name, err));
+  Bounds bounds = options.bounds;
+  if (Info().needs_box && !bounds.IsFinite()) {
+    const Bounds wide = Bounds::WideBox();
+    for (int i = 0; i < kNumTheta; ++i) {
+      if (!std::isfinite(bounds.lower[i])) bounds.lower[i] = wide.lower[i];
+      if (!std::isfinite(bounds.upper[i])) bounds.upper[i] = wide.upper[i];
+    }
+  }
+  const Bounds internal = CalibrationProblem::ToInternal(bounds);
+  const auto start = std::chrono::steady_clock::now();
+  EstimatorSummary sum;
+  try {
+    sum = DoSolve(problem, options, internal);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    sum = EstimatorSummary{};
+    sum.status = SolveStatus::kFailed;
+    sum.message = fmt::format("exception: {}", e.what());
+  }
+  sum.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (sum.status != SolveStatus::kFailed) {
+    if (!sum.theta.allFinite()) {
+      sum.status = SolveStatus::kNumericalFailure;
+      if (sum.message.empty()) sum.message = "non-finite coefficients";
+      sum.objective = std::numeric_limits<double>::quiet_NaN();
+    } else {
+      sum.objective = problem.Objective(sum.theta);
+      if (!std::isfinite(sum.objective)) sum.status = SolveStatus::kNumericalFailure;
+    }
+  }
+  return sum;
+}
+
+}  // namespace gradcomp

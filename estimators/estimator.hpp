@@ -1,0 +1,109 @@
+// One interface for every estimator: options in, summary out (after Ceres' Solver).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "estimators/problem.hpp"
+
+namespace gradcomp {
+
+enum class SolveStatus {
+  kConverged,       // a tolerance was met
+  kMaxIterations,   // iteration or generation limit reached
+  kMaxEvaluations,  // evaluation limit reached
+  kTimeBudget,      // ran out of its time budget; theta is the best found
+  kNumericalFailure,// NaN/Inf or a solver-reported numerical error
+  kFailed,          // the back-end failed or threw
+};
+const char* ToString(SolveStatus s);
+
+// Estimator-specific settings as key -> value text, from the command line or from an
+// experiment's [estimators.NAME] table. Each estimator reads the keys it knows with
+// the typed getters and rejects the rest.
+class Settings {
+ public:
+  void Set(const std::string& key, const std::string& value) { values_[key] = value; }
+  bool empty() const { return values_.empty(); }
+  const std::map<std::string, std::string>& values() const { return values_; }
+
+  // Throw InputError naming the key and what was expected.
+  double Number(const std::string& key, double fallback) const;
+  long long Integer(const std::string& key, long long fallback) const;
+  std::string String(const std::string& key, const std::string& fallback) const;
+  bool Bool(const std::string& key, bool fallback) const;
+  // Throws InputError for the first key not in `known`, listing the known keys.
+  void RejectUnknown(const std::string& estimator, std::initializer_list<const char*> known) const;
+
+ private:
+  std::map<std::string, std::string> values_;
+};
+
+struct EstimatorOptions {
+  long long max_iterations = 0;   // 0: the estimator's default
+  long long max_evaluations = 0;  // objective evaluations; 0: the estimator's default
+  double time_budget_s = 60.0;    // wall-clock budget of one solve
+  double function_tolerance = 1e-14;   // relative change of F
+  double parameter_tolerance = 1e-12;  // relative change of x (internal scaling)
+  std::uint64_t seed = 1;              // for stochastic estimators
+  Bounds bounds = Bounds::Paper();     // physical units (k dimensionless, b nT)
+  Settings settings;                   // estimator-specific
+
+  bool IsValid(std::string* error) const;
+};
+
+struct EstimatorSummary {
+  SolveStatus status = SolveStatus::kFailed;
+  Theta theta = Theta::Zero();   // physical units
+  double objective = -1.0;       // F(theta), (nT/m)^2, from the sufficient statistics
+  long long iterations = 0;      // iterations or generations
+  long long evaluations = 0;     // objective (or residual block) evaluations
+  double solve_time_s = -1.0;    // wall clock; -1 when the solve did not run
+  int rank = -1;                 // numerical rank found by the estimator; -1 if none
+  std::string message;           // the back-end's own words
+
+  std::string BriefReport() const;
+};
+
+struct EstimatorInfo {
+  std::string name;
+  std::string description;
+  bool uses_bounds = true;  // false: bounds are ignored (said in `gradcomp estimators`)
+  bool needs_box = false;   // true: under --bounds none uses Bounds::WideBox()
+  bool stochastic = false;  // true: the seed matters
+};
+
+class Estimator {
+ public:
+  virtual ~Estimator() = default;
+  virtual const EstimatorInfo& Info() const = 0;
+  // Solves the problem. Never throws for numerical trouble: reports it in the status.
+  // Throws InputError for invalid options or settings.
+  EstimatorSummary Solve(const CalibrationProblem& problem, const EstimatorOptions& options);
+
+ protected:
+  virtual EstimatorSummary DoSolve(const CalibrationProblem& problem, const EstimatorOptions& options,
+                                   const Bounds& internal_bounds) = 0;
+};
+
+// Wall-clock deadline helper for the time budget.
+class Deadline {
+ public:
+  explicit Deadline(double seconds)
+      : end_(std::chrono::steady_clock::now() +
+             std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                 std::chrono::duration<double>(seconds))) {}
+  bool Passed() const { return std::chrono::steady_clock::now() >= end_; }
+  double RemainingSeconds() const {
+    return std::chrono::duration<double>(end_ - std::chrono::steady_clock::now()).count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point end_;
+};
+
+}  // namespace gradcomp

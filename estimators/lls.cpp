@@ -1,0 +1,71 @@
+#include "estimators/lls.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+
+#include "estimators/registry.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+// Moore-Penrose pseudo-inverse of a symmetric positive semi-definite matrix.
+template <int N>
+Eigen::Matrix<double, N, N> PseudoInverse(const Eigen::Matrix<double, N, N>& m, double eig_tol,
+                                          int* rank, Eigen::Matrix<double, N, 1>* eigenvalues) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(m);
+  const auto& ev = es.eigenvalues();
+  *eigenvalues = ev;
+  const double cut = eig_tol * std::max(ev.cwiseAbs().maxCoeff(), 0.0);
+  Eigen::Matrix<double, N, 1> inv = Eigen::Matrix<double, N, 1>::Zero();
+  *rank = 0;
+  for (int i = 0; i < N; ++i)
+    if (ev[i] > cut && ev[i] > 0) inv[i] = 1.0 / ev[i], ++*rank;
+  return es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+}
+
+class Lls final : public Estimator {
+ public:
+  const EstimatorInfo& Info() const override { return info(); }
+  static const EstimatorInfo& info() {
+    static const EstimatorInfo i{"lls",
+                                 "linear least squares, minimum-norm when rank-deficient (4x4 Gram, O(m))",
+                                 /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false};
+    return i;
+  }
+
+ protected:
+  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) override {
+    o.settings.RejectUnknown("lls", {"rank_tol"});
+    const double tol = o.settings.Number("rank_tol", 1e-7);
+    if (!(tol > 0 && tol < 1)) throw InputError("estimator 'lls': rank_tol must be in (0, 1)");
+    const LlsSolution s = SolveLeastSquaresMinNorm(p, tol);
+    EstimatorSummary sum;
+    sum.status = SolveStatus::kConverged;
+    sum.theta = CalibrationProblem::FromInternal(s.x);
+    sum.iterations = 1;
+    sum.evaluations = 1;
+    sum.rank = s.rank;
+    sum.message = fmt::format("rank(Phi) {} x rank(Q) {}", s.rank_phi, s.rank_q);
+    return sum;
+  }
+};
+
+}  // namespace
+
+LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_tol) {
+  LlsSolution s;
+  const double eig_tol = rank_tol * rank_tol;
+  const Eigen::Matrix4d phi_pinv = PseudoInverse<4>(p.Gram(), eig_tol, &s.rank_phi, &s.phi_eigenvalues);
+  const Eigen::Matrix<double, 9, 9> q_pinv = PseudoInverse<9>(p.Q(), eig_tol, &s.rank_q, &s.q_eigenvalues);
+  const Eigen::Matrix<double, 4, 9> x = phi_pinv * p.YC() * q_pinv;
+  s.x = Eigen::Map<const Vector36>(x.data());
+  s.rank = s.rank_phi * s.rank_q;
+  return s;
+}
+
+void RegisterLls(EstimatorRegistry& r) {
+  r.Add(Lls::info(), [](const std::string&) { return std::make_unique<Lls>(); });
+}
+
+}  // namespace gradcomp

@@ -1,0 +1,24 @@
+// Linear least squares: the minimum-norm solution of the normal equations, exploiting
+// their Kronecker structure (see problem.hpp): grad F = 0  <=>  Phi X Q = Y C, so
+// X = Phi^+ (Y C) Q^+, with a 4x4 Gram matrix Phi shared by all right-hand sides and a
+// fixed 9x9 map Q = C^T C of the mode and array. rank = rank(Phi) * rank(Q): at most
+// 4 x 4 = 16 in constraint mode (Q has rank 4), 36 in reference mode.
+#pragma once
+
+#include "estimators/estimator.hpp"
+
+namespace gradcomp {
+
+struct LlsSolution {
+  Vector36 x;       // internal coordinates
+  int rank = 0;     // rank(Phi) * rank(Q)
+  int rank_phi = 0, rank_q = 0;
+  Eigen::Vector4d phi_eigenvalues;              // ascending
+  Eigen::Matrix<double, 9, 1> q_eigenvalues;    // ascending
+};
+
+// rank_tol: relative tolerance on singular values of the (scaled) design: an
+// eigenvalue of Phi or Q counts when it exceeds rank_tol^2 times the largest.
+LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_tol = 1e-7);
+
+}  // namespace gradcomp

@@ -1,0 +1,134 @@
+// The calibration problem: from a recording, an array and a mode, residuals that are
+// linear in the 36 compensation coefficients theta (SPEC order).
+//
+// Structure (derived from seed eq. 17): D = M a with column j of M equal to
+// k_(j+2)1 B1' + b_(j+2)1. Each entry M[r][j] is phi^T w_(rj) with phi = [B1'; 1]
+// and w_(rj) = (k[r][3j..3j+2], b[r][j]): nine groups g = 3r + j of four unknowns.
+// Every mode's residual is a fixed linear map C (n x 9) of M's entries:
+//   constraint (seed eq. 19-20, n = 4): the asymmetry (12, 13, 23) and trace of G^,
+//   reference  (n = 9): vec(G^ - G_ref), G_ref = gref_* or zero,
+// so r_s = y_s - C X^T phi~_s, where X (4 x 9) holds the scaled unknowns, phi~ = phi
+// scaled per component, and y_s is the same map applied to G_m (minus G_ref).
+// The L2 objective F = sum_s |r_s|^2 = Syy - 2 <X, Y C> + <X, Phi X C^T C> depends on
+// the data only through Phi = sum phi~ phi~^T (4x4), Y = sum phi~ y^T (4 x n) and Syy.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "model/compensation.hpp"
+#include "model/gradiometer.hpp"
+#include "model/recording.hpp"
+
+namespace gradcomp {
+
+enum class Mode { kConstraint, kReference };
+Mode ModeFromString(const std::string& s);  // throws InputError
+const char* ToString(Mode m);
+// Residuals per sample: 4 (constraint) or 9 (reference).
+inline int ResidualsPerSample(Mode m) { return m == Mode::kConstraint ? 4 : 9; }
+
+using Vector36 = Eigen::Matrix<double, kNumTheta, 1>;
+using Matrix36 = Eigen::Matrix<double, kNumTheta, kNumTheta>;
+
+// Internal scaling: k is ~1e-3 and b ~10 nT, so x = theta / scale is O(1).
+inline constexpr double kScaleK = 1e-3;
+inline constexpr double kScaleB_nT = 10.0;
+
+// Box bounds on theta in physical units (k dimensionless, b in nT); +-inf allowed.
+struct Bounds {
+  Theta lower = Theta::Constant(-std::numeric_limits<double>::infinity());
+  Theta upper = Theta::Constant(std::numeric_limits<double>::infinity());
+  bool IsFinite() const { return lower.allFinite() && upper.allFinite(); }
+  bool Contains(const Theta& t) const {
+    return (t.array() >= lower.array()).all() && (t.array() <= upper.array()).all();
+  }
+  // SPEC --bounds paper: 0 <= k <= 0.01, 0 <= b <= 10 nT (seed eq. 21).
+  static Bounds Paper();
+  // Unbounded.
+  static Bounds None() { return Bounds{}; }
+  // The documented wide box used under --bounds none by estimators that need a box:
+  // |k| <= 0.05, |b| <= 200 nT (about 30x the lv2013 coefficients).
+  static Bounds WideBox();
+  // SPEC names "paper" or "none"; throws InputError otherwise.
+  static Bounds FromName(const std::string& name);
+};
+
+class CalibrationProblem {
+ public:
+  // Samples [first, first + count) of rec. Reference mode without gref_* assumes a
+  // zero reference tensor (a magnetically quiet area): see has_reference().
+  // The problem keeps a pointer to rec for its per-sample path: rec must outlive it.
+  CalibrationProblem(const Recording& rec, const Gradiometer& grad, Mode mode);
+  CalibrationProblem(const Recording& rec, const Gradiometer& grad, Mode mode, std::size_t first,
+                     std::size_t count);
+
+  Mode mode() const { return mode_; }
+  std::size_t samples() const { return samples_; }
+  int residuals_per_sample() const { return n_; }
+  bool has_reference() const { return has_reference_; }
+  const Gradiometer& gradiometer() const { return grad_; }
+
+  // Internal <-> physical coordinates. x[4 g + p] = X[p][g].
+  static Vector36 ToInternal(const Theta& theta);
+  static Theta FromInternal(const Vector36& x);
+  static Vector36 Scale();  // theta = Scale() .* x, in theta's order
+  static Bounds ToInternal(const Bounds& b);
+
+  // --- Sufficient-statistics path (O(36^2), independent of the sample count). ---
+  double Objective(const Theta& theta) const { return ObjectiveInternal(ToInternal(theta)); }
+  double ObjectiveInternal(const Vector36& x) const;
+  double ObjectiveInternal(const double* x) const;
+  // F and its gradient in internal coordinates.
+  double ObjectiveAndGradientInternal(const double* x, double* grad) const;
+  // The (constant) Hessian of F in internal coordinates: 2 Q kron Phi.
+  const Matrix36& HessianInternal() const { return hessian_; }
+  double ZeroObjective() const { return syy_; }  // F(0)
+
+  const Eigen::Matrix4d& Gram() const { return phi_; }       // Phi
+  const Eigen::Matrix<double, 9, 9>& Q() const { return q_; }  // C^T C
+  const Eigen::Matrix<double, 4, 9>& YC() const { return yc_; }
+
+  // --- Per-sample path. ---
+  // Residuals r (n) of sample s at internal x; J (n x 36, row-major) if not null: dr/dx.
+  void SampleResidualsInternal(std::size_t s, const double* x, double* r, double* jac) const;
+  // The seed's f_i as written (eq. 20) or the reference residual, computed from the
+  // compensated tensor of eq. 18 with the model's formulas: an independent check.
+  double SampleObjectiveDirect(std::size_t s, const Theta& theta) const;
+
+  // Measured quantities of sample s (0-based within the problem).
+  Vec3 B1(std::size_t s) const { return rec_->B(first_ + s, 0); }
+  Mat3 Gm(std::size_t s) const;
+  Mat3 Gref(std::size_t s) const { return has_reference_ ? rec_->Gref(first_ + s) : Mat3::Zero(); }
+  // Residual map C (first n rows of a 9 x 9 matrix) and y_s.
+  const Eigen::Matrix<double, 9, 9>& C() const { return c_; }
+  Eigen::Matrix<double, 9, 1> Y(std::size_t s) const;
+  // phi~ of sample s.
+  Eigen::Vector4d Phi(std::size_t s) const;
+
+ private:
+  void Accumulate();
+  const Recording* rec_;
+  std::size_t first_;
+  Mode mode_;
+  Gradiometer grad_;
+  int n_;
+  std::size_t samples_ = 0;
+  bool has_reference_ = false;
+  Eigen::Matrix<double, 9, 9> c_ = Eigen::Matrix<double, 9, 9>::Zero();  // first n_ rows used
+  Eigen::Matrix4d phi_ = Eigen::Matrix4d::Zero();
+  Eigen::Matrix<double, 4, 9> yc_ = Eigen::Matrix<double, 4, 9>::Zero();
+  Eigen::Matrix<double, 9, 9> q_ = Eigen::Matrix<double, 9, 9>::Zero();
+  double syy_ = 0.0;
+  Matrix36 hessian_;
+};
+
+// Residual map of a mode for an array: C (n x 9) taking the entries of M (index 3r+j)
+// to the residual components. Rows beyond n are zero.
+Eigen::Matrix<double, 9, 9> ResidualMap(Mode mode, const Mat3& a);
+// y of one sample: the mode's functional of G_m (constraint) or vec(G_m - G_ref).
+Eigen::Matrix<double, 9, 1> ModeFunctional(Mode mode, const Mat3& g);
+
+}  // namespace gradcomp

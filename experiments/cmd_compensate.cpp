@@ -1,0 +1,78 @@
+#include <fmt/format.h>
+
+#include "experiments/coefficients_io.hpp"
+#include "experiments/commands.hpp"
+#include "model/atomic_file.hpp"
+#include "model/gradiometer.hpp"
+#include "model/recording.hpp"
+
+namespace gradcomp::cli {
+
+namespace {
+struct CompensateArgs {
+  std::string recording, coeffs, out;
+};
+}  // namespace
+
+Runner AddCompensate(CLI::App& app) {
+  auto a = std::make_shared<CompensateArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "compensate", "Apply coefficients to a recording (seed eq. 18): adds gxx..gzz and gm_xx..gm_zz");
+  sub->add_option("recording", a->recording, "Recording CSV")->required();
+  sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate")->required();
+  sub->add_option("--out", a->out, "Compensated CSV to write")->required();
+  return [sub, a]() -> int {
+    if (!sub->parsed()) return -1;
+    const CoefficientsFile c = ReadCoefficients(a->coeffs);
+    Gradiometer grad = Gradiometer::Trirectangular(1.0);
+    try {
+      grad = Gradiometer::FromPositions(c.positions_m);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: key \"positions_m\": {}", a->coeffs, e.what()));
+    }
+    ReadOptions ro;
+    ro.keep_lines = true;
+    const Recording rec = ReadRecordingCsv(a->recording, ro);
+    // Refuse to write a file with duplicated column names.
+    std::vector<std::string> added;
+    for (const char* s : kTensorSuffix) added.push_back(std::string("g") + s);
+    for (const char* s : kTensorSuffix) added.push_back(std::string("gm_") + s);
+    {
+      std::size_t start = 0;
+      const std::string& h = rec.header_line;
+      while (start <= h.size()) {
+        const std::size_t comma = std::min(h.find(',', start), h.size());
+        std::string name = h.substr(start, comma - start);
+        while (!name.empty() && (name.front() == ' ' || name.front() == '\t')) name.erase(0, 1);
+        while (!name.empty() && (name.back() == ' ' || name.back() == '\t')) name.pop_back();
+        for (const auto& n : added)
+          if (n == name)
+            throw InputError(fmt::format("{}: already has a column '{}', which compensate writes; "
+                                         "remove or rename it",
+                                         a->recording, name));
+        start = comma + 1;
+      }
+    }
+    fmt::memory_buffer out;
+    auto it = std::back_inserter(out);
+    fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added, ","));
+    for (std::size_t s = 0; s < rec.rows; ++s) {
+      std::array<Vec3, 4> b;
+      for (int i = 0; i < 4; ++i) b[i] = rec.B(s, i);
+      const Mat3 gm = grad.DifferenceTensor(b);
+      const Mat3 g = Compensate(gm, c.coefficients, b[0], grad.a());  // seed eq. 18
+      fmt::format_to(it, "{}", rec.lines[s]);
+      for (int r = 0; r < 3; ++r)
+        for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", g(r, col));
+      for (int r = 0; r < 3; ++r)
+        for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", gm(r, col));
+      fmt::format_to(it, "\n");
+    }
+    WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
+    fmt::print("wrote {}: {} compensated samples ({} coefficients, {} mode)\n", a->out, rec.rows,
+               c.estimator.empty() ? "unnamed" : c.estimator, c.mode.empty() ? "unknown" : c.mode);
+    return 0;
+  };
+}
+
+}  // namespace gradcomp::cli

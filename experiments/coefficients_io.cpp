@@ -1,0 +1,136 @@
+#include "experiments/coefficients_io.hpp"
+
+#include <cmath>
+#include <fmt/format.h>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "model/atomic_file.hpp"
+
+namespace gradcomp {
+
+using nlohmann::json;
+
+std::string CoefficientsToJson(const CoefficientsFile& c) {
+  json j;
+  j["format"] = kCoefficientsFormat;
+  json pos = json::array();
+  for (const auto& p : c.positions_m) pos.push_back({p[0], p[1], p[2]});
+  j["positions_m"] = pos;
+  json k = json::array(), b = json::array();
+  for (int r = 0; r < 3; ++r) {
+    json row = json::array();
+    for (int i = 0; i < 9; ++i) row.push_back(c.coefficients.k(r, i));
+    k.push_back(row);
+    b.push_back({c.coefficients.b_nT(r, 0), c.coefficients.b_nT(r, 1), c.coefficients.b_nT(r, 2)});
+  }
+  j["k"] = k;
+  j["b"] = b;
+  j["mode"] = c.mode;
+  j["estimator"] = c.estimator;
+  j["samples"] = c.samples;
+  j["objective"] = c.objective;
+  j["rank"] = c.rank;
+  j["status"] = c.status;
+  j["iterations"] = c.iterations;
+  j["evaluations"] = c.evaluations;
+  j["solve_time_s"] = c.solve_time_s;
+  j["bounds"] = c.bounds;
+  j["message"] = c.message;
+  j["source"] = c.source;
+  return j.dump(2) + "\n";
+}
+
+void WriteCoefficients(const std::string& path, const CoefficientsFile& c) {
+  WriteFileAtomically(path, CoefficientsToJson(c));
+}
+
+namespace {
+
+[[noreturn]] void Bad(const std::string& source, const std::string& key, const std::string& expected) {
+  throw InputError(fmt::format("{}: key \"{}\": expected {}", source, key, expected));
+}
+
+double Finite(const json& v, const std::string& source, const std::string& key) {
+  if (!v.is_number()) Bad(source, key, "a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) Bad(source, key, "a finite number");
+  return d;
+}
+
+// rows x cols matrix of finite numbers.
+std::vector<double> Matrix(const json& j, const std::string& source, const std::string& key, int rows,
+                           int cols) {
+  const std::string expected = fmt::format("{} rows of {} numbers", rows, cols);
+  if (!j.contains(key)) Bad(source, key, expected + " (key missing)");
+  const json& m = j.at(key);
+  if (!m.is_array() || m.size() != static_cast<std::size_t>(rows)) Bad(source, key, expected);
+  std::vector<double> out;
+  for (int r = 0; r < rows; ++r) {
+    const json& row = m[static_cast<std::size_t>(r)];
+    if (!row.is_array() || row.size() != static_cast<std::size_t>(cols)) Bad(source, key, expected);
+    for (int c = 0; c < cols; ++c)
+      out.push_back(Finite(row[static_cast<std::size_t>(c)], source, fmt::format("{}[{}][{}]", key, r, c)));
+  }
+  return out;
+}
+
+std::string Str(const json& j, const std::string& key, const std::string& source, bool required) {
+  if (!j.contains(key)) {
+    if (required) Bad(source, key, "a string (key missing)");
+    return "";
+  }
+  if (!j.at(key).is_string()) Bad(source, key, "a string");
+  return j.at(key).get<std::string>();
+}
+
+}  // namespace
+
+CoefficientsFile ParseCoefficients(const std::string& text, const std::string& source) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw InputError(fmt::format("{}: not valid JSON (byte {}): expected a gradcomp coefficients file", source,
+                                 e.byte));
+  }
+  if (!j.is_object()) throw InputError(fmt::format("{}: expected a JSON object (gradcomp coefficients)", source));
+  const std::string format = Str(j, "format", source, true);
+  if (format != kCoefficientsFormat)
+    throw InputError(fmt::format("{}: key \"format\" is \"{}\", expected \"{}\"", source, format,
+                                 kCoefficientsFormat));
+  CoefficientsFile c;
+  const auto pos = Matrix(j, source, "positions_m", 4, 3);
+  for (int i = 0; i < 4; ++i) c.positions_m[i] = Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
+  const auto k = Matrix(j, source, "k", 3, 9);
+  const auto b = Matrix(j, source, "b", 3, 3);
+  for (int r = 0; r < 3; ++r) {
+    for (int i = 0; i < 9; ++i) c.coefficients.k(r, i) = k[9 * r + i];
+    for (int i = 0; i < 3; ++i) c.coefficients.b_nT(r, i) = b[3 * r + i];
+  }
+  c.mode = Str(j, "mode", source, false);
+  c.estimator = Str(j, "estimator", source, false);
+  c.status = Str(j, "status", source, false);
+  c.message = Str(j, "message", source, false);
+  c.bounds = Str(j, "bounds", source, false);
+  c.source = Str(j, "source", source, false);
+  if (j.contains("samples")) c.samples = static_cast<long long>(Finite(j["samples"], source, "samples"));
+  if (j.contains("objective")) c.objective = Finite(j["objective"], source, "objective");
+  if (j.contains("rank")) {
+    const double r = Finite(j["rank"], source, "rank");
+    if (r < 0 || r > 36 || r != std::floor(r)) Bad(source, "rank", "an integer from 0 to 36");
+    c.rank = static_cast<int>(r);
+  }
+  return c;
+}
+
+CoefficientsFile ReadCoefficients(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open coefficients file", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseCoefficients(ss.str(), path);
+}
+
+}  // namespace gradcomp

@@ -1,0 +1,32 @@
+// Coefficients JSON (SPEC): output of calibrate, input of compensate.
+#pragma once
+
+#include <array>
+#include <string>
+
+#include "estimators/estimator.hpp"
+#include "model/compensation.hpp"
+
+namespace gradcomp {
+
+inline constexpr const char* kCoefficientsFormat = "gradcomp-coefficients/1";
+
+struct CoefficientsFile {
+  std::array<Vec3, 4> positions_m{};
+  Coefficients coefficients;
+  std::string mode, estimator, status, message, bounds, source;
+  long long samples = 0;
+  double objective = 0.0;
+  int rank = 0;  // identifiable parameters of 36
+  long long iterations = 0, evaluations = 0;
+  double solve_time_s = 0.0;
+};
+
+std::string CoefficientsToJson(const CoefficientsFile& c);
+// Written atomically (temporary file, then rename).
+void WriteCoefficients(const std::string& path, const CoefficientsFile& c);
+// Throws InputError naming the file and key on a wrong format, shape or value.
+CoefficientsFile ReadCoefficients(const std::string& path);
+CoefficientsFile ParseCoefficients(const std::string& text, const std::string& source);
+
+}  // namespace gradcomp
