@@ -126,7 +126,9 @@ EstimatorSummary Estimator::Solve(const CalibrationProblem& problem, const Estim
       if (sum.message.empty()) sum.message = "non-finite coefficients";
       sum.objective = std::numeric_limits<double>::quiet_NaN();
     } else {
-      sum.objective = problem.Objective(sum.theta);
+      // F is a sum of squares; the sufficient-statistics form can round a zero optimum
+      // to a tiny negative number.
+      sum.objective = std::max(0.0, problem.Objective(sum.theta));
       if (!std::isfinite(sum.objective)) sum.status = SolveStatus::kNumericalFailure;
     }
   }

@@ -5,6 +5,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "estimators/estimator.hpp"
@@ -39,6 +40,9 @@ class EstimatorRegistry {
   std::vector<Entry> entries_;
   std::vector<Family> families_;
 };
+
+// Versions of the numerical back-ends (Eigen, Ceres, NLopt, Ipopt, pagmo, ...).
+std::vector<std::pair<std::string, std::string>> BackendVersions();
 
 // lls, ga, ceres, ipopt, cmaes and the nlopt: family.
 const EstimatorRegistry& DefaultRegistry();

@@ -6,10 +6,19 @@ add_library(gradcomp_experiments
   cmd_simulate.cpp
   cmd_calibrate.cpp
   cmd_compensate.cpp
-  cmd_estimators.cpp)
+  cmd_estimators.cpp
+  cmd_run.cpp
+  metrics.cpp
+  sweep.cpp
+  results_db.cpp
+  harness.cpp
+  report.cpp)
 target_link_libraries(gradcomp_experiments
-  PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json
+  PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads
   PRIVATE gradcomp_warnings)
+
+target_compile_definitions(gradcomp_experiments PRIVATE GRADCOMP_VERSION="${PROJECT_VERSION}"
+  GRADCOMP_GIT_COMMIT="${GRADCOMP_GIT_COMMIT}")
 
 add_executable(gradcomp main.cpp)
 target_compile_definitions(gradcomp PRIVATE GRADCOMP_VERSION="${PROJECT_VERSION}")

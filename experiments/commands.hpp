@@ -17,6 +17,8 @@ Runner AddSimulate(CLI::App& app);
 Runner AddCalibrate(CLI::App& app);
 Runner AddCompensate(CLI::App& app);
 Runner AddEstimators(CLI::App& app);
+Runner AddRun(CLI::App& app);
+Runner AddTable(CLI::App& app);
 
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);

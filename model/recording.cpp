@@ -255,6 +255,26 @@ Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt) {
   return ParseRecordingCsv(text, path, opt);
 }
 
+Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::string& source) {
+  Recording rec;
+  rec.source = source;
+  rec.rows = samples.size();
+  rec.has_gref = rec.has_gtrue = rec.has_t = rec.has_attitude = true;
+  rec.b_nT.reserve(12 * rec.rows);
+  rec.gref.reserve(9 * rec.rows);
+  rec.gtrue.reserve(9 * rec.rows);
+  for (const auto& s : samples) {
+    for (const auto& b : s.b_nT) rec.b_nT.insert(rec.b_nT.end(), {b[0], b[1], b[2]});
+    const Tensor9 gr = Flatten(s.gref), gt = Flatten(s.gtrue);
+    rec.gref.insert(rec.gref.end(), gr.data(), gr.data() + 9);
+    rec.gtrue.insert(rec.gtrue.end(), gt.data(), gt.data() + 9);
+    rec.t_s.push_back(s.pose.t_s);
+    rec.attitude.insert(rec.attitude.end(),
+                        {s.pose.attitude.roll_deg, s.pose.attitude.pitch_deg, s.pose.attitude.yaw_deg});
+  }
+  return rec;
+}
+
 void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
                        const std::string& comment) {
   fmt::memory_buffer out;

@@ -54,6 +54,10 @@ Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt = {})
 Recording ParseRecordingCsv(std::string_view text, const std::string& source,
                             const ReadOptions& opt = {});
 
+// A recording in memory from simulated samples, as simulate would write and the reader
+// would read it (t, attitude, b, gref, gtrue).
+Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::string& source);
+
 // Columns: t, roll, pitch, yaw, b1x..b4z, gref_xx..gref_zz, gtrue_xx..gtrue_zz.
 // Written atomically; numbers in shortest round-trip form (byte-identical per seed).
 void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,

@@ -1,0 +1,390 @@
+#include "experiments/harness.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cmath>
+#include <ctime>
+#include <fcntl.h>
+#include <filesystem>
+#include <fmt/format.h>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <sys/file.h>
+#include <thread>
+#include <unistd.h>
+
+#include "estimators/lls.hpp"
+#include "estimators/registry.hpp"
+#include "experiments/metrics.hpp"
+#include "experiments/report.hpp"
+#include "model/atomic_file.hpp"
+#include "model/rng.hpp"
+
+#ifndef GRADCOMP_VERSION
+#define GRADCOMP_VERSION "unknown"
+#endif
+#ifndef GRADCOMP_GIT_COMMIT
+#define GRADCOMP_GIT_COMMIT ""
+#endif
+
+namespace gradcomp {
+
+namespace fs = std::filesystem;
+
+const std::vector<std::string>& DefaultEstimatorNames() {
+  static const std::vector<std::string> names = {
+      "lls",           "ga",           "ceres",           "ipopt",          "cmaes",         "nlopt:GN_ESCH",
+      "nlopt:GN_ISRES", "nlopt:GN_CRS2_LM", "nlopt:LN_BOBYQA", "nlopt:LD_LBFGS", "nlopt:LD_SLSQP"};
+  return names;
+}
+
+namespace {
+
+std::uint64_t NameHash(const std::string& s) {  // FNV-1a
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : s) h = (h ^ c) * 0x100000001b3ULL;
+  return h;
+}
+
+std::string NodeText(const toml::node& n) {
+  if (auto i = n.as_integer()) return fmt::format("{}", i->get());
+  if (auto f = n.as_floating_point()) return fmt::format("{}", f->get());
+  if (auto s = n.as_string()) return s->get();
+  if (auto b = n.as_boolean()) return b->get() ? "true" : "false";
+  throw InputError("estimator settings must be numbers, strings or booleans");
+}
+
+}  // namespace
+
+std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg) {
+  const EstimatorRegistry& reg = DefaultRegistry();
+  const auto& names = cfg.estimators.names.empty() ? DefaultEstimatorNames() : cfg.estimators.names;
+  std::vector<EstimatorSpec> specs;
+  for (const auto& name : names) {
+    if (!reg.Contains(name))
+      throw InputError(fmt::format("{}: estimators.names: unknown estimator '{}'; valid names: {}", cfg.file, name,
+                                   reg.ValidNamesText()));
+    reg.Create(name);  // unknown family members throw here
+    for (const auto& s : specs)
+      if (s.name == name) throw InputError(fmt::format("{}: estimators.names: '{}' listed twice", cfg.file, name));
+    EstimatorSpec spec;
+    spec.name = name;
+    spec.options.bounds = Bounds::FromName(cfg.calibration.bounds);
+    spec.options.time_budget_s = cfg.time_budget_s;
+    auto it = cfg.estimators.options.find(name);
+    if (it != cfg.estimators.options.end()) {
+      for (const auto& [k, v] : it->second) {
+        const std::string key(k.str());
+        const std::string where = fmt::format("{}: estimators.\"{}\".{}", cfg.file, name, key);
+        std::string text;
+        try {
+          text = NodeText(v);
+        } catch (const InputError& e) {
+          throw InputError(fmt::format("{}: {}", where, e.what()));
+        }
+        auto number = [&]() {
+          auto d = v.value<double>();
+          if (!d || !std::isfinite(*d)) throw InputError(where + ": expected a number");
+          return *d;
+        };
+        if (key == "max_iterations") spec.options.max_iterations = static_cast<long long>(number());
+        else if (key == "max_evaluations") spec.options.max_evaluations = static_cast<long long>(number());
+        else if (key == "time_budget_s") spec.options.time_budget_s = number();
+        else if (key == "function_tolerance") spec.options.function_tolerance = number();
+        else if (key == "parameter_tolerance") spec.options.parameter_tolerance = number();
+        else spec.options.settings.Set(key, text);
+      }
+    }
+    for (const auto& [k, v] : cfg.estimators.options) {
+      (void)v;
+      if (std::find(names.begin(), names.end(), k) == names.end())
+        throw InputError(fmt::format("{}: [estimators.\"{}\"] has options but '{}' is not in estimators.names",
+                                     cfg.file, k, k));
+    }
+    std::string err;
+    if (!spec.options.IsValid(&err))
+      throw InputError(fmt::format("{}: estimators.\"{}\": {}", cfg.file, name, err));
+    specs.push_back(std::move(spec));
+  }
+  return specs;
+}
+
+std::uint64_t TrialSeed(std::uint64_t experiment_seed, long long point, long long repetition) {
+  return DeriveSeed({experiment_seed, static_cast<std::uint64_t>(point), static_cast<std::uint64_t>(repetition)});
+}
+
+TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<EstimatorSpec>& specs,
+                     std::size_t per_sample_count) {
+  const ExperimentConfig& cfg = pt.config;
+  const std::uint64_t seed = TrialSeed(cfg.seed, static_cast<long long>(pt.index), rep);
+  const std::size_t ncal = static_cast<std::size_t>(cfg.calibration.samples);
+  const std::size_t ntest = static_cast<std::size_t>(cfg.calibration.test_samples);
+  const Recording all = ToRecording(Simulate(cfg.scenario, ncal + ntest, seed), cfg.name);
+  const Recording test = all.Slice(ncal, ntest);
+  const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
+  const Theta truth = TrueCoefficients(cfg.scenario.vehicle).ToTheta();
+  const EstimatorRegistry& reg = DefaultRegistry();
+
+  TrialOutput out;
+  for (std::size_t mi = 0; mi < cfg.calibration.modes.size(); ++mi) {
+    const Mode mode = ModeFromString(cfg.calibration.modes[mi]);
+    const CalibrationProblem problem(all, grad, mode, 0, ncal);
+    const int rank = SolveLeastSquaresMinNorm(problem).rank;
+    for (std::size_t ei = 0; ei < specs.size(); ++ei) {
+      const EstimatorSpec& spec = specs[ei];
+      EstimatorOptions opt = spec.options;
+      opt.seed = DeriveSeed({seed, NameHash(spec.name)});
+      TrialRow row;
+      row.point = static_cast<long long>(pt.index);
+      row.repetition = rep;
+      row.mode_order = static_cast<int>(mi);
+      row.estimator_order = static_cast<int>(ei);
+      row.mode = ToString(mode);
+      row.estimator = spec.name;
+      row.seed = fmt::format("{}", seed);
+      row.samples = static_cast<long long>(ncal);
+      row.rank = rank;
+      EstimatorSummary sum;
+      try {
+        sum = reg.Create(spec.name)->Solve(problem, opt);
+      } catch (const std::exception& e) {  // invalid settings found late: record, go on
+        sum = EstimatorSummary{};
+        sum.status = SolveStatus::kFailed;
+        sum.message = e.what();
+      }
+      row.status = ToString(sum.status);
+      row.message = sum.message;
+      row.iterations = sum.iterations;
+      row.evaluations = sum.evaluations;
+      row.solve_s = sum.solve_time_s;
+      row.objective = sum.objective;
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      const bool usable = sum.status != SolveStatus::kFailed && sum.status != SolveStatus::kNumericalFailure &&
+                          sum.theta.allFinite();
+      if (usable) {
+        const CompensationMetrics m =
+            EvaluateCompensation(test, grad, Coefficients::FromTheta(sum.theta), per_sample_count);
+        row.comp_percent = m.comp_percent;
+        row.before_nT_m = m.before_nT_m;
+        row.after_nT_m = m.after_nT_m;
+        row.after_true_nT_m = m.after_true_nT_m;
+        row.theta_err = ThetaError(sum.theta, truth);
+        row.theta_err_identifiable = ThetaErrorIdentifiable(problem, sum.theta, truth);
+        for (std::size_t s = 0; s < m.before_each.size(); ++s)
+          out.per_sample.push_back({row.mode_order, row.estimator_order, row.mode, row.estimator, static_cast<int>(s),
+                                    m.before_each[s], m.after_each[s]});
+      } else {
+        row.comp_percent = row.before_nT_m = row.after_nT_m = row.after_true_nT_m = nan;
+        row.theta_err = row.theta_err_identifiable = nan;
+      }
+      out.rows.push_back(std::move(row));
+    }
+  }
+  return out;
+}
+
+namespace {
+
+std::atomic<int> g_stop_signal{0};
+extern "C" void OnStopSignal(int sig) { g_stop_signal.store(sig); }
+
+// An exclusive lock on DIR/.lock held for the life of the run.
+class DirLock {
+ public:
+  explicit DirLock(const std::string& dir) {
+    const std::string path = dir + "/.lock";
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw InputError(fmt::format("{}: cannot create the lock file", path));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw InputError(fmt::format("{}: another gradcomp run is using this output directory; wait for it to "
+                                   "finish or choose another --out",
+                                   dir));
+    }
+  }
+  ~DirLock() {
+    ::flock(fd_, LOCK_UN);
+    ::close(fd_);
+  }
+  DirLock(const DirLock&) = delete;
+  DirLock& operator=(const DirLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+std::string NowIso() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string ExperimentText(const ExperimentConfig& cfg) {
+  std::ostringstream ss;
+  ss << toml::toml_formatter(cfg.raw);
+  return ss.str();
+}
+
+std::string HostName() {
+  char buf[256] = {};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+
+void WriteManifest(const std::string& dir, const ExperimentConfig& cfg, const ResultsDb& db, int threads,
+                   const std::string& end) {
+  nlohmann::json j;
+  j["experiment"] = cfg.name;
+  j["experiment_file"] = cfg.file;
+  j["resolved_experiment"] = ExperimentText(cfg);
+  j["version"] = GRADCOMP_VERSION;
+  j["git_commit"] = GRADCOMP_GIT_COMMIT;
+  j["compiler"] = fmt::format("{} {}", "gcc-compatible", __VERSION__);
+  nlohmann::json libs = nlohmann::json::object();
+  for (const auto& [k, v] : BackendVersions()) libs[k] = v;
+  libs["fmt"] = fmt::format("{}.{}.{}", FMT_VERSION / 10000, FMT_VERSION / 100 % 100, FMT_VERSION % 100);
+  libs["toml++"] = fmt::format("{}.{}.{}", TOML_LIB_MAJOR, TOML_LIB_MINOR, TOML_LIB_PATCH);
+  libs["nlohmann_json"] = fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR,
+                                      NLOHMANN_JSON_VERSION_PATCH);
+  j["libraries"] = libs;
+  j["host"] = HostName();
+  j["start_time"] = db.Meta("start_time").value_or("");
+  j["end_time"] = end;
+  j["threads"] = threads;
+  j["trials_done"] = db.DoneTrials().size();
+  j["trials_total"] = std::stoll(db.Meta("trials_total").value_or("0"));
+  WriteFileAtomically(dir + "/manifest.json", j.dump(2) + "\n");
+}
+
+}  // namespace
+
+int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
+  const ExperimentConfig cfg = LoadExperiment(experiment_path);
+  const std::vector<SweepPoint> points = ExpandSweep(cfg);
+  std::vector<std::vector<EstimatorSpec>> specs;
+  for (const auto& p : points) specs.push_back(BuildEstimatorSpecs(p.config));
+  for (const auto& p : points)
+    if (p.config.calibration.samples < 4)
+      throw InputError(fmt::format("{}: calibration.samples = {}: at least 4 calibration samples are needed",
+                                   cfg.file, p.config.calibration.samples));
+
+  const std::string dir = ropt.out_dir.empty() ? "results/" + cfg.name : ropt.out_dir;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot create the output directory: {}", dir, ec.message()));
+  DirLock lock(dir);
+  const std::string db_path = dir + "/results.sqlite";
+  const bool existed = fs::exists(db_path);
+  ResultsDb db(db_path);
+  const std::string text = ExperimentText(cfg);
+  if (auto old = db.Meta("experiment")) {
+    if (!ropt.resume)
+      throw InputError(fmt::format("{}: already holds a run; use --resume to continue it, or another --out", dir));
+    if (*old != text)
+      throw InputError(fmt::format("{}: holds a run of a different experiment (the file changed since); "
+                                   "choose another --out",
+                                   dir));
+  } else if (existed && ropt.resume) {
+    // an empty database from a run killed before its first commit: start afresh
+  }
+  const long long reps = cfg.repetitions;
+  const long long total = static_cast<long long>(points.size()) * reps;
+  if (!db.Meta("experiment")) {
+    db.SetMeta("experiment", text);
+    db.SetMeta("version", GRADCOMP_VERSION);
+    db.SetMeta("start_time", NowIso());
+    db.SetMeta("trials_total", std::to_string(total));
+    db.SetMeta("name", cfg.name);
+    std::vector<PointRow> rows;
+    for (const auto& p : points) rows.push_back({static_cast<long long>(p.index), p.keys, p.values});
+    db.SetPoints(rows);
+  }
+
+  // Work list: every (point, repetition) not yet done, in order.
+  const auto done = db.DoneTrials();
+  std::vector<std::pair<long long, long long>> work;
+  for (long long p = 0; p < static_cast<long long>(points.size()); ++p)
+    for (long long r = 0; r < reps; ++r)
+      if (!done.count({p, r})) work.emplace_back(p, r);
+
+  int threads = ropt.threads > 0 ? ropt.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::max(1, std::min<int>(threads, static_cast<int>(std::max<std::size_t>(1, work.size()))));
+
+  g_stop_signal.store(0);
+  auto old_int = std::signal(SIGINT, OnStopSignal);
+  auto old_term = std::signal(SIGTERM, OnStopSignal);
+
+  const bool tty = isatty(STDERR_FILENO) && !ropt.quiet;
+  std::atomic<std::size_t> next{0};
+  std::atomic<long long> finished{static_cast<long long>(done.size())};
+  std::mutex mu;  // guards db, progress output, per-point counters and the first error
+  std::map<long long, long long> point_left;
+  for (const auto& [p, r] : work) ++point_left[p];
+  std::string worker_error;
+  const auto t0 = std::chrono::steady_clock::now();
+  const long long already = finished.load();
+  if (!ropt.quiet)
+    fmt::print(stderr, "gradcomp run {}: {} sweep point(s) x {} repetition(s) = {} trials, {} to do, {} thread(s) -> {}\n",
+               cfg.name, points.size(), reps, total, work.size(), threads, dir);
+
+  auto worker = [&]() {
+    while (g_stop_signal.load() == 0) {
+      const std::size_t i = next.fetch_add(1);
+      if (i >= work.size()) return;
+      const auto [p, r] = work[i];
+      try {
+        const bool first = p == 0 && r == 0;
+        TrialOutput out = RunTrial(points[static_cast<std::size_t>(p)], r, specs[static_cast<std::size_t>(p)],
+                                   first ? 8 : 0);
+        std::lock_guard<std::mutex> g(mu);
+        db.CommitTrial(p, r, out.rows, out.per_sample);
+        const long long f = ++finished;
+        if (tty) {
+          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          const double rate = static_cast<double>(f - already) / std::max(el, 1e-9);
+          const double eta = rate > 0 ? static_cast<double>(total - f) / rate : 0;
+          const int width = 30, fill = static_cast<int>(width * f / std::max<long long>(total, 1));
+          fmt::print(stderr, "\r[{:#<{}}{:.<{}}] {}/{} trials, {:.2f}/s, ETA {:.0f} s   ", "", fill, "",
+                     width - fill, f, total, rate, eta);
+        } else if (--point_left[p] == 0 && !ropt.quiet) {
+          const auto& sp = points[static_cast<std::size_t>(p)];
+          std::vector<std::string> desc;
+          for (std::size_t k = 0; k < sp.keys.size(); ++k) desc.push_back(sp.keys[k] + " = " + sp.values[k]);
+          fmt::print(stderr, "point {}/{} done{}{}: {}/{} trials\n", p + 1, points.size(), desc.empty() ? "" : " ",
+                     fmt::join(desc, ", "), f, total);
+        }
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> g(mu);
+        if (worker_error.empty()) worker_error = e.what();
+        g_stop_signal.store(-1);
+        return;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t + 1 < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (tty) fmt::print(stderr, "\n");
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+
+  WriteRunOutputs(dir);
+  WriteManifest(dir, cfg, db, threads, NowIso());
+  if (!worker_error.empty()) throw std::runtime_error("trial failed: " + worker_error);
+  const int sig = g_stop_signal.load();
+  if (sig > 0) {
+    fmt::print(stderr, "gradcomp run: interrupted by signal {}: {} of {} trials kept in {}; continue with --resume\n",
+               sig, finished.load(), total, dir);
+    return 128 + sig;
+  }
+  return 0;
+}
+
+}  // namespace gradcomp

@@ -1,0 +1,79 @@
+#include "experiments/metrics.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+
+namespace gradcomp {
+
+double CompPercent(const std::vector<double>& before, const std::vector<double>& after) {
+  double sb = 0, sa = 0;
+  for (double v : before) sb += v;
+  for (double v : after) sa += v;
+  if (before.empty() || !(sb > 0)) return std::numeric_limits<double>::quiet_NaN();
+  return 100.0 * (1.0 - sa / sb);
+}
+
+CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiometer& grad,
+                                         const Coefficients& c, std::size_t keep_each) {
+  CompensationMetrics m;
+  const std::size_t n = test.rows;
+  std::vector<double> before(n), after(n);
+  double after_true = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    std::array<Vec3, 4> b;
+    for (int i = 0; i < 4; ++i) b[i] = test.B(s, i);
+    const Mat3 gm = grad.DifferenceTensor(b);
+    const Mat3 g_hat = Compensate(gm, c, b[0], grad.a());
+    const Mat3 ref = test.has_gref ? test.Gref(s) : Mat3::Zero();
+    before[s] = SpectralNorm(gm - ref);
+    after[s] = SpectralNorm(g_hat - ref);
+    if (test.has_gtrue) after_true += SpectralNorm(g_hat - test.Gtrue(s));
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  m.comp_percent = CompPercent(before, after);
+  double sb = 0, sa = 0;
+  for (std::size_t s = 0; s < n; ++s) sb += before[s], sa += after[s];
+  m.before_nT_m = n ? sb / static_cast<double>(n) : nan;
+  m.after_nT_m = n ? sa / static_cast<double>(n) : nan;
+  m.after_true_nT_m = (n && test.has_gtrue) ? after_true / static_cast<double>(n) : nan;
+  const std::size_t keep = std::min(keep_each, n);
+  m.before_each.assign(before.begin(), before.begin() + static_cast<std::ptrdiff_t>(keep));
+  m.after_each.assign(after.begin(), after.begin() + static_cast<std::ptrdiff_t>(keep));
+  return m;
+}
+
+double ThetaError(const Theta& estimate, const Theta& truth) {
+  const Vector36 x = CalibrationProblem::ToInternal(truth);
+  const Vector36 e = CalibrationProblem::ToInternal(estimate) - x;
+  return x.norm() > 0 ? e.norm() / x.norm() : e.norm();
+}
+
+namespace {
+template <int N>
+Eigen::Matrix<double, N, N> RangeProjector(const Eigen::Matrix<double, N, N>& m, double eig_tol) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(m);
+  const double cut = eig_tol * es.eigenvalues().cwiseAbs().maxCoeff();
+  Eigen::Matrix<double, N, 1> keep;
+  for (int i = 0; i < N; ++i) keep[i] = es.eigenvalues()[i] > cut ? 1.0 : 0.0;
+  return es.eigenvectors() * keep.asDiagonal() * es.eigenvectors().transpose();
+}
+}  // namespace
+
+Vector36 ProjectIdentifiable(const CalibrationProblem& p, const Vector36& x, double rank_tol) {
+  // Range of the Hessian Q kron Phi = range(Q) kron range(Phi): X -> P_Phi X P_Q.
+  const double tol = rank_tol * rank_tol;
+  const Eigen::Matrix4d pp = RangeProjector<4>(p.Gram(), tol);
+  const Eigen::Matrix<double, 9, 9> pq = RangeProjector<9>(p.Q(), tol);
+  const Eigen::Map<const Eigen::Matrix<double, 4, 9>> X(x.data());
+  const Eigen::Matrix<double, 4, 9> y = pp * X * pq;
+  return Eigen::Map<const Vector36>(y.data());
+}
+
+double ThetaErrorIdentifiable(const CalibrationProblem& p, const Theta& estimate, const Theta& truth) {
+  const Vector36 x = ProjectIdentifiable(p, CalibrationProblem::ToInternal(truth));
+  const Vector36 e = ProjectIdentifiable(p, CalibrationProblem::ToInternal(estimate)) - x;
+  return x.norm() > 0 ? e.norm() / x.norm() : e.norm();
+}
+
+}  // namespace gradcomp

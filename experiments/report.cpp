@@ -1,0 +1,293 @@
+#include "experiments/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <map>
+#include <numeric>
+
+#include "experiments/results_db.hpp"
+#include "model/atomic_file.hpp"
+#include "model/common.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+std::string Num(double v) {
+  if (std::isnan(v)) return "nan";
+  return fmt::format("{}", v);
+}
+
+// CSV field: quoted when it holds a comma, quote or newline.
+std::string Field(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '"') q += '"';
+    q += (c == '\n' || c == '\r') ? ' ' : c;
+  }
+  return q + "\"";
+}
+
+struct Stats {
+  double mean = NAN, std = NAN, median = NAN;
+};
+
+// Over the finite values only.
+Stats Describe(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  Stats s;
+  if (v.empty()) return s;
+  const double n = static_cast<double>(v.size());
+  s.mean = std::accumulate(v.begin(), v.end(), 0.0) / n;
+  double ss = 0;
+  for (double x : v) ss += (x - s.mean) * (x - s.mean);
+  s.std = v.size() > 1 ? std::sqrt(ss / (n - 1)) : 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  s.median = v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+  return s;
+}
+
+struct Group {
+  long long point;
+  int mode_order, estimator_order;
+  std::string mode, estimator;
+  std::vector<const TrialRow*> rows;
+};
+
+// Per (point, mode, estimator), in that order.
+std::vector<Group> GroupTrials(const std::vector<TrialRow>& trials) {
+  std::map<std::tuple<long long, int, int>, Group> groups;
+  for (const auto& t : trials) {
+    auto& g = groups[{t.point, t.mode_order, t.estimator_order}];
+    g.point = t.point, g.mode_order = t.mode_order, g.estimator_order = t.estimator_order;
+    g.mode = t.mode, g.estimator = t.estimator;
+    g.rows.push_back(&t);
+  }
+  std::vector<Group> out;
+  for (auto& [k, g] : groups) out.push_back(std::move(g));
+  return out;
+}
+
+struct Metric {
+  const char* name;
+  double TrialRow::*field;
+};
+const Metric kMetrics[] = {
+    {"comp_percent", &TrialRow::comp_percent},
+    {"before_nT_m", &TrialRow::before_nT_m},
+    {"after_nT_m", &TrialRow::after_nT_m},
+    {"after_true_nT_m", &TrialRow::after_true_nT_m},
+    {"theta_err", &TrialRow::theta_err},
+    {"theta_err_identifiable", &TrialRow::theta_err_identifiable},
+    {"objective", &TrialRow::objective},
+    {"solve_s", &TrialRow::solve_s},
+};
+
+bool Ok(const TrialRow& r) { return r.status == "converged" || r.status == "max_iterations" || r.status == "max_evaluations"; }
+
+std::string PointLabel(const PointRow* p) {
+  if (!p || p->keys.empty()) return "";
+  std::vector<std::string> parts;
+  for (std::size_t i = 0; i < p->keys.size(); ++i) parts.push_back(p->keys[i] + " = " + p->values[i]);
+  return fmt::format("{}", fmt::join(parts, ", "));
+}
+
+struct RunData {
+  std::string name;
+  std::vector<PointRow> points;
+  std::vector<TrialRow> trials;
+  std::vector<PerSampleRow> per_sample;
+  long long total = 0;
+};
+
+RunData Load(const std::string& dir) {
+  const std::string path = dir + "/results.sqlite";
+  if (!std::filesystem::exists(path))
+    throw InputError(fmt::format("{}: no run here (results.sqlite missing); run `gradcomp run` first", dir));
+  ResultsDb db(path);
+  RunData d;
+  d.name = db.Meta("name").value_or("");
+  if (!db.Meta("experiment")) throw InputError(fmt::format("{}: results.sqlite holds no experiment", dir));
+  d.points = db.Points();
+  d.trials = db.Trials();
+  d.per_sample = db.PerSample();
+  d.total = std::stoll(db.Meta("trials_total").value_or("0"));
+  return d;
+}
+
+std::string Fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "–"; }
+std::string Sci(double v) { return std::isfinite(v) ? fmt::format("{:.2e}", v) : "–"; }
+
+std::string TableText(const RunData& d, TableFormat fmt_) {
+  const bool tex = fmt_ == TableFormat::kLatex;
+  const auto groups = GroupTrials(d.trials);
+  std::map<long long, const PointRow*> point_of;
+  for (const auto& p : d.points) point_of[p.point] = &p;
+  std::string out;
+  auto it = std::back_inserter(out);
+  const std::size_t done_trials = [&] {
+    std::set<std::pair<long long, long long>> s;
+    for (const auto& t : d.trials) s.emplace(t.point, t.repetition);
+    return s.size();
+  }();
+  const char* pm = tex ? "$\\pm$" : "±";
+  if (tex) {
+    fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n", d.name, done_trials, d.total);
+    fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrr}}\n\\toprule\n");
+    fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & After (nT/m) & After vs true (nT/m) & "
+                       "$\\theta$ err.\\ (ident.) & Time (s) & OK \\\\\n");
+  } else {
+    fmt::format_to(it, "## {} — {} of {} trials\n\n", d.name, done_trials, d.total);
+  }
+  long long current = -1;
+  for (const auto& g : groups) {
+    if (g.point != current) {
+      current = g.point;
+      const std::string label = PointLabel(point_of.count(g.point) ? point_of[g.point] : nullptr);
+      const std::size_t reps = g.rows.size();
+      if (tex) {
+        fmt::format_to(it, "\\midrule\n");
+        if (!label.empty()) fmt::format_to(it, "\\multicolumn{{8}}{{l}}{{\\emph{{{}}}}} \\\\\n", label);
+      } else {
+        if (!label.empty()) fmt::format_to(it, "### {}\n\n", label);
+        fmt::format_to(it, "Mean {} std over {} repetition(s); medians for θ error and time.\n\n", pm, reps);
+        fmt::format_to(it, "| mode | estimator | comp (%) | after (nT/m) | after vs true (nT/m) | θ err (identifiable) | time (s) | ok |\n");
+        fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|\n");
+      }
+    }
+    std::vector<double> comp, after, after_true, terr, time;
+    std::size_t ok = 0;
+    for (const TrialRow* r : g.rows) {
+      comp.push_back(r->comp_percent), after.push_back(r->after_nT_m), after_true.push_back(r->after_true_nT_m);
+      terr.push_back(r->theta_err_identifiable), time.push_back(r->solve_s);
+      ok += Ok(*r);
+    }
+    const Stats c = Describe(comp), a = Describe(after), at = Describe(after_true), te = Describe(terr),
+                tm = Describe(time);
+    std::string name = g.estimator;
+    if (tex) {
+      std::string esc;
+      for (char ch : name) esc += ch == '_' ? std::string("\\_") : std::string(1, ch);
+      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {}/{} \\\\\n", g.mode, esc,
+                     Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(a.mean, 3), Fixed(at.mean, 3), Sci(te.median),
+                     Sci(tm.median), ok, g.rows.size());
+    } else {
+      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {}/{} |\n", g.mode, name, Fixed(c.mean, 1), pm,
+                     Fixed(c.std, 1), Fixed(a.mean, 3), Fixed(at.mean, 3), Sci(te.median), Sci(tm.median), ok,
+                     g.rows.size());
+    }
+    const bool last = &g == &groups.back() || (&g + 1)->point != g.point;
+    if (last && !tex) fmt::format_to(it, "\n");
+  }
+  if (tex) fmt::format_to(it, "\\bottomrule\n\\end{{tabular}}\n");
+
+  // Seed Table 1 style: the first eight test samples of the first trial.
+  if (!d.per_sample.empty()) {
+    std::vector<std::pair<std::string, std::string>> cols;  // (mode, estimator)
+    std::map<std::pair<std::string, std::string>, std::map<int, double>> after;
+    std::map<int, double> before;
+    for (const auto& r : d.per_sample) {
+      const auto key = std::make_pair(r.mode, r.estimator);
+      if (!after.count(key)) cols.push_back(key);
+      after[key][r.sample] = r.after_nT_m;
+      before[r.sample] = r.before_nT_m;
+    }
+    if (tex) {
+      fmt::format_to(it, "\n% Per-sample compensation, first trial (seed Table 1 style), nT/m\n");
+      fmt::format_to(it, "\\begin{{tabular}}{{r r{}}}\n\\toprule\n$i$ & Before", std::string(cols.size(), 'r'));
+      for (const auto& [m, e] : cols) {
+        std::string esc;
+        for (char ch : e) esc += ch == '_' ? std::string("\\_") : std::string(1, ch);
+        fmt::format_to(it, " & \\texttt{{{}}} ({})", esc, m == "constraint" ? "c" : "r");
+      }
+      fmt::format_to(it, " \\\\\n\\midrule\n");
+      for (const auto& [s, b] : before) {
+        fmt::format_to(it, "{} & {}", s + 1, Fixed(b, 3));
+        for (const auto& k : cols) fmt::format_to(it, " & {}", Fixed(after[k].count(s) ? after[k][s] : NAN, 3));
+        fmt::format_to(it, " \\\\\n");
+      }
+      fmt::format_to(it, "\\bottomrule\n\\end{{tabular}}\n");
+    } else {
+      fmt::format_to(it, "### Per-sample compensation, first trial (seed Table 1 style)\n\n");
+      fmt::format_to(it, "‖G_m − G_ref‖₂ before and ‖Ĝ − G_ref‖₂ after compensation (nT/m), first eight test "
+                         "samples; (c) constraint, (r) reference mode.\n\n");
+      fmt::format_to(it, "| i | before |");
+      for (const auto& [m, e] : cols) fmt::format_to(it, " {} ({}) |", e, m == "constraint" ? "c" : "r");
+      fmt::format_to(it, "\n|---:|---:|{}\n", [&] {
+        std::string s;
+        for (std::size_t i = 0; i < cols.size(); ++i) s += "---:|";
+        return s;
+      }());
+      for (const auto& [s, b] : before) {
+        fmt::format_to(it, "| {} | {} |", s + 1, Fixed(b, 3));
+        for (const auto& k : cols) fmt::format_to(it, " {} |", Fixed(after[k].count(s) ? after[k][s] : NAN, 3));
+        fmt::format_to(it, "\n");
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string RunTable(const std::string& dir, TableFormat format) { return TableText(Load(dir), format); }
+
+void WriteRunOutputs(const std::string& dir) {
+  const RunData d = Load(dir);
+  std::map<long long, const PointRow*> point_of;
+  for (const auto& p : d.points) point_of[p.point] = &p;
+  const std::vector<std::string> keys = d.points.empty() ? std::vector<std::string>{} : d.points.front().keys;
+
+  // trials.csv
+  std::string t;
+  auto it = std::back_inserter(t);
+  fmt::format_to(it, "point");
+  for (const auto& k : keys) fmt::format_to(it, ",{}", Field(k));
+  fmt::format_to(it, ",repetition,seed,estimator,mode,samples,status,iterations,evaluations,solve_s,objective,"
+                     "comp_percent,before_nT_m,after_nT_m,after_true_nT_m,theta_err,theta_err_identifiable,rank,"
+                     "message\n");
+  for (const auto& r : d.trials) {
+    fmt::format_to(it, "{}", r.point);
+    const PointRow* p = point_of.count(r.point) ? point_of[r.point] : nullptr;
+    for (std::size_t k = 0; k < keys.size(); ++k) fmt::format_to(it, ",{}", Field(p ? p->values[k] : ""));
+    fmt::format_to(it, ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.repetition, r.seed,
+                   Field(r.estimator), r.mode, r.samples, r.status, r.iterations, r.evaluations, Num(r.solve_s),
+                   Num(r.objective), Num(r.comp_percent), Num(r.before_nT_m), Num(r.after_nT_m),
+                   Num(r.after_true_nT_m), Num(r.theta_err), Num(r.theta_err_identifiable), r.rank,
+                   Field(r.message));
+  }
+  WriteFileAtomically(dir + "/trials.csv", t);
+
+  // summary.csv
+  std::string s;
+  auto is = std::back_inserter(s);
+  fmt::format_to(is, "point");
+  for (const auto& k : keys) fmt::format_to(is, ",{}", Field(k));
+  fmt::format_to(is, ",estimator,mode,trials,ok");
+  for (const auto& m : kMetrics) fmt::format_to(is, ",{0}_mean,{0}_std,{0}_median", m.name);
+  fmt::format_to(is, "\n");
+  for (const auto& g : GroupTrials(d.trials)) {
+    fmt::format_to(is, "{}", g.point);
+    const PointRow* p = point_of.count(g.point) ? point_of[g.point] : nullptr;
+    for (std::size_t k = 0; k < keys.size(); ++k) fmt::format_to(is, ",{}", Field(p ? p->values[k] : ""));
+    std::size_t ok = 0;
+    for (const TrialRow* r : g.rows) ok += Ok(*r);
+    fmt::format_to(is, ",{},{},{},{}", Field(g.estimator), g.mode, g.rows.size(), ok);
+    for (const auto& m : kMetrics) {
+      std::vector<double> v;
+      for (const TrialRow* r : g.rows) v.push_back(r->*(m.field));
+      const Stats st = Describe(v);
+      fmt::format_to(is, ",{},{},{}", Num(st.mean), Num(st.std), Num(st.median));
+    }
+    fmt::format_to(is, "\n");
+  }
+  WriteFileAtomically(dir + "/summary.csv", s);
+  WriteFileAtomically(dir + "/table.md", TableText(d, TableFormat::kMarkdown));
+  WriteFileAtomically(dir + "/table.tex", TableText(d, TableFormat::kLatex));
+}
+
+}  // namespace gradcomp
