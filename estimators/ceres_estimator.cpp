@@ -1,0 +1,332 @@
+// `ceres`: Ceres Solver 2.1 Levenberg-Marquardt on the per-sample residuals of the
+// calibration problem (seed eq. 20 in constraint mode, vec(G^ - G_ref) in reference
+// mode; G^ from seed eq. 18), with the analytic Jacobian and box bounds (seed eq. 21).
+//
+// Formulation: one parameter block, the 36 internal coordinates x; one residual block
+// per sample (4 or 9 residuals, CalibrationProblem::SampleResidualsInternal). Ceres
+// minimises 1/2 sum_s rho(|r_s|^2), so with loss = none the minimiser is that of F.
+// Start: x = 0 projected into the bounds. Bounds go to Set{Lower,Upper}Bound (infinite
+// ones skipped); coordinates with lower == upper are held constant (SubsetManifold),
+// since Ceres rejects an empty interval. The problem is linear, so LM converges in a
+// handful of iterations; in constraint mode it is rank-deficient and LM's damping
+// picks a point of the minimising affine set (not the minimum-norm one).
+// Bounds: Ceres clips its steps at the bounds, which stalls short of the constrained
+// optimum once bounds are active (on Bounds::Paper() F stays ~0.1% high). So, unless
+// active_set = false, each solve is followed by an active-set update: coordinates on a
+// bound whose cost gradient points outwards are held there (SubsetManifold), held ones
+// whose gradient points inwards are released, and Ceres solves again from the current
+// x, until a solve converges with the held set unchanged (a KKT point of the box
+// problem; at most 50 solves). With any finite bound each solve is capped at 5
+// iterations, so that a stalled solve hands over quickly (on Bounds::Paper(): 2-3
+// solves, ~8 iterations instead of ~45). Without active bounds: one solve and one
+// gradient pass.
+//
+// Options -> Ceres:
+//   max_iterations       -> max_num_iterations (0: default 200), over all solves
+//   max_evaluations      -> an iteration callback stops the solve (status
+//                           max_evaluations) once that many full residual passes were
+//                           made; checked once per iteration, so it may overshoot by 1-2.
+//                           0: no limit besides max_iterations.
+//   function_tolerance   -> function_tolerance (|dcost| / cost)
+//   parameter_tolerance  -> parameter_tolerance (|dx| / (|x| + tol), internal x)
+//   time_budget_s        -> max_solver_time_in_seconds (wall clock; the remaining
+//                           budget for each solve)
+// Settings ([estimators.ceres] / --set):
+//   loss = none | huber | cauchy      robust loss on each sample's |r_s|^2 (default none)
+//   loss_scale = a > 0                its scale in nT/m (default 1.0): samples with
+//                                     |r_s| above a are down-weighted
+//   gradient_tolerance = g >= 0       Ceres' max-norm projected-gradient test, in
+//                                     (nT/m)^2 per unit of x (default 1e-10, Ceres' own)
+//   linear_solver = dense_qr | dense_normal_cholesky   (default dense_qr)
+//   active_set = true | false         the active-set refinement above (default true)
+// Always single-threaded (num_threads = 1) and silent (logging_type SILENT).
+// Reported: iterations = summary.iterations.size() (iteration 0 included), summed over
+// the solves (iteration 0 counted once). evaluations = num_residual_evaluations +
+// num_jacobian_evaluations (every full pass over the samples: a Jacobian evaluation
+// also computes the residuals), summed over the solves, plus one gradient pass per
+// active-set update. message = the last solve's summary.message (plus the number of
+// solves when the active set changed).
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "estimators/registry.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+// Shared by the residual blocks and the callback; Ceres runs single-threaded here.
+struct EvalState {
+  long long passes = 0;      // full residual passes (counted on sample 0)
+  bool non_finite = false;   // a residual or Jacobian entry was NaN/Inf
+};
+
+class SampleCost final : public ceres::CostFunction {
+ public:
+  SampleCost(const CalibrationProblem& p, std::size_t s, EvalState* state)
+      : p_(p), s_(s), n_(p.residuals_per_sample()), state_(state) {
+    set_num_residuals(n_);
+    mutable_parameter_block_sizes()->push_back(kNumTheta);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    double* jac = jacobians != nullptr ? jacobians[0] : nullptr;
+    p_.SampleResidualsInternal(s_, parameters[0], residuals, jac);
+    if (s_ == 0) ++state_->passes;
+    for (int i = 0; i < n_; ++i)
+      if (!std::isfinite(residuals[i])) return Fail();
+    if (jac != nullptr)
+      for (int i = 0; i < n_ * kNumTheta; ++i)
+        if (!std::isfinite(jac[i])) return Fail();
+    return true;
+  }
+
+ private:
+  bool Fail() const {
+    state_->non_finite = true;
+    return false;
+  }
+  const CalibrationProblem& p_;
+  std::size_t s_;
+  int n_;
+  EvalState* state_;
+};
+
+class EvaluationLimit final : public ceres::IterationCallback {
+ public:
+  EvaluationLimit(const EvalState* state, long long limit) : state_(state), limit_(limit) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    if (limit_ > 0 && state_->passes >= limit_) {
+      hit_ = true;
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;  // keeps the current (best) x
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  bool hit() const { return hit_; }
+
+ private:
+  const EvalState* state_;
+  long long limit_;
+  bool hit_ = false;
+};
+
+constexpr long long kDefaultMaxIterations = 200;
+constexpr int kMaxActiveSetRounds = 50;
+// Iterations per solve when bounds are present: LM needs 3-4 on this linear problem
+// when no bound interferes; beyond that it is crawling along clipped steps.
+constexpr long long kRoundIterations = 5;
+
+// Gradient of Ceres' cost 1/2 sum_s rho(|r_s|^2) at x (rho = identity without a loss):
+// sum_s rho'(|r_s|^2) J_s^T r_s. One pass over the samples, no allocation.
+Vector36 CostGradient(const CalibrationProblem& p, const ceres::LossFunction* loss, const Vector36& x) {
+  const int n = p.residuals_per_sample();
+  double r[9];
+  double jac[9 * kNumTheta];
+  Vector36 g = Vector36::Zero();
+  for (std::size_t s = 0; s < p.samples(); ++s) {
+    p.SampleResidualsInternal(s, x.data(), r, jac);
+    double w = 1.0;
+    if (loss != nullptr) {
+      double sq = 0.0;
+      for (int i = 0; i < n; ++i) sq += r[i] * r[i];
+      double rho[3];
+      loss->Evaluate(sq, rho);
+      w = rho[1];
+    }
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < kNumTheta; ++j) g[j] += w * jac[i * kNumTheta + j] * r[i];
+  }
+  return g;
+}
+
+// One Ceres solve from x (updated in place) with the coordinates in `held` constant.
+ceres::Solver::Summary RunCeres(const CalibrationProblem& p, const Bounds& ib, const std::vector<int>& held,
+                                ceres::LossFunction* loss, const ceres::Solver::Options& so, EvalState* state,
+                                Vector36* x) {
+  ceres::Problem::Options popt;
+  popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // one loss shared by all blocks
+  popt.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  popt.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  popt.enable_fast_removal = false;
+  ceres::Problem problem(popt);
+  double* xd = x->data();
+  for (std::size_t s = 0; s < p.samples(); ++s) problem.AddResidualBlock(new SampleCost(p, s, state), loss, xd);
+  if (!held.empty()) problem.SetManifold(xd, new ceres::SubsetManifold(kNumTheta, held));
+  for (int i = 0; i < kNumTheta; ++i) {
+    if (std::find(held.begin(), held.end(), i) != held.end()) continue;
+    if (std::isfinite(ib.lower[i])) problem.SetParameterLowerBound(xd, i, ib.lower[i]);
+    if (std::isfinite(ib.upper[i])) problem.SetParameterUpperBound(xd, i, ib.upper[i]);
+  }
+  ceres::Solver::Summary cs;
+  ceres::Solve(so, &problem, &cs);
+  return cs;
+}
+
+class CeresEstimator final : public Estimator {
+ public:
+  const EstimatorInfo& Info() const override { return info(); }
+  static const EstimatorInfo& info() {
+    static const EstimatorInfo i{"ceres",
+                                 "Ceres Levenberg-Marquardt on per-sample residuals, analytic Jacobian, "
+                                 "optional robust loss",
+                                 /*uses_bounds=*/true, /*needs_box=*/false, /*stochastic=*/false};
+    return i;
+  }
+
+ protected:
+  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o,
+                           const Bounds& ib) override {
+    const Deadline deadline(o.time_budget_s);
+    // --- Settings. ---
+    o.settings.RejectUnknown("ceres", {"loss", "loss_scale", "gradient_tolerance", "linear_solver", "active_set"});
+    const std::string loss = o.settings.String("loss", "none");
+    const double loss_scale = o.settings.Number("loss_scale", 1.0);
+    const double gradient_tolerance = o.settings.Number("gradient_tolerance", 1e-10);
+    const std::string linear_solver = o.settings.String("linear_solver", "dense_qr");
+    const bool active_set = o.settings.Bool("active_set", true);
+    if (loss != "none" && loss != "huber" && loss != "cauchy")
+      throw InputError(fmt::format("estimator 'ceres': loss must be none, huber or cauchy, got '{}'", loss));
+    if (!(loss_scale > 0))
+      throw InputError(fmt::format("estimator 'ceres': loss_scale must be > 0 (nT/m), got {}", loss_scale));
+    if (!(gradient_tolerance >= 0))
+      throw InputError(
+          fmt::format("estimator 'ceres': gradient_tolerance must be >= 0, got {}", gradient_tolerance));
+    if (linear_solver != "dense_qr" && linear_solver != "dense_normal_cholesky")
+      throw InputError(fmt::format(
+          "estimator 'ceres': linear_solver must be dense_qr or dense_normal_cholesky, got '{}'", linear_solver));
+
+    EstimatorSummary sum;
+    Vector36 x = Vector36::Zero().cwiseMax(ib.lower).cwiseMin(ib.upper);  // start
+    std::vector<int> fixed;  // lower == upper: always constant
+    for (int i = 0; i < kNumTheta; ++i)
+      if (ib.lower[i] == ib.upper[i]) fixed.push_back(i);
+    if (fixed.size() == static_cast<std::size_t>(kNumTheta) || p.samples() == 0) {
+      sum.status = SolveStatus::kConverged;
+      sum.theta = CalibrationProblem::FromInternal(x);
+      sum.message = p.samples() == 0 ? "no samples: nothing to fit" : "every coefficient fixed by its bounds";
+      return sum;
+    }
+
+    std::unique_ptr<ceres::LossFunction> loss_fn;
+    if (loss == "huber") loss_fn = std::make_unique<ceres::HuberLoss>(loss_scale);
+    if (loss == "cauchy") loss_fn = std::make_unique<ceres::CauchyLoss>(loss_scale);
+
+    ceres::Solver::Options so;
+    so.minimizer_type = ceres::TRUST_REGION;
+    so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    so.linear_solver_type = linear_solver == "dense_qr" ? ceres::DENSE_QR : ceres::DENSE_NORMAL_CHOLESKY;
+    so.num_threads = 1;
+    so.function_tolerance = o.function_tolerance;
+    so.parameter_tolerance = o.parameter_tolerance;
+    so.gradient_tolerance = gradient_tolerance;
+    so.minimizer_progress_to_stdout = false;
+    so.logging_type = ceres::SILENT;
+    EvalState state;
+    EvaluationLimit limit(&state, o.max_evaluations);
+    if (o.max_evaluations > 0) so.callbacks.push_back(&limit);
+    const long long max_iterations = o.max_iterations > 0 ? o.max_iterations : kDefaultMaxIterations;
+
+    // Ceres enforces bounds by clipping its steps, which stalls short of the optimum
+    // once bounds become active. Active-set refinement: after each solve, hold the
+    // coordinates that sit on a bound with the gradient pushing outwards, release held
+    // ones whose gradient points inwards, and solve again, until the held set repeats
+    // (then x satisfies the KKT conditions of the box-constrained problem).
+    std::vector<int> held = fixed;
+    bool any_bounds = false;
+    for (int i = 0; i < kNumTheta; ++i)
+      any_bounds = any_bounds || (ib.lower[i] != ib.upper[i] &&
+                                  (std::isfinite(ib.lower[i]) || std::isfinite(ib.upper[i])));
+    const bool refine = active_set && any_bounds;
+    ceres::Solver::Summary cs;
+    bool stable = false, round_converged = false, hit_cap = false;
+    int rounds = 0;
+    while (true) {
+      const long long left = std::max<long long>(0, max_iterations - sum.iterations);
+      // With bounds, each solve is capped so that a solve stalled by clipped steps
+      // hands over to the active-set update early.
+      const bool capped = refine && left > kRoundIterations;
+      so.max_num_iterations =
+          static_cast<int>(std::min<long long>(capped ? kRoundIterations : left, std::numeric_limits<int>::max()));
+      so.max_solver_time_in_seconds = std::max(0.0, deadline.RemainingSeconds());
+      std::string error;
+      if (!so.IsValid(&error)) {
+        sum.status = SolveStatus::kFailed;
+        sum.message = "invalid Ceres options: " + error;
+        return sum;
+      }
+      cs = RunCeres(p, ib, held, loss_fn.get(), so, &state, &x);
+      ++rounds;
+      // Ceres counts iteration 0 (the start) in every solve; count it once.
+      sum.iterations += static_cast<long long>(cs.iterations.size()) - (rounds > 1 ? 1 : 0);
+      sum.evaluations += cs.num_residual_evaluations + cs.num_jacobian_evaluations;
+      round_converged = cs.termination_type == ceres::CONVERGENCE;
+      hit_cap = capped && cs.termination_type == ceres::NO_CONVERGENCE &&
+                           cs.message.find("solver time") == std::string::npos && !deadline.Passed();
+      if (!round_converged && !hit_cap) break;  // time, evaluations, failure or max_iterations
+      if (!refine) break;
+      const Vector36 g = CostGradient(p, loss_fn.get(), x);
+      ++sum.evaluations;
+      std::vector<int> next;
+      for (int i = 0; i < kNumTheta; ++i)
+        if (ib.lower[i] == ib.upper[i] || (x[i] == ib.lower[i] && g[i] >= 0) ||
+            (x[i] == ib.upper[i] && g[i] <= 0))
+          next.push_back(i);
+      if (next.size() == static_cast<std::size_t>(kNumTheta)) {  // a vertex satisfying KKT
+        held = next;
+        stable = true;
+        break;
+      }
+      if (round_converged && next == held) {
+        stable = true;
+        break;
+      }
+      held = next;
+      if (rounds >= kMaxActiveSetRounds || sum.iterations >= max_iterations || deadline.Passed()) break;
+    }
+
+    sum.theta = CalibrationProblem::FromInternal(x);
+    sum.message = cs.message;
+    const int at_bounds = static_cast<int>(held.size() - fixed.size());
+    if (active_set && rounds > 1)
+      sum.message += fmt::format(" [active set: {} solves, {} coefficients held at bounds]", rounds, at_bounds);
+    if (stable || (!refine && round_converged)) {
+      sum.status = SolveStatus::kConverged;
+    } else if (round_converged || hit_cap) {  // the active set did not settle in time
+      sum.status = deadline.Passed() ? SolveStatus::kTimeBudget : SolveStatus::kMaxIterations;
+      if (rounds >= kMaxActiveSetRounds)
+        sum.message += fmt::format(" [active set not settled after {} solves]", rounds);
+    } else {
+      switch (cs.termination_type) {
+        case ceres::NO_CONVERGENCE:
+          sum.status = cs.message.find("solver time") != std::string::npos || deadline.Passed()
+                           ? SolveStatus::kTimeBudget
+                           : SolveStatus::kMaxIterations;
+          break;
+        case ceres::USER_SUCCESS:
+          sum.status = limit.hit() ? SolveStatus::kMaxEvaluations : SolveStatus::kConverged;
+          break;
+        case ceres::FAILURE:
+        case ceres::USER_FAILURE:
+        default:
+          sum.status = state.non_finite ? SolveStatus::kNumericalFailure : SolveStatus::kFailed;
+          break;
+      }
+    }
+    return sum;
+  }
+};
+
+}  // namespace
+
+void RegisterCeres(EstimatorRegistry& r) {
+  r.Add(CeresEstimator::info(), [](const std::string&) { return std::make_unique<CeresEstimator>(); });
+}
+
+}  // namespace gradcomp

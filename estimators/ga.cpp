@@ -1,0 +1,290 @@
+// `ga`: the seed's binary genetic algorithm. The readings of the seed's parameters are
+// documented in ga.hpp.
+#include "estimators/ga.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <fmt/format.h>
+#include <limits>
+#include <vector>
+
+#include "estimators/registry.hpp"
+#include "model/rng.hpp"
+
+namespace gradcomp {
+
+GaOptions GaOptions::FromSettings(const Settings& s) {
+  s.RejectUnknown("ga", {"population", "gene_bits", "generation_gap", "crossover", "mutation",
+                         "mutation_bit_rate", "selective_pressure", "coding", "generations",
+                         "stall_generations"});
+  GaOptions o;
+  auto fail = [](const std::string& msg) { throw InputError("estimator 'ga': " + msg); };
+  const long long pop = s.Integer("population", o.population);
+  if (pop < 2 || pop > 1000000) fail(fmt::format("population must be in [2, 1000000], got {}", pop));
+  o.population = static_cast<int>(pop);
+  const long long bits = s.Integer("gene_bits", o.gene_bits);
+  if (bits < 1 || bits > 52) fail(fmt::format("gene_bits must be in [1, 52], got {}", bits));
+  o.gene_bits = static_cast<int>(bits);
+  o.generation_gap = s.Number("generation_gap", o.generation_gap);
+  if (!(o.generation_gap > 0.0 && o.generation_gap <= 1.0))
+    fail(fmt::format("generation_gap must be in (0, 1], got {}", o.generation_gap));
+  auto probability = [&](const char* key, double fallback) {
+    const double v = s.Number(key, fallback);
+    if (!(v >= 0.0 && v <= 1.0)) fail(fmt::format("{} must be a probability in [0, 1], got {}", key, v));
+    return v;
+  };
+  o.crossover = probability("crossover", o.crossover);
+  o.mutation = probability("mutation", o.mutation);
+  if (s.values().count("mutation_bit_rate")) o.mutation_bit_rate = probability("mutation_bit_rate", 0.0);
+  o.selective_pressure = s.Number("selective_pressure", o.selective_pressure);
+  if (!(o.selective_pressure >= 1.0 && o.selective_pressure <= 2.0))
+    fail(fmt::format("selective_pressure must be in [1, 2], got {}", o.selective_pressure));
+  const std::string coding = s.String("coding", o.gray ? "gray" : "binary");
+  if (coding == "gray" || coding == "binary") {
+    o.gray = coding == "gray";
+  } else {
+    fail(fmt::format("coding must be binary or gray, got '{}'", coding));
+  }
+  o.generations = s.Integer("generations", 0);
+  if (s.values().count("generations") && o.generations < 1)
+    fail(fmt::format("generations must be >= 1, got {}", o.generations));
+  o.stall_generations = s.Integer("stall_generations", 0);
+  if (o.stall_generations < 0)
+    fail(fmt::format("stall_generations must be >= 0 (0: off), got {}", o.stall_generations));
+  return o;
+}
+
+namespace {
+
+using Word = std::uint64_t;
+
+// A population of fixed-length bit strings, packed LSB-first into 64-bit words, with
+// one zero padding word per chromosome so a gene can always be read from two words.
+class Chromosomes {
+ public:
+  Chromosomes(int count, int bits) : bits_(bits), words_((bits + 63) / 64 + 1), data_(std::size_t(count) * words_, 0) {}
+  Word* operator[](int i) { return data_.data() + std::size_t(i) * words_; }
+  const Word* operator[](int i) const { return data_.data() + std::size_t(i) * words_; }
+  int words() const { return words_; }
+  int bits() const { return bits_; }
+  void Copy(int to, const Chromosomes& from, int i) { std::copy_n(from[i], words_, (*this)[to]); }
+
+ private:
+  int bits_, words_;
+  std::vector<Word> data_;
+};
+
+// Reads `n` (<= 52) bits starting at bit `pos`.
+inline Word ReadBits(const Word* c, int pos, int n) {
+  const int w = pos >> 6, off = pos & 63;
+  Word v = c[w] >> off;
+  if (off + n > 64) v |= c[w + 1] << (64 - off);
+  return v & ((Word(1) << n) - 1);
+}
+
+inline Word GrayToBinary(Word g) {
+  for (int shift = 1; shift < 64; shift <<= 1) g ^= g >> shift;
+  return g;
+}
+
+// Single-point crossover: exchange bits [cut, L) of a and b.
+inline void SwapTail(Word* a, Word* b, int cut, int words) {
+  int w = cut >> 6;
+  const Word mask = ~Word(0) << (cut & 63);
+  const Word d = (a[w] ^ b[w]) & mask;
+  a[w] ^= d, b[w] ^= d;
+  for (++w; w < words; ++w) std::swap(a[w], b[w]);
+}
+
+inline void FlipBit(Word* c, int pos) { c[pos >> 6] ^= Word(1) << (pos & 63); }
+
+class Ga final : public Estimator {
+ public:
+  const EstimatorInfo& Info() const override { return info(); }
+  static const EstimatorInfo& info() {
+    static const EstimatorInfo i{
+        "ga",
+        "the seed's genetic algorithm (N 30, 10-bit Gray-coded genes, gap 0.9, pc 0.8, pm 0.8; "
+        "ranking + SUS, single-point crossover, elitist reinsertion)",
+        /*uses_bounds=*/true, /*needs_box=*/true, /*stochastic=*/true};
+    return i;
+  }
+
+ protected:
+  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& box) override {
+    const GaOptions ga = GaOptions::FromSettings(o.settings);
+    long long limit = GaOptions::kDefaultGenerations;
+    if (ga.generations > 0) {
+      limit = ga.generations;
+    } else if (o.max_iterations > 0) {
+      limit = o.max_iterations;
+    }
+    const Deadline deadline(o.time_budget_s);
+
+    const int N = ga.population;
+    const int n = ga.gene_bits;
+    const int L = kNumTheta * n;
+    const int nsel = std::min(N, std::max(2, static_cast<int>(std::floor(N * ga.generation_gap + 0.5))));
+    const double bit_rate = ga.mutation_bit_rate >= 0 ? ga.mutation_bit_rate : 1.0 / L;
+    // Geometric skip between flipped bits: log(U) / log(1 - r).
+    const double inv_log_keep = bit_rate > 0 && bit_rate < 1 ? 1.0 / std::log1p(-bit_rate) : 0.0;
+
+    // Decoding table: x_i = lower_i + v step_i.
+    double lower[kNumTheta], step[kNumTheta];
+    const double levels = std::ldexp(1.0, n) - 1.0;
+    for (int i = 0; i < kNumTheta; ++i) {
+      lower[i] = box.lower[i];
+      step[i] = (box.upper[i] - box.lower[i]) / levels;
+    }
+
+    Rng rng(o.seed);
+    Chromosomes parents(N, L), offspring(nsel, L);
+    std::vector<double> parent_f(N), offspring_f(nsel), fitness(N);
+    std::vector<int> order(N), selected(nsel);
+    Vector36 x = Vector36::Zero(), best_x = Vector36::Zero();
+    double best_f = std::numeric_limits<double>::infinity();
+    long long evaluations = 0, best_generation = 0;
+
+    auto evaluate = [&](const Word* c) {
+      for (int i = 0; i < kNumTheta; ++i) {
+        Word v = ReadBits(c, i * n, n);
+        if (ga.gray) v = GrayToBinary(v);
+        x[i] = lower[i] + static_cast<double>(v) * step[i];
+      }
+      ++evaluations;
+      double f = p.ObjectiveInternal(x.data());
+      if (std::isnan(f)) f = std::numeric_limits<double>::infinity();
+      return f;
+    };
+    auto consider = [&](double f, long long generation) {
+      // x holds the individual just evaluated.
+      if (f < best_f || evaluations == 1) {
+        best_f = f;
+        best_x = x;
+        best_generation = generation;
+      }
+    };
+
+    // Initial population: uniform random bits (toolbox crtbp).
+    const int full_words = L / 64, tail_bits = L % 64;
+    for (int i = 0; i < N; ++i) {
+      Word* c = parents[i];
+      for (int w = 0; w < full_words; ++w) c[w] = rng.Next();
+      if (tail_bits) c[full_words] = rng.Next() & ((Word(1) << tail_bits) - 1);
+      parent_f[i] = evaluate(c);
+      consider(parent_f[i], 0);
+    }
+
+    const double sp = ga.selective_pressure;
+    long long generation = 0, last_improvement = 0;
+    double stall_ref = best_f;
+    SolveStatus status = SolveStatus::kMaxIterations;
+    for (;;) {
+      if (generation >= limit) {
+        status = SolveStatus::kMaxIterations;
+        break;
+      }
+      if (o.max_evaluations > 0 && evaluations + nsel > o.max_evaluations) {
+        status = SolveStatus::kMaxEvaluations;
+        break;
+      }
+      if (deadline.Passed()) {
+        status = SolveStatus::kTimeBudget;
+        break;
+      }
+      ++generation;
+
+      // Linear ranking, best first; ties (equal F) share their mean fitness.
+      for (int i = 0; i < N; ++i) order[i] = i;
+      std::sort(order.begin(), order.end(), [&](int a, int b) {
+        return parent_f[a] < parent_f[b] || (parent_f[a] == parent_f[b] && a < b);
+      });
+      for (int r = 0; r < N;) {
+        int e = r + 1;
+        while (e < N && parent_f[order[e]] == parent_f[order[r]]) ++e;
+        // Rank position r (0 = best) has fitness sp - 2 (sp - 1) r / (N - 1).
+        const double mean_r = 0.5 * (r + e - 1);
+        const double f = sp - 2.0 * (sp - 1.0) * mean_r / (N - 1);
+        for (int k = r; k < e; ++k) fitness[order[k]] = f;
+        r = e;
+      }
+
+      // Stochastic universal sampling of nsel parents, then a shuffle for pairing.
+      double total = 0;
+      for (int i = 0; i < N; ++i) total += fitness[i];
+      const double spacing = total / nsel;
+      double pointer = rng.Uniform() * spacing, cum = fitness[0];
+      for (int k = 0, i = 0; k < nsel; ++k, pointer += spacing) {
+        while (cum <= pointer && i < N - 1) cum += fitness[++i];
+        selected[k] = i;
+      }
+      for (int k = nsel - 1; k > 0; --k) std::swap(selected[k], selected[rng.Below(std::uint64_t(k) + 1)]);
+      for (int k = 0; k < nsel; ++k) offspring.Copy(k, parents, selected[k]);
+
+      // Single-point crossover of pairs (0,1), (2,3), ...
+      for (int k = 0; k + 1 < nsel; k += 2)
+        if (rng.Uniform() < ga.crossover)
+          SwapTail(offspring[k], offspring[k + 1], 1 + static_cast<int>(rng.Below(std::uint64_t(L - 1))),
+                   offspring.words());
+
+      // Mutation: with probability p_m per offspring, flip each bit with bit_rate.
+      for (int k = 0; k < nsel; ++k) {
+        if (!(rng.Uniform() < ga.mutation)) continue;
+        Word* c = offspring[k];
+        if (bit_rate >= 1.0) {
+          for (int b = 0; b < L; ++b) FlipBit(c, b);
+        } else if (bit_rate > 0.0) {
+          double pos = -1.0;
+          for (;;) {
+            pos += 1.0 + std::floor(std::log(1.0 - rng.Uniform()) * inv_log_keep);
+            if (pos >= L) break;
+            FlipBit(c, static_cast<int>(pos));
+          }
+        }
+      }
+
+      for (int k = 0; k < nsel; ++k) {
+        offspring_f[k] = evaluate(offspring[k]);
+        consider(offspring_f[k], generation);
+      }
+
+      // Fitness-based reinsertion: the offspring replace the nsel worst parents.
+      for (int k = 0; k < nsel; ++k) {
+        const int slot = order[N - nsel + k];
+        parents.Copy(slot, offspring, k);
+        parent_f[slot] = offspring_f[k];
+      }
+
+      if (ga.stall_generations > 0) {
+        if (best_f < stall_ref - o.function_tolerance * std::abs(stall_ref)) {
+          stall_ref = best_f;
+          last_improvement = generation;
+        } else if (generation - last_improvement >= ga.stall_generations) {
+          status = SolveStatus::kConverged;
+          break;
+        }
+      }
+    }
+
+    EstimatorSummary sum;
+    sum.status = status;
+    sum.theta = CalibrationProblem::FromInternal(best_x);
+    sum.iterations = generation;
+    sum.evaluations = evaluations;
+    sum.message = fmt::format("N {}, {} bits/gene ({}), {} offspring/generation, best F {:.6g} at generation {}{}",
+                              N, n, ga.gray ? "gray" : "binary", nsel, best_f, best_generation,
+                              status == SolveStatus::kConverged
+                                  ? fmt::format(", stalled for {} generations", ga.stall_generations)
+                                  : std::string());
+    return sum;
+  }
+};
+
+}  // namespace
+
+void RegisterGa(EstimatorRegistry& r) {
+  r.Add(Ga::info(), [](const std::string&) { return std::make_unique<Ga>(); });
+}
+
+}  // namespace gradcomp
