@@ -4,6 +4,7 @@ add_library(gradcomp_estimators
   estimator.cpp
   registry.cpp
   lls.cpp
+  uncertainty.cpp
   versions.cpp
   ga.cpp
   ceres_estimator.cpp

@@ -72,6 +72,8 @@ static inline int ThetaIndex(int g, int p) {
   return p < 3 ? 9 * r + 3 * j + p : 27 + 3 * r + j;
 }
 
+int CalibrationProblem::ThetaIndexOfInternal(int i) { return ThetaIndex(i / 4, i % 4); }
+
 Vector36 CalibrationProblem::ToInternal(const Theta& theta) {
   Vector36 x;
   for (int g = 0; g < 9; ++g)
@@ -160,9 +162,10 @@ void CalibrationProblem::Accumulate() {
     l.col(i) = ModeFunctional(mode_, Unflatten(e));
   }
   // Y = sum phi~ y^T = yfull L^T ; Y C = yfull L^T C ; Syy = tr(L S L^T).
-  const Eigen::Matrix<double, 4, 9> y = yfull * l.transpose();
-  yc_ = y * c_;
-  syy_ = (l * s_gg * l.transpose()).trace();
+  y_ = yfull * l.transpose();
+  yc_ = y_ * c_;
+  syy_mat_ = l * s_gg * l.transpose();
+  syy_ = syy_mat_.trace();
 }
 
 double CalibrationProblem::ObjectiveInternal(const double* x) const {

@@ -75,6 +75,8 @@ class CalibrationProblem {
   static Vector36 ToInternal(const Theta& theta);
   static Theta FromInternal(const Vector36& x);
   static Vector36 Scale();  // theta = Scale() .* x, in theta's order
+  // The theta (SPEC) index of internal entry i = 4 g + p.
+  static int ThetaIndexOfInternal(int i);
   static Bounds ToInternal(const Bounds& b);
 
   // --- Sufficient-statistics path (O(36^2), independent of the sample count). ---
@@ -90,6 +92,9 @@ class CalibrationProblem {
   const Eigen::Matrix4d& Gram() const { return phi_; }       // Phi
   const Eigen::Matrix<double, 9, 9>& Q() const { return q_; }  // C^T C
   const Eigen::Matrix<double, 4, 9>& YC() const { return yc_; }
+  // Y = sum phi~ y^T (first n columns used) and Syy = sum y y^T (top-left n x n).
+  const Eigen::Matrix<double, 4, 9>& Ymat() const { return y_; }
+  const Eigen::Matrix<double, 9, 9>& SyyMat() const { return syy_mat_; }
 
   // --- Per-sample path. ---
   // Residuals r (n) of sample s at internal x; J (n x 36, row-major) if not null: dr/dx.
@@ -120,6 +125,8 @@ class CalibrationProblem {
   Eigen::Matrix<double, 9, 9> c_ = Eigen::Matrix<double, 9, 9>::Zero();  // first n_ rows used
   Eigen::Matrix4d phi_ = Eigen::Matrix4d::Zero();
   Eigen::Matrix<double, 4, 9> yc_ = Eigen::Matrix<double, 4, 9>::Zero();
+  Eigen::Matrix<double, 4, 9> y_ = Eigen::Matrix<double, 4, 9>::Zero();
+  Eigen::Matrix<double, 9, 9> syy_mat_ = Eigen::Matrix<double, 9, 9>::Zero();
   Eigen::Matrix<double, 9, 9> q_ = Eigen::Matrix<double, 9, 9>::Zero();
   double syy_ = 0.0;
   Matrix36 hessian_;

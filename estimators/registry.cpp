@@ -48,6 +48,7 @@ const EstimatorRegistry& DefaultRegistry() {
   static const EstimatorRegistry registry = [] {
     EstimatorRegistry r;
     RegisterLls(r);
+    RegisterGls(r);
     RegisterGa(r);
     RegisterCeres(r);
     RegisterIpopt(r);

@@ -44,11 +44,12 @@ class EstimatorRegistry {
 // Versions of the numerical back-ends (Eigen, Ceres, NLopt, Ipopt, pagmo, ...).
 std::vector<std::pair<std::string, std::string>> BackendVersions();
 
-// lls, ga, ceres, ipopt, cmaes and the nlopt: family.
+// lls, gls, ga, ceres, ipopt, cmaes and the nlopt: family.
 const EstimatorRegistry& DefaultRegistry();
 
 // Each back-end adds itself here (called by DefaultRegistry only).
 void RegisterLls(EstimatorRegistry& r);
+void RegisterGls(EstimatorRegistry& r);
 void RegisterGa(EstimatorRegistry& r);
 void RegisterCeres(EstimatorRegistry& r);
 void RegisterIpopt(EstimatorRegistry& r);

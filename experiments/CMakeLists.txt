@@ -12,7 +12,9 @@ add_library(gradcomp_experiments
   sweep.cpp
   results_db.cpp
   harness.cpp
-  report.cpp)
+  report.cpp
+  analysis.cpp
+  cmd_analyze.cpp)
 target_link_libraries(gradcomp_experiments
   PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads
   PRIVATE gradcomp_warnings)

@@ -1,0 +1,237 @@
+#include "estimators/uncertainty.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+
+#include "estimators/registry.hpp"
+
+namespace gradcomp {
+
+Eigen::Matrix<double, 9, 9> ResidualNoiseCovariance(Mode mode, const Mat3& a) {
+  const Mat3 s = a.transpose() * (Mat3::Identity() + Mat3::Ones()) * a;
+  Eigen::Matrix<double, 9, 9> cov_g = Eigen::Matrix<double, 9, 9>::Zero();
+  for (int r = 0; r < 3; ++r) cov_g.block<3, 3>(3 * r, 3 * r) = s;
+  Eigen::Matrix<double, 9, 9> l = Eigen::Matrix<double, 9, 9>::Zero();
+  for (int i = 0; i < 9; ++i) {
+    Tensor9 e = Tensor9::Zero();
+    e[i] = 1.0;
+    l.col(i) = ModeFunctional(mode, Unflatten(e));
+  }
+  return l * cov_g * l.transpose();
+}
+
+namespace {
+
+template <int N>
+struct Eig {
+  Eigen::Matrix<double, N, 1> values;
+  Eigen::Matrix<double, N, N> vectors;
+};
+template <int N>
+Eig<N> Eigen_(const Eigen::Matrix<double, N, N>& m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(m);
+  return {es.eigenvalues(), es.eigenvectors()};
+}
+
+template <int N>
+Eigen::Matrix<double, N, N> PInv(const Eig<N>& e, double eig_tol, Eigen::Matrix<double, N, N>* projector) {
+  const double cut = eig_tol * e.values.cwiseAbs().maxCoeff();
+  Eigen::Matrix<double, N, 1> inv = Eigen::Matrix<double, N, 1>::Zero(), keep = inv;
+  for (int i = 0; i < N; ++i)
+    if (e.values[i] > cut && e.values[i] > 0) inv[i] = 1.0 / e.values[i], keep[i] = 1.0;
+  if (projector) *projector = e.vectors * keep.asDiagonal() * e.vectors.transpose();
+  return e.vectors * inv.asDiagonal() * e.vectors.transpose();
+}
+
+// n x n block of a 9 x 9 buffer, inverted.
+Eigen::MatrixXd InverseBlock(const Eigen::Matrix<double, 9, 9>& m, int n) {
+  return m.topLeftCorner(n, n).inverse();
+}
+
+Matrix36 Kron(const Eigen::Matrix<double, 9, 9>& q, const Eigen::Matrix4d& phi) {
+  Matrix36 k;
+  for (int g = 0; g < 9; ++g)
+    for (int h = 0; h < 9; ++h) k.block<4, 4>(4 * g, 4 * h) = q(g, h) * phi;
+  return k;
+}
+
+// Q~ = C^T Sigma^-1 C.
+Eigen::Matrix<double, 9, 9> WeightedQ(const CalibrationProblem& p) {
+  const int n = p.residuals_per_sample();
+  const Eigen::MatrixXd w = InverseBlock(ResidualNoiseCovariance(p.mode(), p.gradiometer().a()), n);
+  const Eigen::MatrixXd c = p.C().topRows(n);
+  return c.transpose() * w * c;
+}
+
+std::string Describe(const Eigen::Vector4d& v) {
+  // v combines phi~ = [B1'x 1e-3, B1'y 1e-3, B1'z 1e-3, 10 nT]: in physical terms the
+  // response of D along this combination of the linear terms (k B1') and the
+  // constant term (b).
+  std::vector<std::string> parts;
+  const char* names[] = {"k.B1'x", "k.B1'y", "k.B1'z", "b"};
+  for (int i = 0; i < 4; ++i)
+    if (std::abs(v[i]) > 1e-3) parts.push_back(fmt::format("{:+.3f} {}", v[i], names[i]));
+  return fmt::format("{}", fmt::join(parts, " "));
+}
+
+}  // namespace
+
+Identifiability AnalyzeIdentifiability(const CalibrationProblem& p, double rank_tol) {
+  Identifiability id;
+  id.rank_tol = rank_tol;
+  const double eig_tol = rank_tol * rank_tol;
+  const Eig<4> ephi = Eigen_<4>(p.Gram());
+  const Eig<9> eq = Eigen_<9>(p.Q());
+  PInv<4>(ephi, eig_tol, &id.projector_phi);
+  PInv<9>(eq, eig_tol, &id.projector_q);
+  id.phi_eigenvalues = ephi.values;
+  id.q_eigenvalues = eq.values;
+  const double cut_phi = eig_tol * ephi.values.cwiseAbs().maxCoeff();
+  const double cut_q = eig_tol * eq.values.cwiseAbs().maxCoeff();
+  for (int i = 0; i < 4; ++i) id.rank_phi += ephi.values[i] > cut_phi && ephi.values[i] > 0;
+  for (int i = 0; i < 9; ++i) id.rank_q += eq.values[i] > cut_q && eq.values[i] > 0;
+  id.rank = id.rank_phi * id.rank_q;
+  // J^T J = Q kron Phi: singular values of J are sqrt(lambda_Q lambda_Phi).
+  for (int i = 0; i < 9; ++i)
+    for (int j = 0; j < 4; ++j) id.singular_values.push_back(std::sqrt(std::max(0.0, eq.values[i] * ephi.values[j])));
+  std::sort(id.singular_values.begin(), id.singular_values.end(), std::greater<>());
+  const double smax = id.singular_values.front();
+  double smin = smax;
+  for (double s : id.singular_values)
+    if (s > rank_tol * smax) smin = s;
+  id.condition = smin > 0 ? smax / smin : std::numeric_limits<double>::infinity();
+
+  if (id.rank_q < 9) {
+    // Constraint mode: C sees only the antisymmetric part and the trace of D = M a.
+    id.unobservable.push_back(fmt::format(
+        "the symmetric traceless part of every term of D = [k B1' + b] a ({} of 9 combinations each): of the "
+        "constant term b a and of the three linear terms k B1'x, k B1'y, k B1'z - {} parameters; any interference "
+        "that itself looks like a valid gradient (symmetric, traceless) is invisible to this mode",
+        9 - id.rank_q, (9 - id.rank_q) * id.rank_phi));
+  }
+  for (int i = 0; i < 4; ++i) {
+    if (ephi.values[i] > cut_phi && ephi.values[i] > 0) continue;
+    Eigen::Vector4d v = ephi.vectors.col(i);
+    if (v.cwiseAbs().maxCoeff() == -v.minCoeff()) v = -v;
+    id.unobservable.push_back(fmt::format(
+        "the attitudes do not excite [B1'; 1] along {}: this combination of the linear and constant terms is "
+        "unobservable in all {} residual groups - {} parameters",
+        Describe(v), id.rank_q, id.rank_q));
+  }
+  return id;
+}
+
+Theta ProjectTheta(const Identifiability& id, const Theta& theta) {
+  const Vector36 x = CalibrationProblem::ToInternal(theta);
+  const Eigen::Map<const Eigen::Matrix<double, 4, 9>> X(x.data());
+  const Eigen::Matrix<double, 4, 9> y = id.projector_phi * X * id.projector_q;
+  return CalibrationProblem::FromInternal(Eigen::Map<const Vector36>(y.data()));
+}
+
+CramerRao CramerRaoBound(const CalibrationProblem& p, double sigma_nT, double rank_tol) {
+  CramerRao c;
+  c.sigma_nT = sigma_nT;
+  const double eig_tol = rank_tol * rank_tol;
+  const Eigen::Matrix4d phi_pinv = PInv<4>(Eigen_<4>(p.Gram()), eig_tol, nullptr);
+  const Eigen::Matrix<double, 9, 9> q_pinv = PInv<9>(Eigen_<9>(WeightedQ(p)), eig_tol, nullptr);
+  c.covariance_internal = sigma_nT * sigma_nT * Kron(q_pinv, phi_pinv);
+  c.mse_internal = c.covariance_internal.trace();
+  // To theta order and units: theta_i = scale_i x_pi(i).
+  const Vector36 scale = CalibrationProblem::Scale();
+  for (int i = 0; i < kNumTheta; ++i)
+    for (int k = 0; k < kNumTheta; ++k) {
+      const int ti = CalibrationProblem::ThetaIndexOfInternal(i), tk = CalibrationProblem::ThetaIndexOfInternal(k);
+      c.covariance_theta(ti, tk) = scale[ti] * scale[tk] * c.covariance_internal(i, k);
+    }
+  return c;
+}
+
+LlsSolution SolveGeneralisedLeastSquares(const CalibrationProblem& p, double rank_tol) {
+  // Whitened normal equations: Phi X Q~ = Y Sigma^-1 C, minimum norm.
+  const int n = p.residuals_per_sample();
+  const Eigen::MatrixXd w = InverseBlock(ResidualNoiseCovariance(p.mode(), p.gradiometer().a()), n);
+  const Eigen::MatrixXd c = p.C().topRows(n);
+  const Eigen::Matrix<double, 9, 9> qw = c.transpose() * w * c;
+  const Eigen::Matrix<double, 4, 9> rhs = p.Ymat().leftCols(n) * w * c;
+  const double eig_tol = rank_tol * rank_tol;
+  LlsSolution s;
+  const Eig<4> ephi = Eigen_<4>(p.Gram());
+  const Eig<9> eq = Eigen_<9>(qw);
+  const Eigen::Matrix4d phi_pinv = PInv<4>(ephi, eig_tol, nullptr);
+  const Eigen::Matrix<double, 9, 9> q_pinv = PInv<9>(eq, eig_tol, nullptr);
+  const Eigen::Matrix<double, 4, 9> x = phi_pinv * rhs * q_pinv;
+  s.x = Eigen::Map<const Vector36>(x.data());
+  s.phi_eigenvalues = ephi.values;
+  s.q_eigenvalues = eq.values;
+  const double cp = eig_tol * ephi.values.cwiseAbs().maxCoeff(), cq = eig_tol * eq.values.cwiseAbs().maxCoeff();
+  for (int i = 0; i < 4; ++i) s.rank_phi += ephi.values[i] > cp && ephi.values[i] > 0;
+  for (int i = 0; i < 9; ++i) s.rank_q += eq.values[i] > cq && eq.values[i] > 0;
+  s.rank = s.rank_phi * s.rank_q;
+  return s;
+}
+
+double EstimateSigma(const CalibrationProblem& p, const Theta& theta, int rank) {
+  const int n = p.residuals_per_sample();
+  const Eigen::MatrixXd w = InverseBlock(ResidualNoiseCovariance(p.mode(), p.gradiometer().a()), n);
+  const Vector36 x = CalibrationProblem::ToInternal(theta);
+  double rss = 0;
+  Eigen::VectorXd r(n);
+  for (std::size_t s = 0; s < p.samples(); ++s) {
+    double buf[9];
+    p.SampleResidualsInternal(s, x.data(), buf, nullptr);
+    for (int i = 0; i < n; ++i) r[i] = buf[i];
+    rss += r.dot(w * r);
+  }
+  const double dof = static_cast<double>(p.samples()) * n - rank;
+  return dof > 0 ? std::sqrt(rss / dof) : std::numeric_limits<double>::quiet_NaN();
+}
+
+double PredictedCompensationMse(const CalibrationProblem& p, const CramerRao& crlb, const Eigen::Vector4d& phi) {
+  // delta M entries (index g) = (X^ - X)^T phi; delta vec(D) = P delta m with P the
+  // reference-mode map M -> vec(M a).
+  const Eigen::Matrix<double, 9, 9> pm = ResidualMap(Mode::kReference, p.gradiometer().a());
+  Eigen::Matrix<double, 9, kNumTheta> dm = Eigen::Matrix<double, 9, kNumTheta>::Zero();
+  for (int g = 0; g < 9; ++g)
+    for (int q = 0; q < 4; ++q) dm(g, 4 * g + q) = phi[q];
+  const Eigen::Matrix<double, 9, kNumTheta> j = pm * dm;
+  return (j * crlb.covariance_internal * j.transpose()).trace();
+}
+
+namespace {
+
+class Gls final : public Estimator {
+ public:
+  const EstimatorInfo& Info() const override { return info(); }
+  static const EstimatorInfo& info() {
+    static const EstimatorInfo i{"gls",
+                                 "generalised least squares with the difference-algorithm noise covariance "
+                                 "(equals lls here: same regressors in every equation)",
+                                 false, false, false};
+    return i;
+  }
+
+ protected:
+  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) override {
+    o.settings.RejectUnknown("gls", {"rank_tol"});
+    const double tol = o.settings.Number("rank_tol", 1e-7);
+    if (!(tol > 0 && tol < 1)) throw InputError("estimator 'gls': rank_tol must be in (0, 1)");
+    const LlsSolution s = SolveGeneralisedLeastSquares(p, tol);
+    EstimatorSummary sum;
+    sum.status = SolveStatus::kConverged;
+    sum.theta = CalibrationProblem::FromInternal(s.x);
+    sum.iterations = sum.evaluations = 1;
+    sum.rank = s.rank;
+    sum.message = fmt::format("rank(Phi) {} x rank(Q~) {}", s.rank_phi, s.rank_q);
+    return sum;
+  }
+};
+
+}  // namespace
+
+void RegisterGls(EstimatorRegistry& r) {
+  r.Add(Gls::info(), [](const std::string&) { return std::make_unique<Gls>(); });
+}
+
+}  // namespace gradcomp

@@ -1,0 +1,66 @@
+// Identifiability, noise and the Cramer-Rao bound of the calibration problem.
+//
+// Noise model: white Gaussian sensor noise, sigma per axis per sensor. Through the
+// difference algorithm (seed eq. 5) the noise of G_m is correlated: every column of
+// [B21 B31 B41] contains -e_1 of the shared reference sensor, so for each field
+// component r, Cov(G[r][:]) = sigma^2 a^T (I + 1 1^T) a, and rows are independent:
+// Cov(vec G) = sigma^2 (I_3 kron S), S = a^T (I + 1 1^T) a. A mode's residual is the
+// linear map L of vec G, so Cov(y_s) = sigma^2 Sigma, Sigma = L (I_3 kron S) L^T.
+// The noise of B1' inside phi (errors in variables) enters D only through k ~ 1e-3 and
+// is neglected here (a relative effect of ~1e-6 on the variances).
+//
+// With phi treated as known, the model y_s = C X^T phi_s + e_s has the same regressor
+// phi_s in every equation, so (Kruskal's theorem on seemingly unrelated regressions)
+// generalised and ordinary least squares give the same estimate: gls equals lls, and
+// both attain the bound below. The Fisher information is (Q~ kron Phi) / sigma^2 with
+// Q~ = C^T Sigma^-1 C, so the bound on the identifiable subspace is
+// sigma^2 (Q~^+ kron Phi^+).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "estimators/lls.hpp"
+#include "estimators/problem.hpp"
+
+namespace gradcomp {
+
+// Sigma (n x n, top-left of 9 x 9) per unit sigma^2.
+Eigen::Matrix<double, 9, 9> ResidualNoiseCovariance(Mode mode, const Mat3& a);
+
+struct Identifiability {
+  double rank_tol = 0;  // relative tolerance on the singular values of the design
+  int rank = 0, rank_phi = 0, rank_q = 0;
+  std::vector<double> singular_values;  // of the scaled design J (36), descending
+  double condition = 0;                  // largest / smallest nonzero singular value
+  Eigen::Vector4d phi_eigenvalues;       // Phi, ascending
+  Eigen::Matrix<double, 9, 1> q_eigenvalues;  // Q, ascending
+  Eigen::Matrix4d projector_phi;              // onto range(Phi)
+  Eigen::Matrix<double, 9, 9> projector_q;    // onto range(Q)
+  std::vector<std::string> unobservable;      // in the seed's terms
+};
+Identifiability AnalyzeIdentifiability(const CalibrationProblem& p, double rank_tol = 1e-7);
+
+// Projection of theta on the identifiable subspace (orthogonal in the internal scaling).
+Theta ProjectTheta(const Identifiability& id, const Theta& theta);
+
+struct CramerRao {
+  double sigma_nT = 0;
+  Matrix36 covariance_internal;  // sigma^2 (Q~^+ kron Phi^+), x[4 g + p] order
+  Matrix36 covariance_theta;     // the same in theta's SPEC order and physical units
+  double mse_internal = 0;       // trace: bound on E |P (x^ - x)|^2
+};
+CramerRao CramerRaoBound(const CalibrationProblem& p, double sigma_nT, double rank_tol = 1e-7);
+
+// Generalised least squares with the covariance above (minimum norm when
+// rank-deficient). Equal to lls up to rounding; see the header comment.
+LlsSolution SolveGeneralisedLeastSquares(const CalibrationProblem& p, double rank_tol = 1e-7);
+
+// Sigma estimated from the whitened residuals of theta: sum r^T Sigma^-1 r / (m n - rank).
+double EstimateSigma(const CalibrationProblem& p, const Theta& theta, int rank);
+
+// Predicted mean squared Frobenius residual |G^ - G_ref|_F^2 on a sample with phi~ =
+// phi, from estimation noise only (the bound propagated through eq. 17), in (nT/m)^2.
+double PredictedCompensationMse(const CalibrationProblem& p, const CramerRao& crlb, const Eigen::Vector4d& phi);
+
+}  // namespace gradcomp

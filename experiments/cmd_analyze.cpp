@@ -1,0 +1,43 @@
+#include <fmt/format.h>
+#include <optional>
+
+#include "experiments/analysis.hpp"
+#include "experiments/commands.hpp"
+#include "experiments/config.hpp"
+
+namespace gradcomp::cli {
+
+namespace {
+struct AnalyzeArgs {
+  std::string recording, array, mode;
+  bool json = false;
+  std::optional<double> sigma, rank_tol;
+};
+}  // namespace
+
+Runner AddAnalyze(CLI::App& app) {
+  auto a = std::make_shared<AnalyzeArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "analyze", "What a recording lets a mode identify: rank, singular values, unobservable directions, "
+                 "excitation, achievable compensation, Cramer-Rao bound");
+  sub->add_option("recording", a->recording, "Recording CSV")->required();
+  sub->add_option("--array", a->array, "TOML file with an [array] table")->required();
+  sub->add_option("--mode", a->mode, "constraint or reference")->required();
+  sub->add_flag("--json", a->json, "Print JSON instead of text");
+  sub->add_option("--sigma", a->sigma, "Sensor noise sigma in nT (default: estimated from the lls residuals)");
+  sub->add_option("--rank-tol", a->rank_tol, "Relative singular-value tolerance of the rank (default 1e-7)");
+  return [sub, a]() -> int {
+    if (!sub->parsed()) return -1;
+    const Mode mode = ModeFromString(a->mode);
+    if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
+    const double tol = a->rank_tol.value_or(1e-7);
+    if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
+    const Gradiometer grad = LoadArray(a->array);
+    const Recording rec = ReadRecordingCsv(a->recording);
+    const AnalysisReport r = Analyze(rec, grad, mode, a->sigma, tol);
+    fmt::print("{}", a->json ? ToJson(r) : ToText(r));
+    return 0;
+  };
+}
+
+}  // namespace gradcomp::cli
