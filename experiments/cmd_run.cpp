@@ -1,5 +1,8 @@
 #include <fmt/format.h>
+#include <cstdlib>
+#include <filesystem>
 #include <optional>
+#include <vector>
 
 #include "experiments/commands.hpp"
 #include "experiments/harness.hpp"
@@ -11,8 +14,39 @@ namespace {
 struct RunArgs {
   std::string experiment, out;
   int threads = 0;
-  bool resume = false, quiet = false;
+  bool resume = false, quiet = false, plots = false;
 };
+
+// scripts/plot.py next to the source tree, found from the executable's location or
+// the working directory; empty when not found.
+std::string FindPlotScript() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  std::vector<fs::path> candidates = {fs::path("scripts/plot.py")};
+  if (!ec)
+    for (fs::path d = exe.parent_path(); !d.empty() && d != d.root_path(); d = d.parent_path())
+      candidates.push_back(d / "scripts/plot.py");
+  for (const auto& c : candidates)
+    if (fs::exists(c, ec)) return c.string();
+  return "";
+}
+
+// Runs the plot script on dir; says plainly why not when it cannot.
+void MakePlots(const std::string& dir) {
+  const std::string script = FindPlotScript();
+  if (script.empty()) {
+    fmt::print(stderr, "gradcomp run --plots: scripts/plot.py not found; no figures drawn\n");
+    return;
+  }
+  if (std::system("/usr/bin/python3 -c 'import matplotlib, numpy' >/dev/null 2>&1") != 0) {
+    fmt::print(stderr, "gradcomp run --plots: /usr/bin/python3 with matplotlib and numpy is not available "
+                       "(scripts/install-deps.sh installs them); no figures drawn\n");
+    return;
+  }
+  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + dir + "' --format png,pdf 1>&2";
+  if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "gradcomp run --plots: the plot script failed\n");
+}
 struct TableArgs {
   std::string dir, format = "markdown";
 };
@@ -27,6 +61,7 @@ Runner AddRun(CLI::App& app) {
   sub->add_option("--threads", a->threads, "Worker threads (default: all cores); results do not depend on it");
   sub->add_flag("--resume", a->resume, "Continue the run in --out, skipping finished trials");
   sub->add_flag("--quiet", a->quiet, "No progress output and no table on stdout");
+  sub->add_flag("--plots", a->plots, "Draw the figures with scripts/plot.py after the run (needs python3-matplotlib)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     if (a->threads < 0) throw InputError("--threads: expected a non-negative integer");
@@ -36,11 +71,10 @@ Runner AddRun(CLI::App& app) {
     opt.resume = a->resume;
     opt.quiet = a->quiet;
     const int rc = RunExperiment(a->experiment, opt);
-    if (!a->quiet) {
-      const ExperimentConfig cfg = LoadExperiment(a->experiment);
-      const std::string dir = a->out.empty() ? "results/" + cfg.name : a->out;
-      fmt::print("{}", RunTable(dir, TableFormat::kMarkdown));
-    }
+    const ExperimentConfig cfg = LoadExperiment(a->experiment);
+    const std::string dir = a->out.empty() ? "results/" + cfg.name : a->out;
+    if (a->plots) MakePlots(dir);
+    if (!a->quiet) fmt::print("{}", RunTable(dir, TableFormat::kMarkdown));
     return rc;
   };
 }

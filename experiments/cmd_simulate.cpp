@@ -53,8 +53,11 @@ Runner AddSimulate(CLI::App& app) {
     }
     const double m = static_cast<double>(n);
     const Coefficients truth = TrueCoefficients(cfg.scenario.vehicle);
-    fmt::print("wrote {}: {} samples ({} calibration + {} test), seed {}\n", args->out, n,
-               cfg.calibration.samples, cfg.calibration.test_samples, seed);
+    if (args->samples)
+      fmt::print("wrote {}: {} samples (--samples), seed {}\n", args->out, n, seed);
+    else
+      fmt::print("wrote {}: {} samples ({} calibration + {} test), seed {}\n", args->out, n,
+                 cfg.calibration.samples, cfg.calibration.test_samples, seed);
     fmt::print("trajectory {}, {} target(s), noise sigma {} nT\n", ToString(cfg.scenario.trajectory.kind),
                cfg.scenario.targets.size(), cfg.scenario.noise.sigma_nT);
     fmt::print("mean ||G_m - G_ref||_2 (interference) {:.3f} nT/m\n", interference / m);

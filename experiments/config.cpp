@@ -42,6 +42,10 @@ Vehicle ParseVehicle(TomlReader& r) {
   Vehicle v;
   auto preset = r.String("preset");
   const bool has_k = r.Has("K"), has_bh = r.Has("Bh_nT");
+  if (preset && (has_k || has_bh))
+    throw InputError(fmt::format("{}: [vehicle] has both preset and K/Bh_nT; give either preset = \"lv2013\" or "
+                                 "K and Bh_nT",
+                                 r.Where("preset")));
   if (preset) {
     try {
       v = VehiclePreset(*preset);

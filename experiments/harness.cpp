@@ -18,6 +18,8 @@
 
 #include "estimators/lls.hpp"
 #include "estimators/registry.hpp"
+#include "estimators/uncertainty.hpp"
+#include "experiments/analysis.hpp"
 #include "experiments/metrics.hpp"
 #include "experiments/report.hpp"
 #include "model/atomic_file.hpp"
@@ -132,7 +134,15 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   for (std::size_t mi = 0; mi < cfg.calibration.modes.size(); ++mi) {
     const Mode mode = ModeFromString(cfg.calibration.modes[mi]);
     const CalibrationProblem problem(all, grad, mode, 0, ncal);
-    const int rank = SolveLeastSquaresMinNorm(problem).rank;
+    const Identifiability id = AnalyzeIdentifiability(problem);
+    const int rank = id.rank;
+    // What the data allow: the bound on the identifiable coefficients (relative, as
+    // theta_err_identifiable) and the best compensation this mode can reach.
+    const double truth_id_norm = CalibrationProblem::ToInternal(ProjectTheta(id, truth)).norm();
+    const double sigma = cfg.scenario.noise.sigma_nT;
+    const double crlb_theta =
+        truth_id_norm > 0 ? std::sqrt(CramerRaoBound(problem, sigma).mse_internal) / truth_id_norm : NAN;
+    const double achievable = AchievableCompPercent(test, grad, id, truth);
     for (std::size_t ei = 0; ei < specs.size(); ++ei) {
       const EstimatorSpec& spec = specs[ei];
       EstimatorOptions opt = spec.options;
@@ -147,6 +157,8 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.seed = fmt::format("{}", seed);
       row.samples = static_cast<long long>(ncal);
       row.rank = rank;
+      row.crlb_theta = crlb_theta;
+      row.achievable_comp_percent = achievable;
       EstimatorSummary sum;
       try {
         sum = reg.Create(spec.name)->Solve(problem, opt);
@@ -173,12 +185,15 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
         row.after_true_nT_m = m.after_true_nT_m;
         row.theta_err = ThetaError(sum.theta, truth);
         row.theta_err_identifiable = ThetaErrorIdentifiable(problem, sum.theta, truth);
+        row.efficiency = row.theta_err_identifiable > 0 && crlb_theta > 0
+                             ? crlb_theta * crlb_theta / (row.theta_err_identifiable * row.theta_err_identifiable)
+                             : nan;
         for (std::size_t s = 0; s < m.before_each.size(); ++s)
           out.per_sample.push_back({row.mode_order, row.estimator_order, row.mode, row.estimator, static_cast<int>(s),
                                     m.before_each[s], m.after_each[s]});
       } else {
         row.comp_percent = row.before_nT_m = row.after_nT_m = row.after_true_nT_m = nan;
-        row.theta_err = row.theta_err_identifiable = nan;
+        row.theta_err = row.theta_err_identifiable = row.efficiency = nan;
       }
       out.rows.push_back(std::move(row));
     }

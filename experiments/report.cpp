@@ -83,6 +83,9 @@ const Metric kMetrics[] = {
     {"after_true_nT_m", &TrialRow::after_true_nT_m},
     {"theta_err", &TrialRow::theta_err},
     {"theta_err_identifiable", &TrialRow::theta_err_identifiable},
+    {"crlb_theta", &TrialRow::crlb_theta},
+    {"efficiency", &TrialRow::efficiency},
+    {"achievable_comp_percent", &TrialRow::achievable_comp_percent},
     {"objective", &TrialRow::objective},
     {"solve_s", &TrialRow::solve_s},
 };
@@ -119,6 +122,16 @@ RunData Load(const std::string& dir) {
   return d;
 }
 
+// LaTeX text with its special characters escaped.
+std::string TexEscape(const std::string& in) {
+  std::string out;
+  for (char ch : in) {
+    if (ch == '_' || ch == '%' || ch == '&' || ch == '#' || ch == '$' || ch == '{' || ch == '}') out += '\\';
+    out += ch;
+  }
+  return out;
+}
+
 std::string Fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "–"; }
 std::string Sci(double v) { return std::isfinite(v) ? fmt::format("{:.2e}", v) : "–"; }
 
@@ -137,9 +150,9 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
   const char* pm = tex ? "$\\pm$" : "±";
   if (tex) {
     fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n", d.name, done_trials, d.total);
-    fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrr}}\n\\toprule\n");
-    fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & After (nT/m) & After vs true (nT/m) & "
-                       "$\\theta$ err.\\ (ident.) & Time (s) & OK \\\\\n");
+    fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrrrr}}\n\\toprule\n");
+    fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & Achievable (\\%) & After (nT/m) & After vs true (nT/m) & "
+                       "$\\theta$ err.\\ (ident.) & Efficiency & Time (s) & OK \\\\\n");
   } else {
     fmt::format_to(it, "## {} — {} of {} trials\n\n", d.name, done_trials, d.total);
   }
@@ -151,34 +164,39 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
       const std::size_t reps = g.rows.size();
       if (tex) {
         fmt::format_to(it, "\\midrule\n");
-        if (!label.empty()) fmt::format_to(it, "\\multicolumn{{8}}{{l}}{{\\emph{{{}}}}} \\\\\n", label);
+        if (!label.empty()) fmt::format_to(it, "\\multicolumn{{10}}{{l}}{{\\emph{{{}}}}} \\\\\n", TexEscape(label));
       } else {
         if (!label.empty()) fmt::format_to(it, "### {}\n\n", label);
-        fmt::format_to(it, "Mean {} std over {} repetition(s); medians for θ error and time.\n\n", pm, reps);
-        fmt::format_to(it, "| mode | estimator | comp (%) | after (nT/m) | after vs true (nT/m) | θ err (identifiable) | time (s) | ok |\n");
-        fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|\n");
+        fmt::format_to(it, "Mean {} std over {} repetition(s) for comp; mean achievable; efficiency = mean CRLB² / "
+                           "mean squared θ error on the identifiable subspace; medians for θ error and time.\n\n", pm, reps);
+        fmt::format_to(it, "| mode | estimator | comp (%) | achievable (%) | after (nT/m) | after vs true (nT/m) | "
+                           "θ err (identifiable) | efficiency | time (s) | ok |\n");
+        fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
       }
     }
-    std::vector<double> comp, after, after_true, terr, time;
+    std::vector<double> comp, after, after_true, terr, time, ach, eff, err2;
     std::size_t ok = 0;
     for (const TrialRow* r : g.rows) {
       comp.push_back(r->comp_percent), after.push_back(r->after_nT_m), after_true.push_back(r->after_true_nT_m);
       terr.push_back(r->theta_err_identifiable), time.push_back(r->solve_s);
+      ach.push_back(r->achievable_comp_percent);
+      eff.push_back(r->crlb_theta * r->crlb_theta), err2.push_back(r->theta_err_identifiable * r->theta_err_identifiable);
       ok += Ok(*r);
     }
     const Stats c = Describe(comp), a = Describe(after), at = Describe(after_true), te = Describe(terr),
-                tm = Describe(time);
+                tm = Describe(time), ac = Describe(ach);
+    // Efficiency over the repetitions: mean CRLB^2 / mean squared error (identifiable).
+    const double efficiency = Describe(eff).mean / Describe(err2).mean;
     std::string name = g.estimator;
     if (tex) {
-      std::string esc;
-      for (char ch : name) esc += ch == '_' ? std::string("\\_") : std::string(1, ch);
-      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {}/{} \\\\\n", g.mode, esc,
-                     Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(a.mean, 3), Fixed(at.mean, 3), Sci(te.median),
-                     Sci(tm.median), ok, g.rows.size());
+      const std::string esc = TexEscape(name);
+      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {} & {} & {}/{} \\\\\n", g.mode, esc,
+                     Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
+                     Sci(te.median), Fixed(efficiency, 2), Sci(tm.median), ok, g.rows.size());
     } else {
-      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {}/{} |\n", g.mode, name, Fixed(c.mean, 1), pm,
-                     Fixed(c.std, 1), Fixed(a.mean, 3), Fixed(at.mean, 3), Sci(te.median), Sci(tm.median), ok,
-                     g.rows.size());
+      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {} | {} | {}/{} |\n", g.mode, name,
+                     Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
+                     Sci(te.median), Fixed(efficiency, 2), Sci(tm.median), ok, g.rows.size());
     }
     const bool last = &g == &groups.back() || (&g + 1)->point != g.point;
     if (last && !tex) fmt::format_to(it, "\n");
@@ -200,9 +218,7 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
       fmt::format_to(it, "\n% Per-sample compensation, first trial (seed Table 1 style), nT/m\n");
       fmt::format_to(it, "\\begin{{tabular}}{{r r{}}}\n\\toprule\n$i$ & Before", std::string(cols.size(), 'r'));
       for (const auto& [m, e] : cols) {
-        std::string esc;
-        for (char ch : e) esc += ch == '_' ? std::string("\\_") : std::string(1, ch);
-        fmt::format_to(it, " & \\texttt{{{}}} ({})", esc, m == "constraint" ? "c" : "r");
+        fmt::format_to(it, " & \\texttt{{{}}} ({})", TexEscape(e), m == "constraint" ? "c" : "r");
       }
       fmt::format_to(it, " \\\\\n\\midrule\n");
       for (const auto& [s, b] : before) {
@@ -248,17 +264,17 @@ void WriteRunOutputs(const std::string& dir) {
   fmt::format_to(it, "point");
   for (const auto& k : keys) fmt::format_to(it, ",{}", Field(k));
   fmt::format_to(it, ",repetition,seed,estimator,mode,samples,status,iterations,evaluations,solve_s,objective,"
-                     "comp_percent,before_nT_m,after_nT_m,after_true_nT_m,theta_err,theta_err_identifiable,rank,"
-                     "message\n");
+                     "comp_percent,before_nT_m,after_nT_m,after_true_nT_m,theta_err,theta_err_identifiable,crlb_theta,"
+                     "efficiency,achievable_comp_percent,rank,message\n");
   for (const auto& r : d.trials) {
     fmt::format_to(it, "{}", r.point);
     const PointRow* p = point_of.count(r.point) ? point_of[r.point] : nullptr;
     for (std::size_t k = 0; k < keys.size(); ++k) fmt::format_to(it, ",{}", Field(p ? p->values[k] : ""));
-    fmt::format_to(it, ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.repetition, r.seed,
+    fmt::format_to(it, ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.repetition, r.seed,
                    Field(r.estimator), r.mode, r.samples, r.status, r.iterations, r.evaluations, Num(r.solve_s),
                    Num(r.objective), Num(r.comp_percent), Num(r.before_nT_m), Num(r.after_nT_m),
-                   Num(r.after_true_nT_m), Num(r.theta_err), Num(r.theta_err_identifiable), r.rank,
-                   Field(r.message));
+                   Num(r.after_true_nT_m), Num(r.theta_err), Num(r.theta_err_identifiable), Num(r.crlb_theta),
+                   Num(r.efficiency), Num(r.achievable_comp_percent), r.rank, Field(r.message));
   }
   WriteFileAtomically(dir + "/trials.csv", t);
 

@@ -74,7 +74,8 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
          "estimator_order INTEGER, mode TEXT, estimator TEXT, seed TEXT, samples INTEGER, status TEXT, "
          "message TEXT, iterations INTEGER, evaluations INTEGER, rank INTEGER, solve_s REAL, objective REAL, "
          "comp_percent REAL, before_nT_m REAL, after_nT_m REAL, after_true_nT_m REAL, theta_err REAL, "
-         "theta_err_identifiable REAL, PRIMARY KEY(point, repetition, mode, estimator))");
+         "theta_err_identifiable REAL, crlb_theta REAL, efficiency REAL, achievable_comp_percent REAL, "
+         "PRIMARY KEY(point, repetition, mode, estimator))");
     Exec("CREATE TABLE IF NOT EXISTS per_sample(mode_order INTEGER, estimator_order INTEGER, mode TEXT, "
          "estimator TEXT, sample INTEGER, before_nT_m REAL, after_nT_m REAL, "
          "PRIMARY KEY(mode, estimator, sample))");
@@ -145,8 +146,8 @@ void ResultsDb::CommitTrial(long long point, long long repetition, const std::ve
     Stmt s(db_,
            "INSERT OR REPLACE INTO trials(point, repetition, mode_order, estimator_order, mode, estimator, seed, "
            "samples, status, message, iterations, evaluations, rank, solve_s, objective, comp_percent, "
-           "before_nT_m, after_nT_m, after_true_nT_m, theta_err, theta_err_identifiable) "
-           "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+           "before_nT_m, after_nT_m, after_true_nT_m, theta_err, theta_err_identifiable, crlb_theta, efficiency, "
+           "achievable_comp_percent) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
     for (const auto& r : rows) {
       s.Reset();
       s.Bind(1, r.point).Bind(2, r.repetition).Bind(3, r.mode_order).Bind(4, r.estimator_order);
@@ -154,7 +155,8 @@ void ResultsDb::CommitTrial(long long point, long long repetition, const std::ve
       s.Bind(10, r.message).Bind(11, r.iterations).Bind(12, r.evaluations).Bind(13, r.rank);
       s.BindReal(14, r.solve_s).BindReal(15, r.objective).BindReal(16, r.comp_percent);
       s.BindReal(17, r.before_nT_m).BindReal(18, r.after_nT_m).BindReal(19, r.after_true_nT_m);
-      s.BindReal(20, r.theta_err).BindReal(21, r.theta_err_identifiable);
+      s.BindReal(20, r.theta_err).BindReal(21, r.theta_err_identifiable).BindReal(22, r.crlb_theta);
+      s.BindReal(23, r.efficiency).BindReal(24, r.achievable_comp_percent);
       s.Step();
     }
     Stmt p(db_,
@@ -188,7 +190,8 @@ std::vector<TrialRow> ResultsDb::Trials() const {
   Stmt s(db_,
          "SELECT t.point, t.repetition, t.mode_order, t.estimator_order, t.mode, t.estimator, t.seed, t.samples, "
          "t.status, t.message, t.iterations, t.evaluations, t.rank, t.solve_s, t.objective, t.comp_percent, "
-         "t.before_nT_m, t.after_nT_m, t.after_true_nT_m, t.theta_err, t.theta_err_identifiable FROM trials t "
+         "t.before_nT_m, t.after_nT_m, t.after_true_nT_m, t.theta_err, t.theta_err_identifiable, t.crlb_theta, "
+         "t.efficiency, t.achievable_comp_percent FROM trials t "
          "JOIN done d ON d.point = t.point AND d.repetition = t.repetition "
          "ORDER BY t.point, t.repetition, t.mode_order, t.estimator_order");
   while (s.Step()) {
@@ -201,6 +204,7 @@ std::vector<TrialRow> ResultsDb::Trials() const {
     r.solve_s = s.Real(13), r.objective = s.Real(14), r.comp_percent = s.Real(15);
     r.before_nT_m = s.Real(16), r.after_nT_m = s.Real(17), r.after_true_nT_m = s.Real(18);
     r.theta_err = s.Real(19), r.theta_err_identifiable = s.Real(20);
+    r.crlb_theta = s.Real(21), r.efficiency = s.Real(22), r.achievable_comp_percent = s.Real(23);
     out.push_back(std::move(r));
   }
   return out;

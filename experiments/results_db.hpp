@@ -22,6 +22,9 @@ struct TrialRow {
   int rank = -1;
   double solve_s = 0, objective = 0, comp_percent = 0, before_nT_m = 0, after_nT_m = 0,
          after_true_nT_m = 0, theta_err = 0, theta_err_identifiable = 0;
+  // Cramer-Rao bound of theta_err_identifiable (relative RMS), CRLB / MSE on the
+  // identifiable subspace, and the mode's best comp_percent on the test set.
+  double crlb_theta = 0, efficiency = 0, achievable_comp_percent = 0;
 };
 
 struct PerSampleRow {

@@ -4,11 +4,30 @@
 #include <cstdlib>
 #include <cstring>
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "model/common.hpp"
 
 namespace gradcomp {
+
+namespace {
+// The process umask, read without changing it where /proc allows (umask() sets it,
+// a race with threads creating files).
+mode_t CurrentUmask() {
+  if (std::FILE* f = std::fopen("/proc/self/status", "r")) {
+    char line[256];
+    unsigned mask = 0;
+    bool found = false;
+    while (!found && std::fgets(line, sizeof line, f)) found = std::sscanf(line, "Umask: %o", &mask) == 1;
+    std::fclose(f);
+    if (found) return static_cast<mode_t>(mask);
+  }
+  const mode_t m = ::umask(0);
+  ::umask(m);
+  return m;
+}
+}  // namespace
 
 AtomicOutputFile::AtomicOutputFile(std::string path) : path_(std::move(path)) {
   std::string templ = path_ + ".tmp.XXXXXX";
@@ -16,6 +35,11 @@ AtomicOutputFile::AtomicOutputFile(std::string path) : path_(std::move(path)) {
   if (fd < 0)
     throw InputError(fmt::format("{}: cannot create output file: {}", path_, std::strerror(errno)));
   tmp_ = templ;
+  // mkstemp creates the file 0600; give the output the mode of any newly created file
+  // (0666 less the umask). Best effort: where chmod is refused, 0600 stays.
+  if (::fchmod(fd, 0666 & ~CurrentUmask()) != 0) {
+    // Keep 0600 (e.g. a file system without permissions); the write itself may succeed.
+  }
   f_ = fdopen(fd, "wb");
   if (!f_) {
     ::close(fd);

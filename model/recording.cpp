@@ -1,5 +1,6 @@
 #include "model/recording.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -201,7 +202,10 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'",
                                        source, reader.line_no(), col + 1, names[col],
                                        line.substr(start, end - start)));
-        if (res.ec == std::errc::result_out_of_range || !std::isfinite(v))
+        if (res.ec == std::errc::result_out_of_range)
+          throw InputError(fmt::format("{}: line {}, column {} ({}): value '{}' is out of the range of a double",
+                                       source, reader.line_no(), col + 1, names[col], field));
+        if (!std::isfinite(v))
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",
                                        source, reader.line_no(), col + 1, names[col], field));
         const bool bounded = tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue;

@@ -1,1 +1,64 @@
+# GoogleTest suite. One executable per layer; every TEST is a ctest test
+# (gtest_discover_tests), so `ctest -R Dipole` and friends work.
+include(GoogleTest)
 
+# Helpers shared by the test executables (temporary directories, file I/O).
+add_library(gradcomp_test_support INTERFACE)
+target_include_directories(gradcomp_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_executable(gradcomp_model_tests
+  model/test_dipole.cpp
+  model/test_gradiometer.cpp
+  model/test_interference.cpp
+  model/test_background.cpp
+  model/test_trajectory.cpp
+  model/test_recording.cpp)
+target_link_libraries(gradcomp_model_tests
+  PRIVATE gradcomp_model gradcomp_test_support GTest::gtest_main gradcomp_warnings)
+gtest_discover_tests(gradcomp_model_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS model)
+
+add_executable(gradcomp_experiments_tests
+  experiments/test_scenario.cpp
+  experiments/test_simulate_cli.cpp)
+target_link_libraries(gradcomp_experiments_tests
+  PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
+target_compile_definitions(gradcomp_experiments_tests PRIVATE
+  GRADCOMP_EXE="$<TARGET_FILE:gradcomp>"
+  GRADCOMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The CLI tests run the gradcomp binary: build it first.
+add_dependencies(gradcomp_experiments_tests gradcomp)
+gtest_discover_tests(gradcomp_experiments_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS experiments)
+
+add_executable(gradcomp_estimators_tests
+  estimators/test_problem.cpp
+  estimators/test_lls.cpp
+  estimators/test_conformance.cpp
+  estimators/test_uncertainty.cpp)
+target_link_libraries(gradcomp_estimators_tests
+  PRIVATE gradcomp_estimators gradcomp_test_support GTest::gtest_main gradcomp_warnings)
+target_include_directories(gradcomp_estimators_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/estimators)
+gtest_discover_tests(gradcomp_estimators_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS estimators)
+
+add_executable(gradcomp_harness_tests
+  experiments/test_metrics.cpp
+  experiments/test_calibrate_cli.cpp
+  experiments/test_harness.cpp
+  experiments/test_analysis.cpp)
+target_link_libraries(gradcomp_harness_tests
+  PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings SQLite::SQLite3)
+target_compile_definitions(gradcomp_harness_tests PRIVATE
+  GRADCOMP_EXE="$<TARGET_FILE:gradcomp>"
+  GRADCOMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(gradcomp_harness_tests gradcomp)
+gtest_discover_tests(gradcomp_harness_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS harness)
+
+# scripts/plot.py (issue #7): figures from a run directory. Runs with the system interpreter
+# (Debian's python3-matplotlib and python3-numpy); exit 77 = skipped when they are missing.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME plot_script COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_plot.py -v)
+  set_tests_properties(plot_script PROPERTIES
+    LABELS scripts
+    TIMEOUT 120
+    SKIP_RETURN_CODE 77
+    ENVIRONMENT "GRADCOMP_PLOT_SCRIPT=${PROJECT_SOURCE_DIR}/scripts/plot.py")
+endif()

@@ -1,0 +1,65 @@
+// Running the gradcomp binary from a test, as a user would.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <string>
+
+namespace gradcomp::test {
+
+inline const std::string kExe = GRADCOMP_EXE;
+inline const std::string kSourceDir = GRADCOMP_SOURCE_DIR;
+
+inline std::string Quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+struct CliResult {
+  bool exited = false;  // false: killed by a signal
+  int status = -1;
+  std::string err;  // stderr
+};
+
+// Runs gradcomp with `args` (already quoted) in directory `cwd`; stdout is discarded
+// unless out is given.
+inline CliResult RunCli(const std::string& cwd, const std::string& args, std::string* out = nullptr) {
+  const std::string cmd = "cd " + Quote(cwd) + " && " + Quote(kExe) + " " + args +
+                          (out ? " 2>/dev/null" : " 2>&1 >/dev/null");
+  CliResult r;
+  std::FILE* p = popen(cmd.c_str(), "r");
+  if (!p) {
+    ADD_FAILURE() << "popen failed: " << cmd;
+    return r;
+  }
+  std::string text;
+  char buf[4096];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) text.append(buf, n);
+  const int st = pclose(p);
+  r.exited = WIFEXITED(st);
+  r.status = r.exited ? WEXITSTATUS(st) : -1;
+  if (out) *out = text;
+  else r.err = text;
+  return r;
+}
+
+// stderr of a run whose stdout is wanted too: both, separately, via a file.
+inline CliResult RunCliBoth(const std::string& cwd, const std::string& args, std::string* out) {
+  const std::string errfile = cwd + "/.stderr.txt";
+  CliResult r = RunCli(cwd, args + " 2>" + Quote(errfile), out);
+  std::FILE* f = std::fopen(errfile.c_str(), "rb");
+  if (f) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) r.err.append(buf, n);
+    std::fclose(f);
+    std::remove(errfile.c_str());
+  }
+  return r;
+}
+
+}  // namespace gradcomp::test
