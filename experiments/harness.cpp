@@ -38,7 +38,7 @@ namespace fs = std::filesystem;
 
 const std::vector<std::string>& DefaultEstimatorNames() {
   static const std::vector<std::string> names = {
-      "lls",           "ga",           "ceres",           "ipopt",          "cmaes",         "nlopt:GN_ESCH",
+      "lls",           "gls",          "ga",           "ceres",           "ipopt",          "cmaes",         "nlopt:GN_ESCH",
       "nlopt:GN_ISRES", "nlopt:GN_CRS2_LM", "nlopt:LN_BOBYQA", "nlopt:LD_LBFGS", "nlopt:LD_SLSQP"};
   return names;
 }

@@ -186,7 +186,8 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
     const Stats c = Describe(comp), a = Describe(after), at = Describe(after_true), te = Describe(terr),
                 tm = Describe(time), ac = Describe(ach);
     // Efficiency over the repetitions: mean CRLB^2 / mean squared error (identifiable).
-    const double efficiency = Describe(eff).mean / Describe(err2).mean;
+    const double crlb2 = Describe(eff).mean;
+    const double efficiency = crlb2 > 0 ? crlb2 / Describe(err2).mean : NAN;  // no bound without noise
     std::string name = g.estimator;
     if (tex) {
       const std::string esc = TexEscape(name);
@@ -216,31 +217,41 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
     }
     if (tex) {
       fmt::format_to(it, "\n% Per-sample compensation, first trial (seed Table 1 style), nT/m\n");
-      fmt::format_to(it, "\\begin{{tabular}}{{r r{}}}\n\\toprule\n$i$ & Before", std::string(cols.size(), 'r'));
-      for (const auto& [m, e] : cols) {
-        fmt::format_to(it, " & \\texttt{{{}}} ({})", TexEscape(e), m == "constraint" ? "c" : "r");
-      }
-      fmt::format_to(it, " \\\\\n\\midrule\n");
-      for (const auto& [s, b] : before) {
-        fmt::format_to(it, "{} & {}", s + 1, Fixed(b, 3));
-        for (const auto& k : cols) fmt::format_to(it, " & {}", Fixed(after[k].count(s) ? after[k][s] : NAN, 3));
+      fmt::format_to(it, "\\begin{{tabular}}{{ll{}}}\n\\toprule\nEstimator & Mode", std::string(before.size(), 'r'));
+      for (const auto& [smp, b] : before) fmt::format_to(it, " & {}", smp + 1);
+      fmt::format_to(it, " \\\\\n\\midrule\nBefore & ");
+      for (const auto& [smp, b] : before) fmt::format_to(it, " & {}", Fixed(b, 3));
+      fmt::format_to(it, " \\\\\n");
+      for (const auto& k : cols) {
+        fmt::format_to(it, "\\texttt{{{}}} & {}", TexEscape(k.second), k.first);
+        for (const auto& [smp, b] : before) {
+          (void)b;
+          fmt::format_to(it, " & {}", Fixed(after[k].count(smp) ? after[k][smp] : NAN, 3));
+        }
         fmt::format_to(it, " \\\\\n");
       }
       fmt::format_to(it, "\\bottomrule\n\\end{{tabular}}\n");
     } else {
       fmt::format_to(it, "### Per-sample compensation, first trial (seed Table 1 style)\n\n");
-      fmt::format_to(it, "‖G_m − G_ref‖₂ before and ‖Ĝ − G_ref‖₂ after compensation (nT/m), first eight test "
-                         "samples; (c) constraint, (r) reference mode.\n\n");
-      fmt::format_to(it, "| i | before |");
-      for (const auto& [m, e] : cols) fmt::format_to(it, " {} ({}) |", e, m == "constraint" ? "c" : "r");
-      fmt::format_to(it, "\n|---:|---:|{}\n", [&] {
-        std::string s;
-        for (std::size_t i = 0; i < cols.size(); ++i) s += "---:|";
-        return s;
+      fmt::format_to(it, "‖G_m − G_ref‖₂ before and ‖Ĝ − G_ref‖₂ after compensation (nT/m) for the first {} test "
+                         "samples of the first trial.\n\n",
+                     before.size());
+      fmt::format_to(it, "| | mode |");
+      for (const auto& [smp, b] : before) fmt::format_to(it, " {} |", smp + 1);
+      fmt::format_to(it, "\n|---|---|{}\n", [&] {
+        std::string sep;
+        for (std::size_t i = 0; i < before.size(); ++i) sep += "---:|";
+        return sep;
       }());
-      for (const auto& [s, b] : before) {
-        fmt::format_to(it, "| {} | {} |", s + 1, Fixed(b, 3));
-        for (const auto& k : cols) fmt::format_to(it, " {} |", Fixed(after[k].count(s) ? after[k][s] : NAN, 3));
+      fmt::format_to(it, "| before | |");
+      for (const auto& [smp, b] : before) fmt::format_to(it, " {} |", Fixed(b, 3));
+      fmt::format_to(it, "\n");
+      for (const auto& k : cols) {
+        fmt::format_to(it, "| {} | {} |", k.second, k.first);
+        for (const auto& [smp, b] : before) {
+          (void)b;
+          fmt::format_to(it, " {} |", Fixed(after[k].count(smp) ? after[k][smp] : NAN, 3));
+        }
         fmt::format_to(it, "\n");
       }
     }
