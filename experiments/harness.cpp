@@ -289,6 +289,25 @@ int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
       throw InputError(fmt::format("{}: calibration.samples = {}: at least 4 calibration samples are needed",
                                    cfg.file, p.config.calibration.samples));
 
+  // Estimator settings are checked by the estimators themselves: try each once on a
+  // tiny problem so that a bad setting is a usage error (exit 2) before the run starts.
+  for (std::size_t p = 0; p < points.size(); ++p) {
+    const ExperimentConfig& pc = points[p].config;
+    const Recording tiny = ToRecording(Simulate(pc.scenario, 8, 1), "settings check");
+    const Gradiometer grad = Gradiometer::FromPositions(pc.scenario.positions_m);
+    for (const auto& spec : specs[p]) {
+      EstimatorOptions o = spec.options;
+      o.time_budget_s = std::min(o.time_budget_s, 0.05);
+      for (const auto& m : pc.calibration.modes) {
+        try {
+          DefaultRegistry().Create(spec.name)->Solve(CalibrationProblem(tiny, grad, ModeFromString(m)), o);
+        } catch (const InputError& e) {
+          throw InputError(fmt::format("{}: [estimators.\"{}\"]: {}", cfg.file, spec.name, e.what()));
+        }
+      }
+    }
+  }
+
   const std::string dir = ropt.out_dir.empty() ? "results/" + cfg.name : ropt.out_dir;
   std::error_code ec;
   fs::create_directories(dir, ec);

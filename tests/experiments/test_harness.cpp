@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <thread>
 
 #include "cli_support.hpp"
@@ -169,6 +170,30 @@ TEST(RunCli, SameResultsTwiceAndWithOneOrTwoThreads) {
   EXPECT_EQ(md, test::ReadFile(dir.File("a/table.md")));
 }
 
+TEST(RunCli, EstimatorOutOfBudgetIsRecordedAndTheRunGoesOn) {
+  TempDir dir;
+  test::WriteFile(dir.File("e.toml"), std::string(kBase) + R"(
+[estimators]
+names = ["lls", "ga"]
+[estimators.ga]
+generations = 100000000
+time_budget_s = 0.05
+)");
+  ASSERT_EQ(RunCli(dir.path().string(), "run e.toml --out out --quiet").status, 0);
+  const std::string csv = test::ReadFile(dir.File("out/trials.csv"));
+  EXPECT_TRUE(Contains(csv, ",ga,constraint,20,time_budget,")) << csv;
+  EXPECT_TRUE(Contains(csv, ",lls,reference,20,converged,")) << csv;
+}
+
+TEST(RunCli, BadEstimatorSettingIsRejectedBeforeTheRun) {
+  TempDir dir;
+  test::WriteFile(dir.File("e.toml"), std::string(kBase) + "[estimators]\nnames = [\"ga\"]\n[estimators.ga]\npopulation = 1\n");
+  const auto r = RunCli(dir.path().string(), "run e.toml --out out --quiet");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "population")) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("out")));
+}
+
 long long DoneTrials(const std::string& db_path) {
   sqlite3* db = nullptr;
   long long n = 0;
@@ -184,9 +209,7 @@ long long DoneTrials(const std::string& db_path) {
   return n;
 }
 
-TEST(RunCli, KilledRunResumesToTheSameTrials) {
-  TempDir dir;
-  const std::string slow = std::string(kBase) + R"(
+const char* kSlow = R"(
 [estimators]
 names = ["lls", "ga"]
 [estimators.ga]
@@ -194,37 +217,75 @@ generations = 4000
 [sweep]
 "noise.sigma_nT" = [0.0, 1.0, 2.0]
 )";
-  test::WriteFile(dir.File("e.toml"), slow);
+
+// Starts `gradcomp run e.toml --out OUT --threads 1 --quiet` and returns its pid once
+// at least `trials` trials are committed (or the run ended).
+pid_t StartAndWait(const TempDir& dir, const std::string& out, long long trials, long long* done) {
+  std::vector<std::string> args = {test::kExe, "run", dir.File("e.toml"), "--out", out, "--threads", "1", "--quiet"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, test::kExe.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (std::chrono::steady_clock::now() < deadline) {
+    *done = DoneTrials(out + "/results.sqlite");
+    if (*done >= trials) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return pid;
+}
+
+class Interrupted : public ::testing::TestWithParam<int> {};
+
+TEST_P(Interrupted, RunResumesToTheSameTrials) {
+  const int sig = GetParam();
+  TempDir dir;
+  test::WriteFile(dir.File("e.toml"), std::string(kBase) + kSlow);
   const std::string cwd = dir.path().string();
   ASSERT_EQ(RunCli(cwd, "run e.toml --out whole --threads 2 --quiet").status, 0);
 
-  // Start a run and SIGKILL it once some, but not all, trials are committed.
-  const std::string out = dir.File("killed");
-  std::vector<std::string> args = {test::kExe, "run", dir.File("e.toml"), "--out", out, "--threads", "1", "--quiet"};
-  std::vector<char*> argv;
-  for (auto& s : args) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  ASSERT_EQ(posix_spawn(&pid, test::kExe.c_str(), nullptr, nullptr, argv.data(), environ), 0);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  const std::string out = dir.File("cut");
   long long done = 0;
-  while (std::chrono::steady_clock::now() < deadline) {
-    done = DoneTrials(out + "/results.sqlite");
-    if (done >= 2) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  const pid_t pid = StartAndWait(dir, out, 2, &done);
+  ASSERT_GT(pid, 0);
+  ASSERT_EQ(kill(pid, sig), 0);
   int status = 0;
   ASSERT_EQ(waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be killed";
   ASSERT_GE(done, 2);
   const long long kept = DoneTrials(out + "/results.sqlite");
-  EXPECT_LT(kept, 9);
-
-  ASSERT_EQ(RunCli(cwd, "run e.toml --out killed --resume --threads 2 --quiet").status, 0);
+  EXPECT_GE(kept, done);
+  EXPECT_LT(kept, 9) << "the run finished before it could be interrupted";
+  if (sig == SIGKILL) {
+    EXPECT_TRUE(WIFSIGNALED(status));
+  } else {
+    // A clean stop: exit status 128 + signal, the trials so far in trials.csv.
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 128 + sig);
+    const std::string csv = test::ReadFile(out + "/trials.csv");
+    EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + kept * 2 * 2);
+  }
+  ASSERT_EQ(RunCli(cwd, "run e.toml --out cut --resume --threads 2 --quiet").status, 0);
   EXPECT_EQ(DoneTrials(out + "/results.sqlite"), 9);
   EXPECT_EQ(WithoutTiming(test::ReadFile(dir.File("whole/trials.csv"))),
-            WithoutTiming(test::ReadFile(dir.File("killed/trials.csv"))));
+            WithoutTiming(test::ReadFile(dir.File("cut/trials.csv"))));
+}
+
+INSTANTIATE_TEST_SUITE_P(Signals, Interrupted, ::testing::Values(SIGKILL, SIGINT, SIGTERM),
+                         [](const auto& tp) { return "signal" + std::to_string(tp.param); });
+
+TEST(RunCli, SecondRunOnTheSameDirectoryRefuses) {
+  TempDir dir;
+  test::WriteFile(dir.File("e.toml"), std::string(kBase) + kSlow);
+  long long done = 0;
+  const pid_t pid = StartAndWait(dir, dir.File("out"), 1, &done);
+  ASSERT_GT(pid, 0);
+  const auto second = RunCli(dir.path().string(), "run e.toml --out out --resume --quiet");
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_EQ(second.status, 2);
+  EXPECT_TRUE(Contains(second.err, "another gradcomp run")) << second.err;
 }
 
 }  // namespace
