@@ -53,15 +53,20 @@ class Lls final : public Estimator {
 
 }  // namespace
 
-LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_tol) {
+LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matrix<double, 4, 9>& rhs,
+                                  const Eigen::Matrix<double, 9, 9>& q, double rank_tol) {
   LlsSolution s;
   const double eig_tol = rank_tol * rank_tol;
-  const Eigen::Matrix4d phi_pinv = PseudoInverse<4>(p.Gram(), eig_tol, &s.rank_phi, &s.phi_eigenvalues);
-  const Eigen::Matrix<double, 9, 9> q_pinv = PseudoInverse<9>(p.Q(), eig_tol, &s.rank_q, &s.q_eigenvalues);
-  const Eigen::Matrix<double, 4, 9> x = phi_pinv * p.YC() * q_pinv;
+  const Eigen::Matrix4d phi_pinv = PseudoInverse<4>(phi, eig_tol, &s.rank_phi, &s.phi_eigenvalues);
+  const Eigen::Matrix<double, 9, 9> q_pinv = PseudoInverse<9>(q, eig_tol, &s.rank_q, &s.q_eigenvalues);
+  const Eigen::Matrix<double, 4, 9> x = phi_pinv * rhs * q_pinv;
   s.x = Eigen::Map<const Vector36>(x.data());
   s.rank = s.rank_phi * s.rank_q;
   return s;
+}
+
+LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_tol) {
+  return SolveKroneckerMinNorm(p.Gram(), p.YC(), p.Q(), rank_tol);
 }
 
 void RegisterLls(EstimatorRegistry& r) {

@@ -17,6 +17,11 @@ struct LlsSolution {
   Eigen::Matrix<double, 9, 1> q_eigenvalues;    // ascending
 };
 
+// Minimum-norm solution of Phi X Q = rhs (Phi 4x4, Q 9x9 symmetric positive
+// semi-definite): X = Phi^+ rhs Q^+, with the numerical ranks. Shared by lls and gls.
+LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matrix<double, 4, 9>& rhs,
+                                  const Eigen::Matrix<double, 9, 9>& q, double rank_tol);
+
 // rank_tol: relative tolerance on singular values of the (scaled) design: an
 // eigenvalue of Phi or Q counts when it exceeds rank_tol^2 times the largest.
 LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_tol = 1e-7);

@@ -153,23 +153,8 @@ LlsSolution SolveGeneralisedLeastSquares(const CalibrationProblem& p, double ran
   const int n = p.residuals_per_sample();
   const Eigen::MatrixXd w = InverseBlock(ResidualNoiseCovariance(p.mode(), p.gradiometer().a()), n);
   const Eigen::MatrixXd c = p.C().topRows(n);
-  const Eigen::Matrix<double, 9, 9> qw = c.transpose() * w * c;
   const Eigen::Matrix<double, 4, 9> rhs = p.Ymat().leftCols(n) * w * c;
-  const double eig_tol = rank_tol * rank_tol;
-  LlsSolution s;
-  const Eig<4> ephi = Eigen_<4>(p.Gram());
-  const Eig<9> eq = Eigen_<9>(qw);
-  const Eigen::Matrix4d phi_pinv = PInv<4>(ephi, eig_tol, nullptr);
-  const Eigen::Matrix<double, 9, 9> q_pinv = PInv<9>(eq, eig_tol, nullptr);
-  const Eigen::Matrix<double, 4, 9> x = phi_pinv * rhs * q_pinv;
-  s.x = Eigen::Map<const Vector36>(x.data());
-  s.phi_eigenvalues = ephi.values;
-  s.q_eigenvalues = eq.values;
-  const double cp = eig_tol * ephi.values.cwiseAbs().maxCoeff(), cq = eig_tol * eq.values.cwiseAbs().maxCoeff();
-  for (int i = 0; i < 4; ++i) s.rank_phi += ephi.values[i] > cp && ephi.values[i] > 0;
-  for (int i = 0; i < 9; ++i) s.rank_q += eq.values[i] > cq && eq.values[i] > 0;
-  s.rank = s.rank_phi * s.rank_q;
-  return s;
+  return SolveKroneckerMinNorm(p.Gram(), rhs, WeightedQ(p), rank_tol);
 }
 
 double EstimateSigma(const CalibrationProblem& p, const Theta& theta, int rank) {

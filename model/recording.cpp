@@ -203,7 +203,7 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
                                        source, reader.line_no(), col + 1, names[col],
                                        line.substr(start, end - start)));
         if (res.ec == std::errc::result_out_of_range)
-          throw InputError(fmt::format("{}: line {}, column {} ({}): value '{}' is out of the range of a double",
+          throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}' (out of the range of a double)",
                                        source, reader.line_no(), col + 1, names[col], field));
         if (!std::isfinite(v))
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",

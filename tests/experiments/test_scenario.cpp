@@ -250,8 +250,13 @@ Bh_nT = [[1, 2, 3], [4, 5, 6], [7, 8, 9], [10, 11, 12]])");
   // Wrong shapes.
   ExpectAll(ErrorOf(With("preset = \"lv2013\"", "K = [[[1,0,0],[0,1,0],[0,0,1]]]\nBh_nT = [[1,2,3],[1,2,3],[1,2,3],[1,2,3]]")),
             {"vehicle.K", "4"});
-  ExpectAll(ErrorOf(With("preset = \"lv2013\"", "preset = \"lv2013\"\nBh_nT = [[1,2,3],[1,2,3],[1,2,3]]")),
+  ExpectAll(ErrorOf(With("preset = \"lv2013\"", "K = [[[1,0,0],[0,1,0],[0,0,1]], [[1,0,0],[0,1,0],[0,0,1]], "
+                                                  "[[1,0,0],[0,1,0],[0,0,1]], [[1,0,0],[0,1,0],[0,0,1]]]\n"
+                                                  "Bh_nT = [[1,2,3],[1,2,3],[1,2,3]]")),
             {"vehicle.Bh_nT", "4"});
+  // A preset and explicit matrices together are ambiguous.
+  ExpectAll(ErrorOf(With("preset = \"lv2013\"", "preset = \"lv2013\"\nBh_nT = [[1,2,3],[1,2,3],[1,2,3],[1,2,3]]")),
+            {"vehicle.preset", "either"});
   ExpectAll(ErrorOf(With("preset = \"lv2013\"", "preset = \"lv2099\"")), {"vehicle.preset", "lv2099", "lv2013"});
   ExpectAll(ErrorOf(With("preset = \"lv2013\"", "preset = \"lv2013\"\ninduced_driver = \"magic\"")),
             {"vehicle.induced_driver"});
