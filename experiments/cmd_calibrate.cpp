@@ -1,8 +1,10 @@
 #include <fmt/format.h>
+#include <cmath>
 #include <optional>
 
 #include "estimators/lls.hpp"
 #include "estimators/registry.hpp"
+#include "estimators/uncertainty.hpp"
 #include "experiments/coefficients_io.hpp"
 #include "experiments/commands.hpp"
 #include "experiments/config.hpp"
@@ -13,7 +15,7 @@ namespace {
 struct CalibrateArgs {
   std::string recording, array, mode, estimator, bounds = "paper", out;
   std::optional<long long> seed, max_iterations, max_evaluations, samples, first;
-  std::optional<double> time_budget_s;
+  std::optional<double> time_budget_s, sigma;
   std::vector<std::string> settings;
 };
 
@@ -48,6 +50,8 @@ Runner AddCalibrate(CLI::App& app) {
   sub->add_option("--first", a->first, "First row used (0-based, default 0)");
   sub->add_option("--samples", a->samples, "Number of rows used (default: all from --first)");
   sub->add_option("--set", a->settings, "Estimator setting KEY=VALUE (repeatable)");
+  sub->add_option("--sigma", a->sigma,
+                  "Sensor noise sigma (nT) for the coefficient uncertainty (default: estimated from the residuals)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     const Mode mode = ModeFromString(a->mode);
@@ -88,6 +92,7 @@ Runner AddCalibrate(CLI::App& app) {
     if (!opt.IsValid(&err)) throw InputError(err);
     const EstimatorSummary sum = est->Solve(problem, opt);
     const int rank = SolveLeastSquaresMinNorm(problem).rank;
+    if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
 
     CoefficientsFile c;
     c.positions_m = grad.positions_m();
@@ -104,6 +109,13 @@ Runner AddCalibrate(CLI::App& app) {
     c.iterations = sum.iterations;
     c.evaluations = sum.evaluations;
     c.solve_time_s = sum.solve_time_s;
+    // Uncertainty of the identifiable combinations for white sensor noise.
+    c.sigma_nT = a->sigma ? *a->sigma : EstimateSigma(problem, sum.theta, rank);
+    c.sigma_source = a->sigma ? "given (--sigma)" : "estimated from the residuals of these coefficients";
+    if (std::isfinite(c.sigma_nT)) {
+      c.has_uncertainty = true;
+      c.covariance = CramerRaoBound(problem, c.sigma_nT).covariance_theta;
+    }
     const bool usable = sum.status != SolveStatus::kFailed && sum.status != SolveStatus::kNumericalFailure;
     if (!usable) {
       fmt::print(stderr, "gradcomp: estimator {} failed: {}\n", a->estimator, sum.BriefReport());

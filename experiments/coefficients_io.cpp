@@ -1,5 +1,6 @@
 #include "experiments/coefficients_io.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 #include <fstream>
@@ -39,6 +40,24 @@ std::string CoefficientsToJson(const CoefficientsFile& c) {
   j["bounds"] = c.bounds;
   j["message"] = c.message;
   j["source"] = c.source;
+  if (c.has_uncertainty) {
+    json u;
+    u["sigma_nT"] = c.sigma_nT;
+    u["sigma_source"] = c.sigma_source;
+    u["description"] =
+        "Cramer-Rao bound of the identifiable combinations: covariance of the projection of theta (k row-major, "
+        "then b row-major; b in nT) on the identifiable subspace, for white sensor noise sigma_nT";
+    json se = json::array(), cov = json::array();
+    for (int i = 0; i < 36; ++i) {
+      se.push_back(std::sqrt(std::max(0.0, c.covariance(i, i))));
+      json row = json::array();
+      for (int m = 0; m < 36; ++m) row.push_back(c.covariance(i, m));
+      cov.push_back(row);
+    }
+    u["theta_standard_error"] = se;
+    u["theta_covariance"] = cov;
+    j["uncertainty"] = u;
+  }
   return j.dump(2) + "\n";
 }
 

@@ -20,6 +20,13 @@ struct CoefficientsFile {
   int rank = 0;  // identifiable parameters of 36
   long long iterations = 0, evaluations = 0;
   double solve_time_s = 0.0;
+  // Uncertainty of the identifiable combinations (Cramer-Rao bound, which lls/gls
+  // attain): covariance of the projection of theta on the identifiable subspace, SPEC
+  // order, physical units. Absent when not computed.
+  bool has_uncertainty = false;
+  double sigma_nT = 0.0;
+  std::string sigma_source;
+  Eigen::Matrix<double, 36, 36> covariance = Eigen::Matrix<double, 36, 36>::Zero();
 };
 
 std::string CoefficientsToJson(const CoefficientsFile& c);

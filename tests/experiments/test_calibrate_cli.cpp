@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "cli_support.hpp"
 #include "experiments/coefficients_io.hpp"
@@ -125,6 +126,27 @@ TEST_F(CalibrateCli, BadInputExitsTwoWithoutOutput) {
     EXPECT_FALSE(std::filesystem::exists(dir.File("c.csv"))) << c.args;
   }
   for (const auto& e : dir.Entries()) EXPECT_EQ(e.find(".tmp."), std::string::npos) << e;
+}
+
+TEST_F(CalibrateCli, CoefficientUncertaintyFromGivenOrEstimatedSigma) {
+  // experiments/noise.toml simulates sigma = 1 nT: the estimate from the residuals
+  // must find it, and the standard errors scale with sigma.
+  const std::string noise = Quote(test::kSourceDir + "/experiments/noise.toml");
+  ASSERT_EQ(RunCli(Cwd(), "simulate " + noise + " --out n.csv --samples 400").status, 0);
+  ASSERT_EQ(RunCli(Cwd(), "calibrate n.csv --array " + noise + " --mode reference --estimator lls --out e.json").status, 0);
+  ASSERT_EQ(RunCli(Cwd(), "calibrate n.csv --array " + noise +
+                              " --mode reference --estimator lls --sigma 2 --out g.json").status, 0);
+  const auto e = nlohmann::json::parse(test::ReadFile(dir.File("e.json")))["uncertainty"];
+  const auto g = nlohmann::json::parse(test::ReadFile(dir.File("g.json")))["uncertainty"];
+  EXPECT_NEAR(e["sigma_nT"].get<double>(), 1.0, 0.05);
+  EXPECT_EQ(g["sigma_nT"].get<double>(), 2.0);
+  ASSERT_EQ(e["theta_standard_error"].size(), 36u);
+  ASSERT_EQ(e["theta_covariance"].size(), 36u);
+  for (int i = 0; i < 36; ++i) {
+    const double se = e["theta_standard_error"][i].get<double>(), sg = g["theta_standard_error"][i].get<double>();
+    EXPECT_GT(se, 0.0);
+    EXPECT_NEAR(sg / se, 2.0 / e["sigma_nT"].get<double>(), 1e-9);
+  }
 }
 
 TEST_F(CalibrateCli, ReferenceModeWithoutGrefWarnsAndAssumesZero) {
