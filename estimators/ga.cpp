@@ -146,12 +146,16 @@ class Ga final : public Estimator {
     double best_f = std::numeric_limits<double>::infinity();
     long long evaluations = 0, best_generation = 0;
 
-    auto evaluate = [&](const Word* c) {
-      for (int i = 0; i < kNumTheta; ++i) {
-        Word v = ReadBits(c, i * n, n);
-        if (ga.gray) v = GrayToBinary(v);
-        x[i] = lower[i] + static_cast<double>(v) * step[i];
-      }
+    // Decoded genes are kept per individual and updated incrementally: only the genes
+    // that crossover cuts or mutation touches are decoded again (same values).
+    std::vector<Vector36> parent_x(N), offspring_x(nsel);
+    auto decode_gene = [&](const Word* c, int i) {
+      Word v = ReadBits(c, i * n, n);
+      if (ga.gray) v = GrayToBinary(v);
+      return lower[i] + static_cast<double>(v) * step[i];
+    };
+    auto evaluate = [&](const Vector36& xi) {
+      x = xi;
       ++evaluations;
       double f = p.ObjectiveInternal(x.data());
       if (std::isnan(f)) f = std::numeric_limits<double>::infinity();
@@ -172,7 +176,8 @@ class Ga final : public Estimator {
       Word* c = parents[i];
       for (int w = 0; w < full_words; ++w) c[w] = rng.Next();
       if (tail_bits) c[full_words] = rng.Next() & ((Word(1) << tail_bits) - 1);
-      parent_f[i] = evaluate(c);
+      for (int g = 0; g < kNumTheta; ++g) parent_x[i][g] = decode_gene(c, g);
+      parent_f[i] = evaluate(parent_x[i]);
       consider(parent_f[i], 0);
     }
 
@@ -220,13 +225,25 @@ class Ga final : public Estimator {
         selected[k] = i;
       }
       for (int k = nsel - 1; k > 0; --k) std::swap(selected[k], selected[rng.Below(std::uint64_t(k) + 1)]);
-      for (int k = 0; k < nsel; ++k) offspring.Copy(k, parents, selected[k]);
+      for (int k = 0; k < nsel; ++k) {
+        offspring.Copy(k, parents, selected[k]);
+        offspring_x[k] = parent_x[selected[k]];
+      }
 
       // Single-point crossover of pairs (0,1), (2,3), ...
       for (int k = 0; k + 1 < nsel; k += 2)
-        if (rng.Uniform() < ga.crossover)
-          SwapTail(offspring[k], offspring[k + 1], 1 + static_cast<int>(rng.Below(std::uint64_t(L - 1))),
-                   offspring.words());
+        if (rng.Uniform() < ga.crossover) {
+          const int cut = 1 + static_cast<int>(rng.Below(std::uint64_t(L - 1)));
+          SwapTail(offspring[k], offspring[k + 1], cut, offspring.words());
+          const int gc = cut / n;  // genes after gc lie wholly in the tail
+          for (int g = gc + 1; g < kNumTheta; ++g) std::swap(offspring_x[k][g], offspring_x[k + 1][g]);
+          if (cut % n == 0) {
+            std::swap(offspring_x[k][gc], offspring_x[k + 1][gc]);
+          } else {
+            offspring_x[k][gc] = decode_gene(offspring[k], gc);
+            offspring_x[k + 1][gc] = decode_gene(offspring[k + 1], gc);
+          }
+        }
 
       // Mutation: with probability p_m per offspring, flip each bit with bit_rate.
       for (int k = 0; k < nsel; ++k) {
@@ -234,18 +251,24 @@ class Ga final : public Estimator {
         Word* c = offspring[k];
         if (bit_rate >= 1.0) {
           for (int b = 0; b < L; ++b) FlipBit(c, b);
+          for (int g = 0; g < kNumTheta; ++g) offspring_x[k][g] = decode_gene(c, g);
         } else if (bit_rate > 0.0) {
           double pos = -1.0;
+          int last_gene = -1;
           for (;;) {
             pos += 1.0 + std::floor(std::log(1.0 - rng.Uniform()) * inv_log_keep);
             if (pos >= L) break;
-            FlipBit(c, static_cast<int>(pos));
+            const int bit = static_cast<int>(pos);
+            FlipBit(c, bit);
+            if (bit / n != last_gene && last_gene >= 0) offspring_x[k][last_gene] = decode_gene(c, last_gene);
+            last_gene = bit / n;
           }
+          if (last_gene >= 0) offspring_x[k][last_gene] = decode_gene(c, last_gene);
         }
       }
 
       for (int k = 0; k < nsel; ++k) {
-        offspring_f[k] = evaluate(offspring[k]);
+        offspring_f[k] = evaluate(offspring_x[k]);
         consider(offspring_f[k], generation);
       }
 
@@ -253,6 +276,7 @@ class Ga final : public Estimator {
       for (int k = 0; k < nsel; ++k) {
         const int slot = order[N - nsel + k];
         parents.Copy(slot, offspring, k);
+        parent_x[slot] = offspring_x[k];
         parent_f[slot] = offspring_f[k];
       }
 

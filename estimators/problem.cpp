@@ -170,8 +170,8 @@ void CalibrationProblem::Accumulate() {
 
 double CalibrationProblem::ObjectiveInternal(const double* x) const {
   const Eigen::Map<const Eigen::Matrix<double, 4, 9>> X(x);
-  const Eigen::Matrix<double, 4, 9> px = phi_ * X;
-  return syy_ - 2.0 * X.cwiseProduct(yc_).sum() + (px * q_).cwiseProduct(X).sum();
+  const Eigen::Matrix<double, 4, 9> px = phi_.lazyProduct(X);
+  return syy_ - 2.0 * X.cwiseProduct(yc_).sum() + px.lazyProduct(q_).cwiseProduct(X).sum();
 }
 
 double CalibrationProblem::ObjectiveInternal(const Vector36& x) const {
@@ -180,7 +180,8 @@ double CalibrationProblem::ObjectiveInternal(const Vector36& x) const {
 
 double CalibrationProblem::ObjectiveAndGradientInternal(const double* x, double* grad) const {
   const Eigen::Map<const Eigen::Matrix<double, 4, 9>> X(x);
-  const Eigen::Matrix<double, 4, 9> pxq = phi_ * X * q_;
+  const Eigen::Matrix<double, 4, 9> px = phi_.lazyProduct(X);
+  const Eigen::Matrix<double, 4, 9> pxq = px.lazyProduct(q_);
   if (grad) {
     Eigen::Map<Eigen::Matrix<double, 4, 9>> g(grad);
     g = 2.0 * (pxq - yc_);

@@ -64,6 +64,10 @@ std::string NodeText(const toml::node& n) {
 std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg) {
   const EstimatorRegistry& reg = DefaultRegistry();
   const auto& names = cfg.estimators.names.empty() ? DefaultEstimatorNames() : cfg.estimators.names;
+  for (const auto& entry : cfg.estimators.options)
+    if (std::find(names.begin(), names.end(), entry.first) == names.end())
+      throw InputError(fmt::format("{}: [estimators.\"{}\"] has options but '{}' is not in estimators.names",
+                                   cfg.file, entry.first, entry.first));
   std::vector<EstimatorSpec> specs;
   for (const auto& name : names) {
     if (!reg.Contains(name))
@@ -99,12 +103,6 @@ std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg) {
         else if (key == "parameter_tolerance") spec.options.parameter_tolerance = number();
         else spec.options.settings.Set(key, text);
       }
-    }
-    for (const auto& [k, v] : cfg.estimators.options) {
-      (void)v;
-      if (std::find(names.begin(), names.end(), k) == names.end())
-        throw InputError(fmt::format("{}: [estimators.\"{}\"] has options but '{}' is not in estimators.names",
-                                     cfg.file, k, k));
     }
     std::string err;
     if (!spec.options.IsValid(&err))

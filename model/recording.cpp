@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fmt/format.h>
 #include <fstream>
@@ -10,6 +11,11 @@
 #include <unordered_map>
 
 #include "model/atomic_file.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace gradcomp {
 
@@ -60,6 +66,19 @@ struct Target {
 };
 
 constexpr double kMaxAbsValue = 1e9;
+
+// reserve() and, for large buffers, ask for transparent huge pages before the first
+// touch: fresh anonymous memory costs one page fault per 4 KiB page otherwise.
+void ReserveLarge(std::vector<double>& v, std::size_t n) {
+  v.reserve(n);
+  constexpr std::size_t kHuge = std::size_t(2) << 20;
+  const std::size_t bytes = n * sizeof(double);
+  if (bytes < 4 * kHuge) return;
+  const auto begin = reinterpret_cast<std::uintptr_t>(v.data());
+  const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t last = (begin + bytes) & ~(kHuge - 1);
+  if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+}
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -177,41 +196,55 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
   // Rows.
   const std::size_t estimate =
       static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
-  rec.b_nT.reserve(12 * estimate);
-  if (rec.has_gref) rec.gref.reserve(9 * estimate);
-  if (rec.has_gtrue) rec.gtrue.reserve(9 * estimate);
+  ReserveLarge(rec.b_nT, 12 * estimate);
+  if (rec.has_gref) ReserveLarge(rec.gref, 9 * estimate);
+  if (rec.has_gtrue) ReserveLarge(rec.gtrue, 9 * estimate);
+  if (rec.has_attitude) ReserveLarge(rec.attitude, 3 * estimate);
+  if (rec.has_t) ReserveLarge(rec.t_s, estimate);
   const std::size_t ncol = names.size();
   double b[12], gr[9], gt[9], att[3], t = 0.0;
   while (reader.Next(&line)) {
     if (IsBlank(line)) continue;
-    std::size_t col = 0, start = 0;
-    const std::size_t len = line.size();
+    std::size_t col = 0;
+    const char* p = line.data();
+    const char* const end = p + line.size();
+    auto raw_field = [&](const char* from) {  // for messages only
+      const void* cp = std::memchr(from, ',', static_cast<std::size_t>(end - from));
+      return std::string_view(from, static_cast<std::size_t>((cp ? static_cast<const char*>(cp) : end) - from));
+    };
+    auto trimmed_field = [&](const char* from) {  // as the number was read: trimmed, no '+'
+      std::string_view f = Trim(raw_field(from));
+      if (!f.empty() && f.front() == '+') f.remove_prefix(1);
+      return f;
+    };
     while (true) {
-      const void* cp = std::memchr(line.data() + start, ',', len - start);
-      const std::size_t end = cp ? static_cast<std::size_t>(static_cast<const char*>(cp) - line.data()) : len;
       if (col >= ncol)
         throw InputError(fmt::format("{}: line {}: too many fields: expected {} as in the header",
                                      source, reader.line_no(), ncol));
       const Target tg = targets[col];
-      if (tg.slot != Slot::kIgnore) {
-        std::string_view field = Trim(line.substr(start, end - start));
-        if (!field.empty() && field.front() == '+') field.remove_prefix(1);
+      if (tg.slot == Slot::kIgnore) {
+        const void* cp = std::memchr(p, ',', static_cast<std::size_t>(end - p));
+        p = cp ? static_cast<const char*>(cp) : end;
+      } else {
+        const char* const fstart = p;
+        const char* q = p;
+        while (q < end && (*q == ' ' || *q == '\t')) ++q;
+        if (q < end && *q == '+') ++q;
         double v = 0.0;
-        const auto res = std::from_chars(field.data(), field.data() + field.size(), v);
-        if (field.empty() || res.ec == std::errc::invalid_argument || res.ptr != field.data() + field.size())
+        const auto res = std::from_chars(q, end, v);
+        const char* r = res.ptr;
+        while (r < end && (*r == ' ' || *r == '\t')) ++r;
+        if (res.ec == std::errc::invalid_argument || (r < end && *r != ','))
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'",
-                                       source, reader.line_no(), col + 1, names[col],
-                                       line.substr(start, end - start)));
-        if (res.ec == std::errc::result_out_of_range)
-          throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}' (out of the range of a double)",
-                                       source, reader.line_no(), col + 1, names[col], field));
-        if (!std::isfinite(v))
+                                       source, reader.line_no(), col + 1, names[col], raw_field(fstart)));
+        if (res.ec == std::errc::result_out_of_range || !std::isfinite(v))
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",
-                                       source, reader.line_no(), col + 1, names[col], field));
+                                       source, reader.line_no(), col + 1, names[col], trimmed_field(fstart)));
         const bool bounded = tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue;
         if (bounded && std::fabs(v) > kMaxAbsValue)
           throw InputError(fmt::format("{}: line {}, column {} ({}): value {} is out of range (|x| <= {:g})",
-                                       source, reader.line_no(), col + 1, names[col], field, kMaxAbsValue));
+                                       source, reader.line_no(), col + 1, names[col], trimmed_field(fstart),
+                                       kMaxAbsValue));
         switch (tg.slot) {
           case Slot::kB: b[tg.index] = v; break;
           case Slot::kGref: gr[tg.index] = v; break;
@@ -220,10 +253,11 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
           case Slot::kT: t = v; break;
           case Slot::kIgnore: break;
         }
+        p = r;
       }
       ++col;
-      if (!cp) break;
-      start = end + 1;
+      if (p == end) break;
+      ++p;  // the comma
     }
     if (col != ncol)
       throw InputError(fmt::format("{}: line {}: too few fields: expected {} as in the header, found {}",
@@ -241,17 +275,45 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
   return rec;
 }
 
+namespace {
+// A read-only private mapping of a regular file, unmapped on scope exit.
+class MappedFile {
+ public:
+  MappedFile(void* p, std::size_t n) : p_(p), n_(n) {}
+  ~MappedFile() { ::munmap(p_, n_); }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::string_view text() const { return {static_cast<const char*>(p_), n_}; }
+
+ private:
+  void* p_;
+  std::size_t n_;
+};
+}  // namespace
+
 Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt) {
+  // Regular files are mapped (no copy into fresh memory); anything else is read.
+  {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+    struct stat st {};
+    if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+      void* p = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      ::close(fd);
+      if (p != MAP_FAILED) {
+        ::madvise(p, static_cast<std::size_t>(st.st_size), MADV_SEQUENTIAL);
+        const MappedFile file(p, static_cast<std::size_t>(st.st_size));
+        return ParseRecordingCsv(file.text(), path, opt);
+      }
+    } else {
+      ::close(fd);
+    }
+  }
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
   std::string text;
   char buf[1 << 16];
   std::size_t n;
-  if (std::fseek(f, 0, SEEK_END) == 0) {
-    const long size = std::ftell(f);
-    if (size > 0) text.reserve(static_cast<std::size_t>(size));
-    std::fseek(f, 0, SEEK_SET);
-  }
   while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
   const bool err = std::ferror(f);
   std::fclose(f);

@@ -1,0 +1,166 @@
+// The data path: from bytes to a calibration.
+//   DataPath/read_only_pass/b/rows:R        sum of every double of the b1x..b4z buffer
+//                                           (96 bytes per sample): the bandwidth reference
+//   DataPath/read_only_pass/b_gref/rows:R   the same over b and gref (168 bytes per sample)
+//   DataPath/lls/constraint/rows:R          CalibrationProblem (the O(m) pass) + lls, on
+//                                           the same in-memory buffer (reads b: 96 B/sample)
+//   DataPath/lls/reference/rows:R           the same in reference mode (reads b and gref)
+//   DataPath/csv_parse/rows:N               ParseRecordingCsv on text in memory
+//   DataPath/csv_read/rows:N                ReadRecordingCsv of a file (page cache warm)
+//   DataPath/csv_read_lls/rows:N            ReadRecordingCsv + CalibrationProblem + lls:
+//                                           what `gradcomp calibrate --estimator lls` does
+// bytes_per_second counts the bytes each benchmark actually reads (the CSV text for
+// the CSV benchmarks); items_per_second counts samples (rows).
+#include <cstdio>
+#include <fmt/format.h>
+#include <fstream>
+#include <iterator>
+#include <unistd.h>
+
+#include "bench/bench_common.hpp"
+#include "estimators/registry.hpp"
+
+namespace gradcomp::bench {
+
+namespace {
+
+std::size_t InMemoryRows() { return SmokeMode() ? 10000 : 1000000; }
+std::size_t CsvRows() { return SmokeMode() ? 1000 : 200000; }
+
+// Sum with 16 independent accumulators, so that the pass is limited by memory
+// bandwidth rather than by the latency of a single floating-point add chain.
+double SumAll(const double* p, std::size_t n) {
+  double acc[16] = {};
+  std::size_t i = 0;
+  for (; i + 16 <= n; i += 16)
+    for (int k = 0; k < 16; ++k) acc[k] += p[i + k];
+  for (; i < n; ++i) acc[0] += p[i];
+  double s = 0;
+  for (double a : acc) s += a;
+  return s;
+}
+
+void BM_ReadOnlyPass(benchmark::State& state, bool with_gref) {
+  const auto rows = static_cast<std::size_t>(state.range(0));
+  const Recording& rec = RepeatedRecording(rows);
+  for (auto _ : state) {
+    double s = SumAll(rec.b_nT.data(), rec.b_nT.size());
+    if (with_gref) s += SumAll(rec.gref.data(), rec.gref.size());
+    benchmark::DoNotOptimize(s);
+  }
+  const std::size_t doubles_per_row = with_gref ? 21 : 12;
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * rows));
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * rows * doubles_per_row * sizeof(double)));
+}
+
+void BM_LlsInMemory(benchmark::State& state, Mode mode) {
+  const auto rows = static_cast<std::size_t>(state.range(0));
+  const Recording& rec = RepeatedRecording(rows);
+  const Gradiometer& grad = BenchGradiometer();
+  auto lls = DefaultRegistry().Create("lls");
+  const EstimatorOptions opt;
+  EstimatorSummary sum;
+  for (auto _ : state) {
+    const CalibrationProblem p(rec, grad, mode);
+    sum = lls->Solve(p, opt);
+    benchmark::DoNotOptimize(sum.theta.data());
+  }
+  if (sum.status != SolveStatus::kConverged) return Fail(state, sum.BriefReport());
+  const std::size_t doubles_per_row = mode == Mode::kReference && rec.has_gref ? 21 : 12;
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * rows));
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * rows * doubles_per_row * sizeof(double)));
+}
+
+// The CSV text of CsvRows() rows, written once by WriteRecordingCsv to a temporary
+// file (removed at exit) and read back into memory.
+struct CsvFixture {
+  std::string path, text;
+  std::size_t rows = 0;
+  CsvFixture() {
+    rows = CsvRows();
+    const char* tmp = std::getenv("TMPDIR");
+    path = fmt::format("{}/gradcomp_bench_{}.csv", tmp && *tmp ? tmp : "/tmp", ::getpid());
+    WriteRecordingCsv(path, RepeatedSamples(rows), "gradcomp_bench");
+    std::ifstream in(path, std::ios::binary);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  ~CsvFixture() { std::remove(path.c_str()); }
+  CsvFixture(const CsvFixture&) = delete;
+  CsvFixture& operator=(const CsvFixture&) = delete;
+};
+
+const CsvFixture& Csv() {
+  static const CsvFixture f;
+  return f;
+}
+
+void SetCsvCounters(benchmark::State& state, const CsvFixture& f) {
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * f.rows));
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * f.text.size()));
+  state.counters["bytes_per_row"] = static_cast<double>(f.text.size()) / static_cast<double>(f.rows);
+}
+
+void BM_CsvParse(benchmark::State& state) {
+  const CsvFixture& f = Csv();
+  for (auto _ : state) {
+    const Recording rec = ParseRecordingCsv(f.text, f.path);
+    benchmark::DoNotOptimize(rec.b_nT.data());
+    if (rec.rows != f.rows) return Fail(state, "row count mismatch");
+  }
+  SetCsvCounters(state, f);
+}
+
+void BM_CsvRead(benchmark::State& state) {
+  const CsvFixture& f = Csv();
+  for (auto _ : state) {
+    const Recording rec = ReadRecordingCsv(f.path);
+    benchmark::DoNotOptimize(rec.b_nT.data());
+    if (rec.rows != f.rows) return Fail(state, "row count mismatch");
+  }
+  SetCsvCounters(state, f);
+}
+
+void BM_CsvReadLls(benchmark::State& state) {
+  const CsvFixture& f = Csv();
+  auto lls = DefaultRegistry().Create("lls");
+  const EstimatorOptions opt;
+  for (auto _ : state) {
+    const Recording rec = ReadRecordingCsv(f.path);
+    const CalibrationProblem p(rec, BenchGradiometer(), Mode::kReference);
+    const EstimatorSummary sum = lls->Solve(p, opt);
+    benchmark::DoNotOptimize(sum.theta.data());
+  }
+  SetCsvCounters(state, f);
+}
+
+}  // namespace
+
+void RegisterDataPathBenchmarks() {
+  const auto rows = static_cast<std::int64_t>(InMemoryRows());
+  const auto csv_rows = static_cast<std::int64_t>(CsvRows());
+  // Interleaved so that each ratio is taken between neighbouring measurements.
+  for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
+    const bool gref = mode == Mode::kReference;
+    const std::string pass = fmt::format("DataPath/read_only_pass/{}", gref ? "b_gref" : "b");
+    ApplyRunSettings(benchmark::RegisterBenchmark(pass.c_str(), [gref](benchmark::State& st) {
+                       BM_ReadOnlyPass(st, gref);
+                     })->ArgName("rows")->Arg(rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                     0.5);
+    const std::string lls = fmt::format("DataPath/lls/{}", ToString(mode));
+    ApplyRunSettings(benchmark::RegisterBenchmark(lls.c_str(), [mode](benchmark::State& st) {
+                       BM_LlsInMemory(st, mode);
+                     })->ArgName("rows")->Arg(rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                     0.5);
+  }
+  ApplyRunSettings(benchmark::RegisterBenchmark("DataPath/csv_parse", BM_CsvParse)
+                       ->ArgName("rows")->Arg(csv_rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                   1.0);
+  ApplyRunSettings(benchmark::RegisterBenchmark("DataPath/csv_read", BM_CsvRead)
+                       ->ArgName("rows")->Arg(csv_rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                   1.0);
+  ApplyRunSettings(benchmark::RegisterBenchmark("DataPath/csv_read_lls", BM_CsvReadLls)
+                       ->ArgName("rows")->Arg(csv_rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                   1.0);
+}
+
+}  // namespace gradcomp::bench

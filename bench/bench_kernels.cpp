@@ -1,0 +1,152 @@
+// Model kernels, per sample, on data that stays in cache (4096 samples):
+//   Kernel/simulate            gradcomp::Simulate (trajectory, fields, interference, noise)
+//   Kernel/difference_tensor   Gradiometer::DifferenceTensor (seed eq. 5)
+//   Kernel/compensate          Compensate (seed eq. 17-18) from precomputed G_m and B1'
+//   Kernel/compensate_readings the full path of `gradcomp compensate` per row: the four
+//                              readings -> G_m (eq. 5) -> G^ (eq. 18)
+//   Kernel/sample_residuals    CalibrationProblem::SampleResidualsInternal with Jacobian
+//                              (the per-sample path ceres uses)
+// and the objective from the sufficient statistics at several m (it must not grow):
+//   Objective/value/m:M, Objective/value_and_gradient/m:M
+#include <fmt/format.h>
+
+#include "bench/bench_common.hpp"
+#include "estimators/lls.hpp"
+#include "model/compensation.hpp"
+#include "model/vehicle.hpp"
+
+namespace gradcomp::bench {
+
+namespace {
+
+constexpr std::size_t kKernelSamples = 4096;
+
+std::size_t KernelSamples() { return std::min(kKernelSamples, BlockRecording().rows); }
+
+void BM_Simulate(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const Scenario& sc = BenchScenario();
+  std::uint64_t seed = 0;
+  for (auto _ : state) {
+    auto s = Simulate(sc, n, ++seed);
+    benchmark::DoNotOptimize(s.data());
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
+}
+
+void BM_DifferenceTensor(benchmark::State& state) {
+  const auto& samples = BlockSamples();
+  const std::size_t n = KernelSamples();
+  const Gradiometer& grad = BenchGradiometer();
+  std::vector<Mat3> out(n);
+  for (auto _ : state) {
+    for (std::size_t s = 0; s < n; ++s) out[s] = grad.DifferenceTensor(samples[s].b_nT);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
+}
+
+void BM_Compensate(benchmark::State& state) {
+  const Recording& rec = BlockRecording();
+  const std::size_t n = KernelSamples();
+  const Gradiometer& grad = BenchGradiometer();
+  const Coefficients c = TrueCoefficients(BenchScenario().vehicle);
+  std::vector<Mat3> gm(n), out(n);
+  std::vector<Vec3> b1(n);
+  for (std::size_t s = 0; s < n; ++s) {
+    gm[s] = grad.DifferenceTensor({rec.B(s, 0), rec.B(s, 1), rec.B(s, 2), rec.B(s, 3)});
+    b1[s] = rec.B(s, 0);
+  }
+  const Mat3& a = grad.a();
+  for (auto _ : state) {
+    for (std::size_t s = 0; s < n; ++s) out[s] = Compensate(gm[s], c, b1[s], a);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
+}
+
+void BM_CompensateReadings(benchmark::State& state) {
+  const Recording& rec = BlockRecording();
+  const std::size_t n = KernelSamples();
+  const Gradiometer& grad = BenchGradiometer();
+  const Coefficients c = TrueCoefficients(BenchScenario().vehicle);
+  std::vector<Mat3> out(n);
+  const Mat3& a = grad.a();
+  for (auto _ : state) {
+    for (std::size_t s = 0; s < n; ++s) {
+      const std::array<Vec3, 4> b = {rec.B(s, 0), rec.B(s, 1), rec.B(s, 2), rec.B(s, 3)};
+      out[s] = Compensate(grad.DifferenceTensor(b), c, b[0], a);
+    }
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
+}
+
+void BM_SampleResiduals(benchmark::State& state, Mode mode) {
+  const Recording& rec = BlockRecording();
+  const std::size_t n = KernelSamples();
+  const CalibrationProblem p(rec, BenchGradiometer(), mode, 0, n);
+  const Vector36 x = SolveLeastSquaresMinNorm(p).x;
+  double r[9], jac[9 * kNumTheta];
+  double acc = 0;
+  for (auto _ : state) {
+    for (std::size_t s = 0; s < n; ++s) {
+      p.SampleResidualsInternal(s, x.data(), r, jac);
+      acc += r[0] + jac[0];
+    }
+    benchmark::DoNotOptimize(acc);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
+}
+
+void BM_Objective(benchmark::State& state, Mode mode, bool gradient) {
+  const auto m = static_cast<std::size_t>(state.range(0));
+  const Recording& rec = m <= BlockRecording().rows ? BlockRecording() : RepeatedRecording(m);
+  const CalibrationProblem p(rec, BenchGradiometer(), mode, 0, m);
+  Vector36 x = SolveLeastSquaresMinNorm(p).x;
+  Vector36 g;
+  double acc = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(x.data());
+    acc += gradient ? p.ObjectiveAndGradientInternal(x.data(), g.data()) : p.ObjectiveInternal(x.data());
+    benchmark::DoNotOptimize(acc);
+    benchmark::ClobberMemory();
+  }
+  state.SetComplexityN(static_cast<std::int64_t>(m));
+  state.SetItemsProcessed(state.iterations());
+}
+
+}  // namespace
+
+void RegisterKernelBenchmarks() {
+  const double t = 0.3;
+  ApplyRunSettings(benchmark::RegisterBenchmark("Kernel/simulate", BM_Simulate)->Arg(1000), t);
+  ApplyRunSettings(benchmark::RegisterBenchmark("Kernel/difference_tensor", BM_DifferenceTensor), t);
+  ApplyRunSettings(benchmark::RegisterBenchmark("Kernel/compensate", BM_Compensate), t);
+  ApplyRunSettings(benchmark::RegisterBenchmark("Kernel/compensate_readings", BM_CompensateReadings), t);
+  for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
+    const std::string name = fmt::format("Kernel/sample_residuals/{}", ToString(mode));
+    ApplyRunSettings(benchmark::RegisterBenchmark(name.c_str(), [mode](benchmark::State& st) {
+                       BM_SampleResiduals(st, mode);
+                     }),
+                     t);
+  }
+  const std::vector<std::int64_t> sizes = SmokeMode() ? std::vector<std::int64_t>{50, 500, 10000}
+                                                      : std::vector<std::int64_t>{50, 5000, 50000, 1000000};
+  for (Mode mode : {Mode::kConstraint, Mode::kReference})
+    for (bool gradient : {false, true}) {
+      const std::string name =
+          fmt::format("Objective/{}/{}", gradient ? "value_and_gradient" : "value", ToString(mode));
+      auto* b = benchmark::RegisterBenchmark(name.c_str(), [mode, gradient](benchmark::State& st) {
+        BM_Objective(st, mode, gradient);
+      });
+      b->ArgName("m")->Unit(benchmark::kNanosecond)->Complexity(benchmark::o1);
+      for (auto m : sizes) b->Arg(m);
+      ApplyRunSettings(b, 0.2);
+    }
+}
+
+}  // namespace gradcomp::bench

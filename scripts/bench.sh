@@ -1,0 +1,99 @@
+#!/usr/bin/env bash
+# Builds gradcomp in release mode, runs the benchmark suite (bench/, Google Benchmark)
+# and writes results/bench/:
+#   bench.json    Google Benchmark's JSON output
+#   e2e.json      `gradcomp calibrate` end to end on a 10^6-row recording
+#   machine.json  where it ran
+#   bench.md      the Markdown table (also copied into bench/README.md)
+# Options: BENCH_FILTER=REGEX runs only matching benchmarks; BENCH_E2E_ROWS=N changes
+# the end-to-end recording (default 1000000); BENCH_SKIP_E2E=1 skips it. Extra
+# arguments go to gradcomp_bench (e.g. --benchmark_repetitions=3).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+out=results/bench
+mkdir -p "$out"
+
+cmake --preset release >/dev/null
+cmake --build --preset release -j2 --target gradcomp gradcomp_bench
+bin=build/release
+gradcomp="$bin/experiments/gradcomp"
+
+now() { date +%s.%N; }
+elapsed() { python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.3f}')" "$1" "$2"; }
+
+# --- the suite --------------------------------------------------------------------------
+args=(--benchmark_out="$out/bench.json" --benchmark_out_format=json --benchmark_counters_tabular=false)
+if [[ -n "${BENCH_FILTER:-}" ]]; then args+=(--benchmark_filter="$BENCH_FILTER"); fi
+t0=$(now)
+"$bin/bench/gradcomp_bench" "${args[@]}" "$@"
+suite_s=$(elapsed "$t0" "$(now)")
+echo "bench.sh: suite ran in ${suite_s} s"
+
+# --- gradcomp calibrate end to end ------------------------------------------------------
+rows=${BENCH_E2E_ROWS:-1000000}
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/gradcomp_bench.XXXXXX")
+trap 'rm -rf "$tmp"' EXIT
+e2e_json="$out/e2e.json"
+if [[ "${BENCH_SKIP_E2E:-0}" != "1" ]]; then
+  t0=$(now)
+  "$gradcomp" simulate experiments/lv2013.toml --samples "$rows" --out "$tmp/rec.csv" >/dev/null
+  sim_s=$(elapsed "$t0" "$(now)")
+  bytes=$(stat -c %s "$tmp/rec.csv")
+  run_calibrate() {  # mode -> seconds
+    local t
+    t=$(now)
+    "$gradcomp" calibrate "$tmp/rec.csv" --array experiments/lv2013.toml --mode "$1" --estimator lls \
+      --out "$tmp/coefficients.json" >"$tmp/calibrate.log" 2>&1 || { cat "$tmp/calibrate.log" >&2; exit 1; }
+    elapsed "$t" "$(now)"
+  }
+  ref=() con=()
+  for _ in 1 2 3; do ref+=("$(run_calibrate reference)"); done
+  con+=("$(run_calibrate constraint)")
+  echo "bench.sh: calibrate $rows rows (lls, reference): ${ref[*]} s; constraint: ${con[*]} s"
+  python3 - "$e2e_json" "$rows" "$bytes" "$sim_s" "${ref[*]}" "${con[*]}" <<'EOF'
+import json, sys
+path, rows, size, sim, ref, con = sys.argv[1:]
+json.dump({"rows": int(rows), "bytes": int(size), "simulate_s": float(sim),
+           "calibrate_reference_s": [float(x) for x in ref.split()],
+           "calibrate_constraint_s": [float(x) for x in con.split()],
+           "page_cache": "warm (the file was just written)"}, open(path, "w"), indent=1)
+EOF
+else
+  echo '{}' >"$e2e_json"
+fi
+
+# --- machine and report -----------------------------------------------------------------
+python3 - "$out/machine.json" "$suite_s" <<'EOF'
+import json, os, platform, re, subprocess, sys
+def run(*cmd):
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, check=False).stdout
+    except OSError:
+        return ""
+lscpu = run("lscpu")
+def field(name):
+    m = re.search(rf"^{name}:\s*(.+)$", lscpu, re.M)
+    return m.group(1).strip() if m else "?"
+mem_kb = re.search(r"^MemTotal:\s*(\d+)", open("/proc/meminfo").read(), re.M)
+cxx = run("c++", "--version").splitlines()
+json.dump({
+    "cpu": f"{field('Model name')} (family {field('CPU family')}, model {field('Model')}; "
+           f"{field('Hypervisor vendor') if 'Hypervisor vendor' in lscpu else 'virtualised' if 'hypervisor' in lscpu else 'bare metal'})",
+    "cores": os.cpu_count(),
+    "memory": f"{int(mem_kb.group(1)) / 2**20:.1f} GiB" if mem_kb else "?",
+    "kernel": platform.release(),
+    "compiler": cxx[0] if cxx else "?",
+    "build": "CMake preset release (-O3 -DNDEBUG, no -march)",
+    "commit": run("git", "rev-parse", "--short=12", "HEAD").strip() +
+              (" (with uncommitted changes)" if run("git", "status", "--porcelain").strip() else ""),
+    "suite_seconds": float(sys.argv[2]),
+}, open(sys.argv[1], "w"), indent=1)
+EOF
+# The table goes into bench/README.md, and into README.md too when it carries the markers
+# <!-- bench-table:begin --> / <!-- bench-table:end -->.
+readmes=(--readme bench/README.md)
+if grep -q -- '<!-- bench-table:begin -->' README.md 2>/dev/null; then readmes+=(--readme README.md); fi
+python3 bench/report.py --bench "$out/bench.json" --e2e "$e2e_json" --machine "$out/machine.json" \
+  --out "$out/bench.md" "${readmes[@]}"
+echo "bench.sh: wrote $out/bench.json, $out/bench.md and the table in bench/README.md$([[ ${#readmes[@]} -gt 2 ]] && echo ' and README.md')"
