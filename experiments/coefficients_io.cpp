@@ -113,6 +113,8 @@ CoefficientsFile ParseCoefficients(const std::string& text, const std::string& s
   } catch (const json::parse_error& e) {
     throw InputError(fmt::format("{}: not valid JSON (byte {}): expected a gradcomp coefficients file", source,
                                  e.byte));
+  } catch (const json::exception& e) {  // e.g. a number too large for a double
+    throw InputError(fmt::format("{}: not a valid gradcomp coefficients file: {}", source, e.what()));
   }
   if (!j.is_object()) throw InputError(fmt::format("{}: expected a JSON object (gradcomp coefficients)", source));
   const std::string format = Str(j, "format", source, true);

@@ -113,8 +113,11 @@ TEST_F(CalibrateCli, BadInputExitsTwoWithoutOutput) {
       {"compensate rec.csv --coeffs rec.csv --out c.csv", "JSON"},
       {"compensate rec.csv --coeffs wrong_format.json --out c.csv", "format"},
       {"compensate rec.csv --coeffs wrong_shape.json --out c.csv", "\"k\""},
+      // Found by fuzzing: a number too large for a double used to end in exit 1.
+      {"compensate rec.csv --coeffs overflow.json --out c.csv", "overflow.json"},
   };
   test::WriteFile(dir.File("wrong_format.json"), R"({"format": "something-else/2"})");
+  test::WriteFile(dir.File("overflow.json"), R"({"format": "gradcomp-coefficients/1", "objective": -0.42e76621892812313})");
   test::WriteFile(dir.File("wrong_shape.json"),
                   R"({"format": "gradcomp-coefficients/1", "positions_m": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]],
                       "k": [[0,0,0]], "b": [[0,0,0],[0,0,0],[0,0,0]]})");

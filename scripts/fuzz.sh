@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets of tests/fuzz/ with clang (AddressSanitizer,
+# UndefinedBehaviorSanitizer, leak detection) and runs each for FUZZ_SECONDS
+# (default 60) from the committed corpus. Exits non-zero on any crash, sanitizer
+# report, leak or unexpected exception. The committed corpus is not modified: new
+# inputs go to a temporary directory.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${FUZZ_SECONDS:-60}"
+out=build/fuzz
+mkdir -p "$out"
+CXX="${FUZZ_CXX:-clang++}"
+flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined
+       -fno-sanitize-recover=undefined -I. -isystem /usr/include/eigen3
+       -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
+model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
+       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/atomic_file.cpp)
+
+build() {  # name, sources..., then -- libraries
+  local name=$1; shift
+  local srcs=() libs=()
+  while [ $# -gt 0 ] && [ "$1" != "--" ]; do srcs+=("$1"); shift; done
+  [ $# -gt 0 ] && shift && libs=("$@")
+  if [ ! -x "$out/$name" ] || [ -n "$(find "${srcs[@]}" model experiments/*.hpp -newer "$out/$name" -print -quit)" ]; then
+    echo "fuzz: building $name" >&2
+    "$CXX" "${flags[@]}" "${srcs[@]}" -o "$out/$name.tmp" -lfmt "${libs[@]}"
+    mv "$out/$name.tmp" "$out/$name"
+  fi
+}
+
+build fuzz_recording tests/fuzz/fuzz_recording.cpp "${model[@]}"
+build fuzz_experiment tests/fuzz/fuzz_experiment.cpp experiments/config.cpp experiments/toml_reader.cpp \
+      experiments/sweep.cpp "${model[@]}" -- -ltomlplusplus
+build fuzz_coefficients tests/fuzz/fuzz_coefficients.cpp experiments/coefficients_io.cpp "${model[@]}"
+
+status=0
+for target in recording experiment coefficients; do
+  work=$(mktemp -d)
+  echo "fuzz: fuzz_$target for ${seconds} s" >&2
+  if ! ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 "$out/fuzz_$target" -max_total_time="$seconds" \
+       -print_final_stats=1 -artifact_prefix="$out/crash-$target-" "$work" "tests/fuzz/corpus/$target" \
+       > "$out/fuzz_$target.log" 2>&1; then
+    echo "fuzz: fuzz_$target FAILED (see $out/fuzz_$target.log and $out/crash-$target-*)" >&2
+    tail -40 "$out/fuzz_$target.log" >&2
+    status=1
+  else
+    grep -E '^stat::number_of_executed_units' "$out/fuzz_$target.log" | sed "s/^/fuzz: fuzz_$target /" >&2 || true
+  fi
+  rm -rf "$work"
+done
+exit $status
