@@ -24,34 +24,25 @@ Eigen::Matrix<double, N, N> PseudoInverse(const Eigen::Matrix<double, N, N>& m, 
   return es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
 }
 
-class Lls final : public Estimator {
- public:
-  const EstimatorInfo& Info() const override { return info(); }
-  static const EstimatorInfo& info() {
-    static const EstimatorInfo i{"lls",
-                                 "linear least squares, minimum-norm when rank-deficient (4x4 Gram, O(m))",
-                                 /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false};
-    return i;
-  }
-
- protected:
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) override {
-    o.settings.RejectUnknown("lls", {"rank_tol"});
-    const double tol = o.settings.Number("rank_tol", 1e-7);
-    if (!(tol > 0 && tol < 1)) throw InputError("estimator 'lls': rank_tol must be in (0, 1)");
-    const LlsSolution s = SolveLeastSquaresMinNorm(p, tol);
-    EstimatorSummary sum;
-    sum.status = SolveStatus::kConverged;
-    sum.theta = CalibrationProblem::FromInternal(s.x);
-    sum.iterations = 1;
-    sum.evaluations = 1;
-    sum.rank = s.rank;
-    sum.message = fmt::format("rank(Phi) {} x rank(Q) {}", s.rank_phi, s.rank_q);
-    return sum;
-  }
-};
-
 }  // namespace
+
+ClosedFormEstimator::ClosedFormEstimator(EstimatorInfo info, Solver solve)
+    : info_(std::move(info)), solve_(solve) {}
+
+EstimatorSummary ClosedFormEstimator::DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) {
+  o.settings.RejectUnknown(info_.name, {"rank_tol"});
+  const double tol = o.settings.Number("rank_tol", 1e-7);
+  if (!(tol > 0 && tol < 1)) throw InputError(fmt::format("estimator '{}': rank_tol must be in (0, 1)", info_.name));
+  const LlsSolution s = solve_(p, tol);
+  EstimatorSummary sum;
+  sum.status = SolveStatus::kConverged;
+  sum.theta = CalibrationProblem::FromInternal(s.x);
+  sum.iterations = sum.evaluations = 1;
+  sum.rank = s.rank;
+  sum.message = fmt::format("rank(Phi) {} x rank(Q) {}", s.rank_phi, s.rank_q);
+  return sum;
+}
+
 
 LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matrix<double, 4, 9>& rhs,
                                   const Eigen::Matrix<double, 9, 9>& q, double rank_tol) {
@@ -70,7 +61,11 @@ LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_to
 }
 
 void RegisterLls(EstimatorRegistry& r) {
-  r.Add(Lls::info(), [](const std::string&) { return std::make_unique<Lls>(); });
+  const EstimatorInfo info{"lls", "linear least squares, minimum-norm when rank-deficient (4x4 Gram, O(m))",
+                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false};
+  r.Add(info, [info](const std::string&) {
+    return std::make_unique<ClosedFormEstimator>(info, &SolveLeastSquaresMinNorm);
+  });
 }
 
 }  // namespace gradcomp

@@ -22,6 +22,21 @@ struct LlsSolution {
 LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matrix<double, 4, 9>& rhs,
                                   const Eigen::Matrix<double, 9, 9>& q, double rank_tol);
 
+// The closed-form estimators (lls, gls): one solve, setting rank_tol, bounds ignored.
+class ClosedFormEstimator final : public Estimator {
+ public:
+  using Solver = LlsSolution (*)(const CalibrationProblem&, double rank_tol);
+  ClosedFormEstimator(EstimatorInfo info, Solver solve);
+  const EstimatorInfo& Info() const override { return info_; }
+
+ protected:
+  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) override;
+
+ private:
+  EstimatorInfo info_;
+  Solver solve_;
+};
+
 // rank_tol: relative tolerance on singular values of the (scaled) design: an
 // eigenvalue of Phi or Q counts when it exceeds rank_tol^2 times the largest.
 LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_tol = 1e-7);

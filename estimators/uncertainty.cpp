@@ -184,39 +184,14 @@ double PredictedCompensationMse(const CalibrationProblem& p, const CramerRao& cr
   return (j * crlb.covariance_internal * j.transpose()).trace();
 }
 
-namespace {
-
-class Gls final : public Estimator {
- public:
-  const EstimatorInfo& Info() const override { return info(); }
-  static const EstimatorInfo& info() {
-    static const EstimatorInfo i{"gls",
-                                 "generalised least squares with the difference-algorithm noise covariance "
-                                 "(equals lls here: same regressors in every equation)",
-                                 false, false, false};
-    return i;
-  }
-
- protected:
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) override {
-    o.settings.RejectUnknown("gls", {"rank_tol"});
-    const double tol = o.settings.Number("rank_tol", 1e-7);
-    if (!(tol > 0 && tol < 1)) throw InputError("estimator 'gls': rank_tol must be in (0, 1)");
-    const LlsSolution s = SolveGeneralisedLeastSquares(p, tol);
-    EstimatorSummary sum;
-    sum.status = SolveStatus::kConverged;
-    sum.theta = CalibrationProblem::FromInternal(s.x);
-    sum.iterations = sum.evaluations = 1;
-    sum.rank = s.rank;
-    sum.message = fmt::format("rank(Phi) {} x rank(Q~) {}", s.rank_phi, s.rank_q);
-    return sum;
-  }
-};
-
-}  // namespace
-
 void RegisterGls(EstimatorRegistry& r) {
-  r.Add(Gls::info(), [](const std::string&) { return std::make_unique<Gls>(); });
+  const EstimatorInfo info{"gls",
+                           "generalised least squares with the difference-algorithm noise covariance "
+                           "(equals lls here: same regressors in every equation)",
+                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false};
+  r.Add(info, [info](const std::string&) {
+    return std::make_unique<ClosedFormEstimator>(info, &SolveGeneralisedLeastSquares);
+  });
 }
 
 }  // namespace gradcomp

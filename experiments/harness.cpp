@@ -182,7 +182,7 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
         row.after_nT_m = m.after_nT_m;
         row.after_true_nT_m = m.after_true_nT_m;
         row.theta_err = ThetaError(sum.theta, truth);
-        row.theta_err_identifiable = ThetaErrorIdentifiable(problem, sum.theta, truth);
+        row.theta_err_identifiable = ThetaErrorIdentifiable(id, sum.theta, truth);
         row.efficiency = row.theta_err_identifiable > 0 && crlb_theta > 0
                              ? crlb_theta * crlb_theta / (row.theta_err_identifiable * row.theta_err_identifiable)
                              : nan;

@@ -1,6 +1,5 @@
 #include "experiments/metrics.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <limits>
 
@@ -49,31 +48,8 @@ double ThetaError(const Theta& estimate, const Theta& truth) {
   return x.norm() > 0 ? e.norm() / x.norm() : e.norm();
 }
 
-namespace {
-template <int N>
-Eigen::Matrix<double, N, N> RangeProjector(const Eigen::Matrix<double, N, N>& m, double eig_tol) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(m);
-  const double cut = eig_tol * es.eigenvalues().cwiseAbs().maxCoeff();
-  Eigen::Matrix<double, N, 1> keep;
-  for (int i = 0; i < N; ++i) keep[i] = es.eigenvalues()[i] > cut ? 1.0 : 0.0;
-  return es.eigenvectors() * keep.asDiagonal() * es.eigenvectors().transpose();
-}
-}  // namespace
-
-Vector36 ProjectIdentifiable(const CalibrationProblem& p, const Vector36& x, double rank_tol) {
-  // Range of the Hessian Q kron Phi = range(Q) kron range(Phi): X -> P_Phi X P_Q.
-  const double tol = rank_tol * rank_tol;
-  const Eigen::Matrix4d pp = RangeProjector<4>(p.Gram(), tol);
-  const Eigen::Matrix<double, 9, 9> pq = RangeProjector<9>(p.Q(), tol);
-  const Eigen::Map<const Eigen::Matrix<double, 4, 9>> X(x.data());
-  const Eigen::Matrix<double, 4, 9> y = pp * X * pq;
-  return Eigen::Map<const Vector36>(y.data());
-}
-
-double ThetaErrorIdentifiable(const CalibrationProblem& p, const Theta& estimate, const Theta& truth) {
-  const Vector36 x = ProjectIdentifiable(p, CalibrationProblem::ToInternal(truth));
-  const Vector36 e = ProjectIdentifiable(p, CalibrationProblem::ToInternal(estimate)) - x;
-  return x.norm() > 0 ? e.norm() / x.norm() : e.norm();
+double ThetaErrorIdentifiable(const Identifiability& id, const Theta& estimate, const Theta& truth) {
+  return ThetaError(ProjectTheta(id, estimate), ProjectTheta(id, truth));
 }
 
 }  // namespace gradcomp

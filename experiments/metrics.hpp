@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "estimators/problem.hpp"
+#include "estimators/uncertainty.hpp"
 #include "model/compensation.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
@@ -31,9 +32,8 @@ CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiomete
 // |x^ - x| / |x| in the internal scaling of problem.hpp (k in 1e-3, b in 10 nT).
 double ThetaError(const Theta& estimate, const Theta& truth);
 // The same after projecting both on the identifiable subspace of the problem (the
-// range of its Hessian, P_Phi X P_Q), i.e. ignoring what the data cannot see.
-double ThetaErrorIdentifiable(const CalibrationProblem& p, const Theta& estimate, const Theta& truth);
-// Projection of internal x on the identifiable subspace.
-Vector36 ProjectIdentifiable(const CalibrationProblem& p, const Vector36& x, double rank_tol = 1e-7);
+// range of its Hessian, P_Phi X P_Q; see AnalyzeIdentifiability), i.e. ignoring what
+// the data cannot see.
+double ThetaErrorIdentifiable(const Identifiability& id, const Theta& estimate, const Theta& truth);
 
 }  // namespace gradcomp
