@@ -172,6 +172,10 @@ ceres::Solver::Summary RunCeres(const CalibrationProblem& p, const Bounds& ib, c
 class CeresEstimator final : public Estimator {
  public:
   const EstimatorInfo& Info() const override { return info(); }
+  // Per-sample residual blocks: ~75-130 us per sample (results/bench).
+  double PlannedSeconds(long long samples, const EstimatorOptions&) const override {
+    return 2e-3 + 1e-4 * static_cast<double>(samples);
+  }
   static const EstimatorInfo& info() {
     static const EstimatorInfo i{"ceres",
                                  "Ceres Levenberg-Marquardt on per-sample residuals, analytic Jacobian, "

@@ -74,9 +74,39 @@ unsigned Seed32(std::uint64_t seed, std::uint64_t stream) {
   return static_cast<unsigned>(DeriveSeed({seed, stream}) >> 32);
 }
 
+// The settings of one solve, checked.
+struct Plan {
+  long long lambda = kDefaultPopulation, generations = kDefaultGenerations;
+  double sigma0 = kDefaultSigma0;
+};
+Plan ReadPlan(const EstimatorOptions& o) {
+  o.settings.RejectUnknown("cmaes", {"population", "generations", "sigma0"});
+  auto fail = [](const std::string& msg) { throw InputError("estimator 'cmaes': " + msg); };
+  Plan plan;
+  plan.lambda = o.settings.Integer("population", kDefaultPopulation);
+  if (plan.lambda < 5 || plan.lambda > 100000)
+    fail(fmt::format("population must be in [5, 100000], got {}", plan.lambda));
+  plan.generations = o.max_iterations > 0 ? o.max_iterations : kDefaultGenerations;
+  if (o.settings.values().count("generations")) {
+    plan.generations = o.settings.Integer("generations", 0);
+    if (plan.generations < 1) fail(fmt::format("generations must be >= 1, got {}", plan.generations));
+  }
+  plan.sigma0 = o.settings.Number("sigma0", kDefaultSigma0);
+  if (!(plan.sigma0 > 0.0 && plan.sigma0 <= 1.0)) fail(fmt::format("sigma0 must be in (0, 1], got {}", plan.sigma0));
+  return plan;
+}
+
 class Cmaes final : public Estimator {
  public:
   const EstimatorInfo& Info() const override { return info(); }
+  // Budget-bound: lambda (generations + 1) evaluations at ~13 us each through pagmo
+  // (0.31 s for 1500 generations in results/lv2013).
+  double PlannedSeconds(long long, const EstimatorOptions& o) const override {
+    const Plan plan = ReadPlan(o);
+    double evals = static_cast<double>(plan.lambda) * static_cast<double>(plan.generations + 1);
+    if (o.max_evaluations > 0) evals = std::min(evals, static_cast<double>(o.max_evaluations));
+    return 1.3e-5 * evals;
+  }
   static const EstimatorInfo& info() {
     static const EstimatorInfo i{"cmaes",
                                  "CMA-ES (pagmo2), population 16, sigma0 0.3 of the box, bounds by clipping",
@@ -86,17 +116,9 @@ class Cmaes final : public Estimator {
 
  protected:
   EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& ib) override {
-    o.settings.RejectUnknown("cmaes", {"population", "generations", "sigma0"});
-    auto fail = [](const std::string& msg) { throw InputError("estimator 'cmaes': " + msg); };
-    const long long lambda = o.settings.Integer("population", kDefaultPopulation);
-    if (lambda < 5 || lambda > 100000) fail(fmt::format("population must be in [5, 100000], got {}", lambda));
-    long long generations = o.max_iterations > 0 ? o.max_iterations : kDefaultGenerations;
-    if (o.settings.values().count("generations")) {
-      generations = o.settings.Integer("generations", 0);
-      if (generations < 1) fail(fmt::format("generations must be >= 1, got {}", generations));
-    }
-    const double sigma0 = o.settings.Number("sigma0", kDefaultSigma0);
-    if (!(sigma0 > 0.0 && sigma0 <= 1.0)) fail(fmt::format("sigma0 must be in (0, 1], got {}", sigma0));
+    const Plan plan = ReadPlan(o);
+    const long long lambda = plan.lambda, generations = plan.generations;
+    const double sigma0 = plan.sigma0;
     if (!ib.IsFinite()) throw std::logic_error("cmaes needs a finite box");  // Solve() guarantees it
 
     const QrObjective objective(p);

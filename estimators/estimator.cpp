@@ -96,6 +96,10 @@ std::string EstimatorSummary::BriefReport() const {
   return s;
 }
 
+double Estimator::PlannedSeconds(long long samples, const EstimatorOptions&) const {
+  return 2e-3 + 1e-7 * static_cast<double>(samples);
+}
+
 EstimatorSummary Estimator::Solve(const CalibrationProblem& problem, const EstimatorOptions& options) {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(fmt::format("estimator '{}': {}", Info().name, err));

@@ -85,6 +85,14 @@ class Estimator {
   // Throws InputError for invalid options or settings.
   EstimatorSummary Solve(const CalibrationProblem& problem, const EstimatorOptions& options);
 
+  // Planning estimate of one solve on `samples` calibration samples, in seconds of a
+  // nominal core (measured on the benchmark machine, see results/bench): what the
+  // harness balances shards by. Where the estimator is budget-bound it is the cost of
+  // its evaluation budget. Not capped by options.time_budget_s (the caller does that)
+  // and never used to stop a solve. Throws InputError for invalid settings.
+  // Default: a local gradient-based solve on the sufficient statistics.
+  virtual double PlannedSeconds(long long samples, const EstimatorOptions& options) const;
+
  protected:
   virtual EstimatorSummary DoSolve(const CalibrationProblem& problem, const EstimatorOptions& options,
                                    const Bounds& internal_bounds) = 0;

@@ -102,6 +102,25 @@ inline void FlipBit(Word* c, int pos) { c[pos >> 6] ^= Word(1) << (pos & 63); }
 class Ga final : public Estimator {
  public:
   const EstimatorInfo& Info() const override { return info(); }
+  // Budget-bound: N + generations x round(gap N) evaluations at ~0.17 us each
+  // (22.7 ms for the seed's 5000 generations in results/bench).
+  double PlannedSeconds(long long, const EstimatorOptions& o) const override {
+    const GaOptions ga = GaOptions::FromSettings(o.settings);
+    const double evals = static_cast<double>(ga.population) +
+                         static_cast<double>(GenerationLimit(ga, o)) * SelectedPerGeneration(ga);
+    const double capped = o.max_evaluations > 0 ? std::min(evals, static_cast<double>(o.max_evaluations)) : evals;
+    return 1.7e-7 * capped;
+  }
+  static long long GenerationLimit(const GaOptions& ga, const EstimatorOptions& o) {
+    if (ga.generations > 0) return ga.generations;
+    if (o.max_iterations > 0) return o.max_iterations;
+    return GaOptions::kDefaultGenerations;
+  }
+  // Offspring per generation: round(gap N), at least 2, at most N.
+  static int SelectedPerGeneration(const GaOptions& ga) {
+    return std::min(ga.population,
+                    std::max(2, static_cast<int>(std::floor(ga.population * ga.generation_gap + 0.5))));
+  }
   static const EstimatorInfo& info() {
     static const EstimatorInfo i{
         "ga",
@@ -114,18 +133,13 @@ class Ga final : public Estimator {
  protected:
   EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& box) override {
     const GaOptions ga = GaOptions::FromSettings(o.settings);
-    long long limit = GaOptions::kDefaultGenerations;
-    if (ga.generations > 0) {
-      limit = ga.generations;
-    } else if (o.max_iterations > 0) {
-      limit = o.max_iterations;
-    }
+    const long long limit = GenerationLimit(ga, o);
     const Deadline deadline(o.time_budget_s);
 
     const int N = ga.population;
     const int n = ga.gene_bits;
     const int L = kNumTheta * n;
-    const int nsel = std::min(N, std::max(2, static_cast<int>(std::floor(N * ga.generation_gap + 0.5))));
+    const int nsel = SelectedPerGeneration(ga);
     const double bit_rate = ga.mutation_bit_rate >= 0 ? ga.mutation_bit_rate : 1.0 / L;
     // Geometric skip between flipped bits: log(U) / log(1 - r).
     const double inv_log_keep = bit_rate > 0 && bit_rate < 1 ? 1.0 / std::log1p(-bit_rate) : 0.0;

@@ -242,6 +242,10 @@ std::mutex& IpoptMutex() {
 class IpoptEstimator final : public Estimator {
  public:
   const EstimatorInfo& Info() const override { return info(); }
+  // ~5 ms of interior-point iterations on the sufficient statistics (results/bench).
+  double PlannedSeconds(long long samples, const EstimatorOptions&) const override {
+    return 5e-3 + 1.5e-7 * static_cast<double>(samples);
+  }
   static const EstimatorInfo& info() {
     static const EstimatorInfo i{"ipopt", "Ipopt interior point on F with bounds, exact gradient and Hessian",
                                  /*uses_bounds=*/true, /*needs_box=*/false, /*stochastic=*/false};

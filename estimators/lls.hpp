@@ -28,6 +28,10 @@ class ClosedFormEstimator final : public Estimator {
   using Solver = LlsSolution (*)(const CalibrationProblem&, double rank_tol);
   ClosedFormEstimator(EstimatorInfo info, Solver solve);
   const EstimatorInfo& Info() const override { return info_; }
+  // Statistics pass and one 4x4 / 9x9 solve.
+  double PlannedSeconds(long long samples, const EstimatorOptions&) const override {
+    return 1e-5 + 4e-8 * static_cast<double>(samples);
+  }
 
  protected:
   EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) override;

@@ -269,7 +269,27 @@ class NloptEstimator final : public Estimator {
   explicit NloptEstimator(const AlgoTraits* t) : t_(t) {}
   const EstimatorInfo& Info() const override { return t_->info; }
 
+  // Global and population-based algorithms use their evaluation cap: ~0.7 us per
+  // evaluation for GN_ESCH, ~6 us for the others (QR form plus NLopt's own work;
+  // results/lv2013). Local derivative-free ones typically stop well before theirs
+  // (~20 000 evaluations at ~5 us); gradient-based ones cost like any local solve.
+  double PlannedSeconds(long long samples, const EstimatorOptions& o) const override {
+    const double cap = static_cast<double>(EvaluationCap(o));
+    if (t_->global || t_->population) return cap * (t_->info.name == "nlopt:GN_ESCH" ? 7e-7 : 6e-6);
+    if (!t_->gradient) return std::min(cap, 20000.0) * 5e-6;
+    return Estimator::PlannedSeconds(samples, o);
+  }
+
  protected:
+  // The evaluation cap: options.max_evaluations, else the algorithm's default; a
+  // smaller nonzero options.max_iterations caps it further.
+  long long EvaluationCap(const EstimatorOptions& o) const {
+    long long cap = o.max_evaluations > 0 ? o.max_evaluations : t_->default_maxeval;
+    if (o.max_iterations > 0 && (o.max_evaluations == 0 || o.max_iterations < o.max_evaluations))
+      cap = o.max_iterations;
+    return std::min<long long>(cap, INT_MAX);
+  }
+
   EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& ib) override {
     const std::string& ename = t_->info.name;
     o.settings.RejectUnknown(ename, {"population", "local", "initial_step"});
@@ -297,15 +317,9 @@ class NloptEstimator final : public Estimator {
       if (!(initial_step > 0)) fail(fmt::format("initial_step must be > 0, got {}", initial_step));
     }
 
-    // Evaluation cap.
-    long long cap = t_->default_maxeval;
-    bool cap_is_iterations = false;
-    if (o.max_evaluations > 0) cap = o.max_evaluations;
-    if (o.max_iterations > 0 && (o.max_evaluations == 0 || o.max_iterations < o.max_evaluations)) {
-      cap = o.max_iterations;
-      cap_is_iterations = true;
-    }
-    cap = std::min<long long>(cap, INT_MAX);
+    const long long cap = EvaluationCap(o);
+    const bool cap_is_iterations =
+        o.max_iterations > 0 && (o.max_evaluations == 0 || o.max_iterations < o.max_evaluations);
 
     // ib is already in internal coordinates (x layout).
     std::vector<double> lb(ib.lower.data(), ib.lower.data() + kN);

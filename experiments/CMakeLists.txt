@@ -12,6 +12,7 @@ add_library(gradcomp_experiments
   sweep.cpp
   results_db.cpp
   harness.cpp
+  merge.cpp
   report.cpp
   analysis.cpp
   cmd_analyze.cpp)

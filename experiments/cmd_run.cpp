@@ -6,13 +6,14 @@
 
 #include "experiments/commands.hpp"
 #include "experiments/harness.hpp"
+#include "experiments/merge.hpp"
 #include "experiments/report.hpp"
 
 namespace gradcomp::cli {
 
 namespace {
 struct RunArgs {
-  std::string experiment, out;
+  std::string experiment, out, shard;
   int threads = 0;
   bool resume = false, quiet = false, plots = false;
 };
@@ -59,6 +60,9 @@ Runner AddRun(CLI::App& app) {
   sub->add_option("experiment", a->experiment, "Experiment TOML file")->required();
   sub->add_option("--out", a->out, "Output directory (default results/<name>)");
   sub->add_option("--threads", a->threads, "Worker threads (default: all cores); results do not depend on it");
+  sub->add_option("--shard", a->shard,
+                  "I/N: run only the I-th of N slices of the trial list (balanced by planned cost); combine "
+                  "the N shard directories with `gradcomp merge`");
   sub->add_flag("--resume", a->resume, "Continue the run in --out, skipping finished trials");
   sub->add_flag("--quiet", a->quiet, "No progress output and no table on stdout");
   sub->add_flag("--plots", a->plots, "Draw the figures with scripts/plot.py after the run (needs python3-matplotlib)");
@@ -70,12 +74,37 @@ Runner AddRun(CLI::App& app) {
     opt.threads = a->threads;
     opt.resume = a->resume;
     opt.quiet = a->quiet;
+    if (!a->shard.empty()) opt.shard = ParseShard(a->shard);
     const int rc = RunExperiment(a->experiment, opt);
     const ExperimentConfig cfg = LoadExperiment(a->experiment);
-    const std::string dir = a->out.empty() ? "results/" + cfg.name : a->out;
+    const std::string dir = a->out.empty() ? DefaultRunDir(cfg.name, opt.shard) : a->out;
     if (a->plots) MakePlots(dir);
     if (!a->quiet) fmt::print("{}", RunTable(dir, TableFormat::kMarkdown));
     return rc;
+  };
+}
+
+Runner AddMerge(CLI::App& app) {
+  struct MergeArgs {
+    std::vector<std::string> dirs;
+    std::string out;
+    bool quiet = false;
+  };
+  auto a = std::make_shared<MergeArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "merge", "Combine the shard directories of `gradcomp run --shard I/N` into one run directory; prints the table");
+  sub->add_option("dirs", a->dirs, "Shard directories (all N shards of one experiment)")->required();
+  sub->add_option("--out", a->out, "Output run directory")->required();
+  sub->add_flag("--quiet", a->quiet, "No summary line and no table on stdout");
+  return [sub, a]() -> int {
+    if (!sub->parsed()) return -1;
+    const MergeReport rep = MergeShards(a->dirs, a->out);
+    if (!a->quiet) {
+      fmt::print(stderr, "gradcomp merge {}: {} shard(s), {} trials -> {}\n", rep.experiment, rep.shards, rep.trials,
+                 a->out);
+      fmt::print("{}", RunTable(a->out, TableFormat::kMarkdown));
+    }
+    return 0;
   };
 }
 

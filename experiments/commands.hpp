@@ -18,6 +18,7 @@ Runner AddCalibrate(CLI::App& app);
 Runner AddCompensate(CLI::App& app);
 Runner AddEstimators(CLI::App& app);
 Runner AddRun(CLI::App& app);
+Runner AddMerge(CLI::App& app);
 Runner AddAnalyze(CLI::App& app);
 Runner AddTable(CLI::App& app);
 

@@ -204,30 +204,30 @@ namespace {
 std::atomic<int> g_stop_signal{0};
 extern "C" void OnStopSignal(int sig) { g_stop_signal.store(sig); }
 
-// An exclusive lock on DIR/.lock held for the life of the run.
-class DirLock {
- public:
-  explicit DirLock(const std::string& dir) {
-    const std::string path = dir + "/.lock";
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw InputError(fmt::format("{}: cannot create the lock file", path));
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      ::close(fd_);
-      throw InputError(fmt::format("{}: another gradcomp run is using this output directory; wait for it to "
-                                   "finish or choose another --out",
-                                   dir));
-    }
-  }
-  ~DirLock() {
-    ::flock(fd_, LOCK_UN);
-    ::close(fd_);
-  }
-  DirLock(const DirLock&) = delete;
-  DirLock& operator=(const DirLock&) = delete;
+std::string ExperimentText(const ExperimentConfig& cfg) {
+  std::ostringstream ss;
+  ss << toml::toml_formatter(cfg.raw);
+  return ss.str();
+}
 
- private:
-  int fd_ = -1;
-};
+}  // namespace
+
+DirLock::DirLock(const std::string& dir) {
+  const std::string path = dir + "/.lock";
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw InputError(fmt::format("{}: cannot create the lock file", path));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd_);
+    throw InputError(fmt::format("{}: another gradcomp process is using this output directory; wait for it to "
+                                 "finish or choose another --out",
+                                 dir));
+  }
+}
+
+DirLock::~DirLock() {
+  ::flock(fd_, LOCK_UN);
+  ::close(fd_);
+}
 
 std::string NowIso() {
   const std::time_t t = std::time(nullptr);
@@ -238,44 +238,116 @@ std::string NowIso() {
   return buf;
 }
 
-std::string ExperimentText(const ExperimentConfig& cfg) {
-  std::ostringstream ss;
-  ss << toml::toml_formatter(cfg.raw);
-  return ss.str();
-}
-
 std::string HostName() {
   char buf[256] = {};
   if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
   return buf;
 }
 
-void WriteManifest(const std::string& dir, const ExperimentConfig& cfg, const ResultsDb& db, int threads,
-                   const std::string& end) {
-  nlohmann::json j;
-  j["experiment"] = cfg.name;
-  j["experiment_file"] = cfg.file;
-  j["resolved_experiment"] = ExperimentText(cfg);
-  j["version"] = GRADCOMP_VERSION;
-  j["git_commit"] = GRADCOMP_GIT_COMMIT;
-  j["compiler"] = fmt::format("{} {}", "gcc-compatible", __VERSION__);
+std::string BackendVersionsJson() {
   nlohmann::json libs = nlohmann::json::object();
   for (const auto& [k, v] : BackendVersions()) libs[k] = v;
   libs["fmt"] = fmt::format("{}.{}.{}", FMT_VERSION / 10000, FMT_VERSION / 100 % 100, FMT_VERSION % 100);
   libs["toml++"] = fmt::format("{}.{}.{}", TOML_LIB_MAJOR, TOML_LIB_MINOR, TOML_LIB_PATCH);
   libs["nlohmann_json"] = fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR,
                                       NLOHMANN_JSON_VERSION_PATCH);
-  j["libraries"] = libs;
+  return libs.dump();
+}
+
+void WriteManifest(const std::string& dir, const ResultsDb& db, const nlohmann::json& threads,
+                   const std::string& end_time, const nlohmann::json& extra) {
+  nlohmann::json j;
+  j["experiment"] = db.Meta("name").value_or("");
+  j["experiment_file"] = db.Meta("experiment_file").value_or("");
+  j["resolved_experiment"] = db.Meta("experiment").value_or("");
+  j["version"] = db.Meta("version").value_or(GRADCOMP_VERSION);
+  j["git_commit"] = db.Meta("git_commit").value_or(GRADCOMP_GIT_COMMIT);
+  j["compiler"] = fmt::format("{} {}", "gcc-compatible", __VERSION__);
+  j["libraries"] = nlohmann::json::parse(db.Meta("backends").value_or(BackendVersionsJson()));
   j["host"] = HostName();
   j["start_time"] = db.Meta("start_time").value_or("");
-  j["end_time"] = end;
+  j["end_time"] = end_time;
   j["threads"] = threads;
   j["trials_done"] = db.DoneTrials().size();
   j["trials_total"] = std::stoll(db.Meta("trials_total").value_or("0"));
+  for (const auto& [k, v] : extra.items()) j[k] = v;
   WriteFileAtomically(dir + "/manifest.json", j.dump(2) + "\n");
 }
 
-}  // namespace
+std::string ShardSpec::Text() const { return fmt::format("{}/{}", index, count); }
+
+ShardSpec ParseShard(const std::string& text, const std::string& what) {
+  const auto bad = [&]() {
+    return InputError(fmt::format("{} '{}': expected I/N with integers 1 <= I <= N (e.g. 2/8)", what, text));
+  };
+  const auto slash = text.find('/');
+  if (slash == std::string::npos) throw bad();
+  auto number = [&](const std::string& part) {
+    if (part.empty() || part.size() > 9 || part.find_first_not_of("0123456789") != std::string::npos) throw bad();
+    return std::stoi(part);
+  };
+  ShardSpec s;
+  s.index = number(text.substr(0, slash));
+  s.count = number(text.substr(slash + 1));
+  if (s.count < 1 || s.index < 1 || s.index > s.count) throw bad();
+  return s;
+}
+
+std::string DefaultRunDir(const std::string& name, const ShardSpec& shard) {
+  if (!shard.active()) return "results/" + name;
+  return fmt::format("results/{}-shard-{}-of-{}", name, shard.index, shard.count);
+}
+
+long long PlannedTrialMicros(const ExperimentConfig& cfg, const std::vector<EstimatorSpec>& specs) {
+  // Nominal per-sample costs (results/bench): simulation ~0.55 us, statistics,
+  // identifiability and test-set metrics ~0.2 us per sample and mode.
+  const double ncal = cfg.calibration.samples, ntest = cfg.calibration.test_samples;
+  double seconds = 5.5e-7 * (ncal + ntest);
+  const EstimatorRegistry& reg = DefaultRegistry();
+  for (std::size_t m = 0; m < cfg.calibration.modes.size(); ++m) {
+    seconds += 2e-7 * (ncal + ntest) + 1e-4;
+    for (const auto& spec : specs) {
+      const double planned = reg.Create(spec.name)->PlannedSeconds(cfg.calibration.samples, spec.options);
+      seconds += std::min(std::max(planned, 0.0), spec.options.time_budget_s) + 5e-8 * ntest;
+    }
+  }
+  return std::max<long long>(1, std::llround(seconds * 1e6));
+}
+
+std::vector<int> AssignShards(const std::vector<long long>& cost_us, int count) {
+  if (count < 1) throw std::invalid_argument("AssignShards: count must be >= 1");
+  std::vector<std::size_t> order(cost_us.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cost_us[a] > cost_us[b]; });
+  std::vector<long long> load(static_cast<std::size_t>(count), 0);
+  std::vector<int> shard(cost_us.size(), 0);
+  for (std::size_t i : order) {
+    const auto least = std::min_element(load.begin(), load.end());  // first of the smallest
+    shard[i] = static_cast<int>(least - load.begin());
+    *least += cost_us[i];
+  }
+  return shard;
+}
+
+std::vector<std::pair<long long, long long>> ShardTrials(const std::vector<SweepPoint>& points,
+                                                         const std::vector<std::vector<EstimatorSpec>>& specs,
+                                                         long long repetitions, const ShardSpec& shard) {
+  std::vector<std::pair<long long, long long>> all;
+  std::vector<long long> cost;
+  for (std::size_t p = 0; p < points.size(); ++p) {
+    const long long c = PlannedTrialMicros(points[p].config, specs[p]);
+    for (long long r = 0; r < repetitions; ++r) {
+      all.emplace_back(static_cast<long long>(p), r);
+      cost.push_back(c);
+    }
+  }
+  if (!shard.active()) return all;
+  const std::vector<int> assigned = AssignShards(cost, shard.count);
+  std::vector<std::pair<long long, long long>> mine;
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (assigned[i] == shard.index - 1) mine.push_back(all[i]);
+  return mine;
+}
 
 int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
   const ExperimentConfig cfg = LoadExperiment(experiment_path);
@@ -306,15 +378,15 @@ int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
     }
   }
 
-  const std::string dir = ropt.out_dir.empty() ? "results/" + cfg.name : ropt.out_dir;
+  const std::string dir = ropt.out_dir.empty() ? DefaultRunDir(cfg.name, ropt.shard) : ropt.out_dir;
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError(fmt::format("{}: cannot create the output directory: {}", dir, ec.message()));
   DirLock lock(dir);
   const std::string db_path = dir + "/results.sqlite";
-  const bool existed = fs::exists(db_path);
   ResultsDb db(db_path);
   const std::string text = ExperimentText(cfg);
+  const std::string shard_text = ropt.shard.active() ? ropt.shard.Text() : "";
   if (auto old = db.Meta("experiment")) {
     if (!ropt.resume)
       throw InputError(fmt::format("{}: already holds a run; use --resume to continue it, or another --out", dir));
@@ -322,28 +394,50 @@ int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
       throw InputError(fmt::format("{}: holds a run of a different experiment (the file changed since); "
                                    "choose another --out",
                                    dir));
-  } else if (existed && ropt.resume) {
-    // an empty database from a run killed before its first commit: start afresh
+    if (db.Meta("merged_from"))
+      throw InputError(fmt::format("{}: holds merged shards (gradcomp merge), not a run to resume; choose another --out",
+                                   dir));
+    const std::string old_shard = db.Meta("shard").value_or("");
+    if (old_shard != shard_text)
+      throw InputError(fmt::format("{}: holds {}, but this is {}; choose the matching --shard or another --out", dir,
+                                   old_shard.empty() ? "an unsharded run" : "shard " + old_shard,
+                                   shard_text.empty() ? "an unsharded run" : "shard " + shard_text));
   }
+  // (An empty database, from a run killed before its first commit, starts afresh.)
   const long long reps = cfg.repetitions;
-  const long long total = static_cast<long long>(points.size()) * reps;
+  // This process's trials: all of them, or its shard's in the cost-balanced plan.
+  const std::vector<std::pair<long long, long long>> mine = ShardTrials(points, specs, reps, ropt.shard);
+  const long long total = static_cast<long long>(mine.size());
   if (!db.Meta("experiment")) {
-    db.SetMeta("experiment", text);
     db.SetMeta("version", GRADCOMP_VERSION);
+    db.SetMeta("git_commit", GRADCOMP_GIT_COMMIT);
+    db.SetMeta("backends", BackendVersionsJson());
     db.SetMeta("start_time", NowIso());
     db.SetMeta("trials_total", std::to_string(total));
     db.SetMeta("name", cfg.name);
+    if (ropt.shard.active()) {
+      db.SetMeta("shard", shard_text);
+      db.SetAssigned(mine);
+    }
     std::vector<PointRow> rows;
     for (const auto& p : points) rows.push_back({static_cast<long long>(p.index), p.keys, p.values});
     db.SetPoints(rows);
+    db.SetMeta("experiment", text);  // last: the mark of a started run
+  } else if (ropt.shard.active()) {
+    const std::set<std::pair<long long, long long>> want(mine.begin(), mine.end());
+    if (db.Assigned() != want)
+      throw InputError(fmt::format("{}: shard {} was started with another plan of trials (a different gradcomp "
+                                   "version?); rerun every shard with one version",
+                                   dir, shard_text));
   }
+  db.SetMeta("experiment_file", cfg.file);
+  db.SetMeta("host", HostName());
 
-  // Work list: every (point, repetition) not yet done, in order.
+  // Work list: every trial of this process not yet done, in order.
   const auto done = db.DoneTrials();
   std::vector<std::pair<long long, long long>> work;
-  for (long long p = 0; p < static_cast<long long>(points.size()); ++p)
-    for (long long r = 0; r < reps; ++r)
-      if (!done.count({p, r})) work.emplace_back(p, r);
+  for (const auto& t : mine)
+    if (!done.count(t)) work.push_back(t);
 
   int threads = ropt.threads > 0 ? ropt.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   threads = std::max(1, std::min<int>(threads, static_cast<int>(std::max<std::size_t>(1, work.size()))));
@@ -362,8 +456,10 @@ int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
   const auto t0 = std::chrono::steady_clock::now();
   const long long already = finished.load();
   if (!ropt.quiet)
-    fmt::print(stderr, "gradcomp run {}: {} sweep point(s) x {} repetition(s) = {} trials, {} to do, {} thread(s) -> {}\n",
-               cfg.name, points.size(), reps, total, work.size(), threads, dir);
+    fmt::print(stderr, "gradcomp run {}: {} sweep point(s) x {} repetition(s) = {} trials{}, {} to do, {} thread(s) -> {}\n",
+               cfg.name, points.size(), reps, static_cast<long long>(points.size()) * reps,
+               ropt.shard.active() ? fmt::format(", shard {} has {}", shard_text, total) : "", work.size(), threads,
+               dir);
 
   auto worker = [&]() {
     while (g_stop_signal.load() == 0) {
@@ -408,7 +504,9 @@ int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
   std::signal(SIGTERM, old_term);
 
   WriteRunOutputs(dir);
-  WriteManifest(dir, cfg, db, threads, NowIso());
+  nlohmann::json extra = nlohmann::json::object();
+  if (ropt.shard.active()) extra["shard"] = shard_text;
+  WriteManifest(dir, db, threads, NowIso(), extra);
   if (!worker_error.empty()) throw std::runtime_error("trial failed: " + worker_error);
   const int sig = g_stop_signal.load();
   if (sig > 0) {

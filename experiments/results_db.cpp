@@ -69,6 +69,7 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
     Exec("PRAGMA synchronous=NORMAL");
     Exec("CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT)");
     Exec("CREATE TABLE IF NOT EXISTS points(point INTEGER PRIMARY KEY, keys TEXT, vals TEXT)");
+    Exec("CREATE TABLE IF NOT EXISTS assigned(point INTEGER, repetition INTEGER, PRIMARY KEY(point, repetition))");
     Exec("CREATE TABLE IF NOT EXISTS done(point INTEGER, repetition INTEGER, PRIMARY KEY(point, repetition))");
     Exec("CREATE TABLE IF NOT EXISTS trials(point INTEGER, repetition INTEGER, mode_order INTEGER, "
          "estimator_order INTEGER, mode TEXT, estimator TEXT, seed TEXT, samples INTEGER, status TEXT, "
@@ -181,6 +182,30 @@ void ResultsDb::CommitTrial(long long point, long long repetition, const std::ve
 std::set<std::pair<long long, long long>> ResultsDb::DoneTrials() const {
   std::set<std::pair<long long, long long>> out;
   Stmt s(db_, "SELECT point, repetition FROM done");
+  while (s.Step()) out.emplace(s.Int(0), s.Int(1));
+  return out;
+}
+
+void ResultsDb::SetAssigned(const std::vector<std::pair<long long, long long>>& trials) {
+  Exec("BEGIN");
+  try {
+    Exec("DELETE FROM assigned");
+    Stmt s(db_, "INSERT INTO assigned(point, repetition) VALUES(?, ?)");
+    for (const auto& [p, r] : trials) {
+      s.Reset();
+      s.Bind(1, p).Bind(2, r);
+      s.Step();
+    }
+    Exec("COMMIT");
+  } catch (...) {
+    Exec("ROLLBACK");
+    throw;
+  }
+}
+
+std::set<std::pair<long long, long long>> ResultsDb::Assigned() const {
+  std::set<std::pair<long long, long long>> out;
+  Stmt s(db_, "SELECT point, repetition FROM assigned");
   while (s.Step()) out.emplace(s.Int(0), s.Int(1));
   return out;
 }

@@ -56,6 +56,9 @@ class ResultsDb {
   void CommitTrial(long long point, long long repetition, const std::vector<TrialRow>& rows,
                    const std::vector<PerSampleRow>& per_sample);
   std::set<std::pair<long long, long long>> DoneTrials() const;
+  // A shard's trials (point, repetition), recorded when the shard starts.
+  void SetAssigned(const std::vector<std::pair<long long, long long>>& trials);
+  std::set<std::pair<long long, long long>> Assigned() const;
   // Ordered by point, repetition, mode, estimator order.
   std::vector<TrialRow> Trials() const;
   std::vector<PerSampleRow> PerSample() const;

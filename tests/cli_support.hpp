@@ -4,8 +4,11 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <sstream>
 #include <string>
+#include <vector>
 
 namespace gradcomp::test {
 
@@ -60,6 +63,29 @@ inline CliResult RunCliBoth(const std::string& cwd, const std::string& args, std
     std::remove(errfile.c_str());
   }
   return r;
+}
+
+// trials.csv without its timing column (solve_s): what must match between runs.
+inline std::string WithoutTiming(const std::string& csv) {
+  std::istringstream in(csv);
+  std::string line, out;
+  long timing = -1;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::string cur;
+    bool quoted = false;
+    for (char c : line) {
+      if (c == '"') quoted = !quoted;
+      if (c == ',' && !quoted) f.push_back(cur), cur.clear();
+      else cur += c;
+    }
+    f.push_back(cur);
+    if (timing < 0) timing = std::find(f.begin(), f.end(), "solve_s") - f.begin();
+    for (std::size_t i = 0; i < f.size(); ++i)
+      if (static_cast<long>(i) != timing) out += f[i] + ",";
+    out += "\n";
+  }
+  return out;
 }
 
 }  // namespace gradcomp::test

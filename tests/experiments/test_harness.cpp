@@ -23,6 +23,7 @@ namespace {
 using test::Contains;
 using test::RunCli;
 using test::TempDir;
+using test::WithoutTiming;
 
 const char* kBase = R"(
 name = "tiny"
@@ -110,29 +111,6 @@ TEST(RunCli, UnknownSweepKeyExitsTwoNamingIt) {
   const auto r = RunCli(dir.path().string(), "run e.toml --out out --quiet");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "noise.sigmaa")) << r.err;
-}
-
-// trials.csv without its timing column (solve_s).
-std::string WithoutTiming(const std::string& csv) {
-  std::istringstream in(csv);
-  std::string line, out;
-  long timing = -1;
-  while (std::getline(in, line)) {
-    std::vector<std::string> f;
-    std::string cur;
-    bool quoted = false;
-    for (char c : line) {
-      if (c == '"') quoted = !quoted;
-      if (c == ',' && !quoted) f.push_back(cur), cur.clear();
-      else cur += c;
-    }
-    f.push_back(cur);
-    if (timing < 0) timing = std::find(f.begin(), f.end(), "solve_s") - f.begin();
-    for (std::size_t i = 0; i < f.size(); ++i)
-      if (static_cast<long>(i) != timing) out += f[i] + ",";
-    out += "\n";
-  }
-  return out;
 }
 
 const char* kEstimators = R"(
@@ -285,7 +263,7 @@ TEST(RunCli, SecondRunOnTheSameDirectoryRefuses) {
   int status = 0;
   waitpid(pid, &status, 0);
   EXPECT_EQ(second.status, 2);
-  EXPECT_TRUE(Contains(second.err, "another gradcomp run")) << second.err;
+  EXPECT_TRUE(Contains(second.err, "another gradcomp process is using this output directory")) << second.err;
 }
 
 }  // namespace
