@@ -15,7 +15,7 @@ namespace {
 struct RunArgs {
   std::string experiment, out, shard;
   int threads = 0;
-  bool resume = false, quiet = false, plots = false;
+  bool resume = false, quiet = false, plots = false, dry_run = false;
 };
 
 // scripts/plot.py next to the source tree, found from the executable's location or
@@ -65,6 +65,9 @@ Runner AddRun(CLI::App& app) {
                   "the N shard directories with `gradcomp merge`");
   sub->add_flag("--resume", a->resume, "Continue the run in --out, skipping finished trials");
   sub->add_flag("--quiet", a->quiet, "No progress output and no table on stdout");
+  sub->add_flag("--dry-run", a->dry_run,
+                "Check the experiment and its estimator settings, print the plan (trials and planned cost, per "
+                "shard with --shard) and exit without running");
   sub->add_flag("--plots", a->plots, "Draw the figures with scripts/plot.py after the run (needs python3-matplotlib)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
@@ -75,6 +78,10 @@ Runner AddRun(CLI::App& app) {
     opt.resume = a->resume;
     opt.quiet = a->quiet;
     if (!a->shard.empty()) opt.shard = ParseShard(a->shard);
+    if (a->dry_run) {
+      fmt::print("{}", PlanText(PrepareExperiment(a->experiment), opt.shard));
+      return 0;
+    }
     const int rc = RunExperiment(a->experiment, opt);
     const ExperimentConfig cfg = LoadExperiment(a->experiment);
     const std::string dir = a->out.empty() ? DefaultRunDir(cfg.name, opt.shard) : a->out;

@@ -349,23 +349,24 @@ std::vector<std::pair<long long, long long>> ShardTrials(const std::vector<Sweep
   return mine;
 }
 
-int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
-  const ExperimentConfig cfg = LoadExperiment(experiment_path);
-  const std::vector<SweepPoint> points = ExpandSweep(cfg);
-  std::vector<std::vector<EstimatorSpec>> specs;
-  for (const auto& p : points) specs.push_back(BuildEstimatorSpecs(p.config));
-  for (const auto& p : points)
+PreparedExperiment PrepareExperiment(const std::string& experiment_path) {
+  PreparedExperiment x;
+  x.cfg = LoadExperiment(experiment_path);
+  const ExperimentConfig& cfg = x.cfg;
+  x.points = ExpandSweep(cfg);
+  for (const auto& p : x.points) x.specs.push_back(BuildEstimatorSpecs(p.config));
+  for (const auto& p : x.points)
     if (p.config.calibration.samples < 4)
       throw InputError(fmt::format("{}: calibration.samples = {}: at least 4 calibration samples are needed",
                                    cfg.file, p.config.calibration.samples));
 
   // Estimator settings are checked by the estimators themselves: try each once on a
   // tiny problem so that a bad setting is a usage error (exit 2) before the run starts.
-  for (std::size_t p = 0; p < points.size(); ++p) {
-    const ExperimentConfig& pc = points[p].config;
+  for (std::size_t p = 0; p < x.points.size(); ++p) {
+    const ExperimentConfig& pc = x.points[p].config;
     const Recording tiny = ToRecording(Simulate(pc.scenario, 8, 1), "settings check");
     const Gradiometer grad = Gradiometer::FromPositions(pc.scenario.positions_m);
-    for (const auto& spec : specs[p]) {
+    for (const auto& spec : x.specs[p]) {
       EstimatorOptions o = spec.options;
       o.time_budget_s = std::min(o.time_budget_s, 0.05);
       for (const auto& m : pc.calibration.modes) {
@@ -377,6 +378,37 @@ int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
       }
     }
   }
+  return x;
+}
+
+std::string PlanText(const PreparedExperiment& x, const ShardSpec& shard) {
+  const long long reps = x.cfg.repetitions;
+  std::vector<long long> point_cost;
+  for (std::size_t p = 0; p < x.points.size(); ++p) point_cost.push_back(PlannedTrialMicros(x.points[p].config, x.specs[p]));
+  auto cost_of = [&](const std::vector<std::pair<long long, long long>>& trials) {
+    long long c = 0;
+    for (const auto& t : trials) c += point_cost[static_cast<std::size_t>(t.first)];
+    return static_cast<double>(c) * 1e-6;
+  };
+  const auto all = ShardTrials(x.points, x.specs, reps, ShardSpec{});
+  std::string out = fmt::format("{}: {} sweep point(s) x {} repetition(s) = {} trials, planned {:.3g} s on one core\n",
+                                x.cfg.name, x.points.size(), reps, all.size(), cost_of(all));
+  if (shard.active())
+    for (int i = 1; i <= shard.count; ++i) {
+      const auto mine = ShardTrials(x.points, x.specs, reps, ShardSpec{i, shard.count});
+      out += fmt::format("shard {}/{}: {} trials, planned {:.3g} s{}\n", i, shard.count, mine.size(), cost_of(mine),
+                         i == shard.index ? "  <- this shard" : "");
+    }
+  out += "(planned: nominal single-core seconds from the estimators' evaluation budgets; a guide for "
+         "balancing shards, not a promise)\n";
+  return out;
+}
+
+int RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
+  const PreparedExperiment prepared = PrepareExperiment(experiment_path);
+  const ExperimentConfig& cfg = prepared.cfg;
+  const std::vector<SweepPoint>& points = prepared.points;
+  const std::vector<std::vector<EstimatorSpec>>& specs = prepared.specs;
 
   const std::string dir = ropt.out_dir.empty() ? DefaultRunDir(cfg.name, ropt.shard) : ropt.out_dir;
   std::error_code ec;

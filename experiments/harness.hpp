@@ -99,6 +99,20 @@ std::string BackendVersionsJson();  // the estimator back-ends' and libraries' v
 void WriteManifest(const std::string& dir, const ResultsDb& db, const nlohmann::json& threads,
                    const std::string& end_time, const nlohmann::json& extra);
 
+// An experiment ready to run: loaded, its sweep expanded, every estimator's options
+// built and checked (each estimator tried once on a tiny problem, so that a bad
+// setting is an InputError before anything runs).
+struct PreparedExperiment {
+  ExperimentConfig cfg;
+  std::vector<SweepPoint> points;
+  std::vector<std::vector<EstimatorSpec>> specs;  // per point
+};
+PreparedExperiment PrepareExperiment(const std::string& experiment_path);
+
+// The plan of a run as text (gradcomp run --dry-run): trials and planned cost in all,
+// and per shard when shard is active.
+std::string PlanText(const PreparedExperiment& experiment, const ShardSpec& shard);
+
 // Runs (or resumes) an experiment; returns the exit status (130 when interrupted).
 int RunExperiment(const std::string& experiment_path, const RunOptions& options);
 

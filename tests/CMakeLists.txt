@@ -64,3 +64,11 @@ if(EXISTS /usr/bin/python3)
     SKIP_RETURN_CODE 77
     ENVIRONMENT "GRADCOMP_PLOT_SCRIPT=${PROJECT_SOURCE_DIR}/scripts/plot.py")
 endif()
+
+# scripts/slurm/submit.sh on a real single-node Slurm cluster (munged, slurmctld,
+# slurmd on loopback, started and stopped by the test; issue #9). Needs root: it
+# installs slurm-wlm and munge when missing. Fails, never skips, when the cluster
+# cannot start.
+add_test(NAME slurm_cluster
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/test_slurm.sh $<TARGET_FILE:gradcomp> ${PROJECT_SOURCE_DIR})
+set_tests_properties(slurm_cluster PROPERTIES LABELS slurm TIMEOUT 900)
