@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
+#include <set>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -78,9 +79,9 @@ double Finite(const json& v, const std::string& source, const std::string& key) 
   return d;
 }
 
-// rows x cols matrix of finite numbers.
+// rows x cols matrix of finite numbers, each within +-limit.
 std::vector<double> Matrix(const json& j, const std::string& source, const std::string& key, int rows,
-                           int cols) {
+                           int cols, double limit) {
   const std::string expected = fmt::format("{} rows of {} numbers", rows, cols);
   if (!j.contains(key)) Bad(source, key, expected + " (key missing)");
   const json& m = j.at(key);
@@ -89,8 +90,12 @@ std::vector<double> Matrix(const json& j, const std::string& source, const std::
   for (int r = 0; r < rows; ++r) {
     const json& row = m[static_cast<std::size_t>(r)];
     if (!row.is_array() || row.size() != static_cast<std::size_t>(cols)) Bad(source, key, expected);
-    for (int c = 0; c < cols; ++c)
-      out.push_back(Finite(row[static_cast<std::size_t>(c)], source, fmt::format("{}[{}][{}]", key, r, c)));
+    for (int c = 0; c < cols; ++c) {
+      const std::string where = fmt::format("{}[{}][{}]", key, r, c);
+      const double v = Finite(row[static_cast<std::size_t>(c)], source, where);
+      if (std::fabs(v) > limit) Bad(source, where, fmt::format("a number within +-{:g}, got {:g}", limit, v));
+      out.push_back(v);
+    }
   }
   return out;
 }
@@ -108,24 +113,43 @@ std::string Str(const json& j, const std::string& key, const std::string& source
 
 CoefficientsFile ParseCoefficients(const std::string& text, const std::string& source) {
   json j;
+  // A key given twice in one object is ambiguous (the JSON parser would keep the
+  // last): refused, naming it.
+  std::vector<std::set<std::string>> open_objects;
+  std::string duplicate;
+  const json::parser_callback_t no_duplicates = [&](int, json::parse_event_t event, json& parsed) {
+    if (event == json::parse_event_t::object_start) {
+      open_objects.emplace_back();
+    } else if (event == json::parse_event_t::object_end) {
+      if (!open_objects.empty()) open_objects.pop_back();
+    } else if (event == json::parse_event_t::key && !open_objects.empty() && duplicate.empty()) {
+      const std::string key = parsed.get<std::string>();
+      if (!open_objects.back().insert(key).second) duplicate = key;
+    }
+    return true;
+  };
   try {
-    j = json::parse(text);
+    j = json::parse(text, no_duplicates);
   } catch (const json::parse_error& e) {
     throw InputError(fmt::format("{}: not valid JSON (byte {}): expected a gradcomp coefficients file", source,
                                  e.byte));
   } catch (const json::exception& e) {  // e.g. a number too large for a double
     throw InputError(fmt::format("{}: not a valid gradcomp coefficients file: {}", source, e.what()));
   }
+  if (!duplicate.empty())
+    throw InputError(fmt::format("{}: key \"{}\" appears twice in one object: expected each key once", source,
+                                 duplicate));
   if (!j.is_object()) throw InputError(fmt::format("{}: expected a JSON object (gradcomp coefficients)", source));
   const std::string format = Str(j, "format", source, true);
   if (format != kCoefficientsFormat)
     throw InputError(fmt::format("{}: key \"format\" is \"{}\", expected \"{}\"", source, format,
                                  kCoefficientsFormat));
   CoefficientsFile c;
-  const auto pos = Matrix(j, source, "positions_m", 4, 3);
+  // Limits far beyond any physical value, so that compensation stays finite.
+  const auto pos = Matrix(j, source, "positions_m", 4, 3, 100.0);
   for (int i = 0; i < 4; ++i) c.positions_m[i] = Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
-  const auto k = Matrix(j, source, "k", 3, 9);
-  const auto b = Matrix(j, source, "b", 3, 3);
+  const auto k = Matrix(j, source, "k", 3, 9, 1e6);
+  const auto b = Matrix(j, source, "b", 3, 3, 1e15);
   for (int r = 0; r < 3; ++r) {
     for (int i = 0; i < 9; ++i) c.coefficients.k(r, i) = k[9 * r + i];
     for (int i = 0; i < 3; ++i) c.coefficients.b_nT(r, i) = b[3 * r + i];

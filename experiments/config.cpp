@@ -18,12 +18,14 @@ std::array<Vec3, 4> ArrayPositions(TomlReader& r) {
   if (has_positions) {
     auto v = r.Vectors3("positions_m", 4);
     for (int i = 0; i < 4; ++i) p[i] = (*v)[i];
+    for (const auto& q : p)
+      if (q.cwiseAbs().maxCoeff() > 100) r.Fail("positions_m", "sensor positions within 100 m of the body origin");
   } else {
     const std::string layout = *r.String("layout");
     if (layout != "trirectangular") r.Fail("layout", "\"trirectangular\"");
     const auto d = r.Number("baseline_m");
     if (!d) throw InputError(fmt::format("{}: missing key {} (m)", r.file(), r.Path("baseline_m")));
-    if (!(*d > 0)) r.Fail("baseline_m", "a positive number of metres");
+    if (!(*d > 0) || *d > 100) r.Fail("baseline_m", "a positive number of metres, at most 100");
     p = {Vec3::Zero(), Vec3(*d, 0, 0), Vec3(0, *d, 0), Vec3(0, 0, *d)};
   }
   r.RejectUnknown();
@@ -114,7 +116,7 @@ int PositiveCount(TomlReader& r, const char* key, int fallback, int minimum) {
   auto v = r.Integer(key);
   if (!v) return fallback;
   if (*v < minimum || *v > 100000000)
-    r.Fail(key, fmt::format("an integer of at least {}, got {}", minimum, *v));
+    r.Fail(key, fmt::format("an integer from {} to 100000000, got {}", minimum, *v));
   return static_cast<int>(*v);
 }
 
@@ -197,6 +199,8 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
         throw InputError(fmt::format("{}: {}: needs position_m = [x, y, z] (m) and moment_Am2 = "
                                      "[mx, my, mz] (A m^2)",
                                      file, prefix));
+      if (pos->cwiseAbs().maxCoeff() > 1e6) r.Fail("position_m", "coordinates within 1e6 m");
+      if (mom->cwiseAbs().maxCoeff() > 1e12) r.Fail("moment_Am2", "components within 1e12 A m^2");
       d.position_m = *pos;
       d.moment_Am2 = *mom;
       r.RejectUnknown();
@@ -212,10 +216,13 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   if (const toml::table* nz = top.Table("noise")) {
     TomlReader r(*nz, file, "noise");
     cfg.scenario.noise.sigma_nT = r.Number("sigma_nT", 0.0);
-    if (!(cfg.scenario.noise.sigma_nT >= 0)) r.Fail("sigma_nT", "a non-negative number (nT)");
+    if (!(cfg.scenario.noise.sigma_nT >= 0) || cfg.scenario.noise.sigma_nT > 1e6)
+      r.Fail("sigma_nT", "a non-negative number of nT, at most 1e6");
     if (auto b = r.Vectors3("bias_nT", 4)) {
       std::array<Vec3, 4> bias;
       for (int i = 0; i < 4; ++i) bias[i] = (*b)[i];
+      for (const auto& q : bias)
+        if (q.cwiseAbs().maxCoeff() > 1e6) r.Fail("bias_nT", "biases within 1e6 nT");
       cfg.scenario.noise.bias_nT = bias;
     }
     r.RejectUnknown();

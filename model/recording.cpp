@@ -343,6 +343,24 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
 
 void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
                        const std::string& comment) {
+  // Never write what the reader would reject: every field and tensor value finite
+  // and within |x| <= kMaxAbsValue.
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const auto& smp = samples[i];
+    auto check = [&](double v, const std::string& column) {
+      if (!std::isfinite(v) || std::fabs(v) > kMaxAbsValue)
+        throw InputError(fmt::format("{}: sample {}: {} = {:g} is beyond what a recording holds (|x| <= {:g}); "
+                                     "the scenario's magnitudes (moments, noise, distances) are out of range",
+                                     path, i + 1, column, v, kMaxAbsValue));
+    };
+    for (int k = 0; k < 4; ++k)
+      for (int a = 0; a < 3; ++a) check(smp.b_nT[k][a], fmt::format("b{}{}", k + 1, "xyz"[a]));
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        check(smp.gref(r, c), "gref");
+        check(smp.gtrue(r, c), "gtrue");
+      }
+  }
   fmt::memory_buffer out;
   auto it = std::back_inserter(out);
   if (!comment.empty()) fmt::format_to(it, "# {}\n", comment);

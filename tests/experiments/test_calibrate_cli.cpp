@@ -72,6 +72,16 @@ TEST_F(CalibrateCli, CompensateWithTrueCoefficientsReturnsGref) {
   }
   EXPECT_EQ(row, in.rows);
   EXPECT_LT(worst, 1e-6);
+
+  // Keys beyond the SPEC's ("keys at least") are accepted and ignored: the same
+  // coefficients with extra keys compensate to the same file.
+  nlohmann::json j = nlohmann::json::parse(test::ReadFile(dir.File("true.json")));
+  j["note"] = "edited by hand";
+  j["extra_matrix"] = {{1, 2}, {3, 4}};
+  j["uncertainty"] = {{"anything", nullptr}};
+  test::WriteFile(dir.File("extra.json"), j.dump());
+  ASSERT_EQ(RunCli(Cwd(), "compensate rec.csv --coeffs extra.json --out comp2.csv").status, 0);
+  EXPECT_EQ(test::ReadFile(dir.File("comp2.csv")), out);
 }
 
 TEST_F(CalibrateCli, EveryListedEstimatorCalibratesAndCompensates) {
@@ -115,7 +125,23 @@ TEST_F(CalibrateCli, BadInputExitsTwoWithoutOutput) {
       {"compensate rec.csv --coeffs wrong_shape.json --out c.csv", "\"k\""},
       // Found by fuzzing: a number too large for a double used to end in exit 1.
       {"compensate rec.csv --coeffs overflow.json --out c.csv", "overflow.json"},
+      {"compensate rec.csv --coeffs twice.json --out c.csv", "twice.json: key \"k\" appears twice"},
+      {"compensate rec.csv --coeffs nested_twice.json --out c.csv", "key \"sigma_nT\" appears twice"},
+      {"compensate rec.csv --coeffs huge.json --out c.csv", "huge.json: key \"b[1][2]\": expected a number within +-1e+15, got 1e+300"},
+      {"compensate rec.csv --coeffs empty.json --out c.csv", "empty.json: not valid JSON"},
+      {"compensate rec.csv --coeffs string_k.json --out c.csv", "key \"k\""},
   };
+  const std::string good_tail = R"("positions_m": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]],
+      "k": [[0,0,0,0,0,0,0,0,0],[0,0,0,0,0,0,0,0,0],[0,0,0,0,0,0,0,0,0]], "b": [[0,0,0],[0,0,0],[0,0,0]])";
+  test::WriteFile(dir.File("twice.json"), R"({"format": "gradcomp-coefficients/1", "k": [], )" + good_tail + "}");
+  test::WriteFile(dir.File("nested_twice.json"), R"({"format": "gradcomp-coefficients/1", )" + good_tail +
+                                                     R"(, "uncertainty": {"sigma_nT": 1, "sigma_nT": 2}})");
+  test::WriteFile(dir.File("huge.json"), R"({"format": "gradcomp-coefficients/1",
+      "positions_m": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]],
+      "k": [[0,0,0,0,0,0,0,0,0],[0,0,0,0,0,0,0,0,0],[0,0,0,0,0,0,0,0,0]], "b": [[0,0,0],[0,0,1e300],[0,0,0]]})");
+  test::WriteFile(dir.File("empty.json"), "");
+  test::WriteFile(dir.File("string_k.json"), R"({"format": "gradcomp-coefficients/1",
+      "positions_m": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]], "k": "zero", "b": [[0,0,0],[0,0,0],[0,0,0]]})");
   test::WriteFile(dir.File("wrong_format.json"), R"({"format": "something-else/2"})");
   test::WriteFile(dir.File("overflow.json"), R"({"format": "gradcomp-coefficients/1", "objective": -0.42e76621892812313})");
   test::WriteFile(dir.File("wrong_shape.json"),

@@ -291,6 +291,24 @@ TEST(Scenario, OtherRangeChecksNameTheKey) {
   ExpectAll(ErrorOf(With("name = \"unit\"", "name = \"\"")), {"name"});
 }
 
+TEST(Scenario, HugeValuesAreOutOfRangeNamingTheKey) {
+  ExpectAll(ErrorOf(With("samples = 40", "samples = 10000000000")),
+            {"calibration.samples", "from 1 to 100000000", "10000000000"});
+  ExpectAll(ErrorOf(With("repetitions = 3", "repetitions = 3000000000000")), {"repetitions", "from 1 to"});
+  ExpectAll(ErrorOf(With("sigma_nT = 0.25", "sigma_nT = 1e308")), {"noise.sigma_nT", "at most 1e6"});
+  ExpectAll(ErrorOf(With("sigma_nT = 0.25", "sigma_nT = 0.25\nbias_nT = [[0.0,0.0,0.0],[0.0,0.0,0.0],"
+                                            "[0.0,0.0,0.0],[0.0,0.0,1e300]]")),
+            {"noise.bias_nT", "1e6 nT"});
+  ExpectAll(ErrorOf(With("baseline_m = 0.5", "baseline_m = 1e300")), {"array.baseline_m", "at most 100"});
+  ExpectAll(ErrorOf(With("layout = \"trirectangular\"\nbaseline_m = 0.5",
+                         "positions_m = [[0.0,0.0,0.0],[1e300,0.0,0.0],[0.0,1.0,0.0],[0.0,0.0,1.0]]")),
+            {"array.positions_m", "100 m"});
+  ExpectAll(ErrorOf(With("moment_Am2 = [2000.0, 1000.0, 3000.0]", "moment_Am2 = [1e300, 0.0, 0.0]")),
+            {"target[0].moment_Am2", "1e12"});
+  ExpectAll(ErrorOf(With("position_m = [1.0, 2.0, 15.0]", "position_m = [1.0, 2.0, -1e300]")),
+            {"target[0].position_m", "1e6 m"});
+}
+
 TEST(Scenario, FilesOnDisk) {
   TempDir dir;
   const std::string good = dir.File("good.toml");

@@ -188,6 +188,41 @@ TEST(SimulateCli, BadScenarioExits2NamingTheKeyAndWritesNothing) {
   EXPECT_EQ(dir.Entries(), std::vector<std::string>{"bad.toml"});
 }
 
+TEST(SimulateCli, ScenarioWhoseReadingsOverflowARecordingExits2AndWritesNothing) {
+  // Each value is in range, but a 1e12 A m^2 dipole 5 cm from the array gives fields
+  // of ~1e18 nT, more than a recording holds (|x| <= 1e9): refused, not written.
+  TempDir dir;
+  std::string text = test::ReadFile(kLv2013);
+  const auto pos = text.find("position_m = [0.0, 0.0, 30.0]");
+  ASSERT_NE(pos, std::string::npos);
+  text.replace(pos, 29, "position_m = [0.5, 0.5, 0.55]");
+  const auto mom = text.find("moment_Am2 = [20000.0, 10000.0, 50000.0]");
+  ASSERT_NE(mom, std::string::npos);
+  text.replace(mom, 40, "moment_Am2 = [1e12, 1e12, 1e12]");
+  test::WriteFile(dir.File("near.toml"), text);
+  const Result r = RunGradcomp(dir.path().string(), "simulate near.toml --out rec.csv");
+  ASSERT_TRUE(r.exited);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "rec.csv: sample ")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "beyond what a recording holds")) << r.err;
+  EXPECT_EQ(dir.Entries(), std::vector<std::string>{"near.toml"});
+}
+
+TEST(SimulateCli, IntegerBeyond64BitsIsASyntaxErrorWithItsLine) {
+  TempDir dir;
+  std::string text = test::ReadFile(kLv2013);
+  const auto pos = text.find("seed = 2013");
+  ASSERT_NE(pos, std::string::npos);
+  text.replace(pos, 11, "seed = 99999999999999999999");
+  test::WriteFile(dir.File("big.toml"), text);
+  const Result r = RunGradcomp(dir.path().string(), "simulate big.toml --out rec.csv");
+  ASSERT_TRUE(r.exited);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "big.toml:")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "64 bits")) << r.err;
+  EXPECT_EQ(dir.Entries(), std::vector<std::string>{"big.toml"});
+}
+
 TEST(SimulateCli, NonexistentScenarioExits2) {
   TempDir dir;
   const Result r = RunGradcomp(dir.path().string(), "simulate no_such.toml --out rec.csv");
