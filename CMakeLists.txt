@@ -21,6 +21,13 @@ endif()
 if(GRADCOMP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen switches to its own aligned allocator (a header word before each block)
+  # when __SANITIZE_ADDRESS__ is set; the libraries we link (pagmo, Ceres) were built
+  # without it and allocate with plain malloc. Objects crossing that boundary (e.g.
+  # pagmo::cmaes' Eigen members, freed in our code) would then be freed with the wrong
+  # allocator. glibc's and ASan's malloc are 16-byte aligned, which is all Eigen needs
+  # here (SSE2, EIGEN_DEFAULT_ALIGN_BYTES 16): keep the libraries' choice.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

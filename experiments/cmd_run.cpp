@@ -58,7 +58,8 @@ Runner AddRun(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "run", "Run an experiment: its sweep x repetitions, every estimator on the same data; prints the table");
   sub->add_option("experiment", a->experiment, "Experiment TOML file")->required();
-  sub->add_option("--out", a->out, "Output directory (default results/<name>)");
+  sub->add_option("--out", a->out,
+                  "Output directory (default results/<name>, results/<name>-shard-I-of-N with --shard)");
   sub->add_option("--threads", a->threads, "Worker threads (default: all cores); results do not depend on it");
   sub->add_option("--shard", a->shard,
                   "I/N: run only the I-th of N slices of the trial list (balanced by planned cost); combine "

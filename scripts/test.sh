@@ -1,12 +1,17 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian machine, builds gradcomp with warnings as errors and runs
-# every test: the GoogleTest suites, the plot-script test and the benchmark smoke run
-# (ctest), then the libFuzzer targets for a bounded time. This is the README's test
-# command and what CI runs.
+# every test: the GoogleTest suites, the plot-script test, the benchmark smoke run and
+# the single-node Slurm cluster test (ctest, preset ci); then the whole suite again
+# built with AddressSanitizer + UndefinedBehaviorSanitizer (preset asan); then the
+# libFuzzer targets for a bounded time. This is the README's test command and what CI
+# runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install-deps.sh
+scripts/install-deps.sh --slurm
 cmake --preset ci >/dev/null
 cmake --build --preset ci -j2
 ctest --preset ci
-FUZZ_SECONDS="${FUZZ_SECONDS:-45}" scripts/fuzz.sh
+cmake --preset asan >/dev/null
+cmake --build --preset asan -j2
+ctest --preset asan
+FUZZ_SECONDS="${FUZZ_SECONDS:-30}" scripts/fuzz.sh
