@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "cli_support.hpp"
+#include "experiments/tiny_experiment.hpp"
 #include "experiments/sweep.hpp"
 #include "test_support.hpp"
 
@@ -25,35 +26,7 @@ using test::RunCli;
 using test::TempDir;
 using test::WithoutTiming;
 
-const char* kBase = R"(
-name = "tiny"
-seed = 7
-repetitions = 3
-
-[array]
-layout = "trirectangular"
-baseline_m = 1.0
-
-[vehicle]
-preset = "lv2013"
-
-[[target]]
-position_m = [0.0, 0.0, 30.0]
-moment_Am2 = [20000.0, 10000.0, 50000.0]
-
-[trajectory]
-kind = "random_attitude"
-spread_m = 4.0
-
-[noise]
-sigma_nT = 0.5
-
-[calibration]
-mode = ["constraint", "reference"]
-samples = 20
-test_samples = 10
-bounds = "none"
-)";
+const char* const kBase = test::kTinyExperiment;
 
 ExperimentConfig Parse(const std::string& extra) {
   return ParseExperiment(toml::parse(std::string(kBase) + extra), "tiny.toml");

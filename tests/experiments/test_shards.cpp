@@ -11,6 +11,7 @@
 #include <set>
 
 #include "cli_support.hpp"
+#include "experiments/tiny_experiment.hpp"
 #include "estimators/registry.hpp"
 #include "experiments/harness.hpp"
 #include "experiments/sweep.hpp"
@@ -26,31 +27,8 @@ using test::RunCli;
 using test::TempDir;
 using test::WithoutTiming;
 
-const char* kExperiment = R"(
-name = "shardy"
-seed = 11
-repetitions = 3
-
-[array]
-layout = "trirectangular"
-baseline_m = 1.0
-
-[vehicle]
-preset = "lv2013"
-
-[trajectory]
-kind = "random_attitude"
-spread_m = 4.0
-
-[noise]
-sigma_nT = 0.5
-
-[calibration]
-mode = ["constraint", "reference"]
-samples = 20
-test_samples = 10
-bounds = "none"
-
+// The harness tests' tiny experiment with three estimators.
+const std::string kExperiment = std::string(test::kTinyExperiment) + R"(
 [estimators]
 names = ["lls", "ga", "ceres"]
 [estimators.ga]
@@ -131,7 +109,7 @@ TEST(ShardPlan, GaPlanCountsTheEvaluationsTheGaSpends) {
   EXPECT_NEAR(ga->PlannedSeconds(50, o) / per_eval, 30 + 600 * 27, 1e-6);
   o.bounds = Bounds::WideBox();
   o.settings.Set("generations", "60");
-  const Scenario sc = ParseExperiment(toml::parse(std::string(kExperiment)), "e.toml").scenario;
+  const Scenario sc = ParseExperiment(toml::parse(kExperiment), "e.toml").scenario;
   const Recording rec = ToRecording(Simulate(sc, 50, 3), "plan");
   const CalibrationProblem p(rec, Gradiometer::FromPositions(sc.positions_m), Mode::kReference);
   const EstimatorSummary sum = ga->Solve(p, o);
@@ -140,7 +118,7 @@ TEST(ShardPlan, GaPlanCountsTheEvaluationsTheGaSpends) {
 }
 
 TEST(ShardPlan, TrialCostGrowsWithSamplesAndBudgetsAndIsCappedByTheTimeBudget) {
-  const ExperimentConfig cfg = ParseExperiment(toml::parse(std::string(kExperiment)), "e.toml");
+  const ExperimentConfig cfg = ParseExperiment(toml::parse(kExperiment), "e.toml");
   const auto specs = BuildEstimatorSpecs(cfg);
   ExperimentConfig more = cfg;
   more.calibration.samples = 2000;
@@ -153,7 +131,7 @@ TEST(ShardPlan, TrialCostGrowsWithSamplesAndBudgetsAndIsCappedByTheTimeBudget) {
 }
 
 TEST(ShardPlan, ShardsOfASweepPartitionItsTrials) {
-  const std::string text = std::string(kExperiment) + R"(
+  const std::string text = kExperiment + R"(
 [sweep]
 "calibration.samples" = [20, 5000]
 "noise.sigma_nT" = [0.0, 1.0, 2.0]
@@ -206,7 +184,7 @@ void Sql(const std::string& db_path, const std::string& sql) {
 
 TEST(MergeCli, MergedShardsEqualASingleProcessRun) {
   TempDir dir;
-  test::WriteFile(dir.File("e.toml"), std::string(kExperiment) + kSweep);
+  test::WriteFile(dir.File("e.toml"), kExperiment + kSweep);
   const std::string cwd = dir.path().string();
   ASSERT_EQ(RunCli(cwd, "run e.toml --out single --quiet").status, 0);
   RunShards(dir, 4);  // 6 trials over 4 shards
@@ -244,7 +222,7 @@ TEST(MergeCli, MergedShardsEqualASingleProcessRun) {
 
 TEST(MergeCli, MoreShardsThanTrialsLeavesSomeEmpty) {
   TempDir dir;
-  test::WriteFile(dir.File("e.toml"), std::string(kExperiment));  // 3 trials
+  test::WriteFile(dir.File("e.toml"), kExperiment);  // 3 trials
   const std::string cwd = dir.path().string();
   ASSERT_EQ(RunCli(cwd, "run e.toml --out single --quiet").status, 0);
   RunShards(dir, 5);
@@ -264,15 +242,15 @@ void ExpectRefused(const TempDir& dir, const std::string& args, const std::strin
 
 TEST(MergeCli, RefusesWhatIsNotOneCompleteSplit) {
   TempDir dir;
-  test::WriteFile(dir.File("e.toml"), std::string(kExperiment) + kSweep);
+  test::WriteFile(dir.File("e.toml"), kExperiment + kSweep);
   const std::string cwd = dir.path().string();
   RunShards(dir, 3);
   ASSERT_EQ(RunCli(cwd, "run e.toml --shard 1/3 --out dup1 --quiet").status, 0);
   ASSERT_EQ(RunCli(cwd, "run e.toml --shard 1/2 --out half1 --quiet").status, 0);
   ASSERT_EQ(RunCli(cwd, "run e.toml --out whole --quiet").status, 0);
   {
-    std::string text = std::string(kExperiment) + kSweep;
-    text.replace(text.find("seed = 11"), 9, "seed = 12");
+    std::string text = kExperiment + kSweep;
+    text.replace(text.find("seed = 7"), 8, "seed = 8");
     test::WriteFile(dir.File("other.toml"), text);
   }
   ASSERT_EQ(RunCli(cwd, "run other.toml --shard 3/3 --out other3 --quiet").status, 0);

@@ -1,0 +1,37 @@
+// A small experiment for the harness tests: 3 repetitions, both modes, 20 calibration
+// and 10 test samples, noise 0.5 nT, a target, no estimators (tests add them).
+#pragma once
+
+namespace gradcomp::test {
+
+inline constexpr const char* kTinyExperiment = R"(
+name = "tiny"
+seed = 7
+repetitions = 3
+
+[array]
+layout = "trirectangular"
+baseline_m = 1.0
+
+[vehicle]
+preset = "lv2013"
+
+[[target]]
+position_m = [0.0, 0.0, 30.0]
+moment_Am2 = [20000.0, 10000.0, 50000.0]
+
+[trajectory]
+kind = "random_attitude"
+spread_m = 4.0
+
+[noise]
+sigma_nT = 0.5
+
+[calibration]
+mode = ["constraint", "reference"]
+samples = 20
+test_samples = 10
+bounds = "none"
+)";
+
+}  // namespace gradcomp::test
