@@ -1,30 +1,11 @@
 #include "estimators/lls.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 
+#include "estimators/pseudo_inverse.hpp"
 #include "estimators/registry.hpp"
 
 namespace gradcomp {
-
-namespace {
-
-// Moore-Penrose pseudo-inverse of a symmetric positive semi-definite matrix.
-template <int N>
-Eigen::Matrix<double, N, N> PseudoInverse(const Eigen::Matrix<double, N, N>& m, double eig_tol,
-                                          int* rank, Eigen::Matrix<double, N, 1>* eigenvalues) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(m);
-  const auto& ev = es.eigenvalues();
-  *eigenvalues = ev;
-  const double cut = eig_tol * std::max(ev.cwiseAbs().maxCoeff(), 0.0);
-  Eigen::Matrix<double, N, 1> inv = Eigen::Matrix<double, N, 1>::Zero();
-  *rank = 0;
-  for (int i = 0; i < N; ++i)
-    if (ev[i] > cut && ev[i] > 0) inv[i] = 1.0 / ev[i], ++*rank;
-  return es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
-}
-
-}  // namespace
 
 ClosedFormEstimator::ClosedFormEstimator(EstimatorInfo info, Solver solve)
     : info_(std::move(info)), solve_(solve) {}
@@ -48,9 +29,11 @@ LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matri
                                   const Eigen::Matrix<double, 9, 9>& q, double rank_tol) {
   LlsSolution s;
   const double eig_tol = rank_tol * rank_tol;
-  const Eigen::Matrix4d phi_pinv = PseudoInverse<4>(phi, eig_tol, &s.rank_phi, &s.phi_eigenvalues);
-  const Eigen::Matrix<double, 9, 9> q_pinv = PseudoInverse<9>(q, eig_tol, &s.rank_q, &s.q_eigenvalues);
-  const Eigen::Matrix<double, 4, 9> x = phi_pinv * rhs * q_pinv;
+  const SymmetricPseudoInverse<4> phi_pinv = PseudoInverseOfSymmetric<4>(phi, eig_tol);
+  const SymmetricPseudoInverse<9> q_pinv = PseudoInverseOfSymmetric<9>(q, eig_tol);
+  s.rank_phi = phi_pinv.rank, s.phi_eigenvalues = phi_pinv.eigenvalues;
+  s.rank_q = q_pinv.rank, s.q_eigenvalues = q_pinv.eigenvalues;
+  const Eigen::Matrix<double, 4, 9> x = phi_pinv.inverse * rhs * q_pinv.inverse;
   s.x = Eigen::Map<const Vector36>(x.data());
   s.rank = s.rank_phi * s.rank_q;
   return s;

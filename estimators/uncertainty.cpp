@@ -1,10 +1,10 @@
 #include "estimators/uncertainty.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 
+#include "estimators/pseudo_inverse.hpp"
 #include "estimators/registry.hpp"
 
 namespace gradcomp {
@@ -23,27 +23,6 @@ Eigen::Matrix<double, 9, 9> ResidualNoiseCovariance(Mode mode, const Mat3& a) {
 }
 
 namespace {
-
-template <int N>
-struct Eig {
-  Eigen::Matrix<double, N, 1> values;
-  Eigen::Matrix<double, N, N> vectors;
-};
-template <int N>
-Eig<N> Eigen_(const Eigen::Matrix<double, N, N>& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(m);
-  return {es.eigenvalues(), es.eigenvectors()};
-}
-
-template <int N>
-Eigen::Matrix<double, N, N> PInv(const Eig<N>& e, double eig_tol, Eigen::Matrix<double, N, N>* projector) {
-  const double cut = eig_tol * e.values.cwiseAbs().maxCoeff();
-  Eigen::Matrix<double, N, 1> inv = Eigen::Matrix<double, N, 1>::Zero(), keep = inv;
-  for (int i = 0; i < N; ++i)
-    if (e.values[i] > cut && e.values[i] > 0) inv[i] = 1.0 / e.values[i], keep[i] = 1.0;
-  if (projector) *projector = e.vectors * keep.asDiagonal() * e.vectors.transpose();
-  return e.vectors * inv.asDiagonal() * e.vectors.transpose();
-}
 
 // n x n block of a 9 x 9 buffer, inverted.
 Eigen::MatrixXd InverseBlock(const Eigen::Matrix<double, 9, 9>& m, int n) {
@@ -82,20 +61,18 @@ Identifiability AnalyzeIdentifiability(const CalibrationProblem& p, double rank_
   Identifiability id;
   id.rank_tol = rank_tol;
   const double eig_tol = rank_tol * rank_tol;
-  const Eig<4> ephi = Eigen_<4>(p.Gram());
-  const Eig<9> eq = Eigen_<9>(p.Q());
-  PInv<4>(ephi, eig_tol, &id.projector_phi);
-  PInv<9>(eq, eig_tol, &id.projector_q);
-  id.phi_eigenvalues = ephi.values;
-  id.q_eigenvalues = eq.values;
-  const double cut_phi = eig_tol * ephi.values.cwiseAbs().maxCoeff();
-  const double cut_q = eig_tol * eq.values.cwiseAbs().maxCoeff();
-  for (int i = 0; i < 4; ++i) id.rank_phi += ephi.values[i] > cut_phi && ephi.values[i] > 0;
-  for (int i = 0; i < 9; ++i) id.rank_q += eq.values[i] > cut_q && eq.values[i] > 0;
+  const SymmetricPseudoInverse<4> ephi = PseudoInverseOfSymmetric<4>(p.Gram(), eig_tol);
+  const SymmetricPseudoInverse<9> eq = PseudoInverseOfSymmetric<9>(p.Q(), eig_tol);
+  id.projector_phi = ephi.projector;
+  id.projector_q = eq.projector;
+  id.phi_eigenvalues = ephi.eigenvalues;
+  id.q_eigenvalues = eq.eigenvalues;
+  id.rank_phi = ephi.rank;
+  id.rank_q = eq.rank;
   id.rank = id.rank_phi * id.rank_q;
   // J^T J = Q kron Phi: singular values of J are sqrt(lambda_Q lambda_Phi).
   for (int i = 0; i < 9; ++i)
-    for (int j = 0; j < 4; ++j) id.singular_values.push_back(std::sqrt(std::max(0.0, eq.values[i] * ephi.values[j])));
+    for (int j = 0; j < 4; ++j) id.singular_values.push_back(std::sqrt(std::max(0.0, eq.eigenvalues[i] * ephi.eigenvalues[j])));
   std::sort(id.singular_values.begin(), id.singular_values.end(), std::greater<>());
   const double smax = id.singular_values.front();
   double smin = smax;
@@ -112,8 +89,8 @@ Identifiability AnalyzeIdentifiability(const CalibrationProblem& p, double rank_
         9 - id.rank_q, (9 - id.rank_q) * id.rank_phi));
   }
   for (int i = 0; i < 4; ++i) {
-    if (ephi.values[i] > cut_phi && ephi.values[i] > 0) continue;
-    Eigen::Vector4d v = ephi.vectors.col(i);
+    if (ephi.kept[i] > 0) continue;
+    Eigen::Vector4d v = ephi.eigenvectors.col(i);
     if (v.cwiseAbs().maxCoeff() == -v.minCoeff()) v = -v;
     id.unobservable.push_back(fmt::format(
         "the attitudes do not excite [B1'; 1] along {}: this combination of the linear and constant terms is "
@@ -134,8 +111,8 @@ CramerRao CramerRaoBound(const CalibrationProblem& p, double sigma_nT, double ra
   CramerRao c;
   c.sigma_nT = sigma_nT;
   const double eig_tol = rank_tol * rank_tol;
-  const Eigen::Matrix4d phi_pinv = PInv<4>(Eigen_<4>(p.Gram()), eig_tol, nullptr);
-  const Eigen::Matrix<double, 9, 9> q_pinv = PInv<9>(Eigen_<9>(WeightedQ(p)), eig_tol, nullptr);
+  const Eigen::Matrix4d phi_pinv = PseudoInverseOfSymmetric<4>(p.Gram(), eig_tol).inverse;
+  const Eigen::Matrix<double, 9, 9> q_pinv = PseudoInverseOfSymmetric<9>(WeightedQ(p), eig_tol).inverse;
   c.covariance_internal = sigma_nT * sigma_nT * Kron(q_pinv, phi_pinv);
   c.mse_internal = c.covariance_internal.trace();
   // To theta order and units: theta_i = scale_i x_pi(i).
