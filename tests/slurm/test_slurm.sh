@@ -29,8 +29,16 @@ done
 tmp="$(mktemp -d /tmp/gradcomp-slurm.XXXXXX)"
 chmod 755 "$tmp"
 pids=()
+our_conf=""  # set once SLURM_CONF points at this test's cluster
 cleanup() {
   local rc=$?
+  if [ -n "$our_conf" ]; then
+    # Jobs still queued or running on our cluster (after a failure) end first, so that
+    # no job step outlives the daemons.
+    export SLURM_CONF="$our_conf"
+    timeout 10 squeue -h -o %i 2>/dev/null | xargs -r timeout 10 scancel 2>/dev/null || true
+    for _ in $(seq 40); do [ -z "$(timeout 5 squeue -h 2>/dev/null)" ] && break; sleep 0.25; done
+  fi
   if [ ${#pids[@]} -gt 0 ]; then
     for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
     for pid in "${pids[@]}"; do
@@ -106,16 +114,20 @@ NodeName=$host NodeAddr=127.0.0.1 CPUs=2 State=UNKNOWN
 PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
 export SLURM_CONF="$tmp/slurm.conf"
+our_conf="$SLURM_CONF"
 
 slurmctld -D -i -f "$SLURM_CONF" >"$tmp/log/slurmctld.out" 2>&1 &
-pids+=($!)
+ctld_pid=$!
+pids+=("$ctld_pid")
 slurmd -D -f "$SLURM_CONF" >"$tmp/log/slurmd.out" 2>&1 &
-pids+=($!)
+slurmd_pid=$!
+pids+=("$slurmd_pid")
 state=""
 for _ in $(seq 120); do
   state="$(sinfo -h -n "$host" -o %T 2>/dev/null || true)"
   [ "$state" = "idle" ] && break
-  for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null || fail "a daemon (pid $pid) exited while starting"; done
+  kill -0 "$ctld_pid" 2>/dev/null || fail "slurmctld (pid $ctld_pid) exited while starting: $(tail -n 3 "$tmp/log/slurmctld.out")"
+  kill -0 "$slurmd_pid" 2>/dev/null || fail "slurmd (pid $slurmd_pid) exited while starting: $(tail -n 3 "$tmp/log/slurmd.out")"
   sleep 0.5
 done
 [ "$state" = "idle" ] || fail "the node did not become idle (state '${state:-none}'): slurmctld or slurmd cannot start here"
