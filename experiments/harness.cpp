@@ -329,23 +329,28 @@ std::vector<int> AssignShards(const std::vector<long long>& cost_us, int count) 
   return shard;
 }
 
-std::vector<std::pair<long long, long long>> ShardTrials(const std::vector<SweepPoint>& points,
-                                                         const std::vector<std::vector<EstimatorSpec>>& specs,
-                                                         long long repetitions, const ShardSpec& shard) {
-  std::vector<std::pair<long long, long long>> all;
-  std::vector<long long> cost;
+TrialPlan PlanTrials(const std::vector<SweepPoint>& points, const std::vector<std::vector<EstimatorSpec>>& specs,
+                     long long repetitions) {
+  TrialPlan plan;
   for (std::size_t p = 0; p < points.size(); ++p) {
     const long long c = PlannedTrialMicros(points[p].config, specs[p]);
     for (long long r = 0; r < repetitions; ++r) {
-      all.emplace_back(static_cast<long long>(p), r);
-      cost.push_back(c);
+      plan.trials.emplace_back(static_cast<long long>(p), r);
+      plan.cost_us.push_back(c);
     }
   }
-  if (!shard.active()) return all;
-  const std::vector<int> assigned = AssignShards(cost, shard.count);
+  return plan;
+}
+
+std::vector<std::pair<long long, long long>> ShardTrials(const std::vector<SweepPoint>& points,
+                                                         const std::vector<std::vector<EstimatorSpec>>& specs,
+                                                         long long repetitions, const ShardSpec& shard) {
+  TrialPlan plan = PlanTrials(points, specs, repetitions);
+  if (!shard.active()) return std::move(plan.trials);
+  const std::vector<int> assigned = AssignShards(plan.cost_us, shard.count);
   std::vector<std::pair<long long, long long>> mine;
-  for (std::size_t i = 0; i < all.size(); ++i)
-    if (assigned[i] == shard.index - 1) mine.push_back(all[i]);
+  for (std::size_t i = 0; i < plan.trials.size(); ++i)
+    if (assigned[i] == shard.index - 1) mine.push_back(plan.trials[i]);
   return mine;
 }
 
@@ -382,23 +387,25 @@ PreparedExperiment PrepareExperiment(const std::string& experiment_path) {
 }
 
 std::string PlanText(const PreparedExperiment& x, const ShardSpec& shard) {
-  const long long reps = x.cfg.repetitions;
-  std::vector<long long> point_cost;
-  for (std::size_t p = 0; p < x.points.size(); ++p) point_cost.push_back(PlannedTrialMicros(x.points[p].config, x.specs[p]));
-  auto cost_of = [&](const std::vector<std::pair<long long, long long>>& trials) {
-    long long c = 0;
-    for (const auto& t : trials) c += point_cost[static_cast<std::size_t>(t.first)];
-    return static_cast<double>(c) * 1e-6;
-  };
-  const auto all = ShardTrials(x.points, x.specs, reps, ShardSpec{});
+  const TrialPlan plan = PlanTrials(x.points, x.specs, x.cfg.repetitions);
+  long long total_us = 0;
+  for (long long c : plan.cost_us) total_us += c;
   std::string out = fmt::format("{}: {} sweep point(s) x {} repetition(s) = {} trials, planned {:.3g} s on one core\n",
-                                x.cfg.name, x.points.size(), reps, all.size(), cost_of(all));
-  if (shard.active())
-    for (int i = 1; i <= shard.count; ++i) {
-      const auto mine = ShardTrials(x.points, x.specs, reps, ShardSpec{i, shard.count});
-      out += fmt::format("shard {}/{}: {} trials, planned {:.3g} s{}\n", i, shard.count, mine.size(), cost_of(mine),
-                         i == shard.index ? "  <- this shard" : "");
+                                x.cfg.name, x.points.size(), x.cfg.repetitions, plan.trials.size(),
+                                static_cast<double>(total_us) * 1e-6);
+  if (shard.active()) {
+    const std::vector<int> assigned = AssignShards(plan.cost_us, shard.count);
+    std::vector<long long> count(static_cast<std::size_t>(shard.count), 0), load = count;
+    for (std::size_t i = 0; i < assigned.size(); ++i) {
+      ++count[static_cast<std::size_t>(assigned[i])];
+      load[static_cast<std::size_t>(assigned[i])] += plan.cost_us[i];
     }
+    for (int i = 1; i <= shard.count; ++i)
+      out += fmt::format("shard {}/{}: {} trials, planned {:.3g} s{}\n", i, shard.count,
+                         count[static_cast<std::size_t>(i - 1)],
+                         static_cast<double>(load[static_cast<std::size_t>(i - 1)]) * 1e-6,
+                         i == shard.index ? "  <- this shard" : "");
+  }
   out += "(planned: nominal single-core seconds from the estimators' evaluation budgets; a guide for "
          "balancing shards, not a promise)\n";
   return out;

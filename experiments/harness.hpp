@@ -58,8 +58,16 @@ long long PlannedTrialMicros(const ExperimentConfig& point_config, const std::ve
 // index). Returns the 0-based shard of each trial, in input order. Deterministic.
 std::vector<int> AssignShards(const std::vector<long long>& cost_us, int count);
 
+// Every trial (point, repetition) of an experiment in order, with its planned cost.
+struct TrialPlan {
+  std::vector<std::pair<long long, long long>> trials;
+  std::vector<long long> cost_us;
+};
+TrialPlan PlanTrials(const std::vector<SweepPoint>& points, const std::vector<std::vector<EstimatorSpec>>& specs,
+                     long long repetitions);
+
 // The trials (point, repetition) of one shard of an experiment, in trial order: the
-// plan is AssignShards over every (point, repetition) in order.
+// plan is AssignShards over PlanTrials.
 std::vector<std::pair<long long, long long>> ShardTrials(const std::vector<SweepPoint>& points,
                                                          const std::vector<std::vector<EstimatorSpec>>& specs,
                                                          long long repetitions, const ShardSpec& shard);

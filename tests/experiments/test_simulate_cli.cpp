@@ -1,8 +1,6 @@
 // `gradcomp simulate`, run as a user would: the binary, a scenario file, an output path.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <set>
 #include <string>
@@ -12,6 +10,7 @@
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
 #include "model/vehicle.hpp"
+#include "cli_support.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {
@@ -20,38 +19,9 @@ namespace {
 using test::Contains;
 using test::TempDir;
 
-const std::string kExe = GRADCOMP_EXE;
-const std::string kLv2013 = std::string(GRADCOMP_SOURCE_DIR) + "/experiments/lv2013.toml";
-
-std::string Quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-struct Result {
-  bool exited = false;  // false: killed by a signal
-  int status = -1;
-  std::string err;  // stderr
-};
-
-// Runs gradcomp with `args` (already quoted) in directory `cwd`; stdout is discarded.
-Result RunGradcomp(const std::string& cwd, const std::string& args) {
-  const std::string cmd = "cd " + Quote(cwd) + " && " + Quote(kExe) + " " + args + " 2>&1 >/dev/null";
-  Result r;
-  std::FILE* p = popen(cmd.c_str(), "r");
-  if (!p) {
-    ADD_FAILURE() << "popen failed: " << cmd;
-    return r;
-  }
-  char buf[4096];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.err.append(buf, n);
-  const int st = pclose(p);
-  r.exited = WIFEXITED(st);
-  r.status = r.exited ? WEXITSTATUS(st) : -1;
-  return r;
-}
+const std::string kLv2013 = test::kSourceDir + "/experiments/lv2013.toml";
+using test::Quote;
+using test::RunCli;
 
 std::vector<std::string> SplitLine(const std::string& line) {
   std::vector<std::string> out;
@@ -99,7 +69,7 @@ std::vector<std::string> SpecColumns() {
 
 TEST(SimulateCli, Lv2013WritesAllSpecColumnsAnd150Rows) {
   TempDir dir;
-  const Result r = RunGradcomp(dir.path().string(), "simulate " + Quote(kLv2013) + " --out rec.csv");
+  const auto r = RunCli(dir.path().string(), "simulate " + Quote(kLv2013) + " --out rec.csv");
   ASSERT_TRUE(r.exited);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(dir.Entries(), std::vector<std::string>{"rec.csv"});
@@ -137,10 +107,10 @@ TEST(SimulateCli, Lv2013WritesAllSpecColumnsAnd150Rows) {
 TEST(SimulateCli, SameSeedIsByteIdenticalDifferentSeedDiffers) {
   TempDir dir;
   const std::string base = "simulate " + Quote(kLv2013);
-  ASSERT_EQ(RunGradcomp(dir.path().string(), base + " --out a.csv").status, 0);
-  ASSERT_EQ(RunGradcomp(dir.path().string(), base + " --out b.csv").status, 0);
-  ASSERT_EQ(RunGradcomp(dir.path().string(), base + " --out c.csv --seed 2014").status, 0);
-  ASSERT_EQ(RunGradcomp(dir.path().string(), base + " --out d.csv --seed 2013").status, 0);  // the file's seed
+  ASSERT_EQ(RunCli(dir.path().string(), base + " --out a.csv").status, 0);
+  ASSERT_EQ(RunCli(dir.path().string(), base + " --out b.csv").status, 0);
+  ASSERT_EQ(RunCli(dir.path().string(), base + " --out c.csv --seed 2014").status, 0);
+  ASSERT_EQ(RunCli(dir.path().string(), base + " --out d.csv --seed 2013").status, 0);  // the file's seed
   const std::string a = test::ReadFile(dir.File("a.csv"));
   ASSERT_FALSE(a.empty());
   EXPECT_EQ(a, test::ReadFile(dir.File("b.csv")));
@@ -153,11 +123,11 @@ TEST(SimulateCli, SameSeedIsByteIdenticalDifferentSeedDiffers) {
 
 TEST(SimulateCli, SamplesOptionSetsTheRowCount) {
   TempDir dir;
-  const Result r = RunGradcomp(dir.path().string(), "simulate " + Quote(kLv2013) + " --out seven.csv --samples 7");
+  const auto r = RunCli(dir.path().string(), "simulate " + Quote(kLv2013) + " --out seven.csv --samples 7");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(ReadRecordingCsv(dir.File("seven.csv")).rows, 7u);
   // The first 7 rows of the default run are the same samples (same seed).
-  ASSERT_EQ(RunGradcomp(dir.path().string(), "simulate " + Quote(kLv2013) + " --out all.csv").status, 0);
+  ASSERT_EQ(RunCli(dir.path().string(), "simulate " + Quote(kLv2013) + " --out all.csv").status, 0);
   const Recording all = ReadRecordingCsv(dir.File("all.csv"));
   const Recording seven = ReadRecordingCsv(dir.File("seven.csv"));
   for (std::size_t s = 0; s < 7; ++s)
@@ -167,7 +137,7 @@ TEST(SimulateCli, SamplesOptionSetsTheRowCount) {
 TEST(SimulateCli, OutputOverwritesAnExistingFile) {
   TempDir dir;
   test::WriteFile(dir.File("rec.csv"), "old content\n");
-  ASSERT_EQ(RunGradcomp(dir.path().string(), "simulate " + Quote(kLv2013) + " --out rec.csv --samples 3").status, 0);
+  ASSERT_EQ(RunCli(dir.path().string(), "simulate " + Quote(kLv2013) + " --out rec.csv --samples 3").status, 0);
   EXPECT_EQ(ReadRecordingCsv(dir.File("rec.csv")).rows, 3u);
   EXPECT_EQ(dir.Entries(), std::vector<std::string>{"rec.csv"});
 }
@@ -179,7 +149,7 @@ TEST(SimulateCli, BadScenarioExits2NamingTheKeyAndWritesNothing) {
   ASSERT_NE(pos, std::string::npos);
   text.replace(pos, 14, "sigmaa = 0.0");
   test::WriteFile(dir.File("bad.toml"), text);
-  const Result r = RunGradcomp(dir.path().string(), "simulate bad.toml --out rec.csv");
+  const auto r = RunCli(dir.path().string(), "simulate bad.toml --out rec.csv");
   ASSERT_TRUE(r.exited);
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "noise.sigmaa")) << r.err;
@@ -200,7 +170,7 @@ TEST(SimulateCli, ScenarioWhoseReadingsOverflowARecordingExits2AndWritesNothing)
   ASSERT_NE(mom, std::string::npos);
   text.replace(mom, 40, "moment_Am2 = [1e12, 1e12, 1e12]");
   test::WriteFile(dir.File("near.toml"), text);
-  const Result r = RunGradcomp(dir.path().string(), "simulate near.toml --out rec.csv");
+  const auto r = RunCli(dir.path().string(), "simulate near.toml --out rec.csv");
   ASSERT_TRUE(r.exited);
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_TRUE(Contains(r.err, "rec.csv: sample ")) << r.err;
@@ -215,7 +185,7 @@ TEST(SimulateCli, IntegerBeyond64BitsIsASyntaxErrorWithItsLine) {
   ASSERT_NE(pos, std::string::npos);
   text.replace(pos, 11, "seed = 99999999999999999999");
   test::WriteFile(dir.File("big.toml"), text);
-  const Result r = RunGradcomp(dir.path().string(), "simulate big.toml --out rec.csv");
+  const auto r = RunCli(dir.path().string(), "simulate big.toml --out rec.csv");
   ASSERT_TRUE(r.exited);
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "big.toml:")) << r.err;
@@ -225,7 +195,7 @@ TEST(SimulateCli, IntegerBeyond64BitsIsASyntaxErrorWithItsLine) {
 
 TEST(SimulateCli, NonexistentScenarioExits2) {
   TempDir dir;
-  const Result r = RunGradcomp(dir.path().string(), "simulate no_such.toml --out rec.csv");
+  const auto r = RunCli(dir.path().string(), "simulate no_such.toml --out rec.csv");
   ASSERT_TRUE(r.exited);
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "no_such.toml")) << r.err;
@@ -247,19 +217,19 @@ TEST(SimulateCli, BadUsageExits2) {
       "",                                      // no subcommand
   };
   for (const std::string& args : bad) {
-    const Result r = RunGradcomp(dir.path().string(), args);
+    const auto r = RunCli(dir.path().string(), args);
     EXPECT_TRUE(r.exited) << args;
     EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
     EXPECT_FALSE(r.err.empty()) << args;
     EXPECT_TRUE(dir.Entries().empty()) << args;
   }
   // --samples names the option in its message.
-  EXPECT_TRUE(Contains(RunGradcomp(dir.path().string(), "simulate " + lv + " --out r.csv --samples 0").err, "--samples"));
+  EXPECT_TRUE(Contains(RunCli(dir.path().string(), "simulate " + lv + " --out r.csv --samples 0").err, "--samples"));
 }
 
 TEST(SimulateCli, UnwritableOutputExits2) {
   TempDir dir;
-  const Result r = RunGradcomp(dir.path().string(), "simulate " + Quote(kLv2013) + " --out missing_dir/rec.csv");
+  const auto r = RunCli(dir.path().string(), "simulate " + Quote(kLv2013) + " --out missing_dir/rec.csv");
   ASSERT_TRUE(r.exited);
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_TRUE(Contains(r.err, "missing_dir/rec.csv")) << r.err;
