@@ -62,6 +62,39 @@ namespace gradcomp {
 
 namespace {
 
+// The settings above, typed.
+struct CeresSettings {
+  std::string loss = "none";  // none | huber | cauchy
+  double loss_scale = 1.0;    // nT/m
+  double gradient_tolerance = 1e-10;
+  std::string linear_solver = "dense_qr";  // dense_qr | dense_normal_cholesky
+  bool active_set = true;
+
+  static CeresSettings Read(const std::string& name, const Settings& s) {
+    s.RejectUnknown(name, {"loss", "loss_scale", "gradient_tolerance", "linear_solver", "active_set"});
+    CeresSettings c;
+    c.loss = s.String("loss", c.loss);
+    c.loss_scale = s.Number("loss_scale", c.loss_scale);
+    c.gradient_tolerance = s.Number("gradient_tolerance", c.gradient_tolerance);
+    c.linear_solver = s.String("linear_solver", c.linear_solver);
+    c.active_set = s.Bool("active_set", c.active_set);
+    return c;
+  }
+  bool IsValid(std::string* error) const {
+    std::string e;
+    if (loss != "none" && loss != "huber" && loss != "cauchy")
+      e = fmt::format("loss must be none, huber or cauchy, got '{}'", loss);
+    else if (!(loss_scale > 0))
+      e = fmt::format("loss_scale must be > 0 (nT/m), got {}", loss_scale);
+    else if (!(gradient_tolerance >= 0))
+      e = fmt::format("gradient_tolerance must be >= 0, got {}", gradient_tolerance);
+    else if (linear_solver != "dense_qr" && linear_solver != "dense_normal_cholesky")
+      e = fmt::format("linear_solver must be dense_qr or dense_normal_cholesky, got '{}'", linear_solver);
+    if (error && !e.empty()) *error = e;
+    return e.empty();
+  }
+};
+
 // Shared by the residual blocks and the callback; Ceres runs single-threaded here.
 struct EvalState {
   long long passes = 0;      // full residual passes (counted on sample 0)
@@ -172,6 +205,10 @@ ceres::Solver::Summary RunCeres(const CalibrationProblem& p, const Bounds& ib, c
 class CeresEstimator final : public Estimator {
  public:
   const EstimatorInfo& Info() const override { return info(); }
+  void CheckOptions(const EstimatorOptions& o) const override {
+    CheckGenericOptions(o);
+    TypedSettings<CeresSettings>("ceres", o.settings);
+  }
   // Per-sample residual blocks: ~75-130 us per sample (results/bench).
   double PlannedSeconds(long long samples, const EstimatorOptions&) const override {
     return 2e-3 + 1e-4 * static_cast<double>(samples);
@@ -189,22 +226,12 @@ class CeresEstimator final : public Estimator {
                            const Bounds& ib) override {
     const Deadline deadline(o.time_budget_s);
     // --- Settings. ---
-    o.settings.RejectUnknown("ceres", {"loss", "loss_scale", "gradient_tolerance", "linear_solver", "active_set"});
-    const std::string loss = o.settings.String("loss", "none");
-    const double loss_scale = o.settings.Number("loss_scale", 1.0);
-    const double gradient_tolerance = o.settings.Number("gradient_tolerance", 1e-10);
-    const std::string linear_solver = o.settings.String("linear_solver", "dense_qr");
-    const bool active_set = o.settings.Bool("active_set", true);
-    if (loss != "none" && loss != "huber" && loss != "cauchy")
-      throw InputError(fmt::format("estimator 'ceres': loss must be none, huber or cauchy, got '{}'", loss));
-    if (!(loss_scale > 0))
-      throw InputError(fmt::format("estimator 'ceres': loss_scale must be > 0 (nT/m), got {}", loss_scale));
-    if (!(gradient_tolerance >= 0))
-      throw InputError(
-          fmt::format("estimator 'ceres': gradient_tolerance must be >= 0, got {}", gradient_tolerance));
-    if (linear_solver != "dense_qr" && linear_solver != "dense_normal_cholesky")
-      throw InputError(fmt::format(
-          "estimator 'ceres': linear_solver must be dense_qr or dense_normal_cholesky, got '{}'", linear_solver));
+    const CeresSettings settings = TypedSettings<CeresSettings>("ceres", o.settings);
+    const std::string& loss = settings.loss;
+    const double loss_scale = settings.loss_scale;
+    const double gradient_tolerance = settings.gradient_tolerance;
+    const std::string& linear_solver = settings.linear_solver;
+    const bool active_set = settings.active_set;
 
     EstimatorSummary sum;
     Vector36 x = Vector36::Zero().cwiseMax(ib.lower).cwiseMin(ib.upper);  // start

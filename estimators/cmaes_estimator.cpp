@@ -74,31 +74,50 @@ unsigned Seed32(std::uint64_t seed, std::uint64_t stream) {
   return static_cast<unsigned>(DeriveSeed({seed, stream}) >> 32);
 }
 
+// The settings above, typed. generations 0: max_iterations, else the default.
+struct CmaesSettings {
+  long long population = kDefaultPopulation, generations = 0;
+  double sigma0 = kDefaultSigma0;
+
+  static CmaesSettings Read(const std::string& name, const Settings& s) {
+    s.RejectUnknown(name, {"population", "generations", "sigma0"});
+    CmaesSettings c;
+    c.population = s.Integer("population", c.population);
+    c.generations = s.values().count("generations") ? s.Integer("generations", 0) : -1;
+    c.sigma0 = s.Number("sigma0", c.sigma0);
+    return c;
+  }
+  bool IsValid(std::string* error) const {
+    std::string e;
+    if (population < 5 || population > 100000) e = fmt::format("population must be in [5, 100000], got {}", population);
+    else if (generations == 0 || generations < -1) e = fmt::format("generations must be >= 1, got {}", generations);
+    else if (!(sigma0 > 0.0 && sigma0 <= 1.0)) e = fmt::format("sigma0 must be in (0, 1], got {}", sigma0);
+    if (error && !e.empty()) *error = e;
+    return e.empty();
+  }
+};
+
 // The settings of one solve, checked.
 struct Plan {
   long long lambda = kDefaultPopulation, generations = kDefaultGenerations;
   double sigma0 = kDefaultSigma0;
 };
 Plan ReadPlan(const EstimatorOptions& o) {
-  o.settings.RejectUnknown("cmaes", {"population", "generations", "sigma0"});
-  auto fail = [](const std::string& msg) { throw InputError("estimator 'cmaes': " + msg); };
+  const CmaesSettings c = TypedSettings<CmaesSettings>("cmaes", o.settings);
   Plan plan;
-  plan.lambda = o.settings.Integer("population", kDefaultPopulation);
-  if (plan.lambda < 5 || plan.lambda > 100000)
-    fail(fmt::format("population must be in [5, 100000], got {}", plan.lambda));
-  plan.generations = o.max_iterations > 0 ? o.max_iterations : kDefaultGenerations;
-  if (o.settings.values().count("generations")) {
-    plan.generations = o.settings.Integer("generations", 0);
-    if (plan.generations < 1) fail(fmt::format("generations must be >= 1, got {}", plan.generations));
-  }
-  plan.sigma0 = o.settings.Number("sigma0", kDefaultSigma0);
-  if (!(plan.sigma0 > 0.0 && plan.sigma0 <= 1.0)) fail(fmt::format("sigma0 must be in (0, 1], got {}", plan.sigma0));
+  plan.lambda = c.population;
+  plan.generations = c.generations > 0 ? c.generations : o.max_iterations > 0 ? o.max_iterations : kDefaultGenerations;
+  plan.sigma0 = c.sigma0;
   return plan;
 }
 
 class Cmaes final : public Estimator {
  public:
   const EstimatorInfo& Info() const override { return info(); }
+  void CheckOptions(const EstimatorOptions& o) const override {
+    CheckGenericOptions(o);
+    ReadPlan(o);
+  }
   // Budget-bound: lambda (generations + 1) evaluations at ~13 us each through pagmo
   // (0.31 s for 1500 generations in results/lv2013).
   double PlannedSeconds(long long, const EstimatorOptions& o) const override {

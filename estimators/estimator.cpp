@@ -20,6 +20,17 @@ const char* ToString(SolveStatus s) {
   return "?";
 }
 
+SolveStatus SolveStatusFromString(const std::string& s) {
+  for (SolveStatus v : {SolveStatus::kConverged, SolveStatus::kMaxIterations, SolveStatus::kMaxEvaluations,
+                        SolveStatus::kTimeBudget, SolveStatus::kNumericalFailure, SolveStatus::kFailed})
+    if (s == ToString(v)) return v;
+  throw InputError(fmt::format("unknown solve status '{}'", s));
+}
+
+bool IsUsable(SolveStatus s) { return s != SolveStatus::kFailed && s != SolveStatus::kNumericalFailure; }
+
+bool EstimatorSummary::IsUsable() const { return gradcomp::IsUsable(status) && theta.allFinite(); }
+
 double Settings::Number(const std::string& key, double fallback) const {
   auto it = values_.find(key);
   if (it == values_.end()) return fallback;
@@ -96,13 +107,22 @@ std::string EstimatorSummary::BriefReport() const {
   return s;
 }
 
+void Estimator::CheckGenericOptions(const EstimatorOptions& options) const {
+  std::string err;
+  if (!options.IsValid(&err)) throw InputError(fmt::format("estimator '{}': {}", Info().name, err));
+}
+
+void Estimator::CheckOptions(const EstimatorOptions& options) const {
+  CheckGenericOptions(options);
+  options.settings.RejectUnknown(Info().name, {});
+}
+
 double Estimator::PlannedSeconds(long long samples, const EstimatorOptions&) const {
   return 2e-3 + 1e-7 * static_cast<double>(samples);
 }
 
 EstimatorSummary Estimator::Solve(const CalibrationProblem& problem, const EstimatorOptions& options) {
-  std::string err;
-  if (!options.IsValid(&err)) throw InputError(fmt::format("estimator '{}': {}", Info().name, err));
+  CheckOptions(options);  // every setting, before anything is solved
   Bounds bounds = options.bounds;
   if (Info().needs_box && !bounds.IsFinite()) {
     const Bounds wide = Bounds::WideBox();

@@ -20,7 +20,13 @@ enum class SolveStatus {
   kNumericalFailure,// NaN/Inf or a solver-reported numerical error
   kFailed,          // the back-end failed or threw
 };
-const char* ToString(SolveStatus s);
+const char* ToString(SolveStatus s);                  // canonical name: "converged", ...
+SolveStatus SolveStatusFromString(const std::string& s);  // throws InputError
+// The one definition of a usable result (after Ceres' Summary::IsSolutionUsable): the
+// solve stopped at a tolerance or at one of its limits (iterations, evaluations or the
+// time budget; theta is then the best found, as Ceres counts NO_CONVERGENCE). Failures
+// and numerical failures are not usable.
+bool IsUsable(SolveStatus s);
 
 // Estimator-specific settings as key -> value text, from the command line or from an
 // experiment's [estimators.NAME] table. Each estimator reads the keys it knows with
@@ -66,6 +72,8 @@ struct EstimatorSummary {
   int rank = -1;                 // numerical rank found by the estimator; -1 if none
   std::string message;           // the back-end's own words
 
+  // IsUsable(status) and a finite theta.
+  bool IsUsable() const;
   std::string BriefReport() const;
 };
 
@@ -85,6 +93,11 @@ class Estimator {
   // Throws InputError for invalid options or settings.
   EstimatorSummary Solve(const CalibrationProblem& problem, const EstimatorOptions& options);
 
+  // Checks the options and every estimator setting without solving anything: throws
+  // InputError naming the first invalid one. The default accepts no settings; an
+  // estimator with settings checks them through its typed settings struct.
+  virtual void CheckOptions(const EstimatorOptions& options) const;
+
   // Planning estimate of one solve on `samples` calibration samples, in seconds of a
   // nominal core (measured on the benchmark machine, see results/bench): what the
   // harness balances shards by. Where the estimator is budget-bound it is the cost of
@@ -94,9 +107,22 @@ class Estimator {
   virtual double PlannedSeconds(long long samples, const EstimatorOptions& options) const;
 
  protected:
+  // The options common to every estimator (EstimatorOptions::IsValid).
+  void CheckGenericOptions(const EstimatorOptions& options) const;
   virtual EstimatorSummary DoSolve(const CalibrationProblem& problem, const EstimatorOptions& options,
                                    const Bounds& internal_bounds) = 0;
 };
+
+// An estimator's typed settings, built once from the settings map: T::Read(name,
+// settings) reads every key it knows (RejectUnknown for the rest, typed getters), then
+// T::IsValid(std::string*) checks the values. Throws InputError naming the estimator.
+template <class T>
+T TypedSettings(const std::string& estimator, const Settings& settings) {
+  T t = T::Read(estimator, settings);
+  std::string err;
+  if (!t.IsValid(&err)) throw InputError("estimator '" + estimator + "': " + err);
+  return t;
+}
 
 // Wall-clock deadline helper for the time budget.
 class Deadline {

@@ -102,6 +102,10 @@ inline void FlipBit(Word* c, int pos) { c[pos >> 6] ^= Word(1) << (pos & 63); }
 class Ga final : public Estimator {
  public:
   const EstimatorInfo& Info() const override { return info(); }
+  void CheckOptions(const EstimatorOptions& o) const override {
+    CheckGenericOptions(o);
+    GaOptions::FromSettings(o.settings);  // typed and checked there
+  }
   // Budget-bound: N + generations x round(gap N) evaluations at ~0.17 us each
   // (22.7 ms for the seed's 5000 generations in results/bench).
   double PlannedSeconds(long long, const EstimatorOptions& o) const override {

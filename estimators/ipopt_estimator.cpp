@@ -58,6 +58,28 @@ namespace {
 constexpr long long kDefaultMaxIterations = 200;
 constexpr double kIpoptInf = 2e19;
 
+// The settings above, typed. tol 0: mapped from function_tolerance.
+struct IpoptSettings {
+  std::string mu_strategy = "monotone";  // monotone | adaptive
+  double tol = 0;
+
+  static IpoptSettings Read(const std::string& name, const Settings& s) {
+    s.RejectUnknown(name, {"mu_strategy", "tol"});
+    IpoptSettings c;
+    c.mu_strategy = s.String("mu_strategy", c.mu_strategy);
+    c.tol = s.values().count("tol") ? s.Number("tol", 0) : -1;
+    return c;
+  }
+  bool IsValid(std::string* error) const {
+    std::string e;
+    if (mu_strategy != "monotone" && mu_strategy != "adaptive")
+      e = fmt::format("mu_strategy must be monotone or adaptive, got '{}'", mu_strategy);
+    else if (!(tol > 0 || tol == -1)) e = fmt::format("tol must be > 0, got {}", tol);
+    if (error && !e.empty()) *error = e;
+    return e.empty();
+  }
+};
+
 const char* StatusName(Ipopt::ApplicationReturnStatus s) {
   switch (s) {
     case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
@@ -242,6 +264,10 @@ std::mutex& IpoptMutex() {
 class IpoptEstimator final : public Estimator {
  public:
   const EstimatorInfo& Info() const override { return info(); }
+  void CheckOptions(const EstimatorOptions& o) const override {
+    CheckGenericOptions(o);
+    TypedSettings<IpoptSettings>("ipopt", o.settings);
+  }
   // ~5 ms of interior-point iterations on the sufficient statistics (results/bench).
   double PlannedSeconds(long long samples, const EstimatorOptions&) const override {
     return 5e-3 + 1.5e-7 * static_cast<double>(samples);
@@ -256,14 +282,10 @@ class IpoptEstimator final : public Estimator {
   EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o,
                            const Bounds& ib) override {
     const Deadline deadline(o.time_budget_s);
-    o.settings.RejectUnknown("ipopt", {"mu_strategy", "tol"});
-    const std::string mu_strategy = o.settings.String("mu_strategy", "monotone");
-    if (mu_strategy != "monotone" && mu_strategy != "adaptive")
-      throw InputError(
-          fmt::format("estimator 'ipopt': mu_strategy must be monotone or adaptive, got '{}'", mu_strategy));
+    const IpoptSettings is = TypedSettings<IpoptSettings>("ipopt", o.settings);
+    const std::string& mu_strategy = is.mu_strategy;
     const double mapped_tol = std::clamp(1e4 * o.function_tolerance, 1e-12, 1e-2);
-    const double tol = o.settings.Number("tol", mapped_tol);
-    if (!(tol > 0)) throw InputError(fmt::format("estimator 'ipopt': tol must be > 0, got {}", tol));
+    const double tol = is.tol > 0 ? is.tol : mapped_tol;
 
     EstimatorSummary sum;
     const Vector36 x0 = Vector36::Zero().cwiseMax(ib.lower).cwiseMin(ib.upper);

@@ -7,13 +7,37 @@
 
 namespace gradcomp {
 
+namespace {
+
+// Settings of lls and gls: rank_tol (relative singular-value tolerance, default 1e-7).
+struct ClosedFormSettings {
+  double rank_tol = 1e-7;
+
+  static ClosedFormSettings Read(const std::string& name, const Settings& s) {
+    s.RejectUnknown(name, {"rank_tol"});
+    ClosedFormSettings c;
+    c.rank_tol = s.Number("rank_tol", c.rank_tol);
+    return c;
+  }
+  bool IsValid(std::string* error) const {
+    if (rank_tol > 0 && rank_tol < 1) return true;
+    if (error) *error = fmt::format("rank_tol must be in (0, 1), got {}", rank_tol);
+    return false;
+  }
+};
+
+}  // namespace
+
+void ClosedFormEstimator::CheckOptions(const EstimatorOptions& o) const {
+  CheckGenericOptions(o);
+  TypedSettings<ClosedFormSettings>(info_.name, o.settings);
+}
+
 ClosedFormEstimator::ClosedFormEstimator(EstimatorInfo info, Solver solve)
     : info_(std::move(info)), solve_(solve) {}
 
 EstimatorSummary ClosedFormEstimator::DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) {
-  o.settings.RejectUnknown(info_.name, {"rank_tol"});
-  const double tol = o.settings.Number("rank_tol", 1e-7);
-  if (!(tol > 0 && tol < 1)) throw InputError(fmt::format("estimator '{}': rank_tol must be in (0, 1)", info_.name));
+  const double tol = TypedSettings<ClosedFormSettings>(info_.name, o.settings).rank_tol;
   const LlsSolution s = solve_(p, tol);
   EstimatorSummary sum;
   sum.status = SolveStatus::kConverged;

@@ -36,6 +36,9 @@ class ClosedFormEstimator final : public Estimator {
  protected:
   EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) override;
 
+ public:
+  void CheckOptions(const EstimatorOptions& o) const override;
+
  private:
   EstimatorInfo info_;
   Solver solve_;

@@ -268,6 +268,10 @@ class NloptEstimator final : public Estimator {
  public:
   explicit NloptEstimator(const AlgoTraits* t) : t_(t) {}
   const EstimatorInfo& Info() const override { return t_->info; }
+  void CheckOptions(const EstimatorOptions& o) const override {
+    CheckGenericOptions(o);
+    ReadSettings(o.settings);
+  }
 
   // Global and population-based algorithms use their evaluation cap: ~0.7 us per
   // evaluation for GN_ESCH, ~6 us for the others (QR form plus NLopt's own work;
@@ -290,32 +294,46 @@ class NloptEstimator final : public Estimator {
     return std::min<long long>(cap, INT_MAX);
   }
 
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& ib) override {
+  // The settings above, typed and checked against this algorithm's traits.
+  struct NloptSettings {
+    long long population = 0;         // 0: the algorithm's default
+    const AlgoTraits* local = nullptr;  // AUGLAG* / *MLSL* only
+    double initial_step = 0;          // 0: NLopt's
+  };
+  NloptSettings ReadSettings(const Settings& s) const {
     const std::string& ename = t_->info.name;
-    o.settings.RejectUnknown(ename, {"population", "local", "initial_step"});
+    s.RejectUnknown(ename, {"population", "local", "initial_step"});
     auto fail = [&](const std::string& msg) { throw InputError(fmt::format("estimator '{}': {}", ename, msg)); };
-    long long population = 0;
-    if (o.settings.values().count("population")) {
+    NloptSettings ns;
+    long long& population = ns.population;
+    if (s.values().count("population")) {
       if (!t_->population)
         fail("setting 'population' applies only to GN_CRS2_LM, GN_ISRES, GN_ESCH and the MLSL variants");
-      population = o.settings.Integer("population", 0);
+      population = s.Integer("population", 0);
       if (population < 1 || population > 10000000) fail(fmt::format("population must be in [1, 1e7], got {}", population));
     }
-    const AlgoTraits* local = nullptr;
     if (t_->needs_local) {
       std::string def = t_->gradient ? "LD_LBFGS" : "LN_BOBYQA";
-      const std::string lname = o.settings.String("local", def);
-      local = Find(lname);
+      const std::string lname = s.String("local", def);
+      ns.local = Find(lname);
+      const AlgoTraits* local = ns.local;
       if (!local || local->global || !local->supported || local->needs_local)
         fail(fmt::format("local must be a supported local NLopt algorithm (L*, not AUGLAG), got '{}'", lname));
-    } else if (o.settings.values().count("local")) {
+    } else if (s.values().count("local")) {
       fail("setting 'local' applies only to AUGLAG and MLSL variants");
     }
-    double initial_step = 0;
-    if (o.settings.values().count("initial_step")) {
-      initial_step = o.settings.Number("initial_step", 0);
-      if (!(initial_step > 0)) fail(fmt::format("initial_step must be > 0, got {}", initial_step));
+    if (s.values().count("initial_step")) {
+      ns.initial_step = s.Number("initial_step", 0);
+      if (!(ns.initial_step > 0)) fail(fmt::format("initial_step must be > 0, got {}", ns.initial_step));
     }
+    return ns;
+  }
+
+  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& ib) override {
+    const NloptSettings ns = ReadSettings(o.settings);
+    long long population = ns.population;
+    const AlgoTraits* local = ns.local;
+    const double initial_step = ns.initial_step;
 
     const long long cap = EvaluationCap(o);
     const bool cap_is_iterations =

@@ -1,28 +1,63 @@
-# experiments: scenarios, sweeps, metrics, results and the gradcomp command.
-add_library(gradcomp_experiments
-  toml_reader.cpp
-  config.cpp
-  coefficients_io.cpp
-  cmd_simulate.cpp
-  cmd_calibrate.cpp
-  cmd_compensate.cpp
-  cmd_estimators.cpp
-  cmd_run.cpp
-  metrics.cpp
-  sweep.cpp
-  results_db.cpp
-  harness.cpp
-  merge.cpp
-  report.cpp
-  analysis.cpp
-  cmd_analyze.cpp)
-target_link_libraries(gradcomp_experiments
-  PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads
+# experiments: scenarios, sweeps, metrics, results and the gradcomp command, in four
+# libraries that depend only downwards: config <- results <- run <- cli.
+
+# config: TOML reading, the typed experiment, sweep expansion, estimator specs.
+add_library(gradcomp_experiments_config
+  config/toml_reader.cpp
+  config/config.cpp
+  config/sweep.cpp
+  config/estimator_specs.cpp)
+target_link_libraries(gradcomp_experiments_config
+  PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus fmt::fmt
   PRIVATE gradcomp_warnings)
 
-target_compile_definitions(gradcomp_experiments PRIVATE GRADCOMP_VERSION="${PROJECT_VERSION}"
+# results: the column table, the SQLite store, the run directory (lock, manifest,
+# shard identity), the tables, merge, the coefficients file and the output guard.
+add_library(gradcomp_experiments_results
+  results/columns.cpp
+  results/results_db.cpp
+  results/shard.cpp
+  results/run_dir.cpp
+  results/output_guard.cpp
+  results/tables.cpp
+  results/merge.cpp
+  results/coefficients_io.cpp)
+target_link_libraries(gradcomp_experiments_results
+  PUBLIC gradcomp_experiments_config nlohmann_json::nlohmann_json SQLite::SQLite3
+  PRIVATE gradcomp_warnings)
+target_compile_definitions(gradcomp_experiments_results PRIVATE GRADCOMP_VERSION="${PROJECT_VERSION}"
   GRADCOMP_GIT_COMMIT="${GRADCOMP_GIT_COMMIT}")
 
-add_executable(gradcomp main.cpp)
+# run: one trial and its metrics, the shard plan, the runner (pool, progress, signals).
+add_library(gradcomp_experiments_run
+  run/metrics.cpp
+  run/analysis.cpp
+  run/trial.cpp
+  run/shard_plan.cpp
+  run/runner.cpp)
+target_link_libraries(gradcomp_experiments_run
+  PUBLIC gradcomp_experiments_results Threads::Threads
+  PRIVATE gradcomp_warnings)
+
+# cli: one file per subcommand.
+add_library(gradcomp_experiments_cli
+  cli/simulate.cpp
+  cli/calibrate.cpp
+  cli/compensate.cpp
+  cli/analyze.cpp
+  cli/run.cpp
+  cli/merge.cpp
+  cli/table.cpp
+  cli/estimators.cpp)
+target_link_libraries(gradcomp_experiments_cli
+  PUBLIC gradcomp_experiments_run CLI11::CLI11
+  PRIVATE gradcomp_warnings)
+
+# Everything above, for the tests.
+add_library(gradcomp_experiments INTERFACE)
+target_link_libraries(gradcomp_experiments INTERFACE gradcomp_experiments_cli)
+
+# The executable stays at build/<preset>/experiments/gradcomp.
+add_executable(gradcomp cli/main.cpp)
 target_compile_definitions(gradcomp PRIVATE GRADCOMP_VERSION="${PROJECT_VERSION}")
-target_link_libraries(gradcomp PRIVATE gradcomp_experiments gradcomp_warnings)
+target_link_libraries(gradcomp PRIVATE gradcomp_experiments_cli gradcomp_warnings)

@@ -5,8 +5,8 @@
 
 #include "cli_support.hpp"
 #include "estimators/lls.hpp"
-#include "experiments/analysis.hpp"
-#include "experiments/metrics.hpp"
+#include "experiments/run/analysis.hpp"
+#include "experiments/run/metrics.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {

@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.hpp"
-#include "experiments/coefficients_io.hpp"
-#include "experiments/config.hpp"
+#include "experiments/results/coefficients_io.hpp"
+#include "experiments/config/config.hpp"
 #include "model/recording.hpp"
 #include "test_support.hpp"
 

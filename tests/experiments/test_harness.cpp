@@ -13,7 +13,7 @@
 
 #include "cli_support.hpp"
 #include "experiments/tiny_experiment.hpp"
-#include "experiments/sweep.hpp"
+#include "experiments/config/sweep.hpp"
 #include "test_support.hpp"
 
 extern char** environ;

@@ -1,7 +1,7 @@
 // Metric functions against hand-computed values.
 #include <gtest/gtest.h>
 
-#include "experiments/metrics.hpp"
+#include "experiments/run/metrics.hpp"
 #include "model/recording.hpp"
 #include "test_support.hpp"
 

@@ -5,8 +5,8 @@
 #include <string>
 #include <toml++/toml.h>
 
-#include "experiments/config.hpp"
-#include "experiments/toml_reader.hpp"
+#include "experiments/config/config.hpp"
+#include "experiments/config/toml_reader.hpp"
 #include "model/vehicle.hpp"
 #include "test_support.hpp"
 
@@ -108,10 +108,10 @@ TEST(Scenario, BaseFileParsesToItsValues) {
   EXPECT_EQ(c.scenario.trajectory.spread_m, 2.0);
   EXPECT_EQ(c.scenario.noise.sigma_nT, 0.25);
   EXPECT_FALSE(c.scenario.noise.bias_nT.has_value());
-  EXPECT_EQ(c.calibration.modes, (std::vector<std::string>{"constraint", "reference"}));
+  EXPECT_EQ(c.calibration.modes, (std::vector<Mode>{Mode::kConstraint, Mode::kReference}));
   EXPECT_EQ(c.calibration.samples, 40);
   EXPECT_EQ(c.calibration.test_samples, 60);
-  EXPECT_EQ(c.calibration.bounds, "paper");
+  EXPECT_EQ(c.calibration.bounds, BoundsChoice::kPaper);
   EXPECT_EQ(c.TotalSamples(), 100u);
 }
 

@@ -1,4 +1,4 @@
-#include "experiments/report.hpp"
+#include "experiments/results/tables.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,8 @@
 #include <map>
 #include <numeric>
 
-#include "experiments/results_db.hpp"
+#include "experiments/results/results_db.hpp"
+#include "experiments/results/run_dir.hpp"
 #include "model/atomic_file.hpp"
 #include "model/common.hpp"
 
@@ -54,7 +55,8 @@ Stats Describe(std::vector<double> v) {
 struct Group {
   long long point;
   int mode_order, estimator_order;
-  std::string mode, estimator;
+  Mode mode;
+  std::string estimator;
   std::vector<const TrialRow*> rows;
 };
 
@@ -71,26 +73,6 @@ std::vector<Group> GroupTrials(const std::vector<TrialRow>& trials) {
   for (auto& [k, g] : groups) out.push_back(std::move(g));
   return out;
 }
-
-struct Metric {
-  const char* name;
-  double TrialRow::*field;
-};
-const Metric kMetrics[] = {
-    {"comp_percent", &TrialRow::comp_percent},
-    {"before_nT_m", &TrialRow::before_nT_m},
-    {"after_nT_m", &TrialRow::after_nT_m},
-    {"after_true_nT_m", &TrialRow::after_true_nT_m},
-    {"theta_err", &TrialRow::theta_err},
-    {"theta_err_identifiable", &TrialRow::theta_err_identifiable},
-    {"crlb_theta", &TrialRow::crlb_theta},
-    {"efficiency", &TrialRow::efficiency},
-    {"achievable_comp_percent", &TrialRow::achievable_comp_percent},
-    {"objective", &TrialRow::objective},
-    {"solve_s", &TrialRow::solve_s},
-};
-
-bool Ok(const TrialRow& r) { return r.status == "converged" || r.status == "max_iterations" || r.status == "max_evaluations"; }
 
 std::string PointLabel(const PointRow* p) {
   if (!p || p->keys.empty()) return "";
@@ -113,12 +95,12 @@ RunData Load(const std::string& dir) {
     throw InputError(fmt::format("{}: no run here (results.sqlite missing); run `gradcomp run` first", dir));
   ResultsDb db(path);
   RunData d;
-  d.name = db.Meta("name").value_or("");
-  if (!db.Meta("experiment")) throw InputError(fmt::format("{}: results.sqlite holds no experiment", dir));
+  d.name = db.Meta(meta::kName).value_or("");
+  if (!db.Meta(meta::kExperiment)) throw InputError(fmt::format("{}: results.sqlite holds no experiment", dir));
   d.points = db.Points();
   d.trials = db.Trials();
   d.per_sample = db.PerSample();
-  d.total = std::stoll(db.Meta("trials_total").value_or("0"));
+  d.total = std::stoll(db.Meta(meta::kTrialsTotal).value_or("0"));
   return d;
 }
 
@@ -174,14 +156,17 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
         fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
       }
     }
+    // Estimates over the usable trials (IsUsable), the bound and the time over all.
     std::vector<double> comp, after, after_true, terr, time, ach, eff, err2;
     std::size_t ok = 0;
     for (const TrialRow* r : g.rows) {
+      time.push_back(r->solve_s), ach.push_back(r->achievable_comp_percent);
+      eff.push_back(r->crlb_theta * r->crlb_theta);
+      if (!r->usable()) continue;
+      ++ok;
       comp.push_back(r->comp_percent), after.push_back(r->after_nT_m), after_true.push_back(r->after_true_nT_m);
-      terr.push_back(r->theta_err_identifiable), time.push_back(r->solve_s);
-      ach.push_back(r->achievable_comp_percent);
-      eff.push_back(r->crlb_theta * r->crlb_theta), err2.push_back(r->theta_err_identifiable * r->theta_err_identifiable);
-      ok += Ok(*r);
+      terr.push_back(r->theta_err_identifiable);
+      err2.push_back(r->theta_err_identifiable * r->theta_err_identifiable);
     }
     const Stats c = Describe(comp), a = Describe(after), at = Describe(after_true), te = Describe(terr),
                 tm = Describe(time), ac = Describe(ach);
@@ -191,11 +176,11 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
     std::string name = g.estimator;
     if (tex) {
       const std::string esc = TexEscape(name);
-      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {} & {} & {}/{} \\\\\n", g.mode, esc,
+      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {} & {} & {}/{} \\\\\n", ToString(g.mode), esc,
                      Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
                      Sci(te.median), Fixed(efficiency, 2), Sci(tm.median), ok, g.rows.size());
     } else {
-      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {} | {} | {}/{} |\n", g.mode, name,
+      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {} | {} | {}/{} |\n", ToString(g.mode), name,
                      Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
                      Sci(te.median), Fixed(efficiency, 2), Sci(tm.median), ok, g.rows.size());
     }
@@ -206,8 +191,8 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
 
   // Seed Table 1 style: the first eight test samples of the first trial.
   if (!d.per_sample.empty()) {
-    std::vector<std::pair<std::string, std::string>> cols;  // (mode, estimator)
-    std::map<std::pair<std::string, std::string>, std::map<int, double>> after;
+    std::vector<std::pair<Mode, std::string>> cols;  // (mode, estimator)
+    std::map<std::pair<Mode, std::string>, std::map<int, double>> after;
     std::map<int, double> before;
     for (const auto& r : d.per_sample) {
       const auto key = std::make_pair(r.mode, r.estimator);
@@ -223,7 +208,7 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
       for (const auto& [smp, b] : before) fmt::format_to(it, " & {}", Fixed(b, 3));
       fmt::format_to(it, " \\\\\n");
       for (const auto& k : cols) {
-        fmt::format_to(it, "\\texttt{{{}}} & {}", TexEscape(k.second), k.first);
+        fmt::format_to(it, "\\texttt{{{}}} & {}", TexEscape(k.second), ToString(k.first));
         for (const auto& [smp, b] : before) {
           (void)b;
           fmt::format_to(it, " & {}", Fixed(after[k].count(smp) ? after[k][smp] : NAN, 3));
@@ -247,7 +232,7 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
       for (const auto& [smp, b] : before) fmt::format_to(it, " {} |", Fixed(b, 3));
       fmt::format_to(it, "\n");
       for (const auto& k : cols) {
-        fmt::format_to(it, "| {} | {} |", k.second, k.first);
+        fmt::format_to(it, "| {} | {} |", k.second, ToString(k.first));
         for (const auto& [smp, b] : before) {
           (void)b;
           fmt::format_to(it, " {} |", Fixed(after[k].count(smp) ? after[k][smp] : NAN, 3));
@@ -269,48 +254,47 @@ void WriteRunOutputs(const std::string& dir) {
   for (const auto& p : d.points) point_of[p.point] = &p;
   const std::vector<std::string> keys = d.points.empty() ? std::vector<std::string>{} : d.points.front().keys;
 
-  // trials.csv
-  std::string t;
-  auto it = std::back_inserter(t);
-  fmt::format_to(it, "point");
-  for (const auto& k : keys) fmt::format_to(it, ",{}", Field(k));
-  fmt::format_to(it, ",repetition,seed,estimator,mode,samples,status,iterations,evaluations,solve_s,objective,"
-                     "comp_percent,before_nT_m,after_nT_m,after_true_nT_m,theta_err,theta_err_identifiable,crlb_theta,"
-                     "efficiency,achievable_comp_percent,rank,message\n");
+  // trials.csv: the columns of the column table, the sweep keys after `point`.
+  const auto sweep_values = [&](std::string& out, long long point) {
+    const PointRow* p = point_of.count(point) ? point_of[point] : nullptr;
+    for (std::size_t k = 0; k < keys.size(); ++k) out += "," + Field(p ? p->values[k] : "");
+  };
+  std::string t = "point";
+  for (const auto& k : keys) t += "," + Field(k);
+  for (const auto& c : TrialColumns())
+    if (c.in_csv && std::string_view(c.name) != "point") t += std::string(",") + c.name;
+  t += "\n";
   for (const auto& r : d.trials) {
-    fmt::format_to(it, "{}", r.point);
-    const PointRow* p = point_of.count(r.point) ? point_of[r.point] : nullptr;
-    for (std::size_t k = 0; k < keys.size(); ++k) fmt::format_to(it, ",{}", Field(p ? p->values[k] : ""));
-    fmt::format_to(it, ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.repetition, r.seed,
-                   Field(r.estimator), r.mode, r.samples, r.status, r.iterations, r.evaluations, Num(r.solve_s),
-                   Num(r.objective), Num(r.comp_percent), Num(r.before_nT_m), Num(r.after_nT_m),
-                   Num(r.after_true_nT_m), Num(r.theta_err), Num(r.theta_err_identifiable), Num(r.crlb_theta),
-                   Num(r.efficiency), Num(r.achievable_comp_percent), r.rank, Field(r.message));
+    t += fmt::format("{}", r.point);
+    sweep_values(t, r.point);
+    for (const auto& c : TrialColumns())
+      if (c.in_csv && std::string_view(c.name) != "point") t += "," + Field(ColumnText(c, r));
+    t += "\n";
   }
   WriteFileAtomically(dir + "/trials.csv", t);
 
-  // summary.csv
-  std::string s;
-  auto is = std::back_inserter(s);
-  fmt::format_to(is, "point");
-  for (const auto& k : keys) fmt::format_to(is, ",{}", Field(k));
-  fmt::format_to(is, ",estimator,mode,trials,ok");
-  for (const auto& m : kMetrics) fmt::format_to(is, ",{0}_mean,{0}_std,{0}_median", m.name);
-  fmt::format_to(is, "\n");
+  // summary.csv: per (point, mode, estimator), each summarized column's statistics.
+  std::string s = "point";
+  for (const auto& k : keys) s += "," + Field(k);
+  s += ",estimator,mode,trials,usable";
+  for (const auto& c : TrialColumns())
+    if (c.summarized != Summarized::kNo) s += fmt::format(",{0}_mean,{0}_std,{0}_median", c.name);
+  s += "\n";
   for (const auto& g : GroupTrials(d.trials)) {
-    fmt::format_to(is, "{}", g.point);
-    const PointRow* p = point_of.count(g.point) ? point_of[g.point] : nullptr;
-    for (std::size_t k = 0; k < keys.size(); ++k) fmt::format_to(is, ",{}", Field(p ? p->values[k] : ""));
-    std::size_t ok = 0;
-    for (const TrialRow* r : g.rows) ok += Ok(*r);
-    fmt::format_to(is, ",{},{},{},{}", Field(g.estimator), g.mode, g.rows.size(), ok);
-    for (const auto& m : kMetrics) {
+    s += fmt::format("{}", g.point);
+    sweep_values(s, g.point);
+    std::size_t usable = 0;
+    for (const TrialRow* r : g.rows) usable += r->usable();
+    s += fmt::format(",{},{},{},{}", Field(g.estimator), ToString(g.mode), g.rows.size(), usable);
+    for (const auto& c : TrialColumns()) {
+      if (c.summarized == Summarized::kNo) continue;
       std::vector<double> v;
-      for (const TrialRow* r : g.rows) v.push_back(r->*(m.field));
+      for (const TrialRow* r : g.rows)
+        if (c.summarized == Summarized::kAllTrials || r->usable()) v.push_back(ColumnNumber(c, *r));
       const Stats st = Describe(v);
-      fmt::format_to(is, ",{},{},{}", Num(st.mean), Num(st.std), Num(st.median));
+      s += fmt::format(",{},{},{}", Num(st.mean), Num(st.std), Num(st.median));
     }
-    fmt::format_to(is, "\n");
+    s += "\n";
   }
   WriteFileAtomically(dir + "/summary.csv", s);
   WriteFileAtomically(dir + "/table.md", TableText(d, TableFormat::kMarkdown));

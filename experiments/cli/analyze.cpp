@@ -1,9 +1,9 @@
 #include <fmt/format.h>
 #include <optional>
 
-#include "experiments/analysis.hpp"
-#include "experiments/commands.hpp"
-#include "experiments/config.hpp"
+#include "experiments/run/analysis.hpp"
+#include "experiments/cli/commands.hpp"
+#include "experiments/config/config.hpp"
 
 namespace gradcomp::cli {
 

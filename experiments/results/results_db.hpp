@@ -10,26 +10,16 @@
 #include <utility>
 #include <vector>
 
+#include "experiments/results/columns.hpp"
+
 struct sqlite3;
 
 namespace gradcomp {
 
-struct TrialRow {
-  long long point = 0, repetition = 0;
-  int mode_order = 0, estimator_order = 0;
-  std::string mode, estimator, seed, status, message;
-  long long samples = 0, iterations = 0, evaluations = 0;
-  int rank = -1;
-  double solve_s = 0, objective = 0, comp_percent = 0, before_nT_m = 0, after_nT_m = 0,
-         after_true_nT_m = 0, theta_err = 0, theta_err_identifiable = 0;
-  // Cramer-Rao bound of theta_err_identifiable (relative RMS), CRLB / MSE on the
-  // identifiable subspace, and the mode's best comp_percent on the test set.
-  double crlb_theta = 0, efficiency = 0, achievable_comp_percent = 0;
-};
-
 struct PerSampleRow {
   int mode_order = 0, estimator_order = 0;
-  std::string mode, estimator;
+  Mode mode = Mode::kConstraint;
+  std::string estimator;
   int sample = 0;
   double before_nT_m = 0, after_nT_m = 0;
 };

@@ -5,9 +5,10 @@
 #include "estimators/lls.hpp"
 #include "estimators/registry.hpp"
 #include "estimators/uncertainty.hpp"
-#include "experiments/coefficients_io.hpp"
-#include "experiments/commands.hpp"
-#include "experiments/config.hpp"
+#include "experiments/results/coefficients_io.hpp"
+#include "experiments/results/output_guard.hpp"
+#include "experiments/cli/commands.hpp"
+#include "experiments/config/config.hpp"
 
 namespace gradcomp::cli {
 
@@ -54,8 +55,9 @@ Runner AddCalibrate(CLI::App& app) {
                   "Sensor noise sigma (nT) for the coefficient uncertainty (default: estimated from the residuals)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
+    RefuseOverwrite({"--out", a->out}, {{"the recording", a->recording}, {"--array", a->array}});
     const Mode mode = ModeFromString(a->mode);
-    const Bounds bounds = Bounds::FromName(a->bounds);
+    const BoundsChoice bounds_choice = BoundsChoiceFromString(a->bounds);
     const EstimatorRegistry& reg = DefaultRegistry();
     auto est = reg.Create(a->estimator);
     const Gradiometer grad = LoadArray(a->array);
@@ -79,7 +81,7 @@ Runner AddCalibrate(CLI::App& app) {
     const CalibrationProblem problem(rec, grad, mode, static_cast<std::size_t>(first),
                                      static_cast<std::size_t>(count));
     EstimatorOptions opt;
-    opt.bounds = bounds;
+    opt.bounds = BoundsOf(bounds_choice);
     opt.settings = ParseSettings(a->settings);
     if (a->seed) {
       if (*a->seed < 0) throw InputError("--seed: expected a non-negative integer");
@@ -88,8 +90,7 @@ Runner AddCalibrate(CLI::App& app) {
     if (a->max_iterations) opt.max_iterations = *a->max_iterations;
     if (a->max_evaluations) opt.max_evaluations = *a->max_evaluations;
     if (a->time_budget_s) opt.time_budget_s = *a->time_budget_s;
-    std::string err;
-    if (!opt.IsValid(&err)) throw InputError(err);
+    est->CheckOptions(opt);  // every setting typed and checked before solving
     const EstimatorSummary sum = est->Solve(problem, opt);
     const int rank = SolveLeastSquaresMinNorm(problem).rank;
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
@@ -101,7 +102,7 @@ Runner AddCalibrate(CLI::App& app) {
     c.estimator = a->estimator;
     c.status = ToString(sum.status);
     c.message = sum.message;
-    c.bounds = a->bounds;
+    c.bounds = ToString(bounds_choice);
     c.source = a->recording;
     c.samples = count;
     c.objective = sum.objective;
@@ -116,8 +117,7 @@ Runner AddCalibrate(CLI::App& app) {
       c.has_uncertainty = true;
       c.covariance = CramerRaoBound(problem, c.sigma_nT).covariance_theta;
     }
-    const bool usable = sum.status != SolveStatus::kFailed && sum.status != SolveStatus::kNumericalFailure;
-    if (!usable) {
+    if (!sum.IsUsable()) {
       fmt::print(stderr, "gradcomp: estimator {} failed: {}\n", a->estimator, sum.BriefReport());
       return 1;
     }

@@ -1,10 +1,10 @@
-#include "experiments/analysis.hpp"
+#include "experiments/run/analysis.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "experiments/metrics.hpp"
+#include "experiments/run/metrics.hpp"
 
 namespace gradcomp {
 

@@ -1,10 +1,20 @@
-#include "experiments/config.hpp"
+#include "experiments/config/config.hpp"
 
 #include <fmt/format.h>
 
-#include "experiments/toml_reader.hpp"
+#include "experiments/config/toml_reader.hpp"
 
 namespace gradcomp {
+
+const char* ToString(BoundsChoice b) { return b == BoundsChoice::kPaper ? "paper" : "none"; }
+
+BoundsChoice BoundsChoiceFromString(const std::string& s) {
+  if (s == "paper") return BoundsChoice::kPaper;
+  if (s == "none") return BoundsChoice::kNone;
+  throw InputError(fmt::format("bounds '{}': expected paper or none", s));
+}
+
+Bounds BoundsOf(BoundsChoice b) { return b == BoundsChoice::kPaper ? Bounds::Paper() : Bounds::None(); }
 
 namespace {
 
@@ -232,16 +242,18 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     TomlReader r(*cal, file, "calibration");
     if (auto m = r.Strings("mode")) {
       if (m->empty()) r.Fail("mode", "\"constraint\", \"reference\" or a list of them");
-      for (const auto& s : *m)
+      cfg.calibration.modes.clear();
+      for (const auto& s : *m) {
         if (s != "constraint" && s != "reference")
           r.Fail("mode", fmt::format("\"constraint\" or \"reference\", got \"{}\"", s));
-      cfg.calibration.modes = *m;
+        cfg.calibration.modes.push_back(ModeFromString(s));
+      }
     }
     cfg.calibration.samples = PositiveCount(r, "samples", cfg.calibration.samples, 1);
     cfg.calibration.test_samples = PositiveCount(r, "test_samples", cfg.calibration.test_samples, 0);
     if (auto b = r.String("bounds")) {
       if (*b != "paper" && *b != "none") r.Fail("bounds", "\"paper\" or \"none\"");
-      cfg.calibration.bounds = *b;
+      cfg.calibration.bounds = BoundsChoiceFromString(*b);
     }
     r.RejectUnknown();
   }

@@ -5,7 +5,7 @@
 #include <toml++/toml.h>
 #include <vector>
 
-#include "experiments/config.hpp"
+#include "experiments/config/config.hpp"
 
 namespace gradcomp {
 

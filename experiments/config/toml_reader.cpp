@@ -1,4 +1,4 @@
-#include "experiments/toml_reader.hpp"
+#include "experiments/config/toml_reader.hpp"
 
 #include <cmath>
 #include <fmt/format.h>

@@ -5,7 +5,7 @@
 #include <fmt/format.h>
 #include <vector>
 
-#include "experiments/commands.hpp"
+#include "experiments/cli/commands.hpp"
 #include "model/common.hpp"
 
 int main(int argc, char** argv) {
@@ -33,19 +33,22 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);
-    return 2;
+    return gradcomp::cli::kExitBadInput;
   }
+  // The one place where errors become exit statuses: bad input (InputError, and
+  // command-line parse errors above) 2, any other failure 1; a run stopped by a signal
+  // returns 128 + signal itself.
   try {
     for (auto& run : runners) {
       const int rc = run();
       if (rc >= 0) return rc;
     }
-    return 2;
+    return gradcomp::cli::kExitBadInput;
   } catch (const gradcomp::InputError& e) {
     fmt::print(stderr, "gradcomp: error: {}\n", e.what());
-    return 2;
+    return gradcomp::cli::kExitBadInput;
   } catch (const std::exception& e) {
     fmt::print(stderr, "gradcomp: internal error: {}\n", e.what());
-    return 1;
+    return gradcomp::cli::kExitInternal;
   }
 }

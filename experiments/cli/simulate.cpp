@@ -1,8 +1,9 @@
 #include <fmt/format.h>
 #include <optional>
 
-#include "experiments/commands.hpp"
-#include "experiments/config.hpp"
+#include "experiments/cli/commands.hpp"
+#include "experiments/config/config.hpp"
+#include "experiments/results/output_guard.hpp"
 #include "model/compensation.hpp"
 #include "model/recording.hpp"
 
@@ -27,6 +28,7 @@ Runner AddSimulate(CLI::App& app) {
   sub->add_option("--seed", args->seed, "Random seed (default: the file's seed)");
   return [sub, args]() -> int {
     if (!sub->parsed()) return -1;
+    RefuseOverwrite({"--out", args->out}, {{"the scenario", args->scenario}});
     const ExperimentConfig cfg = LoadExperiment(args->scenario);
     std::size_t n = cfg.TotalSamples();
     if (args->samples) {

@@ -1,4 +1,4 @@
-#include "experiments/metrics.hpp"
+#include "experiments/run/metrics.hpp"
 
 #include <cmath>
 #include <limits>

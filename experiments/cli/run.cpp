@@ -4,10 +4,9 @@
 #include <optional>
 #include <vector>
 
-#include "experiments/commands.hpp"
-#include "experiments/harness.hpp"
-#include "experiments/merge.hpp"
-#include "experiments/report.hpp"
+#include "experiments/cli/commands.hpp"
+#include "experiments/results/tables.hpp"
+#include "experiments/run/runner.hpp"
 
 namespace gradcomp::cli {
 
@@ -48,9 +47,6 @@ void MakePlots(const std::string& dir) {
   const std::string cmd = "/usr/bin/python3 '" + script + "' '" + dir + "' --format png,pdf 1>&2";
   if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "gradcomp run --plots: the plot script failed\n");
 }
-struct TableArgs {
-  std::string dir, format = "markdown";
-};
 }  // namespace
 
 Runner AddRun(CLI::App& app) {
@@ -83,52 +79,10 @@ Runner AddRun(CLI::App& app) {
       fmt::print("{}", PlanText(PrepareExperiment(a->experiment), opt.shard));
       return 0;
     }
-    const int rc = RunExperiment(a->experiment, opt);
-    const ExperimentConfig cfg = LoadExperiment(a->experiment);
-    const std::string dir = a->out.empty() ? DefaultRunDir(cfg.name, opt.shard) : a->out;
-    if (a->plots) MakePlots(dir);
-    if (!a->quiet) fmt::print("{}", RunTable(dir, TableFormat::kMarkdown));
-    return rc;
-  };
-}
-
-Runner AddMerge(CLI::App& app) {
-  struct MergeArgs {
-    std::vector<std::string> dirs;
-    std::string out;
-    bool quiet = false;
-  };
-  auto a = std::make_shared<MergeArgs>();
-  CLI::App* sub = app.add_subcommand(
-      "merge", "Combine the shard directories of `gradcomp run --shard I/N` into one run directory; prints the table");
-  sub->add_option("dirs", a->dirs, "Shard directories (all N shards of one experiment)")->required();
-  sub->add_option("--out", a->out, "Output run directory")->required();
-  sub->add_flag("--quiet", a->quiet, "No summary line and no table on stdout");
-  return [sub, a]() -> int {
-    if (!sub->parsed()) return -1;
-    const MergeReport rep = MergeShards(a->dirs, a->out);
-    if (!a->quiet) {
-      fmt::print(stderr, "gradcomp merge {}: {} shard(s), {} trials -> {}\n", rep.experiment, rep.shards, rep.trials,
-                 a->out);
-      fmt::print("{}", RunTable(a->out, TableFormat::kMarkdown));
-    }
-    return 0;
-  };
-}
-
-Runner AddTable(CLI::App& app) {
-  auto a = std::make_shared<TableArgs>();
-  CLI::App* sub = app.add_subcommand("table", "Print the comparison table of a run directory");
-  sub->add_option("dir", a->dir, "Run directory")->required();
-  sub->add_option("--format", a->format, "markdown or latex")->capture_default_str();
-  return [sub, a]() -> int {
-    if (!sub->parsed()) return -1;
-    TableFormat f;
-    if (a->format == "markdown") f = TableFormat::kMarkdown;
-    else if (a->format == "latex") f = TableFormat::kLatex;
-    else throw InputError(fmt::format("--format '{}': expected markdown or latex", a->format));
-    fmt::print("{}", RunTable(a->dir, f));
-    return 0;
+    const RunResult run = RunExperiment(a->experiment, opt);
+    if (a->plots) MakePlots(run.dir);
+    if (!a->quiet) fmt::print("{}", RunTable(run.dir, TableFormat::kMarkdown));
+    return run.exit_status;
   };
 }
 

@@ -1,7 +1,7 @@
 #include <fmt/format.h>
 
 #include "estimators/registry.hpp"
-#include "experiments/commands.hpp"
+#include "experiments/cli/commands.hpp"
 
 namespace gradcomp::cli {
 

@@ -8,16 +8,23 @@
 #include <toml++/toml.h>
 #include <vector>
 
+#include "estimators/problem.hpp"
 #include "model/gradiometer.hpp"
 #include "model/simulator.hpp"
 
 namespace gradcomp {
 
+// calibration.bounds: the box of theta the estimators honour (seed eq. 21 or none).
+enum class BoundsChoice { kPaper, kNone };
+const char* ToString(BoundsChoice b);                     // "paper", "none"
+BoundsChoice BoundsChoiceFromString(const std::string& s);  // throws InputError
+Bounds BoundsOf(BoundsChoice b);
+
 struct CalibrationConfig {
-  std::vector<std::string> modes = {"constraint"};  // "constraint" and/or "reference"
-  int samples = 50;                                 // calibration set
-  int test_samples = 100;                           // test set, after the calibration set
-  std::string bounds = "paper";                     // "paper" or "none"
+  std::vector<Mode> modes = {Mode::kConstraint};  // calibration modes, in file order
+  int samples = 50;                               // calibration set
+  int test_samples = 100;                         // test set, after the calibration set
+  BoundsChoice bounds = BoundsChoice::kPaper;
 };
 
 struct EstimatorsConfig {

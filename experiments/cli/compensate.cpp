@@ -1,7 +1,8 @@
 #include <fmt/format.h>
 
-#include "experiments/coefficients_io.hpp"
-#include "experiments/commands.hpp"
+#include "experiments/results/coefficients_io.hpp"
+#include "experiments/results/output_guard.hpp"
+#include "experiments/cli/commands.hpp"
 #include "model/atomic_file.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
@@ -23,6 +24,7 @@ Runner AddCompensate(CLI::App& app) {
   sub->add_option("--out", a->out, "Compensated CSV to write")->required();
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
+    RefuseOverwrite({"--out", a->out}, {{"the recording", a->recording}, {"--coeffs", a->coeffs}});
     const CoefficientsFile c = ReadCoefficients(a->coeffs);
     Gradiometer grad = Gradiometer::Trirectangular(1.0);
     try {

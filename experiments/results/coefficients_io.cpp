@@ -1,4 +1,4 @@
-#include "experiments/coefficients_io.hpp"
+#include "experiments/results/coefficients_io.hpp"
 
 #include <algorithm>
 #include <cmath>

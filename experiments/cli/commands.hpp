@@ -1,5 +1,6 @@
-// The gradcomp subcommands. Each returns the process exit status; InputError
-// propagates to main, which prints it and exits with status 2.
+// The gradcomp subcommands, one file each. Each returns the process exit status;
+// InputError (bad input) propagates to main, which prints it and exits with
+// kExitBadInput; any other exception is an internal failure, kExitInternal.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -10,6 +11,10 @@
 #include "estimators/estimator.hpp"
 
 namespace gradcomp::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitInternal = 1;  // an internal failure, or an estimator that failed
+inline constexpr int kExitBadInput = 2;  // bad input: a message names file, line or key; nothing written
 
 // Registers a subcommand on app; the returned function runs it when it was chosen.
 using Runner = std::function<int()>;

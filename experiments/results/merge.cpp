@@ -1,4 +1,4 @@
-#include "experiments/merge.hpp"
+#include "experiments/results/merge.hpp"
 
 #include <filesystem>
 #include <fmt/format.h>
@@ -9,10 +9,12 @@
 #include <toml++/toml.h>
 #include <utility>
 
-#include "experiments/config.hpp"
-#include "experiments/harness.hpp"
-#include "experiments/report.hpp"
-#include "experiments/results_db.hpp"
+#include "experiments/config/config.hpp"
+#include "experiments/results/output_guard.hpp"
+#include "experiments/results/run_dir.hpp"
+#include "experiments/results/shard.hpp"
+#include "experiments/results/tables.hpp"
+#include "experiments/results/results_db.hpp"
 #include "model/common.hpp"
 
 namespace gradcomp {
@@ -76,6 +78,14 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
       problems.push_back(fmt::format("{}: is also the --out directory; merge into another directory", dir));
       continue;
     }
+    try {  // no output file may be one of this shard's files, by any path or link
+      std::vector<NamedPath> inputs;
+      for (const auto& f : RunDirectoryFiles(dir)) inputs.push_back({"a file of shard", f});
+      for (const auto& f : RunDirectoryFiles(out_dir)) RefuseOverwrite({"--out", f}, inputs);
+    } catch (const InputError& e) {
+      problems.push_back(e.what());
+      continue;
+    }
     Shard s;
     s.dir = dir;
     try {
@@ -85,25 +95,25 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
       continue;
     }
     s.db = std::make_unique<ResultsDb>(path);
-    const auto experiment = s.db->Meta("experiment");
+    const auto experiment = s.db->Meta(meta::kExperiment);
     if (!experiment) {
       problems.push_back(fmt::format("{}: the run database holds no run (the shard never started)", dir));
       continue;
     }
-    const auto shard_text = s.db->Meta("shard");
+    const auto shard_text = s.db->Meta(meta::kShard);
     if (!shard_text) {
       problems.push_back(fmt::format("{}: {}; only the shards of `gradcomp run --shard I/N` can be merged", dir,
-                                     s.db->Meta("merged_from") ? "holds a merge" : "holds a run without --shard"));
+                                     s.db->Meta(meta::kMergedFrom) ? "holds a merge" : "holds a run without --shard"));
       continue;
     }
     s.spec = ParseShard(*shard_text, dir + ": shard");
     s.experiment = *experiment;
-    s.version = s.db->Meta("version").value_or("?");
-    s.git_commit = s.db->Meta("git_commit").value_or("?");
-    s.backends = s.db->Meta("backends").value_or("?");
-    s.start_time = s.db->Meta("start_time").value_or("");
-    s.host = s.db->Meta("host").value_or("");
-    s.file = s.db->Meta("experiment_file").value_or("EXPERIMENT.toml");
+    s.version = s.db->Meta(meta::kVersion).value_or("?");
+    s.git_commit = s.db->Meta(meta::kGitCommit).value_or("?");
+    s.backends = s.db->Meta(meta::kBackends).value_or("?");
+    s.start_time = s.db->Meta(meta::kStartTime).value_or("");
+    s.host = s.db->Meta(meta::kHost).value_or("");
+    s.file = s.db->Meta(meta::kExperimentFile).value_or("EXPERIMENT.toml");
     s.assigned = s.db->Assigned();
     s.done = s.db->DoneTrials();
     shards.push_back(std::move(s));
@@ -117,8 +127,8 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
       if (s.experiment != first.experiment)
         problems.push_back(fmt::format("{}: a shard of a different experiment than {} ('{}' vs '{}', or the "
                                        "same name with other settings)",
-                                       s.dir, first.dir, s.db->Meta("name").value_or("?"),
-                                       first.db->Meta("name").value_or("?")));
+                                       s.dir, first.dir, s.db->Meta(meta::kName).value_or("?"),
+                                       first.db->Meta(meta::kName).value_or("?")));
       else if (s.version != first.version || s.git_commit != first.git_commit)
         problems.push_back(fmt::format("{}: made by gradcomp {} (commit {}), but {} by gradcomp {} (commit {}); "
                                        "every shard must come from one version",
@@ -204,7 +214,7 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
     bool is_merge = false;
     {
       ResultsDb old(db_path);
-      is_merge = !old.Meta("experiment") || old.Meta("merged_from").has_value();
+      is_merge = !old.Meta(meta::kExperiment) || old.Meta(meta::kMergedFrom).has_value();
     }
     if (!is_merge)
       throw InputError(fmt::format("{}: holds a run that is not a merge; choose another --out", out_dir));
@@ -226,15 +236,15 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
                       {"trials", s.assigned.size()}});
       if (!s.start_time.empty() && (start.empty() || s.start_time < start)) start = s.start_time;
     }
-    out.SetMeta("version", first.version);
-    out.SetMeta("git_commit", first.git_commit);
-    out.SetMeta("backends", first.backends);
-    out.SetMeta("start_time", start);
-    out.SetMeta("trials_total", std::to_string(expected.size()));
-    out.SetMeta("name", cfg.name);
-    out.SetMeta("experiment_file", first.file);
-    out.SetMeta("host", HostName());
-    out.SetMeta("merged_from", from.dump());
+    out.SetMeta(meta::kVersion, first.version);
+    out.SetMeta(meta::kGitCommit, first.git_commit);
+    out.SetMeta(meta::kBackends, first.backends);
+    out.SetMeta(meta::kStartTime, start);
+    out.SetMeta(meta::kTrialsTotal, std::to_string(expected.size()));
+    out.SetMeta(meta::kName, cfg.name);
+    out.SetMeta(meta::kExperimentFile, first.file);
+    out.SetMeta(meta::kHost, HostName());
+    out.SetMeta(meta::kMergedFrom, from.dump());
     out.SetPoints(points);
     for (int i = 1; i <= n; ++i) {
       const Shard& s = *by_index.at(i).front();
@@ -248,7 +258,7 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
         ++merged;
       }
     }
-    out.SetMeta("experiment", first.experiment);  // last: the mark of a complete database
+    out.SetMeta(meta::kExperiment, first.experiment);  // last: the mark of a complete database
   } catch (...) {
     RemoveDatabaseFiles(tmp_path);
     throw;
@@ -263,7 +273,7 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
   {
     ResultsDb out(db_path);
     WriteManifest(out_dir, out, nullptr, NowIso(),
-                  {{"merged_from", nlohmann::json::parse(out.Meta("merged_from").value_or("[]"))}});
+                  {{"merged_from", nlohmann::json::parse(out.Meta(meta::kMergedFrom).value_or("[]"))}});
   }
   return {n, merged, cfg.name};
 }

@@ -1,10 +1,12 @@
-#include "experiments/results_db.hpp"
+#include "experiments/results/results_db.hpp"
 
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sqlite3.h>
+#include <type_traits>
+#include <variant>
 
 #include "model/common.hpp"
 
@@ -22,6 +24,9 @@ class Stmt {
   Stmt(const Stmt&) = delete;
   Stmt& operator=(const Stmt&) = delete;
   Stmt& Bind(int i, long long v) { sqlite3_bind_int64(s_, i, v); return *this; }
+  Stmt& Bind(int i, int v) { return Bind(i, static_cast<long long>(v)); }
+  Stmt& Bind(int i, Mode v) { return Bind(i, std::string(ToString(v))); }
+  Stmt& Bind(int i, SolveStatus v) { return Bind(i, std::string(ToString(v))); }
   Stmt& Bind(int i, const std::string& v) {
     sqlite3_bind_text(s_, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
     return *this;
@@ -54,6 +59,70 @@ class Stmt {
   sqlite3_stmt* s_ = nullptr;
 };
 
+// The trials table, its insert and its select, from the column table.
+std::string TrialsSchema() {
+  std::string sql = "CREATE TABLE IF NOT EXISTS trials(";
+  for (const auto& c : TrialColumns()) {
+    if (!c.stored()) continue;
+    const char* type = c.type == ColumnType::kInteger ? "INTEGER" : c.type == ColumnType::kReal ? "REAL" : "TEXT";
+    sql += fmt::format("{} {}, ", c.name, type);
+  }
+  return sql + "PRIMARY KEY(point, repetition, mode, estimator))";
+}
+
+std::vector<const ResultColumn*> StoredColumns() {
+  std::vector<const ResultColumn*> out;
+  for (const auto& c : TrialColumns())
+    if (c.stored()) out.push_back(&c);
+  return out;
+}
+
+std::string TrialsInsert() {
+  std::vector<std::string> names, marks;
+  for (const ResultColumn* c : StoredColumns()) names.push_back(c->name), marks.push_back("?");
+  return fmt::format("INSERT OR REPLACE INTO trials({}) VALUES({})", fmt::join(names, ", "), fmt::join(marks, ","));
+}
+
+std::string TrialsSelect() {
+  std::vector<std::string> names;
+  for (const ResultColumn* c : StoredColumns()) names.push_back(std::string("t.") + c->name);
+  return fmt::format("SELECT {} FROM trials t JOIN done d ON d.point = t.point AND d.repetition = t.repetition "
+                     "ORDER BY t.point, t.repetition, t.mode_order, t.estimator_order",
+                     fmt::join(names, ", "));
+}
+
+void BindRow(Stmt& s, const TrialRow& r) {
+  int i = 1;
+  for (const ResultColumn* c : StoredColumns()) {
+    std::visit(
+        [&](auto f) {
+          if constexpr (std::is_same_v<decltype(f), double TrialRow::*>) s.BindReal(i, r.*f);
+          else if constexpr (std::is_same_v<decltype(f), bool (TrialRow::*)() const>) {}  // not stored
+          else s.Bind(i, r.*f);
+        },
+        c->field);
+    ++i;
+  }
+}
+
+void ReadRow(Stmt& s, TrialRow& r) {
+  int i = 0;
+  for (const ResultColumn* c : StoredColumns()) {
+    std::visit(
+        [&](auto f) {
+          using F = decltype(f);
+          if constexpr (std::is_same_v<F, long long TrialRow::*>) r.*f = s.Int(i);
+          else if constexpr (std::is_same_v<F, int TrialRow::*>) r.*f = static_cast<int>(s.Int(i));
+          else if constexpr (std::is_same_v<F, double TrialRow::*>) r.*f = s.Real(i);
+          else if constexpr (std::is_same_v<F, std::string TrialRow::*>) r.*f = s.Text(i);
+          else if constexpr (std::is_same_v<F, Mode TrialRow::*>) r.*f = ModeFromString(s.Text(i));
+          else if constexpr (std::is_same_v<F, SolveStatus TrialRow::*>) r.*f = SolveStatusFromString(s.Text(i));
+        },
+        c->field);
+    ++i;
+  }
+}
+
 }  // namespace
 
 ResultsDb::ResultsDb(const std::string& path) : path_(path) {
@@ -71,12 +140,7 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
     Exec("CREATE TABLE IF NOT EXISTS points(point INTEGER PRIMARY KEY, keys TEXT, vals TEXT)");
     Exec("CREATE TABLE IF NOT EXISTS assigned(point INTEGER, repetition INTEGER, PRIMARY KEY(point, repetition))");
     Exec("CREATE TABLE IF NOT EXISTS done(point INTEGER, repetition INTEGER, PRIMARY KEY(point, repetition))");
-    Exec("CREATE TABLE IF NOT EXISTS trials(point INTEGER, repetition INTEGER, mode_order INTEGER, "
-         "estimator_order INTEGER, mode TEXT, estimator TEXT, seed TEXT, samples INTEGER, status TEXT, "
-         "message TEXT, iterations INTEGER, evaluations INTEGER, rank INTEGER, solve_s REAL, objective REAL, "
-         "comp_percent REAL, before_nT_m REAL, after_nT_m REAL, after_true_nT_m REAL, theta_err REAL, "
-         "theta_err_identifiable REAL, crlb_theta REAL, efficiency REAL, achievable_comp_percent REAL, "
-         "PRIMARY KEY(point, repetition, mode, estimator))");
+    Exec(TrialsSchema().c_str());
     Exec("CREATE TABLE IF NOT EXISTS per_sample(mode_order INTEGER, estimator_order INTEGER, mode TEXT, "
          "estimator TEXT, sample INTEGER, before_nT_m REAL, after_nT_m REAL, "
          "PRIMARY KEY(mode, estimator, sample))");
@@ -144,20 +208,10 @@ void ResultsDb::CommitTrial(long long point, long long repetition, const std::ve
                             const std::vector<PerSampleRow>& per_sample) {
   Exec("BEGIN IMMEDIATE");
   try {
-    Stmt s(db_,
-           "INSERT OR REPLACE INTO trials(point, repetition, mode_order, estimator_order, mode, estimator, seed, "
-           "samples, status, message, iterations, evaluations, rank, solve_s, objective, comp_percent, "
-           "before_nT_m, after_nT_m, after_true_nT_m, theta_err, theta_err_identifiable, crlb_theta, efficiency, "
-           "achievable_comp_percent) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+    Stmt s(db_, TrialsInsert().c_str());
     for (const auto& r : rows) {
       s.Reset();
-      s.Bind(1, r.point).Bind(2, r.repetition).Bind(3, r.mode_order).Bind(4, r.estimator_order);
-      s.Bind(5, r.mode).Bind(6, r.estimator).Bind(7, r.seed).Bind(8, r.samples).Bind(9, r.status);
-      s.Bind(10, r.message).Bind(11, r.iterations).Bind(12, r.evaluations).Bind(13, r.rank);
-      s.BindReal(14, r.solve_s).BindReal(15, r.objective).BindReal(16, r.comp_percent);
-      s.BindReal(17, r.before_nT_m).BindReal(18, r.after_nT_m).BindReal(19, r.after_true_nT_m);
-      s.BindReal(20, r.theta_err).BindReal(21, r.theta_err_identifiable).BindReal(22, r.crlb_theta);
-      s.BindReal(23, r.efficiency).BindReal(24, r.achievable_comp_percent);
+      BindRow(s, r);
       s.Step();
     }
     Stmt p(db_,
@@ -212,25 +266,14 @@ std::set<std::pair<long long, long long>> ResultsDb::Assigned() const {
 
 std::vector<TrialRow> ResultsDb::Trials() const {
   std::vector<TrialRow> out;
-  Stmt s(db_,
-         "SELECT t.point, t.repetition, t.mode_order, t.estimator_order, t.mode, t.estimator, t.seed, t.samples, "
-         "t.status, t.message, t.iterations, t.evaluations, t.rank, t.solve_s, t.objective, t.comp_percent, "
-         "t.before_nT_m, t.after_nT_m, t.after_true_nT_m, t.theta_err, t.theta_err_identifiable, t.crlb_theta, "
-         "t.efficiency, t.achievable_comp_percent FROM trials t "
-         "JOIN done d ON d.point = t.point AND d.repetition = t.repetition "
-         "ORDER BY t.point, t.repetition, t.mode_order, t.estimator_order");
+  Stmt s(db_, TrialsSelect().c_str());
   while (s.Step()) {
-    TrialRow r;
-    r.point = s.Int(0), r.repetition = s.Int(1);
-    r.mode_order = static_cast<int>(s.Int(2)), r.estimator_order = static_cast<int>(s.Int(3));
-    r.mode = s.Text(4), r.estimator = s.Text(5), r.seed = s.Text(6);
-    r.samples = s.Int(7), r.status = s.Text(8), r.message = s.Text(9);
-    r.iterations = s.Int(10), r.evaluations = s.Int(11), r.rank = static_cast<int>(s.Int(12));
-    r.solve_s = s.Real(13), r.objective = s.Real(14), r.comp_percent = s.Real(15);
-    r.before_nT_m = s.Real(16), r.after_nT_m = s.Real(17), r.after_true_nT_m = s.Real(18);
-    r.theta_err = s.Real(19), r.theta_err_identifiable = s.Real(20);
-    r.crlb_theta = s.Real(21), r.efficiency = s.Real(22), r.achievable_comp_percent = s.Real(23);
-    out.push_back(std::move(r));
+    out.emplace_back();
+    try {
+      ReadRow(s, out.back());
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: table trials: {}", path_, e.what()));
+    }
   }
   return out;
 }
@@ -243,7 +286,7 @@ std::vector<PerSampleRow> ResultsDb::PerSample() const {
   while (s.Step()) {
     PerSampleRow r;
     r.mode_order = static_cast<int>(s.Int(0)), r.estimator_order = static_cast<int>(s.Int(1));
-    r.mode = s.Text(2), r.estimator = s.Text(3), r.sample = static_cast<int>(s.Int(4));
+    r.mode = ModeFromString(s.Text(2)), r.estimator = s.Text(3), r.sample = static_cast<int>(s.Int(4));
     r.before_nT_m = s.Real(5), r.after_nT_m = s.Real(6);
     out.push_back(std::move(r));
   }

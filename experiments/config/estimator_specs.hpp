@@ -1,0 +1,27 @@
+// The estimators of an experiment: names and typed options of one sweep point.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "estimators/estimator.hpp"
+#include "experiments/config/config.hpp"
+
+namespace gradcomp {
+
+// The estimators of an experiment when [estimators] names is absent.
+const std::vector<std::string>& DefaultEstimatorNames();
+
+struct EstimatorSpec {
+  std::string name;
+  EstimatorOptions options;  // bounds, budget, tolerances and settings; seed set per trial
+};
+
+// Names, bounds and per-estimator options of one sweep point. Generic keys of
+// [estimators.NAME]: max_iterations, max_evaluations, time_budget_s,
+// function_tolerance, parameter_tolerance; every other key is an estimator setting,
+// checked by the estimator (Estimator::CheckOptions) without solving anything.
+// Throws InputError for an unknown estimator or an invalid option or setting.
+std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg);
+
+}  // namespace gradcomp

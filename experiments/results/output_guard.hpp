@@ -1,0 +1,24 @@
+// No command writes its output over one of its own inputs: the same file reached by
+// the same path, another path, a symbolic link or a hard link (same device and inode).
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace gradcomp {
+
+struct NamedPath {
+  std::string what;  // how the command calls it: "the recording", "--coeffs"
+  std::string path;
+};
+
+// Throws InputError (exit 2) when `output` (what the command calls `output_what`) is
+// one of the inputs; nothing has been written then. An output that does not exist yet
+// is no input.
+void RefuseOverwrite(const NamedPath& output, const std::vector<NamedPath>& inputs);
+
+// The files a run or a merge writes into its output directory.
+std::vector<std::string> RunDirectoryFiles(const std::string& dir);
+
+}  // namespace gradcomp

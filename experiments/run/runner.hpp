@@ -1,0 +1,45 @@
+// The runner: an experiment's trials on a pool of threads, each committed to the run
+// database when done, with progress on stderr and a clean stop on SIGINT/SIGTERM.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "experiments/config/estimator_specs.hpp"
+#include "experiments/config/sweep.hpp"
+#include "experiments/results/shard.hpp"
+
+namespace gradcomp {
+
+// An experiment ready to run: loaded, its sweep expanded, every estimator's options
+// built and checked by the estimators (CheckOptions: typed settings, nothing solved),
+// so that a bad setting is an InputError before anything runs.
+struct PreparedExperiment {
+  ExperimentConfig cfg;
+  std::vector<SweepPoint> points;
+  std::vector<std::vector<EstimatorSpec>> specs;  // per point
+};
+PreparedExperiment PrepareExperiment(const std::string& experiment_path);
+
+// The plan of a run as text (gradcomp run --dry-run): trials and planned cost in all,
+// and per shard when shard is active.
+std::string PlanText(const PreparedExperiment& experiment, const ShardSpec& shard);
+
+struct RunOptions {
+  std::string out_dir;  // default results/<name>, results/<name>-shard-I-of-N with a shard
+  int threads = 0;      // 0: all cores
+  bool resume = false;
+  bool quiet = false;   // no progress output
+  ShardSpec shard;      // not active: every trial
+};
+
+struct RunResult {
+  std::string dir;      // the run directory written
+  int exit_status = 0;  // 0, or 128 + signal when interrupted
+};
+
+// Runs (or resumes) an experiment. Throws InputError for bad input (nothing run) and
+// std::runtime_error when a trial failed internally (the finished trials are kept).
+RunResult RunExperiment(const std::string& experiment_path, const RunOptions& options);
+
+}  // namespace gradcomp

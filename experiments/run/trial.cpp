@@ -1,0 +1,110 @@
+#include "experiments/run/trial.hpp"
+
+#include <cmath>
+#include <fmt/format.h>
+#include <limits>
+
+#include "estimators/registry.hpp"
+#include "estimators/uncertainty.hpp"
+#include "experiments/run/analysis.hpp"
+#include "experiments/run/metrics.hpp"
+#include "model/rng.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+std::uint64_t NameHash(const std::string& s) {  // FNV-1a
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : s) h = (h ^ c) * 0x100000001b3ULL;
+  return h;
+}
+
+}  // namespace
+
+std::uint64_t TrialSeed(std::uint64_t experiment_seed, long long point, long long repetition) {
+  return DeriveSeed({experiment_seed, static_cast<std::uint64_t>(point), static_cast<std::uint64_t>(repetition)});
+}
+
+TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<EstimatorSpec>& specs,
+                     std::size_t per_sample_count) {
+  const ExperimentConfig& cfg = pt.config;
+  const std::uint64_t seed = TrialSeed(cfg.seed, static_cast<long long>(pt.index), rep);
+  const std::size_t ncal = static_cast<std::size_t>(cfg.calibration.samples);
+  const std::size_t ntest = static_cast<std::size_t>(cfg.calibration.test_samples);
+  const Recording all = ToRecording(Simulate(cfg.scenario, ncal + ntest, seed), cfg.name);
+  const Recording test = all.Slice(ncal, ntest);
+  const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
+  const Theta truth = TrueCoefficients(cfg.scenario.vehicle).ToTheta();
+  const EstimatorRegistry& reg = DefaultRegistry();
+
+  TrialOutput out;
+  for (std::size_t mi = 0; mi < cfg.calibration.modes.size(); ++mi) {
+    const Mode mode = cfg.calibration.modes[mi];
+    const CalibrationProblem problem(all, grad, mode, 0, ncal);
+    const Identifiability id = AnalyzeIdentifiability(problem);
+    const int rank = id.rank;
+    // What the data allow: the bound on the identifiable coefficients (relative, as
+    // theta_err_identifiable) and the best compensation this mode can reach.
+    const double truth_id_norm = CalibrationProblem::ToInternal(ProjectTheta(id, truth)).norm();
+    const double sigma = cfg.scenario.noise.sigma_nT;
+    const double crlb_theta =
+        truth_id_norm > 0 ? std::sqrt(CramerRaoBound(problem, sigma).mse_internal) / truth_id_norm : NAN;
+    const double achievable = AchievableCompPercent(test, grad, id, truth);
+    for (std::size_t ei = 0; ei < specs.size(); ++ei) {
+      const EstimatorSpec& spec = specs[ei];
+      EstimatorOptions opt = spec.options;
+      opt.seed = DeriveSeed({seed, NameHash(spec.name)});
+      TrialRow row;
+      row.point = static_cast<long long>(pt.index);
+      row.repetition = rep;
+      row.mode_order = static_cast<int>(mi);
+      row.estimator_order = static_cast<int>(ei);
+      row.mode = mode;
+      row.estimator = spec.name;
+      row.seed = fmt::format("{}", seed);
+      row.samples = static_cast<long long>(ncal);
+      row.rank = rank;
+      row.crlb_theta = crlb_theta;
+      row.achievable_comp_percent = achievable;
+      EstimatorSummary sum;
+      try {
+        sum = reg.Create(spec.name)->Solve(problem, opt);
+      } catch (const std::exception& e) {  // invalid settings found late: record, go on
+        sum = EstimatorSummary{};
+        sum.status = SolveStatus::kFailed;
+        sum.message = e.what();
+      }
+      row.status = sum.status;
+      row.message = sum.message;
+      row.iterations = sum.iterations;
+      row.evaluations = sum.evaluations;
+      row.solve_s = sum.solve_time_s;
+      row.objective = sum.objective;
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      if (sum.IsUsable()) {
+        const CompensationMetrics m =
+            EvaluateCompensation(test, grad, Coefficients::FromTheta(sum.theta), per_sample_count);
+        row.comp_percent = m.comp_percent;
+        row.before_nT_m = m.before_nT_m;
+        row.after_nT_m = m.after_nT_m;
+        row.after_true_nT_m = m.after_true_nT_m;
+        row.theta_err = ThetaError(sum.theta, truth);
+        row.theta_err_identifiable = ThetaErrorIdentifiable(id, sum.theta, truth);
+        row.efficiency = row.theta_err_identifiable > 0 && crlb_theta > 0
+                             ? crlb_theta * crlb_theta / (row.theta_err_identifiable * row.theta_err_identifiable)
+                             : nan;
+        for (std::size_t s = 0; s < m.before_each.size(); ++s)
+          out.per_sample.push_back({row.mode_order, row.estimator_order, row.mode, row.estimator, static_cast<int>(s),
+                                    m.before_each[s], m.after_each[s]});
+      } else {
+        row.comp_percent = row.before_nT_m = row.after_nT_m = row.after_true_nT_m = nan;
+        row.theta_err = row.theta_err_identifiable = row.efficiency = nan;
+      }
+      out.rows.push_back(std::move(row));
+    }
+  }
+  return out;
+}
+
+}  // namespace gradcomp
