@@ -20,8 +20,8 @@ written to a temporary name and renamed into place; the paths written are printe
 Lines are medians over repetitions, shaded bands / error bars the 25-75 % quantiles.
 Compensation axes are cut at -100 % when an estimator does far worse than no compensation;
 the off-scale medians are marked and printed at the cut.
-Accuracy figures use only trials whose status is converged, max_iterations or
-max_evaluations; solve time uses all trials.
+Accuracy figures use only the usable trials (trials.csv column usable = 1: gradcomp's one
+definition, the same trials the table averages); solve time uses all trials.
 
 Needs only Debian's python3-matplotlib and python3-numpy: run it with /usr/bin/python3
 (or through its shebang). Exit status: 0 success, 2 bad input (missing run directory,
@@ -44,12 +44,11 @@ PROG = "plot.py"
 FIG_SIZE_IN = (8.0, 5.0)
 PNG_DPI = 200
 
-OK_STATUS = ("converged", "max_iterations", "max_evaluations")
 SAMPLES_KEY = "calibration.samples"
 SIGMA_KEY = "noise.sigma_nT"
 KIND_KEY = "trajectory.kind"
 # Columns of trials.csv this script reads (beyond the sweep columns).
-REQUIRED = ("point", "repetition", "estimator", "mode", "status", "solve_s", "comp_percent",
+REQUIRED = ("point", "repetition", "estimator", "mode", "status", "usable", "solve_s", "comp_percent",
             "theta_err_identifiable", "rank")
 FORMATS = ("png", "pdf")
 MODE_ORDER = ("constraint", "reference")
@@ -133,7 +132,7 @@ class Run:
         except OSError as e:
             raise InputError(f"{self.trials_path}: cannot read ({e.strerror})") from None
         for r in self.rows:
-            r["ok"] = r["status"].strip() in OK_STATUS
+            r["ok"] = r["usable"].strip() == "1"  # written by gradcomp, never re-derived here
             r["estimator"] = r["estimator"].strip()
             r["mode"] = r["mode"].strip()
 
@@ -305,7 +304,7 @@ def label_of(est, mode, other, with_mode):
 
 # ---------------------------------------------------------------------------- figures
 
-OK_TEXT = "trials with status converged / max_iterations / max_evaluations"
+OK_TEXT = "usable trials"
 
 
 def series_keys(run, series):

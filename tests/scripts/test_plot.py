@@ -30,7 +30,7 @@ PNG_SIZE = (1600, 1000)
 TIMEOUT_S = 120
 SKIP = 77
 
-BASE_COLUMNS = ["repetition", "seed", "estimator", "mode", "samples", "status", "iterations", "evaluations",
+BASE_COLUMNS = ["repetition", "seed", "estimator", "mode", "samples", "status", "usable", "iterations", "evaluations",
                 "solve_s", "objective", "comp_percent", "before_nT_m", "after_nT_m", "after_true_nT_m", "theta_err",
                 "theta_err_identifiable", "rank", "message"]
 ESTIMATORS = ["lls", "ceres"]
@@ -50,7 +50,8 @@ def trial_row(point, sweep, rep, est, mode, samples, extra=None, status="converg
     """A plausible trials.csv row; the numbers only need to be finite and distinct."""
     x = 1.0 + 0.1 * rep + (0.3 if est == "ceres" else 0.0) + (0.5 if mode == "reference" else 0.0)
     row = {"point": point, **sweep, "repetition": rep, "seed": 1000 + 10 * point + rep, "estimator": est,
-           "mode": mode, "samples": samples, "status": status, "iterations": 3, "evaluations": 7,
+           "mode": mode, "samples": samples, "status": status,
+           "usable": 0 if status in ("failed", "numerical_failure") else 1, "iterations": 3, "evaluations": 7,
            "solve_s": 1e-4 * x * samples, "objective": 12.5 * x, "comp_percent": 60.0 + 10.0 * x - 100.0 / samples,
            "before_nT_m": 60.0, "after_nT_m": 20.0 / x, "after_true_nT_m": 20.5 / x, "theta_err": 0.7 / x,
            "theta_err_identifiable": 0.01 / (x * math.sqrt(samples)), "rank": 16 if mode == "constraint" else 36,
