@@ -47,6 +47,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "estimators/registry.hpp"
@@ -58,23 +59,23 @@ namespace {
 constexpr long long kDefaultMaxIterations = 200;
 constexpr double kIpoptInf = 2e19;
 
-// The settings above, typed. tol 0: mapped from function_tolerance.
+// The settings above, typed. No tol: mapped from function_tolerance.
 struct IpoptSettings {
   std::string mu_strategy = "monotone";  // monotone | adaptive
-  double tol = 0;
+  std::optional<double> tol;
 
   static IpoptSettings Read(const std::string& name, const Settings& s) {
     s.RejectUnknown(name, {"mu_strategy", "tol"});
     IpoptSettings c;
     c.mu_strategy = s.String("mu_strategy", c.mu_strategy);
-    c.tol = s.values().count("tol") ? s.Number("tol", 0) : -1;
+    if (s.values().count("tol")) c.tol = s.Number("tol", 0);
     return c;
   }
   bool IsValid(std::string* error) const {
     std::string e;
     if (mu_strategy != "monotone" && mu_strategy != "adaptive")
       e = fmt::format("mu_strategy must be monotone or adaptive, got '{}'", mu_strategy);
-    else if (!(tol > 0 || tol == -1)) e = fmt::format("tol must be > 0, got {}", tol);
+    else if (tol && !(*tol > 0)) e = fmt::format("tol must be > 0, got {}", *tol);
     if (error && !e.empty()) *error = e;
     return e.empty();
   }
@@ -285,7 +286,7 @@ class IpoptEstimator final : public Estimator {
     const IpoptSettings is = TypedSettings<IpoptSettings>("ipopt", o.settings);
     const std::string& mu_strategy = is.mu_strategy;
     const double mapped_tol = std::clamp(1e4 * o.function_tolerance, 1e-12, 1e-2);
-    const double tol = is.tol > 0 ? is.tol : mapped_tol;
+    const double tol = is.tol.value_or(mapped_tol);
 
     EstimatorSummary sum;
     const Vector36 x0 = Vector36::Zero().cwiseMax(ib.lower).cwiseMin(ib.upper);

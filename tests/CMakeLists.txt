@@ -45,7 +45,9 @@ add_executable(gradcomp_harness_tests
   experiments/test_calibrate_cli.cpp
   experiments/test_harness.cpp
   experiments/test_shards.cpp
-  experiments/test_analysis.cpp)
+  experiments/test_analysis.cpp
+  experiments/test_results.cpp
+  experiments/test_overwrite.cpp)
 target_link_libraries(gradcomp_harness_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings SQLite::SQLite3)
 target_compile_definitions(gradcomp_harness_tests PRIVATE

@@ -1,0 +1,214 @@
+// The results layer: the column table round-trips through SQLite, trials.csv follows
+// it, and the usable trials (IsUsable) are the ones the summary and the table average.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "experiments/config/estimator_specs.hpp"
+#include "experiments/results/results_db.hpp"
+#include "experiments/results/run_dir.hpp"
+#include "experiments/results/tables.hpp"
+#include "experiments/tiny_experiment.hpp"
+#include "test_support.hpp"
+
+namespace gradcomp {
+namespace {
+
+using test::Contains;
+using test::TempDir;
+
+// The usable-trial decision (README "Results"): a solve that stopped at a tolerance or
+// at any of its limits, the time budget included, is usable; a failure is not.
+TEST(Usable, TimeBudgetIsUsableFailuresAreNot) {
+  EXPECT_TRUE(IsUsable(SolveStatus::kConverged));
+  EXPECT_TRUE(IsUsable(SolveStatus::kMaxIterations));
+  EXPECT_TRUE(IsUsable(SolveStatus::kMaxEvaluations));
+  EXPECT_TRUE(IsUsable(SolveStatus::kTimeBudget));
+  EXPECT_FALSE(IsUsable(SolveStatus::kNumericalFailure));
+  EXPECT_FALSE(IsUsable(SolveStatus::kFailed));
+  EstimatorSummary s;
+  s.status = SolveStatus::kTimeBudget;
+  EXPECT_TRUE(s.IsUsable());
+  s.theta[3] = NAN;
+  EXPECT_FALSE(s.IsUsable());
+  for (SolveStatus v : {SolveStatus::kConverged, SolveStatus::kTimeBudget, SolveStatus::kFailed})
+    EXPECT_EQ(SolveStatusFromString(ToString(v)), v);
+  EXPECT_THROW(SolveStatusFromString("ok"), InputError);
+}
+
+std::vector<std::string> Split(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : line) {
+    if (c == ',') out.push_back(cur), cur.clear();
+    else cur += c;
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+TrialRow Row(int estimator_order, SolveStatus status, double comp, double crlb) {
+  TrialRow r;
+  r.estimator_order = estimator_order;
+  r.mode = Mode::kReference;
+  r.estimator = "est";
+  r.seed = "42";
+  r.status = status;
+  r.message = "m, \"quoted\"";
+  r.samples = 20;
+  r.iterations = 3 + estimator_order;
+  r.evaluations = 7;
+  r.rank = 36;
+  r.solve_s = 0.5 * (estimator_order + 1);
+  r.objective = 2.0;
+  r.comp_percent = comp;
+  r.before_nT_m = 10, r.after_nT_m = 5, r.after_true_nT_m = 4;
+  r.theta_err = 0.1, r.theta_err_identifiable = 0.05;
+  r.crlb_theta = crlb;
+  r.efficiency = 0.9;
+  r.achievable_comp_percent = 99;
+  return r;
+}
+
+// A run database written by hand: one point, one mode, one estimator, four repetitions.
+class RunDirectory : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ResultsDb db(dir.File("results.sqlite"));
+    db.SetMeta(meta::kName, "hand");
+    db.SetMeta(meta::kTrialsTotal, "4");
+    db.SetPoints({{0, {"noise.sigma_nT"}, {"0.5"}}});
+    // Four repetitions of one (point, mode, estimator): two usable (one stopped by its
+    // time budget), a failure and a numerical failure with NaN metrics.
+    const std::vector<TrialRow> rows = {Row(0, SolveStatus::kConverged, 10, 0.01),
+                                        Row(0, SolveStatus::kTimeBudget, 30, 0.03),
+                                        Row(0, SolveStatus::kFailed, NAN, 0.05),
+                                        Row(0, SolveStatus::kNumericalFailure, NAN, 0.07)};
+    for (long long rep = 0; rep < 4; ++rep) {
+      TrialRow r = rows[static_cast<std::size_t>(rep)];
+      r.repetition = rep;
+      db.CommitTrial(0, rep, {r}, {});
+    }
+    db.SetMeta(meta::kExperiment, "name = \"hand\"");
+  }
+  TempDir dir;
+};
+
+TEST_F(RunDirectory, EveryColumnRoundTripsThroughTheDatabase) {
+  ResultsDb db(dir.File("results.sqlite"));
+  const auto trials = db.Trials();
+  ASSERT_EQ(trials.size(), 4u);
+  const TrialRow want = [] {
+    TrialRow r = Row(0, SolveStatus::kTimeBudget, 30, 0.03);
+    r.repetition = 1;
+    return r;
+  }();
+  const TrialRow& got = trials[1];
+  for (const auto& c : TrialColumns()) EXPECT_EQ(ColumnText(c, got), ColumnText(c, want)) << c.name;
+  EXPECT_EQ(got.status, SolveStatus::kTimeBudget);
+  EXPECT_EQ(got.mode, Mode::kReference);
+  EXPECT_TRUE(std::isnan(trials[2].comp_percent));  // NaN stored as NULL, read back as NaN
+}
+
+TEST_F(RunDirectory, TrialsCsvHasTheColumnTableWithTheSweepKeysAfterPoint) {
+  WriteRunOutputs(dir.path().string());
+  const auto lines = Lines(test::ReadFile(dir.File("trials.csv")));
+  ASSERT_EQ(lines.size(), 5u);
+  std::vector<std::string> want = {"point", "noise.sigma_nT"};
+  for (const auto& c : TrialColumns())
+    if (c.in_csv && std::string(c.name) != "point") want.push_back(c.name);
+  const auto header = Split(lines[0]);
+  EXPECT_EQ(header, want);
+  const auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  // Statuses by their canonical names, the usable flag beside them.
+  const std::vector<std::string> statuses = {"converged", "time_budget", "failed", "numerical_failure"};
+  const std::vector<std::string> usable = {"1", "1", "0", "0"};
+  for (std::size_t i = 0; i < 4; ++i) {
+    const auto f = Split(lines[i + 1]);
+    EXPECT_EQ(f[col("status")], statuses[i]);
+    EXPECT_EQ(f[col("usable")], usable[i]);
+    EXPECT_EQ(f[col("mode")], "reference");
+    EXPECT_EQ(f[col("noise.sigma_nT")], "0.5");
+  }
+}
+
+TEST_F(RunDirectory, SummaryAndTableAverageTheUsableTrials) {
+  WriteRunOutputs(dir.path().string());
+  const auto lines = Lines(test::ReadFile(dir.File("summary.csv")));
+  ASSERT_EQ(lines.size(), 2u);
+  const auto header = Split(lines[0]), values = Split(lines[1]);
+  ASSERT_EQ(header.size(), values.size());
+  const auto at = [&](const std::string& name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    EXPECT_NE(it, header.end()) << name;
+    return values[static_cast<std::size_t>(it - header.begin())];
+  };
+  EXPECT_EQ(at("trials"), "4");
+  EXPECT_EQ(at("usable"), "2");
+  // comp over the usable trials {10, 30}: mean 20, sample std sqrt(200), median 20.
+  EXPECT_DOUBLE_EQ(std::stod(at("comp_percent_mean")), 20.0);
+  EXPECT_NEAR(std::stod(at("comp_percent_std")), std::sqrt(200.0), 1e-12);
+  // The bound and the time over all four trials.
+  EXPECT_DOUBLE_EQ(std::stod(at("crlb_theta_mean")), (0.01 + 0.03 + 0.05 + 0.07) / 4);
+  EXPECT_DOUBLE_EQ(std::stod(at("solve_s_mean")), 0.5);
+  // The table: the same mean and 2 of 4 usable ("ok").
+  const std::string md = RunTable(dir.path().string(), TableFormat::kMarkdown);
+  EXPECT_TRUE(Contains(md, "| reference | est | 20.0 ± 14.1 |")) << md;
+  EXPECT_TRUE(Contains(md, "| 2/4 |")) << md;
+}
+
+TEST(EstimatorSpecs, EverySettingIsCheckedWithoutSolving) {
+  const auto parse = [](const std::string& names, const std::string& table) {
+    return ParseExperiment(toml::parse(std::string(test::kTinyExperiment) + "[estimators]\nnames = [" + names +
+                                       "]\n" + table),
+                           "e.toml");
+  };
+  struct Case {
+    std::string name, table, expect;
+  };
+  const std::vector<Case> bad = {
+      {"\"lls\"", "[estimators.lls]\nrank_tol = 2.0\n", "rank_tol"},
+      {"\"gls\"", "[estimators.gls]\nno_such = 1\n", "no_such"},
+      {"\"ceres\"", "[estimators.ceres]\nloss = \"l1\"\n", "loss"},
+      {"\"ceres\"", "[estimators.ceres]\nactive_set = \"maybe\"\n", "active_set"},
+      {"\"ipopt\"", "[estimators.ipopt]\ntol = -1.0\n", "tol"},
+      {"\"cmaes\"", "[estimators.cmaes]\nsigma0 = 2.0\n", "sigma0"},
+      {"\"ga\"", "[estimators.ga]\ncoding = \"octal\"\n", "coding"},
+      {"\"nlopt:LD_LBFGS\"", "[estimators.\"nlopt:LD_LBFGS\"]\npopulation = 10\n", "population"},
+      {"\"nlopt:GN_ESCH\"", "[estimators.\"nlopt:GN_ESCH\"]\ntime_budget_s = -1.0\n", "time_budget_s"},
+  };
+  for (const auto& c : bad) {
+    const std::string msg = test::InputErrorMessage([&] { BuildEstimatorSpecs(parse(c.name, c.table)); });
+    EXPECT_TRUE(Contains(msg, "e.toml")) << msg;
+    EXPECT_TRUE(Contains(msg, c.expect)) << c.name << ": " << msg;
+  }
+  // Valid settings pass, and the check solves nothing: an enormous evaluation budget
+  // costs no time here.
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto specs = BuildEstimatorSpecs(parse(
+      "\"lls\", \"ceres\", \"ipopt\", \"cmaes\", \"ga\", \"nlopt:GN_ISRES\"",
+      "[estimators.lls]\nrank_tol = 1e-6\n[estimators.ceres]\nloss = \"huber\"\nloss_scale = 2.0\n"
+      "[estimators.ipopt]\nmu_strategy = \"adaptive\"\n[estimators.cmaes]\ngenerations = 100000000\n"
+      "time_budget_s = 1000.0\n[estimators.ga]\ngenerations = 100000000\ntime_budget_s = 1000.0\n"
+      "[estimators.\"nlopt:GN_ISRES\"]\npopulation = 20\nmax_evaluations = 2000000000\ntime_budget_s = 1000.0\n"));
+  EXPECT_EQ(specs.size(), 6u);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+}
+
+}  // namespace
+}  // namespace gradcomp
