@@ -90,28 +90,30 @@ TrajectoryConfig ParseTrajectory(TomlReader& r) {
       throw InputError(fmt::format("{}: {}", r.Where("kind"), e.what()));
     }
   }
-  auto num = [&](const char* key, double& field) { field = r.Number(key, field); };
-  auto integer = [&](const char* key, int& field) {
+  // The numeric knobs of every kind (ranges checked by TrajectoryConfig::Validate).
+  static constexpr std::pair<const char*, double TrajectoryConfig::*> kNumbers[] = {
+      {"rate_hz", &TrajectoryConfig::rate_hz},
+      {"spread_m", &TrajectoryConfig::spread_m},
+      {"roll_amplitude_deg", &TrajectoryConfig::roll_amplitude_deg},
+      {"pitch_amplitude_deg", &TrajectoryConfig::pitch_amplitude_deg},
+      {"yaw_amplitude_deg", &TrajectoryConfig::yaw_amplitude_deg},
+      {"period_s", &TrajectoryConfig::period_s},
+      {"heading_deg", &TrajectoryConfig::heading_deg},
+      {"speed_mps", &TrajectoryConfig::speed_mps},
+      {"line_length_m", &TrajectoryConfig::line_length_m},
+      {"line_spacing_m", &TrajectoryConfig::line_spacing_m},
+      {"offset_m", &TrajectoryConfig::offset_m},
+      {"depth_m", &TrajectoryConfig::depth_m}};
+  for (const auto& [key, field] : kNumbers) c.*field = r.Number(key, c.*field);
+  static constexpr std::pair<const char*, int TrajectoryConfig::*> kCounts[] = {
+      {"cycles", &TrajectoryConfig::cycles}, {"lines", &TrajectoryConfig::lines}};
+  for (const auto& [key, field] : kCounts) {
     if (auto v = r.Integer(key)) {
       if (*v < 1 || *v > 1000000) r.Fail(key, "an integer from 1 to 1000000");
-      field = static_cast<int>(*v);
+      c.*field = static_cast<int>(*v);
     }
-  };
-  num("rate_hz", c.rate_hz);
+  }
   if (auto v = r.Vector3("center_m")) c.center_m = *v;
-  num("spread_m", c.spread_m);
-  num("roll_amplitude_deg", c.roll_amplitude_deg);
-  num("pitch_amplitude_deg", c.pitch_amplitude_deg);
-  num("yaw_amplitude_deg", c.yaw_amplitude_deg);
-  num("period_s", c.period_s);
-  integer("cycles", c.cycles);
-  num("heading_deg", c.heading_deg);
-  num("speed_mps", c.speed_mps);
-  num("line_length_m", c.line_length_m);
-  num("line_spacing_m", c.line_spacing_m);
-  integer("lines", c.lines);
-  num("offset_m", c.offset_m);
-  num("depth_m", c.depth_m);
   if (auto b = r.Bool("alternate")) c.alternate = *b;
   r.RejectUnknown();
   try {

@@ -102,39 +102,40 @@ std::optional<Vec3> TomlReader::Vector3(const std::string& key) {
   return Vec3((*v)[0], (*v)[1], (*v)[2]);
 }
 
-std::optional<std::vector<Vec3>> TomlReader::Vectors3(const std::string& key, std::size_t n) {
+const toml::array* TomlReader::SizedArray(const std::string& key, std::size_t n, const std::string& expected) {
   const toml::node* node = Get(key);
-  if (!node) return std::nullopt;
+  if (!node) return nullptr;
   const toml::array* a = node->as_array();
-  const std::string expected = fmt::format("an array of {} arrays of 3 numbers", n);
   if (!a || a->size() != n) Fail(key, expected);
-  std::vector<Vec3> out;
+  return a;
+}
+
+Vec3 TomlReader::Row3(const toml::node& el, const std::string& key, const std::string& expected) const {
   std::vector<double> row;
-  for (const auto& el : *a) {
-    const toml::array* r = el.as_array();
-    if (!r || !ToNumbers(*r, &row) || row.size() != 3) Fail(key, expected);
-    out.emplace_back(row[0], row[1], row[2]);
-  }
+  const toml::array* r = el.as_array();
+  if (!r || !ToNumbers(*r, &row) || row.size() != 3) Fail(key, expected);
+  return Vec3(row[0], row[1], row[2]);
+}
+
+std::optional<std::vector<Vec3>> TomlReader::Vectors3(const std::string& key, std::size_t n) {
+  const std::string expected = fmt::format("an array of {} arrays of 3 numbers", n);
+  const toml::array* a = SizedArray(key, n, expected);
+  if (!a) return std::nullopt;
+  std::vector<Vec3> out;
+  for (const auto& el : *a) out.push_back(Row3(el, key, expected));
   return out;
 }
 
 std::optional<std::vector<Mat3>> TomlReader::Matrices3(const std::string& key, std::size_t n) {
-  const toml::node* node = Get(key);
-  if (!node) return std::nullopt;
-  const toml::array* a = node->as_array();
   const std::string expected = fmt::format("an array of {} 3x3 matrices (arrays of 3 rows of 3 numbers)", n);
-  if (!a || a->size() != n) Fail(key, expected);
+  const toml::array* a = SizedArray(key, n, expected);
+  if (!a) return std::nullopt;
   std::vector<Mat3> out;
-  std::vector<double> row;
   for (const auto& el : *a) {
     const toml::array* m = el.as_array();
     if (!m || m->size() != 3) Fail(key, expected);
     Mat3 mat;
-    for (int r = 0; r < 3; ++r) {
-      const toml::array* rr = (*m)[static_cast<std::size_t>(r)].as_array();
-      if (!rr || !ToNumbers(*rr, &row) || row.size() != 3) Fail(key, expected);
-      mat.row(r) << row[0], row[1], row[2];
-    }
+    for (std::size_t r = 0; r < 3; ++r) mat.row(static_cast<int>(r)) = Row3((*m)[r], key, expected).transpose();
     out.push_back(mat);
   }
   return out;

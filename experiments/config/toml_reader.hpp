@@ -45,6 +45,10 @@ class TomlReader {
 
  private:
   const toml::node* Get(const std::string& key);
+  // The array at key with n elements (nullptr when absent); Fail(expected) otherwise.
+  const toml::array* SizedArray(const std::string& key, std::size_t n, const std::string& expected);
+  // An array of 3 numbers; Fail(key, expected) otherwise.
+  Vec3 Row3(const toml::node& el, const std::string& key, const std::string& expected) const;
   const toml::table& table_;
   std::string file_, prefix_;
   std::set<std::string> used_;

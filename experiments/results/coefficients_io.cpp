@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <utility>
 
 #include "model/atomic_file.hpp"
 
@@ -29,18 +30,12 @@ std::string CoefficientsToJson(const CoefficientsFile& c) {
   }
   j["k"] = k;
   j["b"] = b;
-  j["mode"] = c.mode;
-  j["estimator"] = c.estimator;
-  j["samples"] = c.samples;
-  j["objective"] = c.objective;
-  j["rank"] = c.rank;
-  j["status"] = c.status;
-  j["iterations"] = c.iterations;
-  j["evaluations"] = c.evaluations;
-  j["solve_time_s"] = c.solve_time_s;
-  j["bounds"] = c.bounds;
-  j["message"] = c.message;
-  j["source"] = c.source;
+  const std::pair<const char*, nlohmann::json> scalars[] = {
+      {"mode", c.mode},         {"estimator", c.estimator},   {"samples", c.samples},
+      {"objective", c.objective}, {"rank", c.rank},           {"status", c.status},
+      {"iterations", c.iterations}, {"evaluations", c.evaluations}, {"solve_time_s", c.solve_time_s},
+      {"bounds", c.bounds},     {"message", c.message},       {"source", c.source}};
+  for (const auto& [key, value] : scalars) j[key] = value;
   if (c.has_uncertainty) {
     json u;
     u["sigma_nT"] = c.sigma_nT;

@@ -153,6 +153,18 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
 
 ResultsDb::~ResultsDb() { sqlite3_close(db_); }
 
+template <class F>
+void ResultsDb::InTransaction(const char* begin, F&& body) {
+  Exec(begin);
+  try {
+    body();
+    Exec("COMMIT");
+  } catch (...) {
+    Exec("ROLLBACK");
+    throw;
+  }
+}
+
 void ResultsDb::Exec(const char* sql) {
   char* err = nullptr;
   if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
@@ -176,19 +188,14 @@ void ResultsDb::SetMeta(const std::string& key, const std::string& value) {
 }
 
 void ResultsDb::SetPoints(const std::vector<PointRow>& points) {
-  Exec("BEGIN");
-  try {
+  InTransaction("BEGIN", [&] {
     Stmt s(db_, "INSERT OR REPLACE INTO points(point, keys, vals) VALUES(?, ?, ?)");
     for (const auto& p : points) {
       s.Reset();
       s.Bind(1, p.point).Bind(2, nlohmann::json(p.keys).dump()).Bind(3, nlohmann::json(p.values).dump());
       s.Step();
     }
-    Exec("COMMIT");
-  } catch (...) {
-    Exec("ROLLBACK");
-    throw;
-  }
+  });
 }
 
 std::vector<PointRow> ResultsDb::Points() const {
@@ -206,8 +213,7 @@ std::vector<PointRow> ResultsDb::Points() const {
 
 void ResultsDb::CommitTrial(long long point, long long repetition, const std::vector<TrialRow>& rows,
                             const std::vector<PerSampleRow>& per_sample) {
-  Exec("BEGIN IMMEDIATE");
-  try {
+  InTransaction("BEGIN IMMEDIATE", [&] {
     Stmt s(db_, TrialsInsert().c_str());
     for (const auto& r : rows) {
       s.Reset();
@@ -226,23 +232,27 @@ void ResultsDb::CommitTrial(long long point, long long repetition, const std::ve
     Stmt d(db_, "INSERT OR REPLACE INTO done(point, repetition) VALUES(?, ?)");
     d.Bind(1, point).Bind(2, repetition);
     d.Step();
-    Exec("COMMIT");
-  } catch (...) {
-    Exec("ROLLBACK");
-    throw;
-  }
+  });
 }
 
-std::set<std::pair<long long, long long>> ResultsDb::DoneTrials() const {
+namespace {
+
+// The (point, repetition) pairs of a table.
+std::set<std::pair<long long, long long>> TrialPairs(sqlite3* db, const char* sql) {
   std::set<std::pair<long long, long long>> out;
-  Stmt s(db_, "SELECT point, repetition FROM done");
+  Stmt s(db, sql);
   while (s.Step()) out.emplace(s.Int(0), s.Int(1));
   return out;
 }
 
+}  // namespace
+
+std::set<std::pair<long long, long long>> ResultsDb::DoneTrials() const {
+  return TrialPairs(db_, "SELECT point, repetition FROM done");
+}
+
 void ResultsDb::SetAssigned(const std::vector<std::pair<long long, long long>>& trials) {
-  Exec("BEGIN");
-  try {
+  InTransaction("BEGIN", [&] {
     Exec("DELETE FROM assigned");
     Stmt s(db_, "INSERT INTO assigned(point, repetition) VALUES(?, ?)");
     for (const auto& [p, r] : trials) {
@@ -250,18 +260,11 @@ void ResultsDb::SetAssigned(const std::vector<std::pair<long long, long long>>& 
       s.Bind(1, p).Bind(2, r);
       s.Step();
     }
-    Exec("COMMIT");
-  } catch (...) {
-    Exec("ROLLBACK");
-    throw;
-  }
+  });
 }
 
 std::set<std::pair<long long, long long>> ResultsDb::Assigned() const {
-  std::set<std::pair<long long, long long>> out;
-  Stmt s(db_, "SELECT point, repetition FROM assigned");
-  while (s.Step()) out.emplace(s.Int(0), s.Int(1));
-  return out;
+  return TrialPairs(db_, "SELECT point, repetition FROM assigned");
 }
 
 std::vector<TrialRow> ResultsDb::Trials() const {

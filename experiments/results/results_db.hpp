@@ -55,6 +55,9 @@ class ResultsDb {
 
  private:
   void Exec(const char* sql);
+  // begin ("BEGIN" or "BEGIN IMMEDIATE"), body, COMMIT; ROLLBACK when body throws.
+  template <class F>
+  void InTransaction(const char* begin, F&& body);
   sqlite3* db_ = nullptr;
   std::string path_;
 };
