@@ -21,7 +21,7 @@ build() {  # name, sources..., then -- libraries
   local srcs=() libs=()
   while [ $# -gt 0 ] && [ "$1" != "--" ]; do srcs+=("$1"); shift; done
   [ $# -gt 0 ] && shift && libs=("$@")
-  if [ ! -x "$out/$name" ] || [ -n "$(find "${srcs[@]}" model experiments/*.hpp -newer "$out/$name" -print -quit)" ]; then
+  if [ ! -x "$out/$name" ] || [ -n "$(find "${srcs[@]}" model experiments/*/*.hpp -newer "$out/$name" -print -quit)" ]; then
     echo "fuzz: building $name" >&2
     "$CXX" "${flags[@]}" "${srcs[@]}" -o "$out/$name.tmp" -lfmt "${libs[@]}"
     mv "$out/$name.tmp" "$out/$name"
@@ -29,9 +29,9 @@ build() {  # name, sources..., then -- libraries
 }
 
 build fuzz_recording tests/fuzz/fuzz_recording.cpp "${model[@]}"
-build fuzz_experiment tests/fuzz/fuzz_experiment.cpp experiments/config.cpp experiments/toml_reader.cpp \
-      experiments/sweep.cpp "${model[@]}" -- -ltomlplusplus
-build fuzz_coefficients tests/fuzz/fuzz_coefficients.cpp experiments/coefficients_io.cpp "${model[@]}"
+build fuzz_experiment tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp \
+      experiments/config/sweep.cpp estimators/problem.cpp "${model[@]}" -- -ltomlplusplus
+build fuzz_coefficients tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${model[@]}"
 
 status=0
 for target in recording experiment coefficients; do
