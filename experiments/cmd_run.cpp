@@ -6,7 +6,9 @@
 
 #include "experiments/commands.hpp"
 #include "experiments/harness.hpp"
+#include "experiments/html_report.hpp"
 #include "experiments/merge.hpp"
+#include "experiments/plot_script.hpp"
 #include "experiments/report.hpp"
 
 namespace gradcomp::cli {
@@ -15,23 +17,8 @@ namespace {
 struct RunArgs {
   std::string experiment, out, shard;
   int threads = 0;
-  bool resume = false, quiet = false, plots = false, dry_run = false;
+  bool resume = false, quiet = false, plots = false, report = false, dry_run = false;
 };
-
-// scripts/plot.py next to the source tree, found from the executable's location or
-// the working directory; empty when not found.
-std::string FindPlotScript() {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  std::vector<fs::path> candidates = {fs::path("scripts/plot.py")};
-  if (!ec)
-    for (fs::path d = exe.parent_path(); !d.empty() && d != d.root_path(); d = d.parent_path())
-      candidates.push_back(d / "scripts/plot.py");
-  for (const auto& c : candidates)
-    if (fs::exists(c, ec)) return c.string();
-  return "";
-}
 
 // Runs the plot script on dir; says plainly why not when it cannot.
 void MakePlots(const std::string& dir) {
@@ -40,13 +27,13 @@ void MakePlots(const std::string& dir) {
     fmt::print(stderr, "gradcomp run --plots: scripts/plot.py not found; no figures drawn\n");
     return;
   }
-  if (std::system("/usr/bin/python3 -c 'import matplotlib, numpy' >/dev/null 2>&1") != 0) {
+  if (!PythonHasMatplotlib()) {
     fmt::print(stderr, "gradcomp run --plots: /usr/bin/python3 with matplotlib and numpy is not available "
                        "(scripts/install-deps.sh installs them); no figures drawn\n");
     return;
   }
-  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + dir + "' --format png,pdf 1>&2";
-  if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "gradcomp run --plots: the plot script failed\n");
+  if (RunPlotScript(script, dir, dir, "png,pdf", /*quiet=*/false) != 0)
+    fmt::print(stderr, "gradcomp run --plots: the plot script failed\n");
 }
 struct TableArgs {
   std::string dir, format = "markdown";
@@ -70,6 +57,8 @@ Runner AddRun(CLI::App& app) {
                 "Check the experiment and its estimator settings, print the plan (trials and planned cost, per "
                 "shard with --shard) and exit without running");
   sub->add_flag("--plots", a->plots, "Draw the figures with scripts/plot.py after the run (needs python3-matplotlib)");
+  sub->add_flag("--report", a->report,
+                "Write the run report (one self-contained HTML page, DIR/report.html) after the run");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     if (a->threads < 0) throw InputError("--threads: expected a non-negative integer");
@@ -87,6 +76,10 @@ Runner AddRun(CLI::App& app) {
     const ExperimentConfig cfg = LoadExperiment(a->experiment);
     const std::string dir = a->out.empty() ? DefaultRunDir(cfg.name, opt.shard) : a->out;
     if (a->plots) MakePlots(dir);
+    if (a->report) {
+      const std::string page = WriteRunReport(dir, (std::filesystem::path(dir) / "report.html").string());
+      if (!a->quiet) fmt::print(stderr, "gradcomp run --report: wrote {}\n", page);
+    }
     if (!a->quiet) fmt::print("{}", RunTable(dir, TableFormat::kMarkdown));
     return rc;
   };

@@ -140,7 +140,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   cfg.raw = table;
   TomlReader top(table, file, "");
   if (auto v = top.String("name")) {
-    if (v->empty() || v->find('/') != std::string::npos) top.Fail("name", "a non-empty name without '/'");
+    if (v->empty()) top.Fail("name", "a non-empty name");
     cfg.name = *v;
   }
   if (auto v = top.Integer("seed")) {

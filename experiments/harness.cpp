@@ -294,6 +294,12 @@ ShardSpec ParseShard(const std::string& text, const std::string& what) {
 }
 
 std::string DefaultRunDir(const std::string& name, const ShardSpec& shard) {
+  // Any text may name an experiment (it is escaped wherever it is shown); only a name
+  // that is one plain path component can name its default directory.
+  if (name.find('/') != std::string::npos || name == "." || name == "..")
+    throw InputError(fmt::format("experiment name '{}' cannot be a directory name under results/ (it holds '/' "
+                                 "or is . or ..): give the output directory with --out DIR",
+                                 name));
   if (!shard.active()) return "results/" + name;
   return fmt::format("results/{}-shard-{}-of-{}", name, shard.index, shard.count);
 }

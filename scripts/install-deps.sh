@@ -3,7 +3,8 @@
 # packages. Idempotent: when everything is present it prints nothing and does
 # not touch the package lists.
 #
-#   scripts/install-deps.sh            build, test and plotting dependencies
+#   scripts/install-deps.sh            build, test and plotting dependencies (with
+#                                      pytest and Chromium for the report's browser test)
 #   scripts/install-deps.sh --slurm    those, and Slurm with MUNGE (slurm-wlm, munge)
 #                                      for the single-node cluster test; the
 #                                      packages' own services are not started
@@ -33,6 +34,7 @@ packages=(
   libfmt-dev
   libsqlite3-dev
   python3 python3-numpy python3-matplotlib
+  python3-pytest chromium fonts-dejavu-core
 )
 if [ "$with_slurm" -eq 1 ]; then packages+=(slurm-wlm munge); fi
 

@@ -51,7 +51,7 @@ KIND_KEY = "trajectory.kind"
 # Columns of trials.csv this script reads (beyond the sweep columns).
 REQUIRED = ("point", "repetition", "estimator", "mode", "status", "solve_s", "comp_percent",
             "theta_err_identifiable", "rank")
-FORMATS = ("png", "pdf")
+FORMATS = ("png", "pdf", "svg")
 MODE_ORDER = ("constraint", "reference")
 MODE_STYLE = {"constraint": "-", "reference": "--"}
 BAND_TEXT = "line: median over repetitions; band: 25\u201375 % quantiles"
@@ -694,7 +694,8 @@ def save(fig, out_dir, name, formats):
         fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=f".{fmt}.tmp", dir=out_dir)
         try:
             with os.fdopen(fd, "wb") as f:
-                kw = {"metadata": {"CreationDate": None}} if fmt == "pdf" else {"metadata": {"Software": None}}
+                kw = {"metadata": {"CreationDate": None} if fmt == "pdf"
+                      else {"Date": None} if fmt == "svg" else {"Software": None}}
                 fig.savefig(f, format=fmt, dpi=PNG_DPI, **kw)
             umask = os.umask(0)
             os.umask(umask)
@@ -722,11 +723,11 @@ def parse_formats(text):
         if not f:
             continue
         if f not in FORMATS:
-            raise InputError(f"--format: unknown format '{f}' (expected a comma-separated list of png, pdf)")
+            raise InputError(f"--format: unknown format '{f}' (expected a comma-separated list of png, pdf, svg)")
         if f not in fmts:
             fmts.append(f)
     if not fmts:
-        raise InputError("--format: empty (expected png, pdf or png,pdf)")
+        raise InputError("--format: empty (expected png, pdf, svg or a comma-separated list of them)")
     return fmts
 
 
@@ -734,7 +735,7 @@ def main(argv):
     ap = argparse.ArgumentParser(prog=PROG, description="Draw the figures of a gradcomp run directory.")
     ap.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (with trials.csv, results.sqlite)")
     ap.add_argument("--out", metavar="DIR", help="output directory (default: RUN_DIR)")
-    ap.add_argument("--format", default="png", metavar="FMT[,FMT]", help="png, pdf or png,pdf (default: png)")
+    ap.add_argument("--format", default="png", metavar="FMT[,FMT]", help="png, pdf, svg or a comma-separated list (default: png)")
     args = ap.parse_args(argv)
     formats = parse_formats(args.format)
 
@@ -753,7 +754,7 @@ def main(argv):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    plt.rcParams.update({"pdf.fonttype": 42, "ps.fonttype": 42, "font.size": 9, "axes.titlesize": 10,
+    plt.rcParams.update({"svg.hashsalt": "gradcomp", "svg.fonttype": "path", "pdf.fonttype": 42, "ps.fonttype": 42, "font.size": 9, "axes.titlesize": 10,
                          "axes.labelsize": 9, "legend.frameon": True, "savefig.dpi": PNG_DPI})
 
     if not run.rows:

@@ -45,7 +45,8 @@ add_executable(gradcomp_harness_tests
   experiments/test_calibrate_cli.cpp
   experiments/test_harness.cpp
   experiments/test_shards.cpp
-  experiments/test_analysis.cpp)
+  experiments/test_analysis.cpp
+  experiments/test_report.cpp)
 target_link_libraries(gradcomp_harness_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings SQLite::SQLite3)
 target_compile_definitions(gradcomp_harness_tests PRIVATE
@@ -64,6 +65,16 @@ if(EXISTS /usr/bin/python3)
     SKIP_RETURN_CODE 77
     ENVIRONMENT "GRADCOMP_PLOT_SCRIPT=${PROJECT_SOURCE_DIR}/scripts/plot.py")
 endif()
+
+# The run report in headless Chromium (Debian's chromium, installed by
+# scripts/install-deps.sh): loads the page of a small run, checks that it shows every
+# table and figure without console errors, and takes a screenshot.
+add_test(NAME report_browser
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/browser/test_report_browser.py)
+set_tests_properties(report_browser PROPERTIES
+  LABELS browser
+  TIMEOUT 300
+  ENVIRONMENT "GRADCOMP_EXE=$<TARGET_FILE:gradcomp>;GRADCOMP_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 
 # scripts/slurm/submit.sh on a real single-node Slurm cluster (munged, slurmctld,
 # slurmd on loopback, started and stopped by the test; issue #9). Needs root: it
