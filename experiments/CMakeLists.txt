@@ -21,7 +21,9 @@ add_library(gradcomp_experiments_results
   results/output_guard.cpp
   results/tables.cpp
   results/merge.cpp
-  results/coefficients_io.cpp)
+  results/coefficients_io.cpp
+  results/plot_script.cpp
+  results/html_report.cpp)
 target_link_libraries(gradcomp_experiments_results
   PUBLIC gradcomp_experiments_config nlohmann_json::nlohmann_json SQLite::SQLite3
   PRIVATE gradcomp_warnings)
@@ -48,6 +50,7 @@ add_library(gradcomp_experiments_cli
   cli/run.cpp
   cli/merge.cpp
   cli/table.cpp
+  cli/report.cpp
   cli/estimators.cpp)
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_run CLI11::CLI11

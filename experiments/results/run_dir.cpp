@@ -23,6 +23,12 @@ const char* ProgramVersion() { return GRADCOMP_VERSION; }
 const char* ProgramGitCommit() { return GRADCOMP_GIT_COMMIT; }
 
 std::string DefaultRunDir(const std::string& name, const ShardSpec& shard) {
+  // Any text may name an experiment (it is escaped wherever it is shown); only a name
+  // that is one plain path component can name its default directory.
+  if (name.find('/') != std::string::npos || name == "." || name == "..")
+    throw InputError(fmt::format("experiment name '{}' cannot be a directory name under results/ (it holds '/' "
+                                 "or is . or ..): give the output directory with --out DIR",
+                                 name));
   if (!shard.active()) return "results/" + name;
   return fmt::format("results/{}-shard-{}-of-{}", name, shard.index, shard.count);
 }
