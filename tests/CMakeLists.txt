@@ -8,6 +8,7 @@ target_include_directories(gradcomp_test_support INTERFACE ${CMAKE_CURRENT_SOURC
 
 add_executable(gradcomp_model_tests
   model/test_dipole.cpp
+  model/test_localisation.cpp
   model/test_gradiometer.cpp
   model/test_interference.cpp
   model/test_background.cpp
