@@ -5,6 +5,7 @@ add_library(gradcomp_estimators
   registry.cpp
   lls.cpp
   uncertainty.cpp
+  dipole_fit.cpp
   versions.cpp
   ga.cpp
   ceres_estimator.cpp
