@@ -6,6 +6,7 @@ add_library(gradcomp_experiments
   cmd_simulate.cpp
   cmd_calibrate.cpp
   cmd_compensate.cpp
+  cmd_locate.cpp
   cmd_estimators.cpp
   cmd_run.cpp
   metrics.cpp

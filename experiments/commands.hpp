@@ -16,6 +16,7 @@ using Runner = std::function<int()>;
 Runner AddSimulate(CLI::App& app);
 Runner AddCalibrate(CLI::App& app);
 Runner AddCompensate(CLI::App& app);
+Runner AddLocate(CLI::App& app);
 Runner AddEstimators(CLI::App& app);
 Runner AddRun(CLI::App& app);
 Runner AddMerge(CLI::App& app);

@@ -37,4 +37,11 @@ Mat3 InterferenceTensor(const Coefficients& c, const Vec3& b1, const Mat3& a) {
   return m * a;
 }
 
+std::array<Vec3, 4> CompensateReadings(const std::array<Vec3, 4>& b, const Coefficients& c) {
+  std::array<Vec3, 4> out = b;
+  for (int j = 0; j < 3; ++j)
+    out[static_cast<std::size_t>(j + 1)] -= c.k.block<3, 3>(0, 3 * j) * b[0] + c.b_nT.col(j);
+  return out;
+}
+
 }  // namespace gradcomp

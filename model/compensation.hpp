@@ -1,6 +1,8 @@
 // Compensation coefficients and the compensation formula (seed eq. 14-18).
 #pragma once
 
+#include <array>
+
 #include "model/common.hpp"
 #include "model/vehicle.hpp"
 
@@ -32,5 +34,11 @@ inline Mat3 Compensate(const Mat3& gm, const Coefficients& c, const Vec3& b1_mea
                        const Mat3& a) {
   return gm - InterferenceTensor(c, b1_measured_nT, a);
 }
+
+// The readings with the differential interference removed (seed eq. 17 applied to the
+// differences): B_1' as measured, B_i = B_1' + (B_i' - B_1') - (k_i1 B_1' + b_i1), so
+// that the difference algorithm on them gives Compensate(G_m, ...). Sensor 1's own
+// interference, which the coefficients do not determine, stays in every reading.
+std::array<Vec3, 4> CompensateReadings(const std::array<Vec3, 4>& b_nT, const Coefficients& c);
 
 }  // namespace gradcomp

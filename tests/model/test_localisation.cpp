@@ -8,6 +8,7 @@
 #include <cmath>
 #include <vector>
 
+#include "model/compensation.hpp"
 #include "model/dipole.hpp"
 #include "model/localisation.hpp"
 #include "model/rng.hpp"
@@ -142,6 +143,31 @@ TEST(Localisation, BackgroundFromTheRecordingOrGiven) {
   const auto body = EstimateBodyBackground({Vec3(1, 2, 3), Vec3(3, 4, 5)}, {}, std::nullopt);
   EXPECT_LT(RelErr(body[0], Vec3(2, 3, 4)), 1e-15);
   EXPECT_THROW(EstimateBodyBackground(f, {}, ned), InputError);
+}
+
+TEST(Localisation, CompensatedReadingsGiveTheCompensatedTensorAndTheTrueDifferences) {
+  // With the true coefficients of the seed's vehicle (seed eq. 14), the compensated
+  // differences equal the interference-free ones (the induced driver being the
+  // reference sensor's total field, seed eq. 13); and the difference algorithm on the
+  // compensated readings is eq. 18's compensated tensor for any coefficients.
+  Scenario sc;
+  sc.positions_m = Gradiometer::Trirectangular(0.5).positions_m();
+  sc.vehicle = Lv2013Vehicle();
+  sc.targets = {Dipole{Vec3(3, 5, 12), Vec3(1e4, -2e4, 3e4)}};
+  const Gradiometer grad = Gradiometer::FromPositions(sc.positions_m);
+  const Coefficients truth = TrueCoefficients(sc.vehicle);
+  Rng rng(2004);
+  Coefficients any;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 9; ++c) any.k(r, c) = rng.Uniform(-0.01, 0.01);
+    for (int c = 0; c < 3; ++c) any.b_nT(r, c) = rng.Uniform(-20, 20);
+  }
+  for (const auto& s : Simulate(sc, 20, 7)) {
+    const std::array<Vec3, 4> comp = CompensateReadings(s.b_nT, truth);
+    EXPECT_LT(RelErr(grad.DifferenceTensor(comp), s.gref), 1e-9);
+    const Mat3 g = Compensate(grad.DifferenceTensor(s.b_nT), any, s.b_nT[0], grad.a());
+    EXPECT_LT(RelErr(grad.DifferenceTensor(CompensateReadings(s.b_nT, any)), g), 1e-12);
+  }
 }
 
 // A noise-free, interference-free recording of a dipole at distance_m from the array

@@ -1,0 +1,317 @@
+// gradcomp locate: the dipole target's position and moment from the (compensated)
+// tensor, per sample (closed form, model/localisation.hpp) or per window of samples
+// (the fit of estimators/dipole_fit.hpp), with the tensor invariants.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <optional>
+
+#include "estimators/dipole_fit.hpp"
+#include "experiments/coefficients_io.hpp"
+#include "experiments/commands.hpp"
+#include "experiments/config.hpp"
+#include "experiments/toml_reader.hpp"
+#include "model/atomic_file.hpp"
+#include "model/background.hpp"
+#include "model/compensation.hpp"
+#include "model/gradiometer.hpp"
+#include "model/localisation.hpp"
+#include "model/recording.hpp"
+
+namespace gradcomp::cli {
+
+namespace {
+
+struct LocateArgs {
+  std::string recording, array, coeffs, background, out;
+  long long window = 1;
+  double sigma_nT = 0.0;
+  std::string fit_data = "fields";
+  LocateOptions lo;
+};
+
+// Optional column groups locate reads besides the recording's own.
+const std::vector<std::string> kVehicleColumns = {"vehicle_n_m", "vehicle_e_m", "vehicle_d_m"};
+const std::vector<std::string> kTruthColumns = {"true_target_x_m", "true_target_y_m", "true_target_z_m"};
+
+std::vector<std::string> SplitHeader(const std::string& h) {
+  std::vector<std::string> names;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = std::min(h.find(',', start), h.size());
+    std::string n = h.substr(start, comma - start);
+    while (!n.empty() && (n.front() == ' ' || n.front() == '\t')) n.erase(0, 1);
+    while (!n.empty() && (n.back() == ' ' || n.back() == '\t')) n.pop_back();
+    names.push_back(n);
+    if (comma >= h.size()) break;
+    start = comma + 1;
+  }
+  return names;
+}
+
+// The values of a group of three columns (all or none), rows x 3; empty when absent.
+std::vector<Vec3> ReadGroup(const Recording& rec, const std::vector<std::string>& header,
+                            const std::vector<std::string>& group, const std::string& what) {
+  std::vector<long> idx;
+  std::vector<std::string> absent;
+  for (const auto& g : group) {
+    const auto it = std::find(header.begin(), header.end(), g);
+    if (it == header.end()) absent.push_back(g);
+    else idx.push_back(it - header.begin());
+  }
+  if (absent.size() == group.size()) return {};
+  if (!absent.empty())
+    throw InputError(fmt::format("{}: incomplete {} columns: missing {}", rec.source, what, fmt::join(absent, ", ")));
+  std::vector<Vec3> out(rec.rows);
+  for (std::size_t s = 0; s < rec.rows; ++s) {
+    const std::vector<std::string> f = SplitHeader(rec.lines[s]);
+    for (int a = 0; a < 3; ++a) {
+      const std::size_t c = static_cast<std::size_t>(idx[static_cast<std::size_t>(a)]);
+      std::string_view v = c < f.size() ? std::string_view(f[c]) : std::string_view();
+      if (!v.empty() && v.front() == '+') v.remove_prefix(1);
+      double x = 0;
+      const auto res = std::from_chars(v.data(), v.data() + v.size(), x);
+      if (v.empty() || res.ec != std::errc() || res.ptr != v.data() + v.size() || !std::isfinite(x))
+        throw InputError(fmt::format("{}: data row {}, column {}: expected a finite number, got '{}'", rec.source,
+                                     s + 1, group[static_cast<std::size_t>(a)], c < f.size() ? f[c] : ""));
+      out[s][a] = x;
+    }
+  }
+  return out;
+}
+
+// The [background] table of a TOML file: all three keys required (a given background
+// must be the real one, not a default). Same ranges as the experiment file.
+Vec3 LoadBackgroundNed(const std::string& path) {
+  const toml::table t = ParseTomlFile(path);
+  const toml::table* bg = t["background"].as_table();
+  if (!bg) throw InputError(fmt::format("{}: no [background] table; expected intensity_nT, inclination_deg, "
+                                        "declination_deg",
+                                        path));
+  TomlReader r(*bg, path, "background");
+  EarthField e;
+  for (const char* k : {"intensity_nT", "inclination_deg", "declination_deg"})
+    if (!r.Has(k)) r.Fail(k, "a number (locate needs all of intensity_nT, inclination_deg, declination_deg)");
+  e.intensity_nT = r.Number("intensity_nT", 0.0);
+  if (!(e.intensity_nT >= 0) || e.intensity_nT > 1e6) r.Fail("intensity_nT", "a field intensity from 0 to 1e6 nT");
+  e.inclination_deg = r.Number("inclination_deg", 0.0);
+  if (std::fabs(e.inclination_deg) > 90) r.Fail("inclination_deg", "an angle from -90 to 90 degrees");
+  e.declination_deg = r.Number("declination_deg", 0.0);
+  r.RejectUnknown();
+  return e.Ned_nT();
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+Runner AddLocate(CLI::App& app) {
+  auto a = std::make_shared<LocateArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "locate",
+      "Locate a dipole target from the (compensated) tensor: per sample (closed form p = 3 G^-1 B) or per "
+      "window (least-squares fit); writes position, moment, status and the tensor invariants");
+  sub->add_option("recording", a->recording, "Recording CSV")->required();
+  sub->add_option("--array", a->array, "TOML file with an [array] table (an experiment file works)")->required();
+  sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate: locate from the compensated tensor");
+  sub->add_option("--window", a->window,
+                  "1: closed form per sample (default); N > 1: fit position and moment over consecutive windows "
+                  "of N samples");
+  sub->add_option("--background", a->background,
+                  "TOML file whose [background] table is the earth field (needs roll, pitch, yaw); default: the "
+                  "recording's own mean field");
+  sub->add_option("--sigma", a->sigma_nT, "Sensor noise (nT) for the fit's covariance; 0: from the residual");
+  sub->add_option("--fit-data", a->fit_data,
+                  "What the fit matches: fields (the four readings minus the background; default) or differences "
+                  "(B_i - B_1: no background needed, blind to sensor 1's own interference; needs a moving window)");
+  sub->add_option("--min-gradient", a->lo.min_gradient_nT_m,
+                  "Spectral norm of the tensor (nT/m) below which a sample has no target in range (default 0)");
+  sub->add_option("--max-range", a->lo.max_range_m, "Positions farther than this (m) are out_of_range");
+  sub->add_option("--max-condition", a->lo.max_condition,
+                  "Tensor eigenvalues below max/this count as zero (default 1e6)");
+  sub->add_option("--out", a->out, "Localisation CSV to write")->required();
+  return [sub, a]() -> int {
+    if (!sub->parsed()) return -1;
+    a->lo.Validate("--");
+    if (a->window < 1 || a->window > 1000000)
+      throw InputError(fmt::format("--window: expected an integer from 1 to 1e6, got {}", a->window));
+    DipoleFitOptions fo;
+    fo.sigma_nT = a->sigma_nT;
+    if (a->fit_data == "fields") fo.data = DipoleFitData::kFields;
+    else if (a->fit_data == "differences") fo.data = DipoleFitData::kDifferences;
+    else throw InputError(fmt::format("--fit-data: expected fields or differences, got '{}'", a->fit_data));
+    fo.Validate("--");
+    const Gradiometer grad = LoadArray(a->array);
+    std::optional<CoefficientsFile> coeffs;
+    if (!a->coeffs.empty()) {
+      coeffs = ReadCoefficients(a->coeffs);
+      for (int i = 0; i < 4; ++i)
+        if ((coeffs->positions_m[static_cast<std::size_t>(i)] - grad.positions_m()[static_cast<std::size_t>(i)]).norm() >
+            1e-9)
+          throw InputError(fmt::format("{}: key \"positions_m\": sensor {} at ({}) differs from the array of {} ({})",
+                                       a->coeffs, i + 1, fmt::join(coeffs->positions_m[static_cast<std::size_t>(i)], ", "),
+                                       a->array, fmt::join(grad.positions_m()[static_cast<std::size_t>(i)], ", ")));
+    }
+    std::optional<Vec3> given_ned;
+    if (!a->background.empty()) given_ned = LoadBackgroundNed(a->background);
+
+    ReadOptions ro;
+    ro.keep_lines = true;
+    const Recording rec = ReadRecordingCsv(a->recording, ro);
+    const std::vector<std::string> header = SplitHeader(rec.header_line);
+    const std::vector<Vec3> vehicle = ReadGroup(rec, header, kVehicleColumns, "vehicle position");
+    const std::vector<Vec3> truth = ReadGroup(rec, header, kTruthColumns, "true target position");
+    if (given_ned && !rec.has_attitude)
+      throw InputError(fmt::format("{}: --background needs the attitude columns roll, pitch, yaw to rotate the "
+                                   "earth field into the body frame; missing roll, pitch, yaw",
+                                   rec.source));
+    for (const char* added : {"target_x_m", "locate_status"})
+      if (std::find(header.begin(), header.end(), added) != header.end())
+        throw InputError(fmt::format("{}: already has a column '{}', which locate writes", rec.source, added));
+
+    // Readings (compensated when --coeffs: seed eq. 17-18 applied to the differences),
+    // tensors, centroid fields.
+    const std::size_t n = rec.rows;
+    std::vector<std::array<Vec3, 4>> b(n);
+    std::vector<Mat3> g(n), rot;
+    std::vector<Vec3> centroid_field(n);
+    for (std::size_t s = 0; s < n; ++s) {
+      for (int i = 0; i < 4; ++i) b[s][static_cast<std::size_t>(i)] = rec.B(s, i);
+      if (coeffs) {
+        g[s] = Compensate(grad.DifferenceTensor(b[s]), coeffs->coefficients, b[s][0], grad.a());  // seed eq. 18
+        b[s] = CompensateReadings(b[s], coeffs->coefficients);
+      } else {
+        g[s] = grad.DifferenceTensor(b[s]);
+      }
+      centroid_field[s] = CentroidField(b[s]);
+    }
+    if (rec.has_attitude) {
+      rot.resize(n);
+      for (std::size_t s = 0; s < n; ++s) {
+        const double* at = rec.attitude.data() + 3 * s;
+        rot[s] = BodyToNed(Attitude{at[0], at[1], at[2]});
+      }
+    }
+    const std::vector<Vec3> background = EstimateBodyBackground(centroid_field, rot, given_ned);
+    const Vec3 c = grad.Centroid_m();
+
+    // Per sample: position and moment in the body frame, status, and (window mode) the
+    // fit's residual and position standard deviations.
+    const Vec3 nan3 = Vec3::Constant(std::nan(""));
+    std::vector<Vec3> pos(n, nan3), mom(n, nan3), sd(n, nan3);
+    std::vector<std::string> status(n);
+    std::vector<double> cond(n, std::nan("")), resid(n, std::nan(""));
+    const std::size_t w = static_cast<std::size_t>(a->window);
+    if (w == 1) {
+      for (std::size_t s = 0; s < n; ++s) {
+        const PointFix fix = LocateEuler(g[s], centroid_field[s] - background[s], a->lo);
+        pos[s] = fix.position_m, mom[s] = fix.moment_Am2, status[s] = ToString(fix.status);
+        cond[s] = fix.condition, resid[s] = fix.euler_residual;
+      }
+    } else {
+      for (std::size_t first = 0; first < n; first += w) {
+        const std::size_t last = std::min(n, first + w);
+        std::vector<DipoleFitSample> win;
+        for (std::size_t s = first; s < last; ++s) {
+          DipoleFitSample f;
+          f.b_nT = b[s];
+          f.background_nT = background[s];
+          if (!rot.empty()) {
+            f.body_to_frame = rot[s];
+            f.origin_m = (vehicle.empty() ? Vec3::Zero() : vehicle[s]) + rot[s] * c;
+          }
+          win.push_back(f);
+        }
+        Vec3 p0, m0;
+        if (!ClosedFormStart(win, grad.positions_m(), a->lo, &p0, &m0)) {
+          for (std::size_t s = first; s < last; ++s) status[s] = ToString(LocateStatus::kNoSignal);
+          continue;
+        }
+        const DipoleFitResult r = FitDipole(win, grad.positions_m(), p0, m0, fo);
+        for (std::size_t s = first; s < last; ++s) {
+          const DipoleFitSample& f = win[s - first];
+          const Mat3 rt = f.body_to_frame.transpose();
+          pos[s] = rt * (r.position_m - f.origin_m);
+          mom[s] = rt * r.moment_Am2;
+          const Mat3 cov = rt * r.covariance.topLeftCorner<3, 3>() * f.body_to_frame;
+          sd[s] = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+          resid[s] = r.residual_rms_nT;
+          status[s] = r.converged ? (pos[s].norm() <= a->lo.max_range_m ? "ok" : ToString(LocateStatus::kOutOfRange))
+                                  : "not_converged";
+          if (status[s] != "ok") pos[s] = mom[s] = nan3;
+        }
+      }
+    }
+
+    // Output.
+    const bool world = rec.has_attitude && !vehicle.empty();
+    const bool has_truth = !truth.empty();
+    std::vector<std::string> cols = {"row"};
+    if (rec.has_t) cols.push_back("t");
+    for (const char* k : {"target_x_m", "target_y_m", "target_z_m", "target_mx_Am2", "target_my_Am2",
+                          "target_mz_Am2", "locate_status"})
+      cols.emplace_back(k);
+    if (world)
+      for (const char* k : {"target_n_m", "target_e_m", "target_d_m"}) cols.emplace_back(k);
+    if (has_truth) cols.emplace_back("target_error_m");
+    if (w == 1) {
+      cols.emplace_back("condition");
+      cols.emplace_back("euler_residual");
+    } else {
+      for (const char* k : {"window", "fit_residual_rms_nT", "target_sd_x_m", "target_sd_y_m", "target_sd_z_m"})
+        cols.emplace_back(k);
+    }
+    for (const char* k : {"lambda1_nT_m", "lambda2_nT_m", "lambda3_nT_m", "i1_nT2_m2", "i2_nT3_m3", "nss_nT_m"})
+      cols.emplace_back(k);
+    for (const char* s : kTensorSuffix) cols.push_back(std::string(coeffs ? "g" : "gm_") + s);
+
+    fmt::memory_buffer out;
+    auto it = std::back_inserter(out);
+    fmt::format_to(it, "# gradcomp locate {} ({}, {}, background: {})\n", rec.source,
+                   coeffs ? "compensated tensor" : "uncompensated tensor",
+                   w == 1 ? std::string("closed form per sample") : fmt::format("fit over windows of {}", w),
+                   given_ned ? "given" : (rec.has_attitude ? "recording mean (world frame)" : "recording mean (body frame)"));
+    fmt::format_to(it, "{}\n", fmt::join(cols, ","));
+    std::size_t located = 0;
+    std::vector<double> errors;
+    for (std::size_t s = 0; s < n; ++s) {
+      fmt::format_to(it, "{}", s + 1);
+      if (rec.has_t) fmt::format_to(it, ",{}", rec.t_s[s]);
+      fmt::format_to(it, ",{},{},{},{},{},{},{}", pos[s][0], pos[s][1], pos[s][2], mom[s][0], mom[s][1], mom[s][2],
+                     status[s]);
+      const bool ok = pos[s].allFinite();
+      located += ok ? 1 : 0;
+      if (world) {
+        const Vec3 p = vehicle[s] + rot[s] * (c + pos[s]);
+        fmt::format_to(it, ",{},{},{}", p[0], p[1], p[2]);
+      }
+      if (has_truth) {
+        const double e = (pos[s] - truth[s]).norm();
+        if (ok) errors.push_back(e);
+        fmt::format_to(it, ",{}", e);
+      }
+      if (w == 1) fmt::format_to(it, ",{},{}", cond[s], resid[s]);
+      else fmt::format_to(it, ",{},{},{},{},{}", s / w + 1, resid[s], sd[s][0], sd[s][1], sd[s][2]);
+      const TensorInvariants inv = ComputeInvariants(g[s]);
+      fmt::format_to(it, ",{},{},{},{},{},{}", inv.eigenvalues_nT_m[0], inv.eigenvalues_nT_m[1],
+                     inv.eigenvalues_nT_m[2], inv.i1, inv.i2, inv.nss_nT_m);
+      for (int r = 0; r < 3; ++r)
+        for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", g[s](r, col));
+      fmt::format_to(it, "\n");
+    }
+    WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
+    fmt::print("wrote {}: {} samples, {} located ({})\n", a->out, n, located,
+               coeffs ? "compensated tensor" : "uncompensated tensor");
+    if (has_truth) fmt::print("median position error {:.4g} m over the located samples\n", Median(errors));
+    return 0;
+  };
+}
+
+}  // namespace gradcomp::cli
