@@ -76,73 +76,139 @@ struct SampleResidual {
 
 }  // namespace
 
+namespace {
+
+std::vector<SampleResidual> MakeResiduals(const std::vector<DipoleFitSample>& window,
+                                          const std::array<Vec3, 4>& positions_m, DipoleFitData data) {
+  const Vec3 centroid = 0.25 * (positions_m[0] + positions_m[1] + positions_m[2] + positions_m[3]);
+  std::vector<SampleResidual> out;
+  for (const auto& s : window) {
+    SampleResidual f;
+    for (std::size_t i = 0; i < 4; ++i) f.x[i] = s.origin_m + s.body_to_frame * (positions_m[i] - centroid);
+    f.frame_to_body = s.body_to_frame.transpose();
+    f.b = s.b_nT;
+    f.background = s.background_nT;
+    f.data = data;
+    out.push_back(f);
+  }
+  return out;
+}
+
+// The model is linear in the moment: at a fixed position q the best moment is a linear
+// least-squares solution. Its residual sum of squares; the moment in *m.
+double BestMomentAt(const std::vector<SampleResidual>& fs, int per_sample, const Vec3& q, Vec3* m) {
+  Eigen::MatrixXd a(per_sample * static_cast<Eigen::Index>(fs.size()), 3);
+  Eigen::VectorXd y(a.rows());
+  double r0[12], rk[12];
+  const double zero[3] = {0, 0, 0};
+  for (std::size_t s = 0; s < fs.size(); ++s) {
+    fs[s](q.data(), zero, r0);
+    for (int k = 0; k < 3; ++k) {
+      double e[3] = {0, 0, 0};
+      e[k] = 1.0;
+      fs[s](q.data(), e, rk);
+      for (int i = 0; i < per_sample; ++i) a(per_sample * static_cast<Eigen::Index>(s) + i, k) = r0[i] - rk[i];
+    }
+    for (int i = 0; i < per_sample; ++i) y(per_sample * static_cast<Eigen::Index>(s) + i) = r0[i];
+  }
+  *m = a.colPivHouseholderQr().solve(y);
+  if (!m->allFinite()) return std::numeric_limits<double>::infinity();
+  return (y - a * *m).squaredNorm();
+}
+
+}  // namespace
+
 DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std::array<Vec3, 4>& positions_m,
                           const Vec3& start_position_m, const Vec3& start_moment_Am2, const DipoleFitOptions& opt) {
   opt.Validate();
   if (window.empty()) throw InputError("dipole fit: the window has no samples");
-  const Vec3 centroid = 0.25 * (positions_m[0] + positions_m[1] + positions_m[2] + positions_m[3]);
-  double q[3] = {start_position_m[0], start_position_m[1], start_position_m[2]};
-  double m[3] = {start_moment_Am2[0], start_moment_Am2[1], start_moment_Am2[2]};
-  ceres::Problem problem;
   const int per_sample = opt.data == DipoleFitData::kFields ? 12 : 9;
-  for (const auto& s : window) {
-    auto* f = new SampleResidual;
-    for (int i = 0; i < 4; ++i)
-      f->x[static_cast<std::size_t>(i)] = s.origin_m + s.body_to_frame * (positions_m[static_cast<std::size_t>(i)] - centroid);
-    f->frame_to_body = s.body_to_frame.transpose();
-    f->b = s.b_nT;
-    f->background = s.background_nT;
-    f->data = opt.data;
-    ceres::CostFunction* cost =
-        opt.data == DipoleFitData::kFields
-            ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<SampleResidual, 12, 3, 3>(f))
-            : static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<SampleResidual, 9, 3, 3>(f));
-    problem.AddResidualBlock(cost, nullptr, q, m);
+  const std::vector<SampleResidual> fs = MakeResiduals(window, positions_m, opt.data);
+
+  // Starts: the given one and, with grid_start, the best point of a coarse grid of
+  // positions about the window (26 directions x 6 distances), each with its
+  // least-squares moment. The solve that ends with the lower cost wins.
+  std::vector<std::pair<Vec3, Vec3>> starts = {{start_position_m, start_moment_Am2}};
+  if (opt.grid_start) {
+    Vec3 centre = Vec3::Zero();
+    for (const auto& s : window) centre += s.origin_m;
+    centre /= static_cast<double>(window.size());
+    double best = std::numeric_limits<double>::infinity();
+    Vec3 bq = Vec3::Zero(), bm = Vec3::Zero();
+    for (int ix = -1; ix <= 1; ++ix)
+      for (int iy = -1; iy <= 1; ++iy)
+        for (int iz = -1; iz <= 1; ++iz) {
+          if (ix == 0 && iy == 0 && iz == 0) continue;
+          const Vec3 u = Vec3(ix, iy, iz).normalized();
+          for (double r : {1.5, 3.0, 6.0, 12.0, 24.0, 48.0}) {
+            Vec3 m;
+            const Vec3 q = centre + r * u;
+            const double rss = BestMomentAt(fs, per_sample, q, &m);
+            if (rss < best) best = rss, bq = q, bm = m;
+          }
+        }
+    if (std::isfinite(best)) starts.emplace_back(bq, bm);
   }
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = opt.max_iterations;
-  so.num_threads = 1;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
-  so.function_tolerance = 1e-14;
-  so.parameter_tolerance = 1e-14;
-  so.gradient_tolerance = 1e-16;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
 
   DipoleFitResult out;
-  out.converged = summary.termination_type == ceres::CONVERGENCE;
-  out.message = summary.message;
-  out.iterations = static_cast<int>(summary.iterations.size());
-  out.position_m = Vec3(q[0], q[1], q[2]);
-  out.moment_Am2 = Vec3(m[0], m[1], m[2]);
-  out.residuals = per_sample * static_cast<int>(window.size());
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (const auto& [q0, m0] : starts) {
+    double q[3] = {q0[0], q0[1], q0[2]};
+    double m[3] = {m0[0], m0[1], m0[2]};
+    ceres::Problem problem;
+    for (const auto& f : fs) {
+      ceres::CostFunction* cost =
+          opt.data == DipoleFitData::kFields
+              ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<SampleResidual, 12, 3, 3>(new SampleResidual(f)))
+              : static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<SampleResidual, 9, 3, 3>(new SampleResidual(f)));
+      problem.AddResidualBlock(cost, nullptr, q, m);
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = opt.max_iterations;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    so.function_tolerance = 1e-14;
+    so.parameter_tolerance = 1e-14;
+    so.gradient_tolerance = 1e-16;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    if (!(summary.final_cost < best_cost)) continue;
+    best_cost = summary.final_cost;
 
-  // Jacobian at the solution (columns: q, then m) and the information J^T J.
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks = {q, m};
-  eo.num_threads = 1;
-  double cost = 0.0;
-  ceres::CRSMatrix crs;
-  problem.Evaluate(eo, &cost, nullptr, nullptr, &crs);
-  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-  for (int r = 0; r < crs.num_rows; ++r)
-    for (int k = crs.rows[static_cast<std::size_t>(r)]; k < crs.rows[static_cast<std::size_t>(r) + 1]; ++k)
-      j(r, crs.cols[static_cast<std::size_t>(k)]) = crs.values[static_cast<std::size_t>(k)];
-  const double rss = 2.0 * cost;
-  out.residual_rms_nT = std::sqrt(rss / out.residuals);
-  const int dof = out.residuals - 6;
-  out.sigma_nT = opt.sigma_nT > 0.0 ? opt.sigma_nT
-                                    : (dof > 0 ? std::sqrt(rss / dof) : std::numeric_limits<double>::quiet_NaN());
-  const Eigen::Matrix<double, 6, 6> info = j.transpose() * j;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(info);
-  const auto& ev = es.eigenvalues();
-  if (ev[0] > 1e-12 * ev[5] && ev[0] > 0.0) {
-    out.covariance = out.sigma_nT * out.sigma_nT *
-                     (es.eigenvectors() * ev.cwiseInverse().asDiagonal() * es.eigenvectors().transpose());
-  } else {
-    out.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());  // not identifiable
+    out.converged = summary.termination_type == ceres::CONVERGENCE;
+    out.message = summary.message;
+    out.iterations = static_cast<int>(summary.iterations.size());
+    out.position_m = Vec3(q[0], q[1], q[2]);
+    out.moment_Am2 = Vec3(m[0], m[1], m[2]);
+    out.residuals = per_sample * static_cast<int>(window.size());
+
+    // Jacobian at the solution (columns: q, then m) and the information J^T J.
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = {q, m};
+    eo.num_threads = 1;
+    double cost = 0.0;
+    ceres::CRSMatrix crs;
+    problem.Evaluate(eo, &cost, nullptr, nullptr, &crs);
+    Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+    for (int r = 0; r < crs.num_rows; ++r)
+      for (int k = crs.rows[static_cast<std::size_t>(r)]; k < crs.rows[static_cast<std::size_t>(r) + 1]; ++k)
+        j(r, crs.cols[static_cast<std::size_t>(k)]) = crs.values[static_cast<std::size_t>(k)];
+    const double rss = 2.0 * cost;
+    out.residual_rms_nT = std::sqrt(rss / out.residuals);
+    const int dof = out.residuals - 6;
+    out.sigma_nT = opt.sigma_nT > 0.0 ? opt.sigma_nT
+                                      : (dof > 0 ? std::sqrt(rss / dof) : std::numeric_limits<double>::quiet_NaN());
+    const Eigen::Matrix<double, 6, 6> info = j.transpose() * j;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(info);
+    const auto& ev = es.eigenvalues();
+    if (ev[0] > 1e-12 * ev[5] && ev[0] > 0.0) {
+      out.covariance = out.sigma_nT * out.sigma_nT *
+                       (es.eigenvectors() * ev.cwiseInverse().asDiagonal() * es.eigenvectors().transpose());
+    } else {
+      out.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());  // not identifiable
+    }
   }
   return out;
 }

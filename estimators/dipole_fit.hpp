@@ -46,6 +46,11 @@ struct DipoleFitOptions {
   // sigma^2 = RSS / (residuals - 6), and the covariance scaled by it.
   double sigma_nT = 0.0;
   int max_iterations = 100;
+  // Also start from the best point of a coarse grid of positions about the window (each
+  // with its least-squares moment, the model being linear in the moment) and keep the
+  // solve that ends lower: robust to a closed-form start spoilt by a field the
+  // background estimate does not remove (sensor 1's own interference).
+  bool grid_start = true;
   void Validate(const std::string& prefix = "") const;  // throws InputError
 };
 

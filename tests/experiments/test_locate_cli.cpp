@@ -27,7 +27,9 @@ using test::TempDir;
 constexpr double kBaseline = 0.5;
 const Dipole kTarget{Vec3(4.0, -6.0, 8.0), Vec3(2e4, 1e4, 3e4)};  // ~10.8 m from the origin
 
-Scenario MakeScenario(bool interference) {
+const Dipole kFarTarget{Vec3(10.0, -12.0, 18.0), Vec3(2e4, 1e4, 3e4)};  // ~23.8 m
+
+Scenario MakeScenario(bool interference, const Dipole& target = kTarget) {
   Scenario sc;
   sc.positions_m = Gradiometer::Trirectangular(kBaseline).positions_m();
   if (interference) {
@@ -36,7 +38,7 @@ Scenario MakeScenario(bool interference) {
     for (int i = 0; i < 4; ++i) sc.vehicle.K[i].setZero(), sc.vehicle.Bh_nT[i].setZero();
   }
   sc.background = EarthField{50000, 60, -5};
-  sc.targets = {kTarget};
+  sc.targets = {target};
   sc.trajectory.kind = TrajectoryKind::kRandomAttitude;
   sc.trajectory.spread_m = 2.0;
   return sc;
@@ -56,7 +58,7 @@ declination_deg = -5.0
 // simulate's recording plus vehicle_n_m.. (the array origin in NED) and true_target_*
 // (the target relative to the array centroid, body frame).
 void WriteRecordingWithTruth(const std::string& path, const std::vector<SimulatedSample>& samples, bool vehicle,
-                             bool truth) {
+                             bool truth, const Dipole& target = kTarget) {
   WriteRecordingCsv(path, samples);
   std::istringstream in(test::ReadFile(path));
   const Vec3 c = Gradiometer::Trirectangular(kBaseline).Centroid_m();
@@ -71,7 +73,7 @@ void WriteRecordingWithTruth(const std::string& path, const std::vector<Simulate
       header = false;
     } else {
       const Pose& p = samples[s++].pose;
-      const Vec3 t = p.body_to_ned.transpose() * (kTarget.position_m - p.position_m - p.body_to_ned * c);
+      const Vec3 t = p.body_to_ned.transpose() * (target.position_m - p.position_m - p.body_to_ned * c);
       std::ostringstream f;
       f.precision(17);
       if (vehicle) f << "," << p.position_m[0] << "," << p.position_m[1] << "," << p.position_m[2];
@@ -163,8 +165,8 @@ TEST(LocateCli, CompensationIsWhatMakesTheTargetLocatable) {
   // removes) then locates the target, which it cannot without --coeffs.
   TempDir dir;
   test::WriteFile(dir.File("array.toml"), kFiles);
-  const auto samples = Simulate(MakeScenario(true), 60, 6);
-  WriteRecordingWithTruth(dir.File("rec.csv"), samples, true, true);
+  const auto samples = Simulate(MakeScenario(true, kFarTarget), 60, 6);
+  WriteRecordingWithTruth(dir.File("rec.csv"), samples, true, true, kFarTarget);
   const std::string cwd = dir.path().string();
   const auto cal = RunCli(cwd, "calibrate rec.csv --array array.toml --mode reference --estimator lls --bounds none "
                                "--out c.json");
@@ -178,10 +180,10 @@ TEST(LocateCli, CompensationIsWhatMakesTheTargetLocatable) {
   EXPECT_EQ(a["gxx"].size(), samples.size());  // the compensated tensor
   EXPECT_EQ(b["gm_xx"].size(), samples.size());
   EXPECT_LT(MedianOf(a["target_error_m"]), 1e-3);
-  // Uncompensated: off by metres or not located at all (NaN sorts anywhere: count them).
+  // Uncompensated: off by metres or not located at all (NaN: count the good ones).
   std::size_t good = 0;
-  for (const auto& e : b["target_error_m"]) good += std::stod(e) < 0.5 ? 1 : 0;
-  EXPECT_EQ(good, 0u);
+  for (const auto& e : b["target_error_m"]) good += std::stod(e) < 1.0 ? 1 : 0;
+  EXPECT_EQ(good, 0u) << test::ReadFile(dir.File("before.csv")).substr(0, 2000);
 }
 
 TEST(LocateCli, BadInputExitsTwoNamingWhatIsMissing) {
