@@ -7,6 +7,7 @@ add_library(gradcomp_experiments
   cmd_calibrate.cpp
   cmd_compensate.cpp
   cmd_locate.cpp
+  localisation_metric.cpp
   cmd_estimators.cpp
   cmd_run.cpp
   metrics.cpp

@@ -48,7 +48,8 @@ add_executable(gradcomp_harness_tests
   experiments/test_calibrate_cli.cpp
   experiments/test_harness.cpp
   experiments/test_shards.cpp
-  experiments/test_analysis.cpp)
+  experiments/test_analysis.cpp
+  experiments/test_localisation_metric.cpp)
 target_link_libraries(gradcomp_harness_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings SQLite::SQLite3)
 target_compile_definitions(gradcomp_harness_tests PRIVATE

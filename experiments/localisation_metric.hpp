@@ -1,0 +1,41 @@
+// The localisation metric of a trial (issue 20): how well the target is located from
+// the test samples before and after compensation, in metres.
+#pragma once
+
+#include <cstddef>
+#include <limits>
+#include <vector>
+
+#include "estimators/dipole_fit.hpp"
+#include "model/compensation.hpp"
+#include "model/simulator.hpp"
+
+namespace gradcomp {
+
+struct LocalisationMetricOptions {
+  // 1: the closed form per sample with the scenario's true background (its error is
+  // then the closed form's, sensor 1's own interference included); N > 1: the fit over
+  // consecutive windows of N test samples in the world frame (the simulated poses).
+  std::size_t window = 10;
+  // For the fit: kDifferences (default) matches B_i - B_1 and so sees exactly what
+  // compensation corrects; kFields also needs sensor 1's field to be clean.
+  DipoleFitData data = DipoleFitData::kDifferences;
+  void Validate() const;  // throws InputError
+};
+
+struct LocalisationMetrics {
+  // Median over the windows (or samples) of |estimated - true| target position (m);
+  // a window that is not located counts as +infinity. NaN without a target.
+  double before_m = std::numeric_limits<double>::quiet_NaN();
+  double after_m = std::numeric_limits<double>::quiet_NaN();
+  double located_before = 0.0, located_after = 0.0;  // fraction located
+  std::size_t windows = 0;
+};
+
+// `test`: the test samples as Simulate returned them (poses and readings); the target
+// is sc.targets[0] (the first, when there are several). `c`: the calibration's
+// coefficients (seed eq. 18 through CompensateReadings).
+LocalisationMetrics EvaluateLocalisation(const std::vector<SimulatedSample>& test, const Scenario& sc,
+                                         const Coefficients& c, const LocalisationMetricOptions& opt = {});
+
+}  // namespace gradcomp
