@@ -139,6 +139,15 @@ Runner AddLocate(CLI::App& app) {
   sub->add_option("--out", a->out, "Localisation CSV to write")->required();
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
+    // The options under their command-line names, then the typed checks.
+    if (!(a->lo.min_gradient_nT_m >= 0.0) || !std::isfinite(a->lo.min_gradient_nT_m))
+      throw InputError(fmt::format("--min-gradient: expected a finite number >= 0 (nT/m), got {}", a->lo.min_gradient_nT_m));
+    if (!(a->lo.max_range_m > 0.0))
+      throw InputError(fmt::format("--max-range: expected a positive number (m), got {}", a->lo.max_range_m));
+    if (!(a->lo.max_condition >= 1.0) || !std::isfinite(a->lo.max_condition))
+      throw InputError(fmt::format("--max-condition: expected a finite number >= 1, got {}", a->lo.max_condition));
+    if (!(a->sigma_nT >= 0.0) || !std::isfinite(a->sigma_nT))
+      throw InputError(fmt::format("--sigma: expected a finite number >= 0 (nT), got {}", a->sigma_nT));
     a->lo.Validate("--");
     if (a->window < 1 || a->window > 1000000)
       throw InputError(fmt::format("--window: expected an integer from 1 to 1e6, got {}", a->window));

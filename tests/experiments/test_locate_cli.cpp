@@ -225,7 +225,10 @@ TEST(LocateCli, BadInputExitsTwoNamingWhatIsMissing) {
   EXPECT_TRUE(Contains(r.err, "--fit-data")) << r.err;
   r = RunCli(cwd, "locate rec.csv --array array.toml --min-gradient -1 --out o.csv");
   EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(Contains(r.err, "min_gradient")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "--min-gradient")) << r.err;
+  r = RunCli(cwd, "locate rec.csv --array array.toml --sigma -2 --out o.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "--sigma")) << r.err;
   // A [background] table without all its keys.
   test::WriteFile(dir.File("bg.toml"), "[background]\nintensity_nT = 50000.0\n");
   r = RunCli(cwd, "locate rec.csv --array array.toml --background bg.toml --out o.csv");
