@@ -132,7 +132,7 @@ Runner AddLocate(CLI::App& app) {
                   "What the fit matches: fields (the four readings minus the background; default) or differences "
                   "(B_i - B_1: no background needed, blind to sensor 1's own interference; needs a moving window)");
   sub->add_option("--min-gradient", a->lo.min_gradient_nT_m,
-                  "Spectral norm of the tensor (nT/m) below which a sample has no target in range (default 0)");
+                  "Largest eigenvalue magnitude of the symmetric traceless tensor (nT/m) below which a sample has no target in range (default 0)");
   sub->add_option("--max-range", a->lo.max_range_m, "Positions farther than this (m) are out_of_range");
   sub->add_option("--max-condition", a->lo.max_condition,
                   "Tensor eigenvalues below max/this count as zero (default 1e6)");
