@@ -34,7 +34,8 @@ struct LocateOptions {
   // Eigenvalues of the symmetric traceless tensor with |lambda| below
   // max(|lambda|) / max_condition count as zero.
   double max_condition = 1e6;
-  // Spectral norm of the tensor (nT/m) below which there is no target in range.
+  // Spectral norm of the symmetric traceless tensor (nT/m: its largest eigenvalue
+  // magnitude) below which there is no target in range.
   double min_gradient_nT_m = 0.0;
   // Positions farther than this are reported as out of range (m).
   double max_range_m = std::numeric_limits<double>::infinity();
