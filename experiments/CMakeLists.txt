@@ -36,7 +36,8 @@ add_library(gradcomp_experiments_run
   run/analysis.cpp
   run/trial.cpp
   run/shard_plan.cpp
-  run/runner.cpp)
+  run/runner.cpp
+  run/localisation_metric.cpp)
 target_link_libraries(gradcomp_experiments_run
   PUBLIC gradcomp_experiments_results Threads::Threads
   PRIVATE gradcomp_warnings)
@@ -51,6 +52,7 @@ add_library(gradcomp_experiments_cli
   cli/merge.cpp
   cli/table.cpp
   cli/report.cpp
+  cli/locate.cpp
   cli/estimators.cpp)
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_run CLI11::CLI11

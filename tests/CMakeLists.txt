@@ -8,6 +8,7 @@ target_include_directories(gradcomp_test_support INTERFACE ${CMAKE_CURRENT_SOURC
 
 add_executable(gradcomp_model_tests
   model/test_dipole.cpp
+  model/test_localisation.cpp
   model/test_gradiometer.cpp
   model/test_interference.cpp
   model/test_background.cpp
@@ -19,7 +20,8 @@ gtest_discover_tests(gradcomp_model_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS
 
 add_executable(gradcomp_experiments_tests
   experiments/test_scenario.cpp
-  experiments/test_simulate_cli.cpp)
+  experiments/test_simulate_cli.cpp
+  experiments/test_locate_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE
@@ -34,7 +36,8 @@ add_executable(gradcomp_estimators_tests
   estimators/test_lls.cpp
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp
-  estimators/test_faults.cpp)
+  estimators/test_faults.cpp
+  estimators/test_dipole_fit.cpp)
 target_link_libraries(gradcomp_estimators_tests
   PRIVATE gradcomp_estimators gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_include_directories(gradcomp_estimators_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/estimators)
@@ -48,7 +51,8 @@ add_executable(gradcomp_harness_tests
   experiments/test_analysis.cpp
   experiments/test_results.cpp
   experiments/test_overwrite.cpp
-  experiments/test_report.cpp)
+  experiments/test_report.cpp
+  experiments/test_localisation_metric.cpp)
 target_link_libraries(gradcomp_harness_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings SQLite::SQLite3)
 target_compile_definitions(gradcomp_harness_tests PRIVATE
