@@ -32,6 +32,7 @@ packages=(
   nlohmann-json3-dev
   libfmt-dev
   libsqlite3-dev
+  libmatio-dev libhdf5-dev
   python3 python3-numpy python3-matplotlib
 )
 if [ "$with_slurm" -eq 1 ]; then packages+=(slurm-wlm munge); fi

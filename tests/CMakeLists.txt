@@ -12,9 +12,12 @@ add_executable(gradcomp_model_tests
   model/test_interference.cpp
   model/test_background.cpp
   model/test_trajectory.cpp
-  model/test_recording.cpp)
+  model/test_recording.cpp
+  model/test_tolles_lawson.cpp)
 target_link_libraries(gradcomp_model_tests
   PRIVATE gradcomp_model gradcomp_test_support GTest::gtest_main gradcomp_warnings)
+# Real flight data from MagNav.jl's test suite (tests/data/magnav/README.md).
+target_compile_definitions(gradcomp_model_tests PRIVATE GRADCOMP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(gradcomp_model_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS model)
 
 add_executable(gradcomp_experiments_tests
