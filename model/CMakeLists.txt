@@ -10,12 +10,31 @@ add_library(gradcomp_model
   recording.cpp
   atomic_file.cpp
   tolles_lawson.cpp
-  mat_file.cpp)
+  mat_file.cpp
+  hdf5_file.cpp
+  xyz_file.cpp
+  csv_table.cpp
+  column_map.cpp
+  flight_import.cpp)
 target_include_directories(gradcomp_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(gradcomp_model PUBLIC Eigen3::Eigen fmt::fmt PRIVATE gradcomp_warnings)
 
 # Foreign flight-data formats: MATLAB .mat (v5 and v7.3) through matio, HDF5 through
 # its C library (scripts/install-deps.sh: libmatio-dev, libhdf5-dev).
-pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
-pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
-target_link_libraries(gradcomp_model PRIVATE PkgConfig::MATIO PkgConfig::HDF5)
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET GLOBAL matio)
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET GLOBAL hdf5)
+target_link_libraries(gradcomp_model PRIVATE PkgConfig::MATIO PkgConfig::HDF5 tomlplusplus::tomlplusplus)
+
+# The built-in column mappings (maps/*.toml) are ordinary mapping files a user can
+# copy; they are embedded so that `--map NAME` works from any directory.
+set(_gradcomp_maps magnav-tl sgl)
+set(_gradcomp_maps_inc "// Generated from model/maps/*.toml by model/CMakeLists.txt.\n")
+foreach(_m IN LISTS _gradcomp_maps)
+  set(_f ${CMAKE_CURRENT_SOURCE_DIR}/maps/${_m}.toml)
+  file(READ ${_f} _txt)
+  string(APPEND _gradcomp_maps_inc "{\"${_m}\", R\"gcmap(${_txt})gcmap\"},\n")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_f})
+endforeach()
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/model/builtin_maps.inc
+     CONTENT "${_gradcomp_maps_inc}" @ONLY)
+target_include_directories(gradcomp_model PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -38,7 +38,7 @@ bool ElementAsDouble(const matvar_t* v, std::size_t i, double* out) {
 
 std::string Shape(const matvar_t* v) {
   std::string s;
-  for (int k = 0; k < v->rank; ++k) s += (k ? "x" : "") + std::to_string(v->dims[k]);
+  for (int k = 0; k < v->rank; ++k) s += fmt::format("{}{}", k ? "x" : "", v->dims[k]);
   return s;
 }
 

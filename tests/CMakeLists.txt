@@ -13,11 +13,19 @@ add_executable(gradcomp_model_tests
   model/test_background.cpp
   model/test_trajectory.cpp
   model/test_recording.cpp
-  model/test_tolles_lawson.cpp)
+  model/test_tolles_lawson.cpp
+  model/test_mat_file.cpp
+  model/test_hdf5_file.cpp
+  model/test_xyz_file.cpp
+  model/test_csv_table.cpp
+  model/test_column_map.cpp)
+# matio and HDF5 write the test files the readers read.
 target_link_libraries(gradcomp_model_tests
-  PRIVATE gradcomp_model gradcomp_test_support GTest::gtest_main gradcomp_warnings)
+  PRIVATE gradcomp_model gradcomp_test_support GTest::gtest_main gradcomp_warnings
+  PkgConfig::MATIO PkgConfig::HDF5)
 # Real flight data from MagNav.jl's test suite (tests/data/magnav/README.md).
-target_compile_definitions(gradcomp_model_tests PRIVATE GRADCOMP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+target_compile_definitions(gradcomp_model_tests PRIVATE GRADCOMP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  GRADCOMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(gradcomp_model_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS model)
 
 add_executable(gradcomp_experiments_tests

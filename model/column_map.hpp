@@ -1,0 +1,67 @@
+// Column mappings (--map): which source column of a foreign flight-data file is which
+// gradcomp quantity, in which unit, and how each sensor's axes map onto the body
+// axes. The built-in mappings (model/maps/*.toml) are ordinary mapping files, embedded
+// in the program so that they work from anywhere; `gradcomp import --map NAME` uses
+// them, `--map FILE.toml` a user's own.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "model/column_table.hpp"
+
+namespace gradcomp {
+
+struct ColumnMap {
+  std::string source;                       // file name or "built-in map 'sgl'", for messages
+  std::optional<std::string> time_column;   // t from this column (s)
+  std::optional<std::string> fs_scalar;     // or t = row / fs with fs a scalar of the file
+  std::optional<double> fs_hz;              // or a fixed fs
+  // quantity -> source column (t excluded), in the order the file lists them.
+  std::vector<std::pair<std::string, std::string>> columns;
+  std::string field_unit = "nT";
+  std::vector<std::pair<std::string, std::string>> units;  // source column -> unit
+  // axes[k][i]: body axis i of sensor k+1 = sign * sensor axis |v| - 1 (v = +-1..3).
+  std::array<std::array<int, 3>, 4> axes = {{{1, 2, 3}, {1, 2, 3}, {1, 2, 3}, {1, 2, 3}}};
+  std::optional<std::string> line_column;
+};
+
+// Strict: unknown keys, quantities, units or axes are InputErrors naming the file,
+// line and key.
+ColumnMap ParseColumnMap(std::string_view toml_text, const std::string& source);
+// A built-in name (magnav-tl, sgl) or a path to a mapping file.
+ColumnMap LoadColumnMap(const std::string& name_or_path);
+std::vector<std::string> BuiltinMapNames();
+// Text of a built-in map (empty when there is none of that name).
+std::string_view BuiltinMapText(const std::string& name);
+
+// The identity mapping: every gradcomp quantity the file holds under its own name
+// (t, roll, pitch, yaw, b1x..b4z, f_nT), in nT, deg and s.
+ColumnMap IdentityMap(const ColumnTable& table);
+
+struct ImportOptions {
+  std::optional<double> line;  // keep only rows whose line_column equals this
+};
+
+// A recording's columns in gradcomp's names and units (nT, s, deg): t, roll, pitch,
+// yaw, b1x..b4z, f_nT, those the map provides, in that order.
+struct ImportedTable {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;
+  std::size_t rows = 0;
+  int sensors = 0;  // complete vector sensors 1..sensors
+};
+
+// Applies a mapping. InputError (naming the file, the source column, the quantity and
+// the row or line) for: a mapped column or scalar the file lacks (saying what the file
+// has under that name when it is a matrix or text), a missing value in a mapped
+// column, columns of different lengths, an incomplete sensor, a time that does not
+// increase or jumps (a gap of more than 1.5 median steps), a line that is not there.
+ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, const ImportOptions& opt = {});
+
+}  // namespace gradcomp

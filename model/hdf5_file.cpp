@@ -1,0 +1,117 @@
+#include "model/hdf5_file.hpp"
+
+#include <fmt/format.h>
+#include <hdf5.h>
+
+#include "model/common.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+// Closes an HDF5 handle on scope exit.
+class Handle {
+ public:
+  Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  ~Handle() {
+    if (id_ >= 0) close_(id_);
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  hid_t get() const { return id_; }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+struct VisitState {
+  ColumnTable* table;
+  std::string error;
+};
+
+void ReadDataset(hid_t file, const std::string& name, VisitState& st) {
+  Handle ds(H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (ds.get() < 0) {
+    st.table->others[name] = "unreadable dataset";
+    return;
+  }
+  Handle type(H5Dget_type(ds.get()), H5Tclose);
+  const H5T_class_t cls = H5Tget_class(type.get());
+  Handle space(H5Dget_space(ds.get()), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank > 0 ? rank : 0));
+  if (rank > 0) H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+  std::string shape;
+  hsize_t n = 1;
+  for (int k = 0; k < rank; ++k) {
+    shape += fmt::format("{}{}", k ? "x" : "", dims[static_cast<std::size_t>(k)]);
+    n *= dims[static_cast<std::size_t>(k)];
+  }
+  if (rank == 0) shape.push_back('1');
+  if (cls != H5T_INTEGER && cls != H5T_FLOAT) {
+    st.table->others[name] = shape + " non-numeric dataset";
+    return;
+  }
+  std::vector<double> v(static_cast<std::size_t>(n));
+  if (n > 0 && H5Dread(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0) {
+    st.error = fmt::format("dataset '{}': cannot be read as numbers", name);
+    return;
+  }
+  if (n == 1) {
+    st.table->scalars[name] = v[0];
+    return;
+  }
+  const bool vector = rank == 1 || (rank == 2 && (dims[0] == 1 || dims[1] == 1));
+  if (!vector) {
+    st.table->others[name] = shape + " matrix";
+    if (rank == 2) {  // HDF5 is row-major: transpose into column-major
+      ColumnTable::Matrix m;
+      m.rows = static_cast<std::size_t>(dims[0]);
+      m.cols = static_cast<std::size_t>(dims[1]);
+      m.data.resize(v.size());
+      for (std::size_t r = 0; r < m.rows; ++r)
+        for (std::size_t c = 0; c < m.cols; ++c) m.data[c * m.rows + r] = v[r * m.cols + c];
+      st.table->matrices[name] = std::move(m);
+    }
+    return;
+  }
+  st.table->names.push_back(name);
+  st.table->columns.push_back(std::move(v));
+}
+
+#if H5_VERSION_GE(1, 12, 0)
+using ObjectInfo = H5O_info2_t;
+#else
+using ObjectInfo = H5O_info_t;
+#endif
+
+herr_t Visit(hid_t obj, const char* name, const ObjectInfo* info, void* data) {
+  auto& st = *static_cast<VisitState*>(data);
+  if (info->type == H5O_TYPE_DATASET && std::string(name) != ".") ReadDataset(obj, name, st);
+  return st.error.empty() ? 0 : 1;
+}
+
+}  // namespace
+
+ColumnTable ReadHdf5File(const std::string& path) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are ours to report
+  if (H5Fis_hdf5(path.c_str()) <= 0)
+    throw InputError(fmt::format("{}: not an HDF5 file (or cannot be opened)", path));
+  Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (file.get() < 0) throw InputError(fmt::format("{}: cannot open as an HDF5 file", path));
+  ColumnTable t;
+  t.source = path;
+  VisitState st{&t, {}};
+#if H5_VERSION_GE(1, 12, 0)
+  H5Ovisit3(file.get(), H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
+#else
+  H5Ovisit2(file.get(), H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
+#endif
+  if (!st.error.empty()) throw InputError(fmt::format("{}: {}", path, st.error));
+  if (t.names.empty() && t.scalars.empty())
+    throw InputError(fmt::format("{}: no numeric datasets in this HDF5 file", path));
+  return t;
+}
+
+}  // namespace gradcomp
