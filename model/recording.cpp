@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <unordered_map>
 
 #include "model/atomic_file.hpp"
@@ -49,6 +50,9 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
   copy(gtrue, out.gtrue, 9);
   copy(t_s, out.t_s, 1);
   copy(attitude, out.attitude, 3);
+  out.sensors = sensors;
+  out.has_f = has_f;
+  copy(f_nT, out.f_nT, 1);
   out.header_line = header_line;
   if (!lines.empty())
     out.lines.assign(lines.begin() + static_cast<std::ptrdiff_t>(first),
@@ -59,7 +63,7 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
 namespace {
 
 // Where a column's values go.
-enum class Slot : std::uint8_t { kIgnore, kB, kGref, kGtrue, kT, kAttitude };
+enum class Slot : std::uint8_t { kIgnore, kB, kGref, kGtrue, kT, kAttitude, kF };
 struct Target {
   Slot slot = Slot::kIgnore;
   std::uint8_t index = 0;
@@ -155,15 +159,34 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
     return it == seen.end() ? -1 : static_cast<long>(it->second);
   };
   std::vector<std::string> missing;
+  const int min_sensors = std::clamp(opt.min_sensors, 1, 4);
+  int sensor_cols[4] = {0, 0, 0, 0};
   for (std::size_t i = 0; i < 12; ++i) {
     const long c = find(RequiredColumns()[i]);
-    if (c < 0) missing.push_back(RequiredColumns()[i]);
-    else targets[static_cast<std::size_t>(c)] = {Slot::kB, static_cast<std::uint8_t>(i)};
+    if (c >= 0) {
+      targets[static_cast<std::size_t>(c)] = {Slot::kB, static_cast<std::uint8_t>(i)};
+      ++sensor_cols[i / 3];
+    }
   }
-  if (!missing.empty())
-    throw InputError(fmt::format("{}: line {}: missing required column(s) {}; a recording needs "
-                                 "b1x,b1y,b1z,b2x,b2y,b2z,b3x,b3y,b3z,b4x,b4y,b4z (nT)",
-                                 source, header_line_no, fmt::join(missing, ", ")));
+  int last = -1;  // the last sensor with any column
+  for (int k = 0; k < 4; ++k)
+    if (sensor_cols[k] > 0) last = k;
+  // Sensors 1..max(min_sensors, last + 1) must be complete: a command's own sensors,
+  // and no sensor after a gap or half present.
+  rec.sensors = std::max(min_sensors, last + 1);
+  for (int k = 0; k < rec.sensors; ++k)
+    for (std::size_t i = 3 * static_cast<std::size_t>(k); i < 3 * static_cast<std::size_t>(k) + 3; ++i)
+      if (find(RequiredColumns()[i]) < 0) missing.push_back(RequiredColumns()[i]);
+  if (!missing.empty()) {
+    if (min_sensors == 4)
+      throw InputError(fmt::format("{}: line {}: missing required column(s) {}; a recording needs "
+                                   "b1x,b1y,b1z,b2x,b2y,b2z,b3x,b3y,b3z,b4x,b4y,b4z (nT)",
+                                   source, header_line_no, fmt::join(missing, ", ")));
+    throw InputError(fmt::format("{}: line {}: missing column(s) {}; this command needs sensors b1..b{} "
+                                 "complete (bNx,bNy,bNz in nT) and any further sensors complete and numbered "
+                                 "without gaps",
+                                 source, header_line_no, fmt::join(missing, ", "), min_sensors));
+  }
   // Optional groups: all members or none.
   auto group = [&](const std::string& what, const std::vector<std::string>& members, Slot slot) {
     std::vector<std::string> absent;
@@ -191,6 +214,7 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
   rec.has_gtrue = group("gtrue", gtrue_names, Slot::kGtrue);
   rec.has_attitude = group("attitude", {"roll", "pitch", "yaw"}, Slot::kAttitude);
   rec.has_t = group("time", {"t"}, Slot::kT);
+  rec.has_f = group("scalar magnetometer", {"f_nT"}, Slot::kF);
   if (opt.keep_lines) rec.header_line = std::string(line);
 
   // Rows.
@@ -201,8 +225,10 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
   if (rec.has_gtrue) ReserveLarge(rec.gtrue, 9 * estimate);
   if (rec.has_attitude) ReserveLarge(rec.attitude, 3 * estimate);
   if (rec.has_t) ReserveLarge(rec.t_s, estimate);
+  if (rec.has_f) ReserveLarge(rec.f_nT, estimate);
   const std::size_t ncol = names.size();
-  double b[12], gr[9], gt[9], att[3], t = 0.0;
+  double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0;
+  std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN());  // absent sensors
   while (reader.Next(&line)) {
     if (IsBlank(line)) continue;
     std::size_t col = 0;
@@ -240,7 +266,8 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
         if (res.ec == std::errc::result_out_of_range || !std::isfinite(v))
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",
                                        source, reader.line_no(), col + 1, names[col], trimmed_field(fstart)));
-        const bool bounded = tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue;
+        const bool bounded =
+            tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue || tg.slot == Slot::kF;
         if (bounded && std::fabs(v) > kMaxAbsValue)
           throw InputError(fmt::format("{}: line {}, column {} ({}): value {} is out of range (|x| <= {:g})",
                                        source, reader.line_no(), col + 1, names[col], trimmed_field(fstart),
@@ -251,6 +278,7 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
           case Slot::kGtrue: gt[tg.index] = v; break;
           case Slot::kAttitude: att[tg.index] = v; break;
           case Slot::kT: t = v; break;
+          case Slot::kF: fs = v; break;
           case Slot::kIgnore: break;
         }
         p = r;
@@ -267,6 +295,7 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
     if (rec.has_gtrue) rec.gtrue.insert(rec.gtrue.end(), gt, gt + 9);
     if (rec.has_attitude) rec.attitude.insert(rec.attitude.end(), att, att + 3);
     if (rec.has_t) rec.t_s.push_back(t);
+    if (rec.has_f) rec.f_nT.push_back(fs);
     if (opt.keep_lines) rec.lines.emplace_back(line);
     ++rec.rows;
   }

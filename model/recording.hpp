@@ -14,9 +14,13 @@ namespace gradcomp {
 struct Recording {
   std::string source;  // file name, for messages
   std::size_t rows = 0;
-  // b1x,b1y,b1z,...,b4z per row (nT): rows x 12, row-major.
+  // b1x,b1y,b1z,...,b4z per row (nT): rows x 12, row-major. Sensors beyond `sensors`
+  // (only with ReadOptions::min_sensors < 4) are absent from the file and hold NaN.
   std::vector<double> b_nT;
+  int sensors = 4;  // vector sensors 1..sensors present
   bool has_gref = false, has_gtrue = false, has_t = false, has_attitude = false;
+  bool has_f = false;            // a scalar magnetometer column f_nT
+  std::vector<double> f_nT;      // rows (nT)
   std::vector<double> gref;      // rows x 9 (nT/m)
   std::vector<double> gtrue;     // rows x 9 (nT/m)
   std::vector<double> t_s;       // rows
@@ -42,11 +46,15 @@ struct Recording {
 
 struct ReadOptions {
   bool keep_lines = false;
+  // Fewest vector sensors a command needs (1..4): a one-sensor model (Tolles-Lawson)
+  // reads recordings with b1x,b1y,b1z only. Sensors present must be 1..k, complete.
+  int min_sensors = 4;
 };
 
 // Throws InputError with file, line and column on any bad input: missing required
 // column, duplicated header name, non-numeric, NaN/Inf or out-of-range value (|x| > 1e9
 // in a field or tensor column), short or long row, empty file or no data rows.
+// Optional column f_nT (a scalar magnetometer, nT) is read into f_nT when present.
 // Accepts a UTF-8 byte-order mark, CRLF line endings, '#' comment lines before the
 // header, blank lines, any column order and unknown columns.
 Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt = {});

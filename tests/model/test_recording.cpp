@@ -330,5 +330,31 @@ TEST(RecordingErrors, ReadRecordingCsvReportsThePathAndLine) {
   EXPECT_TRUE(Contains(msg, path)) << msg;
 }
 
+// A one-sensor recording (gradcomp import of a single fluxgate and a scalar
+// magnetometer) for one-sensor models; four-sensor commands still refuse it.
+TEST(Recording, OneSensorRecordingWithScalarMagnetometer) {
+  const std::string text = "t,b1x,b1y,b1z,f_nT\n0,1,2,3,50000.5\n0.1,4,5,6,50001\n";
+  EXPECT_TRUE(Contains(InputErrorMessage([&] { ParseRecordingCsv(text, "one.csv"); }),
+                       "missing required column(s) b2x"));
+  ReadOptions o;
+  o.min_sensors = 1;
+  const Recording rec = ParseRecordingCsv(text, "one.csv", o);
+  ASSERT_EQ(rec.rows, 2u);
+  EXPECT_EQ(rec.sensors, 1);
+  EXPECT_EQ(rec.B(1, 0), Vec3(4, 5, 6));
+  EXPECT_TRUE(std::isnan(rec.B(0, 1).x()));  // absent sensors are NaN
+  ASSERT_TRUE(rec.has_f);
+  EXPECT_EQ(rec.f_nT[0], 50000.5);
+  EXPECT_EQ(rec.Slice(1, 1).f_nT[0], 50001.0);
+  // Sensors after a gap, or half present, are refused with the columns named.
+  const std::string gap = "b1x,b1y,b1z,b3x,b3y,b3z\n1,2,3,4,5,6\n";
+  std::string m = InputErrorMessage([&] { ParseRecordingCsv(gap, "gap.csv", o); });
+  EXPECT_TRUE(Contains(m, "missing column(s) b2x, b2y, b2z")) << m;
+  m = InputErrorMessage([&] { ParseRecordingCsv("b1x,b1y,b1z,b2x\n1,2,3,4\n", "half.csv", o); });
+  EXPECT_TRUE(Contains(m, "missing column(s) b2y, b2z")) << m;
+  m = InputErrorMessage([&] { ParseRecordingCsv("b1x,b1y,b1z,f_nT\n1,2,3,x\n", "f.csv", o); });
+  EXPECT_TRUE(Contains(m, "f.csv: line 2, column 4 (f_nT): expected a number")) << m;
+}
+
 }  // namespace
 }  // namespace gradcomp
