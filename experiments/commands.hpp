@@ -21,6 +21,7 @@ Runner AddRun(CLI::App& app);
 Runner AddMerge(CLI::App& app);
 Runner AddAnalyze(CLI::App& app);
 Runner AddTable(CLI::App& app);
+Runner AddImport(CLI::App& app);
 
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   runners.push_back(gradcomp::cli::AddSimulate(app));
   runners.push_back(gradcomp::cli::AddCalibrate(app));
   runners.push_back(gradcomp::cli::AddCompensate(app));
+  runners.push_back(gradcomp::cli::AddImport(app));
   runners.push_back(gradcomp::cli::AddAnalyze(app));
   runners.push_back(gradcomp::cli::AddRun(app));
   runners.push_back(gradcomp::cli::AddMerge(app));

@@ -30,7 +30,8 @@ gtest_discover_tests(gradcomp_model_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS
 
 add_executable(gradcomp_experiments_tests
   experiments/test_scenario.cpp
-  experiments/test_simulate_cli.cpp)
+  experiments/test_simulate_cli.cpp
+  experiments/test_import_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE

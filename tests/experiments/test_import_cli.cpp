@@ -1,0 +1,96 @@
+// gradcomp import on the shipped real flight data, end to end: the recording it
+// writes reads back, and the Tolles-Lawson fit on it reproduces MagNav.jl's output.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "cli_support.hpp"
+#include "model/mat_file.hpp"
+#include "model/recording.hpp"
+#include "model/tolles_lawson.hpp"
+#include "test_support.hpp"
+
+namespace gradcomp {
+namespace {
+
+using test::Contains;
+using test::Quote;
+using test::RunCli;
+using test::TempDir;
+
+std::string Data(const char* f) { return test::kSourceDir + "/tests/data/magnav/" + f; }
+
+TEST(ImportCli, MagNavTlRecordingGivesThePeersCompensation) {
+  TempDir dir;
+  const auto r = RunCli(dir.path().string(), "import " + Quote(Data("test_data_TL.mat")) + " --map magnav-tl --out rec.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string text = test::ReadFile(dir.File("rec.csv"));
+  EXPECT_TRUE(Contains(text, "\nt,b1x,b1y,b1z,f_nT\n")) << text.substr(0, 200);
+  ReadOptions o;
+  o.min_sensors = 1;
+  const Recording rec = ReadRecordingCsv(dir.File("rec.csv"), o);
+  ASSERT_EQ(rec.rows, 1000u);
+  ASSERT_TRUE(rec.has_f && rec.has_t);
+  const ColumnTable peer = ReadMatFile(Data("test_data_TL.mat"));
+  auto col = [&](const char* n) {
+    const auto& v = peer.columns[*peer.Find(n)];
+    return Eigen::Map<const Eigen::VectorXd>(v.data(), Eigen::Index(v.size()));
+  };
+  Eigen::VectorXd bx(1000), by(1000), bz(1000), f(1000);
+  for (int i = 0; i < 1000; ++i) {
+    bx[i] = rec.B(std::size_t(i), 0).x();
+    by[i] = rec.B(std::size_t(i), 0).y();
+    bz[i] = rec.B(std::size_t(i), 0).z();
+    f[i] = rec.f_nT[std::size_t(i)];
+  }
+  EXPECT_EQ(bx, col("TL_data.flux_a_x"));  // written in round-trip form
+  EXPECT_EQ(f, col("TL_data.mag_1_uc"));
+  EXPECT_NEAR(rec.t_s[10], 1.0, 1e-9);
+  TlFitOptions opt;
+  opt.ridge = 1e-3;
+  opt.fs_hz = 1.0 / (rec.t_s[1] - rec.t_s[0]);
+  const Eigen::MatrixXd a = TlDesignMatrix(bx, by, bz, opt.design);
+  const TlFit fit = FitTollesLawson(a, f, opt);
+  const Eigen::VectorXd d = TlCompensate(f, a, fit.coef) - col("TL_data.mag_1_c");
+  EXPECT_LT(std::sqrt((d.array() - d.mean()).square().sum() / 999.0), 0.1);
+}
+
+TEST(ImportCli, SglNeedsALineAndWritesAFourSensorRecording) {
+  TempDir dir;
+  const std::string cmd = "import " + Quote(Data("Flt1003_sample.xyz")) + " --map sgl --out rec.csv";
+  auto r = RunCli(dir.path().string(), cmd);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "gap in t")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "--line")) << r.err;
+  EXPECT_TRUE(dir.Entries().empty());  // nothing half-written
+  r = RunCli(dir.path().string(), cmd + " --line 1003.01");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Recording rec = ReadRecordingCsv(dir.File("rec.csv"));  // a four-sensor recording
+  EXPECT_EQ(rec.rows, 3u);
+  EXPECT_TRUE(rec.has_attitude && rec.has_t && rec.has_f);
+  EXPECT_EQ(rec.f_nT[0], 53620.756);  // UNCOMPMAG1 of the first row
+  EXPECT_EQ(rec.attitude[2], 130.74);  // AZIMUTH as yaw
+}
+
+TEST(ImportCli, PrintMapAndBadInput) {
+  TempDir dir;
+  std::string out;
+  auto r = RunCli(dir.path().string(), "import --print-map sgl", &out);
+  ASSERT_EQ(r.status, 0);
+  EXPECT_EQ(out, test::ReadFile(test::kSourceDir + "/model/maps/sgl.toml"));
+  r = RunCli(dir.path().string(), "import " + Quote(Data("test_data_TL.mat")) + " --out rec.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "--map magnav-tl|sgl")) << r.err;
+  r = RunCli(dir.path().string(), "import " + Quote(Data("test_data_TL.mat")) + " --map nosuch --out rec.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "neither a built-in mapping")) << r.err;
+  test::WriteFile(dir.File("semi.csv"), "t;b1x,b1y;b1z\n0;1;2\n");
+  r = RunCli(dir.path().string(), "import semi.csv --out rec.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "--separator")) << r.err;
+  EXPECT_EQ(dir.Entries(), (std::vector<std::string>{"semi.csv"}));  // no output written
+}
+
+}  // namespace
+}  // namespace gradcomp
