@@ -12,6 +12,7 @@
 #include <unordered_map>
 
 #include "model/atomic_file.hpp"
+#include "model/csv_table.hpp"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -116,10 +117,73 @@ class LineReader {
   std::size_t pos_ = 0, line_no_ = 0;
 };
 
+
+// Spreadsheet dialects (';' or tab separators, quoted fields, an empty trailing column,
+// decimal commas): rewritten line by line into the plain dialect, so that line numbers
+// in messages stay those of the file. Empty when the text is already plain.
+std::string NormalizeDialect(std::string_view text, const std::string& source) {
+  LineReader reader(text);
+  std::string_view line;
+  std::size_t header_no = 0;
+  std::string_view header, first_data;
+  while (reader.Next(&line)) {
+    if (IsBlank(line) || (header_no == 0 && Trim(line).front() == '#')) continue;
+    if (header_no == 0) {
+      header = line;
+      header_no = reader.line_no();
+    } else {
+      first_data = line;
+      break;
+    }
+  }
+  if (header_no == 0) return {};
+  const bool plain = header.find_first_of(";\t\"") == std::string_view::npos && !header.empty() &&
+                     header.back() != ',';
+  if (plain) return {};
+  CsvDialect d;
+  try {
+    d = DetectCsvDialect(header, first_data, source, header_no);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{} (gradcomp import {} --separator S --decimal D --out REC.csv reads it)",
+                                 e.what(), source));
+  }
+  const std::vector<std::string> names = SplitCsvLine(header, d.separator, source, header_no);
+  const bool trailing = names.size() > 1 && names.back().empty();
+  std::string out;
+  out.reserve(text.size());
+  LineReader again(text);
+  bool seen_header = false;
+  while (again.Next(&line)) {
+    const std::size_t no = again.line_no();
+    if (IsBlank(line) || (!seen_header && Trim(line).front() == '#')) {
+      out.append(line).push_back('\n');
+      continue;
+    }
+    seen_header = true;
+    std::vector<std::string> f = SplitCsvLine(line, d.separator, source, no);
+    if (trailing && f.size() == names.size() && f.back().empty()) f.pop_back();
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      std::string& v = f[i];
+      if (no != header_no && d.decimal == ',')
+        for (char& ch : v)
+          if (ch == ',') ch = '.';
+      if (v.find(',') != std::string::npos)
+        throw InputError(fmt::format("{}: line {}, field {}: '{}' holds a comma, which a recording's column "
+                                     "names and numbers cannot",
+                                     source, no, i + 1, v));
+      if (i) out.push_back(',');
+      out += v;
+    }
+    out.push_back('\n');
+  }
+  return out;
+}
 }  // namespace
 
 Recording ParseRecordingCsv(std::string_view text, const std::string& source,
                             const ReadOptions& opt) {
+  const std::string normalized = NormalizeDialect(text, source);
+  if (!normalized.empty()) text = normalized;
   Recording rec;
   rec.source = source;
   LineReader reader(text);

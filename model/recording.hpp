@@ -55,7 +55,12 @@ struct ReadOptions {
 // column, duplicated header name, non-numeric, NaN/Inf or out-of-range value (|x| > 1e9
 // in a field or tensor column), short or long row, empty file or no data rows.
 // Optional column f_nT (a scalar magnetometer, nT) is read into f_nT when present.
-// Accepts a UTF-8 byte-order mark, CRLF line endings, '#' comment lines before the
+// Spreadsheet exports are read too: ';' or tab separators (detected from the header),
+// RFC 4180 quoted names and fields, an empty trailing column, decimal commas with ';'
+// or tab separators; where that would be a guess (mixed separators, a number that
+// could hold a thousands separator) the message names the dialect and the import
+// options that read it. With keep_lines such files' lines are kept in the plain
+// dialect. Accepts a UTF-8 byte-order mark, CRLF line endings, '#' comment lines before the
 // header, blank lines, any column order and unknown columns.
 Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt = {});
 // The same from text already in memory; `source` names it in messages.

@@ -356,5 +356,51 @@ TEST(Recording, OneSensorRecordingWithScalarMagnetometer) {
   EXPECT_TRUE(Contains(m, "f.csv: line 2, column 4 (f_nT): expected a number")) << m;
 }
 
+// Spreadsheet exports (issue: data from elsewhere): each dialect reads to the same
+// numbers as the plain file, or is refused naming the dialect and the options.
+TEST(RecordingDialects, SpreadsheetExportsReadLikeThePlainFile) {
+  const std::string names = "t,b1x,b1y,b1z,b2x,b2y,b2z,b3x,b3y,b3z,b4x,b4y,b4z";
+  const std::string plain = names + "\n0.5,1.25,2,3,4,5,6,7,8,9,10,11,12\n1.5,-1.5,2,3,4,5,6,7,8,9,10,11,12.75\n";
+  const Recording ref = ParseRecordingCsv(plain, "plain.csv");
+  auto same = [&](const std::string& text, const std::string& what) {
+    const Recording r = ParseRecordingCsv(text, what);
+    ASSERT_EQ(r.rows, ref.rows) << what;
+    EXPECT_EQ(r.b_nT, ref.b_nT) << what;
+    EXPECT_EQ(r.t_s, ref.t_s) << what;
+  };
+  auto replace = [](std::string s, char from, const std::string& to) {
+    std::string o;
+    for (char c : s) o += c == from ? to : std::string(1, c);
+    return o;
+  };
+  same(replace(plain, ',', ";"), "semicolon.csv");
+  same(replace(plain, ',', "\t"), "tab.csv");
+  // Decimal commas with ';' (what a German spreadsheet writes), CRLF, trailing column.
+  std::string excel = replace(replace(plain, ',', ";"), '.', ",");
+  excel = replace(excel, '\n', ";\r\n");
+  same(excel, "excel.csv");
+  // Quoted header names and fields.
+  std::string quoted = "\"t\"";
+  for (const char* n : {"b1x", "b1y", "b1z", "b2x", "b2y", "b2z", "b3x", "b3y", "b3z", "b4x", "b4y", "b4z"})
+    quoted += std::string(",\"") + n + "\"";
+  quoted += "\n\"0.5\",1.25,2,3,4,5,6,7,8,9,10,11,12\n1.5,\"-1.5\",2,3,4,5,6,7,8,9,10,11,12.75\n";
+  same(quoted, "quoted.csv");
+  same(replace(plain, '\n', ",\n"), "trailing-comma.csv");
+}
+
+TEST(RecordingDialects, GuessesAreRefusedNamingTheOptions) {
+  const std::string mixed = "t;b1x,b1y,b1z,b2x,b2y,b2z,b3x,b3y,b3z,b4x,b4y,b4z\n0;1,2,3,4,5,6,7,8,9,10,11,12\n";
+  std::string m = InputErrorMessage([&] { ParseRecordingCsv(mixed, "mixed.csv"); });
+  EXPECT_TRUE(Contains(m, "more than one kind of separator")) << m;
+  EXPECT_TRUE(Contains(m, "gradcomp import mixed.csv --separator")) << m;
+  const std::string thousands = "t;b1x;b1y;b1z;b2x;b2y;b2z;b3x;b3y;b3z;b4x;b4y;b4z\n0;1.234,5;2;3;4;5;6;7;8;9;10;11;12\n";
+  m = InputErrorMessage([&] { ParseRecordingCsv(thousands, "th.csv"); });
+  EXPECT_TRUE(Contains(m, "--decimal")) << m;
+  // A line number after the normalisation is still the file's.
+  const std::string bad = "# c\nt;b1x;b1y;b1z;b2x;b2y;b2z;b3x;b3y;b3z;b4x;b4y;b4z\n0;1;2;3;4;5;6;7;8;9;10;11;12\n0;x;2;3;4;5;6;7;8;9;10;11;12\n";
+  m = InputErrorMessage([&] { ParseRecordingCsv(bad, "b.csv"); });
+  EXPECT_TRUE(Contains(m, "b.csv: line 4, column 2 (b1x)")) << m;
+}
+
 }  // namespace
 }  // namespace gradcomp
