@@ -53,6 +53,7 @@ add_library(gradcomp_experiments_cli
   cli/table.cpp
   cli/report.cpp
   cli/locate.cpp
+  cli/import.cpp
   cli/estimators.cpp)
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_run CLI11::CLI11

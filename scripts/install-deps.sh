@@ -33,6 +33,7 @@ packages=(
   nlohmann-json3-dev
   libfmt-dev
   libsqlite3-dev
+  libmatio-dev libhdf5-dev
   python3 python3-numpy python3-matplotlib
   python3-pytest chromium fonts-dejavu-core
 )
