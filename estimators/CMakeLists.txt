@@ -1,6 +1,11 @@
 # estimators: the calibration problem and every estimator behind one interface.
 add_library(gradcomp_estimators
   problem.cpp
+  calibration_model.cpp
+  coefficients_model.cpp
+  physical_model.cpp
+  eddy_model.cpp
+  model_uncertainty.cpp
   estimator.cpp
   registry.cpp
   lls.cpp

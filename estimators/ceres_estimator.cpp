@@ -70,20 +70,20 @@ struct EvalState {
 
 class SampleCost final : public ceres::CostFunction {
  public:
-  SampleCost(const CalibrationProblem& p, std::size_t s, EvalState* state)
-      : p_(p), s_(s), n_(p.residuals_per_sample()), state_(state) {
+  SampleCost(const ModelProblem& p, std::size_t s, EvalState* state)
+      : p_(p), s_(s), n_(p.residuals_per_sample()), d_(p.dimension()), state_(state) {
     set_num_residuals(n_);
-    mutable_parameter_block_sizes()->push_back(kNumTheta);
+    mutable_parameter_block_sizes()->push_back(d_);
   }
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
     double* jac = jacobians != nullptr ? jacobians[0] : nullptr;
-    p_.SampleResidualsInternal(s_, parameters[0], residuals, jac);
+    p_.SampleResiduals(s_, parameters[0], residuals, jac);
     if (s_ == 0) ++state_->passes;
     for (int i = 0; i < n_; ++i)
       if (!std::isfinite(residuals[i])) return Fail();
     if (jac != nullptr)
-      for (int i = 0; i < n_ * kNumTheta; ++i)
+      for (int i = 0; i < n_ * d_; ++i)
         if (!std::isfinite(jac[i])) return Fail();
     return true;
   }
@@ -93,9 +93,9 @@ class SampleCost final : public ceres::CostFunction {
     state_->non_finite = true;
     return false;
   }
-  const CalibrationProblem& p_;
+  const ModelProblem& p_;
   std::size_t s_;
-  int n_;
+  int n_, d_;
   EvalState* state_;
 };
 
@@ -125,13 +125,13 @@ constexpr long long kRoundIterations = 5;
 
 // Gradient of Ceres' cost 1/2 sum_s rho(|r_s|^2) at x (rho = identity without a loss):
 // sum_s rho'(|r_s|^2) J_s^T r_s. One pass over the samples, no allocation.
-Vector36 CostGradient(const CalibrationProblem& p, const ceres::LossFunction* loss, const Vector36& x) {
-  const int n = p.residuals_per_sample();
+Eigen::VectorXd CostGradient(const ModelProblem& p, const ceres::LossFunction* loss, const Eigen::VectorXd& x) {
+  const int n = p.residuals_per_sample(), d = p.dimension();
   double r[9];
-  double jac[9 * kNumTheta];
-  Vector36 g = Vector36::Zero();
+  std::vector<double> jac(static_cast<std::size_t>(9 * d));
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(d);
   for (std::size_t s = 0; s < p.samples(); ++s) {
-    p.SampleResidualsInternal(s, x.data(), r, jac);
+    p.SampleResiduals(s, x.data(), r, jac.data());
     double w = 1.0;
     if (loss != nullptr) {
       double sq = 0.0;
@@ -141,15 +141,16 @@ Vector36 CostGradient(const CalibrationProblem& p, const ceres::LossFunction* lo
       w = rho[1];
     }
     for (int i = 0; i < n; ++i)
-      for (int j = 0; j < kNumTheta; ++j) g[j] += w * jac[i * kNumTheta + j] * r[i];
+      for (int j = 0; j < d; ++j) g[j] += w * jac[static_cast<std::size_t>(i * d + j)] * r[i];
   }
   return g;
 }
 
 // One Ceres solve from x (updated in place) with the coordinates in `held` constant.
-ceres::Solver::Summary RunCeres(const CalibrationProblem& p, const Bounds& ib, const std::vector<int>& held,
+ceres::Solver::Summary RunCeres(const ModelProblem& p, const ParameterBounds& ib, const std::vector<int>& held,
                                 ceres::LossFunction* loss, const ceres::Solver::Options& so, EvalState* state,
-                                Vector36* x) {
+                                Eigen::VectorXd* x) {
+  const int d = p.dimension();
   ceres::Problem::Options popt;
   popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // one loss shared by all blocks
   popt.manifold_ownership = ceres::TAKE_OWNERSHIP;
@@ -158,8 +159,8 @@ ceres::Solver::Summary RunCeres(const CalibrationProblem& p, const Bounds& ib, c
   ceres::Problem problem(popt);
   double* xd = x->data();
   for (std::size_t s = 0; s < p.samples(); ++s) problem.AddResidualBlock(new SampleCost(p, s, state), loss, xd);
-  if (!held.empty()) problem.SetManifold(xd, new ceres::SubsetManifold(kNumTheta, held));
-  for (int i = 0; i < kNumTheta; ++i) {
+  if (!held.empty()) problem.SetManifold(xd, new ceres::SubsetManifold(d, held));
+  for (int i = 0; i < d; ++i) {
     if (std::find(held.begin(), held.end(), i) != held.end()) continue;
     if (std::isfinite(ib.lower[i])) problem.SetParameterLowerBound(xd, i, ib.lower[i]);
     if (std::isfinite(ib.upper[i])) problem.SetParameterUpperBound(xd, i, ib.upper[i]);
@@ -180,13 +181,15 @@ class CeresEstimator final : public Estimator {
     static const EstimatorInfo i{"ceres",
                                  "Ceres Levenberg-Marquardt on per-sample residuals, analytic Jacobian, "
                                  "optional robust loss",
-                                 /*uses_bounds=*/true, /*needs_box=*/false, /*stochastic=*/false};
+                                 /*uses_bounds=*/true, /*needs_box=*/false, /*stochastic=*/false,
+                                 Accuracy::kExact};
     return i;
   }
 
  protected:
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o,
-                           const Bounds& ib) override {
+  EstimatorSummary DoSolveModel(const ModelProblem& p, const EstimatorOptions& o,
+                           const ParameterBounds& ib) override {
+    const int d = p.dimension();
     const Deadline deadline(o.time_budget_s);
     // --- Settings. ---
     o.settings.RejectUnknown("ceres", {"loss", "loss_scale", "gradient_tolerance", "linear_solver", "active_set"});
@@ -207,13 +210,13 @@ class CeresEstimator final : public Estimator {
           "estimator 'ceres': linear_solver must be dense_qr or dense_normal_cholesky, got '{}'", linear_solver));
 
     EstimatorSummary sum;
-    Vector36 x = Vector36::Zero().cwiseMax(ib.lower).cwiseMin(ib.upper);  // start
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(d).cwiseMax(ib.lower).cwiseMin(ib.upper);  // start
     std::vector<int> fixed;  // lower == upper: always constant
-    for (int i = 0; i < kNumTheta; ++i)
+    for (int i = 0; i < d; ++i)
       if (ib.lower[i] == ib.upper[i]) fixed.push_back(i);
-    if (fixed.size() == static_cast<std::size_t>(kNumTheta) || p.samples() == 0) {
+    if (fixed.size() == static_cast<std::size_t>(d) || p.samples() == 0) {
       sum.status = SolveStatus::kConverged;
-      sum.theta = CalibrationProblem::FromInternal(x);
+      sum.parameters = p.FromInternal(x);
       sum.message = p.samples() == 0 ? "no samples: nothing to fit" : "every coefficient fixed by its bounds";
       return sum;
     }
@@ -244,7 +247,7 @@ class CeresEstimator final : public Estimator {
     // (then x satisfies the KKT conditions of the box-constrained problem).
     std::vector<int> held = fixed;
     bool any_bounds = false;
-    for (int i = 0; i < kNumTheta; ++i)
+    for (int i = 0; i < d; ++i)
       any_bounds = any_bounds || (ib.lower[i] != ib.upper[i] &&
                                   (std::isfinite(ib.lower[i]) || std::isfinite(ib.upper[i])));
     const bool refine = active_set && any_bounds;
@@ -275,14 +278,14 @@ class CeresEstimator final : public Estimator {
                            cs.message.find("solver time") == std::string::npos && !deadline.Passed();
       if (!round_converged && !hit_cap) break;  // time, evaluations, failure or max_iterations
       if (!refine) break;
-      const Vector36 g = CostGradient(p, loss_fn.get(), x);
+      const Eigen::VectorXd g = CostGradient(p, loss_fn.get(), x);
       ++sum.evaluations;
       std::vector<int> next;
-      for (int i = 0; i < kNumTheta; ++i)
+      for (int i = 0; i < d; ++i)
         if (ib.lower[i] == ib.upper[i] || (x[i] == ib.lower[i] && g[i] >= 0) ||
             (x[i] == ib.upper[i] && g[i] <= 0))
           next.push_back(i);
-      if (next.size() == static_cast<std::size_t>(kNumTheta)) {  // a vertex satisfying KKT
+      if (next.size() == static_cast<std::size_t>(d)) {  // a vertex satisfying KKT
         held = next;
         stable = true;
         break;
@@ -295,7 +298,7 @@ class CeresEstimator final : public Estimator {
       if (rounds >= kMaxActiveSetRounds || sum.iterations >= max_iterations || deadline.Passed()) break;
     }
 
-    sum.theta = CalibrationProblem::FromInternal(x);
+    sum.parameters = p.FromInternal(x);
     sum.message = cs.message;
     const int at_bounds = static_cast<int>(held.size() - fixed.size());
     if (active_set && rounds > 1)

@@ -42,6 +42,7 @@
 #include <cstdint>
 #include <fmt/format.h>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -60,11 +61,12 @@ constexpr double kDefaultSigma0 = 0.3;
 
 // pagmo user-defined problem: F on the internal box.
 struct CalibrationUdp {
-  const QrObjective* objective = nullptr;
+  const QrObjective* objective = nullptr;  // the coefficients model
+  const ModelProblem* model = nullptr;     // any other model
   pagmo::vector_double lb, ub;
 
   pagmo::vector_double fitness(const pagmo::vector_double& x) const {
-    return {objective->Value(x.data())};
+    return {objective ? objective->Value(x.data()) : model->Objective(x.data())};
   }
   std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const { return {lb, ub}; }
   std::string get_name() const { return "gradcomp calibration objective F"; }
@@ -110,24 +112,28 @@ class Cmaes final : public Estimator {
   static const EstimatorInfo& info() {
     static const EstimatorInfo i{"cmaes",
                                  "CMA-ES (pagmo2), population 16, sigma0 0.3 of the box, bounds by clipping",
-                                 /*uses_bounds=*/true, /*needs_box=*/true, /*stochastic=*/true};
+                                 /*uses_bounds=*/true, /*needs_box=*/true, /*stochastic=*/true,
+                                 Accuracy::kGlobalWithinBudget, /*objective_ratio=*/1e-3};
     return i;
   }
 
  protected:
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& ib) override {
+  EstimatorSummary DoSolveModel(const ModelProblem& p, const EstimatorOptions& o, const ParameterBounds& ib) override {
+    const int n = p.dimension();
     const Plan plan = ReadPlan(o);
     const long long lambda = plan.lambda, generations = plan.generations;
     const double sigma0 = plan.sigma0;
     if (!ib.IsFinite()) throw std::logic_error("cmaes needs a finite box");  // Solve() guarantees it
 
-    const QrObjective objective(p);
+    std::optional<QrObjective> objective;
+    if (p.is_coefficients()) objective.emplace(p.linear());
     CalibrationUdp udp;
-    udp.objective = &objective;
-    udp.lb.assign(ib.lower.data(), ib.lower.data() + kNumTheta);
-    udp.ub.assign(ib.upper.data(), ib.upper.data() + kNumTheta);
-    pagmo::vector_double centre(kNumTheta);
-    for (int i = 0; i < kNumTheta; ++i) centre[static_cast<std::size_t>(i)] = 0.5 * (udp.lb[i] + udp.ub[i]);
+    udp.objective = objective ? &*objective : nullptr;
+    udp.model = &p;
+    udp.lb.assign(ib.lower.data(), ib.lower.data() + n);
+    udp.ub.assign(ib.upper.data(), ib.upper.data() + n);
+    pagmo::vector_double centre(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) centre[static_cast<std::size_t>(i)] = 0.5 * (udp.lb[i] + udp.ub[i]);
 
     const Deadline deadline(o.time_budget_s);
     const auto pop_size = static_cast<pagmo::population::size_type>(lambda);
@@ -174,7 +180,7 @@ class Cmaes final : public Estimator {
       ++gen;
     }
     const pagmo::vector_double best = pop.champion_x();
-    sum.theta = CalibrationProblem::FromInternal(Eigen::Map<const Vector36>(best.data()));
+    sum.parameters = p.FromInternal(Eigen::Map<const Eigen::VectorXd>(best.data(), n));
     sum.iterations = gen;
     sum.evaluations = static_cast<long long>(fevals());
     if (!std::isfinite(pop.champion_f()[0])) {

@@ -3,10 +3,21 @@
 #include <charconv>
 #include <cmath>
 #include <exception>
+#include <stdexcept>
 #include <fmt/format.h>
 #include <vector>
 
 namespace gradcomp {
+
+const char* ToString(Accuracy a) {
+  switch (a) {
+    case Accuracy::kExact: return "exact";
+    case Accuracy::kLocalOptimum: return "local optimum";
+    case Accuracy::kGlobalWithinBudget: return "global within budget";
+    case Accuracy::kBestEffort: return "best effort";
+  }
+  return "?";
+}
 
 const char* ToString(SolveStatus s) {
   switch (s) {
@@ -100,22 +111,63 @@ double Estimator::PlannedSeconds(long long samples, const EstimatorOptions&) con
   return 2e-3 + 1e-7 * static_cast<double>(samples);
 }
 
+EstimatorSummary Estimator::DoSolve(const CalibrationProblem&, const EstimatorOptions&, const Bounds&) {
+  throw std::logic_error(fmt::format("estimator '{}' implements neither DoSolve nor DoSolveModel", Info().name));
+}
+
+EstimatorSummary Estimator::DoSolveModel(const ModelProblem& problem, const EstimatorOptions& options,
+                                         const ParameterBounds& internal_bounds) {
+  if (!problem.is_coefficients())
+    throw InputError(fmt::format("estimator '{}' supports only the coefficients model, not '{}'", Info().name,
+                                 problem.model().Name()));
+  Bounds b;
+  b.lower = internal_bounds.lower;
+  b.upper = internal_bounds.upper;
+  EstimatorSummary sum = DoSolve(problem.linear(), options, b);
+  sum.parameters = sum.theta;
+  return sum;
+}
+
 EstimatorSummary Estimator::Solve(const CalibrationProblem& problem, const EstimatorOptions& options) {
+  return Solve(ModelProblem(problem), options);
+}
+
+EstimatorSummary Estimator::Solve(const ModelProblem& problem, const EstimatorOptions& options) {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(fmt::format("estimator '{}': {}", Info().name, err));
-  Bounds bounds = options.bounds;
+  const CalibrationModel& model = problem.model();
+  const int d = problem.dimension();
+  ParameterBounds bounds;
+  if (options.parameter_bounds) {
+    bounds = *options.parameter_bounds;
+    if (bounds.lower.size() != d || bounds.upper.size() != d)
+      throw InputError(fmt::format("estimator '{}': model '{}' has {} parameters, bounds given for {}", Info().name,
+                                   model.Name(), d, bounds.lower.size()));
+    for (int i = 0; i < d; ++i)
+      if (std::isnan(bounds.lower[i]) || std::isnan(bounds.upper[i]) || !(bounds.lower[i] <= bounds.upper[i]))
+        throw InputError(fmt::format("estimator '{}': bounds of {} are invalid: [{}, {}]", Info().name,
+                                     model.Parameters()[i].name, bounds.lower[i], bounds.upper[i]));
+  } else if (problem.is_coefficients()) {
+    bounds = ParameterBounds{options.bounds.lower, options.bounds.upper};
+  } else {
+    if (options.bounds.lower.array().isFinite().any() || options.bounds.upper.array().isFinite().any())
+      throw InputError(fmt::format("model '{}' does not accept the coefficients' bounds (paper); use bounds none "
+                                   "(estimators that need a box then use the model's default box)",
+                                   model.Name()));
+    bounds = ParameterBounds::Unbounded(d);
+  }
   if (Info().needs_box && !bounds.IsFinite()) {
-    const Bounds wide = Bounds::WideBox();
-    for (int i = 0; i < kNumTheta; ++i) {
-      if (!std::isfinite(bounds.lower[i])) bounds.lower[i] = wide.lower[i];
-      if (!std::isfinite(bounds.upper[i])) bounds.upper[i] = wide.upper[i];
+    const ParameterBounds box = model.DefaultBox();
+    for (int i = 0; i < d; ++i) {
+      if (!std::isfinite(bounds.lower[i])) bounds.lower[i] = box.lower[i];
+      if (!std::isfinite(bounds.upper[i])) bounds.upper[i] = box.upper[i];
     }
   }
-  const Bounds internal = CalibrationProblem::ToInternal(bounds);
+  const ParameterBounds internal = model.ToInternal(bounds);
   const auto start = std::chrono::steady_clock::now();
   EstimatorSummary sum;
   try {
-    sum = DoSolve(problem, options, internal);
+    sum = DoSolveModel(problem, options, internal);
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {
@@ -124,15 +176,19 @@ EstimatorSummary Estimator::Solve(const CalibrationProblem& problem, const Estim
     sum.message = fmt::format("exception: {}", e.what());
   }
   sum.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (sum.parameters.size() != d) sum.parameters = Eigen::VectorXd::Zero(d);
+  sum.theta = model.ImpliedTheta(sum.parameters);
   if (sum.status != SolveStatus::kFailed) {
-    if (!sum.theta.allFinite()) {
+    if (!sum.parameters.allFinite() || !sum.theta.allFinite()) {
       sum.status = SolveStatus::kNumericalFailure;
       if (sum.message.empty()) sum.message = "non-finite coefficients";
       sum.objective = std::numeric_limits<double>::quiet_NaN();
     } else {
       // F is a sum of squares; the sufficient-statistics form can round a zero optimum
       // to a tiny negative number.
-      sum.objective = std::max(0.0, problem.Objective(sum.theta));
+      sum.objective = problem.is_coefficients()
+                          ? std::max(0.0, problem.linear().Objective(sum.theta))
+                          : std::max(0.0, problem.Objective(problem.ToInternal(sum.parameters).data()));
       if (!std::isfinite(sum.objective)) sum.status = SolveStatus::kNumericalFailure;
     }
   }

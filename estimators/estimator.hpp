@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "estimators/calibration_model.hpp"
 #include "estimators/problem.hpp"
 
 namespace gradcomp {
@@ -51,6 +52,10 @@ struct EstimatorOptions {
   double parameter_tolerance = 1e-12;  // relative change of x (internal scaling)
   std::uint64_t seed = 1;              // for stochastic estimators
   Bounds bounds = Bounds::Paper();     // physical units (k dimensionless, b nT)
+  // Bounds on any model's parameters (its physical units); when set they replace
+  // `bounds`, which applies to the coefficients model only (other models accept
+  // bounds = none there).
+  std::optional<ParameterBounds> parameter_bounds;
   Settings settings;                   // estimator-specific
 
   bool IsValid(std::string* error) const;
@@ -58,8 +63,9 @@ struct EstimatorOptions {
 
 struct EstimatorSummary {
   SolveStatus status = SolveStatus::kFailed;
-  Theta theta = Theta::Zero();   // physical units
-  double objective = -1.0;       // F(theta), (nT/m)^2, from the sufficient statistics
+  Theta theta = Theta::Zero();   // physical units: the coefficients the estimate implies
+  Eigen::VectorXd parameters;    // the model's parameters, its physical units (= theta for coefficients)
+  double objective = -1.0;       // F(parameters), (nT/m)^2, from the sufficient statistics
   long long iterations = 0;      // iterations or generations
   long long evaluations = 0;     // objective (or residual block) evaluations
   double solve_time_s = -1.0;    // wall clock; -1 when the solve did not run
@@ -69,12 +75,25 @@ struct EstimatorSummary {
   std::string BriefReport() const;
 };
 
+// What an estimator promises, checked by the conformance suite against the truth.
+enum class Accuracy {
+  kExact,               // the least-squares optimum to ~1e-8 (affine models); a local
+                        // optimum of the same accuracy on nonlinear ones
+  kLocalOptimum,        // a local optimum to ~1e-6 from its start
+  kGlobalWithinBudget,  // F <= objective_ratio F(0) inside the box, within its default budget
+  kBestEffort,          // no accuracy promise: finite, within the bounds, F <= F(0)
+};
+const char* ToString(Accuracy a);
+
 struct EstimatorInfo {
   std::string name;
   std::string description;
   bool uses_bounds = true;  // false: bounds are ignored (said in `gradcomp estimators`)
-  bool needs_box = false;   // true: under --bounds none uses Bounds::WideBox()
+  bool needs_box = false;   // true: under --bounds none uses the model's default box
+                            // (Bounds::WideBox() for the coefficients)
   bool stochastic = false;  // true: the seed matters
+  Accuracy accuracy = Accuracy::kBestEffort;
+  double objective_ratio = 1.0;  // kGlobalWithinBudget: the F / F(0) it reaches
 };
 
 class Estimator {
@@ -83,6 +102,8 @@ class Estimator {
   virtual const EstimatorInfo& Info() const = 0;
   // Solves the problem. Never throws for numerical trouble: reports it in the status.
   // Throws InputError for invalid options or settings.
+  EstimatorSummary Solve(const ModelProblem& problem, const EstimatorOptions& options);
+  // The coefficients model on `problem` (what every caller used before models).
   EstimatorSummary Solve(const CalibrationProblem& problem, const EstimatorOptions& options);
 
   // Planning estimate of one solve on `samples` calibration samples, in seconds of a
@@ -94,8 +115,15 @@ class Estimator {
   virtual double PlannedSeconds(long long samples, const EstimatorOptions& options) const;
 
  protected:
+  // internal_bounds: the model's internal coordinates (problem.dimension() entries).
+  // Implementations set summary.parameters (physical units); Solve() derives theta.
+  // Default: the coefficients model through DoSolve below; other models are rejected.
+  virtual EstimatorSummary DoSolveModel(const ModelProblem& problem, const EstimatorOptions& options,
+                                        const ParameterBounds& internal_bounds);
+  // An estimator of the coefficients model only (sets summary.theta): what estimators
+  // implemented before models existed. Default: throws std::logic_error.
   virtual EstimatorSummary DoSolve(const CalibrationProblem& problem, const EstimatorOptions& options,
-                                   const Bounds& internal_bounds) = 0;
+                                   const Bounds& internal_bounds);
 };
 
 // Wall-clock deadline helper for the time budget.

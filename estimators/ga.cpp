@@ -126,28 +126,31 @@ class Ga final : public Estimator {
         "ga",
         "the seed's genetic algorithm (N 30, 10-bit Gray-coded genes, gap 0.9, pc 0.8, pm 0.8; "
         "ranking + SUS, single-point crossover, elitist reinsertion)",
-        /*uses_bounds=*/true, /*needs_box=*/true, /*stochastic=*/true};
+        /*uses_bounds=*/true, /*needs_box=*/true, /*stochastic=*/true,
+        // 10-bit genes: the grid optimum is ~1e-2 F(0) (see ga.hpp); 0.1 with margin.
+        Accuracy::kGlobalWithinBudget, /*objective_ratio=*/0.1};
     return i;
   }
 
  protected:
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& box) override {
+  EstimatorSummary DoSolveModel(const ModelProblem& p, const EstimatorOptions& o, const ParameterBounds& box) override {
+    const int dim = p.dimension();
     const GaOptions ga = GaOptions::FromSettings(o.settings);
     const long long limit = GenerationLimit(ga, o);
     const Deadline deadline(o.time_budget_s);
 
     const int N = ga.population;
     const int n = ga.gene_bits;
-    const int L = kNumTheta * n;
+    const int L = dim * n;
     const int nsel = SelectedPerGeneration(ga);
     const double bit_rate = ga.mutation_bit_rate >= 0 ? ga.mutation_bit_rate : 1.0 / L;
     // Geometric skip between flipped bits: log(U) / log(1 - r).
     const double inv_log_keep = bit_rate > 0 && bit_rate < 1 ? 1.0 / std::log1p(-bit_rate) : 0.0;
 
     // Decoding table: x_i = lower_i + v step_i.
-    double lower[kNumTheta], step[kNumTheta];
+    std::vector<double> lower(static_cast<std::size_t>(dim)), step(static_cast<std::size_t>(dim));
     const double levels = std::ldexp(1.0, n) - 1.0;
-    for (int i = 0; i < kNumTheta; ++i) {
+    for (int i = 0; i < dim; ++i) {
       lower[i] = box.lower[i];
       step[i] = (box.upper[i] - box.lower[i]) / levels;
     }
@@ -156,22 +159,22 @@ class Ga final : public Estimator {
     Chromosomes parents(N, L), offspring(nsel, L);
     std::vector<double> parent_f(N), offspring_f(nsel), fitness(N);
     std::vector<int> order(N), selected(nsel);
-    Vector36 x = Vector36::Zero(), best_x = Vector36::Zero();
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(dim), best_x = Eigen::VectorXd::Zero(dim);
     double best_f = std::numeric_limits<double>::infinity();
     long long evaluations = 0, best_generation = 0;
 
     // Decoded genes are kept per individual and updated incrementally: only the genes
     // that crossover cuts or mutation touches are decoded again (same values).
-    std::vector<Vector36> parent_x(N), offspring_x(nsel);
+    std::vector<Eigen::VectorXd> parent_x(N, Eigen::VectorXd::Zero(dim)), offspring_x(nsel, Eigen::VectorXd::Zero(dim));
     auto decode_gene = [&](const Word* c, int i) {
       Word v = ReadBits(c, i * n, n);
       if (ga.gray) v = GrayToBinary(v);
       return lower[i] + static_cast<double>(v) * step[i];
     };
-    auto evaluate = [&](const Vector36& xi) {
+    auto evaluate = [&](const Eigen::VectorXd& xi) {
       x = xi;
       ++evaluations;
-      double f = p.ObjectiveInternal(x.data());
+      double f = p.Objective(x.data());
       if (std::isnan(f)) f = std::numeric_limits<double>::infinity();
       return f;
     };
@@ -190,7 +193,7 @@ class Ga final : public Estimator {
       Word* c = parents[i];
       for (int w = 0; w < full_words; ++w) c[w] = rng.Next();
       if (tail_bits) c[full_words] = rng.Next() & ((Word(1) << tail_bits) - 1);
-      for (int g = 0; g < kNumTheta; ++g) parent_x[i][g] = decode_gene(c, g);
+      for (int g = 0; g < dim; ++g) parent_x[i][g] = decode_gene(c, g);
       parent_f[i] = evaluate(parent_x[i]);
       consider(parent_f[i], 0);
     }
@@ -250,7 +253,7 @@ class Ga final : public Estimator {
           const int cut = 1 + static_cast<int>(rng.Below(std::uint64_t(L - 1)));
           SwapTail(offspring[k], offspring[k + 1], cut, offspring.words());
           const int gc = cut / n;  // genes after gc lie wholly in the tail
-          for (int g = gc + 1; g < kNumTheta; ++g) std::swap(offspring_x[k][g], offspring_x[k + 1][g]);
+          for (int g = gc + 1; g < dim; ++g) std::swap(offspring_x[k][g], offspring_x[k + 1][g]);
           if (cut % n == 0) {
             std::swap(offspring_x[k][gc], offspring_x[k + 1][gc]);
           } else {
@@ -265,7 +268,7 @@ class Ga final : public Estimator {
         Word* c = offspring[k];
         if (bit_rate >= 1.0) {
           for (int b = 0; b < L; ++b) FlipBit(c, b);
-          for (int g = 0; g < kNumTheta; ++g) offspring_x[k][g] = decode_gene(c, g);
+          for (int g = 0; g < dim; ++g) offspring_x[k][g] = decode_gene(c, g);
         } else if (bit_rate > 0.0) {
           double pos = -1.0;
           int last_gene = -1;
@@ -307,7 +310,7 @@ class Ga final : public Estimator {
 
     EstimatorSummary sum;
     sum.status = status;
-    sum.theta = CalibrationProblem::FromInternal(best_x);
+    sum.parameters = p.FromInternal(best_x);
     sum.iterations = generation;
     sum.evaluations = evaluations;
     sum.message = fmt::format("N {}, {} bits/gene ({}), {} offspring/generation, best F {:.6g} at generation {}{}",

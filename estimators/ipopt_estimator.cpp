@@ -47,6 +47,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "estimators/registry.hpp"
@@ -132,16 +133,18 @@ class CalibrationNlp final : public Ipopt::TNLP {
   using Index = Ipopt::Index;
   using Number = Ipopt::Number;
 
-  CalibrationNlp(const CalibrationProblem& p, const Bounds& ib, const Vector36& x0, const Deadline& deadline,
-                 long long max_evaluations)
-      : p_(p), f_(p), ib_(ib), x0_(x0), deadline_(deadline), max_evaluations_(max_evaluations), x_(x0) {}
+  CalibrationNlp(const ModelProblem& p, const ParameterBounds& ib, const Eigen::VectorXd& x0,
+                 const Deadline& deadline, long long max_evaluations)
+      : p_(p), n_(p.dimension()), ib_(ib), x0_(x0), deadline_(deadline), max_evaluations_(max_evaluations), x_(x0) {
+    if (p.is_coefficients()) f_.emplace(p.linear());
+  }
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                     IndexStyleEnum& index_style) override {
-    n = kNumTheta;
+    n = n_;
     m = 0;
     nnz_jac_g = 0;
-    nnz_h_lag = kNumTheta * (kNumTheta + 1) / 2;
+    nnz_h_lag = n_ * (n_ + 1) / 2;
     index_style = C_STYLE;
     return true;
   }
@@ -163,13 +166,16 @@ class CalibrationNlp final : public Ipopt::TNLP {
 
   bool eval_f(Index, const Number* x, bool, Number& obj_value) override {
     ++evaluations_;
-    obj_value = f_.Evaluate(x, nullptr);
+    obj_value = f_ ? f_->Evaluate(x, nullptr) : p_.Objective(x);
     return std::isfinite(obj_value);
   }
 
   bool eval_grad_f(Index, const Number* x, bool, Number* grad_f) override {
-    f_.Evaluate(x, grad_f);
-    for (int i = 0; i < kNumTheta; ++i)
+    if (f_)
+      f_->Evaluate(x, grad_f);
+    else
+      p_.ObjectiveAndGradient(x, grad_f);
+    for (int i = 0; i < n_; ++i)
       if (!std::isfinite(grad_f[i])) return false;
     return true;
   }
@@ -180,15 +186,20 @@ class CalibrationNlp final : public Ipopt::TNLP {
     return true;
   }
 
-  bool eval_h(Index, const Number*, bool, Number obj_factor, Index, const Number*, bool, Index,
+  // The exact Hessian for affine models (constant); the Gauss-Newton one otherwise.
+  bool eval_h(Index, const Number* x, bool, Number obj_factor, Index, const Number*, bool, Index,
               Index* iRow, Index* jCol, Number* values) override {
     Index k = 0;
     if (values == nullptr) {
-      for (Index i = 0; i < kNumTheta; ++i)
+      for (Index i = 0; i < n_; ++i)
         for (Index j = 0; j <= i; ++j) iRow[k] = i, jCol[k] = j, ++k;
-    } else {
-      const Matrix36& h = p_.HessianInternal();
+    } else if (f_) {
+      const Matrix36& h = p_.linear().HessianInternal();
       for (Index i = 0; i < kNumTheta; ++i)
+        for (Index j = 0; j <= i; ++j) values[k++] = obj_factor * h(i, j);
+    } else {
+      const Eigen::MatrixXd h = p_.Hessian(x);
+      for (Index i = 0; i < n_; ++i)
         for (Index j = 0; j <= i; ++j) values[k++] = obj_factor * h(i, j);
     }
     return true;
@@ -215,20 +226,21 @@ class CalibrationNlp final : public Ipopt::TNLP {
     return true;
   }
 
-  const Vector36& x() const { return x_; }
+  const Eigen::VectorXd& x() const { return x_; }
   bool finalized() const { return finalized_; }
   long long evaluations() const { return evaluations_; }
   bool stopped_by_time() const { return stopped_by_time_; }
   bool stopped_by_evaluations() const { return stopped_by_evaluations_; }
 
  private:
-  const CalibrationProblem& p_;
-  const PreciseObjective f_;
-  const Bounds ib_;
-  const Vector36 x0_;
+  const ModelProblem& p_;
+  const int n_;
+  std::optional<PreciseObjective> f_;  // the coefficients model
+  const ParameterBounds ib_;
+  const Eigen::VectorXd x0_;
   const Deadline& deadline_;
   const long long max_evaluations_;
-  Vector36 x_;
+  Eigen::VectorXd x_;
   bool finalized_ = false;
   long long evaluations_ = 0;
   bool stopped_by_time_ = false, stopped_by_evaluations_ = false;
@@ -248,13 +260,14 @@ class IpoptEstimator final : public Estimator {
   }
   static const EstimatorInfo& info() {
     static const EstimatorInfo i{"ipopt", "Ipopt interior point on F with bounds, exact gradient and Hessian",
-                                 /*uses_bounds=*/true, /*needs_box=*/false, /*stochastic=*/false};
+                                 /*uses_bounds=*/true, /*needs_box=*/false, /*stochastic=*/false,
+                                 Accuracy::kExact};
     return i;
   }
 
  protected:
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o,
-                           const Bounds& ib) override {
+  EstimatorSummary DoSolveModel(const ModelProblem& p, const EstimatorOptions& o,
+                           const ParameterBounds& ib) override {
     const Deadline deadline(o.time_budget_s);
     o.settings.RejectUnknown("ipopt", {"mu_strategy", "tol"});
     const std::string mu_strategy = o.settings.String("mu_strategy", "monotone");
@@ -266,10 +279,10 @@ class IpoptEstimator final : public Estimator {
     if (!(tol > 0)) throw InputError(fmt::format("estimator 'ipopt': tol must be > 0, got {}", tol));
 
     EstimatorSummary sum;
-    const Vector36 x0 = Vector36::Zero().cwiseMax(ib.lower).cwiseMin(ib.upper);
+    const Eigen::VectorXd x0 = Eigen::VectorXd::Zero(p.dimension()).cwiseMax(ib.lower).cwiseMin(ib.upper);
     if ((ib.lower.array() == ib.upper.array()).all()) {
       sum.status = SolveStatus::kConverged;
-      sum.theta = CalibrationProblem::FromInternal(x0);
+      sum.parameters = p.FromInternal(x0);
       sum.message = "every coefficient fixed by its bounds";
       return sum;
     }
@@ -308,7 +321,7 @@ class IpoptEstimator final : public Estimator {
     Ipopt::SmartPtr<CalibrationNlp> nlp = new CalibrationNlp(p, ib, x0, deadline, o.max_evaluations);
     st = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(nlp)));
 
-    sum.theta = CalibrationProblem::FromInternal(nlp->x());
+    sum.parameters = p.FromInternal(nlp->x());
     sum.evaluations = nlp->evaluations();
     if (Ipopt::IsValid(app->Statistics())) sum.iterations = app->Statistics()->IterationCount();
     sum.message = StatusName(st);

@@ -1,5 +1,6 @@
 #include "estimators/lls.hpp"
 
+#include <algorithm>
 #include <fmt/format.h>
 
 #include "estimators/pseudo_inverse.hpp"
@@ -10,14 +11,26 @@ namespace gradcomp {
 ClosedFormEstimator::ClosedFormEstimator(EstimatorInfo info, Solver solve)
     : info_(std::move(info)), solve_(solve) {}
 
-EstimatorSummary ClosedFormEstimator::DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) {
+EstimatorSummary ClosedFormEstimator::DoSolveModel(const ModelProblem& mp, const EstimatorOptions& o,
+                                              const ParameterBounds&) {
   o.settings.RejectUnknown(info_.name, {"rank_tol"});
   const double tol = o.settings.Number("rank_tol", 1e-7);
   if (!(tol > 0 && tol < 1)) throw InputError(fmt::format("estimator '{}': rank_tol must be in (0, 1)", info_.name));
+  if (!mp.is_coefficients()) {
+    const GenericLlsResult g = SolveModelLeastSquares(mp, tol, o.max_iterations > 0 ? o.max_iterations : 100);
+    EstimatorSummary sum;
+    sum.status = g.converged ? SolveStatus::kConverged : SolveStatus::kMaxIterations;
+    sum.parameters = mp.FromInternal(g.x);
+    sum.iterations = sum.evaluations = g.iterations;
+    sum.rank = g.rank;
+    sum.message = g.message;
+    return sum;
+  }
+  const CalibrationProblem& p = mp.linear();
   const LlsSolution s = solve_(p, tol);
   EstimatorSummary sum;
   sum.status = SolveStatus::kConverged;
-  sum.theta = CalibrationProblem::FromInternal(s.x);
+  sum.parameters = CalibrationProblem::FromInternal(s.x);
   sum.iterations = sum.evaluations = 1;
   sum.rank = s.rank;
   sum.message = fmt::format("rank(Phi) {} x rank(Q) {}", s.rank_phi, s.rank_q);
@@ -39,13 +52,57 @@ LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matri
   return s;
 }
 
+GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, long long max_iterations) {
+  const int d = p.dimension();
+  GenericLlsResult out;
+  out.x = Eigen::VectorXd::Zero(d);
+  const double eig_tol = rank_tol * rank_tol;
+  Eigen::VectorXd grad(d);
+  double f = p.ObjectiveAndGradient(out.x.data(), grad.data());
+  // Newton steps on the Gauss-Newton model of F (exact for affine models: one step).
+  for (long long it = 0; it < std::max<long long>(1, max_iterations); ++it) {
+    const Eigen::MatrixXd h = p.Hessian(out.x.data());
+    const DynamicPseudoInverse pinv = PseudoInverseOfSymmetricDynamic(h, eig_tol);
+    out.rank = pinv.rank;
+    const Eigen::VectorXd step = -(pinv.inverse * grad);
+    ++out.iterations;
+    double t = 1.0;
+    Eigen::VectorXd trial = out.x + step;
+    double ft = p.ObjectiveAndGradient(trial.data(), nullptr);
+    for (int halve = 0; halve < 40 && !(ft <= f) && p.affine() == false; ++halve) {
+      t *= 0.5;
+      trial = out.x + t * step;
+      ft = p.ObjectiveAndGradient(trial.data(), nullptr);
+    }
+    if (p.affine()) {
+      out.x = trial;
+      out.message = fmt::format("normal equations of {} unknowns, rank {}", d, out.rank);
+      return out;
+    }
+    if (!(ft <= f)) {
+      out.message = fmt::format("Gauss-Newton: no decrease after {} iterations (rank {})", out.iterations, out.rank);
+      return out;
+    }
+    const double decrease = f - ft;
+    out.x = trial;
+    f = p.ObjectiveAndGradient(out.x.data(), grad.data());
+    if (decrease <= 1e-15 * std::max(f, p.ZeroObjective() * 1e-30) || step.norm() * t <= 1e-12 * (1 + out.x.norm())) {
+      out.message = fmt::format("Gauss-Newton converged after {} iterations (rank {})", out.iterations, out.rank);
+      return out;
+    }
+  }
+  out.converged = false;
+  out.message = fmt::format("Gauss-Newton: iteration limit {} (rank {})", out.iterations, out.rank);
+  return out;
+}
+
 LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_tol) {
   return SolveKroneckerMinNorm(p.Gram(), p.YC(), p.Q(), rank_tol);
 }
 
 void RegisterLls(EstimatorRegistry& r) {
   const EstimatorInfo info{"lls", "linear least squares, minimum-norm when rank-deficient (4x4 Gram, O(m))",
-                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false};
+                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false, Accuracy::kExact};
   r.Add(info, [info](const std::string&) {
     return std::make_unique<ClosedFormEstimator>(info, &SolveLeastSquaresMinNorm);
   });

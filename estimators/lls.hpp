@@ -34,12 +34,27 @@ class ClosedFormEstimator final : public Estimator {
   }
 
  protected:
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds&) override;
+  EstimatorSummary DoSolveModel(const ModelProblem& p, const EstimatorOptions& o, const ParameterBounds&) override;
 
  private:
   EstimatorInfo info_;
   Solver solve_;
 };
+
+// Any other model: the minimum-norm solution of its normal equations (affine models:
+// H z = -g from the dense statistics) or, for nonlinear models, Gauss-Newton from zero
+// with minimum-norm steps and step halving (a local optimum). Internal coordinates.
+// gls runs the same: for the eddy model every residual group has the same regressors
+// [phi~; dB1'/dt] as well, so generalised and ordinary least squares coincide; for the
+// physical model the difference-algorithm weighting is not applied.
+struct GenericLlsResult {
+  Eigen::VectorXd x;
+  int rank = 0;
+  long long iterations = 0;
+  bool converged = true;
+  std::string message;
+};
+GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, long long max_iterations);
 
 // rank_tol: relative tolerance on singular values of the (scaled) design: an
 // eigenvalue of Phi or Q counts when it exceeds rank_tol^2 times the largest.

@@ -62,6 +62,7 @@
 #include <fmt/format.h>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -184,7 +185,14 @@ std::vector<AlgoTraits> BuildTable() {
     t.supported = t.why_not.empty();
     std::string desc = fmt::format("NLopt {}", nlopt_algorithm_name(static_cast<nlopt_algorithm>(a)));
     if (t.needs_local) desc += t.gradient ? " [local LD_LBFGS]" : " [local LN_BOBYQA]";
-    t.info = EstimatorInfo{kPrefix + n, desc, t.uses_bounds, /*needs_box=*/t.global, t.stochastic};
+    // Accuracy classes (checked by the conformance suite): the local algorithms the
+    // project relies on reach a local optimum; the global ones it benchmarks reach
+    // 1e-3 F(0) in their default budget; the rest promise nothing.
+    Accuracy accuracy = Accuracy::kBestEffort;
+    double ratio = 1.0;
+    if (n == "LN_BOBYQA" || n == "LD_LBFGS" || n == "LD_SLSQP") accuracy = Accuracy::kLocalOptimum;
+    if (n == "GN_ESCH" || n == "GN_ISRES" || n == "GN_CRS2_LM") accuracy = Accuracy::kGlobalWithinBudget, ratio = 1e-3;
+    t.info = EstimatorInfo{kPrefix + n, desc, t.uses_bounds, /*needs_box=*/t.global, t.stochastic, accuracy, ratio};
     table.push_back(std::move(t));
   }
   return table;
@@ -208,8 +216,19 @@ const AlgoTraits* Find(const std::string& short_name) {
   return nullptr;
 }
 
+// F and its gradient: the cancellation-free QR form for the coefficients model, the
+// model's sufficient statistics otherwise.
+struct Objective {
+  const QrObjective* qr = nullptr;
+  const ModelProblem* model = nullptr;
+  double ValueAndGradient(const double* x, double* g) const {
+    return qr ? qr->ValueAndGradient(x, g) : model->ObjectiveAndGradient(x, g);
+  }
+};
+
 struct CallbackData {
-  const QrObjective* objective = nullptr;
+  const Objective* objective = nullptr;
+  int n = kN;
   double scale = 1.0;  // NLopt sees F / scale (and its gradient / scale)
   const Deadline* deadline = nullptr;
   nlopt::opt* opt = nullptr;
@@ -220,7 +239,7 @@ struct CallbackData {
   bool non_finite = false;
   bool time_out = false;
   double best_f = std::numeric_limits<double>::infinity();
-  std::array<double, kN> best_x{};
+  std::vector<double> best_x;
 };
 
 double Callback(unsigned /*n*/, const double* x, double* grad, void* data) {
@@ -228,16 +247,16 @@ double Callback(unsigned /*n*/, const double* x, double* grad, void* data) {
   ++d->evaluations;
   const double f = d->objective->ValueAndGradient(x, grad) * d->scale;
   if (grad)
-    for (int i = 0; i < kN; ++i) grad[i] *= d->scale;
+    for (int i = 0; i < d->n; ++i) grad[i] *= d->scale;
   if (!std::isfinite(f)) {
     d->non_finite = true;
   } else if (f < d->best_f) {
     bool inside = true;
     if (d->check_bounds)
-      for (int i = 0; i < kN && inside; ++i) inside = x[i] >= d->lb[i] && x[i] <= d->ub[i];
+      for (int i = 0; i < d->n && inside; ++i) inside = x[i] >= d->lb[i] && x[i] <= d->ub[i];
     if (inside) {
       d->best_f = f;
-      std::copy(x, x + kN, d->best_x.begin());
+      std::copy(x, x + d->n, d->best_x.begin());
     }
   }
   if (d->deadline->Passed()) {
@@ -253,11 +272,11 @@ constexpr double kStationaryReduction = 1e-8;
 
 // Norm of the gradient projected on the box (components pushing out of an active
 // bound dropped).
-double ProjectedGradientNorm(const QrObjective& f, const double* x, const double* lb, const double* ub) {
-  std::array<double, kN> g{};
+double ProjectedGradientNorm(const Objective& f, int n, const double* x, const double* lb, const double* ub) {
+  std::vector<double> g(static_cast<std::size_t>(n), 0.0);
   f.ValueAndGradient(x, g.data());
   double s = 0;
-  for (int i = 0; i < kN; ++i) {
+  for (int i = 0; i < n; ++i) {
     if ((x[i] <= lb[i] && g[i] > 0) || (x[i] >= ub[i] && g[i] < 0)) continue;
     s += g[i] * g[i];
   }
@@ -290,7 +309,8 @@ class NloptEstimator final : public Estimator {
     return std::min<long long>(cap, INT_MAX);
   }
 
-  EstimatorSummary DoSolve(const CalibrationProblem& p, const EstimatorOptions& o, const Bounds& ib) override {
+  EstimatorSummary DoSolveModel(const ModelProblem& p, const EstimatorOptions& o, const ParameterBounds& ib) override {
+    const int n = p.dimension();
     const std::string& ename = t_->info.name;
     o.settings.RejectUnknown(ename, {"population", "local", "initial_step"});
     auto fail = [&](const std::string& msg) { throw InputError(fmt::format("estimator '{}': {}", ename, msg)); };
@@ -322,10 +342,10 @@ class NloptEstimator final : public Estimator {
         o.max_iterations > 0 && (o.max_evaluations == 0 || o.max_iterations < o.max_evaluations);
 
     // ib is already in internal coordinates (x layout).
-    std::vector<double> lb(ib.lower.data(), ib.lower.data() + kN);
-    std::vector<double> ub(ib.upper.data(), ib.upper.data() + kN);
-    std::vector<double> x(kN, 0.0);
-    for (int i = 0; i < kN; ++i) {
+    std::vector<double> lb(ib.lower.data(), ib.lower.data() + n);
+    std::vector<double> ub(ib.upper.data(), ib.upper.data() + n);
+    std::vector<double> x(static_cast<std::size_t>(n), 0.0);
+    for (int i = 0; i < n; ++i) {
       if (t_->global && std::isfinite(lb[i]) && std::isfinite(ub[i]))
         x[i] = 0.5 * (lb[i] + ub[i]);
       else
@@ -333,10 +353,16 @@ class NloptEstimator final : public Estimator {
     }
 
     const std::vector<double> start = x;
-    nlopt::opt opt(t_->alg, kN);
-    const QrObjective objective(p);
+    nlopt::opt opt(t_->alg, static_cast<unsigned>(n));
+    std::optional<QrObjective> qr;
+    if (p.is_coefficients()) qr.emplace(p.linear());
+    Objective objective;
+    objective.qr = qr ? &*qr : nullptr;
+    objective.model = &p;
     CallbackData data;
     data.objective = &objective;
+    data.n = n;
+    data.best_x.assign(static_cast<std::size_t>(n), 0.0);
     // NLopt minimises F / F(0): the quasi-Newton methods start from an identity
     // Hessian, and H / F(0) is O(1) in internal coordinates while H is not.
     const double f0 = p.ZeroObjective();
@@ -357,7 +383,7 @@ class NloptEstimator final : public Estimator {
     if (population > 0) opt.set_population(static_cast<unsigned>(population));
     if (initial_step > 0) opt.set_initial_step(initial_step);
     if (local) {
-      nlopt::opt lopt(local->alg, kN);
+      nlopt::opt lopt(local->alg, static_cast<unsigned>(n));
       lopt.set_ftol_rel(o.function_tolerance);
       lopt.set_xtol_rel(o.parameter_tolerance);
       const bool mlsl = Contains(t_->name, "MLSL");
@@ -400,13 +426,13 @@ class NloptEstimator final : public Estimator {
     sum.iterations = data.evaluations;
     // The best evaluated point (the one NLopt returns for every algorithm that
     // completes normally; the only one available after an exception).
-    Vector36 best = Vector36::Zero();
+    Eigen::VectorXd best;
     if (std::isfinite(data.best_f)) {
-      best = Eigen::Map<const Vector36>(data.best_x.data());
+      best = Eigen::Map<const Eigen::VectorXd>(data.best_x.data(), n);
     } else {
-      best = Eigen::Map<const Vector36>(x.data());
+      best = Eigen::Map<const Eigen::VectorXd>(x.data(), n);
     }
-    sum.theta = CalibrationProblem::FromInternal(best);
+    sum.parameters = p.FromInternal(best);
 
     auto result_text = [](nlopt::result r) {
       const char* s = nlopt_result_to_string(static_cast<nlopt_result>(r));
@@ -429,14 +455,14 @@ class NloptEstimator final : public Estimator {
     } else if (!error.empty()) {
       sum.status = data.non_finite ? SolveStatus::kNumericalFailure : SolveStatus::kFailed;
       sum.message = fmt::format("{}: {}", threw_invalid ? "INVALID_ARGS" : "FAILURE", error);
-      if (data.evaluations == 0) sum.theta = Theta::Zero();
+      if (data.evaluations == 0) sum.parameters = Eigen::VectorXd::Zero(n);
       // NLopt's generic FAILURE is what the Luksan line searches (LD_LBFGS, LD_VAR*,
       // LD_TNEWTON*) return when roundoff stops them at the optimum. Accept the best
       // point as converged when it is stationary: projected gradient reduced by
       // kStationaryReduction from the start point.
       if (!threw_invalid && !data.non_finite && std::isfinite(data.best_f)) {
-        const double g_best = ProjectedGradientNorm(objective, best.data(), lb.data(), ub.data());
-        const double g_start = ProjectedGradientNorm(objective, start.data(), lb.data(), ub.data());
+        const double g_best = ProjectedGradientNorm(objective, n, best.data(), lb.data(), ub.data());
+        const double g_start = ProjectedGradientNorm(objective, n, start.data(), lb.data(), ub.data());
         if (g_best <= kStationaryReduction * g_start) {
           sum.status = SolveStatus::kConverged;
           sum.message += fmt::format(" at a stationary point (projected gradient {:.3g} of the start's): "

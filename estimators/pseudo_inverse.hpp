@@ -37,4 +37,23 @@ SymmetricPseudoInverse<N> PseudoInverseOfSymmetric(const Eigen::Matrix<double, N
   return p;
 }
 
+using DynamicPseudoInverse = SymmetricPseudoInverse<Eigen::Dynamic>;
+
+// The same for a matrix of any size (the models' d x d information matrices).
+inline DynamicPseudoInverse PseudoInverseOfSymmetricDynamic(const Eigen::MatrixXd& m, double eig_tol) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(m);
+  const Eigen::Index n = m.rows();
+  DynamicPseudoInverse p;
+  p.eigenvalues = es.eigenvalues();
+  p.eigenvectors = es.eigenvectors();
+  const double cut = n > 0 ? eig_tol * p.eigenvalues.cwiseAbs().maxCoeff() : 0.0;
+  Eigen::VectorXd inv = Eigen::VectorXd::Zero(n);
+  p.kept = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (p.eigenvalues[i] > cut && p.eigenvalues[i] > 0) inv[i] = 1.0 / p.eigenvalues[i], p.kept[i] = 1.0, ++p.rank;
+  p.inverse = p.eigenvectors * inv.asDiagonal() * p.eigenvectors.transpose();
+  p.projector = p.eigenvectors * p.kept.asDiagonal() * p.eigenvectors.transpose();
+  return p;
+}
+
 }  // namespace gradcomp

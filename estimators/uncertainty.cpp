@@ -165,7 +165,7 @@ void RegisterGls(EstimatorRegistry& r) {
   const EstimatorInfo info{"gls",
                            "generalised least squares with the difference-algorithm noise covariance "
                            "(equals lls here: same regressors in every equation)",
-                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false};
+                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false, Accuracy::kExact};
   r.Add(info, [info](const std::string&) {
     return std::make_unique<ClosedFormEstimator>(info, &SolveGeneralisedLeastSquares);
   });

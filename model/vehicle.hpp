@@ -17,6 +17,15 @@ enum class InducedDriver {
 struct Vehicle {
   std::array<Mat3, 4> K;     // induced coefficient matrices K_i (symmetric, dimensionless)
   std::array<Vec3, 4> Bh_nT; // permanent fields B_i^h in the body frame
+  // Eddy-current matrices E_i (seconds): the eddy field at sensor i is E_i dB_1/dt, with
+  // dB_1/dt the time derivative of the true field at sensor 1 (body frame). Zero (off)
+  // by default; the simulator adds it when nonzero.
+  std::array<Mat3, 4> E_s = {Mat3::Zero(), Mat3::Zero(), Mat3::Zero(), Mat3::Zero()};
+  bool HasEddyCurrents() const {
+    for (const Mat3& e : E_s)
+      if (!e.isZero(0.0)) return true;
+    return false;
+  }
 
   // Seed eq. 8: B_i' = B_i + K_i B^b + B_i^h.
   std::array<Vec3, 4> Measure(const std::array<Vec3, 4>& true_b_nT, const Vec3& driver_nT) const;

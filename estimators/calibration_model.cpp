@@ -1,0 +1,253 @@
+#include "estimators/calibration_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+#include <limits>
+#include <stdexcept>
+
+#include "estimators/coefficients_model.hpp"
+#include "estimators/eddy_model.hpp"
+#include "estimators/physical_model.hpp"
+
+namespace gradcomp {
+
+ParameterBounds ParameterBounds::Unbounded(int n) {
+  ParameterBounds b;
+  b.lower = Eigen::VectorXd::Constant(n, -std::numeric_limits<double>::infinity());
+  b.upper = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::infinity());
+  return b;
+}
+
+ParameterBounds CalibrationModel::BoundsPreset(const std::string& name) const {
+  if (name == "none") return ParameterBounds::Unbounded(Dimension());
+  std::vector<std::string> names = {"none"};
+  for (const auto& n : BoundsPresets()) names.push_back(n);
+  throw InputError(fmt::format("model '{}' does not accept bounds '{}'; expected {}", Name(), name,
+                               fmt::join(names, " or ")));
+}
+
+ParameterBounds CalibrationModel::DefaultBox() const {
+  ParameterBounds b;
+  const auto& ps = Parameters();
+  b.lower.resize(Dimension());
+  b.upper.resize(Dimension());
+  for (int i = 0; i < Dimension(); ++i) b.lower[i] = ps[i].box_lower, b.upper[i] = ps[i].box_upper;
+  return b;
+}
+
+Eigen::VectorXd CalibrationModel::ToInternal(const Eigen::VectorXd& p) const {
+  Eigen::VectorXd x(Dimension());
+  for (int i = 0; i < Dimension(); ++i) x[i] = p[i] / Parameters()[i].scale;
+  return x;
+}
+
+Eigen::VectorXd CalibrationModel::FromInternal(const Eigen::VectorXd& x) const {
+  Eigen::VectorXd p(Dimension());
+  for (int i = 0; i < Dimension(); ++i) p[i] = x[i] * Parameters()[i].scale;
+  return p;
+}
+
+ParameterBounds CalibrationModel::ToInternal(const ParameterBounds& b) const {
+  // Scales are positive, so the order of the sides is kept; infinities stay infinite.
+  return ParameterBounds{ToInternal(b.lower), ToInternal(b.upper)};
+}
+
+void CalibrationModel::CoreResiduals(const ModelProblem& p, std::size_t s, const double* z, double* r,
+                                     double* jac) const {
+  if (!CoreIsCoefficients()) throw std::logic_error("model " + Name() + " must define CoreResiduals");
+  p.linear().SampleResidualsInternal(s, z, r, jac);
+}
+
+void CalibrationModel::Lift(const double* x, double* z, double* dzdx) const {
+  const int d = Dimension();
+  std::copy(x, x + d, z);
+  if (dzdx) {
+    Eigen::Map<Eigen::MatrixXd> m(dzdx, CoreDimension(), d);
+    m.setIdentity();
+  }
+}
+
+Mat3 CalibrationModel::Compensate(const Eigen::VectorXd& p, const Mat3& gm, const Vec3& b1, const Vec3&,
+                                  const Mat3& a) const {
+  return gradcomp::Compensate(gm, Coefficients::FromTheta(ImpliedTheta(p)), b1, a);
+}
+
+std::string CalibrationModel::DescribeDirection(const Eigen::VectorXd& x) const {
+  // x in internal coordinates, unit norm: name the components above 0.05.
+  std::vector<int> idx;
+  for (int i = 0; i < x.size(); ++i)
+    if (std::abs(x[i]) > 0.05) idx.push_back(i);
+  std::sort(idx.begin(), idx.end(), [&](int a, int b) { return std::abs(x[a]) > std::abs(x[b]); });
+  std::vector<std::string> parts;
+  for (int i : idx) parts.push_back(fmt::format("{:+.3f} {}", x[i], Parameters()[i].name));
+  return fmt::format("{}", fmt::join(parts, " "));
+}
+
+const std::vector<const CalibrationModel*>& Models() {
+  static const std::vector<const CalibrationModel*> models = {&CoefficientsModel(), &PhysicalModel(),
+                                                              &EddyModel()};
+  return models;
+}
+
+std::string ModelNamesText() {
+  std::vector<std::string> names;
+  for (const auto* m : Models()) names.push_back(m->Name());
+  return fmt::format("{}", fmt::join(names, ", "));
+}
+
+const CalibrationModel& ModelByName(const std::string& name) {
+  for (const auto* m : Models())
+    if (m->Name() == name) return *m;
+  throw InputError(fmt::format("unknown model '{}'; valid models: {}", name, ModelNamesText()));
+}
+
+std::vector<Vec3> ReferenceRate(const Recording& rec) {
+  if (!rec.has_t)
+    throw InputError(fmt::format("{}: the eddy model needs a t column (s) to differentiate B1' in time", rec.source));
+  const std::size_t n = rec.rows;
+  if (n < 2) throw InputError(fmt::format("{}: the eddy model needs at least 2 rows to differentiate B1'", rec.source));
+  std::vector<double> dt(n - 1);
+  for (std::size_t s = 0; s + 1 < n; ++s) {
+    dt[s] = rec.t_s[s + 1] - rec.t_s[s];
+    if (!(dt[s] > 0))
+      throw InputError(fmt::format("{}: data row {}: t = {} does not increase (previous row t = {}); the eddy "
+                                   "model needs increasing times",
+                                   rec.source, s + 2, rec.t_s[s + 1], rec.t_s[s]));
+  }
+  std::vector<double> sorted = dt;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  const double gap = 1.5 * sorted[sorted.size() / 2];
+  // Segment boundaries: a spacing above `gap` separates rows s and s + 1.
+  auto linked = [&](std::size_t s) { return dt[s] <= gap; };  // rows s and s + 1 in one segment
+  std::vector<Vec3> rate(n, Vec3::Zero());
+  for (std::size_t s = 0; s < n; ++s) {
+    const bool prev = s > 0 && linked(s - 1), next = s + 1 < n && linked(s);
+    if (prev && next) {
+      rate[s] = (rec.B(s + 1, 0) - rec.B(s - 1, 0)) / (rec.t_s[s + 1] - rec.t_s[s - 1]);
+    } else if (next) {
+      rate[s] = (rec.B(s + 1, 0) - rec.B(s, 0)) / dt[s];
+    } else if (prev) {
+      rate[s] = (rec.B(s, 0) - rec.B(s - 1, 0)) / dt[s - 1];
+    }  // an isolated row (gaps on both sides): no derivative, zero
+  }
+  return rate;
+}
+
+ModelProblem::ModelProblem(const CalibrationProblem& linear)
+    : linear_(&linear), model_(&CoefficientsModel()) {}
+
+ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode)
+    : ModelProblem(model, rec, grad, mode, 0, rec.rows) {}
+
+ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode,
+                           std::size_t first, std::size_t count)
+    : model_(&model) {
+  if (!model.Supports(mode))
+    throw InputError(fmt::format("model '{}' does not support mode '{}'", model.Name(), ToString(mode)));
+  owned_ = std::make_unique<CalibrationProblem>(rec, grad, mode, first, count);
+  linear_ = owned_.get();
+  if (model.NeedsRate()) {
+    const std::vector<Vec3> all = ReferenceRate(rec);
+    rate_.assign(all.begin() + static_cast<std::ptrdiff_t>(first),
+                 all.begin() + static_cast<std::ptrdiff_t>(first + count));
+  }
+  if (!model.CoreIsCoefficients()) AccumulateDense();
+}
+
+void ModelProblem::AccumulateDense() {
+  // r_s(z) = r_s(0) + J_s z, so F = Syy + 2 z^T sum J^T r(0) + z^T sum J^T J z.
+  const int c = core_dimension(), n = residuals_per_sample();
+  h_ = Eigen::MatrixXd::Zero(c, c);
+  g_ = Eigen::VectorXd::Zero(c);
+  const Eigen::VectorXd z0 = Eigen::VectorXd::Zero(c);
+  Eigen::VectorXd r(n);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> j(n, c);
+  for (std::size_t s = 0; s < samples(); ++s) {
+    model_->CoreResiduals(*this, s, z0.data(), r.data(), j.data());
+    h_.noalias() += j.transpose() * j;
+    g_.noalias() += j.transpose() * r;
+  }
+}
+
+double ModelProblem::Objective(const double* x) const {
+  // The coefficients model: exactly today's sufficient-statistics objective.
+  if (is_coefficients()) return linear_->ObjectiveInternal(x);
+  return ObjectiveAndGradient(x, nullptr);
+}
+
+double ModelProblem::ObjectiveAndGradient(const double* x, double* grad) const {
+  const int d = dimension(), c = core_dimension();
+  const bool lifted = !model_->Affine();
+  Eigen::VectorXd zbuf;
+  Eigen::MatrixXd dzdx;
+  const double* z = x;
+  if (lifted) {
+    zbuf.resize(c);
+    if (grad) dzdx.resize(c, d);
+    model_->Lift(x, zbuf.data(), grad ? dzdx.data() : nullptr);
+    z = zbuf.data();
+  }
+  double f = 0;
+  Eigen::VectorXd gz;
+  double* gzp = grad;
+  if (grad && lifted) {
+    gz.resize(c);
+    gzp = gz.data();
+  }
+  if (model_->CoreIsCoefficients()) {
+    f = linear_->ObjectiveAndGradientInternal(z, gzp);
+  } else {
+    const Eigen::Map<const Eigen::VectorXd> zv(z, c);
+    const Eigen::VectorXd hz = h_ * zv;
+    f = ZeroObjective() + 2.0 * zv.dot(g_) + zv.dot(hz);
+    if (gzp) Eigen::Map<Eigen::VectorXd>(gzp, c) = 2.0 * (g_ + hz);
+  }
+  if (grad && lifted) Eigen::Map<Eigen::VectorXd>(grad, d) = dzdx.transpose() * gz;
+  return f;
+}
+
+Eigen::MatrixXd ModelProblem::CoreHessian() const {
+  if (model_->CoreIsCoefficients()) return linear_->HessianInternal();
+  return 2.0 * h_;
+}
+
+Eigen::MatrixXd ModelProblem::Hessian(const double* x) const {
+  if (model_->Affine()) return CoreHessian();
+  const int d = dimension(), c = core_dimension();
+  Eigen::VectorXd z(c);
+  Eigen::MatrixXd dzdx(c, d);
+  model_->Lift(x, z.data(), dzdx.data());
+  return dzdx.transpose() * CoreHessian() * dzdx;
+}
+
+void ModelProblem::SampleResiduals(std::size_t s, const double* x, double* r, double* jac) const {
+  if (model_->Affine()) {
+    model_->CoreResiduals(*this, s, x, r, jac);
+    return;
+  }
+  const int d = dimension(), c = core_dimension(), n = residuals_per_sample();
+  Eigen::VectorXd z(c);
+  Eigen::MatrixXd dzdx(c, d);
+  model_->Lift(x, z.data(), jac ? dzdx.data() : nullptr);
+  if (!jac) {
+    model_->CoreResiduals(*this, s, z.data(), r, nullptr);
+    return;
+  }
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jz(n, c);
+  model_->CoreResiduals(*this, s, z.data(), r, jz.data());
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(jac, n, d) = jz * dzdx;
+}
+
+double ModelProblem::ObjectiveBySamples(const double* x) const {
+  const int n = residuals_per_sample();
+  Eigen::VectorXd r(n);
+  double f = 0;
+  for (std::size_t s = 0; s < samples(); ++s) {
+    SampleResiduals(s, x, r.data(), nullptr);
+    f += r.squaredNorm();
+  }
+  return f;
+}
+
+}  // namespace gradcomp

@@ -1,0 +1,177 @@
+// Calibration models as plugins: what the estimators fit.
+//
+// A model has a parameter vector p (names, units, an internal scaling x = p / scale and
+// a default box), per-sample residuals with an analytic Jacobian, and the compensation
+// its estimate implies. Every model here is written as an affine core composed with a
+// smooth map:
+//   r_s(x) = y_s - A_s z(x),   z = Lift(x) (the core's internal coordinates),
+// so the residuals of sample s are affine in z and the Jacobian is
+//   dr_s/dx = -A_s dz/dx.
+// Affine models have z = x (Lift is the identity). The L2 objective
+//   F(x) = sum_s |r_s(x)|^2
+// then depends on the data only through the core's sufficient statistics: for the
+// seed's coefficients (problem.hpp) the Kronecker form of O(36^2); for any other affine
+// core the dense form F = Syy + 2 z^T g + z^T H z with H = sum A_s^T A_s. Its gradient
+// is (dz/dx)^T grad_z F and its Gauss-Newton Hessian (dz/dx)^T (2 H) (dz/dx), exact
+// for affine models. Nothing in the objective grows with the sample count.
+//
+// Models: coefficients (the seed's 36 k, b; the default), physical (the seed's K_i,
+// B_i^h mapped by eq. 14) and eddy (coefficients plus eddy-current terms). See the
+// header of each model for its equations.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "estimators/problem.hpp"
+#include "model/vehicle.hpp"
+
+namespace gradcomp {
+
+struct ModelParameter {
+  std::string name;   // e.g. "k21_xx", "K2_xy", "B1h_x", "e31_zy"
+  std::string unit;   // "1" (dimensionless), "nT", "s"
+  double scale = 1;   // internal coordinate x = value / scale is O(1)
+  double box_lower = 0, box_upper = 0;  // default box, physical units
+};
+
+// Box bounds on a model's parameters in its physical units; +-inf allowed.
+struct ParameterBounds {
+  Eigen::VectorXd lower, upper;
+  static ParameterBounds Unbounded(int n);
+  bool IsFinite() const { return lower.allFinite() && upper.allFinite(); }
+  bool Contains(const Eigen::VectorXd& p) const {
+    return (p.array() >= lower.array()).all() && (p.array() <= upper.array()).all();
+  }
+};
+
+class ModelProblem;
+
+class CalibrationModel {
+ public:
+  virtual ~CalibrationModel() = default;
+  virtual const std::string& Name() const = 0;
+  virtual const std::string& Description() const = 0;
+  virtual const std::vector<ModelParameter>& Parameters() const = 0;
+  int Dimension() const { return static_cast<int>(Parameters().size()); }
+  // Modes whose residuals the model defines (both, for every model here).
+  virtual bool Supports(Mode) const { return true; }
+  // Residuals affine in the parameters (Lift is the identity).
+  virtual bool Affine() const = 0;
+  // The model needs dB1'/dt from the recording's t column.
+  virtual bool NeedsRate() const { return false; }
+  // Names of the --bounds presets the model accepts besides "none".
+  virtual std::vector<std::string> BoundsPresets() const { return {}; }
+  // A named preset in physical units; throws InputError for an unknown name.
+  virtual ParameterBounds BoundsPreset(const std::string& name) const;
+  ParameterBounds DefaultBox() const;
+
+  // Physical <-> internal coordinates. Default: x_i = p_i / scale_i, same order.
+  virtual Eigen::VectorXd ToInternal(const Eigen::VectorXd& p) const;
+  virtual Eigen::VectorXd FromInternal(const Eigen::VectorXd& x) const;
+  ParameterBounds ToInternal(const ParameterBounds& b) const;
+
+  // --- The affine core. ---
+  // Uses the seed coefficients' sufficient statistics (z is the 36 coefficients in
+  // CalibrationProblem's internal layout); otherwise the dense statistics of an affine
+  // core of CoreDimension() unknowns.
+  virtual bool CoreIsCoefficients() const = 0;
+  virtual int CoreDimension() const { return kNumTheta; }
+  // Residuals (n) of sample s at core coordinates z; jac (n x CoreDimension(),
+  // row-major) if not null. Affine in z.
+  virtual void CoreResiduals(const ModelProblem& p, std::size_t s, const double* z, double* r,
+                             double* jac) const;
+  // z = Lift(x) and dz/dx (CoreDimension() x Dimension(), column-major) if not null.
+  // Default: the identity.
+  virtual void Lift(const double* x, double* z, double* dzdx) const;
+
+  // --- What an estimate means. ---
+  // The compensation coefficients k, b (SPEC theta order) implied by the parameters.
+  virtual Theta ImpliedTheta(const Eigen::VectorXd& p) const = 0;
+  // Seed eq. 18 generalised: G^ of one sample, given its G_m, B1' and dB1'/dt (zero
+  // when the model does not use the rate).
+  virtual Mat3 Compensate(const Eigen::VectorXd& p, const Mat3& gm, const Vec3& b1_nT, const Vec3& db1dt_nT_s,
+                          const Mat3& a) const;
+  // The parameters of a simulated vehicle (the truth for tests and the harness).
+  virtual Eigen::VectorXd TrueParameters(const Vehicle& v) const = 0;
+  // The seed's words for one parameter direction (internal coordinates), for
+  // identifiability reports. Default: the largest components by name.
+  virtual std::string DescribeDirection(const Eigen::VectorXd& x) const;
+};
+
+// The models by name: coefficients (default), physical, eddy.
+const std::vector<const CalibrationModel*>& Models();
+// Throws InputError listing the valid names.
+const CalibrationModel& ModelByName(const std::string& name);
+const CalibrationModel& CoefficientsModel();
+std::string ModelNamesText();
+
+// Time derivative of B1' (nT/s) per row: central differences, one-sided at the ends of
+// each segment; a segment ends where the spacing of t exceeds 1.5 times the median
+// spacing (a gap). Throws InputError (naming the recording and data row) without t,
+// with fewer than 2 rows, or where t does not increase.
+std::vector<Vec3> ReferenceRate(const Recording& rec);
+
+// A model on a recording: what every estimator sees.
+class ModelProblem {
+ public:
+  // The coefficients model on an existing problem (no copy, no second pass): the
+  // problem every estimator solved before models existed. `linear` must outlive this.
+  explicit ModelProblem(const CalibrationProblem& linear);
+  // Any model on rows [first, first + count) of rec. Throws InputError when the model
+  // does not support the mode or (NeedsRate) the recording has no usable t.
+  ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode);
+  ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode,
+               std::size_t first, std::size_t count);
+  ModelProblem(const ModelProblem&) = delete;
+  ModelProblem& operator=(const ModelProblem&) = delete;
+
+  const CalibrationModel& model() const { return *model_; }
+  // The data at the coefficient level (G_m, B1', y_s, C, phi~, sufficient statistics).
+  const CalibrationProblem& linear() const { return *linear_; }
+  int dimension() const { return model_->Dimension(); }
+  int core_dimension() const { return model_->CoreDimension(); }
+  Mode mode() const { return linear_->mode(); }
+  std::size_t samples() const { return linear_->samples(); }
+  int residuals_per_sample() const { return linear_->residuals_per_sample(); }
+  bool affine() const { return model_->Affine(); }
+  // True when this is the coefficients model: estimators may use CalibrationProblem's
+  // specialised forms (QrObjective, long-double objective) and stay bit-identical.
+  bool is_coefficients() const { return model_->CoreIsCoefficients() && model_->Affine(); }
+  // dB1'/dt of sample s (nT/s); zero when the model does not use it.
+  Vec3 Rate(std::size_t s) const { return rate_.empty() ? Vec3::Zero() : rate_[s]; }
+
+  Eigen::VectorXd ToInternal(const Eigen::VectorXd& p) const { return model_->ToInternal(p); }
+  Eigen::VectorXd FromInternal(const Eigen::VectorXd& x) const { return model_->FromInternal(x); }
+
+  // --- Objective from sufficient statistics (independent of the sample count). ---
+  double Objective(const double* x) const;
+  double ObjectiveAndGradient(const double* x, double* grad) const;
+  double ZeroObjective() const { return linear_->ZeroObjective(); }  // F at z = 0
+  // Gauss-Newton Hessian (d x d) at x: exact for affine models.
+  Eigen::MatrixXd Hessian(const double* x) const;
+  // The core's constant Hessian 2 H (core_dimension^2).
+  Eigen::MatrixXd CoreHessian() const;
+
+  // --- Per-sample path. ---
+  // Residuals r (n) at internal x; jac (n x d, row-major) if not null.
+  void SampleResiduals(std::size_t s, const double* x, double* r, double* jac) const;
+  // F by summing the per-sample residuals (the generic path; a check of the above).
+  double ObjectiveBySamples(const double* x) const;
+
+ private:
+  void AccumulateDense();
+  std::unique_ptr<CalibrationProblem> owned_;
+  const CalibrationProblem* linear_;
+  const CalibrationModel* model_;
+  std::vector<Vec3> rate_;
+  // Dense core statistics: F(z) = syy + 2 z^T g + z^T H z (only when !CoreIsCoefficients).
+  Eigen::MatrixXd h_;
+  Eigen::VectorXd g_;
+};
+
+}  // namespace gradcomp

@@ -1,0 +1,77 @@
+#include "estimators/model_uncertainty.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+#include <limits>
+
+#include "estimators/pseudo_inverse.hpp"
+#include "estimators/uncertainty.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// sum_s J_s^T W J_s (W = identity when null).
+Eigen::MatrixXd Information(const ModelProblem& p, const Eigen::VectorXd& x, const Eigen::MatrixXd* w) {
+  const int d = p.dimension(), n = p.residuals_per_sample();
+  Eigen::MatrixXd info = Eigen::MatrixXd::Zero(d, d);
+  Eigen::VectorXd r(n);
+  RowMatrix j(n, d);
+  for (std::size_t s = 0; s < p.samples(); ++s) {
+    p.SampleResiduals(s, x.data(), r.data(), j.data());
+    if (w)
+      info.noalias() += j.transpose() * (*w) * j;
+    else
+      info.noalias() += j.transpose() * j;
+  }
+  return 0.5 * (info + info.transpose());
+}
+
+}  // namespace
+
+ModelIdentifiability AnalyzeModelIdentifiability(const ModelProblem& p, const Eigen::VectorXd& x, double rank_tol) {
+  ModelIdentifiability id;
+  id.rank_tol = rank_tol;
+  id.dimension = p.dimension();
+  const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(Information(p, x, nullptr), rank_tol * rank_tol);
+  id.rank = e.rank;
+  id.projector = e.projector;
+  for (int i = 0; i < id.dimension; ++i) id.singular_values.push_back(std::sqrt(std::max(0.0, e.eigenvalues[i])));
+  std::sort(id.singular_values.begin(), id.singular_values.end(), std::greater<>());
+  const double smax = id.singular_values.empty() ? 0.0 : id.singular_values.front();
+  double smin = smax;
+  for (double s : id.singular_values)
+    if (s > rank_tol * smax) smin = s;
+  id.condition = smin > 0 ? smax / smin : std::numeric_limits<double>::infinity();
+  id.null_space.resize(id.dimension, id.dimension - id.rank);
+  int k = 0;
+  for (int i = 0; i < id.dimension; ++i)
+    if (e.kept[i] == 0) id.null_space.col(k++) = e.eigenvectors.col(i);
+  // Name the null space: the parameters it involves, and each direction.
+  for (int c = 0; c < id.null_space.cols(); ++c)
+    id.unobservable.push_back(p.model().DescribeDirection(id.null_space.col(c)));
+  return id;
+}
+
+ModelCramerRao ModelCramerRaoBound(const ModelProblem& p, const Eigen::VectorXd& x, double sigma_nT, double rank_tol) {
+  ModelCramerRao c;
+  c.sigma_nT = sigma_nT;
+  const int n = p.residuals_per_sample(), d = p.dimension();
+  const Eigen::MatrixXd w =
+      ResidualNoiseCovariance(p.mode(), p.linear().gradiometer().a()).topLeftCorner(n, n).inverse();
+  c.fisher_internal = Information(p, x, &w);
+  const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(c.fisher_internal, rank_tol * rank_tol);
+  c.covariance_internal = sigma_nT * sigma_nT * e.inverse;
+  c.mse_internal = c.covariance_internal.trace();
+  // p = FromInternal(x) is linear (a scaling, possibly permuted): its matrix maps
+  // internal covariances to physical ones.
+  Eigen::MatrixXd t(d, d);
+  for (int i = 0; i < d; ++i) t.col(i) = p.FromInternal(Eigen::VectorXd::Unit(d, i));
+  c.covariance = t * c.covariance_internal * t.transpose();
+  return c;
+}
+
+}  // namespace gradcomp

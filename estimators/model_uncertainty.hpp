@@ -1,0 +1,43 @@
+// Identifiability and the Cramer-Rao bound for any calibration model, from its
+// per-sample Jacobian at an estimate (internal coordinates x):
+//   design information     J^T J = sum_s J_s^T J_s              (rank, singular values)
+//   Fisher information     I = sum_s J_s^T Sigma^-1 J_s / sigma^2
+// with Sigma the difference algorithm's residual noise covariance per unit sigma^2
+// (uncertainty.hpp: ResidualNoiseCovariance). The bound on the identifiable subspace is
+// I^+; the unobservable directions are the null space of J^T J, named in the model's
+// own parameters. For the coefficients model J_s = -(C kron phi~_s^T), so J^T J =
+// Q kron Phi and I = (Q~ kron Phi) / sigma^2: the closed forms of uncertainty.hpp are
+// the linear special case (a test checks that both agree).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "estimators/calibration_model.hpp"
+
+namespace gradcomp {
+
+struct ModelIdentifiability {
+  double rank_tol = 0;
+  int dimension = 0;
+  int rank = 0;
+  std::vector<double> singular_values;  // of the scaled design J, descending
+  double condition = 0;                 // largest / smallest counted singular value
+  Eigen::MatrixXd null_space;           // internal coordinates, orthonormal columns
+  Eigen::MatrixXd projector;            // onto the identifiable subspace (internal)
+  std::vector<std::string> unobservable;  // one line per null direction, in the model's names
+};
+ModelIdentifiability AnalyzeModelIdentifiability(const ModelProblem& p, const Eigen::VectorXd& x,
+                                                 double rank_tol = 1e-7);
+
+struct ModelCramerRao {
+  double sigma_nT = 0;
+  Eigen::MatrixXd fisher_internal;      // per unit sigma^2: sum J^T Sigma^-1 J
+  Eigen::MatrixXd covariance_internal;  // sigma^2 (fisher)^+, on the identifiable subspace
+  Eigen::MatrixXd covariance;           // the same in the model's parameters and units
+  double mse_internal = 0;              // trace of covariance_internal
+};
+ModelCramerRao ModelCramerRaoBound(const ModelProblem& p, const Eigen::VectorXd& x, double sigma_nT,
+                                   double rank_tol = 1e-7);
+
+}  // namespace gradcomp
