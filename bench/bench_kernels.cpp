@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "bench/bench_common.hpp"
+#include "estimators/calibration_model.hpp"
 #include "estimators/lls.hpp"
 #include "model/compensation.hpp"
 #include "model/vehicle.hpp"
@@ -119,6 +120,27 @@ void BM_Objective(benchmark::State& state, Mode mode, bool gradient) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// The same objective through the model interface (ModelProblem, what every estimator
+// calls since issue 13): coefficients (the fast path, must cost the same as above),
+// physical (eq. 14 map + Jacobian, then the same statistics) and eddy (63 x 63 dense).
+void BM_ModelObjective(benchmark::State& state, const CalibrationModel& model, Mode mode, bool gradient) {
+  const auto m = static_cast<std::size_t>(state.range(0));
+  const Recording& rec = m <= BlockRecording().rows ? BlockRecording() : RepeatedRecording(m);
+  const ModelProblem p(model, rec, BenchGradiometer(), mode, 0, m);
+  Eigen::VectorXd x = Eigen::VectorXd::Constant(p.dimension(), 0.3);
+  if (model.Name() == "coefficients") x = SolveLeastSquaresMinNorm(p.linear()).x;
+  Eigen::VectorXd g(p.dimension());
+  double acc = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(x.data());
+    acc += gradient ? p.ObjectiveAndGradient(x.data(), g.data()) : p.Objective(x.data());
+    benchmark::DoNotOptimize(acc);
+    benchmark::ClobberMemory();
+  }
+  state.SetComplexityN(static_cast<std::int64_t>(m));
+  state.SetItemsProcessed(state.iterations());
+}
+
 }  // namespace
 
 void RegisterKernelBenchmarks() {
@@ -147,6 +169,20 @@ void RegisterKernelBenchmarks() {
       for (auto m : sizes) b->Arg(m);
       ApplyRunSettings(b, 0.2);
     }
+  // Through the model interface (the recording needs t: the bench recording has it).
+  for (const CalibrationModel* model : Models())
+    for (Mode mode : {Mode::kConstraint, Mode::kReference})
+      for (bool gradient : {false, true}) {
+        const std::string name = fmt::format("ModelObjective/{}/{}/{}", model->Name(),
+                                             gradient ? "value_and_gradient" : "value", ToString(mode));
+        auto* b = benchmark::RegisterBenchmark(name.c_str(), [model, mode, gradient](benchmark::State& st) {
+          BM_ModelObjective(st, *model, mode, gradient);
+        });
+        b->ArgName("m")->Unit(benchmark::kNanosecond)->Complexity(benchmark::o1);
+        b->Arg(50);
+        if (!SmokeMode() && !model->NeedsRate()) b->Arg(50000);  // repeated rows repeat t
+        ApplyRunSettings(b, 0.2);
+      }
 }
 
 }  // namespace gradcomp::bench

@@ -15,7 +15,9 @@ add_library(gradcomp_experiments
   merge.cpp
   report.cpp
   analysis.cpp
-  cmd_analyze.cpp)
+  cmd_analyze.cpp
+  calibrate_model.cpp
+  cmd_models.cpp)
 target_link_libraries(gradcomp_experiments
   PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads
   PRIVATE gradcomp_warnings)

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <optional>
 
+#include "estimators/calibration_model.hpp"
 #include "estimators/lls.hpp"
 #include "estimators/registry.hpp"
 #include "estimators/uncertainty.hpp"
@@ -13,7 +14,7 @@ namespace gradcomp::cli {
 
 namespace {
 struct CalibrateArgs {
-  std::string recording, array, mode, estimator, bounds = "paper", out;
+  std::string recording, array, mode, estimator, bounds = "paper", out, model = "coefficients";
   std::optional<long long> seed, max_iterations, max_evaluations, samples, first;
   std::optional<double> time_budget_s, sigma;
   std::vector<std::string> settings;
@@ -21,7 +22,14 @@ struct CalibrateArgs {
 
 // Fewest samples that give the 4x4 Gram matrix full rank (both modes).
 constexpr long long kMinSamples = 4;
+
 }  // namespace
+
+// calibrate for a model other than the coefficients (calibrate_model.cpp).
+int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recording& rec, const Gradiometer& grad,
+                        const std::string& recording, const std::string& estimator, const std::string& bounds,
+                        const std::string& out, std::optional<double> sigma, Estimator& est, std::size_t first,
+                        std::size_t count, EstimatorOptions opt);
 
 Settings ParseSettings(const std::vector<std::string>& kv) {
   Settings s;
@@ -41,7 +49,10 @@ Runner AddCalibrate(CLI::App& app) {
   sub->add_option("--array", a->array, "TOML file with an [array] table (an experiment file works)")->required();
   sub->add_option("--mode", a->mode, "constraint (seed eq. 19-21) or reference (gref_* or zero)")->required();
   sub->add_option("--estimator", a->estimator, "Estimator name (see `gradcomp estimators`)")->required();
-  sub->add_option("--bounds", a->bounds, "paper (0<=k<=0.01, 0<=b<=10 nT) or none")->capture_default_str();
+  sub->add_option("--bounds", a->bounds,
+                  "paper (0<=k<=0.01, 0<=b<=10 nT; coefficients model only) or none (default for other models)")
+      ->capture_default_str();
+  sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
   sub->add_option("--out", a->out, "Coefficients JSON to write")->required();
   sub->add_option("--seed", a->seed, "Seed of stochastic estimators (default 1)");
   sub->add_option("--max-iterations", a->max_iterations, "Iteration/generation limit (0: estimator default)");
@@ -55,7 +66,10 @@ Runner AddCalibrate(CLI::App& app) {
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     const Mode mode = ModeFromString(a->mode);
-    const Bounds bounds = Bounds::FromName(a->bounds);
+    const CalibrationModel& model = ModelByName(a->model);
+    if (model.Name() != "coefficients" && sub->count("--bounds") == 0) a->bounds = "none";
+    if (model.Name() != "coefficients") model.BoundsPreset(a->bounds);  // InputError for an unsupported preset
+    const Bounds bounds = model.Name() == "coefficients" ? Bounds::FromName(a->bounds) : Bounds::None();
     const EstimatorRegistry& reg = DefaultRegistry();
     auto est = reg.Create(a->estimator);
     const Gradiometer grad = LoadArray(a->array);
@@ -90,6 +104,9 @@ Runner AddCalibrate(CLI::App& app) {
     if (a->time_budget_s) opt.time_budget_s = *a->time_budget_s;
     std::string err;
     if (!opt.IsValid(&err)) throw InputError(err);
+    if (model.Name() != "coefficients")
+      return RunModelCalibration(model, mode, rec, grad, a->recording, a->estimator, a->bounds, a->out, a->sigma, *est,
+                                 static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt);
     const EstimatorSummary sum = est->Solve(problem, opt);
     const int rank = SolveLeastSquaresMinNorm(problem).rank;
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");

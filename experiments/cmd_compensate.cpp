@@ -53,6 +53,9 @@ Runner AddCompensate(CLI::App& app) {
         start = comma + 1;
       }
     }
+    // Models with eddy terms need dB1'/dt from the recording's t (bad input without).
+    const CalibrationModel& model = ModelByName(c.model);
+    const std::vector<Vec3> rate = model.NeedsRate() ? ReferenceRate(rec) : std::vector<Vec3>();
     fmt::memory_buffer out;
     auto it = std::back_inserter(out);
     fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added, ","));
@@ -60,7 +63,9 @@ Runner AddCompensate(CLI::App& app) {
       std::array<Vec3, 4> b;
       for (int i = 0; i < 4; ++i) b[i] = rec.B(s, i);
       const Mat3 gm = grad.DifferenceTensor(b);
-      const Mat3 g = Compensate(gm, c.coefficients, b[0], grad.a());  // seed eq. 18
+      const Mat3 g = c.model == "coefficients" ? Compensate(gm, c.coefficients, b[0], grad.a())  // seed eq. 18
+                                               : model.Compensate(c.parameters, gm, b[0],
+                                                                  rate.empty() ? Vec3::Zero() : rate[s], grad.a());
       fmt::format_to(it, "{}", rec.lines[s]);
       for (int r = 0; r < 3; ++r)
         for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", g(r, col));

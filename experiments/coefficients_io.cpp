@@ -29,6 +29,13 @@ std::string CoefficientsToJson(const CoefficientsFile& c) {
   }
   j["k"] = k;
   j["b"] = b;
+  j["model"] = c.model;
+  if (c.model != "coefficients" && c.parameters.size() > 0) {
+    const auto& names = ModelByName(c.model).Parameters();
+    json params = json::object();
+    for (int i = 0; i < c.parameters.size(); ++i) params[names[static_cast<std::size_t>(i)].name] = c.parameters[i];
+    j["parameters"] = params;
+  }
   j["mode"] = c.mode;
   j["estimator"] = c.estimator;
   j["samples"] = c.samples;
@@ -154,6 +161,25 @@ CoefficientsFile ParseCoefficients(const std::string& text, const std::string& s
     for (int i = 0; i < 9; ++i) c.coefficients.k(r, i) = k[9 * r + i];
     for (int i = 0; i < 3; ++i) c.coefficients.b_nT(r, i) = b[3 * r + i];
   }
+  if (j.contains("model")) {
+    c.model = Str(j, "model", source, false);
+    try {
+      ModelByName(c.model);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: key \"model\": {}", source, e.what()));
+    }
+  }
+  if (c.model != "coefficients") {
+    const CalibrationModel& m = ModelByName(c.model);
+    if (!j.contains("parameters") || !j["parameters"].is_object())
+      Bad(source, "parameters", fmt::format("an object with the {} parameters of model '{}'", m.Dimension(), c.model));
+    c.parameters.resize(m.Dimension());
+    for (int i = 0; i < m.Dimension(); ++i) {
+      const std::string& name = m.Parameters()[static_cast<std::size_t>(i)].name;
+      if (!j["parameters"].contains(name)) Bad(source, "parameters." + name, "a number (missing)");
+      c.parameters[i] = Finite(j["parameters"][name], source, "parameters." + name);
+    }
+  }
   c.mode = Str(j, "mode", source, false);
   c.estimator = Str(j, "estimator", source, false);
   c.status = Str(j, "status", source, false);
@@ -164,7 +190,8 @@ CoefficientsFile ParseCoefficients(const std::string& text, const std::string& s
   if (j.contains("objective")) c.objective = Finite(j["objective"], source, "objective");
   if (j.contains("rank")) {
     const double r = Finite(j["rank"], source, "rank");
-    if (r < 0 || r > 36 || r != std::floor(r)) Bad(source, "rank", "an integer from 0 to 36");
+    const int dim = ModelByName(c.model).Dimension();
+    if (r < 0 || r > dim || r != std::floor(r)) Bad(source, "rank", fmt::format("an integer from 0 to {}", dim));
     c.rank = static_cast<int>(r);
   }
   return c;

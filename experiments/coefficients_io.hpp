@@ -4,6 +4,7 @@
 #include <array>
 #include <string>
 
+#include "estimators/calibration_model.hpp"
 #include "estimators/estimator.hpp"
 #include "model/compensation.hpp"
 
@@ -15,9 +16,14 @@ struct CoefficientsFile {
   std::array<Vec3, 4> positions_m{};
   Coefficients coefficients;
   std::string mode, estimator, status, message, bounds, source;
+  // The calibration model and its parameters (names and values in the model's order
+  // and units); k, b above are the coefficients they imply. For the coefficients model
+  // the parameters are not written (they are k, b).
+  std::string model = "coefficients";
+  Eigen::VectorXd parameters;
   long long samples = 0;
   double objective = 0.0;
-  int rank = 0;  // identifiable parameters of 36
+  int rank = 0;  // identifiable parameters of the model's (36 for the coefficients)
   long long iterations = 0, evaluations = 0;
   double solve_time_s = 0.0;
   // Uncertainty of the identifiable combinations (Cramer-Rao bound, which lls/gls

@@ -17,6 +17,7 @@ Runner AddSimulate(CLI::App& app);
 Runner AddCalibrate(CLI::App& app);
 Runner AddCompensate(CLI::App& app);
 Runner AddEstimators(CLI::App& app);
+Runner AddModels(CLI::App& app);
 Runner AddRun(CLI::App& app);
 Runner AddMerge(CLI::App& app);
 Runner AddAnalyze(CLI::App& app);

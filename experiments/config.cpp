@@ -63,6 +63,8 @@ Vehicle ParseVehicle(TomlReader& r) {
     for (int i = 0; i < 4; ++i) v.K[i] = (*k)[i];
   if (auto bh = r.Vectors3("Bh_nT", 4))
     for (int i = 0; i < 4; ++i) v.Bh_nT[i] = (*bh)[i];
+  if (auto e = r.Matrices3("E_s", 4))  // eddy currents (s), off by default
+    for (int i = 0; i < 4; ++i) v.E_s[i] = (*e)[i];
   try {
     v.Validate("vehicle");
   } catch (const InputError& e) {
@@ -94,6 +96,7 @@ TrajectoryConfig ParseTrajectory(TomlReader& r) {
   num("pitch_amplitude_deg", c.pitch_amplitude_deg);
   num("yaw_amplitude_deg", c.yaw_amplitude_deg);
   num("period_s", c.period_s);
+  num("max_rate_deg_s", c.max_rate_deg_s);
   integer("cycles", c.cycles);
   num("heading_deg", c.heading_deg);
   num("speed_mps", c.speed_mps);

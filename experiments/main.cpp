@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   runners.push_back(gradcomp::cli::AddMerge(app));
   runners.push_back(gradcomp::cli::AddTable(app));
   runners.push_back(gradcomp::cli::AddEstimators(app));
+  runners.push_back(gradcomp::cli::AddModels(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,5 +1,7 @@
 #include "model/simulator.hpp"
 
+#include <fmt/format.h>
+
 #include "model/rng.hpp"
 
 namespace gradcomp {
@@ -23,6 +25,14 @@ std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::ui
   const Vec3 earth_ned = sc.background.Ned_nT();
   const Vec3 centroid = grad.Centroid_m();
 
+  // Eddy currents: E_i dB_1/dt, with dB_1/dt (true field at sensor 1, body frame) by
+  // central differences of the smooth trajectory over +-1 ms (truncation ~1e-7 relative).
+  const bool eddy = sc.vehicle.HasEddyCurrents();
+  if (eddy && sc.trajectory.kind != TrajectoryKind::kSmooth)
+    throw InputError(fmt::format("[vehicle] E_s (eddy currents) needs trajectory kind \"smooth\" (differentiable "
+                                 "in time), not \"{}\"",
+                                 ToString(sc.trajectory.kind)));
+  constexpr double kRateStep_s = 1e-3;
   std::vector<SimulatedSample> out(n);
   for (std::size_t s = 0; s < n; ++s) {
     SimulatedSample& smp = out[s];
@@ -33,6 +43,13 @@ std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::ui
                             ? b_true[0]
                             : Vec3(r.transpose() * earth_ned);
     smp.b_nT = sc.vehicle.Measure(b_true, driver);
+    if (eddy) {
+      const double t = smp.pose.t_s;
+      const Vec3 rate = (TrueSensorFields(sc, SmoothPose(sc.trajectory, t + kRateStep_s))[0] -
+                         TrueSensorFields(sc, SmoothPose(sc.trajectory, t - kRateStep_s))[0]) /
+                        (2 * kRateStep_s);
+      for (int i = 0; i < 4; ++i) smp.b_nT[i] += sc.vehicle.E_s[i] * rate;
+    }
     for (int i = 0; i < 4; ++i) {
       for (int c = 0; c < 3; ++c) smp.b_nT[i][c] += sc.noise.sigma_nT * noise_rng.Normal();
       if (sc.noise.bias_nT) smp.b_nT[i] += (*sc.noise.bias_nT)[i];

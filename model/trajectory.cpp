@@ -10,8 +10,9 @@ TrajectoryKind TrajectoryKindFromString(const std::string& s) {
   if (s == "random_attitude") return TrajectoryKind::kRandomAttitude;
   if (s == "maneuver") return TrajectoryKind::kManeuver;
   if (s == "survey") return TrajectoryKind::kSurvey;
+  if (s == "smooth") return TrajectoryKind::kSmooth;
   throw InputError(fmt::format(
-      "unknown trajectory kind '{}'; expected random_attitude, maneuver or survey", s));
+      "unknown trajectory kind '{}'; expected random_attitude, maneuver, survey or smooth", s));
 }
 
 const char* ToString(TrajectoryKind k) {
@@ -19,6 +20,7 @@ const char* ToString(TrajectoryKind k) {
     case TrajectoryKind::kRandomAttitude: return "random_attitude";
     case TrajectoryKind::kManeuver: return "maneuver";
     case TrajectoryKind::kSurvey: return "survey";
+    case TrajectoryKind::kSmooth: return "smooth";
   }
   return "?";
 }
@@ -53,6 +55,18 @@ void TrajectoryConfig::Validate(const std::string& p) const {
   if (lines < 1) throw InputError(fmt::format("{}lines: expected at least 1, got {}", p, lines));
   RequireFinite(offset_m, p + "offset_m");
   RequireFinite(depth_m, p + "depth_m");
+  RequirePositive(max_rate_deg_s, p + "max_rate_deg_s");
+  if (kind == TrajectoryKind::kSmooth) {
+    const double phi = 0.5 * (1.0 + std::sqrt(5.0));
+    const double rates[3] = {2 * kPi * std::abs(roll_amplitude_deg) / period_s,
+                             2 * kPi * std::abs(pitch_amplitude_deg) / (phi * period_s),
+                             2 * kPi * std::abs(yaw_amplitude_deg) / (phi * phi * period_s)};
+    const char* names[3] = {"roll_amplitude_deg", "pitch_amplitude_deg", "yaw_amplitude_deg"};
+    for (int i = 0; i < 3; ++i)
+      if (rates[i] > max_rate_deg_s)
+        throw InputError(fmt::format("{}{}: peak rate {:.3g} deg/s exceeds {}max_rate_deg_s = {:g}", p, names[i],
+                                     rates[i], p, max_rate_deg_s));
+  }
   if (kind == TrajectoryKind::kSurvey && !(speed_mps > 0.0))
     throw InputError(p + "speed_mps: a survey needs a positive speed");
 }
@@ -133,13 +147,32 @@ std::vector<Pose> Survey(const TrajectoryConfig& c, std::size_t n) {
   return out;
 }
 
+std::vector<Pose> Smooth(const TrajectoryConfig& c, std::size_t n) {
+  std::vector<Pose> out(n);
+  for (std::size_t s = 0; s < n; ++s) out[s] = SmoothPose(c, static_cast<double>(s) / c.rate_hz);
+  return out;
+}
+
 }  // namespace
+
+Pose SmoothPose(const TrajectoryConfig& c, double t) {
+  const double phi = 0.5 * (1.0 + std::sqrt(5.0));
+  Pose p;
+  p.t_s = t;
+  p.attitude.roll_deg = c.roll_amplitude_deg * std::sin(2.0 * kPi * t / c.period_s);
+  p.attitude.pitch_deg = c.pitch_amplitude_deg * std::sin(2.0 * kPi * t / (phi * c.period_s) + 1.0);
+  p.attitude.yaw_deg = c.heading_deg + c.yaw_amplitude_deg * std::sin(2.0 * kPi * t / (phi * phi * c.period_s) + 2.0);
+  p.body_to_ned = BodyToNed(p.attitude);
+  p.position_m = c.center_m + c.speed_mps * t * HeadingDirection(c.heading_deg);
+  return p;
+}
 
 std::vector<Pose> GenerateTrajectory(const TrajectoryConfig& cfg, std::size_t n, Rng& rng) {
   switch (cfg.kind) {
     case TrajectoryKind::kRandomAttitude: return RandomAttitudes(cfg, n, rng);
     case TrajectoryKind::kManeuver: return Maneuver(cfg, n);
     case TrajectoryKind::kSurvey: return Survey(cfg, n);
+    case TrajectoryKind::kSmooth: return Smooth(cfg, n);
   }
   return {};
 }

@@ -11,7 +11,7 @@
 
 namespace gradcomp {
 
-enum class TrajectoryKind { kRandomAttitude, kManeuver, kSurvey };
+enum class TrajectoryKind { kRandomAttitude, kManeuver, kSurvey, kSmooth };
 TrajectoryKind TrajectoryKindFromString(const std::string& s);  // throws InputError
 const char* ToString(TrajectoryKind k);
 
@@ -32,6 +32,14 @@ struct TrajectoryConfig {
   double yaw_amplitude_deg = 10.0;
   double period_s = 6.0;
   int cycles = 1;
+
+  // smooth: smooth, rate-limited rotations for a well-sampled dB/dt (eddy currents):
+  // roll = roll_amplitude_deg sin(2 pi t / T), pitch = pitch_amplitude_deg
+  // sin(2 pi t / (phi T) + 1), yaw = heading_deg + yaw_amplitude_deg sin(2 pi t /
+  // (phi^2 T) + 2), T = period_s, phi the golden ratio (incommensurate periods cover the
+  // attitudes); position center_m + speed_mps t along heading_deg. Each angle's peak
+  // rate 2 pi A / period must not exceed max_rate_deg_s (Validate).
+  double max_rate_deg_s = 30.0;
 
   // survey: straight level lines on heading_deg (every other line reversed when
   // alternate), at speed_mps, lines of length line_length_m centred on the origin
@@ -59,6 +67,9 @@ struct Pose {
 
 // n poses; patterns shorter than n samples repeat. Random draws come from rng.
 std::vector<Pose> GenerateTrajectory(const TrajectoryConfig& cfg, std::size_t n, Rng& rng);
+
+// The smooth kind's pose at any time t (the simulator differentiates it in time).
+Pose SmoothPose(const TrajectoryConfig& cfg, double t_s);
 
 // Uniform random rotation (Shoemake's quaternion method).
 Mat3 RandomRotation(Rng& rng);

@@ -35,7 +35,8 @@ add_executable(gradcomp_estimators_tests
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp
   estimators/test_faults.cpp
-  estimators/test_models.cpp)
+  estimators/test_models.cpp
+  estimators/test_model_conformance.cpp)
 target_link_libraries(gradcomp_estimators_tests
   PRIVATE gradcomp_estimators gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_include_directories(gradcomp_estimators_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/estimators)

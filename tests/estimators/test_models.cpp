@@ -11,6 +11,7 @@
 
 #include "estimators/coefficients_model.hpp"
 #include "estimators/eddy_model.hpp"
+#include "estimators/lls.hpp"
 #include "estimators/model_uncertainty.hpp"
 #include "estimators/physical_model.hpp"
 #include "estimators/uncertainty.hpp"
@@ -276,6 +277,61 @@ TEST(EddyModel, ResidualsStatisticsAndJacobian) {
       for (int i = 0; i < 9; ++i) EXPECT_NEAR(r[i], Flatten(ghat - mp.linear().Gref(4))[i], 1e-9);
     }
   }
+}
+
+}  // namespace
+}  // namespace gradcomp
+
+namespace gradcomp {
+namespace {
+
+// The lv2013 vehicle with eddy currents on sensors 2-4 (E_1 = 0: the model of
+// eddy_model.hpp is then exact up to the central differences of dB1'/dt) on a smooth
+// maneuver, noise-free: the eddy model recovers the coefficients and e_j.
+TEST(EddyModel, RecoversKnownEddyCurrentsFromNoiseFreeSimulation) {
+  test::Dataset d;
+  d.scenario.positions_m = d.grad.positions_m();
+  d.scenario.vehicle = Lv2013Vehicle();
+  d.scenario.vehicle.E_s[1] << 2e-4, 1e-4, 0, 0, -1e-4, 5e-5, 0, 0, 3e-4;
+  d.scenario.vehicle.E_s[2] << -1e-4, 0, 2e-4, 1e-4, 1e-4, 0, 0, -2e-4, 0;
+  d.scenario.vehicle.E_s[3] << 0, 3e-4, 0, 0, 2e-4, -1e-4, 1e-4, 0, -2e-4;
+  d.scenario.background = EarthField{50000.0, 60.0, -5.0};
+  d.scenario.trajectory.kind = TrajectoryKind::kSmooth;
+  d.scenario.trajectory.roll_amplitude_deg = 30;
+  d.scenario.trajectory.pitch_amplitude_deg = 30;
+  d.scenario.trajectory.yaw_amplitude_deg = 90;
+  d.scenario.trajectory.period_s = 10;
+  d.scenario.trajectory.Validate("trajectory.");
+  d.rec = ToRecording(Simulate(d.scenario, 400, 5), "eddy");
+  const Eigen::VectorXd truth = EddyModel().TrueParameters(d.scenario.vehicle);
+  for (Mode mode : {Mode::kReference}) {
+    const ModelProblem mp(EddyModel(), d.rec, d.grad, mode);
+    const GenericLlsResult s = SolveModelLeastSquares(mp, 1e-7, 1);
+    EXPECT_EQ(s.rank, 63);
+    const Eigen::VectorXd p = mp.FromInternal(s.x);
+    const double e_err = (p.tail<27>() - truth.tail<27>()).norm() / truth.tail<27>().norm();
+    const double k_err = (p.head<27>() - truth.head<27>()).norm() / truth.head<27>().norm();
+    std::printf("eddy recovery: |e - e*| / |e*| = %.3g, |k - k*| / |k*| = %.3g\n", e_err, k_err);
+    EXPECT_LE(e_err, 1e-2);
+    EXPECT_LE(k_err, 1e-4);
+    // Without the eddy term the coefficients model absorbs it badly.
+    const CalibrationProblem lp(d.rec, d.grad, mode);
+    const LlsSolution c = SolveLeastSquaresMinNorm(lp);
+    const Theta theta = CalibrationProblem::FromInternal(c.x);
+    EXPECT_GT((theta.head<27>() - truth.head<27>()).norm() / truth.head<27>().norm(), 10 * k_err);
+  }
+}
+
+TEST(EddyModel, SimulatorRejectsEddyCurrentsOnANonSmoothTrajectory) {
+  Scenario sc;
+  sc.positions_m = Gradiometer::Trirectangular(1.0).positions_m();
+  sc.vehicle = Lv2013Vehicle();
+  sc.vehicle.E_s[1](0, 0) = 1e-4;
+  EXPECT_TRUE(test::Contains(test::InputErrorMessage([&] { Simulate(sc, 10, 1); }), "smooth"));
+  TrajectoryConfig t;
+  t.kind = TrajectoryKind::kSmooth;
+  t.period_s = 1.0;
+  EXPECT_TRUE(test::Contains(test::InputErrorMessage([&] { t.Validate("trajectory."); }), "max_rate_deg_s"));
 }
 
 }  // namespace

@@ -1,0 +1,57 @@
+// `calibrate --model NAME` for the models other than the coefficients: the model's
+// problem, the estimator through the model interface, the rank of the model's
+// parameters at the estimate (model_uncertainty.hpp) and a coefficients file that
+// records the model and its parameters (k, b: the coefficients they imply).
+#include <fmt/format.h>
+
+#include <cmath>
+#include <optional>
+
+#include "estimators/model_uncertainty.hpp"
+#include "estimators/uncertainty.hpp"
+#include "experiments/coefficients_io.hpp"
+#include "experiments/commands.hpp"
+
+namespace gradcomp::cli {
+
+int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recording& rec, const Gradiometer& grad,
+                        const std::string& recording, const std::string& estimator, const std::string& bounds,
+                        const std::string& out, std::optional<double> sigma, Estimator& est, std::size_t first,
+                        std::size_t count, EstimatorOptions opt) {
+  const ModelProblem problem(model, rec, grad, mode, first, count);
+  opt.parameter_bounds = model.BoundsPreset(bounds);
+  const EstimatorSummary sum = est.Solve(problem, opt);
+  const bool usable = sum.status != SolveStatus::kFailed && sum.status != SolveStatus::kNumericalFailure;
+  if (!usable) {
+    fmt::print(stderr, "gradcomp: estimator {} failed: {}\n", estimator, sum.BriefReport());
+    return 1;
+  }
+  const Eigen::VectorXd x = problem.ToInternal(sum.parameters);
+  const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, x);
+  if (sigma && !(*sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
+
+  CoefficientsFile c;
+  c.positions_m = grad.positions_m();
+  c.coefficients = Coefficients::FromTheta(sum.theta);
+  c.model = model.Name();
+  c.parameters = sum.parameters;
+  c.mode = ToString(mode);
+  c.estimator = estimator;
+  c.status = ToString(sum.status);
+  c.message = sum.message;
+  c.bounds = bounds;
+  c.source = recording;
+  c.samples = static_cast<long long>(count);
+  c.objective = sum.objective;
+  c.rank = id.rank;
+  c.iterations = sum.iterations;
+  c.evaluations = sum.evaluations;
+  c.solve_time_s = sum.solve_time_s;
+  WriteCoefficients(out, c);
+  fmt::print("{} {} {}: {} samples, rank {} of {}, F = {:.6g}, {} iterations, {:.3g} s, {}\n", estimator,
+             model.Name(), ToString(mode), count, id.rank, model.Dimension(), sum.objective, sum.iterations,
+             sum.solve_time_s, ToString(sum.status));
+  return 0;
+}
+
+}  // namespace gradcomp::cli

@@ -1,0 +1,115 @@
+// Conformance of every registered estimator on the models other than the coefficients
+// (test_conformance.cpp covers the coefficients), both modes, noise-free, against
+// independent truth per accuracy class (EstimatorInfo::accuracy):
+// - eddy (affine; data without eddy currents, so e = 0 is the truth): exact-class
+//   estimators recover the identifiable projection of the true parameters to 1e-6
+//   relative, local ones to 1e-4;
+// - physical (nonlinear): exact and local estimators end at a stationary point (the
+//   projected gradient reduced by 1e-4 from the start: first-order optimality, the
+//   promise of a local method; the physical optimum itself needs K_1 ~ 0.5, far from
+//   the zero start along a direction seen with ~1e-4 sensitivity);
+// - every estimator: finite parameters inside the bounds, F <= F(0), and the objective
+//   it reports equal to the model's F at its parameters.
+// Budgets are short (max_evaluations 20 000 for the non-exact classes) so the suite
+// stays fast; bounds contain the truth.
+#include <gtest/gtest.h>
+
+#include "estimators/eddy_model.hpp"
+#include "estimators/model_uncertainty.hpp"
+#include "estimators/physical_model.hpp"
+#include "estimators/registry.hpp"
+#include "fixtures.hpp"
+#include "test_support.hpp"
+
+namespace gradcomp {
+namespace {
+
+const test::Dataset& Data() {
+  static const test::Dataset d = test::MakeDataset(40, 77);
+  return d;
+}
+
+struct Case {
+  std::string estimator;
+  const CalibrationModel* model;
+  Mode mode;
+};
+
+class ModelConformance : public ::testing::TestWithParam<Case> {};
+
+double ProjectedGradient(const ModelProblem& p, const Eigen::VectorXd& x, const ParameterBounds& ib) {
+  Eigen::VectorXd g(p.dimension());
+  p.ObjectiveAndGradient(x.data(), g.data());
+  double s = 0;
+  for (int i = 0; i < g.size(); ++i) {
+    if ((x[i] <= ib.lower[i] && g[i] > 0) || (x[i] >= ib.upper[i] && g[i] < 0)) continue;
+    s += g[i] * g[i];
+  }
+  return std::sqrt(s);
+}
+
+TEST_P(ModelConformance, MeetsItsAccuracyClass) {
+  const Case& c = GetParam();
+  const auto& d = Data();
+  const ModelProblem p(*c.model, d.rec, d.grad, c.mode);
+  const auto est = DefaultRegistry().Create(c.estimator);
+  const Accuracy cls = est->Info().accuracy;
+  EstimatorOptions o;
+  o.seed = 3;
+  o.bounds = Bounds::None();
+  o.parameter_bounds = c.model->DefaultBox();  // contains the truth
+  if (cls != Accuracy::kExact) o.max_evaluations = 20000;
+  o.time_budget_s = 20;
+  const Eigen::VectorXd truth = c.model->TrueParameters(d.scenario.vehicle);
+  ASSERT_TRUE(o.parameter_bounds->Contains(truth));
+  const EstimatorSummary s = est->Solve(p, o);
+  SCOPED_TRACE(s.BriefReport());
+  ASSERT_EQ(s.parameters.size(), p.dimension());
+  ASSERT_TRUE(s.parameters.allFinite());
+  EXPECT_NE(s.status, SolveStatus::kFailed);
+  EXPECT_NE(s.status, SolveStatus::kNumericalFailure);
+  const Eigen::VectorXd x = p.ToInternal(s.parameters);
+  EXPECT_NEAR(s.objective, std::max(0.0, p.Objective(x.data())), 1e-9 * p.ZeroObjective());
+  EXPECT_LE(s.objective, p.ZeroObjective() * (1 + 1e-12));
+  if (est->Info().uses_bounds) EXPECT_TRUE(o.parameter_bounds->Contains(s.parameters));
+  const bool exact = cls == Accuracy::kExact, local = cls == Accuracy::kLocalOptimum;
+  if (!exact && !local) return;
+  if (c.model->Affine()) {
+    const Eigen::VectorXd xt = p.ToInternal(truth);
+    const ModelIdentifiability id = AnalyzeModelIdentifiability(p, xt);
+    const double rel = (id.projector * (x - xt)).norm() / (id.projector * xt).norm();
+    EXPECT_LE(rel, exact ? 1e-6 : 1e-4) << "rank " << id.rank;
+  } else {
+    const ParameterBounds ib = c.model->ToInternal(*o.parameter_bounds);
+    const Eigen::VectorXd x0 = Eigen::VectorXd::Zero(p.dimension());
+    EXPECT_LE(ProjectedGradient(p, x, ib), 1e-4 * ProjectedGradient(p, x0, ib));
+  }
+}
+
+std::vector<Case> Cases() {
+  std::vector<Case> out;
+  for (const auto& info : DefaultRegistry().List())
+    for (const CalibrationModel* m : {&PhysicalModel(), &EddyModel()})
+      for (Mode mode : {Mode::kConstraint, Mode::kReference}) out.push_back({info.name, m, mode});
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryEstimatorModelMode, ModelConformance, ::testing::ValuesIn(Cases()), [](const auto& tp) {
+  std::string n = tp.param.estimator + "_" + tp.param.model->Name() + "_" + ToString(tp.param.mode);
+  for (char& ch : n)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return n;
+});
+
+TEST(ModelConformance, CoefficientBoundsAreRejectedForOtherModels) {
+  const auto& d = Data();
+  const ModelProblem p(PhysicalModel(), d.rec, d.grad, Mode::kReference);
+  EstimatorOptions o;  // bounds = paper
+  const std::string msg = test::InputErrorMessage([&] { DefaultRegistry().Create("lls")->Solve(p, o); });
+  EXPECT_TRUE(test::Contains(msg, "physical"));
+  EXPECT_TRUE(test::Contains(msg, "paper"));
+  EXPECT_TRUE(test::Contains(test::InputErrorMessage([&] { PhysicalModel().BoundsPreset("paper"); }), "none"));
+}
+
+}  // namespace
+}  // namespace gradcomp
