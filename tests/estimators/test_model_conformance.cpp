@@ -71,7 +71,9 @@ TEST_P(ModelConformance, MeetsItsAccuracyClass) {
   const Eigen::VectorXd x = p.ToInternal(s.parameters);
   EXPECT_NEAR(s.objective, std::max(0.0, p.Objective(x.data())), 1e-9 * p.ZeroObjective());
   EXPECT_LE(s.objective, p.ZeroObjective() * (1 + 1e-12));
-  if (est->Info().uses_bounds) EXPECT_TRUE(o.parameter_bounds->Contains(s.parameters));
+  if (est->Info().uses_bounds) {
+    EXPECT_TRUE(o.parameter_bounds->Contains(s.parameters));
+  }
   const bool exact = cls == Accuracy::kExact, local = cls == Accuracy::kLocalOptimum;
   if (!exact && !local) return;
   if (c.model->Affine()) {
