@@ -54,6 +54,8 @@ add_library(gradcomp_experiments_cli
   cli/report.cpp
   cli/locate.cpp
   cli/import.cpp
+  cli/calibrate_model.cpp
+  cli/models.cpp
   cli/estimators.cpp)
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_run CLI11::CLI11

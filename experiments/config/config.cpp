@@ -73,6 +73,8 @@ Vehicle ParseVehicle(TomlReader& r) {
     for (int i = 0; i < 4; ++i) v.K[i] = (*k)[i];
   if (auto bh = r.Vectors3("Bh_nT", 4))
     for (int i = 0; i < 4; ++i) v.Bh_nT[i] = (*bh)[i];
+  if (auto e = r.Matrices3("E_s", 4))  // eddy currents (s), off by default
+    for (int i = 0; i < 4; ++i) v.E_s[i] = (*e)[i];
   try {
     v.Validate("vehicle");
   } catch (const InputError& e) {
@@ -98,6 +100,7 @@ TrajectoryConfig ParseTrajectory(TomlReader& r) {
       {"pitch_amplitude_deg", &TrajectoryConfig::pitch_amplitude_deg},
       {"yaw_amplitude_deg", &TrajectoryConfig::yaw_amplitude_deg},
       {"period_s", &TrajectoryConfig::period_s},
+      {"max_rate_deg_s", &TrajectoryConfig::max_rate_deg_s},
       {"heading_deg", &TrajectoryConfig::heading_deg},
       {"speed_mps", &TrajectoryConfig::speed_mps},
       {"line_length_m", &TrajectoryConfig::line_length_m},
