@@ -32,6 +32,12 @@ std::string Field(const std::string& s) {
   return q + "\"";
 }
 
+// ",field" appended to a CSV line.
+void AddField(std::string& line, std::string_view field) {
+  line += ',';
+  line += field;
+}
+
 struct Stats {
   double mean = NAN, std = NAN, median = NAN;
 };
@@ -257,25 +263,25 @@ void WriteRunOutputs(const std::string& dir) {
   // trials.csv: the columns of the column table, the sweep keys after `point`.
   const auto sweep_values = [&](std::string& out, long long point) {
     const PointRow* p = point_of.count(point) ? point_of[point] : nullptr;
-    for (std::size_t k = 0; k < keys.size(); ++k) out += "," + Field(p ? p->values[k] : "");
+    for (std::size_t k = 0; k < keys.size(); ++k) AddField(out, Field(p ? p->values[k] : ""));
   };
   std::string t = "point";
-  for (const auto& k : keys) t += "," + Field(k);
+  for (const auto& k : keys) AddField(t, Field(k));
   for (const auto& c : TrialColumns())
-    if (c.in_csv && std::string_view(c.name) != "point") t += std::string(",") + c.name;
+    if (c.in_csv && std::string_view(c.name) != "point") AddField(t, c.name);
   t += "\n";
   for (const auto& r : d.trials) {
     t += fmt::format("{}", r.point);
     sweep_values(t, r.point);
     for (const auto& c : TrialColumns())
-      if (c.in_csv && std::string_view(c.name) != "point") t += "," + Field(ColumnText(c, r));
+      if (c.in_csv && std::string_view(c.name) != "point") AddField(t, Field(ColumnText(c, r)));
     t += "\n";
   }
   WriteFileAtomically(dir + "/trials.csv", t);
 
   // summary.csv: per (point, mode, estimator), each summarized column's statistics.
   std::string s = "point";
-  for (const auto& k : keys) s += "," + Field(k);
+  for (const auto& k : keys) AddField(s, Field(k));
   s += ",estimator,mode,trials,usable";
   for (const auto& c : TrialColumns())
     if (c.summarized != Summarized::kNo) s += fmt::format(",{0}_mean,{0}_std,{0}_median", c.name);
