@@ -96,6 +96,14 @@ set_tests_properties(report_browser PROPERTIES
   TIMEOUT 300
   ENVIRONMENT "GRADCOMP_EXE=$<TARGET_FILE:gradcomp>;GRADCOMP_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 
+# The documentation's shell examples (README.md, docs/*.md) run as written, from a fresh
+# directory, by scripts/doc_examples.py (directives in the Markdown shrink or skip a few).
+file(GLOB GRADCOMP_DOC_PAGES ${PROJECT_SOURCE_DIR}/docs/*.md)
+add_test(NAME doc_examples
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/doc_examples.py --gradcomp $<TARGET_FILE:gradcomp>
+          ${PROJECT_SOURCE_DIR}/README.md ${GRADCOMP_DOC_PAGES})
+set_tests_properties(doc_examples PROPERTIES LABELS docs TIMEOUT 600)
+
 # scripts/slurm/submit.sh on a real single-node Slurm cluster (munged, slurmctld,
 # slurmd on loopback, started and stopped by the test; issue #9). Needs root: it
 # installs slurm-wlm and munge when missing. Fails, never skips, when the cluster

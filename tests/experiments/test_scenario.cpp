@@ -7,6 +7,7 @@
 
 #include "experiments/config/config.hpp"
 #include "experiments/config/toml_reader.hpp"
+#include "experiments/results/run_dir.hpp"
 #include "model/vehicle.hpp"
 #include "test_support.hpp"
 
@@ -287,7 +288,10 @@ TEST(Scenario, OtherRangeChecksNameTheKey) {
   ExpectAll(ErrorOf(With("mode = [\"constraint\", \"reference\"]", "mode = \"both\"")), {"calibration.mode"});
   ExpectAll(ErrorOf(With("mode = [\"constraint\", \"reference\"]", "mode = []")), {"calibration.mode"});
   ExpectAll(ErrorOf(With("bounds = \"paper\"", "bounds = \"tight\"")), {"calibration.bounds"});
-  ExpectAll(ErrorOf(With("name = \"unit\"", "name = \"a/b\"")), {"name"});
+  // Any text names an experiment; only its default directory needs a plain name.
+  EXPECT_EQ(Parse(With("name = \"unit\"", "name = \"a/b\"")).name, "a/b");
+  ExpectAll(InputErrorMessage([] { DefaultRunDir("a/b", ShardSpec{}); }), {"'a/b'", "--out DIR"});
+  ExpectAll(InputErrorMessage([] { DefaultRunDir("..", ShardSpec{}); }), {"'..'", "--out DIR"});
   ExpectAll(ErrorOf(With("name = \"unit\"", "name = \"\"")), {"name"});
 }
 
