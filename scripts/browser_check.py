@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Loads a local HTML page in headless Chromium and reports what a reader would see.
 
-    scripts/browser_check.py PAGE.html [--screenshot OUT.png] [--width PX] [--height PX]
+    scripts/browser_check.py PAGE.html [--screenshot OUT.png] [--viewport] [--width PX] [--height PX]
 
 Prints one JSON object: console errors and exceptions, every table and figure with its
 bounding box, whether the page overflows the viewport horizontally, and the screenshot's
@@ -134,7 +134,7 @@ def find_chromium():
     return None
 
 
-def check_page(page, screenshot=None, width=1200, height=900, exe=None):
+def check_page(page, screenshot=None, width=1200, height=900, exe=None, full_page=True):
     exe = exe or find_chromium()
     if not exe:
         raise FileNotFoundError("chromium is not installed (scripts/install-deps.sh installs it)")
@@ -160,7 +160,7 @@ def check_page(page, screenshot=None, width=1200, height=900, exe=None):
             elif m == "Log.entryAdded" and p.get("entry", {}).get("level") == "error":
                 errors.append(p["entry"].get("text", "error"))
         if screenshot:
-            shot = b.send("Page.captureScreenshot", {"format": "png", "captureBeyondViewport": True},
+            shot = b.send("Page.captureScreenshot", {"format": "png", "captureBeyondViewport": full_page},
                           session=session)
             Path(screenshot).write_bytes(base64.b64decode(shot["data"]))
         probe.update({"console_errors": errors, "screenshot": str(screenshot) if screenshot else None})
@@ -175,11 +175,12 @@ def main(argv):
     ap.add_argument("--screenshot", metavar="OUT.png")
     ap.add_argument("--width", type=int, default=1200)
     ap.add_argument("--height", type=int, default=900)
+    ap.add_argument("--viewport", action="store_true", help="screenshot the viewport only (default: the whole page)")
     a = ap.parse_args(argv)
     if not Path(a.page).is_file():
         print(f"browser_check: {a.page}: no such file", file=sys.stderr)
         return 2
-    r = check_page(a.page, a.screenshot, a.width, a.height)
+    r = check_page(a.page, a.screenshot, a.width, a.height, full_page=not a.viewport)
     print(json.dumps(r, indent=1))
     ok = not r["console_errors"] and all(t["visible"] for t in r["tables"] + r["figures"])
     return 0 if ok else 1
