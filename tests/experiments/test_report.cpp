@@ -3,7 +3,8 @@
 
 #include <algorithm>
 #include <cctype>
-#include <regex>
+#include <string_view>
+#include <vector>
 #include <string>
 
 #include "cli_support.hpp"
@@ -20,6 +21,22 @@ using test::RunCli;
 std::string Lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return s;
+}
+
+// Every src= and href= attribute value and url(...) argument of a (lower-cased) page.
+std::vector<std::string> References(const std::string& low) {
+  std::vector<std::string> refs;
+  for (const std::string key : {"src=", "href=", "url("}) {
+    for (auto pos = low.find(key); pos != std::string::npos; pos = low.find(key, pos + 1)) {
+      std::size_t i = pos + key.size();
+      while (i < low.size() && low[i] == ' ') ++i;
+      if (i < low.size() && (low[i] == '"' || low[i] == '\'')) ++i;
+      std::size_t j = i;
+      while (j < low.size() && std::string_view("\"') >").find(low[j]) == std::string_view::npos) ++j;
+      refs.push_back(low.substr(i, j - i));
+    }
+  }
+  return refs;
 }
 
 TEST(HtmlEscape, EscapesEveryMarkupCharacter) {
@@ -93,13 +110,10 @@ TEST_F(ReportCli, WritesOneSelfContainedPageWithEverySection) {
   EXPECT_FALSE(Contains(low, "<link"));
   EXPECT_FALSE(Contains(low, "@import"));
   // Links, sources and CSS/SVG url() only point inside the page (#id).
-  const std::regex ref(R"(((src|href)\s*=\s*["']|url\(\s*["']?)([^"')]*))");
-  int refs = 0;
-  for (auto it = std::sregex_iterator(low.begin(), low.end(), ref); it != std::sregex_iterator(); ++it, ++refs) {
-    const std::string target = (*it)[3].str();
+  const std::vector<std::string> refs = References(low);
+  for (const auto& target : refs)
     EXPECT_TRUE(!target.empty() && target[0] == '#') << "reference outside the page: " << target;
-  }
-  EXPECT_GT(refs, 0) << "the contents' links are references too";
+  EXPECT_FALSE(refs.empty()) << "the contents' links are references too";
 }
 
 TEST_F(ReportCli, MarkupFromTheExperimentIsShownAsTextNeverRun) {
