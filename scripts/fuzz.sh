@@ -14,14 +14,17 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undef
        -fno-sanitize-recover=undefined -I. -isystem /usr/include/eigen3
        -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
 model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
-       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/atomic_file.cpp)
+       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/csv_table.cpp model/atomic_file.cpp)
+# The coefficients reader knows the calibration models (their parameter names).
+models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
+        estimators/eddy_model.cpp estimators/problem.cpp)
 
 build() {  # name, sources..., then -- libraries
   local name=$1; shift
   local srcs=() libs=()
   while [ $# -gt 0 ] && [ "$1" != "--" ]; do srcs+=("$1"); shift; done
   [ $# -gt 0 ] && shift && libs=("$@")
-  if [ ! -x "$out/$name" ] || [ -n "$(find "${srcs[@]}" model experiments/*/*.hpp -newer "$out/$name" -print -quit)" ]; then
+  if [ ! -x "$out/$name" ] || [ -n "$(find "${srcs[@]}" model estimators/*.hpp experiments/*/*.hpp -newer "$out/$name" -print -quit)" ]; then
     echo "fuzz: building $name" >&2
     "$CXX" "${flags[@]}" "${srcs[@]}" -o "$out/$name.tmp" -lfmt "${libs[@]}"
     mv "$out/$name.tmp" "$out/$name"
@@ -31,7 +34,8 @@ build() {  # name, sources..., then -- libraries
 build fuzz_recording tests/fuzz/fuzz_recording.cpp "${model[@]}"
 build fuzz_experiment tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp \
       experiments/config/sweep.cpp estimators/problem.cpp "${model[@]}" -- -ltomlplusplus
-build fuzz_coefficients tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${model[@]}"
+build fuzz_coefficients tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" \
+      "${model[@]}"
 
 status=0
 for target in recording experiment coefficients; do
