@@ -14,6 +14,7 @@
 
 #include <stdlib.h>
 
+#include "estimators/estimator.hpp"
 #include "experiments/results/plot_script.hpp"
 #include "experiments/results/tables.hpp"
 #include "model/atomic_file.hpp"
@@ -287,10 +288,6 @@ int Column(const std::vector<std::string>& header, const std::string& name) {
   return it == header.end() ? -1 : static_cast<int>(it - header.begin());
 }
 
-// Failed statuses whose messages the report lists (a result that is not usable).
-bool IsFailureStatus(const std::string& status) {
-  return status == "failed" || status == "numerical_failure" || status == "time_budget";
-}
 
 struct Trials {
   std::vector<std::string> header;
@@ -316,7 +313,7 @@ std::string StatusSection(const Trials& t) {
     if (!counts.count(key)) keys.push_back(key);
     ++counts[key][status];
     const bool failed = has_usable ? t.Get(row, "usable") == "0" || t.Get(row, "usable") == "false"
-                                   : IsFailureStatus(status);
+                                   : !IsUsable(SolveStatusFromString(status));  // older runs: no usable column
     if (failed) ++failures[{key.first, key.second, status, t.Get(row, "message")}];
   }
   std::vector<std::string> header = {"estimator", "mode"};
