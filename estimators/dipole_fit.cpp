@@ -169,9 +169,9 @@ DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std:
     so.num_threads = 1;
     so.logging_type = ceres::SILENT;
     so.minimizer_progress_to_stdout = false;
-    so.function_tolerance = 1e-14;
-    so.parameter_tolerance = 1e-14;
-    so.gradient_tolerance = 1e-16;
+    so.function_tolerance = 1e-10;
+    so.parameter_tolerance = 1e-10;
+    so.gradient_tolerance = 1e-12;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     if (!(summary.final_cost < best_cost)) continue;

@@ -12,6 +12,10 @@ and draws what fits the run's sweep:
                     with the Cramer-Rao bound when trials.csv has a crlb_theta column
   excitation        rank and compensation per trajectory kind     (sweep key trajectory.kind),
                     with achievable compensation when trials.csv has achievable_comp_percent
+  loc_vs_distance   target localisation error against target distance (sweep key
+                    localisation.target_distance_m): uncompensated, after each
+                    calibration, and the Cramer-Rao bound of the position; one row of
+                    panels per value of the other sweep keys (e.g. noise), one column per mode
   per_sample        the seed's Table 1: per-sample before/after norms (results.sqlite, per_sample)
   comp_by_estimator comp_percent per estimator and mode (runs without one of the sweeps above)
 
@@ -47,6 +51,7 @@ PNG_DPI = 200
 SAMPLES_KEY = "calibration.samples"
 SIGMA_KEY = "noise.sigma_nT"
 KIND_KEY = "trajectory.kind"
+DIST_KEY = "localisation.target_distance_m"
 # Columns of trials.csv this script reads (beyond the sweep columns).
 REQUIRED = ("point", "repetition", "estimator", "mode", "status", "usable", "solve_s", "comp_percent",
             "theta_err_identifiable", "rank")
@@ -685,6 +690,60 @@ def fig_comp_by_estimator(run):
 # ---------------------------------------------------------------------------- output
 
 
+def fig_loc_vs_distance(run):
+    """Median localisation error (m) against the target distance, log-log."""
+    import matplotlib.ticker  # noqa: F401 -- matplotlib.ticker below
+    import matplotlib
+    modes = run.modes() or ["(none)"]
+    others = sorted({other_keys_label(run, r, DIST_KEY) for r in run.rows},
+                    key=lambda o: [parse_float(v.split("=")[-1]) for v in o.split(", ")] if o else [])
+    others = others or [""]
+    fig, axes = new_figure(len(others), len(modes), sharex=True, sharey=True)
+    ests = run.estimators()
+    colors, markers = color_map(ests), marker_map(ests)
+    finite = lambda v: [x for x in v if math.isfinite(x)]
+    not_located = 0
+    for row_i, other in enumerate(others):
+        rows = [r for r in run.rows if other_keys_label(run, r, DIST_KEY) == other]
+        for col_i, mode in enumerate(modes):
+            ax = axes[row_i][col_i]
+            in_mode = [r for r in rows if r["mode"] == mode]
+            # Uncompensated error and the bound belong to the trial, not to the estimator.
+            for col, label, style in (("loc_before_m", "uncompensated", dict(color="k", lw=2.0, marker="x")),
+                                      ("loc_crlb_m", "Cram\u00e9r\u2013Rao bound", dict(color="k", ls="--", lw=1.2))):
+                per_x = {}
+                for r in in_mode:
+                    per_x.setdefault(parse_float(r.get(DIST_KEY, "")), []).append(parse_float(r.get(col, "")))
+                data = {x: finite(v) for x, v in per_x.items() if math.isfinite(x) and finite(v)}
+                if any(q > 0 for v in data.values() for q in v):
+                    plot_series(ax, data, label, positive=True, **style)
+            series = series_by(run, DIST_KEY, [r for r in in_mode if r["ok"]], "loc_after_m")
+            for est in ests:
+                data = series.get((est, mode, other))
+                if not data:
+                    continue
+                not_located += sum(1 for v in data.values() for x in v if math.isinf(x))
+                plot_series(ax, {x: finite(v) for x, v in data.items()}, est, positive=True,
+                            **line_kw(colors[est], markers[est]))
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            distances = sorted({x for x in (parse_float(r.get(DIST_KEY, "")) for r in run.rows) if x > 0})
+            ax.set_xticks(distances, [f"{x:g}" for x in distances])
+            ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+            ax.grid(True, which="major", alpha=0.35)
+            ax.grid(True, which="minor", alpha=0.12)
+            ax.set_title(f"{mode} mode" + (f"  [{other}]" if other else ""), fontsize=9)
+            if row_i == len(others) - 1:
+                ax.set_xlabel("target distance (m)")
+            if col_i == 0:
+                ax.set_ylabel("position error (m)")
+    shared_legend([a for row in axes for a in row], fontsize=8, title="localisation", title_fontsize=8)
+    caption(fig, f"{BAND_TEXT}; median error over the fit windows of each trial's test samples; "
+                 f"calibrated lines: {OK_TEXT}",
+            f"{not_located} trial(s) whose target was not located are left out" if not_located else "")
+    return fig
+
+
 def save(fig, out_dir, name, formats):
     """Writes name.<fmt> for each format via a temporary file and os.replace; returns the paths."""
     written = []
@@ -767,6 +826,11 @@ def main(argv):
         if not run.has("crlb_theta"):
             print(f"note: {run.trials_path} has no crlb_theta column: theta_vs_sigma drawn without the "
                   "Cram\u00e9r\u2013Rao bound")
+    if DIST_KEY in cols:
+        if not run.has("loc_after_m"):
+            raise InputError(f"{run.trials_path}: sweep key {DIST_KEY} but no loc_after_m column "
+                             "(a run of an older gradcomp: run it again)")
+        plan.append(("loc_vs_distance", fig_loc_vs_distance))
     if KIND_KEY in cols:
         plan.append(("excitation", fig_excitation))
         if not run.has("achievable_comp_percent"):

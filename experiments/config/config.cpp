@@ -263,6 +263,21 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     r.RejectUnknown();
   }
 
+  if (const toml::table* loc = top.Table("localisation")) {
+    TomlReader r(*loc, file, "localisation");
+    cfg.localisation.enabled = r.Bool("enabled").value_or(true);
+    cfg.localisation.window = PositiveCount(r, "window", cfg.localisation.window, 1);
+    if (auto d = r.Number("target_distance_m")) {
+      if (!(*d > 0) || *d > 1e6) r.Fail("target_distance_m", "a distance above 0 and at most 1e6 m");
+      if (cfg.scenario.targets.empty()) r.Fail("target_distance_m", "a [[target]] to place (there is none)");
+      Vec3& p = cfg.scenario.targets.front().position_m;
+      if (p.norm() == 0) r.Fail("target_distance_m", "a first [[target]] away from the origin (its direction)");
+      p *= *d / p.norm();
+      cfg.localisation.target_distance_m = *d;
+    }
+    r.RejectUnknown();
+  }
+
   if (const toml::table* est = top.Table("estimators")) {
     TomlReader r(*est, file, "estimators");
     if (auto names = r.Strings("names")) cfg.estimators.names = *names;

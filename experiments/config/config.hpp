@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <toml++/toml.h>
 #include <vector>
@@ -27,6 +28,16 @@ struct CalibrationConfig {
   BoundsChoice bounds = BoundsChoice::kPaper;
 };
 
+// [localisation]: the localisation metric of every trial whose scenario has a target
+// (run/localisation_metric.hpp): the target located before and after compensation.
+struct LocalisationConfig {
+  bool enabled = true;
+  int window = 10;  // test samples per fit; 1: the closed form per sample
+  // When set, the first target is moved to this distance (m) from the world origin
+  // (the trajectory's centre) along its direction: a scalar key a sweep can vary.
+  std::optional<double> target_distance_m;
+};
+
 struct EstimatorsConfig {
   std::vector<std::string> names;
   // Per-estimator option tables, [estimators.NAME], kept for the estimator layer.
@@ -41,6 +52,7 @@ struct ExperimentConfig {
   double time_budget_s = 60.0;  // per estimator per trial
   Scenario scenario;
   CalibrationConfig calibration;
+  LocalisationConfig localisation;
   EstimatorsConfig estimators;
   toml::table sweep;  // the raw [sweep] table (dotted key -> array of scalars)
   toml::table raw;    // the whole file as read (sweep values not applied)

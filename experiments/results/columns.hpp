@@ -4,6 +4,7 @@
 // in TrialColumns() plus its computation (run/trial.cpp).
 #pragma once
 
+#include <limits>
 #include <span>
 #include <string>
 #include <variant>
@@ -28,6 +29,12 @@ struct TrialRow {
   // Cramer-Rao bound of theta_err_identifiable (relative RMS), CRLB / MSE on the
   // identifiable subspace, and the mode's best comp_percent on the test set.
   double crlb_theta = 0, efficiency = 0, achievable_comp_percent = 0;
+  // The target located from the test samples (run/localisation_metric.hpp): median
+  // position error before and after compensation and the fit's position CRLB; NaN
+  // without a target or with [localisation] enabled = false.
+  double loc_before_m = std::numeric_limits<double>::quiet_NaN();
+  double loc_after_m = std::numeric_limits<double>::quiet_NaN();
+  double loc_crlb_m = std::numeric_limits<double>::quiet_NaN();
 
   bool usable() const { return IsUsable(status); }  // Solve maps a non-finite theta to a failure status
 };

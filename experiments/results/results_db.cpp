@@ -1,5 +1,6 @@
 #include "experiments/results/results_db.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
@@ -59,13 +60,16 @@ class Stmt {
   sqlite3_stmt* s_ = nullptr;
 };
 
+const char* SqlType(ColumnType t) {
+  return t == ColumnType::kInteger ? "INTEGER" : t == ColumnType::kReal ? "REAL" : "TEXT";
+}
+
 // The trials table, its insert and its select, from the column table.
 std::string TrialsSchema() {
   std::string sql = "CREATE TABLE IF NOT EXISTS trials(";
   for (const auto& c : TrialColumns()) {
     if (!c.stored()) continue;
-    const char* type = c.type == ColumnType::kInteger ? "INTEGER" : c.type == ColumnType::kReal ? "REAL" : "TEXT";
-    sql += fmt::format("{} {}, ", c.name, type);
+    sql += fmt::format("{} {}, ", c.name, SqlType(c.type));
   }
   return sql + "PRIMARY KEY(point, repetition, mode, estimator))";
 }
@@ -141,6 +145,7 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
     Exec("CREATE TABLE IF NOT EXISTS assigned(point INTEGER, repetition INTEGER, PRIMARY KEY(point, repetition))");
     Exec("CREATE TABLE IF NOT EXISTS done(point INTEGER, repetition INTEGER, PRIMARY KEY(point, repetition))");
     Exec(TrialsSchema().c_str());
+    AddMissingColumns();
     Exec("CREATE TABLE IF NOT EXISTS per_sample(mode_order INTEGER, estimator_order INTEGER, mode TEXT, "
          "estimator TEXT, sample INTEGER, before_nT_m REAL, after_nT_m REAL, "
          "PRIMARY KEY(mode, estimator, sample))");
@@ -152,6 +157,19 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
 }
 
 ResultsDb::~ResultsDb() { sqlite3_close(db_); }
+
+// A database written before a column existed gains it, empty (NULL: NaN when read).
+void ResultsDb::AddMissingColumns() {
+  std::vector<std::string> have;
+  {
+    Stmt s(db_, "PRAGMA table_info(trials)");
+    while (s.Step()) have.push_back(s.Text(1));
+  }
+  for (const ResultColumn* c : StoredColumns()) {
+    if (std::find(have.begin(), have.end(), c->name) != have.end()) continue;
+    Exec(fmt::format("ALTER TABLE trials ADD COLUMN {} {}", c->name, SqlType(c->type)).c_str());
+  }
+}
 
 template <class F>
 void ResultsDb::InTransaction(const char* begin, F&& body) {

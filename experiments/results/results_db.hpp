@@ -55,6 +55,7 @@ class ResultsDb {
 
  private:
   void Exec(const char* sql);
+  void AddMissingColumns();
   // begin ("BEGIN" or "BEGIN IMMEDIATE"), body, COMMIT; ROLLBACK when body throws.
   template <class F>
   void InTransaction(const char* begin, F&& body);

@@ -121,7 +121,35 @@ std::string TexEscape(const std::string& in) {
 }
 
 std::string Fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "–"; }
+// A localisation error: +inf is a target not located (a median of failures).
+std::string Metres(double v) { return std::isinf(v) ? "not located" : Fixed(v, 3); }
+
+// The median over the values that are not NaN: +inf (not located) counts.
+double MedianOfNumbers(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : (v[m - 1] == v[m] ? v[m] : 0.5 * (v[m - 1] + v[m]));
+}
+
 std::string Sci(double v) { return std::isfinite(v) ? fmt::format("{:.2e}", v) : "–"; }
+
+// The localisation before compensation and its bound are the same for every estimator
+// of a trial: their medians over the point's repetitions (one row per trial).
+struct LocatedBefore {
+  double before_m = NAN, crlb_m = NAN;
+};
+template <class Groups>
+LocatedBefore LocatedBeforeOf(const Groups& groups, long long point) {
+  std::map<long long, const TrialRow*> per_trial;
+  for (const auto& g : groups)
+    if (g.point == point)
+      for (const TrialRow* r : g.rows) per_trial.emplace(r->repetition, r);
+  std::vector<double> before, crlb;
+  for (const auto& [rep, r] : per_trial) before.push_back(r->loc_before_m), crlb.push_back(r->loc_crlb_m);
+  return {MedianOfNumbers(before), MedianOfNumbers(crlb)};
+}
 
 std::string TableText(const RunData& d, TableFormat fmt_) {
   const bool tex = fmt_ == TableFormat::kLatex;
@@ -136,11 +164,15 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
     return s.size();
   }();
   const char* pm = tex ? "$\\pm$" : "±";
+  // The localisation metric, when the run has it (a target, [localisation] enabled).
+  const bool locates = std::any_of(d.trials.begin(), d.trials.end(),
+                                   [](const TrialRow& r) { return std::isfinite(r.loc_before_m); });
   if (tex) {
     fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n", d.name, done_trials, d.total);
-    fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrrrr}}\n\\toprule\n");
+    fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrrr{}r}}\n\\toprule\n", locates ? "r" : "");
     fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & Achievable (\\%) & After (nT/m) & After vs true (nT/m) & "
-                       "$\\theta$ err.\\ (ident.) & Efficiency & Time (s) & OK \\\\\n");
+                       "$\\theta$ err.\\ (ident.) & Efficiency & {}Time (s) & OK \\\\\n",
+                   locates ? "Located (m) & " : "");
   } else {
     fmt::format_to(it, "## {} — {} of {} trials\n\n", d.name, done_trials, d.total);
   }
@@ -157,13 +189,19 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
         if (!label.empty()) fmt::format_to(it, "### {}\n\n", label);
         fmt::format_to(it, "Mean {} std over {} repetition(s) for comp; mean achievable; efficiency = mean CRLB² / "
                            "mean squared θ error on the identifiable subspace; medians for θ error and time.\n\n", pm, reps);
+        if (locates) {
+          const LocatedBefore lb = LocatedBeforeOf(groups, g.point);
+          fmt::format_to(it, "Target located from the test samples (median position error over the repetitions): "
+                             "{} m before compensation, CRLB {} m; \"located\" after each calibration.\n\n",
+                         Metres(lb.before_m), Fixed(lb.crlb_m, 3));
+        }
         fmt::format_to(it, "| mode | estimator | comp (%) | achievable (%) | after (nT/m) | after vs true (nT/m) | "
-                           "θ err (identifiable) | efficiency | time (s) | ok |\n");
-        fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+                           "θ err (identifiable) | efficiency | {}time (s) | ok |\n", locates ? "located (m) | " : "");
+        fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|---:|{}---:|\n", locates ? "---:|" : "");
       }
     }
     // Estimates over the usable trials (IsUsable), the bound and the time over all.
-    std::vector<double> comp, after, after_true, terr, time, ach, eff, err2;
+    std::vector<double> comp, after, after_true, terr, time, ach, eff, err2, located;
     std::size_t ok = 0;
     for (const TrialRow* r : g.rows) {
       time.push_back(r->solve_s), ach.push_back(r->achievable_comp_percent);
@@ -172,6 +210,7 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
       ++ok;
       comp.push_back(r->comp_percent), after.push_back(r->after_nT_m), after_true.push_back(r->after_true_nT_m);
       terr.push_back(r->theta_err_identifiable);
+      located.push_back(r->loc_after_m);
       err2.push_back(r->theta_err_identifiable * r->theta_err_identifiable);
     }
     const Stats c = Describe(comp), a = Describe(after), at = Describe(after_true), te = Describe(terr),
@@ -182,13 +221,15 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
     std::string name = g.estimator;
     if (tex) {
       const std::string esc = TexEscape(name);
-      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {} & {} & {}/{} \\\\\n", ToString(g.mode), esc,
-                     Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
-                     Sci(te.median), Fixed(efficiency, 2), Sci(tm.median), ok, g.rows.size());
+      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {} & {}{} & {}/{} \\\\\n", ToString(g.mode),
+                     esc, Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
+                     Sci(te.median), Fixed(efficiency, 2), locates ? Metres(MedianOfNumbers(located)) + " & " : "",
+                     Sci(tm.median), ok, g.rows.size());
     } else {
-      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {} | {} | {}/{} |\n", ToString(g.mode), name,
+      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {} | {}{} | {}/{} |\n", ToString(g.mode), name,
                      Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
-                     Sci(te.median), Fixed(efficiency, 2), Sci(tm.median), ok, g.rows.size());
+                     Sci(te.median), Fixed(efficiency, 2), locates ? Metres(MedianOfNumbers(located)) + " | " : "",
+                     Sci(tm.median), ok, g.rows.size());
     }
     const bool last = &g == &groups.back() || (&g + 1)->point != g.point;
     if (last && !tex) fmt::format_to(it, "\n");

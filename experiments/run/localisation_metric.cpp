@@ -22,27 +22,28 @@ double MedianWithFailures(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+// One test sample as the fit sees it, in the world frame of the simulated poses.
+DipoleFitSample FitSample(const SimulatedSample& smp, const Scenario& sc, const Gradiometer& grad,
+                          const Coefficients* c) {
+  DipoleFitSample f;
+  f.b_nT = c ? CompensateReadings(smp.b_nT, *c) : smp.b_nT;
+  f.background_nT = smp.pose.body_to_ned.transpose() * sc.background.Ned_nT();
+  f.body_to_frame = smp.pose.body_to_ned;
+  f.origin_m = smp.pose.position_m + smp.pose.body_to_ned * grad.Centroid_m();
+  return f;
+}
+
 // Errors (m) per window, +inf where not located.
 std::vector<double> Errors(const std::vector<SimulatedSample>& test, const Scenario& sc, const Coefficients* c,
                            const LocalisationMetricOptions& opt) {
   const Gradiometer grad = Gradiometer::FromPositions(sc.positions_m);
-  const Vec3 centroid = grad.Centroid_m();
   const Dipole& target = sc.targets.front();
-  const Vec3 earth = sc.background.Ned_nT();
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> err;
   for (std::size_t first = 0; first < test.size(); first += opt.window) {
     const std::size_t last = std::min(test.size(), first + opt.window);
     std::vector<DipoleFitSample> win;
-    for (std::size_t s = first; s < last; ++s) {
-      const SimulatedSample& smp = test[s];
-      DipoleFitSample f;
-      f.b_nT = c ? CompensateReadings(smp.b_nT, *c) : smp.b_nT;
-      f.background_nT = smp.pose.body_to_ned.transpose() * earth;
-      f.body_to_frame = smp.pose.body_to_ned;
-      f.origin_m = smp.pose.position_m + smp.pose.body_to_ned * centroid;
-      win.push_back(f);
-    }
+    for (std::size_t s = first; s < last; ++s) win.push_back(FitSample(test[s], sc, grad, c));
     if (opt.window == 1) {
       const DipoleFitSample& f = win.front();
       const PointFix fix = LocateEuler(grad.DifferenceTensor(f.b_nT), CentroidField(f.b_nT) - f.background_nT);
@@ -69,17 +70,52 @@ double LocatedFraction(const std::vector<double>& e) {
 
 }  // namespace
 
+LocalisationError MedianLocalisationError(const std::vector<SimulatedSample>& test, const Scenario& sc,
+                                          const Coefficients* c, const LocalisationMetricOptions& opt) {
+  opt.Validate();
+  LocalisationError e;
+  if (sc.targets.empty() || test.empty()) return e;
+  const std::vector<double> err = Errors(test, sc, c, opt);
+  e.windows = err.size();
+  e.median_m = MedianWithFailures(err);
+  e.located = LocatedFraction(err);
+  return e;
+}
+
+double LocalisationCrlb(const std::vector<SimulatedSample>& test, const Scenario& sc,
+                        const LocalisationMetricOptions& opt) {
+  opt.Validate();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (sc.targets.empty() || test.empty() || opt.window == 1) return nan;
+  if (sc.noise.sigma_nT == 0) return 0.0;
+  const Coefficients truth = TrueCoefficients(sc.vehicle);
+  const Gradiometer grad = Gradiometer::FromPositions(sc.positions_m);
+  const Dipole& target = sc.targets.front();
+  DipoleFitOptions fo;
+  fo.data = opt.data;
+  fo.sigma_nT = sc.noise.sigma_nT;
+  fo.grid_start = false;  // started at the truth
+  std::vector<double> bound;
+  for (std::size_t first = 0; first < test.size(); first += opt.window) {
+    const std::size_t last = std::min(test.size(), first + opt.window);
+    std::vector<DipoleFitSample> win;
+    for (std::size_t s = first; s < last; ++s) win.push_back(FitSample(test[s], sc, grad, &truth));
+    const DipoleFitResult r = FitDipole(win, sc.positions_m, target.position_m, target.moment_Am2, fo);
+    if (r.converged) bound.push_back(std::sqrt(r.covariance.topLeftCorner<3, 3>().trace()));
+  }
+  return bound.empty() ? nan : MedianWithFailures(bound);
+}
+
 LocalisationMetrics EvaluateLocalisation(const std::vector<SimulatedSample>& test, const Scenario& sc,
                                          const Coefficients& c, const LocalisationMetricOptions& opt) {
-  opt.Validate();
+  const LocalisationError before = MedianLocalisationError(test, sc, nullptr, opt);
+  const LocalisationError after = MedianLocalisationError(test, sc, &c, opt);
   LocalisationMetrics m;
-  if (sc.targets.empty() || test.empty()) return m;
-  const std::vector<double> before = Errors(test, sc, nullptr, opt), after = Errors(test, sc, &c, opt);
-  m.windows = before.size();
-  m.before_m = MedianWithFailures(before);
-  m.after_m = MedianWithFailures(after);
-  m.located_before = LocatedFraction(before);
-  m.located_after = LocatedFraction(after);
+  m.windows = before.windows;
+  m.before_m = before.median_m;
+  m.after_m = after.median_m;
+  m.located_before = before.located;
+  m.located_after = after.located;
   return m;
 }
 

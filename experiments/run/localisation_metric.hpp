@@ -32,9 +32,28 @@ struct LocalisationMetrics {
   std::size_t windows = 0;
 };
 
-// `test`: the test samples as Simulate returned them (poses and readings); the target
-// is sc.targets[0] (the first, when there are several). `c`: the calibration's
-// coefficients (seed eq. 18 through CompensateReadings).
+// The median error of one set of readings. The target is sc.targets[0] (the first,
+// when there are several); `test` the test samples as Simulate returned them (poses
+// and readings); `c` the calibration's coefficients (seed eq. 18 through
+// CompensateReadings), nullptr for the uncompensated readings.
+struct LocalisationError {
+  double median_m = std::numeric_limits<double>::quiet_NaN();  // NaN without a target
+  double located = 0.0;                                        // fraction located
+  std::size_t windows = 0;
+};
+LocalisationError MedianLocalisationError(const std::vector<SimulatedSample>& test, const Scenario& sc,
+                                          const Coefficients* c, const LocalisationMetricOptions& opt = {});
+
+// The Cramer-Rao bound of the fit's position for the scenario's white noise: per
+// window sqrt(trace) of the position block of sigma^2 (J^T J)^-1, J the fit's Jacobian
+// at the position fitted to the readings compensated with the true coefficients (what
+// a perfect calibration leaves: the target and the noise); the median over the
+// windows. 0 for noise-free data, NaN without a target or for window 1 (the closed
+// form is not a fit).
+double LocalisationCrlb(const std::vector<SimulatedSample>& test, const Scenario& sc,
+                        const LocalisationMetricOptions& opt = {});
+
+// Before (uncompensated) and after (compensated with c), together.
 LocalisationMetrics EvaluateLocalisation(const std::vector<SimulatedSample>& test, const Scenario& sc,
                                          const Coefficients& c, const LocalisationMetricOptions& opt = {});
 

@@ -7,6 +7,7 @@
 #include "estimators/registry.hpp"
 #include "estimators/uncertainty.hpp"
 #include "experiments/run/analysis.hpp"
+#include "experiments/run/localisation_metric.hpp"
 #include "experiments/run/metrics.hpp"
 #include "model/rng.hpp"
 
@@ -32,8 +33,18 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   const std::uint64_t seed = TrialSeed(cfg.seed, static_cast<long long>(pt.index), rep);
   const std::size_t ncal = static_cast<std::size_t>(cfg.calibration.samples);
   const std::size_t ntest = static_cast<std::size_t>(cfg.calibration.test_samples);
-  const Recording all = ToRecording(Simulate(cfg.scenario, ncal + ntest, seed), cfg.name);
+  const std::vector<SimulatedSample> simulated = Simulate(cfg.scenario, ncal + ntest, seed);
+  const Recording all = ToRecording(simulated, cfg.name);
   const Recording test = all.Slice(ncal, ntest);
+  // The localisation metric: the uncompensated error and the bound once per trial.
+  const std::vector<SimulatedSample> test_samples(simulated.begin() + static_cast<std::ptrdiff_t>(ncal),
+                                                  simulated.end());
+  const bool locate = cfg.localisation.enabled && !cfg.scenario.targets.empty() && ntest > 0;
+  LocalisationMetricOptions loc_opt;
+  loc_opt.window = static_cast<std::size_t>(cfg.localisation.window);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double loc_before = locate ? MedianLocalisationError(test_samples, cfg.scenario, nullptr, loc_opt).median_m : nan;
+  const double loc_crlb = locate ? LocalisationCrlb(test_samples, cfg.scenario, loc_opt) : nan;
   const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
   const Theta truth = TrueCoefficients(cfg.scenario.vehicle).ToTheta();
   const EstimatorRegistry& reg = DefaultRegistry();
@@ -67,6 +78,8 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.rank = rank;
       row.crlb_theta = crlb_theta;
       row.achievable_comp_percent = achievable;
+      row.loc_before_m = loc_before;
+      row.loc_crlb_m = loc_crlb;
       EstimatorSummary sum;
       try {
         sum = reg.Create(spec.name)->Solve(problem, opt);
@@ -81,10 +94,10 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.evaluations = sum.evaluations;
       row.solve_s = sum.solve_time_s;
       row.objective = sum.objective;
-      const double nan = std::numeric_limits<double>::quiet_NaN();
       if (sum.IsUsable()) {
-        const CompensationMetrics m =
-            EvaluateCompensation(test, grad, Coefficients::FromTheta(sum.theta), per_sample_count);
+        const Coefficients estimate = Coefficients::FromTheta(sum.theta);
+        const CompensationMetrics m = EvaluateCompensation(test, grad, estimate, per_sample_count);
+        if (locate) row.loc_after_m = MedianLocalisationError(test_samples, cfg.scenario, &estimate, loc_opt).median_m;
         row.comp_percent = m.comp_percent;
         row.before_nT_m = m.before_nT_m;
         row.after_nT_m = m.after_nT_m;

@@ -80,6 +80,7 @@ TrialRow Row(int estimator_order, SolveStatus status, double comp, double crlb) 
   r.crlb_theta = crlb;
   r.efficiency = 0.9;
   r.achievable_comp_percent = 99;
+  r.loc_before_m = 12.5, r.loc_after_m = 0.25, r.loc_crlb_m = 0.01;
   return r;
 }
 
@@ -121,6 +122,21 @@ TEST_F(RunDirectory, EveryColumnRoundTripsThroughTheDatabase) {
   EXPECT_EQ(got.status, SolveStatus::kTimeBudget);
   EXPECT_EQ(got.mode, Mode::kReference);
   EXPECT_TRUE(std::isnan(trials[2].comp_percent));  // NaN stored as NULL, read back as NaN
+}
+
+// A database written before a column existed (here: loc_before_m dropped by hand)
+// gains it when opened, empty (NaN), and keeps everything else.
+TEST_F(RunDirectory, OlderDatabaseGainsNewColumnsAsNaN) {
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(dir.File("results.sqlite").c_str(), &raw), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(raw, "ALTER TABLE trials DROP COLUMN loc_before_m", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(raw);
+  ResultsDb db(dir.File("results.sqlite"));
+  const auto trials = db.Trials();
+  ASSERT_EQ(trials.size(), 4u);
+  EXPECT_TRUE(std::isnan(trials[0].loc_before_m));
+  EXPECT_EQ(trials[0].loc_after_m, 0.25);
+  EXPECT_EQ(trials[0].comp_percent, 10);
 }
 
 TEST_F(RunDirectory, TrialsCsvHasTheColumnTableWithTheSweepKeysAfterPoint) {

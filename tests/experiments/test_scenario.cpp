@@ -167,6 +167,28 @@ preset = "lv2013"
   EXPECT_GT(c.repetitions, 0);
 }
 
+// [localisation]: on by default; target_distance_m moves the first target along its
+// direction (a scalar a sweep can vary), and needs a target to move.
+TEST(Scenario, LocalisationTable) {
+  EXPECT_TRUE(Parse(kBase).localisation.enabled);
+  EXPECT_EQ(Parse(kBase).localisation.window, 10);
+  const ExperimentConfig c =
+      Parse(std::string(kBase) + "[localisation]\nwindow = 5\ntarget_distance_m = 30.0\nenabled = false\n");
+  EXPECT_FALSE(c.localisation.enabled);
+  EXPECT_EQ(c.localisation.window, 5);
+  const Vec3 given(1.0, 2.0, 15.0);
+  const Vec3& moved = c.scenario.targets.front().position_m;
+  EXPECT_NEAR(moved.norm(), 30.0, 1e-12);
+  EXPECT_NEAR((moved.normalized() - given.normalized()).norm(), 0.0, 1e-15);
+  ExpectAll(ErrorOf(std::string(kBase) + "[localisation]\ntarget_distance_m = -1.0\n"),
+            {"localisation.target_distance_m", "above 0"});
+  ExpectAll(ErrorOf(std::string(kBase) + "[localisation]\nwindow = 0\n"), {"localisation.window"});
+  ExpectAll(ErrorOf(std::string(kBase) + "[localisation]\nspan = 3\n"), {"localisation.span"});
+  const std::string no_target = With("[[target]]\nposition_m = [1.0, 2.0, 15.0]\nmoment_Am2 = [2000.0, 1000.0, 3000.0]\n", "");
+  ExpectAll(ErrorOf(no_target + "[localisation]\ntarget_distance_m = 20.0\n"),
+            {"localisation.target_distance_m", "[[target]]"});
+}
+
 TEST(Scenario, UnknownKeysAreNamedWithTheirDottedPath) {
   ExpectAll(ErrorOf(With("sigma_nT = 0.25", "sigmaa = 0.25")), {"unit.toml", "unknown key", "noise.sigmaa"});
   ExpectAll(ErrorOf(With("repetitions = 3", "repetitions = 3\ncolour = \"red\"")), {"unknown key", "colour"});
