@@ -37,7 +37,9 @@ add_library(gradcomp_experiments_run
   run/trial.cpp
   run/shard_plan.cpp
   run/runner.cpp
-  run/localisation_metric.cpp)
+  run/localisation_metric.cpp
+  run/mode_evaluation.cpp
+  run/model_analysis.cpp)
 target_link_libraries(gradcomp_experiments_run
   PUBLIC gradcomp_experiments_results Threads::Threads
   PRIVATE gradcomp_warnings)

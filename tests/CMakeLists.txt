@@ -66,7 +66,8 @@ add_executable(gradcomp_harness_tests
   experiments/test_results.cpp
   experiments/test_overwrite.cpp
   experiments/test_report.cpp
-  experiments/test_localisation_metric.cpp)
+  experiments/test_localisation_metric.cpp
+  experiments/test_model_runs.cpp)
 target_link_libraries(gradcomp_harness_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings SQLite::SQLite3)
 target_compile_definitions(gradcomp_harness_tests PRIVATE

@@ -2,6 +2,7 @@
 #include <optional>
 
 #include "experiments/run/analysis.hpp"
+#include "experiments/run/model_analysis.hpp"
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/config.hpp"
 
@@ -9,7 +10,7 @@ namespace gradcomp::cli {
 
 namespace {
 struct AnalyzeArgs {
-  std::string recording, array, mode;
+  std::string recording, array, mode, model = "coefficients";
   bool json = false;
   std::optional<double> sigma, rank_tol;
 };
@@ -23,17 +24,24 @@ Runner AddAnalyze(CLI::App& app) {
   sub->add_option("recording", a->recording, "Recording CSV")->required();
   sub->add_option("--array", a->array, "TOML file with an [array] table")->required();
   sub->add_option("--mode", a->mode, "constraint or reference")->required();
+  sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
   sub->add_flag("--json", a->json, "Print JSON instead of text");
   sub->add_option("--sigma", a->sigma, "Sensor noise sigma in nT (default: estimated from the lls residuals)");
   sub->add_option("--rank-tol", a->rank_tol, "Relative singular-value tolerance of the rank (default 1e-7)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     const Mode mode = ModeFromString(a->mode);
+    const CalibrationModel& model = ModelByName(a->model);
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
     const double tol = a->rank_tol.value_or(1e-7);
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
     const Gradiometer grad = LoadArray(a->array);
     const Recording rec = ReadRecordingCsv(a->recording);
+    if (model.Name() != CoefficientsModel().Name()) {
+      const ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, a->sigma, tol);
+      fmt::print("{}", a->json ? ToJson(r) : ToText(r));
+      return 0;
+    }
     const AnalysisReport r = Analyze(rec, grad, mode, a->sigma, tol);
     fmt::print("{}", a->json ? ToJson(r) : ToText(r));
     return 0;

@@ -14,7 +14,7 @@ namespace gradcomp::cli {
 
 namespace {
 struct RunArgs {
-  std::string experiment, out, shard;
+  std::string experiment, out, shard, model;
   int threads = 0;
   bool resume = false, quiet = false, plots = false, report = false, dry_run = false;
 };
@@ -47,6 +47,8 @@ Runner AddRun(CLI::App& app) {
   sub->add_option("--shard", a->shard,
                   "I/N: run only the I-th of N slices of the trial list (balanced by planned cost); combine "
                   "the N shard directories with `gradcomp merge`");
+  sub->add_option("--model", a->model,
+                  "Calibration model of every trial (see `gradcomp models`): overrides calibration.model");
   sub->add_flag("--resume", a->resume, "Continue the run in --out, skipping finished trials");
   sub->add_flag("--quiet", a->quiet, "No progress output and no table on stdout");
   sub->add_flag("--dry-run", a->dry_run,
@@ -63,9 +65,10 @@ Runner AddRun(CLI::App& app) {
     opt.threads = a->threads;
     opt.resume = a->resume;
     opt.quiet = a->quiet;
+    opt.model = a->model;
     if (!a->shard.empty()) opt.shard = ParseShard(a->shard);
     if (a->dry_run) {
-      fmt::print("{}", PlanText(PrepareExperiment(a->experiment), opt.shard));
+      fmt::print("{}", PlanText(PrepareExperiment(a->experiment, opt.model), opt.shard));
       return 0;
     }
     const RunResult run = RunExperiment(a->experiment, opt);

@@ -256,10 +256,26 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     }
     cfg.calibration.samples = PositiveCount(r, "samples", cfg.calibration.samples, 1);
     cfg.calibration.test_samples = PositiveCount(r, "test_samples", cfg.calibration.test_samples, 0);
+    if (auto name = r.String("model")) {
+      try {
+        cfg.calibration.model = &ModelByName(*name);
+      } catch (const InputError& e) {
+        r.Fail("model", e.what());
+      }
+    }
+    const CalibrationModel& model = *cfg.calibration.model;
+    const bool coefficients = model.Name() == CoefficientsModel().Name();
+    if (!coefficients) cfg.calibration.bounds = BoundsChoice::kNone;  // the seed's box is for the 36 k, b
     if (auto b = r.String("bounds")) {
       if (*b != "paper" && *b != "none") r.Fail("bounds", "\"paper\" or \"none\"");
+      if (!coefficients && *b == "paper")
+        r.Fail("bounds", fmt::format("\"none\" for model '{}' (the seed's bounds are for the coefficients)",
+                                     model.Name()));
       cfg.calibration.bounds = BoundsChoiceFromString(*b);
     }
+    for (Mode m : cfg.calibration.modes)
+      if (!model.Supports(m))
+        r.Fail("mode", fmt::format("a mode model '{}' supports, not \"{}\"", model.Name(), ToString(m)));
     r.RejectUnknown();
   }
 
@@ -298,6 +314,16 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
 
 ExperimentConfig LoadExperiment(const std::string& path) {
   return ParseExperiment(ParseTomlFile(path), path);
+}
+
+ExperimentConfig LoadExperiment(const std::string& path, const std::string& model) {
+  toml::table t = ParseTomlFile(path);
+  if (const toml::table* sw = t["sweep"].as_table(); sw && sw->contains("calibration.model"))
+    throw InputError(fmt::format("{}: --model {}: the file's [sweep] varies calibration.model; remove one of them",
+                                 path, model));
+  if (!t["calibration"].as_table()) t.insert_or_assign("calibration", toml::table{});
+  t["calibration"].as_table()->insert_or_assign("model", model);
+  return ParseExperiment(t, path);
 }
 
 }  // namespace gradcomp

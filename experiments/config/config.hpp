@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 #include <vector>
 
+#include "estimators/calibration_model.hpp"
 #include "estimators/problem.hpp"
 #include "model/gradiometer.hpp"
 #include "model/simulator.hpp"
@@ -25,7 +26,9 @@ struct CalibrationConfig {
   std::vector<Mode> modes = {Mode::kConstraint};  // calibration modes, in file order
   int samples = 50;                               // calibration set
   int test_samples = 100;                         // test set, after the calibration set
-  BoundsChoice bounds = BoundsChoice::kPaper;
+  BoundsChoice bounds = BoundsChoice::kPaper;  // "none" by default for the other models
+  // calibration.model: what the estimators fit (estimators/calibration_model.hpp).
+  const CalibrationModel* model = &CoefficientsModel();
 };
 
 // [localisation]: the localisation metric of every trial whose scenario has a target
@@ -64,6 +67,9 @@ struct ExperimentConfig {
 
 // Reads and validates an experiment file; InputError names file, line and key.
 ExperimentConfig LoadExperiment(const std::string& path);
+// The same with calibration.model set to `model` (run --model): as if the file said it.
+// InputError when the file's [sweep] varies calibration.model.
+ExperimentConfig LoadExperiment(const std::string& path, const std::string& model);
 ExperimentConfig ParseExperiment(const toml::table& table, const std::string& file);
 
 // Reads the [array] table of any TOML file (an experiment file works as one).

@@ -15,6 +15,13 @@ double CompPercent(const std::vector<double>& before, const std::vector<double>&
 
 CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiometer& grad,
                                          const Coefficients& c, std::size_t keep_each) {
+  return EvaluateCompensation(
+      test, grad, [&](std::size_t, const Mat3& gm, const Vec3& b1) { return Compensate(gm, c, b1, grad.a()); },
+      keep_each);  // seed eq. 18
+}
+
+CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiometer& grad,
+                                         const CompensationOfRow& compensate, std::size_t keep_each) {
   CompensationMetrics m;
   const std::size_t n = test.rows;
   std::vector<double> before(n), after(n);
@@ -23,7 +30,7 @@ CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiomete
     std::array<Vec3, 4> b;
     for (int i = 0; i < 4; ++i) b[i] = test.B(s, i);
     const Mat3 gm = grad.DifferenceTensor(b);
-    const Mat3 g_hat = Compensate(gm, c, b[0], grad.a());
+    const Mat3 g_hat = compensate(s, gm, b[0]);
     const Mat3 ref = test.has_gref ? test.Gref(s) : Mat3::Zero();
     before[s] = SpectralNorm(gm - ref);
     after[s] = SpectralNorm(g_hat - ref);

@@ -2,6 +2,7 @@
 // error of the coefficients, overall and on the identifiable subspace.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include "estimators/problem.hpp"
@@ -28,6 +29,10 @@ double CompPercent(const std::vector<double>& before, const std::vector<double>&
 // when absent) and gtrue_*. keep_each: how many per-sample norms to keep.
 CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiometer& grad,
                                          const Coefficients& c, std::size_t keep_each = 0);
+// The same for any compensation: G^ of test row s from its G_m and B1'.
+using CompensationOfRow = std::function<Mat3(std::size_t s, const Mat3& gm, const Vec3& b1_nT)>;
+CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiometer& grad,
+                                         const CompensationOfRow& compensate, std::size_t keep_each = 0);
 
 // |x^ - x| / |x| in the internal scaling of problem.hpp (k in 1e-3, b in 10 nT).
 double ThetaError(const Theta& estimate, const Theta& truth);

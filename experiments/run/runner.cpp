@@ -62,9 +62,9 @@ std::string ExperimentText(const ExperimentConfig& cfg) {
 
 }  // namespace
 
-PreparedExperiment PrepareExperiment(const std::string& experiment_path) {
+PreparedExperiment PrepareExperiment(const std::string& experiment_path, const std::string& model) {
   PreparedExperiment x;
-  x.cfg = LoadExperiment(experiment_path);
+  x.cfg = model.empty() ? LoadExperiment(experiment_path) : LoadExperiment(experiment_path, model);
   const ExperimentConfig& cfg = x.cfg;
   x.points = ExpandSweep(cfg);
   for (const auto& p : x.points)
@@ -103,7 +103,7 @@ std::string PlanText(const PreparedExperiment& x, const ShardSpec& shard) {
 }
 
 RunResult RunExperiment(const std::string& experiment_path, const RunOptions& ropt) {
-  const PreparedExperiment prepared = PrepareExperiment(experiment_path);
+  const PreparedExperiment prepared = PrepareExperiment(experiment_path, ropt.model);
   const ExperimentConfig& cfg = prepared.cfg;
   const std::vector<SweepPoint>& points = prepared.points;
   const std::vector<std::vector<EstimatorSpec>>& specs = prepared.specs;

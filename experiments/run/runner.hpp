@@ -19,7 +19,8 @@ struct PreparedExperiment {
   std::vector<SweepPoint> points;
   std::vector<std::vector<EstimatorSpec>> specs;  // per point
 };
-PreparedExperiment PrepareExperiment(const std::string& experiment_path);
+// model: when not empty, calibration.model overridden (run --model).
+PreparedExperiment PrepareExperiment(const std::string& experiment_path, const std::string& model = "");
 
 // The plan of a run as text (gradcomp run --dry-run): trials and planned cost in all,
 // and per shard when shard is active.
@@ -31,6 +32,7 @@ struct RunOptions {
   bool resume = false;
   bool quiet = false;   // no progress output
   ShardSpec shard;      // not active: every trial
+  std::string model;    // not empty: calibration.model overridden (as if the file said it)
 };
 
 struct RunResult {

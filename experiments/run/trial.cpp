@@ -8,6 +8,7 @@
 #include "estimators/uncertainty.hpp"
 #include "experiments/run/analysis.hpp"
 #include "experiments/run/localisation_metric.hpp"
+#include "experiments/run/mode_evaluation.hpp"
 #include "experiments/run/metrics.hpp"
 #include "model/rng.hpp"
 
@@ -46,22 +47,14 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   const double loc_before = locate ? MedianLocalisationError(test_samples, cfg.scenario, nullptr, loc_opt).median_m : nan;
   const double loc_crlb = locate ? LocalisationCrlb(test_samples, cfg.scenario, loc_opt) : nan;
   const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
-  const Theta truth = TrueCoefficients(cfg.scenario.vehicle).ToTheta();
   const EstimatorRegistry& reg = DefaultRegistry();
+  const ModeData data{all, test, grad, cfg.scenario.vehicle, ncal, cfg.scenario.noise.sigma_nT};
+  const CalibrationModel& model = *cfg.calibration.model;
 
   TrialOutput out;
   for (std::size_t mi = 0; mi < cfg.calibration.modes.size(); ++mi) {
     const Mode mode = cfg.calibration.modes[mi];
-    const CalibrationProblem problem(all, grad, mode, 0, ncal);
-    const Identifiability id = AnalyzeIdentifiability(problem);
-    const int rank = id.rank;
-    // What the data allow: the bound on the identifiable coefficients (relative, as
-    // theta_err_identifiable) and the best compensation this mode can reach.
-    const double truth_id_norm = CalibrationProblem::ToInternal(ProjectTheta(id, truth)).norm();
-    const double sigma = cfg.scenario.noise.sigma_nT;
-    const double crlb_theta =
-        truth_id_norm > 0 ? std::sqrt(CramerRaoBound(problem, sigma).mse_internal) / truth_id_norm : NAN;
-    const double achievable = AchievableCompPercent(test, grad, id, truth);
+    const std::unique_ptr<ModeEvaluation> eval = EvaluateMode(model, mode, data);
     for (std::size_t ei = 0; ei < specs.size(); ++ei) {
       const EstimatorSpec& spec = specs[ei];
       EstimatorOptions opt = spec.options;
@@ -75,14 +68,14 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.estimator = spec.name;
       row.seed = fmt::format("{}", seed);
       row.samples = static_cast<long long>(ncal);
-      row.rank = rank;
-      row.crlb_theta = crlb_theta;
-      row.achievable_comp_percent = achievable;
+      row.rank = eval->rank;
+      row.crlb_theta = eval->crlb_theta;
+      row.achievable_comp_percent = eval->achievable_comp_percent;
       row.loc_before_m = loc_before;
       row.loc_crlb_m = loc_crlb;
       EstimatorSummary sum;
       try {
-        sum = reg.Create(spec.name)->Solve(problem, opt);
+        sum = eval->Solve(*reg.Create(spec.name), opt);
       } catch (const std::exception& e) {  // invalid settings found late: record, go on
         sum = EstimatorSummary{};
         sum.status = SolveStatus::kFailed;
@@ -95,21 +88,14 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.solve_s = sum.solve_time_s;
       row.objective = sum.objective;
       if (sum.IsUsable()) {
+        std::vector<double> before, after;
+        eval->Metrics(sum, per_sample_count, row, before, after);
+        // Localisation from the readings compensated with the k, b the estimate implies.
         const Coefficients estimate = Coefficients::FromTheta(sum.theta);
-        const CompensationMetrics m = EvaluateCompensation(test, grad, estimate, per_sample_count);
         if (locate) row.loc_after_m = MedianLocalisationError(test_samples, cfg.scenario, &estimate, loc_opt).median_m;
-        row.comp_percent = m.comp_percent;
-        row.before_nT_m = m.before_nT_m;
-        row.after_nT_m = m.after_nT_m;
-        row.after_true_nT_m = m.after_true_nT_m;
-        row.theta_err = ThetaError(sum.theta, truth);
-        row.theta_err_identifiable = ThetaErrorIdentifiable(id, sum.theta, truth);
-        row.efficiency = row.theta_err_identifiable > 0 && crlb_theta > 0
-                             ? crlb_theta * crlb_theta / (row.theta_err_identifiable * row.theta_err_identifiable)
-                             : nan;
-        for (std::size_t s = 0; s < m.before_each.size(); ++s)
-          out.per_sample.push_back({row.mode_order, row.estimator_order, row.mode, row.estimator, static_cast<int>(s),
-                                    m.before_each[s], m.after_each[s]});
+        for (std::size_t s = 0; s < before.size(); ++s)
+          out.per_sample.push_back(
+              {row.mode_order, row.estimator_order, row.mode, row.estimator, static_cast<int>(s), before[s], after[s]});
       } else {
         row.comp_percent = row.before_nT_m = row.after_nT_m = row.after_true_nT_m = nan;
         row.theta_err = row.theta_err_identifiable = row.efficiency = nan;

@@ -1,0 +1,120 @@
+#include "experiments/run/mode_evaluation.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "estimators/model_uncertainty.hpp"
+#include "estimators/uncertainty.hpp"
+#include "experiments/run/analysis.hpp"
+#include "experiments/run/metrics.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double Efficiency(double crlb, double err) { return err > 0 && crlb > 0 ? crlb * crlb / (err * err) : kNaN; }
+
+void SetCompensation(const CompensationMetrics& m, TrialRow& row, std::vector<double>& before,
+                     std::vector<double>& after) {
+  row.comp_percent = m.comp_percent;
+  row.before_nT_m = m.before_nT_m;
+  row.after_nT_m = m.after_nT_m;
+  row.after_true_nT_m = m.after_true_nT_m;
+  before = m.before_each;
+  after = m.after_each;
+}
+
+// The seed's coefficients: closed forms on the 4x4 Gram and 9x9 Q (uncertainty.hpp).
+class CoefficientsEvaluation final : public ModeEvaluation {
+ public:
+  CoefficientsEvaluation(Mode mode, const ModeData& d)
+      : d_(d), problem_(d.all, d.grad, mode, 0, d.ncal), id_(AnalyzeIdentifiability(problem_)),
+        truth_(TrueCoefficients(d.vehicle).ToTheta()) {
+    rank = id_.rank;
+    // The bound on the identifiable coefficients (relative, as theta_err_identifiable)
+    // and the best compensation this mode can reach.
+    const double truth_id_norm = CalibrationProblem::ToInternal(ProjectTheta(id_, truth_)).norm();
+    crlb_theta = truth_id_norm > 0 ? std::sqrt(CramerRaoBound(problem_, d.sigma_nT).mse_internal) / truth_id_norm
+                                   : kNaN;
+    achievable_comp_percent = AchievableCompPercent(d.test, d.grad, id_, truth_);
+  }
+  EstimatorSummary Solve(Estimator& est, const EstimatorOptions& opt) const override {
+    return est.Solve(problem_, opt);
+  }
+  void Metrics(const EstimatorSummary& sum, std::size_t keep, TrialRow& row, std::vector<double>& before,
+               std::vector<double>& after) const override {
+    SetCompensation(EvaluateCompensation(d_.test, d_.grad, Coefficients::FromTheta(sum.theta), keep), row, before,
+                    after);
+    row.theta_err = ThetaError(sum.theta, truth_);
+    row.theta_err_identifiable = ThetaErrorIdentifiable(id_, sum.theta, truth_);
+    row.efficiency = Efficiency(crlb_theta, row.theta_err_identifiable);
+  }
+
+ private:
+  const ModeData& d_;
+  const CalibrationProblem problem_;
+  const Identifiability id_;
+  const Theta truth_;
+};
+
+// Any other model: identifiability and bound from its Jacobian at the true parameters
+// (model_uncertainty.hpp); parameter errors in its internal coordinates; compensation
+// through the model (eddy terms need dB1'/dt of the test rows from their t).
+class ModelEvaluation final : public ModeEvaluation {
+ public:
+  ModelEvaluation(const CalibrationModel& model, Mode mode, const ModeData& d)
+      : d_(d), model_(model), problem_(model, d.all, d.grad, mode, 0, d.ncal),
+        x_true_(problem_.ToInternal(model.TrueParameters(d.vehicle))),
+        id_(AnalyzeModelIdentifiability(problem_, x_true_)) {
+    if (model.NeedsRate()) rate_ = ReferenceRate(d.test);
+    rank = id_.rank;
+    const double truth_id_norm = (id_.projector * x_true_).norm();
+    crlb_theta = truth_id_norm > 0
+                     ? std::sqrt(ModelCramerRaoBound(problem_, x_true_, d.sigma_nT).mse_internal) / truth_id_norm
+                     : kNaN;
+    // The truth projected on the identifiable subspace: what the mode allows, for an
+    // affine model. A nonlinear model's projection in its coordinates means nothing
+    // of the kind (NaN).
+    achievable_comp_percent =
+        model.Affine() ? Compensation(problem_.FromInternal(id_.projector * x_true_), 0).comp_percent : kNaN;
+  }
+  EstimatorSummary Solve(Estimator& est, const EstimatorOptions& opt) const override {
+    return est.Solve(problem_, opt);
+  }
+  void Metrics(const EstimatorSummary& sum, std::size_t keep, TrialRow& row, std::vector<double>& before,
+               std::vector<double>& after) const override {
+    SetCompensation(Compensation(sum.parameters, keep), row, before, after);
+    const Eigen::VectorXd e = problem_.ToInternal(sum.parameters) - x_true_;
+    const double n = x_true_.norm(), np = (id_.projector * x_true_).norm();
+    row.theta_err = n > 0 ? e.norm() / n : e.norm();
+    row.theta_err_identifiable = np > 0 ? (id_.projector * e).norm() / np : (id_.projector * e).norm();
+    row.efficiency = Efficiency(crlb_theta, row.theta_err_identifiable);
+  }
+
+ private:
+  CompensationMetrics Compensation(const Eigen::VectorXd& p, std::size_t keep) const {
+    return EvaluateCompensation(
+        d_.test, d_.grad,
+        [&](std::size_t s, const Mat3& gm, const Vec3& b1) {
+          return model_.Compensate(p, gm, b1, rate_.empty() ? Vec3::Zero() : rate_[s], d_.grad.a());
+        },
+        keep);
+  }
+  const ModeData& d_;
+  const CalibrationModel& model_;
+  const ModelProblem problem_;
+  const Eigen::VectorXd x_true_;
+  const ModelIdentifiability id_;
+  std::vector<Vec3> rate_;
+};
+
+}  // namespace
+
+std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data) {
+  if (model.Name() == CoefficientsModel().Name()) return std::make_unique<CoefficientsEvaluation>(mode, data);
+  return std::make_unique<ModelEvaluation>(model, mode, data);
+}
+
+}  // namespace gradcomp

@@ -1,0 +1,44 @@
+// What one trial needs of a calibration model on one mode: the data's rank, the bound,
+// the best compensation the mode allows, the solve, and the metrics of an estimate.
+// The coefficients model keeps the seed's closed forms (uncertainty.hpp) and is
+// bit-identical to the harness before models; every other model goes through the
+// model interface (model_uncertainty.hpp).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "estimators/calibration_model.hpp"
+#include "estimators/estimator.hpp"
+#include "experiments/results/columns.hpp"
+#include "model/compensation.hpp"
+#include "model/gradiometer.hpp"
+#include "model/recording.hpp"
+#include "model/vehicle.hpp"
+
+namespace gradcomp {
+
+struct ModeData {
+  const Recording& all;   // calibration rows [0, ncal), then the test rows
+  const Recording& test;  // the test rows
+  const Gradiometer& grad;
+  const Vehicle& vehicle;  // the truth
+  std::size_t ncal = 0;
+  double sigma_nT = 0;
+};
+
+class ModeEvaluation {
+ public:
+  virtual ~ModeEvaluation() = default;
+  int rank = -1;
+  double crlb_theta = 0, achievable_comp_percent = 0;
+  virtual EstimatorSummary Solve(Estimator& est, const EstimatorOptions& opt) const = 0;
+  // Fills the compensation and parameter-error columns of a usable estimate and keeps
+  // the first `keep` per-sample norms.
+  virtual void Metrics(const EstimatorSummary& sum, std::size_t keep, TrialRow& row, std::vector<double>& before,
+                       std::vector<double>& after) const = 0;
+};
+
+std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data);
+
+}  // namespace gradcomp

@@ -1,0 +1,37 @@
+// gradcomp analyze --model NAME for the models other than the coefficients: what a
+// recording lets a mode identify of the model's own parameters, from its Jacobian
+// (estimators/model_uncertainty.hpp) at the least-squares estimate.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "estimators/model_uncertainty.hpp"
+#include "model/gradiometer.hpp"
+#include "model/recording.hpp"
+
+namespace gradcomp {
+
+struct ModelAnalysisReport {
+  std::string source, model;
+  Mode mode = Mode::kConstraint;
+  std::size_t samples = 0;
+  int dimension = 0;
+  std::vector<std::string> parameter_names;
+  ModelIdentifiability id;     // at the estimate below
+  Eigen::VectorXd estimate;    // the model's parameters (physical units) where J is taken
+  std::string estimate_note;   // how the estimate was found (Gauss-Newton from zero)
+  double objective = 0;        // F at the estimate, (nT/m)^2
+  double sigma_nT = 0;         // given, or estimated from the residuals
+  std::string sigma_source;
+  double crlb_rms_internal = 0;  // sqrt(trace) of the bound, the model's internal coordinates
+};
+
+// Throws InputError for too few samples or a model that needs what the recording lacks.
+ModelAnalysisReport AnalyzeModel(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad,
+                                 Mode mode, std::optional<double> sigma_nT, double rank_tol = 1e-7);
+std::string ToText(const ModelAnalysisReport& r);
+std::string ToJson(const ModelAnalysisReport& r);
+
+}  // namespace gradcomp
