@@ -88,7 +88,8 @@ enum class Accuracy {
   kExact,               // the least-squares optimum to ~1e-8 (affine models); a local
                         // optimum of the same accuracy on nonlinear ones
   kLocalOptimum,        // a local optimum to ~1e-6 from its start
-  kGlobalWithinBudget,  // F <= objective_ratio F(0) inside the box, within its default budget
+  kGlobalWithinBudget,  // inside the box, within its default budget: F - F* <= objective_ratio
+                        // (F(0) - F*), F* the optimum (F <= ratio F(0) when F* = 0)
   kBestEffort,          // no accuracy promise: finite, within the bounds, F <= F(0)
 };
 const char* ToString(Accuracy a);
@@ -101,7 +102,7 @@ struct EstimatorInfo {
                             // (Bounds::WideBox() for the coefficients)
   bool stochastic = false;  // true: the seed matters
   Accuracy accuracy = Accuracy::kBestEffort;
-  double objective_ratio = 1.0;  // kGlobalWithinBudget: the F / F(0) it reaches
+  double objective_ratio = 1.0;  // kGlobalWithinBudget: the excess ratio it reaches
 };
 
 class Estimator {

@@ -23,7 +23,8 @@
 //     *MLSL* (each local search at most 2 000)         20 000
 //     other global algorithms (DIRECT family)         100 000
 //   (chosen so that GN_ESCH, GN_ISRES and GN_CRS2_LM reach F <= 1e-3 F(0) with margin
-//   on a noise-free reference-mode problem in the wide box, in about a second each).
+//   on a noise-free reference-mode problem in the wide box, in about a second each;
+//   the accuracy class each algorithm promises is in its registration below).
 //   NLopt exposes no iteration count: summary.iterations reports evaluations, and a
 //   nonzero options.max_iterations acts as a further evaluation cap (status
 //   max_iterations when it is the binding one).
@@ -185,13 +186,26 @@ std::vector<AlgoTraits> BuildTable() {
     t.supported = t.why_not.empty();
     std::string desc = fmt::format("NLopt {}", nlopt_algorithm_name(static_cast<nlopt_algorithm>(a)));
     if (t.needs_local) desc += t.gradient ? " [local LD_LBFGS]" : " [local LN_BOBYQA]";
-    // Accuracy classes (checked by the conformance suite): the local algorithms the
-    // project relies on reach a local optimum; the global ones it benchmarks reach
-    // 1e-3 F(0) in their default budget; the rest promise nothing.
+    // Accuracy classes, measured and checked by the conformance suite on a noise-free
+    // trirectangular problem and on a skewed array with a target 8 m away at 1 nT
+    // (test_conformance.cpp; ratios are of the excess over the optimum,
+    // (F - F*) / (F(0) - F*), in the default budget inside the wide box):
+    //   LN_BOBYQA, LD_LBFGS, LD_SLSQP     local optimum (to 1e-6 of the optimum)
+    //   GN_ISRES, GN_CRS2_LM              global, 1e-3 (measured <= 3e-11)
+    //   GN_ESCH                           global, 1e-2 (measured 1.7e-4 and, on another
+    //                                     such problem, 2.5e-3: 1e-3 was not honest)
+    //   DIRECT family (GN_DIRECT*, GN_ORIG_DIRECT*)
+    //                                     global, 0.3 (measured 3e-3 to 0.1: DIRECT's
+    //                                     hyper-rectangles do not resolve 36 dimensions
+    //                                     in 100 000 evaluations)
+    //   the others                        best effort (finite, in the bounds, F <= F(0))
     Accuracy accuracy = Accuracy::kBestEffort;
     double ratio = 1.0;
+    const bool direct = n.rfind("GN_DIRECT", 0) == 0 || n.rfind("GN_ORIG_DIRECT", 0) == 0;
     if (n == "LN_BOBYQA" || n == "LD_LBFGS" || n == "LD_SLSQP") accuracy = Accuracy::kLocalOptimum;
-    if (n == "GN_ESCH" || n == "GN_ISRES" || n == "GN_CRS2_LM") accuracy = Accuracy::kGlobalWithinBudget, ratio = 1e-3;
+    if (n == "GN_ISRES" || n == "GN_CRS2_LM") accuracy = Accuracy::kGlobalWithinBudget, ratio = 1e-3;
+    if (n == "GN_ESCH") accuracy = Accuracy::kGlobalWithinBudget, ratio = 1e-2;
+    if (direct) accuracy = Accuracy::kGlobalWithinBudget, ratio = 0.3;
     t.info = EstimatorInfo{kPrefix + n, desc, t.uses_bounds, /*needs_box=*/t.global, t.stochastic, accuracy, ratio};
     table.push_back(std::move(t));
   }

@@ -5,23 +5,14 @@
 // itself.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "estimators/registry.hpp"
 #include "fixtures.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {
 namespace {
-
-enum class Expect { kExact, kLocal, kGlobal, kGa, kImproves };
-
-Expect ExpectationOf(const std::string& name) {
-  if (name == "lls" || name == "ceres" || name == "ipopt") return Expect::kExact;
-  if (name == "nlopt:LN_BOBYQA" || name == "nlopt:LD_LBFGS" || name == "nlopt:LD_SLSQP") return Expect::kLocal;
-  if (name == "cmaes" || name == "nlopt:GN_ESCH" || name == "nlopt:GN_ISRES" || name == "nlopt:GN_CRS2_LM")
-    return Expect::kGlobal;
-  if (name == "ga") return Expect::kGa;
-  return Expect::kImproves;  // other NLopt algorithms: no accuracy promise, but sane
-}
 
 const test::Dataset& Data() {
   static const test::Dataset d = test::MakeDataset(50, 2013);
@@ -52,12 +43,64 @@ TEST_P(Conformance, ReferenceModeNoiseFreeRecoversTruth) {
   const Vector36 x = CalibrationProblem::ToInternal(d.truth);
   const double rel = (CalibrationProblem::ToInternal(s.theta) - x).norm() / x.norm();
   const double f_ratio = s.objective / p.ZeroObjective();
-  switch (ExpectationOf(GetParam())) {
-    case Expect::kExact: EXPECT_LE(rel, 1e-8); break;
-    case Expect::kLocal: EXPECT_LE(rel, 1e-6); break;
-    case Expect::kGlobal: EXPECT_LE(f_ratio, 1e-3); break;
-    case Expect::kGa: EXPECT_LE(f_ratio, 0.1); break;
-    case Expect::kImproves: EXPECT_LE(f_ratio, 1.0); break;
+  // What the estimator's registration promises (EstimatorInfo::accuracy).
+  const EstimatorInfo& info = est->Info();
+  switch (info.accuracy) {
+    case Accuracy::kExact: EXPECT_LE(rel, 1e-8); break;
+    case Accuracy::kLocalOptimum: EXPECT_LE(rel, 1e-6); break;
+    case Accuracy::kGlobalWithinBudget: EXPECT_LE(f_ratio, info.objective_ratio); break;
+    case Accuracy::kBestEffort: EXPECT_LE(f_ratio, 1.0); break;
+  }
+}
+
+// A harder problem for the same promises (issue 14): a skewed array, a target 8 m
+// away, sigma = 1 nT, the wide box. With noise the optimum F* is not zero: the
+// promise of the global class is on the excess, (F - F*) <= ratio (F(0) - F*), and the
+// exact and local classes must land on the least-squares optimum (lls, the closed
+// form; the truth lies inside the box and so does the optimum).
+const test::Dataset& HardData() {
+  static const test::Dataset d = [] {
+    test::Dataset h;
+    h.grad = Gradiometer::FromPositions(
+        {Vec3(0, 0, 0), Vec3(1.2, 0.1, -0.1), Vec3(0.2, 0.8, 0.3), Vec3(-0.1, 0.3, 1.1)});
+    h.scenario.positions_m = h.grad.positions_m();
+    h.scenario.vehicle = Lv2013Vehicle();
+    h.scenario.background = EarthField{50000.0, 60.0, -5.0};
+    h.scenario.targets.push_back(Dipole{Vec3(3, -2, 7), Vec3(2e4, 1e4, 5e4)});
+    h.scenario.trajectory.spread_m = 2.0;
+    h.scenario.noise.sigma_nT = 1.0;
+    h.rec = ToRecording(Simulate(h.scenario, 50, 31), "hard");
+    h.truth = TrueCoefficients(h.scenario.vehicle).ToTheta();
+    return h;
+  }();
+  return d;
+}
+
+TEST_P(Conformance, ClassHoldsOnASkewedArrayWithANearTargetAndNoise) {
+  const auto& d = HardData();
+  ASSERT_TRUE(Bounds::WideBox().Contains(d.truth));
+  const CalibrationProblem p(d.rec, d.grad, Mode::kReference);
+  const auto lls = DefaultRegistry().Create("lls")->Solve(p, WideOptions());
+  ASSERT_TRUE(Bounds::WideBox().Contains(lls.theta));
+  const double f_star = lls.objective, f0 = p.ZeroObjective();
+  const auto est = DefaultRegistry().Create(GetParam());
+  const EstimatorInfo& info = est->Info();
+  // Best effort promises only F <= F(0), which the test above checks; the slow ones
+  // (COBYLA, NEWUOA_BOUND, MLSL: seconds each) are not run twice.
+  if (info.accuracy == Accuracy::kBestEffort) GTEST_SKIP() << "best effort: F <= F(0) checked above";
+  const EstimatorSummary s = est->Solve(p, WideOptions());
+  SCOPED_TRACE(s.BriefReport());
+  ASSERT_TRUE(s.theta.allFinite());
+  if (info.uses_bounds) EXPECT_TRUE(Bounds::WideBox().Contains(s.theta));
+  const double excess = (s.objective - f_star) / (f0 - f_star);
+  const Vector36 x = CalibrationProblem::ToInternal(lls.theta);
+  const double rel = (CalibrationProblem::ToInternal(s.theta) - x).norm() / x.norm();
+  std::printf("%s: (F - F*) / (F(0) - F*) = %.3g, distance to the optimum %.3g\n", GetParam().c_str(), excess, rel);
+  switch (info.accuracy) {
+    case Accuracy::kExact: EXPECT_LE(rel, 1e-8); break;
+    case Accuracy::kLocalOptimum: EXPECT_LE(rel, 1e-6); break;
+    case Accuracy::kGlobalWithinBudget: EXPECT_LE(excess, info.objective_ratio); break;
+    case Accuracy::kBestEffort: break;
   }
 }
 
