@@ -13,6 +13,7 @@ struct AnalyzeArgs {
   std::string recording, array, mode, model = "coefficients";
   bool json = false;
   std::optional<double> sigma, rank_tol;
+  std::optional<long long> first, samples;
 };
 }  // namespace
 
@@ -26,6 +27,8 @@ Runner AddAnalyze(CLI::App& app) {
   sub->add_option("--mode", a->mode, "constraint or reference")->required();
   sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
   sub->add_flag("--json", a->json, "Print JSON instead of text");
+  sub->add_option("--first", a->first, "First row analysed (0-based, default 0), as calibrate --first");
+  sub->add_option("--samples", a->samples, "Number of rows analysed (default: all from --first), as calibrate");
   sub->add_option("--sigma", a->sigma, "Sensor noise sigma in nT (default: estimated from the lls residuals)");
   sub->add_option("--rank-tol", a->rank_tol, "Relative singular-value tolerance of the rank (default 1e-7)");
   return [sub, a]() -> int {
@@ -36,7 +39,16 @@ Runner AddAnalyze(CLI::App& app) {
     const double tol = a->rank_tol.value_or(1e-7);
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
     const Gradiometer grad = LoadArray(a->array);
-    const Recording rec = ReadRecordingCsv(a->recording);
+    const Recording all = ReadRecordingCsv(a->recording);
+    // The same rows calibrate --first/--samples would calibrate on.
+    const long long first = a->first.value_or(0);
+    if (first < 0 || static_cast<std::size_t>(first) >= all.rows)
+      throw InputError(fmt::format("--first {}: expected a row index from 0 to {}", first, all.rows - 1));
+    const long long available = static_cast<long long>(all.rows) - first;
+    const long long count = a->samples.value_or(available);
+    if (count < 1 || count > available)
+      throw InputError(fmt::format("--samples {}: expected 1 to {} rows", count, available));
+    const Recording rec = all.Slice(static_cast<std::size_t>(first), static_cast<std::size_t>(count));
     if (model.Name() != CoefficientsModel().Name()) {
       const ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, a->sigma, tol);
       fmt::print("{}", a->json ? ToJson(r) : ToText(r));

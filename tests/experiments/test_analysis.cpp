@@ -66,5 +66,32 @@ TEST(Analyze, CommandPrintsJsonForAnyRecording) {
   EXPECT_EQ(bad.status, 2);
 }
 
+// --first/--samples select the rows as calibrate does: 4 rows of random attitudes give
+// [B1'; 1] full rank (4 x 9 = 36 in reference mode), 3 are too few; rows past the
+// end are bad input naming the option.
+TEST(Analyze, RowSelectionIsCalibratesOwn) {
+  test::TempDir dir;
+  const std::string lv = test::Quote(test::kSourceDir + "/experiments/lv2013.toml");
+  ASSERT_EQ(test::RunCli(dir.path().string(), "simulate " + lv + " --out rec.csv").status, 0);
+  std::string out;
+  ASSERT_EQ(test::RunCli(dir.path().string(),
+                         "analyze rec.csv --array " + lv + " --mode reference --first 10 --samples 4 --json", &out)
+                .status,
+            0);
+  const auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j["samples"], 4);
+  EXPECT_EQ(j["rank"], 36);
+  EXPECT_EQ(test::RunCli(dir.path().string(), "analyze rec.csv --array " + lv + " --mode reference --samples 3").status,
+            2);
+  ASSERT_EQ(test::RunCli(dir.path().string(), "analyze rec.csv --array " + lv + " --mode reference --first 10 --json",
+                         &out)
+                .status,
+            0);
+  EXPECT_EQ(nlohmann::json::parse(out)["samples"], 140);
+  const auto past = test::RunCli(dir.path().string(), "analyze rec.csv --array " + lv + " --mode reference --first 150");
+  EXPECT_EQ(past.status, 2);
+  EXPECT_TRUE(test::Contains(past.err, "--first")) << past.err;
+}
+
 }  // namespace
 }  // namespace gradcomp
