@@ -10,6 +10,10 @@ option(GRADCOMP_WERROR "Treat compiler warnings as errors" OFF)
 option(GRADCOMP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GRADCOMP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GRADCOMP_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(GRADCOMP_BUILD_PYTHON "Build the Python module gradcomp (python/, needs pybind11)" ON)
+
+# The static libraries are linked into the Python module (a shared object) too.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 # Warnings for our own targets only; third-party headers come in as SYSTEM.
 add_library(gradcomp_warnings INTERFACE)
@@ -61,4 +65,7 @@ endif()
 if(GRADCOMP_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+if(GRADCOMP_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()

@@ -35,6 +35,7 @@ packages=(
   libsqlite3-dev
   libmatio-dev libhdf5-dev
   python3 python3-numpy python3-matplotlib
+  pybind11-dev python3-pybind11 python3-dev python3-pandas
   python3-pytest chromium fonts-dejavu-core
 )
 if [ "$with_slurm" -eq 1 ]; then packages+=(slurm-wlm munge); fi

@@ -1,0 +1,401 @@
+"""gradcomp from Python: calibrate and compensate the vehicle's magnetic interference on a
+four-sensor gradient-tensor gradiometer (Lv et al. 2013 model, many estimators).
+
+The functions wrap the same C++ library as the ``gradcomp`` command and give the same
+numbers on the same files; bad input raises :class:`InputError` (a ``ValueError``) with
+the message the command line prints after ``gradcomp: error:``.
+
+    >>> import gradcomp
+    >>> rec = gradcomp.simulate("experiments/lv2013.toml", samples=150)
+    >>> cal = gradcomp.calibrate(rec.slice(0, 50), mode="constraint", estimator="lls")
+    >>> comp = gradcomp.compensate(rec.slice(50, 100), cal)
+
+Arrays are numpy arrays of float64: the columns of a recording are read-only views of
+the C++ data (no copy), results own their memory. pandas is optional: with it,
+:func:`read_results` returns DataFrames.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sqlite3
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+
+from . import _gradcomp
+from ._gradcomp import Calibration, InputError, Recording, __version__
+
+__all__ = [
+    "Calibration", "Compensation", "InputError", "Recording", "Run", "SolveError", "__version__",
+    "analyze", "calibrate", "compensate", "estimators", "models", "plan", "read_coefficients",
+    "read_recording", "read_results", "recording", "run", "simulate",
+]
+
+InputError.__doc__ = """Bad input (a file, key, value or argument): the message names what and where.
+
+A subclass of ValueError; the command line prints the same message and exits with status 2."""
+
+
+class SolveError(RuntimeError):
+    """The estimator failed (status failed or numerical_failure, or a non-finite estimate).
+
+    ``gradcomp calibrate`` prints the same message and exits with status 1. The failed
+    :class:`Calibration` is in :attr:`calibration`.
+    """
+
+    def __init__(self, message: str, calibration: Calibration):
+        super().__init__(message)
+        self.calibration = calibration
+
+
+class Compensation(NamedTuple):
+    """What :func:`compensate` returns: arrays of shape (rows, 3, 3) in nT/m."""
+
+    g: np.ndarray
+    """The compensated tensor G^ = G_m - D of every row (seed eq. 18)."""
+    gm: np.ndarray
+    """The measured tensor G_m of every row (difference algorithm, seed eq. 5)."""
+
+
+def _path(p: str | os.PathLike) -> str:
+    return os.fspath(p)
+
+
+def read_recording(path: str | os.PathLike, *, min_sensors: int = 4) -> Recording:
+    """Read a Recording CSV (docs/SPEC.md "Recording CSV"), as every command does.
+
+    Args:
+        path: the CSV file.
+        min_sensors: fewest vector sensors required (1 to 4); sensors beyond those
+            present hold NaN in ``b_nT``.
+
+    Returns:
+        A :class:`Recording` whose columns are read-only numpy views (no copy).
+
+    Raises:
+        InputError: a missing column, a bad value, ...: the message names file, line
+            and column, as ``gradcomp calibrate`` prints it.
+    """
+    return _gradcomp._read_recording(_path(path), min_sensors)
+
+
+def recording(b_nT: Any, *, gref: Any = None, gtrue: Any = None, t_s: Any = None,
+              attitude_deg: Any = None, f_nT: Any = None, positions_m: Any = None,
+              source: str = "arrays") -> Recording:
+    """A recording from numpy arrays (copied once into the C++ recording).
+
+    Args:
+        b_nT: readings of the four vector sensors, nT: float64 of shape (rows, 4, 3)
+            (sensor, axis) or (rows, 12) (b1x, b1y, b1z, ..., b4z).
+        gref: reference tensors, nT/m: (rows, 3, 3) or (rows, 9) row-major (xx, xy,
+            ..., zz); reference mode uses them (zero when absent).
+        gtrue: true tensors at the array centre (rows, 3, 3), optional.
+        t_s: time (rows,), s; needed by models with eddy-current terms.
+        attitude_deg: roll, pitch, yaw (rows, 3), degrees.
+        f_nT: scalar magnetometer (rows,), nT.
+        positions_m: the (4, 3) sensor positions in metres, so that calibrate and
+            analyze need no ``array=``.
+        source: the name used in messages.
+
+    Raises:
+        InputError: an array of the wrong dtype (float64 only, nothing is converted
+            silently), shape or row count, or a value that is not finite or exceeds
+            1e9 in magnitude (the CSV reader's limit): the message names the array.
+    """
+    return _gradcomp._from_arrays(b_nT, gref, gtrue, t_s, attitude_deg, f_nT, positions_m, source)
+
+
+def simulate(experiment: str | os.PathLike | Mapping[str, Any], *, samples: int | None = None,
+             seed: int | None = None) -> Recording:
+    """Simulate a scenario, as ``gradcomp simulate`` writes it (the same numbers).
+
+    Args:
+        experiment: an experiment TOML file, or the same content as a dict (e.g. from
+            ``tomllib.load`` with a few keys changed).
+        samples: number of rows (default: calibration.samples + calibration.test_samples).
+        seed: random seed (default: the experiment's seed).
+
+    Returns:
+        A :class:`Recording` with the t, attitude, b, gref and gtrue columns, and the
+        array (``positions_m``) and the vehicle's true coefficients (``true_k``,
+        ``true_b_nT``, seed eq. 14) it was simulated with.
+
+    Raises:
+        InputError: a bad experiment (file, line and key named) or argument.
+    """
+    if not isinstance(experiment, Mapping):
+        experiment = _path(experiment)
+    return _gradcomp._simulate(experiment, samples, seed)
+
+
+def _as_recording(data: Any) -> Recording:
+    if isinstance(data, Recording):
+        return data
+    if isinstance(data, (str, os.PathLike)):
+        return read_recording(data)
+    if isinstance(data, Mapping):
+        return recording(**data)
+    return recording(data)
+
+
+def _setting_text(key: str, value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, str):
+        return value
+    raise InputError(f"settings: key '{key}': expected a number, string or bool, got {type(value).__name__}")
+
+
+def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike, *,
+              mode: str, estimator: str, array: Any = None, model: str = "coefficients",
+              bounds: str | None = None, settings: Mapping[str, Any] | None = None,
+              first: int = 0, samples: int | None = None, seed: int | None = None,
+              max_iterations: int | None = None, max_evaluations: int | None = None,
+              time_budget_s: float | None = None, sigma_nT: float | None = None) -> Calibration:
+    """Estimate the compensation coefficients, as ``gradcomp calibrate`` does.
+
+    Args:
+        data: a :class:`Recording`, a Recording CSV path, a dict of arrays for
+            :func:`recording`, or the ``b_nT`` array alone.
+        mode: ``"constraint"`` (seed eq. 19-21) or ``"reference"`` (gref, or zero).
+        estimator: an estimator name (:func:`estimators`).
+        array: a TOML file with an [array] table, the (4, 3) sensor positions in m, or
+            None for the array a simulated recording carries.
+        model: a calibration model (:func:`models`).
+        bounds: ``"paper"`` (default for the coefficients model), ``"none"`` (default
+            for the others) or a model's preset.
+        settings: estimator settings, e.g. ``{"population": 40}`` (the command line's
+            ``--set KEY=VALUE``).
+        first, samples: the rows used, ``[first, first + samples)`` (default all).
+        seed: seed of stochastic estimators (default 1).
+        max_iterations, max_evaluations: limits (0: the estimator's default).
+        time_budget_s: time budget of the solve (default 60 s).
+        sigma_nT: sensor noise for the covariance (default: estimated from the
+            residuals; coefficients model only).
+
+    Returns:
+        A :class:`Calibration`: ``k`` (3, 9) and ``b`` (3, 3, nT), ``status``,
+        ``objective``, ``iterations``, ``evaluations``, ``solve_time_s``, ``rank``,
+        ``covariance`` (36, 36, SPEC theta order) and what the coefficients file holds
+        (``save(path)`` writes that file).
+
+    Raises:
+        InputError: bad input, with the command line's message.
+        SolveError: the estimator failed (``gradcomp calibrate`` exits with status 1).
+        KeyboardInterrupt: Ctrl-C during the solve. The solve runs with the GIL
+            released, but a single estimator solve cannot be interrupted: the
+            interrupt is raised when it returns, at the latest after
+            ``time_budget_s``. (``run`` stops between trials.)
+    """
+    rec = _as_recording(data)
+    text = {str(k): _setting_text(str(k), v) for k, v in (settings or {}).items()}
+    if mode == "reference" and rec.gref is None:
+        import warnings
+        warnings.warn(f"{rec.source} has no gref_* columns: reference mode assumes a zero reference "
+                      "tensor (a magnetically quiet area)", stacklevel=2)
+    cal = _gradcomp._calibrate(rec, array, mode, estimator, model, bounds, text, first, samples, seed,
+                               max_iterations, max_evaluations, time_budget_s, sigma_nT)
+    if not cal.usable:
+        raise SolveError(f"estimator {estimator} failed: {cal.report}", cal)
+    return cal
+
+
+def read_coefficients(path: str | os.PathLike) -> Calibration:
+    """Read a coefficients JSON written by ``gradcomp calibrate`` (or ``Calibration.save``).
+
+    Raises:
+        InputError: a wrong format, shape or value (file and key named).
+    """
+    return _gradcomp._read_coefficients(_path(path))
+
+
+def compensate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike,
+               coefficients: Calibration | str | os.PathLike) -> Compensation:
+    """Apply coefficients to every row (seed eq. 18), as ``gradcomp compensate`` does.
+
+    Args:
+        data: the recording (as for :func:`calibrate`).
+        coefficients: a :class:`Calibration` or a coefficients JSON file; its array
+            (``positions_m``) gives the difference algorithm.
+
+    Returns:
+        :class:`Compensation` ``(g, gm)``: the compensated and the measured tensors,
+        (rows, 3, 3) in nT/m (the command's gxx..gzz and gm_xx..gm_zz columns).
+    """
+    if not isinstance(coefficients, Calibration):
+        coefficients = read_coefficients(coefficients)
+    g, gm = _gradcomp._compensate(_as_recording(data), coefficients)
+    return Compensation(g, gm)
+
+
+def analyze(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike, *, mode: str,
+            array: Any = None, sigma_nT: float | None = None, rank_tol: float | None = None) -> dict:
+    """What a recording lets a mode identify, as ``gradcomp analyze --json`` prints it.
+
+    Returns:
+        The JSON object as a dict: rank, singular values, unobservable directions,
+        excitation, achievable compensation (with gref), the Cramer-Rao bound.
+    """
+    import json
+    return json.loads(_gradcomp._analyze(_as_recording(data), array, mode, sigma_nT, rank_tol))
+
+
+def estimators() -> list[dict]:
+    """The estimators (``gradcomp estimators``): name, description, bounds ("used",
+    "ignored" or "box*"), stochastic, accuracy."""
+    return _gradcomp._estimators()
+
+
+def models() -> list[dict]:
+    """The calibration models (``gradcomp models --parameters``): name, description,
+    dimension, affine, modes and parameters (name, unit, scale, box_lower, box_upper)."""
+    return _gradcomp._models()
+
+
+def plan(experiment: str | os.PathLike, *, shard: str | None = None) -> str:
+    """The plan of a run as ``gradcomp run --dry-run`` prints it; checks every setting."""
+    return _gradcomp._plan(_path(experiment), shard or "")
+
+
+def _read_csv(path: Path):
+    try:
+        import pandas
+    except ImportError:
+        pandas = None
+    if pandas is not None:
+        return pandas.read_csv(path)
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    out = {}
+    for j, name in enumerate(rows[0]):
+        values = [r[j] for r in rows[1:]]
+        try:
+            out[name] = np.array([float(v) for v in values])
+        except ValueError:
+            out[name] = np.array(values, dtype=object)
+    return out
+
+
+def read_results(run_dir: str | os.PathLike, table: str = "trials"):
+    """A table of a run directory: ``"trials"`` (trials.csv, one row per trial,
+    estimator and mode) or ``"summary"`` (summary.csv, per point, estimator and mode).
+
+    Returns:
+        A pandas DataFrame when pandas is installed (Debian's python3-pandas), else a
+        dict of column name -> numpy array (float where every value is a number).
+    """
+    if table not in ("trials", "summary"):
+        raise InputError(f"table '{table}': expected trials or summary")
+    path = Path(run_dir) / f"{table}.csv"
+    if not path.is_file():
+        raise InputError(f"{run_dir}: holds no run ({path.name} not found)")
+    return _read_csv(path)
+
+
+class Run:
+    """A run directory written by :func:`run` (docs/SPEC.md "Run directory")."""
+
+    def __init__(self, dir: str | os.PathLike, report: str | os.PathLike | None = None):
+        self.dir = Path(dir)
+        """The run directory."""
+        self.report = Path(report) if report else None
+        """The run report (report.html) when ``run(report=True)``."""
+
+    def trials(self):
+        """trials.csv as a DataFrame (see :func:`read_results`)."""
+        return read_results(self.dir, "trials")
+
+    def summary(self):
+        """summary.csv as a DataFrame (see :func:`read_results`)."""
+        return read_results(self.dir, "summary")
+
+    def table(self, format: str = "markdown") -> str:
+        """The comparison table (``gradcomp table``), ``"markdown"`` or ``"latex"``."""
+        return _gradcomp._run_table(os.fspath(self.dir), format)
+
+    def __repr__(self) -> str:
+        return f"gradcomp.Run({os.fspath(self.dir)!r})"
+
+
+def _progress(run_dir: str) -> tuple[int, int] | None:
+    """(done, total) trials from the run database, read-only; None before it exists."""
+    db = Path(run_dir) / "results.sqlite"
+    if not db.is_file():
+        return None
+    try:
+        con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True, timeout=0.05)
+        try:
+            total = con.execute("SELECT value FROM meta WHERE key = 'trials_total'").fetchone()
+            done = con.execute("SELECT count(*) FROM done").fetchone()
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return None
+    if not total or not done:
+        return None
+    return int(done[0]), int(total[0])
+
+
+def run(experiment: str | os.PathLike, *, out: str | os.PathLike | None = None, threads: int = 0,
+        resume: bool = False, shard: str | None = None, quiet: bool = True, report: bool = False,
+        progress: Callable[[int, int], Any] | None = None, poll_s: float = 0.1) -> Run:
+    """Run an experiment, as ``gradcomp run`` does (the same run directory).
+
+    Args:
+        experiment: the experiment TOML file.
+        out: the output directory (default results/<name>).
+        threads: worker threads (0: all cores); results do not depend on it.
+        resume: continue the run in ``out``, skipping finished trials.
+        shard: ``"I/N"``: only the I-th of N slices of the trials.
+        quiet: no progress lines on stderr (the command's default is to print them).
+        report: also write the run report, DIR/report.html.
+        progress: called as ``progress(done, total)`` (trials) from this thread while
+            the run proceeds, whenever the count changed; an exception it raises stops
+            the run and propagates.
+        poll_s: how often progress is checked, seconds.
+
+    Returns:
+        The :class:`Run` (its directory, tables as DataFrames).
+
+    Raises:
+        InputError: bad input; nothing was run.
+        KeyboardInterrupt: Ctrl-C (or SIGTERM, or a progress callback raising it): the
+            trials in flight finish and are kept, as with ``gradcomp run``; continue
+            with ``resume=True``. The interpreter stays usable.
+        RuntimeError: a trial failed internally (the finished trials are kept).
+    """
+    handle = _gradcomp._RunHandle(_path(experiment), _path(out) if out is not None else "", threads,
+                                  resume, shard or "", quiet, report)
+    last = None
+    try:
+        while not handle.wait(poll_s):
+            if progress is not None:
+                now = _progress(handle.dir)
+                if now is not None and now != last:
+                    last = now
+                    progress(*now)
+    except BaseException:
+        handle.stop()  # the trials in flight finish; then the run returns
+        try:
+            handle.finish()
+        except Exception:
+            pass  # the first exception is the one to see
+        raise
+    run_dir, status, page = handle.finish()
+    if status != 0:
+        sig = status - 128
+        raise KeyboardInterrupt(f"gradcomp.run: interrupted by signal {sig}: the finished trials are kept in "
+                                f"{run_dir}; continue with resume=True")
+    if progress is not None:
+        now = _progress(run_dir)
+        if now is not None and now != last:
+            progress(*now)
+    return Run(run_dir, page or None)

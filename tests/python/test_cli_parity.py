@@ -1,0 +1,142 @@
+"""The module gives the command line's numbers on the same files: simulate, calibrate
+(several estimators, modes and models), compensate, analyze and the lists."""
+import csv
+import json
+
+import numpy as np
+import pytest
+
+import gradcomp
+from conftest import cli
+
+
+def close(a, b, rel=1e-12):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(b))))
+    return float(np.max(np.abs(a - b))) <= rel * scale
+
+
+def test_simulate_matches_the_written_recording(tiny):
+    mine = gradcomp.simulate("e.toml")
+    theirs = gradcomp.read_recording("rec.csv")
+    assert mine.rows == theirs.rows == 50
+    # The CSV holds shortest round-trip numbers: the same doubles, bit for bit.
+    for col in ("b_nT", "gref", "gtrue", "t_s", "attitude_deg"):
+        assert np.array_equal(getattr(mine, col), getattr(theirs, col)), col
+    assert theirs.b_nT.shape == (50, 4, 3) and theirs.gref.shape == (50, 3, 3)
+    # The first row against the CSV text itself (b1x..b4z in file order).
+    with open("rec.csv") as f:
+        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+    header, first = rows[0], rows[1]
+    b = [float(first[header.index(f"b{i}{a}")]) for i in range(1, 5) for a in "xyz"]
+    assert np.array_equal(theirs.b_nT[0].ravel(), b)
+    g = [float(first[header.index(f"gref_{s}")]) for s in ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")]
+    assert np.array_equal(theirs.gref[0].ravel(), g)
+
+
+def test_columns_are_views_not_copies(tiny):
+    rec = gradcomp.read_recording("rec.csv")
+    b = rec.b_nT
+    assert b.base is not None and not b.flags.owndata and not b.flags.writeable
+    assert b.ctypes.data == rec.b_nT.ctypes.data  # the same memory every time
+    del rec  # the view keeps the recording alive
+    assert np.isfinite(b).all()
+
+
+@pytest.mark.parametrize("mode,estimator,extra", [
+    ("constraint", "lls", []),
+    ("reference", "lls", []),
+    ("reference", "gls", []),
+    ("constraint", "ceres", ["--bounds", "paper"]),
+    ("reference", "nlopt:LD_LBFGS", ["--bounds", "none"]),
+    ("constraint", "ga", ["--seed", "3", "--set", "generations=15", "--set", "population=30"]),
+])
+def test_calibrate_matches_the_command_line(tiny, mode, estimator, extra):
+    cli("calibrate", "rec.csv", "--array", "e.toml", "--mode", mode, "--estimator", estimator,
+        "--samples", "30", "--out", "c.json", *extra, cwd=tiny)
+    ref = json.loads((tiny / "c.json").read_text())
+    kw = {}
+    if "--bounds" in extra:
+        kw["bounds"] = extra[extra.index("--bounds") + 1]
+    if "--seed" in extra:
+        kw["seed"] = 3
+        kw["settings"] = {"generations": 15, "population": 30}
+    cal = gradcomp.calibrate(gradcomp.read_recording("rec.csv"), array="e.toml", mode=mode,
+                             estimator=estimator, samples=30, **kw)
+    assert close(cal.k, ref["k"]) and close(cal.b, ref["b_nT"])
+    assert cal.k.shape == (3, 9) and cal.b.shape == (3, 3)
+    assert cal.objective == pytest.approx(ref["objective"], rel=1e-12, abs=1e-12)
+    assert cal.rank == ref["rank"] and cal.status == ref["status"] and cal.samples == ref["samples"]
+    assert cal.iterations == ref["iterations"] and cal.evaluations == ref["evaluations"]
+    assert cal.sigma_nT == pytest.approx(ref["sigma_nT"], rel=1e-12)
+    assert close(cal.covariance, ref["covariance"])
+    # The module's own file is the command's, but for the timing.
+    mine = json.loads(cal.to_json())
+    for key in ("solve_time_s",):
+        mine.pop(key), ref.pop(key)
+    assert mine.keys() == ref.keys()
+
+
+@pytest.mark.parametrize("model", ["physical", "eddy"])
+def test_calibrate_other_models_matches_the_command_line(tiny, model):
+    cli("calibrate", "rec.csv", "--array", "e.toml", "--mode", "reference", "--estimator", "lls",
+        "--model", model, "--out", "c.json", cwd=tiny)
+    ref = json.loads((tiny / "c.json").read_text())
+    cal = gradcomp.calibrate("rec.csv", array="e.toml", mode="reference", estimator="lls", model=model)
+    assert close(cal.k, ref["k"]) and close(cal.b, ref["b_nT"])
+    assert cal.objective == pytest.approx(ref["objective"], rel=1e-12)
+    assert cal.rank == ref["rank"] and cal.model == model
+    assert len(cal.parameters) == len(cal.parameter_names)
+
+
+def test_compensate_matches_the_command_line(tiny):
+    cli("calibrate", "rec.csv", "--array", "e.toml", "--mode", "reference", "--estimator", "lls",
+        "--samples", "20", "--out", "c.json", cwd=tiny)
+    cli("compensate", "rec.csv", "--coeffs", "c.json", "--out", "comp.csv", cwd=tiny)
+    with open("comp.csv") as f:
+        rows = list(csv.reader(line for line in f if not line.startswith("#")))
+    header, data = rows[0], np.array([[float(x) for x in r] for r in rows[1:]])
+    suffix = ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")
+    g_cli = data[:, [header.index("g" + s) for s in suffix]].reshape(-1, 3, 3)
+    gm_cli = data[:, [header.index("gm_" + s) for s in suffix]].reshape(-1, 3, 3)
+    rec = gradcomp.read_recording("rec.csv")
+    for coeffs in ("c.json", gradcomp.read_coefficients("c.json")):
+        comp = gradcomp.compensate(rec, coeffs)
+        assert comp.g.shape == (50, 3, 3)
+        assert close(comp.g, g_cli) and close(comp.gm, gm_cli)
+
+
+def test_analyze_matches_the_command_line(tiny):
+    out = cli("analyze", "rec.csv", "--array", "e.toml", "--mode", "constraint", "--json", cwd=tiny).stdout
+    assert gradcomp.analyze("rec.csv", array="e.toml", mode="constraint") == json.loads(out)
+
+
+def test_array_of_a_simulated_recording_is_the_experiments(tiny):
+    rec = gradcomp.simulate("e.toml")
+    a = gradcomp.calibrate(rec, mode="constraint", estimator="lls")
+    b = gradcomp.calibrate(rec, array="e.toml", mode="constraint", estimator="lls")
+    c = gradcomp.calibrate(rec, array=rec.positions_m, mode="constraint", estimator="lls")
+    assert np.array_equal(a.theta, b.theta) and np.array_equal(a.theta, c.theta)
+
+
+def test_noise_free_reference_calibration_recovers_the_truth(tmp_path):
+    # Independent truth: with sigma = 0, reference mode identifies all 36 coefficients,
+    # and the least-squares estimate is the vehicle's (seed eq. 14).
+    import tomllib
+    from conftest import TINY
+    exp = tomllib.loads(TINY)
+    exp["noise"]["sigma_nT"] = 0.0
+    rec = gradcomp.simulate(exp, samples=60)
+    cal = gradcomp.calibrate(rec, mode="reference", estimator="lls")
+    assert cal.rank == 36
+    assert np.allclose(cal.k, rec.true_k, rtol=0, atol=1e-9)
+    assert np.allclose(cal.b, rec.true_b_nT, rtol=0, atol=1e-6)
+
+
+def test_lists_match_the_command_line(tiny):
+    names = [line.split()[0] for line in cli("estimators", cwd=tiny).stdout.splitlines()[1:] if line.strip()]
+    names = names[:names.index("bounds:")] if "bounds:" in names else names
+    assert [e["name"] for e in gradcomp.estimators()] == names
+    lines = [line for line in cli("models", cwd=tiny).stdout.splitlines() if line and not line.startswith(" ")]
+    assert [m["name"] for m in gradcomp.models()] == [line.split()[0] for line in lines]
+    assert [m["dimension"] for m in gradcomp.models()] == [int(line.split()[1]) for line in lines]

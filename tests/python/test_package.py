@@ -1,0 +1,90 @@
+"""The package as a user meets it: docstrings and type stubs for every public name, the
+README's Python example, the example script, and `cmake --install` into a virtual
+environment."""
+import ast
+import inspect
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import gradcomp
+from conftest import BUILD, SOURCE
+
+STUB = Path(gradcomp.__file__).with_name("__init__.pyi")
+
+
+def stub_tree():
+    return ast.parse(STUB.read_text())
+
+
+def test_every_public_name_has_a_docstring():
+    for name in gradcomp.__all__:
+        obj = getattr(gradcomp, name)
+        if name == "__version__":
+            continue
+        assert inspect.getdoc(obj), name
+
+
+def test_the_stubs_declare_every_public_name_with_the_runtime_signature():
+    tree = stub_tree()
+    declared = {n.name: n for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+    declared.update({t.id: n for n in tree.body if isinstance(n, ast.AnnAssign) for t in [n.target]})
+    for name in gradcomp.__all__:
+        assert name in declared, f"{name} missing from {STUB.name}"
+        obj = getattr(gradcomp, name)
+        node = declared[name]
+        if isinstance(node, ast.FunctionDef):
+            stub_args = [a.arg for a in node.args.args + node.args.kwonlyargs]
+            assert stub_args == list(inspect.signature(obj).parameters), name
+        if isinstance(node, ast.ClassDef) and name in ("Recording", "Calibration"):
+            stub_members = {m.name for m in node.body if isinstance(m, ast.FunctionDef)}
+            runtime = {m for m in dir(obj) if not m.startswith("_")}
+            assert runtime <= stub_members, (name, runtime - stub_members)
+
+
+def readme_python_block():
+    text = (SOURCE / "README.md").read_text()
+    section = text[text.index("## From Python"):]
+    section = section[:section.index("\n## ", 4)]
+    blocks = re.findall(r"```python\n(.*?)```", section, re.S)
+    assert blocks, "README 'From Python' has no python block"
+    return blocks[0]
+
+
+def test_the_readme_example_runs(tmp_path):
+    # As a reader would run it from a working copy (it names experiments/ and tests/),
+    # without writing into the tree.
+    for folder in ("experiments", "tests"):
+        (tmp_path / folder).symlink_to(SOURCE / folder)
+    r = subprocess.run([sys.executable, "-c", readme_python_block()], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "rank" in r.stdout
+
+
+def test_the_example_script_redraws_the_readme_figure(tmp_path):
+    out = tmp_path / "comp_vs_samples.png"
+    r = subprocess.run([sys.executable, str(SOURCE / "scripts/example_module.py"), str(out), "--repetitions", "2"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "28 lls trials" in r.stdout  # 7 sample counts x 2 modes x 2 repetitions
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10000
+
+
+def test_cmake_install_into_a_virtual_environment(tmp_path):
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", "--system-site-packages", str(venv)], check=True)
+    subprocess.run(["cmake", "--install", str(BUILD), "--prefix", str(venv), "--component", "python"], check=True,
+                   capture_output=True)
+    code = "import gradcomp, sys; print(gradcomp.__file__); print(len(gradcomp.estimators()))"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    r = subprocess.run([str(venv / "bin/python"), "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    where, count = r.stdout.split()
+    assert Path(where).resolve().is_relative_to(venv.resolve()) and int(count) == len(gradcomp.estimators())
+    installed = Path(where).parent
+    assert (installed / "__init__.pyi").is_file() and (installed / "py.typed").is_file()
