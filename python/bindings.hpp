@@ -56,6 +56,10 @@ py::array Matrix(const M& m) {
 // array a simulated recording was made with. Throws InputError otherwise.
 Gradiometer ArrayArgument(const py::object& array, const RecordingData& data);
 
+// A seed argument: None, or an integer from 0 to 2^64 - 1 (the harness's trial seeds
+// use the full range). Throws InputError naming `what` otherwise.
+std::optional<std::uint64_t> SeedArgument(const py::object& seed, const char* what);
+
 // The bindings, one function per file.
 void BindRecording(py::module_& m);    // recording.cpp: Recording, read_recording, simulate
 void BindCalibration(py::module_& m);  // calibration.cpp: calibrate, compensate, analyze, lists

@@ -32,7 +32,7 @@ void CheckSignals() {
 CalibrationData Calibrate(const RecordingData& data, const py::object& array, const std::string& mode_name,
                           const std::string& estimator, const std::string& model_name,
                           std::optional<std::string> bounds_arg, const std::map<std::string, std::string>& settings,
-                          long long first, std::optional<long long> samples, std::optional<long long> seed,
+                          long long first, std::optional<long long> samples, const py::object& seed_arg,
                           std::optional<long long> max_iterations, std::optional<long long> max_evaluations,
                           std::optional<double> time_budget_s, std::optional<double> sigma) {
   // The order of the checks of experiments/cli/calibrate.cpp, so that the first error
@@ -60,10 +60,7 @@ CalibrationData Calibrate(const RecordingData& data, const py::object& array, co
   EstimatorOptions opt;
   opt.bounds = BoundsOf(bounds_choice);
   for (const auto& [k, v] : settings) opt.settings.Set(k, v);
-  if (seed) {
-    if (*seed < 0) throw InputError("seed: expected a non-negative integer");
-    opt.seed = static_cast<std::uint64_t>(*seed);
-  }
+  if (const auto seed = SeedArgument(seed_arg, "seed")) opt.seed = *seed;
   if (max_iterations) opt.max_iterations = *max_iterations;
   if (max_evaluations) opt.max_evaluations = *max_evaluations;
   if (time_budget_s) opt.time_budget_s = *time_budget_s;
@@ -219,7 +216,10 @@ py::list ModelList() {
 }  // namespace
 
 void BindCalibration(py::module_& m) {
-  py::class_<CalibrationData>(m, "Calibration")
+  py::class_<CalibrationData>(
+      m, "Calibration",
+      "A calibration from gradcomp.calibrate or gradcomp.read_coefficients: the coefficients k (3, 9) and b "
+      "(3, 3, nT), the estimator's summary, rank and covariance: what the coefficients JSON holds.")
       .def_property_readonly("k", [](const CalibrationData& d) { return Matrix(d.file.coefficients.k); })
       .def_property_readonly("b", [](const CalibrationData& d) { return Matrix(d.file.coefficients.b_nT); })
       .def_property_readonly("theta",

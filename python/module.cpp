@@ -1,6 +1,7 @@
 // gradcomp._gradcomp: the extension module behind the Python package gradcomp
 // (python/gradcomp/__init__.py adds the pure-Python parts: arguments, pandas, run's
 // progress loop). Docstrings live in the package; python/gradcomp/__init__.pyi types it.
+#include <fmt/format.h>
 #include <pybind11/pybind11.h>
 
 #include "python/bindings.hpp"
@@ -29,6 +30,19 @@ py::array Owned(std::vector<double> values, const std::vector<py::ssize_t>& shap
     stride *= shape[i];
   }
   return py::array(py::dtype::of<double>(), shape, strides, heap->data(), owner);
+}
+
+std::optional<std::uint64_t> SeedArgument(const py::object& seed, const char* what) {
+  if (seed.is_none()) return std::nullopt;
+  if (!py::isinstance<py::int_>(seed) || py::isinstance<py::bool_>(seed))
+    throw InputError(fmt::format("{}: expected a non-negative integer", what));
+  const unsigned long long v = PyLong_AsUnsignedLongLong(seed.ptr());
+  if (PyErr_Occurred()) {
+    PyErr_Clear();
+    throw InputError(fmt::format("{}: expected an integer from 0 to 2^64 - 1, got {}", what,
+                                 py::str(seed).cast<std::string>()));
+  }
+  return static_cast<std::uint64_t>(v);
 }
 
 }  // namespace gradcomp::python

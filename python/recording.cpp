@@ -83,8 +83,21 @@ std::array<Vec3, 4> Positions(const py::handle& obj, const char* name) {
 }
 
 // A Python value of an experiment dict as TOML (bool before int: bool is an int).
-template <class Put>
-void ToToml(const py::handle& v, const std::string& key, Put&& put);
+// Sinks: where a converted value goes (a table's key or the end of an array).
+struct TableSink {
+  toml::table& table;
+  std::string name;
+  template <class V>
+  void Put(V&& v) { table.insert_or_assign(name, std::forward<V>(v)); }
+};
+struct ArraySink {
+  toml::array& array;
+  template <class V>
+  void Put(V&& v) { array.push_back(std::forward<V>(v)); }
+};
+
+template <class Sink>
+void ToToml(const py::handle& v, const std::string& key, Sink& sink);
 
 toml::table TableOf(const py::handle& obj, const std::string& key) {
   toml::table t;
@@ -93,31 +106,32 @@ toml::table TableOf(const py::handle& obj, const std::string& key) {
       throw InputError(fmt::format("experiment dict: key {} of '{}' is not a string", py::repr(k).cast<std::string>(),
                                    key.empty() ? "the top level" : key));
     const std::string name = k.cast<std::string>();
-    const std::string dotted = key.empty() ? name : key + "." + name;
-    ToToml(v, dotted, [&](auto&& node) { t.insert_or_assign(name, std::forward<decltype(node)>(node)); });
+    TableSink sink{t, name};
+    ToToml(v, key.empty() ? name : key + "." + name, sink);
   }
   return t;
 }
 
-template <class Put>
-void ToToml(const py::handle& v, const std::string& key, Put&& put) {
-  if (py::isinstance<py::bool_>(v) || py::isinstance(v, py::module_::import("numpy").attr("bool_"))) {
-    put(v.cast<bool>());
-  } else if (py::isinstance<py::int_>(v) || py::isinstance(v, py::module_::import("numpy").attr("integer"))) {
-    put(static_cast<std::int64_t>(v.cast<long long>()));
-  } else if (py::isinstance<py::float_>(v) || py::isinstance(v, py::module_::import("numpy").attr("floating"))) {
-    put(v.cast<double>());
+template <class Sink>
+void ToToml(const py::handle& v, const std::string& key, Sink& sink) {
+  const py::module_ np = py::module_::import("numpy");
+  if (py::isinstance<py::bool_>(v) || py::isinstance(v, np.attr("bool_"))) {
+    sink.Put(v.cast<bool>());
+  } else if (py::isinstance<py::int_>(v) || py::isinstance(v, np.attr("integer"))) {
+    sink.Put(static_cast<std::int64_t>(v.cast<long long>()));
+  } else if (py::isinstance<py::float_>(v) || py::isinstance(v, np.attr("floating"))) {
+    sink.Put(v.cast<double>());
   } else if (py::isinstance<py::str>(v)) {
-    put(v.cast<std::string>());
+    sink.Put(v.cast<std::string>());
   } else if (py::isinstance<py::dict>(v)) {
-    put(TableOf(v, key));
+    sink.Put(TableOf(v, key));
   } else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v) || py::isinstance<py::array>(v)) {
     toml::array arr;
+    ArraySink inner{arr};
     const py::list items = py::isinstance<py::array>(v) ? py::list(v.attr("tolist")())
                                                           : py::list(py::reinterpret_borrow<py::object>(v));
-    for (const auto& item : items)
-      ToToml(item, key, [&](auto&& node) { arr.push_back(std::forward<decltype(node)>(node)); });
-    put(std::move(arr));
+    for (const auto& item : items) ToToml(item, key, inner);
+    sink.Put(std::move(arr));
   } else {
     throw InputError(fmt::format("experiment dict: key '{}': a value of type {} (expected a number, string, bool, "
                                  "list or dict)",
@@ -169,7 +183,7 @@ RecordingPtr FromArrays(const py::object& b_nT, const py::object& gref, const py
 }
 
 RecordingPtr SimulateRecording(const py::object& experiment, std::optional<long long> samples,
-                               std::optional<long long> seed_arg) {
+                               const py::object& seed_arg) {
   const ExperimentConfig cfg = Experiment(experiment);
   // The checks and defaults of `gradcomp simulate` (experiments/cli/simulate.cpp).
   std::size_t n = cfg.TotalSamples();
@@ -178,11 +192,7 @@ RecordingPtr SimulateRecording(const py::object& experiment, std::optional<long 
       throw InputError(fmt::format("samples: expected an integer from 1 to 1e8, got {}", *samples));
     n = static_cast<std::size_t>(*samples);
   }
-  std::uint64_t seed = cfg.seed;
-  if (seed_arg) {
-    if (*seed_arg < 0) throw InputError("seed: expected a non-negative integer");
-    seed = static_cast<std::uint64_t>(*seed_arg);
-  }
+  const std::uint64_t seed = SeedArgument(seed_arg, "seed").value_or(cfg.seed);
   std::vector<SimulatedSample> sim;
   {
     py::gil_scoped_release unlocked;
@@ -211,7 +221,10 @@ Gradiometer ArrayArgument(const py::object& array, const RecordingData& data) {
 }
 
 void BindRecording(py::module_& m) {
-  py::class_<RecordingData, RecordingPtr>(m, "Recording")
+  py::class_<RecordingData, RecordingPtr>(
+      m, "Recording",
+      "A recording (docs/SPEC.md \"Recording CSV\"): its columns as read-only float64 numpy views of the C++ "
+      "data, None when absent. From gradcomp.read_recording, gradcomp.recording or gradcomp.simulate.")
       .def_property_readonly("source", [](const RecordingData& d) { return d.rec.source; })
       .def_property_readonly("rows", [](const RecordingData& d) { return d.rec.rows; })
       .def("__len__", [](const RecordingData& d) { return d.rec.rows; })

@@ -79,7 +79,7 @@ for ax, mode in zip(axes[0], modes):
     ax.set_xlabel("calibration samples")
     ax.grid(alpha=0.3)
 axes[0][0].set_ylabel("compensation (%)")
-axes[0][0].legend(loc="lower right", fontsize=8)
+axes[0][-1].legend(loc="lower right", fontsize=8)
 fig.tight_layout()
 fig.savefig(args.out, dpi=150)
 print(f"wrote {args.out}")

@@ -63,13 +63,14 @@ def test_calibrate_matches_the_command_line(tiny, mode, estimator, extra):
         kw["settings"] = {"generations": 15, "population": 30}
     cal = gradcomp.calibrate(gradcomp.read_recording("rec.csv"), array="e.toml", mode=mode,
                              estimator=estimator, samples=30, **kw)
-    assert close(cal.k, ref["k"]) and close(cal.b, ref["b_nT"])
+    assert close(cal.k, ref["k"]) and close(cal.b, ref["b"])
     assert cal.k.shape == (3, 9) and cal.b.shape == (3, 3)
     assert cal.objective == pytest.approx(ref["objective"], rel=1e-12, abs=1e-12)
     assert cal.rank == ref["rank"] and cal.status == ref["status"] and cal.samples == ref["samples"]
     assert cal.iterations == ref["iterations"] and cal.evaluations == ref["evaluations"]
-    assert cal.sigma_nT == pytest.approx(ref["sigma_nT"], rel=1e-12)
-    assert close(cal.covariance, ref["covariance"])
+    assert cal.sigma_nT == pytest.approx(ref["uncertainty"]["sigma_nT"], rel=1e-12)
+    assert cal.covariance.shape == (36, 36)
+    assert close(cal.covariance, ref["uncertainty"]["theta_covariance"])
     # The module's own file is the command's, but for the timing.
     mine = json.loads(cal.to_json())
     for key in ("solve_time_s",):
@@ -83,7 +84,7 @@ def test_calibrate_other_models_matches_the_command_line(tiny, model):
         "--model", model, "--out", "c.json", cwd=tiny)
     ref = json.loads((tiny / "c.json").read_text())
     cal = gradcomp.calibrate("rec.csv", array="e.toml", mode="reference", estimator="lls", model=model)
-    assert close(cal.k, ref["k"]) and close(cal.b, ref["b_nT"])
+    assert close(cal.k, ref["k"]) and close(cal.b, ref["b"])
     assert cal.objective == pytest.approx(ref["objective"], rel=1e-12)
     assert cal.rank == ref["rank"] and cal.model == model
     assert len(cal.parameters) == len(cal.parameter_names)

@@ -60,8 +60,9 @@ def test_the_readme_example_runs(tmp_path):
     # without writing into the tree.
     for folder in ("experiments", "tests"):
         (tmp_path / folder).symlink_to(SOURCE / folder)
+    env = {**os.environ, "PYTHONPATH": str(Path(gradcomp.__file__).resolve().parents[1])}
     r = subprocess.run([sys.executable, "-c", readme_python_block()], cwd=tmp_path, capture_output=True, text=True,
-                       timeout=120)
+                       env=env, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "rank" in r.stdout
 

@@ -34,7 +34,7 @@ def test_run_writes_the_command_s_run_directory(tiny):
     timing = [c for c in mine.columns if c.startswith("solve_s")]
     assert mine.drop(columns=timing).equals(theirs.drop(columns=timing))
     assert set(run.summary()["estimator"]) == {"lls", "ceres"}
-    assert run.table().startswith("|") and "\\begin" in run.table("latex")
+    assert "| lls | reference |" in run.table() and "\\begin{tabular}" in run.table("latex")
     # Progress: counts of finished trials, never decreasing, ending at the total.
     assert seen and seen[-1] == (6, 6)
     assert all(a[0] <= b[0] for a, b in zip(seen, seen[1:]))
