@@ -12,8 +12,12 @@ option(GRADCOMP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GRADCOMP_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(GRADCOMP_BUILD_PYTHON "Build the Python module gradcomp (python/, needs pybind11)" ON)
 
-# The static libraries are linked into the Python module (a shared object) too.
+# The static libraries are linked into the Python module (a shared object) too, so
+# they are position-independent; without semantic interposition, -fPIC makes the same
+# inlining decisions as the executables' default -fPIE (GCC's -O3 warnings differ
+# otherwise) and costs them nothing.
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options($<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-fno-semantic-interposition>)
 
 # Warnings for our own targets only; third-party headers come in as SYSTEM.
 add_library(gradcomp_warnings INTERFACE)

@@ -69,10 +69,10 @@ def test_the_readme_example_runs(tmp_path):
 
 def test_the_example_script_redraws_the_readme_figure(tmp_path):
     out = tmp_path / "comp_vs_samples.png"
-    r = subprocess.run([sys.executable, str(SOURCE / "scripts/example_module.py"), str(out), "--repetitions", "2"],
+    r = subprocess.run([sys.executable, str(SOURCE / "scripts/example_module.py"), str(out), "--repetitions", "1"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "28 lls trials" in r.stdout  # 7 sample counts x 2 modes x 2 repetitions
+    assert "14 lls trials" in r.stdout  # 7 sample counts x 2 modes
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10000
 
 

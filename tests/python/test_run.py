@@ -87,3 +87,20 @@ def test_sigint_stops_the_run_like_ctrl_c(tmp_path, monkeypatch):
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(5)
     assert gradcomp.estimators()  # and the module still works
+
+
+def test_ctrl_c_during_a_solve_raises_when_the_solve_returns(tiny):
+    # One estimator solve cannot be interrupted (calibrate's docstring): it runs with the
+    # GIL released, to its time budget here, and the KeyboardInterrupt comes after it.
+    import threading
+    rec = gradcomp.read_recording("rec.csv")
+    timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT))
+    t0 = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        gradcomp.calibrate(rec, array="e.toml", mode="constraint", estimator="ga",
+                           settings={"generations": 10**7}, time_budget_s=1.0)
+    elapsed = time.monotonic() - t0
+    timer.join()
+    assert 0.9 <= elapsed < 30, elapsed  # the solve ran to its budget, then the interrupt
+    assert gradcomp.calibrate(rec, array="e.toml", mode="constraint", estimator="lls").status == "converged"
