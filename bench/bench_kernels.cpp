@@ -170,7 +170,8 @@ void RegisterKernelBenchmarks() {
       ApplyRunSettings(b, 0.2);
     }
   // Through the model interface (the recording needs t: the bench recording has it).
-  for (const CalibrationModel* model : Models())
+  for (const CalibrationModel* model : Models()) {
+    if (!model->UsesGradiometer()) continue;  // tolles-lawson: its own rows, no array or mode
     for (Mode mode : {Mode::kConstraint, Mode::kReference})
       for (bool gradient : {false, true}) {
         const std::string name = fmt::format("ModelObjective/{}/{}/{}", model->Name(),
@@ -183,6 +184,7 @@ void RegisterKernelBenchmarks() {
         if (!SmokeMode() && !model->NeedsRate()) b->Arg(50000);  // repeated rows repeat t
         ApplyRunSettings(b, 0.2);
       }
+  }
 }
 
 }  // namespace gradcomp::bench

@@ -8,7 +8,9 @@
 
 #include "estimators/coefficients_model.hpp"
 #include "estimators/eddy_model.hpp"
+#include "estimators/estimator.hpp"
 #include "estimators/physical_model.hpp"
+#include "estimators/tolles_lawson_model.hpp"
 
 namespace gradcomp {
 
@@ -53,8 +55,33 @@ ParameterBounds CalibrationModel::ToInternal(const ParameterBounds& b) const {
   return ParameterBounds{ToInternal(b.lower), ToInternal(b.upper)};
 }
 
+std::shared_ptr<const CalibrationModel> CalibrationModel::Configure(const Settings& settings) const {
+  for (const auto& [key, value] : settings.values())
+    throw InputError(fmt::format("model '{}' has no settings; got '{}={}'", Name(), key, value));
+  // Not owned: the registry's models live for the whole program.
+  return std::shared_ptr<const CalibrationModel>(std::shared_ptr<const CalibrationModel>(), this);
+}
+
+AffineRows CalibrationModel::BuildRows(const Recording&, std::size_t, std::size_t) const {
+  throw std::logic_error("model " + Name() + " reads the gradiometer and builds no rows of its own");
+}
+
+Eigen::VectorXd CalibrationModel::ScalarInterference(const Eigen::VectorXd&, const Recording&) const {
+  throw std::logic_error("model " + Name() + " is no scalar-magnetometer model");
+}
+
 void CalibrationModel::CoreResiduals(const ModelProblem& p, std::size_t s, const double* z, double* r,
                                      double* jac) const {
+  if (!UsesGradiometer()) {
+    // Own rows: r = y_s - A_s z, dr/dz = -A_s.
+    const AffineRows& rows = p.rows();
+    const auto a = rows.a.row(static_cast<Eigen::Index>(s));
+    const Eigen::Map<const Eigen::VectorXd> zv(z, a.size());
+    r[0] = rows.y[static_cast<Eigen::Index>(s)] - a.dot(zv);
+    if (jac)
+      for (Eigen::Index k = 0; k < a.size(); ++k) jac[k] = -a[k];
+    return;
+  }
   if (!CoreIsCoefficients()) throw std::logic_error("model " + Name() + " must define CoreResiduals");
   p.linear().SampleResidualsInternal(s, z, r, jac);
 }
@@ -86,7 +113,7 @@ std::string CalibrationModel::DescribeDirection(const Eigen::VectorXd& x) const 
 
 const std::vector<const CalibrationModel*>& Models() {
   static const std::vector<const CalibrationModel*> models = {&CoefficientsModel(), &PhysicalModel(),
-                                                              &EddyModel()};
+                                                              &EddyModel(), &TollesLawsonModel()};
   return models;
 }
 
@@ -143,6 +170,10 @@ ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, 
 ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode,
                            std::size_t first, std::size_t count)
     : model_(&model) {
+  if (!model.UsesGradiometer()) {
+    BuildOwnRows(rec, first, count);
+    return;
+  }
   if (!model.Supports(mode))
     throw InputError(fmt::format("model '{}' does not support mode '{}'", model.Name(), ToString(mode)));
   owned_ = std::make_unique<CalibrationProblem>(rec, grad, mode, first, count);
@@ -153,6 +184,42 @@ ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, 
                  all.begin() + static_cast<std::ptrdiff_t>(first + count));
   }
   if (!model.CoreIsCoefficients()) AccumulateDense();
+}
+
+ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec)
+    : ModelProblem(model, rec, 0, rec.rows) {}
+
+ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, std::size_t first, std::size_t count)
+    : model_(&model) {
+  if (model.UsesGradiometer())
+    throw InputError(fmt::format("model '{}' reads the gradiometer: it needs an array and a mode", model.Name()));
+  BuildOwnRows(rec, first, count);
+}
+
+void ModelProblem::BuildOwnRows(const Recording& rec, std::size_t first, std::size_t count) {
+  if (first > rec.rows || count > rec.rows - first)
+    throw InputError(fmt::format("{}: rows {} to {} requested of {}", rec.source, first, first + count, rec.rows));
+  rows_ = std::make_unique<AffineRows>(model_->BuildRows(rec, first, count));
+  const AffineRows& r = *rows_;
+  if (r.a.cols() != core_dimension() || r.y.size() != r.a.rows())
+    throw std::logic_error(fmt::format("model {} built {} x {} rows for {} targets and {} unknowns", model_->Name(),
+                                       r.a.rows(), r.a.cols(), r.y.size(), core_dimension()));
+  rows_samples_ = static_cast<std::size_t>(r.a.rows());
+  // F(z) = |y - A z|^2 = Syy + 2 z^T g + z^T H z with g = -A^T y, H = A^T A.
+  syy_ = r.y.squaredNorm();
+  h_ = r.a.transpose() * r.a;
+  g_ = -(r.a.transpose() * r.y);
+}
+
+const CalibrationProblem& ModelProblem::linear() const {
+  if (!linear_)
+    throw std::logic_error(fmt::format("model {} has no gradiometer problem (no array, no mode)", model_->Name()));
+  return *linear_;
+}
+
+const AffineRows& ModelProblem::rows() const {
+  if (!rows_) throw std::logic_error(fmt::format("model {} reads the gradiometer: no rows of its own", model_->Name()));
+  return *rows_;
 }
 
 void ModelProblem::AccumulateDense() {

@@ -15,8 +15,15 @@
 // is (dz/dx)^T grad_z F and its Gauss-Newton Hessian (dz/dx)^T (2 H) (dz/dx), exact
 // for affine models. Nothing in the objective grows with the sample count.
 //
+// Most models read the gradiometer (a recording, an array and a mode: CalibrationProblem
+// holds the data). A model that brings its own affine data (UsesGradiometer() false,
+// e.g. Tolles-Lawson on a scalar magnetometer) builds its residual rows from the
+// recording alone (BuildRows): r_s = y_s - A_s z, one residual per row, and the same
+// dense statistics apply; no array, no mode.
+//
 // Models: coefficients (the seed's 36 k, b; the default), physical (the seed's K_i,
-// B_i^h mapped by eq. 14) and eddy (coefficients plus eddy-current terms). See the
+// B_i^h mapped by eq. 14), eddy (coefficients plus eddy-current terms) and
+// tolles-lawson (a scalar magnetometer's interference from one vector sensor). See the
 // header of each model for its equations.
 #pragma once
 
@@ -25,6 +32,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "estimators/problem.hpp"
@@ -50,6 +58,20 @@ struct ParameterBounds {
 };
 
 class ModelProblem;
+class Settings;  // estimator.hpp
+
+// The affine data of a model that brings its own (UsesGradiometer() false): rows
+// r_s = y_s - A_s z in the core's internal coordinates, one residual per row, and
+// what the model says about them with every calibration.
+struct AffineRows {
+  Eigen::MatrixXd a;  // rows x CoreDimension()
+  Eigen::VectorXd y;  // rows
+  // Condition number of the model's design (its physical units, as the model defines
+  // it); 0 when the model reports none.
+  double condition_number = 0;
+  std::string warning;  // non-empty: to be said with the calibration
+  std::string note;     // what the rows are (e.g. "960 of 1000 rows after the filter's trim")
+};
 
 class CalibrationModel {
  public:
@@ -58,8 +80,21 @@ class CalibrationModel {
   virtual const std::string& Description() const = 0;
   virtual const std::vector<ModelParameter>& Parameters() const = 0;
   int Dimension() const { return static_cast<int>(Parameters().size()); }
-  // Modes whose residuals the model defines (both, for every model here).
+  // Modes whose residuals the model defines (both, for every gradiometer model here).
   virtual bool Supports(Mode) const { return true; }
+  // The model reads the gradiometer (array and mode). False: it builds its own rows
+  // from the recording (BuildRows) and needs only SensorsNeeded() vector sensors.
+  virtual bool UsesGradiometer() const { return true; }
+  virtual int SensorsNeeded() const { return 4; }
+
+  // Model settings (KEY=VALUE, e.g. terms=permanent,induced): the keys the model knows
+  // and the model configured by them (its parameters may depend on them). The result
+  // may be this model itself (no settings given); it is kept alive by the pointer.
+  // Throws InputError naming an unknown key or a bad value. Default: no settings.
+  virtual std::vector<std::string> SettingKeys() const { return {}; }
+  virtual std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const;
+  // The settings this model was configured with, canonical (every key, as text).
+  virtual std::vector<std::pair<std::string, std::string>> SettingValues() const { return {}; }
   // Residuals affine in the parameters (Lift is the identity).
   virtual bool Affine() const = 0;
   // The model needs dB1'/dt from the recording's t column.
@@ -88,6 +123,10 @@ class CalibrationModel {
   // z = Lift(x) and dz/dx (CoreDimension() x Dimension(), column-major) if not null.
   // Default: the identity.
   virtual void Lift(const double* x, double* z, double* dzdx) const;
+  // The rows of a model with its own data, from rows [first, first + count) of rec.
+  // Throws InputError naming a missing column or a bad setting for this recording.
+  // Default (gradiometer models): std::logic_error.
+  virtual AffineRows BuildRows(const Recording& rec, std::size_t first, std::size_t count) const;
 
   // --- What an estimate means. ---
   // The compensation coefficients k, b (SPEC theta order) implied by the parameters.
@@ -96,6 +135,9 @@ class CalibrationModel {
   // when the model does not use the rate).
   virtual Mat3 Compensate(const Eigen::VectorXd& p, const Mat3& gm, const Vec3& b1_nT, const Vec3& db1dt_nT_s,
                           const Mat3& a) const;
+  // A model of a scalar magnetometer (UsesGradiometer() false): the interference (nT)
+  // it models on every row of rec at parameters p (unfiltered). Default: logic_error.
+  virtual Eigen::VectorXd ScalarInterference(const Eigen::VectorXd& p, const Recording& rec) const;
   // The parameters of a simulated vehicle (the truth for tests and the harness).
   virtual Eigen::VectorXd TrueParameters(const Vehicle& v) const = 0;
   // The seed's words for one parameter direction (internal coordinates), for
@@ -103,7 +145,8 @@ class CalibrationModel {
   virtual std::string DescribeDirection(const Eigen::VectorXd& x) const;
 };
 
-// The models by name: coefficients (default), physical, eddy.
+// The models by name: coefficients (default), physical, eddy, tolles-lawson (each with
+// its default settings).
 const std::vector<const CalibrationModel*>& Models();
 // Throws InputError listing the valid names.
 const CalibrationModel& ModelByName(const std::string& name);
@@ -123,21 +166,30 @@ class ModelProblem {
   // problem every estimator solved before models existed. `linear` must outlive this.
   explicit ModelProblem(const CalibrationProblem& linear);
   // Any model on rows [first, first + count) of rec. Throws InputError when the model
-  // does not support the mode or (NeedsRate) the recording has no usable t.
+  // does not support the mode or (NeedsRate) the recording has no usable t. A model
+  // with its own data (UsesGradiometer() false) ignores grad and mode.
+  // `model` and `rec` must outlive the problem.
   ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode);
   ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode,
                std::size_t first, std::size_t count);
+  // A model with its own data (no array, no mode); InputError for a gradiometer model.
+  ModelProblem(const CalibrationModel& model, const Recording& rec);
+  ModelProblem(const CalibrationModel& model, const Recording& rec, std::size_t first, std::size_t count);
   ModelProblem(const ModelProblem&) = delete;
   ModelProblem& operator=(const ModelProblem&) = delete;
 
   const CalibrationModel& model() const { return *model_; }
   // The data at the coefficient level (G_m, B1', y_s, C, phi~, sufficient statistics).
-  const CalibrationProblem& linear() const { return *linear_; }
+  // Only for gradiometer models (has_linear()); std::logic_error otherwise.
+  bool has_linear() const { return linear_ != nullptr; }
+  const CalibrationProblem& linear() const;
   int dimension() const { return model_->Dimension(); }
   int core_dimension() const { return model_->CoreDimension(); }
-  Mode mode() const { return linear_->mode(); }
-  std::size_t samples() const { return linear_->samples(); }
-  int residuals_per_sample() const { return linear_->residuals_per_sample(); }
+  Mode mode() const { return linear().mode(); }  // gradiometer models only
+  std::size_t samples() const { return linear_ ? linear_->samples() : rows_samples_; }
+  int residuals_per_sample() const { return linear_ ? linear_->residuals_per_sample() : 1; }
+  // A model with its own data: its rows (std::logic_error for gradiometer models).
+  const AffineRows& rows() const;
   bool affine() const { return model_->Affine(); }
   // True when this is the coefficients model: estimators may use CalibrationProblem's
   // specialised forms (QrObjective, long-double objective) and stay bit-identical.
@@ -151,7 +203,7 @@ class ModelProblem {
   // --- Objective from sufficient statistics (independent of the sample count). ---
   double Objective(const double* x) const;
   double ObjectiveAndGradient(const double* x, double* grad) const;
-  double ZeroObjective() const { return linear_->ZeroObjective(); }  // F at z = 0
+  double ZeroObjective() const { return linear_ ? linear_->ZeroObjective() : syy_; }  // F at z = 0
   // Gauss-Newton Hessian (d x d) at x: exact for affine models.
   Eigen::MatrixXd Hessian(const double* x) const;
   // The core's constant Hessian 2 H (core_dimension^2).
@@ -165,8 +217,13 @@ class ModelProblem {
 
  private:
   void AccumulateDense();
+  void BuildOwnRows(const Recording& rec, std::size_t first, std::size_t count);
   std::unique_ptr<CalibrationProblem> owned_;
-  const CalibrationProblem* linear_;
+  const CalibrationProblem* linear_ = nullptr;
+  // A model with its own data: its rows, their count and F(0) = |y|^2.
+  std::unique_ptr<AffineRows> rows_;
+  std::size_t rows_samples_ = 0;
+  double syy_ = 0;
   const CalibrationModel* model_;
   std::vector<Vec3> rate_;
   // Dense core statistics: F(z) = syy + 2 z^T g + z^T H z (only when !CoreIsCoefficients).

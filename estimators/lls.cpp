@@ -10,20 +10,29 @@ namespace gradcomp {
 
 namespace {
 
-// Settings of lls and gls: rank_tol (relative singular-value tolerance, default 1e-7).
+// Settings of lls and gls: rank_tol (relative singular-value tolerance, default 1e-7)
+// and ridge (lambda >= 0, default 0: F + lambda |p|^2 in the model's physical units).
 struct ClosedFormSettings {
   double rank_tol = 1e-7;
+  double ridge = 0.0;
 
   static ClosedFormSettings Read(const std::string& name, const Settings& s) {
-    s.RejectUnknown(name, {"rank_tol"});
+    s.RejectUnknown(name, {"rank_tol", "ridge"});
     ClosedFormSettings c;
     c.rank_tol = s.Number("rank_tol", c.rank_tol);
+    c.ridge = s.Number("ridge", c.ridge);
     return c;
   }
   bool IsValid(std::string* error) const {
-    if (rank_tol > 0 && rank_tol < 1) return true;
-    if (error) *error = fmt::format("rank_tol must be in (0, 1), got {}", rank_tol);
-    return false;
+    if (!(rank_tol > 0 && rank_tol < 1)) {
+      if (error) *error = fmt::format("rank_tol must be in (0, 1), got {}", rank_tol);
+      return false;
+    }
+    if (!(ridge >= 0)) {
+      if (error) *error = fmt::format("ridge must be >= 0, got {}", ridge);
+      return false;
+    }
+    return true;
   }
 };
 
@@ -39,9 +48,13 @@ ClosedFormEstimator::ClosedFormEstimator(EstimatorInfo info, Solver solve)
 
 EstimatorSummary ClosedFormEstimator::DoSolveModel(const ModelProblem& mp, const EstimatorOptions& o,
                                               const ParameterBounds&) {
-  const double tol = TypedSettings<ClosedFormSettings>(info_.name, o.settings).rank_tol;
-  if (!mp.is_coefficients()) {
-    const GenericLlsResult g = SolveModelLeastSquares(mp, tol, o.max_iterations > 0 ? o.max_iterations : 100);
+  const ClosedFormSettings settings = TypedSettings<ClosedFormSettings>(info_.name, o.settings);
+  const double tol = settings.rank_tol;
+  // Ridge breaks the Kronecker structure of the coefficients' normal equations: the
+  // dense path then serves every model alike.
+  if (!mp.is_coefficients() || settings.ridge > 0) {
+    const GenericLlsResult g =
+        SolveModelLeastSquares(mp, tol, o.max_iterations > 0 ? o.max_iterations : 100, settings.ridge);
     EstimatorSummary sum;
     sum.status = g.converged ? SolveStatus::kConverged : SolveStatus::kMaxIterations;
     sum.parameters = mp.FromInternal(g.x);
@@ -76,31 +89,51 @@ LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matri
   return s;
 }
 
-GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, long long max_iterations) {
+GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, long long max_iterations,
+                                        double ridge) {
   const int d = p.dimension();
   GenericLlsResult out;
   out.x = Eigen::VectorXd::Zero(d);
   const double eig_tol = rank_tol * rank_tol;
+  // Ridge: lambda |p|^2 with p = T x (FromInternal is linear), i.e. x^T (lambda T^T T) x.
+  Eigen::MatrixXd penalty;
+  if (ridge > 0) {
+    Eigen::MatrixXd t(d, d);
+    for (int i = 0; i < d; ++i) t.col(i) = p.FromInternal(Eigen::VectorXd::Unit(d, i));
+    penalty = ridge * (t.transpose() * t);
+  }
+  // The objective minimised: F, plus the ridge term.
+  auto objective = [&](const Eigen::VectorXd& x, double* g) {
+    double v = p.ObjectiveAndGradient(x.data(), g);
+    if (ridge > 0) {
+      const Eigen::VectorXd px = penalty * x;
+      v += x.dot(px);
+      if (g) Eigen::Map<Eigen::VectorXd>(g, d) += 2.0 * px;
+    }
+    return v;
+  };
   Eigen::VectorXd grad(d);
-  double f = p.ObjectiveAndGradient(out.x.data(), grad.data());
+  double f = objective(out.x, grad.data());
   // Newton steps on the Gauss-Newton model of F (exact for affine models: one step).
   for (long long it = 0; it < std::max<long long>(1, max_iterations); ++it) {
-    const Eigen::MatrixXd h = p.Hessian(out.x.data());
+    Eigen::MatrixXd h = p.Hessian(out.x.data());
+    if (ridge > 0) h += 2.0 * penalty;
     const DynamicPseudoInverse pinv = PseudoInverseOfSymmetricDynamic(h, eig_tol);
     out.rank = pinv.rank;
     const Eigen::VectorXd step = -(pinv.inverse * grad);
     ++out.iterations;
     double t = 1.0;
     Eigen::VectorXd trial = out.x + step;
-    double ft = p.ObjectiveAndGradient(trial.data(), nullptr);
+    double ft = objective(trial, nullptr);
     for (int halve = 0; halve < 40 && !(ft <= f) && p.affine() == false; ++halve) {
       t *= 0.5;
       trial = out.x + t * step;
-      ft = p.ObjectiveAndGradient(trial.data(), nullptr);
+      ft = objective(trial, nullptr);
     }
     if (p.affine()) {
       out.x = trial;
-      out.message = fmt::format("normal equations of {} unknowns, rank {}", d, out.rank);
+      out.message = ridge > 0 ? fmt::format("normal equations of {} unknowns with ridge {:g}, rank {}", d, ridge, out.rank)
+                              : fmt::format("normal equations of {} unknowns, rank {}", d, out.rank);
       return out;
     }
     if (!(ft <= f)) {
@@ -109,7 +142,7 @@ GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, 
     }
     const double decrease = f - ft;
     out.x = trial;
-    f = p.ObjectiveAndGradient(out.x.data(), grad.data());
+    f = objective(out.x, grad.data());
     if (decrease <= 1e-15 * std::max(f, p.ZeroObjective() * 1e-30) || step.norm() * t <= 1e-12 * (1 + out.x.norm())) {
       out.message = fmt::format("Gauss-Newton converged after {} iterations (rank {})", out.iterations, out.rank);
       return out;

@@ -22,7 +22,9 @@ struct LlsSolution {
 LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matrix<double, 4, 9>& rhs,
                                   const Eigen::Matrix<double, 9, 9>& q, double rank_tol);
 
-// The closed-form estimators (lls, gls): one solve, setting rank_tol, bounds ignored.
+// The closed-form estimators (lls, gls): one solve, settings rank_tol and ridge
+// (lambda >= 0: minimise F + lambda |p|^2, p the model's parameters in physical units;
+// through the dense path below, also for the coefficients), bounds ignored.
 class ClosedFormEstimator final : public Estimator {
  public:
   using Solver = LlsSolution (*)(const CalibrationProblem&, double rank_tol);
@@ -57,7 +59,10 @@ struct GenericLlsResult {
   bool converged = true;
   std::string message;
 };
-GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, long long max_iterations);
+// ridge > 0 minimises F + ridge |p|^2 (p the model's parameters in physical units;
+// MagNav.jl's lambda for Tolles-Lawson): (H + ridge T^T T) x = -g for affine models.
+GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, long long max_iterations,
+                                        double ridge = 0.0);
 
 // rank_tol: relative tolerance on singular values of the (scaled) design: an
 // eigenvalue of Phi or Q counts when it exceeds rank_tol^2 times the largest.

@@ -60,8 +60,12 @@ ModelCramerRao ModelCramerRaoBound(const ModelProblem& p, const Eigen::VectorXd&
   ModelCramerRao c;
   c.sigma_nT = sigma_nT;
   const int n = p.residuals_per_sample(), d = p.dimension();
+  // A model with its own rows (one residual per row): white noise, W = 1.
   const Eigen::MatrixXd w =
-      ResidualNoiseCovariance(p.mode(), p.linear().gradiometer().a()).topLeftCorner(n, n).inverse();
+      p.has_linear() ? Eigen::MatrixXd(ResidualNoiseCovariance(p.mode(), p.linear().gradiometer().a())
+                                           .topLeftCorner(n, n)
+                                           .inverse())
+                     : Eigen::MatrixXd::Identity(n, n);
   c.fisher_internal = Information(p, x, &w);
   const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(c.fisher_internal, rank_tol * rank_tol);
   c.covariance_internal = sigma_nT * sigma_nT * e.inverse;

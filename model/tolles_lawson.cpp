@@ -378,8 +378,8 @@ bool TlFitOptions::IsValid(std::string* error) const {
   return true;
 }
 
-TlFit FitTollesLawson(const Eigen::MatrixXd& design, const Eigen::VectorXd& scalar_nT,
-                      const TlFitOptions& opt) {
+TlFilteredData TlFilterAndTrim(const Eigen::MatrixXd& design, const Eigen::VectorXd& scalar_nT,
+                               const TlFitOptions& opt) {
   std::string err;
   if (!opt.IsValid(&err)) throw InputError(err);
   if (design.rows() != scalar_nT.size())
@@ -405,8 +405,27 @@ TlFit FitTollesLawson(const Eigen::MatrixXd& design, const Eigen::VectorXd& scal
     throw InputError(fmt::format("Tolles-Lawson fit: {} samples less 2 x trim ({}) leave {} rows for {} "
                                  "coefficients",
                                  a.rows(), t, n, a.cols()));
-  const Eigen::MatrixXd af = a.middleRows(t, n);
-  const Eigen::VectorXd yf = y.segment(t, n);
+  TlFilteredData out;
+  out.design = a.middleRows(t, n);
+  out.scalar_nT = y.segment(t, n);
+  return out;
+}
+
+std::string TlConditionWarning(double condition_number, const TlFitOptions& opt) {
+  if (condition_number <= opt.condition_warn) return "";
+  return fmt::format("condition number of the {}design is {:.3g} (above {:.3g}): the coefficients "
+                     "are ill-determined and the compensation may blow up; calibrate on a segment "
+                     "with turns in several headings and pitch/roll manoeuvres, use fewer terms or "
+                     "a ridge parameter",
+                     opt.filter ? "filtered " : "", condition_number, opt.condition_warn);
+}
+
+TlFit FitTollesLawson(const Eigen::MatrixXd& design, const Eigen::VectorXd& scalar_nT,
+                      const TlFitOptions& opt) {
+  const TlFilteredData d = TlFilterAndTrim(design, scalar_nT, opt);
+  const Eigen::MatrixXd& af = d.design;
+  const Eigen::VectorXd& yf = d.scalar_nT;
+  const Eigen::Index n = af.rows();
   TlFit fit;
   fit.rows_used = static_cast<std::size_t>(n);
   fit.condition_number = ConditionNumber(af);
@@ -421,12 +440,7 @@ TlFit FitTollesLawson(const Eigen::MatrixXd& design, const Eigen::VectorXd& scal
   fit.coef = aug.colPivHouseholderQr().solve(rhs);
   const Eigen::VectorXd r = yf - af * fit.coef;
   fit.fit_residual_std_nT = n > 1 ? std::sqrt((r.array() - r.mean()).square().sum() / double(n - 1)) : 0.0;
-  if (!(fit.condition_number <= opt.condition_warn))
-    fit.warning = fmt::format("condition number of the {}design is {:.3g} (above {:.3g}): the coefficients "
-                              "are ill-determined and the compensation may blow up; calibrate on a segment "
-                              "with turns in several headings and pitch/roll manoeuvres, use fewer terms or "
-                              "a ridge parameter",
-                              opt.filter ? "filtered " : "", fit.condition_number, opt.condition_warn);
+  fit.warning = TlConditionWarning(fit.condition_number, opt);
   return fit;
 }
 

@@ -110,6 +110,19 @@ struct TlFit {
   std::string warning;           // non-empty when condition_number > condition_warn
 };
 
+// The rows the fit uses: design and target band-pass filtered (constant columns, the
+// bias, left unfiltered as MagNav.jl's bpf_data) when opt.filter, then `trim` rows
+// dropped at either end. Throws InputError for invalid options, mismatched lengths, a
+// non-finite target, or fewer rows left than columns.
+struct TlFilteredData {
+  Eigen::MatrixXd design;
+  Eigen::VectorXd scalar_nT;
+};
+TlFilteredData TlFilterAndTrim(const Eigen::MatrixXd& design, const Eigen::VectorXd& scalar_nT,
+                               const TlFitOptions& opt);
+// The warning said when condition_number exceeds opt.condition_warn (else empty).
+std::string TlConditionWarning(double condition_number, const TlFitOptions& opt);
+
 // Fits the coefficients on the samples given (create_TL_coef). Throws InputError
 // for invalid options, mismatched lengths, or too few samples for the terms,
 // trim and filter.

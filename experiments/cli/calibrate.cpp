@@ -1,6 +1,8 @@
 #include <fmt/format.h>
+#include <algorithm>
 #include <cmath>
 #include <optional>
+#include <utility>
 
 #include "estimators/calibration_model.hpp"
 #include "estimators/lls.hpp"
@@ -31,6 +33,10 @@ int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recordin
                         const std::string& recording, const std::string& estimator, const std::string& bounds,
                         const std::string& out, std::optional<double> sigma, Estimator& est, std::size_t first,
                         std::size_t count, EstimatorOptions opt);
+// calibrate for a model with its own rows, no array and no mode (tolles-lawson).
+int RunScalarModelCalibration(const CalibrationModel& model, const Recording& rec, const std::string& recording,
+                              const std::string& estimator, const std::string& bounds, const std::string& out,
+                              Estimator& est, std::size_t first, std::size_t count, EstimatorOptions opt);
 
 Settings ParseSettings(const std::vector<std::string>& kv) {
   Settings s;
@@ -47,8 +53,12 @@ Runner AddCalibrate(CLI::App& app) {
   auto a = std::make_shared<CalibrateArgs>();
   CLI::App* sub = app.add_subcommand("calibrate", "Estimate the compensation coefficients k, b from a recording");
   sub->add_option("recording", a->recording, "Recording CSV")->required();
-  sub->add_option("--array", a->array, "TOML file with an [array] table (an experiment file works)")->required();
-  sub->add_option("--mode", a->mode, "constraint (seed eq. 19-21) or reference (gref_* or zero)")->required();
+  sub->add_option("--array", a->array,
+                  "TOML file with an [array] table (an experiment file works); required unless the model uses no "
+                  "array (tolles-lawson)");
+  sub->add_option("--mode", a->mode,
+                  "constraint (seed eq. 19-21) or reference (gref_* or zero); required unless the model uses no "
+                  "gradiometer (tolles-lawson)");
   sub->add_option("--estimator", a->estimator, "Estimator name (see `gradcomp estimators`)")->required();
   sub->add_option("--bounds", a->bounds,
                   "paper (0<=k<=0.01, 0<=b<=10 nT; coefficients model only) or none (default for other models)")
@@ -61,21 +71,49 @@ Runner AddCalibrate(CLI::App& app) {
   sub->add_option("--time-budget", a->time_budget_s, "Time budget of the solve in seconds (default 60)");
   sub->add_option("--first", a->first, "First row used (0-based, default 0)");
   sub->add_option("--samples", a->samples, "Number of rows used (default: all from --first)");
-  sub->add_option("--set", a->settings, "Estimator setting KEY=VALUE (repeatable)");
+  sub->add_option("--set", a->settings,
+                  "Estimator or model setting KEY=VALUE (repeatable; the model's keys, e.g. tolles-lawson's terms, "
+                  "go to the model, the rest to the estimator)");
   sub->add_option("--sigma", a->sigma,
                   "Sensor noise sigma (nT) for the coefficient uncertainty (default: estimated from the residuals)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
-    RefuseOverwrite({"--out", a->out}, {{"the recording", a->recording}, {"--array", a->array}});
-    const Mode mode = ModeFromString(a->mode);
-    const CalibrationModel& model = ModelByName(a->model);
+    std::vector<NamedPath> inputs = {{"the recording", a->recording}};
+    if (!a->array.empty()) inputs.push_back({"--array", a->array});
+    RefuseOverwrite({"--out", a->out}, inputs);
+    const CalibrationModel& base_model = ModelByName(a->model);
+    // --set: the model's own keys configure the model, the rest go to the estimator.
+    Settings model_settings, estimator_settings;
+    {
+      const Settings all = ParseSettings(a->settings);
+      const std::vector<std::string> keys = base_model.SettingKeys();
+      for (const auto& [key, value] : all.values())
+        (std::find(keys.begin(), keys.end(), key) != keys.end() ? model_settings : estimator_settings).Set(key, value);
+    }
+    const std::shared_ptr<const CalibrationModel> configured = base_model.Configure(model_settings);
+    const CalibrationModel& model = *configured;
+    const bool gradiometer = model.UsesGradiometer();
+    if (gradiometer) {
+      for (const auto& [flag, value] : {std::pair<const char*, const std::string*>{"--array", &a->array},
+                                        std::pair<const char*, const std::string*>{"--mode", &a->mode}})
+        if (value->empty())
+          throw InputError(fmt::format("calibrate: {} is required for model '{}' (it reads the gradiometer's "
+                                       "four sensors); only models without a gradiometer (tolles-lawson) need none",
+                                       flag, model.Name()));
+    } else if (!a->array.empty() || !a->mode.empty()) {
+      fmt::print(stderr, "gradcomp: warning: model '{}' uses no array and no mode: {} ignored\n", model.Name(),
+                 !a->array.empty() && !a->mode.empty() ? "--array and --mode" : !a->array.empty() ? "--array" : "--mode");
+    }
+    const Mode mode = gradiometer ? ModeFromString(a->mode) : Mode::kReference;
     if (model.Name() != "coefficients" && sub->count("--bounds") == 0) a->bounds = "none";
     if (model.Name() != "coefficients") model.BoundsPreset(a->bounds);  // InputError for an unsupported preset
     const BoundsChoice bounds_choice = BoundsChoiceFromString(a->bounds);
     const EstimatorRegistry& reg = DefaultRegistry();
     auto est = reg.Create(a->estimator);
-    const Gradiometer grad = LoadArray(a->array);
-    const Recording rec = ReadRecordingCsv(a->recording);
+    const Gradiometer grad = gradiometer ? LoadArray(a->array) : Gradiometer::Trirectangular(1.0);
+    ReadOptions read;
+    read.min_sensors = model.SensorsNeeded();
+    const Recording rec = ReadRecordingCsv(a->recording, read);
     const long long first = a->first.value_or(0);
     if (first < 0 || static_cast<std::size_t>(first) >= rec.rows)
       throw InputError(fmt::format("--first {}: expected a row index from 0 to {}", first, rec.rows - 1));
@@ -83,20 +121,18 @@ Runner AddCalibrate(CLI::App& app) {
     const long long count = a->samples.value_or(available);
     if (count < 1 || count > available)
       throw InputError(fmt::format("--samples {}: expected 1 to {} rows", count, available));
-    if (count < kMinSamples)
+    if (gradiometer && count < kMinSamples)
       throw InputError(fmt::format("{}: {} sample(s) given; {} mode needs at least {} samples (4 unknowns per "
                                    "coefficient group: phi = [B1', 1])",
                                    a->recording, count, ToString(mode), kMinSamples));
-    if (mode == Mode::kReference && !rec.has_gref)
+    if (gradiometer && mode == Mode::kReference && !rec.has_gref)
       fmt::print(stderr,
                  "gradcomp: warning: {} has no gref_* columns: reference mode assumes a zero reference "
                  "tensor (a magnetically quiet area)\n",
                  a->recording);
-    const CalibrationProblem problem(rec, grad, mode, static_cast<std::size_t>(first),
-                                     static_cast<std::size_t>(count));
     EstimatorOptions opt;
     opt.bounds = BoundsOf(bounds_choice);
-    opt.settings = ParseSettings(a->settings);
+    opt.settings = estimator_settings;
     if (a->seed) {
       if (*a->seed < 0) throw InputError("--seed: expected a non-negative integer");
       opt.seed = static_cast<std::uint64_t>(*a->seed);
@@ -104,10 +140,21 @@ Runner AddCalibrate(CLI::App& app) {
     if (a->max_iterations) opt.max_iterations = *a->max_iterations;
     if (a->max_evaluations) opt.max_evaluations = *a->max_evaluations;
     if (a->time_budget_s) opt.time_budget_s = *a->time_budget_s;
-    est->CheckOptions(opt);  // every setting typed and checked before solving
+    try {
+      est->CheckOptions(opt);  // every setting typed and checked before solving
+    } catch (const InputError& e) {
+      const std::vector<std::string> keys = model.SettingKeys();
+      if (keys.empty()) throw;
+      throw InputError(fmt::format("{} (model '{}' settings: {})", e.what(), model.Name(), fmt::join(keys, ", ")));
+    }
+    if (!gradiometer)
+      return RunScalarModelCalibration(model, rec, a->recording, a->estimator, a->bounds, a->out, *est,
+                                       static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt);
     if (model.Name() != "coefficients")
       return RunModelCalibration(model, mode, rec, grad, a->recording, a->estimator, a->bounds, a->out, a->sigma, *est,
                                  static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt);
+    const CalibrationProblem problem(rec, grad, mode, static_cast<std::size_t>(first),
+                                     static_cast<std::size_t>(count));
     const EstimatorSummary sum = est->Solve(problem, opt);
     const int rank = SolveLeastSquaresMinNorm(problem).rank;
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");

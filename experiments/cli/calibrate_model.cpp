@@ -1,9 +1,12 @@
 // `calibrate --model NAME` for the models other than the coefficients: the model's
 // problem, the estimator through the model interface, the rank of the model's
 // parameters at the estimate (model_uncertainty.hpp) and a coefficients file that
-// records the model and its parameters (k, b: the coefficients they imply).
+// records the model and its parameters (k, b: the coefficients they imply). Models with
+// their own rows (tolles-lawson): no array, no mode; the file records the model's
+// settings, its parameters in the model's order and the condition number of its design.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 
@@ -51,6 +54,50 @@ int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recordin
   fmt::print("{} {} {}: {} samples, rank {} of {}, F = {:.6g}, {} iterations, {:.3g} s, {}\n", estimator,
              model.Name(), ToString(mode), count, id.rank, model.Dimension(), sum.objective, sum.iterations,
              sum.solve_time_s, ToString(sum.status));
+  return 0;
+}
+
+int RunScalarModelCalibration(const CalibrationModel& model, const Recording& rec, const std::string& recording,
+                              const std::string& estimator, const std::string& bounds, const std::string& out,
+                              Estimator& est, std::size_t first, std::size_t count, EstimatorOptions opt) {
+  const ModelProblem problem(model, rec, first, count);
+  const AffineRows& rows = problem.rows();
+  // Said with every calibration, before the solve (which may take its whole budget).
+  fmt::print("{} {}: condition number of the design {:.4g} ({})\n", estimator, model.Name(), rows.condition_number,
+             rows.note);
+  if (!rows.warning.empty()) fmt::print(stderr, "gradcomp: warning: {}: {}\n", recording, rows.warning);
+  opt.parameter_bounds = model.BoundsPreset(bounds);
+  const EstimatorSummary sum = est.Solve(problem, opt);
+  if (!IsUsable(sum.status)) {
+    fmt::print(stderr, "gradcomp: estimator {} failed: {}\n", estimator, sum.BriefReport());
+    return 1;
+  }
+  const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, problem.ToInternal(sum.parameters));
+  CoefficientsFile c;
+  c.model = model.Name();
+  c.model_settings = model.SettingValues();
+  c.parameters = sum.parameters;
+  c.estimator = estimator;
+  c.status = ToString(sum.status);
+  c.message = sum.message;
+  c.bounds = bounds;
+  c.source = recording;
+  c.samples = static_cast<long long>(count);
+  c.objective = sum.objective;
+  c.rank = id.rank;
+  c.iterations = sum.iterations;
+  c.evaluations = sum.evaluations;
+  c.solve_time_s = sum.solve_time_s;
+  c.has_condition_number = true;
+  c.condition_number = rows.condition_number;
+  c.warning = rows.warning;
+  c.rows_fitted = static_cast<long long>(problem.samples());
+  WriteCoefficients(out, c);
+  const double rms = std::sqrt(sum.objective / static_cast<double>(std::max<std::size_t>(1, problem.samples())));
+  fmt::print("{} {}: {} rows fitted, rank {} of {}, F = {:.6g} nT^2 (rms {:.4g} nT), condition number {:.4g}, {} "
+             "iterations, {:.3g} s, {}\n",
+             estimator, model.Name(), problem.samples(), id.rank, model.Dimension(), sum.objective, rms,
+             rows.condition_number, sum.iterations, sum.solve_time_s, ToString(sum.status));
   return 0;
 }
 

@@ -18,7 +18,9 @@ struct CompensateArgs {
 Runner AddCompensate(CLI::App& app) {
   auto a = std::make_shared<CompensateArgs>();
   CLI::App* sub = app.add_subcommand(
-      "compensate", "Apply coefficients to a recording (seed eq. 18): adds gxx..gzz and gm_xx..gm_zz");
+      "compensate",
+      "Apply coefficients to a recording (seed eq. 18): adds gxx..gzz and gm_xx..gm_zz; for a tolles-lawson file "
+      "f_tl_nT (the modelled interference) and f_c_nT (f_nT compensated)");
   sub->add_option("recording", a->recording, "Recording CSV")->required();
   sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate")->required();
   sub->add_option("--out", a->out, "Compensated CSV to write")->required();
@@ -26,20 +28,10 @@ Runner AddCompensate(CLI::App& app) {
     if (!sub->parsed()) return -1;
     RefuseOverwrite({"--out", a->out}, {{"the recording", a->recording}, {"--coeffs", a->coeffs}});
     const CoefficientsFile c = ReadCoefficients(a->coeffs);
-    Gradiometer grad = Gradiometer::Trirectangular(1.0);
-    try {
-      grad = Gradiometer::FromPositions(c.positions_m);
-    } catch (const InputError& e) {
-      throw InputError(fmt::format("{}: key \"positions_m\": {}", a->coeffs, e.what()));
-    }
-    ReadOptions ro;
-    ro.keep_lines = true;
-    const Recording rec = ReadRecordingCsv(a->recording, ro);
+    const std::shared_ptr<const CalibrationModel> configured = ModelOf(c, a->coeffs);
+    const CalibrationModel& model = *configured;
     // Refuse to write a file with duplicated column names.
-    std::vector<std::string> added;
-    for (const char* s : kTensorSuffix) added.push_back(std::string("g") + s);
-    for (const char* s : kTensorSuffix) added.push_back(std::string("gm_") + s);
-    {
+    auto refuse_duplicates = [&](const Recording& rec, const std::vector<std::string>& added) {
       std::size_t start = 0;
       const std::string& h = rec.header_line;
       while (start <= h.size()) {
@@ -54,9 +46,47 @@ Runner AddCompensate(CLI::App& app) {
                                          a->recording, name));
         start = comma + 1;
       }
+    };
+    if (!model.UsesGradiometer()) {
+      // A scalar magnetometer model (tolles-lawson): f_tl_nT = A coef on the unfiltered
+      // design of the whole recording, f_c_nT = f_nT - f_tl_nT.
+      ReadOptions ro;
+      ro.keep_lines = true;
+      ro.min_sensors = model.SensorsNeeded();
+      const Recording rec = ReadRecordingCsv(a->recording, ro);
+      if (!rec.has_f)
+        throw InputError(fmt::format("{}: model '{}' compensates the scalar magnetometer column f_nT, which the "
+                                     "recording lacks",
+                                     a->recording, model.Name()));
+      const std::vector<std::string> added = {"f_tl_nT", "f_c_nT"};
+      refuse_duplicates(rec, added);
+      const Eigen::VectorXd tl = model.ScalarInterference(c.parameters, rec);
+      fmt::memory_buffer out;
+      auto it = std::back_inserter(out);
+      fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added, ","));
+      for (std::size_t s = 0; s < rec.rows; ++s) {
+        const double f_tl = tl[static_cast<Eigen::Index>(s)];
+        fmt::format_to(it, "{},{},{}\n", rec.lines[s], f_tl, rec.f_nT[s] - f_tl);
+      }
+      WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
+      fmt::print("wrote {}: {} compensated samples ({} coefficients, model {})\n", a->out, rec.rows,
+                 c.estimator.empty() ? "unnamed" : c.estimator, model.Name());
+      return 0;
     }
+    Gradiometer grad = Gradiometer::Trirectangular(1.0);
+    try {
+      grad = Gradiometer::FromPositions(c.positions_m);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: key \"positions_m\": {}", a->coeffs, e.what()));
+    }
+    ReadOptions ro;
+    ro.keep_lines = true;
+    const Recording rec = ReadRecordingCsv(a->recording, ro);
+    std::vector<std::string> added;
+    for (const char* s : kTensorSuffix) added.push_back(std::string("g") + s);
+    for (const char* s : kTensorSuffix) added.push_back(std::string("gm_") + s);
+    refuse_duplicates(rec, added);
     // Models with eddy terms need dB1'/dt from the recording's t (bad input without).
-    const CalibrationModel& model = ModelByName(c.model);
     const std::vector<Vec3> rate = model.NeedsRate() ? ReferenceRate(rec) : std::vector<Vec3>();
     fmt::memory_buffer out;
     auto it = std::back_inserter(out);

@@ -161,6 +161,10 @@ Runner AddLocate(CLI::App& app) {
     std::optional<CoefficientsFile> coeffs;
     if (!a->coeffs.empty()) {
       coeffs = ReadCoefficients(a->coeffs);
+      if (!ModelOf(*coeffs, a->coeffs)->UsesGradiometer())
+        throw InputError(fmt::format("{}: key \"model\": '{}' compensates a scalar magnetometer; locate needs "
+                                     "coefficients of a gradiometer model",
+                                     a->coeffs, coeffs->model));
       for (int i = 0; i < 4; ++i)
         if ((coeffs->positions_m[static_cast<std::size_t>(i)] - grad.positions_m()[static_cast<std::size_t>(i)]).norm() >
             1e-9)

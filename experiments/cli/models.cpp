@@ -15,8 +15,12 @@ Runner AddModels(CLI::App& app) {
       std::vector<std::string> modes;
       for (Mode mode : {Mode::kConstraint, Mode::kReference})
         if (m->Supports(mode)) modes.push_back(ToString(mode));
-      fmt::print("{:<13} {:>2} parameters, {}, modes {}: {}\n", m->Name(), m->Dimension(),
-                 m->Affine() ? "affine" : "nonlinear", fmt::join(modes, " "), m->Description());
+      if (m->UsesGradiometer())
+        fmt::print("{:<13} {:>2} parameters, {}, modes {}: {}\n", m->Name(), m->Dimension(),
+                   m->Affine() ? "affine" : "nonlinear", fmt::join(modes, " "), m->Description());
+      else
+        fmt::print("{:<13} {:>2} parameters (default settings), {}, no array or mode: {}\n", m->Name(),
+                   m->Dimension(), m->Affine() ? "affine" : "nonlinear", m->Description());
       if (*verbose)
         for (const auto& p : m->Parameters())
           fmt::print("    {:<8} {:<3} scale {:<7g} box [{:g}, {:g}]\n", p.name, p.unit, p.scale, p.box_lower,

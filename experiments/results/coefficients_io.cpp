@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
+#include <limits>
 #include <set>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -15,30 +16,69 @@ namespace gradcomp {
 
 using nlohmann::json;
 
+std::shared_ptr<const CalibrationModel> ModelOf(const CoefficientsFile& c, const std::string& source) {
+  const std::string where = source.empty() ? "" : source + ": ";
+  const CalibrationModel* base = nullptr;
+  try {
+    base = &ModelByName(c.model);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}key \"model\": {}", where, e.what()));
+  }
+  Settings s;
+  for (const auto& [key, value] : c.model_settings) s.Set(key, value);
+  try {
+    return base->Configure(s);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}key \"model_settings\": {}", where, e.what()));
+  }
+}
+
 std::string CoefficientsToJson(const CoefficientsFile& c) {
   json j;
   j["format"] = kCoefficientsFormat;
-  json pos = json::array();
-  for (const auto& p : c.positions_m) pos.push_back({p[0], p[1], p[2]});
-  j["positions_m"] = pos;
-  json k = json::array(), b = json::array();
-  for (int r = 0; r < 3; ++r) {
-    json row = json::array();
-    for (int i = 0; i < 9; ++i) row.push_back(c.coefficients.k(r, i));
-    k.push_back(row);
-    b.push_back({c.coefficients.b_nT(r, 0), c.coefficients.b_nT(r, 1), c.coefficients.b_nT(r, 2)});
+  const std::shared_ptr<const CalibrationModel> model = ModelOf(c);
+  if (model->UsesGradiometer()) {
+    json pos = json::array();
+    for (const auto& p : c.positions_m) pos.push_back({p[0], p[1], p[2]});
+    j["positions_m"] = pos;
+    json k = json::array(), b = json::array();
+    for (int r = 0; r < 3; ++r) {
+      json row = json::array();
+      for (int i = 0; i < 9; ++i) row.push_back(c.coefficients.k(r, i));
+      k.push_back(row);
+      b.push_back({c.coefficients.b_nT(r, 0), c.coefficients.b_nT(r, 1), c.coefficients.b_nT(r, 2)});
+    }
+    j["k"] = k;
+    j["b"] = b;
   }
-  j["k"] = k;
-  j["b"] = b;
   j["model"] = c.model;
-  if (c.model != "coefficients" && c.parameters.size() > 0) {
-    const auto& names = ModelByName(c.model).Parameters();
-    json params = json::object();
-    for (int i = 0; i < c.parameters.size(); ++i) params[names[static_cast<std::size_t>(i)].name] = c.parameters[i];
-    j["parameters"] = params;
+  if (!c.model_settings.empty()) {
+    json ms = json::object();
+    for (const auto& [key, value] : c.model_settings) ms[key] = value;
+    j["model_settings"] = ms;
   }
+  if (c.model != "coefficients" && c.parameters.size() > 0) {
+    const auto& ps = model->Parameters();
+    json params = json::object(), names = json::array(), values = json::array();
+    for (int i = 0; i < c.parameters.size(); ++i) {
+      const std::string& name = ps[static_cast<std::size_t>(i)].name;
+      params[name] = c.parameters[i];
+      names.push_back(name);
+      values.push_back(c.parameters[i]);
+    }
+    j["parameters"] = params;
+    // The same in the model's order (an object's keys come out sorted).
+    j["parameter_names"] = names;
+    j["parameter_values"] = values;
+  }
+  if (c.has_condition_number) {
+    j["condition_number"] = std::isfinite(c.condition_number) ? json(c.condition_number) : json("inf");
+    j["rows_fitted"] = c.rows_fitted;
+    if (!c.warning.empty()) j["warning"] = c.warning;
+  }
+  if (model->UsesGradiometer()) j["mode"] = c.mode;
   const std::pair<const char*, nlohmann::json> scalars[] = {
-      {"mode", c.mode},         {"estimator", c.estimator},   {"samples", c.samples},
+      {"estimator", c.estimator},   {"samples", c.samples},
       {"objective", c.objective}, {"rank", c.rank},           {"status", c.status},
       {"iterations", c.iterations}, {"evaluations", c.evaluations}, {"solve_time_s", c.solve_time_s},
       {"bounds", c.bounds},     {"message", c.message},       {"source", c.source}};
@@ -147,25 +187,29 @@ CoefficientsFile ParseCoefficients(const std::string& text, const std::string& s
     throw InputError(fmt::format("{}: key \"format\" is \"{}\", expected \"{}\"", source, format,
                                  kCoefficientsFormat));
   CoefficientsFile c;
-  // Limits far beyond any physical value, so that compensation stays finite.
-  const auto pos = Matrix(j, source, "positions_m", 4, 3, 100.0);
-  for (int i = 0; i < 4; ++i) c.positions_m[i] = Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
-  const auto k = Matrix(j, source, "k", 3, 9, 1e6);
-  const auto b = Matrix(j, source, "b", 3, 3, 1e15);
-  for (int r = 0; r < 3; ++r) {
-    for (int i = 0; i < 9; ++i) c.coefficients.k(r, i) = k[9 * r + i];
-    for (int i = 0; i < 3; ++i) c.coefficients.b_nT(r, i) = b[3 * r + i];
+  if (j.contains("model")) c.model = Str(j, "model", source, false);
+  if (j.contains("model_settings")) {
+    const json& ms = j.at("model_settings");
+    if (!ms.is_object()) Bad(source, "model_settings", "an object of KEY: \"VALUE\" strings");
+    for (const auto& [key, value] : ms.items()) {
+      if (!value.is_string()) Bad(source, "model_settings." + key, "a string");
+      c.model_settings.emplace_back(key, value.get<std::string>());
+    }
   }
-  if (j.contains("model")) {
-    c.model = Str(j, "model", source, false);
-    try {
-      ModelByName(c.model);
-    } catch (const InputError& e) {
-      throw InputError(fmt::format("{}: key \"model\": {}", source, e.what()));
+  const std::shared_ptr<const CalibrationModel> model = ModelOf(c, source);
+  if (model->UsesGradiometer()) {
+    // Limits far beyond any physical value, so that compensation stays finite.
+    const auto pos = Matrix(j, source, "positions_m", 4, 3, 100.0);
+    for (int i = 0; i < 4; ++i) c.positions_m[i] = Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
+    const auto k = Matrix(j, source, "k", 3, 9, 1e6);
+    const auto b = Matrix(j, source, "b", 3, 3, 1e15);
+    for (int r = 0; r < 3; ++r) {
+      for (int i = 0; i < 9; ++i) c.coefficients.k(r, i) = k[9 * r + i];
+      for (int i = 0; i < 3; ++i) c.coefficients.b_nT(r, i) = b[3 * r + i];
     }
   }
   if (c.model != "coefficients") {
-    const CalibrationModel& m = ModelByName(c.model);
+    const CalibrationModel& m = *model;
     if (!j.contains("parameters") || !j["parameters"].is_object())
       Bad(source, "parameters", fmt::format("an object with the {} parameters of model '{}'", m.Dimension(), c.model));
     c.parameters.resize(m.Dimension());
@@ -185,10 +229,22 @@ CoefficientsFile ParseCoefficients(const std::string& text, const std::string& s
   if (j.contains("objective")) c.objective = Finite(j["objective"], source, "objective");
   if (j.contains("rank")) {
     const double r = Finite(j["rank"], source, "rank");
-    const int dim = ModelByName(c.model).Dimension();
+    const int dim = model->Dimension();
     if (r < 0 || r > dim || r != std::floor(r)) Bad(source, "rank", fmt::format("an integer from 0 to {}", dim));
     c.rank = static_cast<int>(r);
   }
+  if (j.contains("condition_number")) {
+    const json& v = j["condition_number"];
+    c.has_condition_number = true;
+    if (v.is_string() && v.get<std::string>() == "inf") {
+      c.condition_number = std::numeric_limits<double>::infinity();
+    } else {
+      c.condition_number = Finite(v, source, "condition_number");
+      if (!(c.condition_number >= 1)) Bad(source, "condition_number", "a number >= 1 or \"inf\"");
+    }
+  }
+  if (j.contains("rows_fitted")) c.rows_fitted = static_cast<long long>(Finite(j["rows_fitted"], source, "rows_fitted"));
+  c.warning = Str(j, "warning", source, false);
   return c;
 }
 

@@ -2,7 +2,10 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "estimators/calibration_model.hpp"
 #include "estimators/estimator.hpp"
@@ -13,6 +16,8 @@ namespace gradcomp {
 inline constexpr const char* kCoefficientsFormat = "gradcomp-coefficients/1";
 
 struct CoefficientsFile {
+  // Absent (zero) for a model without a gradiometer (tolles-lawson): its file holds no
+  // positions_m, k, b or mode.
   std::array<Vec3, 4> positions_m{};
   Coefficients coefficients;
   std::string mode, estimator, status, message, bounds, source;
@@ -20,7 +25,16 @@ struct CoefficientsFile {
   // and units); k, b above are the coefficients they imply. For the coefficients model
   // the parameters are not written (they are k, b).
   std::string model = "coefficients";
-  Eigen::VectorXd parameters;
+  // The model's settings (canonical KEY, VALUE; empty for models without settings):
+  // the parameters' names and number depend on them (tolles-lawson's terms).
+  std::vector<std::pair<std::string, std::string>> model_settings;
+  Eigen::VectorXd parameters;  // in the model's order (tolles-lawson: MagNav.jl's column order)
+  // A model with its own rows (tolles-lawson): the condition number of its design,
+  // the warning said with it (empty: none) and how many rows were fitted.
+  bool has_condition_number = false;
+  double condition_number = 0.0;
+  std::string warning;
+  long long rows_fitted = 0;
   long long samples = 0;
   double objective = 0.0;
   int rank = 0;  // identifiable parameters of the model's (36 for the coefficients)
@@ -34,6 +48,10 @@ struct CoefficientsFile {
   std::string sigma_source;
   Eigen::Matrix<double, 36, 36> covariance = Eigen::Matrix<double, 36, 36>::Zero();
 };
+
+// The model of a file, configured by its model_settings. Throws InputError naming the
+// key for an unknown model or a bad setting.
+std::shared_ptr<const CalibrationModel> ModelOf(const CoefficientsFile& c, const std::string& source = "");
 
 std::string CoefficientsToJson(const CoefficientsFile& c);
 // Written atomically (temporary file, then rename).

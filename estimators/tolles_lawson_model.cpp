@@ -1,0 +1,266 @@
+#include "estimators/tolles_lawson_model.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fmt/format.h>
+
+#include "estimators/estimator.hpp"
+
+namespace gradcomp {
+
+namespace {
+
+const char* const kModel = "tolles-lawson";
+
+[[noreturn]] void Bad(const std::string& key, const std::string& value, const std::string& expected) {
+  throw InputError(fmt::format("model '{}' setting '{}': expected {}, got '{}'", kModel, key, expected, value));
+}
+
+double ParseNumber(const std::string& key, const std::string& text) {
+  double v = 0;
+  std::string s = text;
+  while (!s.empty() && s.front() == ' ') s.erase(0, 1);
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  const auto res = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (s.empty() || res.ec != std::errc() || res.ptr != s.data() + s.size() || !std::isfinite(v))
+    Bad(key, text, "a finite number");
+  return v;
+}
+
+long long ParseInteger(const std::string& key, const std::string& text) {
+  long long v = 0;
+  const auto res = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || res.ec != std::errc() || res.ptr != text.data() + text.size()) Bad(key, text, "an integer");
+  return v;
+}
+
+// Scale and default box of one column's coefficient (nT); see the header.
+struct ColumnScale {
+  double scale, box;
+};
+ColumnScale ScaleOf(TlTerm t, const TlModelSettings& s) {
+  const bool earth = !s.filter;  // unfiltered: induced and bias carry the earth's field
+  switch (t) {
+    case TlTerm::kPermanent: return {10.0, 1000.0};
+    case TlTerm::kInduced6:
+    case TlTerm::kInduced5:
+    case TlTerm::kInduced3:
+    case TlTerm::kBias:
+      return earth ? ColumnScale{s.bt_scale_nT / 5.0, 2.0 * s.bt_scale_nT} : ColumnScale{10.0, 1000.0};
+    case TlTerm::kEddy9:
+    case TlTerm::kEddy8:
+    case TlTerm::kEddy3:
+    case TlTerm::kFdm3: return {100.0, 5000.0};
+  }
+  return {1.0, 1.0};
+}
+
+std::string Join(const std::vector<TlTerm>& terms) {
+  std::vector<std::string> n;
+  for (TlTerm t : terms) n.push_back(TlTermName(t));
+  return fmt::format("{}", fmt::join(n, ","));
+}
+
+}  // namespace
+
+const std::vector<std::string>& TlModelSettings::Keys() {
+  static const std::vector<std::string> keys = {"terms", "bt_scale_nT", "band_hz", "filter_order", "trim"};
+  return keys;
+}
+
+TlModelSettings TlModelSettings::Read(const Settings& s) {
+  TlModelSettings t;
+  for (const auto& [key, value] : s.values()) {
+    if (key == "terms") {
+      try {
+        t.terms = ParseTlTerms(value);
+      } catch (const InputError& e) {
+        throw InputError(fmt::format("model '{}' setting 'terms': {}", kModel, e.what()));
+      }
+    } else if (key == "bt_scale_nT") {
+      t.bt_scale_nT = ParseNumber(key, value);
+    } else if (key == "band_hz") {
+      if (value == "none") {
+        t.filter = false;
+        continue;
+      }
+      const auto comma = value.find(',');
+      if (comma == std::string::npos || value.find(',', comma + 1) != std::string::npos)
+        Bad(key, value, "LOW,HIGH in Hz (e.g. 0.1,0.9) or none");
+      t.filter = true;
+      t.band_low_hz = ParseNumber(key, value.substr(0, comma));
+      t.band_high_hz = ParseNumber(key, value.substr(comma + 1));
+    } else if (key == "filter_order") {
+      t.filter_order = static_cast<int>(std::clamp<long long>(ParseInteger(key, value), -1, 1000));
+    } else if (key == "trim") {
+      t.trim = static_cast<int>(std::clamp<long long>(ParseInteger(key, value), -1, 1000000000));
+    } else {
+      throw InputError(fmt::format("model '{}': unknown setting '{}'; known settings: {}", kModel, key,
+                                   fmt::join(Keys(), ", ")));
+    }
+  }
+  std::string err;
+  if (!t.IsValid(&err)) throw InputError(fmt::format("model '{}' setting {}", kModel, err));
+  return t;
+}
+
+bool TlModelSettings::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (terms.empty()) return fail("'terms': at least one Tolles-Lawson term is needed");
+  if (!(bt_scale_nT > 0) || !std::isfinite(bt_scale_nT))
+    return fail(fmt::format("'bt_scale_nT': expected a positive number of nT, got {}", bt_scale_nT));
+  if (filter) {
+    if (!(band_low_hz >= 0) || !(band_high_hz > band_low_hz) || !std::isfinite(band_high_hz))
+      return fail(fmt::format("'band_hz': expected LOW,HIGH with 0 <= LOW < HIGH (Hz), got {},{}", band_low_hz,
+                              band_high_hz));
+    if (filter_order < 1 || filter_order > 20)
+      return fail(fmt::format("'filter_order': expected 1..20, got {}", filter_order));
+    if (trim < 0) return fail(fmt::format("'trim': expected >= 0 rows, got {}", trim));
+  }
+  return true;
+}
+
+TollesLawsonModelImpl::TollesLawsonModelImpl(TlModelSettings settings) : settings_(std::move(settings)) {
+  std::string err;
+  if (!settings_.IsValid(&err)) throw InputError(fmt::format("model '{}' setting {}", kModel, err));
+  description_ = fmt::format(
+      "Tolles-Lawson: a scalar magnetometer's interference (f_nT) from sensor 1's direction cosines, MagNav.jl's "
+      "terms (now {}), band-pass filtered design; affine; no array or mode; settings {}",
+      Join(settings_.terms), fmt::join(TlModelSettings::Keys(), ", "));
+  const std::vector<std::string> names = TlColumnNames(settings_.terms);
+  std::size_t k = 0;
+  for (TlTerm t : settings_.terms) {
+    const ColumnScale cs = ScaleOf(t, settings_);
+    for (int c = 0; c < TlTermColumns(t); ++c, ++k)
+      parameters_.push_back({names[k], "nT", cs.scale, -cs.box, cs.box});
+  }
+}
+
+std::shared_ptr<const CalibrationModel> TollesLawsonModelImpl::Configure(const Settings& settings) const {
+  if (settings.empty()) return std::shared_ptr<const CalibrationModel>(std::shared_ptr<const CalibrationModel>(), this);
+  return std::make_shared<TollesLawsonModelImpl>(TlModelSettings::Read(settings));
+}
+
+std::vector<std::pair<std::string, std::string>> TollesLawsonModelImpl::SettingValues() const {
+  const TlModelSettings& s = settings_;
+  return {{"terms", Join(s.terms)},
+          {"bt_scale_nT", fmt::format("{}", s.bt_scale_nT)},
+          {"band_hz", s.filter ? fmt::format("{},{}", s.band_low_hz, s.band_high_hz) : std::string("none")},
+          {"filter_order", fmt::format("{}", s.filter_order)},
+          {"trim", fmt::format("{}", s.trim)}};
+}
+
+Eigen::VectorXd TollesLawsonModelImpl::TrueParameters(const Vehicle&) const {
+  return Eigen::VectorXd::Zero(Dimension());
+}
+
+TlFitOptions TollesLawsonModelImpl::FitOptions(double fs_hz) const {
+  TlFitOptions o;
+  o.design.terms = settings_.terms;
+  o.design.bt_scale_nT = settings_.bt_scale_nT;
+  o.filter = settings_.filter;
+  o.pass_low_hz = settings_.band_low_hz;
+  o.pass_high_hz = settings_.band_high_hz;
+  o.filter_order = settings_.filter_order;
+  o.trim = settings_.filter ? settings_.trim : 0;  // MagNav.jl trims only what it filtered
+  o.fs_hz = fs_hz;
+  return o;
+}
+
+double TollesLawsonModelImpl::SampleRate(const Recording& rec, std::size_t first, std::size_t count) {
+  if (!rec.has_t)
+    throw InputError(fmt::format("{}: model '{}' needs a t column (s) for the sample rate of its band-pass filter "
+                                 "(band_hz); add t or set band_hz=none",
+                                 rec.source, kModel));
+  if (count < 2) throw InputError(fmt::format("{}: model '{}' needs at least 2 rows", rec.source, kModel));
+  std::vector<double> dt(count - 1);
+  for (std::size_t i = 0; i + 1 < count; ++i) {
+    dt[i] = rec.t_s[first + i + 1] - rec.t_s[first + i];
+    if (!(dt[i] > 0))
+      throw InputError(fmt::format("{}: data row {}: t = {} does not increase (previous row t = {}); model '{}' "
+                                   "needs increasing times",
+                                   rec.source, first + i + 2, rec.t_s[first + i + 1], rec.t_s[first + i], kModel));
+  }
+  std::vector<double> sorted = dt;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (std::size_t i = 0; i < dt.size(); ++i)
+    if (std::fabs(dt[i] - median) > 0.01 * median)
+      throw InputError(fmt::format("{}: data row {}: t steps by {} s where the median step is {} s; the band-pass "
+                                   "filter of model '{}' needs evenly sampled rows (split the recording at gaps "
+                                   "with --first/--samples, or set band_hz=none)",
+                                   rec.source, first + i + 2, dt[i], median, kModel));
+  return 1.0 / median;
+}
+
+Eigen::MatrixXd TollesLawsonModelImpl::Design(const Recording& rec, std::size_t first, std::size_t count) const {
+  const auto n = static_cast<Eigen::Index>(count);
+  Eigen::VectorXd b[3] = {Eigen::VectorXd(n), Eigen::VectorXd(n), Eigen::VectorXd(n)};
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Vec3 v = rec.B(first + static_cast<std::size_t>(i), 0);
+    for (int k = 0; k < 3; ++k) b[k][i] = v[k];
+  }
+  TlDesignOptions o;
+  o.terms = settings_.terms;
+  o.bt_scale_nT = settings_.bt_scale_nT;
+  try {
+    return TlDesignMatrix(b[0], b[1], b[2], o);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {} (sample 1 is data row {})", rec.source, e.what(), first + 1));
+  }
+}
+
+AffineRows TollesLawsonModelImpl::BuildRows(const Recording& rec, std::size_t first, std::size_t count) const {
+  if (!rec.has_f)
+    throw InputError(fmt::format("{}: model '{}' needs the scalar magnetometer column f_nT (nT)", rec.source, kModel));
+  if (rec.sensors < 1)
+    throw InputError(fmt::format("{}: model '{}' needs the vector sensor columns b1x, b1y, b1z", rec.source, kModel));
+  const double fs = settings_.filter ? SampleRate(rec, first, count) : 1.0;
+  if (settings_.filter && !(settings_.band_high_hz <= fs / 2.0 && (settings_.band_low_hz > 0 || settings_.band_high_hz < fs / 2.0)))
+    throw InputError(fmt::format("{}: model '{}' setting 'band_hz' = {},{}: expected 0 <= LOW < HIGH <= {} Hz (the "
+                                 "Nyquist frequency of {} Hz sampling; LOW = 0 is a low-pass, HIGH = Nyquist a "
+                                 "high-pass, not both), or none",
+                                 rec.source, kModel, settings_.band_low_hz, settings_.band_high_hz, fs / 2.0, fs));
+  TlFitOptions o = FitOptions(fs);
+  const Eigen::MatrixXd a = Design(rec, first, count);
+  const Eigen::VectorXd f = Eigen::Map<const Eigen::VectorXd>(rec.f_nT.data() + first, static_cast<Eigen::Index>(count));
+  TlFilteredData d;
+  try {
+    d = TlFilterAndTrim(a, f, o);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: model '{}' on {} rows from data row {}: {}", rec.source, kModel, count, first + 1,
+                                 e.what()));
+  }
+  AffineRows rows;
+  rows.condition_number = ConditionNumber(d.design);
+  rows.warning = TlConditionWarning(rows.condition_number, o);
+  rows.note = settings_.filter
+                  ? fmt::format("{} of {} rows after band-pass filtering ({}-{} Hz at {:.6g} Hz) and trimming {} at "
+                                "either end",
+                                d.design.rows(), count, settings_.band_low_hz, settings_.band_high_hz, fs,
+                                settings_.trim)
+                  : fmt::format("{} rows, unfiltered", count);
+  // Internal coordinates: coef = scale .* x, so A coef = (A diag(scale)) x.
+  rows.a = d.design;
+  for (int k = 0; k < Dimension(); ++k) rows.a.col(k) *= parameters_[static_cast<std::size_t>(k)].scale;
+  rows.y = std::move(d.scalar_nT);
+  return rows;
+}
+
+Eigen::VectorXd TollesLawsonModelImpl::ScalarInterference(const Eigen::VectorXd& p, const Recording& rec) const {
+  if (p.size() != Dimension())
+    throw InputError(fmt::format("model '{}': {} coefficients for {} terms' {} columns", kModel, p.size(),
+                                 Join(settings_.terms), Dimension()));
+  return TlInterference(Design(rec, 0, rec.rows), p);
+}
+
+const CalibrationModel& TollesLawsonModel() {
+  static const TollesLawsonModelImpl m;
+  return m;
+}
+
+}  // namespace gradcomp
