@@ -221,8 +221,8 @@ AffineRows TollesLawsonModelImpl::BuildRows(const Recording& rec, std::size_t fi
     throw InputError(fmt::format("{}: model '{}' needs the vector sensor columns b1x, b1y, b1z", rec.source, kModel));
   const double fs = settings_.filter ? SampleRate(rec, first, count) : 1.0;
   if (settings_.filter && !(settings_.band_high_hz <= fs / 2.0 && (settings_.band_low_hz > 0 || settings_.band_high_hz < fs / 2.0)))
-    throw InputError(fmt::format("{}: model '{}' setting 'band_hz' = {},{}: expected 0 <= LOW < HIGH <= {} Hz (the "
-                                 "Nyquist frequency of {} Hz sampling; LOW = 0 is a low-pass, HIGH = Nyquist a "
+    throw InputError(fmt::format("{}: model '{}' setting 'band_hz' = {},{}: expected 0 <= LOW < HIGH <= {:.6g} Hz (the "
+                                 "Nyquist frequency of {:.6g} Hz sampling; LOW = 0 is a low-pass, HIGH = Nyquist a "
                                  "high-pass, not both), or none",
                                  rec.source, kModel, settings_.band_low_hz, settings_.band_high_hz, fs / 2.0, fs));
   TlFitOptions o = FitOptions(fs);

@@ -51,10 +51,13 @@ add_executable(gradcomp_estimators_tests
   estimators/test_faults.cpp
   estimators/test_dipole_fit.cpp
   estimators/test_models.cpp
-  estimators/test_model_conformance.cpp)
+  estimators/test_model_conformance.cpp
+  estimators/test_tolles_lawson_model.cpp)
 target_link_libraries(gradcomp_estimators_tests
   PRIVATE gradcomp_estimators gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_include_directories(gradcomp_estimators_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/estimators)
+# Real flight data from MagNav.jl's test suite (tests/data/magnav/README.md).
+target_compile_definitions(gradcomp_estimators_tests PRIVATE GRADCOMP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(gradcomp_estimators_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS estimators)
 
 add_executable(gradcomp_harness_tests

@@ -12,14 +12,21 @@
 //   equal to the model's F at its parameters (exact and local ones also F <= F(0)).
 // Budgets are short (max_evaluations 20 000 for the non-exact classes) so the suite
 // stays fast; bounds contain the truth.
+// - tolles-lawson (affine, its own rows: no array, no mode) on a synthetic recording
+//   with known coefficients (the classic 16 terms) and 0.01 nT noise: exact-class estimators reach the
+//   least-squares optimum that the Tolles-Lawson core solves independently (QR) to
+//   1e-6 relative, local ones to 1e-4; every estimator stays finite, inside the
+//   model's default box, with the objective it reports equal to F at its parameters.
 #include <gtest/gtest.h>
 
 #include "estimators/eddy_model.hpp"
 #include "estimators/model_uncertainty.hpp"
 #include "estimators/physical_model.hpp"
 #include "estimators/registry.hpp"
+#include "estimators/tolles_lawson_model.hpp"
 #include "fixtures.hpp"
 #include "test_support.hpp"
+#include "tl_fixture.hpp"
 
 namespace gradcomp {
 namespace {
@@ -117,6 +124,68 @@ INSTANTIATE_TEST_SUITE_P(EveryEstimatorModelMode, ModelConformance, ::testing::V
     if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
   return n;
 });
+
+const test::TlDataset& TlData() {
+  static const test::TlDataset d = test::MakeTlDataset(400, 0.01, 5);
+  return d;
+}
+
+class TollesLawsonConformance : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(TollesLawsonConformance, MeetsItsAccuracyClass) {
+  const auto& d = TlData();
+  Settings terms;
+  terms.Set("terms", test::kTlTerms);
+  const auto configured = TollesLawsonModel().Configure(terms);
+  const CalibrationModel& model = *configured;
+  const ModelProblem p(model, d.rec);
+  const auto est = DefaultRegistry().Create(GetParam());
+  const Accuracy cls = est->Info().accuracy;
+  EstimatorOptions o;
+  o.seed = 3;
+  o.bounds = Bounds::None();
+  o.parameter_bounds = model.DefaultBox();
+  ASSERT_TRUE(o.parameter_bounds->Contains(d.truth));
+  if (cls == Accuracy::kGlobalWithinBudget || cls == Accuracy::kBestEffort) o.max_evaluations = 20000;
+  o.time_budget_s = cls == Accuracy::kExact || cls == Accuracy::kLocalOptimum ? 20.0 : 1.0;
+  // The optimum, independently: the core's QR solve of the same filtered rows.
+  Eigen::VectorXd bx(400), by(400), bz(400), f(400);
+  for (int i = 0; i < 400; ++i) {
+    const Vec3 b = d.rec.B(std::size_t(i), 0);
+    bx[i] = b.x(), by[i] = b.y(), bz[i] = b.z(), f[i] = d.rec.f_nT[std::size_t(i)];
+  }
+  const TlFit core = FitTollesLawson(bx, by, bz, f, static_cast<const TollesLawsonModelImpl&>(model).FitOptions(10.0));
+  ASSERT_LT(test::RelErr(core.coef, d.truth), 0.05);  // noise 0.01 nT: the optimum is near the truth
+  const EstimatorSummary s = est->Solve(p, o);
+  SCOPED_TRACE(s.BriefReport());
+  ASSERT_EQ(s.parameters.size(), 16);
+  ASSERT_TRUE(s.parameters.allFinite());
+  if (cls == Accuracy::kBestEffort && s.status == SolveStatus::kFailed) return;
+  EXPECT_NE(s.status, SolveStatus::kFailed);
+  EXPECT_NE(s.status, SolveStatus::kNumericalFailure);
+  const Eigen::VectorXd x = p.ToInternal(s.parameters);
+  EXPECT_NEAR(s.objective, std::max(0.0, p.Objective(x.data())), 1e-9 * p.ZeroObjective());
+  if (est->Info().uses_bounds) {
+    EXPECT_TRUE(o.parameter_bounds->Contains(s.parameters));
+  }
+  const bool exact = cls == Accuracy::kExact, local = cls == Accuracy::kLocalOptimum;
+  if (!exact && !local) return;
+  EXPECT_LE(s.objective, p.ZeroObjective());
+  const Eigen::VectorXd xo = p.ToInternal(core.coef);
+  EXPECT_LE((x - xo).norm() / xo.norm(), exact ? 1e-6 : 1e-4);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryEstimator, TollesLawsonConformance, ::testing::ValuesIn([] {
+                           std::vector<std::string> names;
+                           for (const auto& e : DefaultRegistry().List()) names.push_back(e.name);
+                           return names;
+                         }()),
+                         [](const auto& tp) {
+                           std::string n = tp.param;
+                           for (char& ch : n)
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           return n;
+                         });
 
 TEST(ModelConformance, CoefficientBoundsAreRejectedForOtherModels) {
   const auto& d = Data();

@@ -43,14 +43,14 @@ RowMatrix NumericJacobian(const ModelProblem& p, std::size_t s, const Eigen::Vec
   return j;
 }
 
-TEST(Models, RegistryListsTheThreeAndRejectsUnknownNames) {
-  ASSERT_EQ(Models().size(), 3u);
+TEST(Models, RegistryListsTheFourAndRejectsUnknownNames) {
+  ASSERT_EQ(Models().size(), 4u);
   EXPECT_EQ(Models()[0]->Name(), "coefficients");
   EXPECT_EQ(&ModelByName("physical"), &PhysicalModel());
   EXPECT_EQ(ModelByName("eddy").Dimension(), 63);
   const std::string msg = test::InputErrorMessage([] { ModelByName("tolles_lawson"); });
   EXPECT_TRUE(test::Contains(msg, "tolles_lawson"));
-  EXPECT_TRUE(test::Contains(msg, "coefficients, physical, eddy"));
+  EXPECT_TRUE(test::Contains(msg, "coefficients, physical, eddy, tolles-lawson"));
 }
 
 TEST(CoefficientsModel, IsTodaysProblemBitForBit) {
