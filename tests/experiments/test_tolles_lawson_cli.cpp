@@ -1,0 +1,136 @@
+// gradcomp calibrate --model tolles-lawson and compensate on the shipped real flight
+// data (MagNav.jl's test_data_TL.mat, settings from its test_data_params.mat): the
+// compensated signal reproduces the peer's mag_1_c; bad input exits 2 naming the key.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <string>
+
+#include "cli_support.hpp"
+#include "experiments/results/coefficients_io.hpp"
+#include "model/csv_table.hpp"
+#include "model/mat_file.hpp"
+#include "model/recording.hpp"
+#include "test_support.hpp"
+
+namespace gradcomp {
+namespace {
+
+using test::Contains;
+using test::Quote;
+using test::RunCli;
+using test::TempDir;
+
+std::string Data(const char* f) { return test::kSourceDir + "/tests/data/magnav/" + f; }
+
+class TollesLawsonCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto r = RunCli(dir_.path().string(),
+                          "import " + Quote(Data("test_data_TL.mat")) + " --map magnav-tl --out rec.csv");
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  std::string Path() const { return dir_.path().string(); }
+  TempDir dir_;
+};
+
+TEST_F(TollesLawsonCli, CalibrateAndCompensateReproduceMagNavsCompensation) {
+  const ColumnTable prm = ReadMatFile(Data("test_data_params.mat"));
+  const std::string sets =
+      fmt::format("--set band_hz={},{} --set trim={} --set bt_scale_nT={} --set ridge={}",
+                  prm.scalars.at("params.TL.pass1"), prm.scalars.at("params.TL.pass2"),
+                  std::lround(prm.scalars.at("params.TL.trim")), prm.scalars.at("params.TL.Bt_scale"),
+                  prm.scalars.at("params.TL.lambda"));
+  std::string out;
+  auto r = test::RunCliBoth(Path(), "calibrate rec.csv --model tolles-lawson --estimator lls " + sets + " --out c.json",
+                            &out);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(Contains(out, "condition number")) << out;
+  const CoefficientsFile c = ReadCoefficients(dir_.File("c.json"));
+  EXPECT_EQ(c.model, "tolles-lawson");
+  ASSERT_EQ(c.parameters.size(), 18);
+  ASSERT_TRUE(c.has_condition_number);
+  EXPECT_GT(c.condition_number, 1e3);  // 5875 on this segment
+  EXPECT_LT(c.condition_number, 1e6);
+  EXPECT_EQ(c.rows_fitted, 960);
+  const std::string json = test::ReadFile(dir_.File("c.json"));
+  EXPECT_TRUE(Contains(json, "\"terms\": \"permanent,induced,eddy\"")) << json.substr(0, 400);
+  EXPECT_FALSE(Contains(json, "positions_m"));  // no gradiometer
+  // The parameter names in MagNav.jl's column order.
+  EXPECT_LT(json.find("\"cx\",\n"), json.find("\"cx*Bx\",\n"));
+  EXPECT_LT(json.find("\"cz*Bz\",\n"), json.find("\"cx*dBx\",\n"));
+
+  r = RunCli(Path(), "compensate rec.csv --coeffs c.json --out comp.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const ColumnTable t = ReadCsvTable(dir_.File("comp.csv"));
+  const ColumnTable peer = ReadMatFile(Data("test_data_TL.mat"));
+  const auto& mag_1_c = peer.columns[*peer.Find("TL_data.mag_1_c")];
+  const auto& fc = t.columns[*t.Find("f_c_nT")];
+  const auto& ftl = t.columns[*t.Find("f_tl_nT")];
+  const auto& f = t.columns[*t.Find("f_nT")];
+  ASSERT_EQ(fc.size(), 1000u);
+  double mean = 0, sq = 0;
+  for (std::size_t i = 0; i < 1000; ++i) {
+    EXPECT_NEAR(fc[i], f[i] - ftl[i], 1e-9 * std::abs(f[i]));
+    mean += fc[i] - mag_1_c[i];
+  }
+  mean /= 1000;
+  for (std::size_t i = 0; i < 1000; ++i) sq += std::pow(fc[i] - mag_1_c[i] - mean, 2);
+  EXPECT_LT(std::sqrt(sq / 999), 0.1);
+  // Once more: compensate refuses to write its columns twice.
+  r = RunCli(Path(), "compensate comp.csv --coeffs c.json --out comp2.csv");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "f_tl_nT")) << r.err;
+}
+
+TEST_F(TollesLawsonCli, BadInputExitsTwoNamingTheKeyOrColumn) {
+  struct Case {
+    std::string args, expected;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"calibrate rec.csv --model tolles-lawson --estimator lls --set terms=permanent,edy --out c.json", "edy"},
+           {"calibrate rec.csv --model tolles-lawson --estimator lls --set band_hz=0.1,7 --out c.json", "band_hz"},
+           {"calibrate rec.csv --model tolles-lawson --estimator lls --set ridge=-1 --out c.json", "ridge"},
+           {"calibrate rec.csv --model tolles-lawson --estimator lls --set colour=red --out c.json", "terms"},
+           {"calibrate rec.csv --estimator lls --out c.json", "--array"},
+       }) {
+    const auto r = RunCli(Path(), c.args);
+    EXPECT_EQ(r.status, 2) << c.args << ": " << r.err;
+    EXPECT_TRUE(Contains(r.err, c.expected)) << c.args << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir_.File("c.json"))) << c.args;
+  }
+  // Without the scalar magnetometer or the vector sensor.
+  const std::string text = test::ReadFile(dir_.File("rec.csv"));
+  std::string no_f, no_b;
+  {
+    std::size_t start = 0;
+    while (start < text.size()) {
+      std::size_t end = text.find('\n', start);
+      if (end == std::string::npos) end = text.size();
+      const std::string line = text.substr(start, end - start);
+      start = end + 1;
+      if (line.empty() || line[0] == '#') continue;
+      const std::size_t last = line.rfind(',');
+      no_f += line.substr(0, last) + "\n";                                      // t,b1x,b1y,b1z
+      no_b += line.substr(0, line.find(',')) + "," + line.substr(last + 1) + "\n";  // t,f_nT
+    }
+  }
+  test::WriteFile(dir_.File("nof.csv"), no_f);
+  test::WriteFile(dir_.File("nob.csv"), no_b);
+  auto r = RunCli(Path(), "calibrate nof.csv --model tolles-lawson --estimator lls --out c.json");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "f_nT")) << r.err;
+  r = RunCli(Path(), "calibrate nob.csv --model tolles-lawson --estimator lls --out c.json");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "b1x")) << r.err;
+  ASSERT_EQ(RunCli(Path(), "calibrate rec.csv --model tolles-lawson --estimator lls --out c.json").status, 0);
+  r = RunCli(Path(), "compensate nof.csv --coeffs c.json --out comp.csv");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "f_nT")) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("comp.csv")));
+}
+
+}  // namespace
+}  // namespace gradcomp
