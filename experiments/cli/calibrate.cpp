@@ -147,6 +147,9 @@ Runner AddCalibrate(CLI::App& app) {
       if (keys.empty()) throw;
       throw InputError(fmt::format("{} (model '{}' settings: {})", e.what(), model.Name(), fmt::join(keys, ", ")));
     }
+    if (!gradiometer && a->sigma)
+      fmt::print(stderr, "gradcomp: warning: model '{}' writes no coefficient uncertainty: --sigma ignored\n",
+                 model.Name());
     if (!gradiometer)
       return RunScalarModelCalibration(model, rec, a->recording, a->estimator, a->bounds, a->out, *est,
                                        static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt);
