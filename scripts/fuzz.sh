@@ -17,7 +17,7 @@ model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle
        model/trajectory.cpp model/simulator.cpp model/recording.cpp model/csv_table.cpp model/atomic_file.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
-        estimators/eddy_model.cpp estimators/problem.cpp)
+        estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp model/tolles_lawson.cpp estimators/problem.cpp)
 
 build() {  # name, sources..., then -- libraries
   local name=$1; shift
