@@ -16,8 +16,10 @@ option(GRADCOMP_BUILD_PYTHON "Build the Python module gradcomp (python/, needs p
 # they are position-independent; without semantic interposition, -fPIC makes the same
 # inlining decisions as the executables' default -fPIE (GCC's -O3 warnings differ
 # otherwise) and costs them nothing.
-set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-add_compile_options($<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-fno-semantic-interposition>)
+if(GRADCOMP_BUILD_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  add_compile_options($<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-fno-semantic-interposition>)
+endif()
 
 # Warnings for our own targets only; third-party headers come in as SYSTEM.
 add_library(gradcomp_warnings INTERFACE)

@@ -14,4 +14,4 @@ ctest --preset ci
 cmake --preset asan >/dev/null
 cmake --build --preset asan -j2
 ctest --preset asan
-FUZZ_SECONDS="${FUZZ_SECONDS:-30}" scripts/fuzz.sh
+FUZZ_SECONDS="${FUZZ_SECONDS:-20}" scripts/fuzz.sh

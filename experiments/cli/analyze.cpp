@@ -41,13 +41,7 @@ Runner AddAnalyze(CLI::App& app) {
     const Gradiometer grad = LoadArray(a->array);
     const Recording all = ReadRecordingCsv(a->recording);
     // The same rows calibrate --first/--samples would calibrate on.
-    const long long first = a->first.value_or(0);
-    if (first < 0 || static_cast<std::size_t>(first) >= all.rows)
-      throw InputError(fmt::format("--first {}: expected a row index from 0 to {}", first, all.rows - 1));
-    const long long available = static_cast<long long>(all.rows) - first;
-    const long long count = a->samples.value_or(available);
-    if (count < 1 || count > available)
-      throw InputError(fmt::format("--samples {}: expected 1 to {} rows", count, available));
+    const auto [first, count] = SelectRows(all.rows, a->first, a->samples);
     const Recording rec = all.Slice(static_cast<std::size_t>(first), static_cast<std::size_t>(count));
     if (model.Name() != CoefficientsModel().Name()) {
       const ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, a->sigma, tol);

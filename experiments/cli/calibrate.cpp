@@ -38,6 +38,17 @@ int RunScalarModelCalibration(const CalibrationModel& model, const Recording& re
                               const std::string& estimator, const std::string& bounds, const std::string& out,
                               Estimator& est, std::size_t first, std::size_t count, EstimatorOptions opt);
 
+RowRange SelectRows(std::size_t rows, std::optional<long long> first_arg, std::optional<long long> samples) {
+  const long long first = first_arg.value_or(0);
+  if (first < 0 || static_cast<std::size_t>(first) >= rows)
+    throw InputError(fmt::format("--first {}: expected a row index from 0 to {}", first, rows - 1));
+  const long long available = static_cast<long long>(rows) - first;
+  const long long count = samples.value_or(available);
+  if (count < 1 || count > available)
+    throw InputError(fmt::format("--samples {}: expected 1 to {} rows", count, available));
+  return {first, count};
+}
+
 Settings ParseSettings(const std::vector<std::string>& kv) {
   Settings s;
   for (const auto& item : kv) {
@@ -114,13 +125,7 @@ Runner AddCalibrate(CLI::App& app) {
     ReadOptions read;
     read.min_sensors = model.SensorsNeeded();
     const Recording rec = ReadRecordingCsv(a->recording, read);
-    const long long first = a->first.value_or(0);
-    if (first < 0 || static_cast<std::size_t>(first) >= rec.rows)
-      throw InputError(fmt::format("--first {}: expected a row index from 0 to {}", first, rec.rows - 1));
-    const long long available = static_cast<long long>(rec.rows) - first;
-    const long long count = a->samples.value_or(available);
-    if (count < 1 || count > available)
-      throw InputError(fmt::format("--samples {}: expected 1 to {} rows", count, available));
+    const auto [first, count] = SelectRows(rec.rows, a->first, a->samples);
     if (gradiometer && count < kMinSamples)
       throw InputError(fmt::format("{}: {} sample(s) given; {} mode needs at least {} samples (4 unknowns per "
                                    "coefficient group: phi = [B1', 1])",

@@ -17,6 +17,28 @@
 
 namespace gradcomp::cli {
 
+namespace {
+// What every model's coefficients file says of its solve.
+CoefficientsFile SolvedFile(const CalibrationModel& model, const std::string& estimator, const EstimatorSummary& sum,
+                            const std::string& bounds, const std::string& recording, std::size_t count, int rank) {
+  CoefficientsFile c;
+  c.model = model.Name();
+  c.parameters = sum.parameters;
+  c.estimator = estimator;
+  c.status = ToString(sum.status);
+  c.message = sum.message;
+  c.bounds = bounds;
+  c.source = recording;
+  c.samples = static_cast<long long>(count);
+  c.objective = sum.objective;
+  c.rank = rank;
+  c.iterations = sum.iterations;
+  c.evaluations = sum.evaluations;
+  c.solve_time_s = sum.solve_time_s;
+  return c;
+}
+}  // namespace
+
 int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recording& rec, const Gradiometer& grad,
                         const std::string& recording, const std::string& estimator, const std::string& bounds,
                         const std::string& out, std::optional<double> sigma, Estimator& est, std::size_t first,
@@ -33,23 +55,10 @@ int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recordin
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, x);
   if (sigma && !(*sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
 
-  CoefficientsFile c;
+  CoefficientsFile c = SolvedFile(model, estimator, sum, bounds, recording, count, id.rank);
   c.positions_m = grad.positions_m();
   c.coefficients = Coefficients::FromTheta(sum.theta);
-  c.model = model.Name();
-  c.parameters = sum.parameters;
   c.mode = ToString(mode);
-  c.estimator = estimator;
-  c.status = ToString(sum.status);
-  c.message = sum.message;
-  c.bounds = bounds;
-  c.source = recording;
-  c.samples = static_cast<long long>(count);
-  c.objective = sum.objective;
-  c.rank = id.rank;
-  c.iterations = sum.iterations;
-  c.evaluations = sum.evaluations;
-  c.solve_time_s = sum.solve_time_s;
   WriteCoefficients(out, c);
   fmt::print("{} {} {}: {} samples, rank {} of {}, F = {:.6g}, {} iterations, {:.3g} s, {}\n", estimator,
              model.Name(), ToString(mode), count, id.rank, model.Dimension(), sum.objective, sum.iterations,
@@ -73,21 +82,8 @@ int RunScalarModelCalibration(const CalibrationModel& model, const Recording& re
     return 1;
   }
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, problem.ToInternal(sum.parameters));
-  CoefficientsFile c;
-  c.model = model.Name();
+  CoefficientsFile c = SolvedFile(model, estimator, sum, bounds, recording, count, id.rank);
   c.model_settings = model.SettingValues();
-  c.parameters = sum.parameters;
-  c.estimator = estimator;
-  c.status = ToString(sum.status);
-  c.message = sum.message;
-  c.bounds = bounds;
-  c.source = recording;
-  c.samples = static_cast<long long>(count);
-  c.objective = sum.objective;
-  c.rank = id.rank;
-  c.iterations = sum.iterations;
-  c.evaluations = sum.evaluations;
-  c.solve_time_s = sum.solve_time_s;
   c.has_condition_number = true;
   c.condition_number = rows.condition_number;
   c.warning = rows.warning;

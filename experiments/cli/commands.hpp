@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,13 @@ Runner AddAnalyze(CLI::App& app);
 Runner AddTable(CLI::App& app);
 Runner AddReport(CLI::App& app);
 Runner AddImport(CLI::App& app);
+
+// The rows --first/--samples choose of a recording of `rows` rows: [first, first +
+// count), default all; InputError naming the option when they are out of range.
+struct RowRange {
+  long long first = 0, count = 0;
+};
+RowRange SelectRows(std::size_t rows, std::optional<long long> first, std::optional<long long> samples);
 
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);

@@ -264,6 +264,11 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       }
     }
     const CalibrationModel& model = *cfg.calibration.model;
+    if (!model.UsesGradiometer())
+      r.Fail("model", fmt::format("a gradiometer model (coefficients, physical, eddy): '{}' fits a scalar "
+                                  "magnetometer, which the simulator does not write (calibrate it from a "
+                                  "recording with gradcomp calibrate --model {})",
+                                  model.Name(), model.Name()));
     const bool coefficients = model.Name() == CoefficientsModel().Name();
     if (!coefficients) cfg.calibration.bounds = BoundsChoice::kNone;  // the seed's box is for the 36 k, b
     if (auto b = r.String("bounds")) {

@@ -91,7 +91,9 @@ TEST_P(Conformance, ClassHoldsOnASkewedArrayWithANearTargetAndNoise) {
   const EstimatorSummary s = est->Solve(p, WideOptions());
   SCOPED_TRACE(s.BriefReport());
   ASSERT_TRUE(s.theta.allFinite());
-  if (info.uses_bounds) EXPECT_TRUE(Bounds::WideBox().Contains(s.theta));
+  if (info.uses_bounds) {
+    EXPECT_TRUE(Bounds::WideBox().Contains(s.theta));
+  }
   const double excess = (s.objective - f_star) / (f0 - f_star);
   const Vector36 x = CalibrationProblem::ToInternal(lls.theta);
   const double rel = (CalibrationProblem::ToInternal(s.theta) - x).norm() / x.norm();

@@ -149,6 +149,10 @@ TEST(ModelRuns, RunModelOptionIsTheExperimentKey) {
   EXPECT_EQ(both.status, 2);
   EXPECT_TRUE(Contains(both.err, "[sweep]")) << both.err;
   EXPECT_EQ(RunCli(cwd, "run s.toml --dry-run").status, 0);
+  // A scalar-magnetometer model has nothing to fit in a simulated gradiometer run.
+  const auto tl = RunCli(cwd, "run t.toml --model tolles-lawson --dry-run");
+  EXPECT_EQ(tl.status, 2);
+  EXPECT_TRUE(Contains(tl.err, "calibration.model")) << tl.err;
 }
 
 }  // namespace
