@@ -33,7 +33,7 @@ build() {  # name, sources..., then -- libraries
 
 build fuzz_recording tests/fuzz/fuzz_recording.cpp "${model[@]}"
 build fuzz_experiment tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp \
-      experiments/config/sweep.cpp estimators/problem.cpp "${model[@]}" -- -ltomlplusplus
+      experiments/config/sweep.cpp "${models[@]}" "${model[@]}" -- -ltomlplusplus
 build fuzz_coefficients tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" \
       "${model[@]}"
 

@@ -62,7 +62,9 @@ TEST(ModelRuns, EddyModelCompensatesWhatTheCoefficientsCannot) {
   EXPECT_EQ(e.rank, 63);
   EXPECT_GT(e.comp_percent, 99.9) << e.message;
   EXPECT_LT(e.theta_err, 2e-2);
-  const TrialRow& c = Trial(kEddyExperiment).rows.at(0);
+  const TrialOutput coefficients = Trial(kEddyExperiment);
+  ASSERT_EQ(coefficients.rows.size(), 1u);
+  const TrialRow& c = coefficients.rows[0];
   EXPECT_EQ(c.rank, 36);
   EXPECT_LT(c.comp_percent, 99.0);
   EXPECT_GT(e.comp_percent - c.comp_percent, 1.0);
