@@ -14,6 +14,8 @@ namespace gradcomp::test {
 
 inline const std::string kExe = GRADCOMP_EXE;
 inline const std::string kSourceDir = GRADCOMP_SOURCE_DIR;
+// A file of the shipped MagNav.jl test data (tests/data/magnav/).
+inline std::string MagNavData(const char* file) { return kSourceDir + "/tests/data/magnav/" + file; }
 
 inline std::string Quote(const std::string& s) {
   std::string q = "'";

@@ -42,6 +42,12 @@ struct Stats {
   double mean = NAN, std = NAN, median = NAN;
 };
 
+// The median of sorted values (equal middle values, e.g. two +inf, are returned as they are).
+double MedianOfSorted(const std::vector<double>& v) {
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : (v[m - 1] == v[m] ? v[m] : 0.5 * (v[m - 1] + v[m]));
+}
+
 // Over the finite values only.
 Stats Describe(std::vector<double> v) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
@@ -53,8 +59,7 @@ Stats Describe(std::vector<double> v) {
   for (double x : v) ss += (x - s.mean) * (x - s.mean);
   s.std = v.size() > 1 ? std::sqrt(ss / (n - 1)) : 0.0;
   std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  s.median = v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+  s.median = MedianOfSorted(v);
   return s;
 }
 
@@ -129,8 +134,7 @@ double MedianOfNumbers(std::vector<double> v) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : (v[m - 1] == v[m] ? v[m] : 0.5 * (v[m - 1] + v[m]));
+  return MedianOfSorted(v);
 }
 
 std::string Sci(double v) { return std::isfinite(v) ? fmt::format("{:.2e}", v) : "–"; }

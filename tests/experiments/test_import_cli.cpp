@@ -19,7 +19,7 @@ using test::Quote;
 using test::RunCli;
 using test::TempDir;
 
-std::string Data(const char* f) { return test::kSourceDir + "/tests/data/magnav/" + f; }
+std::string Data(const char* f) { return test::MagNavData(f); }
 
 TEST(ImportCli, MagNavTlRecordingGivesThePeersCompensation) {
   TempDir dir;

@@ -23,7 +23,7 @@ using test::Quote;
 using test::RunCli;
 using test::TempDir;
 
-std::string Data(const char* f) { return test::kSourceDir + "/tests/data/magnav/" + f; }
+std::string Data(const char* f) { return test::MagNavData(f); }
 
 class TollesLawsonCli : public ::testing::Test {
  protected:
