@@ -18,7 +18,7 @@ std::string AccuracyLabel(const EstimatorInfo& e) {
 }  // namespace
 
 Runner AddEstimators(CLI::App& app) {
-  CLI::App* sub = app.add_subcommand("estimators", "List the estimators and what they do with bounds");
+  CLI::App* sub = app.add_subcommand("estimators", "List the estimators: what they do with bounds, whether they are seeded, their accuracy class");
   return [sub]() -> int {
     if (!sub->parsed()) return -1;
     const auto list = DefaultRegistry().List();
