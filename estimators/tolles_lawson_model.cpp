@@ -154,8 +154,22 @@ std::vector<std::pair<std::string, std::string>> TollesLawsonModelImpl::SettingV
           {"trim", fmt::format("{}", s.trim)}};
 }
 
-Eigen::VectorXd TollesLawsonModelImpl::TrueParameters(const Vehicle&) const {
-  return Eigen::VectorXd::Zero(Dimension());
+Eigen::VectorXd TollesLawsonModelImpl::TrueParameters(const Vehicle& v) const {
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(Dimension());
+  if (!v.scalar) return p;
+  // The vehicle's columns by name into this model's; a column "ci*Bj" or "ci*dBj" is
+  // divided by Bt_scale, so its coefficient scales with this model's S over the
+  // vehicle's. Terms the model lacks are its model error (left out here).
+  const std::vector<std::string> mine = TlColumnNames(settings_.terms);
+  const std::vector<std::string> theirs = TlColumnNames(v.scalar->design.terms);
+  const double ratio = settings_.bt_scale_nT / v.scalar->design.bt_scale_nT;
+  for (std::size_t j = 0; j < theirs.size(); ++j) {
+    const auto it = std::find(mine.begin(), mine.end(), theirs[j]);
+    if (it == mine.end()) continue;
+    const bool scaled = theirs[j].find('*') != std::string::npos;
+    p[it - mine.begin()] = v.scalar->coefficients_nT[j] * (scaled ? ratio : 1.0);
+  }
+  return p;
 }
 
 TlFitOptions TollesLawsonModelImpl::FitOptions(double fs_hz) const {

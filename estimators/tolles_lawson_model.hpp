@@ -78,8 +78,9 @@ class TollesLawsonModelImpl final : public CalibrationModel {
   Eigen::VectorXd ScalarInterference(const Eigen::VectorXd& p, const Recording& rec) const override;
   // No gradiometer coefficients: zero.
   Theta ImpliedTheta(const Eigen::VectorXd&) const override { return Theta::Zero(); }
-  // The simulator's vehicles carry no scalar-magnetometer interference: zero.
-  Eigen::VectorXd TrueParameters(const Vehicle&) const override;
+  // The vehicle's scalar-magnetometer interference (Vehicle::scalar) in this model's
+  // columns (zero without one; columns the vehicle lacks are zero).
+  Eigen::VectorXd TrueParameters(const Vehicle& v) const override;
 
   const TlModelSettings& settings() const { return settings_; }
   // The design options and fit options (ridge 0) for a recording sampled at fs_hz.

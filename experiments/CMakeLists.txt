@@ -39,6 +39,7 @@ add_library(gradcomp_experiments_run
   run/runner.cpp
   run/localisation_metric.cpp
   run/mode_evaluation.cpp
+  run/scalar_evaluation.cpp
   run/model_analysis.cpp)
 target_link_libraries(gradcomp_experiments_run
   PUBLIC gradcomp_experiments_results Threads::Threads

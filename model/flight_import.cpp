@@ -6,6 +6,8 @@
 #include <fmt/format.h>
 #include <fstream>
 #include <iterator>
+#include <cmath>
+#include <limits>
 
 #include "model/atomic_file.hpp"
 #include "model/common.hpp"
@@ -70,6 +72,47 @@ void WriteImportedCsv(const std::string& path, const ImportedTable& t, const std
     fmt::format_to(it, "\n");
   }
   WriteFileAtomically(path, std::string_view(out.data(), out.size()));
+}
+
+Recording ToRecording(const ImportedTable& t, const std::string& source) {
+  if (t.sensors < 1)
+    throw InputError(fmt::format("{}: no complete vector sensor (b1x, b1y, b1z) in the mapped columns", source));
+  Recording rec;
+  rec.source = source;
+  rec.rows = t.rows;
+  rec.sensors = t.sensors;
+  rec.b_nT.assign(12 * t.rows, std::numeric_limits<double>::quiet_NaN());
+  const auto column = [&](const std::string& name) -> const std::vector<double>* {
+    const auto it = std::find(t.names.begin(), t.names.end(), name);
+    return it == t.names.end() ? nullptr : &t.columns[static_cast<std::size_t>(it - t.names.begin())];
+  };
+  const auto finite = [&](const std::vector<double>& v, const std::string& name) {
+    for (std::size_t r = 0; r < v.size(); ++r)
+      if (!std::isfinite(v[r]))
+        throw InputError(fmt::format("{}: row {}: column {} is not a finite number", source, r + 1, name));
+  };
+  for (int k = 0; k < t.sensors; ++k)
+    for (int a = 0; a < 3; ++a) {
+      const std::string name = fmt::format("b{}{}", k + 1, "xyz"[a]);
+      const std::vector<double>* v = column(name);
+      if (!v) throw InputError(fmt::format("{}: sensor {} is incomplete: no {}", source, k + 1, name));
+      finite(*v, name);
+      for (std::size_t r = 0; r < t.rows; ++r) rec.b_nT[12 * r + static_cast<std::size_t>(3 * k + a)] = (*v)[r];
+    }
+  if (const std::vector<double>* v = column("t")) finite(*v, "t"), rec.t_s = *v, rec.has_t = true;
+  if (const std::vector<double>* v = column("f_nT")) finite(*v, "f_nT"), rec.f_nT = *v, rec.has_f = true;
+  const std::vector<double>*roll = column("roll"), *pitch = column("pitch"), *yaw = column("yaw");
+  if (roll && pitch && yaw) {
+    rec.has_attitude = true;
+    rec.attitude.reserve(3 * t.rows);
+    for (std::size_t r = 0; r < t.rows; ++r) rec.attitude.insert(rec.attitude.end(), {(*roll)[r], (*pitch)[r], (*yaw)[r]});
+  }
+  return rec;
+}
+
+Recording ReadMappedRecording(const std::string& path, const std::string& map) {
+  const ColumnTable table = ReadFlightFile(path);
+  return ToRecording(ApplyColumnMap(table, map.empty() ? IdentityMap(table) : LoadColumnMap(map)), path);
 }
 
 }  // namespace gradcomp

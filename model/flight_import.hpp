@@ -8,6 +8,7 @@
 #include "model/column_map.hpp"
 #include "model/column_table.hpp"
 #include "model/csv_table.hpp"
+#include "model/recording.hpp"
 
 namespace gradcomp {
 
@@ -26,5 +27,14 @@ ColumnTable ReadFlightFile(const std::string& path, std::optional<FlightFormat> 
 // Writes the table as a recording CSV (atomically; `comment` as a '#' line first).
 // Numbers in shortest round-trip form.
 void WriteImportedCsv(const std::string& path, const ImportedTable& t, const std::string& comment);
+
+// The table as a recording in memory, as WriteImportedCsv then ReadRecordingCsv would
+// give it (sensors beyond t.sensors NaN); InputError naming `source` when it has no
+// complete vector sensor or a value is not finite.
+Recording ToRecording(const ImportedTable& t, const std::string& source);
+
+// Any flight-data file through a mapping (a built-in name or a mapping file; empty:
+// the identity mapping), as a recording in memory: what `gradcomp import` would write.
+Recording ReadMappedRecording(const std::string& path, const std::string& map);
 
 }  // namespace gradcomp

@@ -54,6 +54,8 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
   out.sensors = sensors;
   out.has_f = has_f;
   copy(f_nT, out.f_nT, 1);
+  out.has_fref = has_fref;
+  copy(fref_nT, out.fref_nT, 1);
   out.header_line = header_line;
   if (!lines.empty())
     out.lines.assign(lines.begin() + static_cast<std::ptrdiff_t>(first),
@@ -64,7 +66,7 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
 namespace {
 
 // Where a column's values go.
-enum class Slot : std::uint8_t { kIgnore, kB, kGref, kGtrue, kT, kAttitude, kF };
+enum class Slot : std::uint8_t { kIgnore, kB, kGref, kGtrue, kT, kAttitude, kF, kFref };
 struct Target {
   Slot slot = Slot::kIgnore;
   std::uint8_t index = 0;
@@ -279,6 +281,7 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
   rec.has_attitude = group("attitude", {"roll", "pitch", "yaw"}, Slot::kAttitude);
   rec.has_t = group("time", {"t"}, Slot::kT);
   rec.has_f = group("scalar magnetometer", {"f_nT"}, Slot::kF);
+  rec.has_fref = group("scalar magnetometer truth", {"fref_nT"}, Slot::kFref);
   if (opt.keep_lines) rec.header_line = std::string(line);
 
   // Rows.
@@ -290,8 +293,9 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
   if (rec.has_attitude) ReserveLarge(rec.attitude, 3 * estimate);
   if (rec.has_t) ReserveLarge(rec.t_s, estimate);
   if (rec.has_f) ReserveLarge(rec.f_nT, estimate);
+  if (rec.has_fref) ReserveLarge(rec.fref_nT, estimate);
   const std::size_t ncol = names.size();
-  double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0;
+  double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0, fr = 0.0;
   std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN());  // absent sensors
   while (reader.Next(&line)) {
     if (IsBlank(line)) continue;
@@ -331,7 +335,8 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",
                                        source, reader.line_no(), col + 1, names[col], trimmed_field(fstart)));
         const bool bounded =
-            tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue || tg.slot == Slot::kF;
+            tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue || tg.slot == Slot::kF ||
+            tg.slot == Slot::kFref;
         if (bounded && std::fabs(v) > kMaxAbsValue)
           throw InputError(fmt::format("{}: line {}, column {} ({}): value {} is out of range (|x| <= {:g})",
                                        source, reader.line_no(), col + 1, names[col], trimmed_field(fstart),
@@ -343,6 +348,7 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
           case Slot::kAttitude: att[tg.index] = v; break;
           case Slot::kT: t = v; break;
           case Slot::kF: fs = v; break;
+          case Slot::kFref: fr = v; break;
           case Slot::kIgnore: break;
         }
         p = r;
@@ -360,6 +366,7 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
     if (rec.has_attitude) rec.attitude.insert(rec.attitude.end(), att, att + 3);
     if (rec.has_t) rec.t_s.push_back(t);
     if (rec.has_f) rec.f_nT.push_back(fs);
+    if (rec.has_fref) rec.fref_nT.push_back(fr);
     if (opt.keep_lines) rec.lines.emplace_back(line);
     ++rec.rows;
   }
@@ -422,7 +429,9 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
   rec.b_nT.reserve(12 * rec.rows);
   rec.gref.reserve(9 * rec.rows);
   rec.gtrue.reserve(9 * rec.rows);
+  rec.has_f = rec.has_fref = !samples.empty() && !std::isnan(samples.front().f_nT);
   for (const auto& s : samples) {
+    if (rec.has_f) rec.f_nT.push_back(s.f_nT), rec.fref_nT.push_back(s.fref_nT);
     for (const auto& b : s.b_nT) rec.b_nT.insert(rec.b_nT.end(), {b[0], b[1], b[2]});
     const Tensor9 gr = Flatten(s.gref), gt = Flatten(s.gtrue);
     rec.gref.insert(rec.gref.end(), gr.data(), gr.data() + 9);
@@ -438,6 +447,7 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
                        const std::string& comment) {
   // Never write what the reader would reject: every field and tensor value finite
   // and within |x| <= kMaxAbsValue.
+  const bool scalar = !samples.empty() && !std::isnan(samples.front().f_nT);
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const auto& smp = samples[i];
     auto check = [&](double v, const std::string& column) {
@@ -453,6 +463,7 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
         check(smp.gref(r, c), "gref");
         check(smp.gtrue(r, c), "gtrue");
       }
+    if (scalar) check(smp.f_nT, "f_nT"), check(smp.fref_nT, "fref_nT");
   }
   fmt::memory_buffer out;
   auto it = std::back_inserter(out);
@@ -460,6 +471,7 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
   fmt::format_to(it, "t,roll,pitch,yaw,{}", fmt::join(RequiredColumns(), ","));
   for (const char* s : kTensorSuffix) fmt::format_to(it, ",gref_{}", s);
   for (const char* s : kTensorSuffix) fmt::format_to(it, ",gtrue_{}", s);
+  if (scalar) fmt::format_to(it, ",f_nT,fref_nT");
   fmt::format_to(it, "\n");
   for (const auto& smp : samples) {
     fmt::format_to(it, "{},{},{},{}", smp.pose.t_s, smp.pose.attitude.roll_deg,
@@ -469,6 +481,7 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
       for (int c = 0; c < 3; ++c) fmt::format_to(it, ",{}", smp.gref(r, c));
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) fmt::format_to(it, ",{}", smp.gtrue(r, c));
+    if (scalar) fmt::format_to(it, ",{},{}", smp.f_nT, smp.fref_nT);
     fmt::format_to(it, "\n");
   }
   WriteFileAtomically(path, std::string_view(out.data(), out.size()));

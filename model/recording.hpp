@@ -21,6 +21,8 @@ struct Recording {
   bool has_gref = false, has_gtrue = false, has_t = false, has_attitude = false;
   bool has_f = false;            // a scalar magnetometer column f_nT
   std::vector<double> f_nT;      // rows (nT)
+  bool has_fref = false;         // fref_nT: the interference-free total field (simulated truth)
+  std::vector<double> fref_nT;   // rows (nT)
   std::vector<double> gref;      // rows x 9 (nT/m)
   std::vector<double> gtrue;     // rows x 9 (nT/m)
   std::vector<double> t_s;       // rows
@@ -54,7 +56,8 @@ struct ReadOptions {
 // Throws InputError with file, line and column on any bad input: missing required
 // column, duplicated header name, non-numeric, NaN/Inf or out-of-range value (|x| > 1e9
 // in a field or tensor column), short or long row, empty file or no data rows.
-// Optional column f_nT (a scalar magnetometer, nT) is read into f_nT when present.
+// Optional column f_nT (a scalar magnetometer, nT) is read into f_nT when present, and
+// fref_nT (its interference-free truth, as simulate writes it) into fref_nT.
 // Spreadsheet exports are read too: ';' or tab separators (detected from the header),
 // RFC 4180 quoted names and fields, an empty trailing column, decimal commas with ';'
 // or tab separators; where that would be a guess (mixed separators, a number that
@@ -68,10 +71,11 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
                             const ReadOptions& opt = {});
 
 // A recording in memory from simulated samples, as simulate would write and the reader
-// would read it (t, attitude, b, gref, gtrue).
+// would read it (t, attitude, b, gref, gtrue; f_nT and fref_nT with a scalar magnetometer).
 Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::string& source);
 
-// Columns: t, roll, pitch, yaw, b1x..b4z, gref_xx..gref_zz, gtrue_xx..gtrue_zz.
+// Columns: t, roll, pitch, yaw, b1x..b4z, gref_xx..gref_zz, gtrue_xx..gtrue_zz, and
+// f_nT, fref_nT when the samples have a scalar magnetometer (f_nT not NaN).
 // Written atomically; numbers in shortest round-trip form (byte-identical per seed).
 void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
                        const std::string& comment = "");

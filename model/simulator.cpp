@@ -17,6 +17,33 @@ std::array<Vec3, 4> TrueSensorFields(const Scenario& sc, const Pose& pose) {
   return b;
 }
 
+namespace {
+
+// f = |B_1| + A(b1') c + noise (Vehicle::ScalarMagnetometer), A from the recorded b1'.
+void AddScalarMagnetometer(const Scenario& sc, std::uint64_t seed, std::vector<SimulatedSample>& out) {
+  const Vehicle::ScalarMagnetometer& m = *sc.vehicle.scalar;
+  const Eigen::Index n = static_cast<Eigen::Index>(out.size());
+  if (n == 0) return;
+  Eigen::VectorXd bx(n), by(n), bz(n);
+  for (Eigen::Index s = 0; s < n; ++s) {
+    const Vec3& b1 = out[static_cast<std::size_t>(s)].b_nT[0];
+    bx[s] = b1[0], by[s] = b1[1], bz[s] = b1[2];
+  }
+  const Eigen::MatrixXd a = TlDesignMatrix(bx, by, bz, m.design);
+  if (static_cast<std::size_t>(a.cols()) != m.coefficients_nT.size())
+    throw InputError(fmt::format("scalar magnetometer: {} coefficients for {} design columns",
+                                 m.coefficients_nT.size(), a.cols()));
+  const Eigen::VectorXd interference =
+      a * Eigen::Map<const Eigen::VectorXd>(m.coefficients_nT.data(), a.cols());
+  Rng f_rng(DeriveSeed({seed, 3}));
+  for (Eigen::Index s = 0; s < n; ++s) {
+    SimulatedSample& smp = out[static_cast<std::size_t>(s)];
+    smp.f_nT = smp.fref_nT + interference[s] + sc.noise.f_sigma_nT * f_rng.Normal();
+  }
+}
+
+}  // namespace
+
 std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::uint64_t seed) {
   const Gradiometer grad = Gradiometer::FromPositions(sc.positions_m);
   Rng traj_rng(DeriveSeed({seed, 1}));
@@ -55,9 +82,11 @@ std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::ui
       if (sc.noise.bias_nT) smp.b_nT[i] += (*sc.noise.bias_nT)[i];
     }
     smp.gref = grad.DifferenceTensor(b_true);
+    if (sc.vehicle.scalar) smp.fref_nT = b_true[0].norm();
     const Vec3 centroid_world = smp.pose.position_m + r * centroid;
     smp.gtrue = r.transpose() * DipoleGradient_nT_m(sc.targets, centroid_world) * r;
   }
+  if (sc.vehicle.scalar) AddScalarMagnetometer(sc, seed, out);
   return out;
 }
 

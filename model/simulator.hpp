@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -18,6 +19,7 @@ namespace gradcomp {
 struct NoiseConfig {
   double sigma_nT = 0.0;  // white Gaussian, per axis, per sensor
   std::optional<std::array<Vec3, 4>> bias_nT;  // constant per-sensor bias
+  double f_sigma_nT = 0.0;  // white Gaussian on the scalar magnetometer (Vehicle::scalar)
 };
 
 struct Scenario {
@@ -35,10 +37,16 @@ struct SimulatedSample {
   std::array<Vec3, 4> b_nT;  // measured fields B_i' (body frame)
   Mat3 gref;                 // difference algorithm on the interference-free, noise-free fields
   Mat3 gtrue;                // analytic tensor at the array centroid (body frame)
+  // The scalar magnetometer (only with Vehicle::scalar; else NaN): measured f and the
+  // interference-free total field at sensor 1, |B_1|.
+  double f_nT = std::numeric_limits<double>::quiet_NaN();
+  double fref_nT = std::numeric_limits<double>::quiet_NaN();
 };
 
-// n samples from `seed`. The trajectory and the noise draw from separate streams, so
-// changing sigma_nT does not move the trajectory.
+// n samples from `seed`. The trajectory, the sensor noise and the scalar
+// magnetometer's noise draw from separate streams, so changing one sigma moves nothing
+// else. The scalar magnetometer's eddy terms use per-sample derivatives of the whole
+// series (MagNav.jl's fdm), as the model computes them on a segment.
 std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::uint64_t seed);
 
 // The true fields at the four sensors (body frame) for one pose.

@@ -23,6 +23,18 @@ void Vehicle::Validate(const std::string& where) const {
           "coefficient matrix must satisfy K_ij = K_ji (seed eq. 6)",
           where, i + 1, asym));
   }
+  if (scalar) {
+    const std::size_t columns = TlColumnNames(scalar->design.terms).size();
+    if (scalar->coefficients_nT.size() != columns)
+      throw InputError(fmt::format("{}: the scalar magnetometer's terms have {} design columns ({}), got {} "
+                                   "coefficients",
+                                   where, columns, fmt::join(TlColumnNames(scalar->design.terms), ", "),
+                                   scalar->coefficients_nT.size()));
+    for (double c : scalar->coefficients_nT)
+      if (!std::isfinite(c)) throw InputError(fmt::format("{}: the scalar magnetometer's coefficients must be finite", where));
+    if (!(scalar->design.bt_scale_nT > 0))
+      throw InputError(fmt::format("{}: the scalar magnetometer's bt_scale_nT must be positive", where));
+  }
 }
 
 Vehicle Lv2013Vehicle() {

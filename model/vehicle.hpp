@@ -2,9 +2,12 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "model/common.hpp"
+#include "model/tolles_lawson.hpp"
 
 namespace gradcomp {
 
@@ -27,6 +30,16 @@ struct Vehicle {
     return false;
   }
 
+  // A scalar magnetometer beside sensor 1 and the vehicle's interference on it, in the
+  // Tolles-Lawson form (model/tolles_lawson.hpp): f = |B_1| + A(b1') coefficients_nT,
+  // with A the design built from sensor 1's readings as recorded (noise included), so
+  // that the model `tolles-lawson` with the same terms and scale is exact. Off (no f_nT
+  // column) when absent.
+  struct ScalarMagnetometer {
+    TlDesignOptions design;  // terms and Bt_scale
+    std::vector<double> coefficients_nT;  // TlColumnNames(design.terms) order
+  };
+  std::optional<ScalarMagnetometer> scalar;
   // Seed eq. 8: B_i' = B_i + K_i B^b + B_i^h.
   std::array<Vec3, 4> Measure(const std::array<Vec3, 4>& true_b_nT, const Vec3& driver_nT) const;
 

@@ -30,6 +30,9 @@ Runner AddSimulate(CLI::App& app) {
     if (!sub->parsed()) return -1;
     RefuseOverwrite({"--out", args->out}, {{"the scenario", args->scenario}});
     const ExperimentConfig cfg = LoadExperiment(args->scenario);
+    if (cfg.recording)
+      throw InputError(fmt::format("{}: its data come from [recording] ({}): nothing to simulate", args->scenario,
+                                   cfg.recording->file));
     std::size_t n = cfg.TotalSamples();
     if (args->samples) {
       if (*args->samples < 1 || *args->samples > 100000000)

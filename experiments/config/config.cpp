@@ -1,8 +1,12 @@
 #include "experiments/config/config.hpp"
 
+#include <cmath>
+#include <filesystem>
 #include <fmt/format.h>
 
+#include "estimators/estimator.hpp"
 #include "experiments/config/toml_reader.hpp"
+#include "model/flight_import.hpp"
 
 namespace gradcomp {
 
@@ -127,6 +131,70 @@ TrajectoryConfig ParseTrajectory(TomlReader& r) {
   return c;
 }
 
+// [scalar_magnetometer]: the vehicle's Tolles-Lawson interference on a scalar
+// magnetometer beside sensor 1 (Vehicle::ScalarMagnetometer) and its noise.
+Vehicle::ScalarMagnetometer ParseScalarMagnetometer(TomlReader& r, double& sigma_nT) {
+  Vehicle::ScalarMagnetometer m;
+  m.design.terms = {TlTerm::kPermanent, TlTerm::kInduced5, TlTerm::kEddy8};  // Tolles and Lawson's 16
+  if (auto t = r.String("terms")) {
+    try {
+      m.design.terms = ParseTlTerms(*t);
+    } catch (const InputError& e) {
+      r.Fail("terms", e.what());
+    }
+  }
+  m.design.bt_scale_nT = r.Number("bt_scale_nT", m.design.bt_scale_nT);
+  if (!(m.design.bt_scale_nT > 0) || m.design.bt_scale_nT > 1e7) r.Fail("bt_scale_nT", "a scale above 0 and at most 1e7 nT");
+  const std::vector<std::string> names = TlColumnNames(m.design.terms);
+  const std::string expected = fmt::format("{} coefficients (nT), one per design column of the terms: {}",
+                                           names.size(), fmt::join(names, ", "));
+  const auto c = r.Numbers("coefficients_nT");
+  if (!c || c->size() != names.size()) r.Fail("coefficients_nT", expected);
+  for (double v : *c)
+    if (!(std::fabs(v) <= 1e6)) r.Fail("coefficients_nT", "coefficients within 1e6 nT");
+  m.coefficients_nT = *c;
+  sigma_nT = r.Number("sigma_nT", 0.0);
+  if (!(sigma_nT >= 0) || sigma_nT > 1e6) r.Fail("sigma_nT", "a non-negative number of nT, at most 1e6");
+  r.RejectUnknown();
+  return m;
+}
+
+// [calibration.model_settings]: KEY = VALUE for the model (numbers and booleans as
+// their text; strings as they are).
+Settings ModelSettings(const toml::table& t, const std::string& file) {
+  Settings s;
+  for (const auto& [k, v] : t) {
+    const std::string key(k.str());
+    if (auto str = v.value<std::string>(); v.is_string()) s.Set(key, *str);
+    else if (v.is_integer()) s.Set(key, fmt::format("{}", *v.value<long long>()));
+    else if (v.is_floating_point()) s.Set(key, fmt::format("{}", *v.value<double>()));
+    else if (v.is_boolean()) s.Set(key, *v.value<bool>() ? "true" : "false");
+    else
+      throw InputError(fmt::format("{}:{}: calibration.model_settings.{}: expected a string, number or boolean",
+                                   file, v.source().begin.line, key));
+  }
+  return s;
+}
+
+RecordingSourceConfig ParseRecordingSource(TomlReader& r, const std::string& experiment_file) {
+  RecordingSourceConfig src;
+  const auto f = r.String("file");
+  if (!f || f->empty()) r.Fail("file", "the path of a flight-data file (relative to the experiment file)");
+  const std::filesystem::path p(*f);
+  src.file = p.is_absolute() ? p.string() : (std::filesystem::path(experiment_file).parent_path() / p).string();
+  src.map = r.String("map").value_or("");
+  src.train_fraction = r.Number("train_fraction", src.train_fraction);
+  if (!(src.train_fraction > 0 && src.train_fraction < 1))
+    r.Fail("train_fraction", "the fraction of the rows to calibrate on, between 0 and 1 (exclusive)");
+  r.RejectUnknown();
+  try {
+    src.data = std::make_shared<const Recording>(ReadMappedRecording(src.file, src.map));
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", r.Where("file"), e.what()));
+  }
+  return src;
+}
+
 int PositiveCount(TomlReader& r, const char* key, int fallback, int minimum) {
   auto v = r.Integer(key);
   if (!v) return fallback;
@@ -168,17 +236,30 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     cfg.time_budget_s = *v;
   }
 
+  if (const toml::table* rt = top.Table("recording")) {
+    TomlReader r(*rt, file, "recording");
+    cfg.recording = ParseRecordingSource(r, file);
+    // What the simulator would use does not apply to data from a file.
+    for (const char* t : {"vehicle", "background", "target", "trajectory", "noise", "scalar_magnetometer",
+                          "localisation"})
+      if (table.contains(t))
+        throw InputError(fmt::format("{}: [{}] does not apply with [recording] (the data come from {}); remove it",
+                                     file, t, cfg.recording->file));
+  }
+
   const toml::table* array = top.Table("array");
-  if (!array) throw InputError(fmt::format("{}: missing required table [array]", file));
-  {
+  if (!array && !cfg.recording) throw InputError(fmt::format("{}: missing required table [array]", file));
+  if (array) {
     TomlReader r(*array, file, "array");
     cfg.scenario.positions_m = ArrayPositions(r);
     CheckedGradiometer(cfg.scenario.positions_m, fmt::format("{}: [array]", file));
+  } else {
+    cfg.scenario.positions_m = Gradiometer::Trirectangular(1.0).positions_m();  // unused: no gradiometer model
   }
 
   const toml::table* vehicle = top.Table("vehicle");
-  if (!vehicle) throw InputError(fmt::format("{}: missing required table [vehicle]", file));
-  {
+  if (!vehicle && !cfg.recording) throw InputError(fmt::format("{}: missing required table [vehicle]", file));
+  if (vehicle) {
     TomlReader r(*vehicle, file, "vehicle");
     cfg.scenario.vehicle = ParseVehicle(r);
     if (auto d = r.String("induced_driver")) {
@@ -243,6 +324,11 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     r.RejectUnknown();
   }
 
+  if (const toml::table* sm = top.Table("scalar_magnetometer")) {
+    TomlReader r(*sm, file, "scalar_magnetometer");
+    cfg.scenario.vehicle.scalar = ParseScalarMagnetometer(r, cfg.scenario.noise.f_sigma_nT);
+  }
+
   if (const toml::table* cal = top.Table("calibration")) {
     TomlReader r(*cal, file, "calibration");
     if (auto m = r.Strings("mode")) {
@@ -263,12 +349,27 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
         r.Fail("model", e.what());
       }
     }
+    if (const toml::table* ms = r.Table("model_settings")) {
+      try {
+        cfg.calibration.configured_model = cfg.calibration.model->Configure(ModelSettings(*ms, file));
+      } catch (const InputError& e) {
+        r.Fail("model_settings", e.what());
+      }
+      cfg.calibration.model = cfg.calibration.configured_model.get();
+    }
     const CalibrationModel& model = *cfg.calibration.model;
-    if (!model.UsesGradiometer())
-      r.Fail("model", fmt::format("a gradiometer model (coefficients, physical, eddy): '{}' fits a scalar "
-                                  "magnetometer, which the simulator does not write (calibrate it from a "
-                                  "recording with gradcomp calibrate --model {})",
-                                  model.Name(), model.Name()));
+    if (!model.UsesGradiometer()) {
+      // A scalar-magnetometer model brings its own rows: no modes (rows say reference:
+      // it fits to the scalar magnetometer's reading).
+      if (r.Has("mode"))
+        r.Fail("mode", fmt::format("no mode for model '{}' (it fits the scalar magnetometer f_nT); remove the key",
+                                   model.Name()));
+      cfg.calibration.modes = {Mode::kReference};
+    }
+    if (cfg.recording)
+      for (const char* key : {"samples", "test_samples"})
+        if (r.Has(key))
+          r.Fail(key, "no such key with [recording]: its train_fraction splits the file's rows");
     const bool coefficients = model.Name() == CoefficientsModel().Name();
     if (!coefficients) cfg.calibration.bounds = BoundsChoice::kNone;  // the seed's box is for the 36 k, b
     if (auto b = r.String("bounds")) {
@@ -282,6 +383,34 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       if (!model.Supports(m))
         r.Fail("mode", fmt::format("a mode model '{}' supports, not \"{}\"", model.Name(), ToString(m)));
     r.RejectUnknown();
+  }
+  {
+    // The data the model needs: a scalar magnetometer's f_nT for a model of one.
+    const CalibrationModel& model = *cfg.calibration.model;
+    if (cfg.recording && model.UsesGradiometer())
+      throw InputError(fmt::format("{}: [recording] needs a model of a scalar magnetometer (calibration.model = "
+                                   "\"tolles-lawson\"): a gradiometer model is scored against the simulator's "
+                                   "truth, which a file does not hold; model '{}' given",
+                                   file, model.Name()));
+    if (cfg.recording && !cfg.recording->data->has_f)
+      throw InputError(fmt::format("{}: [recording]: {} has no scalar magnetometer column f_nT for model '{}' (map "
+                                   "one with f_nT = \"SOURCE\" in the mapping)",
+                                   file, cfg.recording->file, model.Name()));
+    if (!cfg.recording && !model.UsesGradiometer() && !cfg.scenario.vehicle.scalar)
+      throw InputError(fmt::format("{}: calibration.model = \"{}\" fits a scalar magnetometer: add a "
+                                   "[scalar_magnetometer] table so that the simulator writes f_nT, or read a "
+                                   "file with [recording]",
+                                   file, model.Name()));
+    if (cfg.recording) {
+      const std::size_t rows = cfg.recording->data->rows;
+      const auto ncal = static_cast<std::size_t>(std::floor(cfg.recording->train_fraction * static_cast<double>(rows)));
+      if (ncal < 1 || ncal >= rows)
+        throw InputError(fmt::format("{}: recording.train_fraction = {}: {} of {} rows to calibrate on leaves no "
+                                     "calibration or no test rows",
+                                     file, cfg.recording->train_fraction, ncal, rows));
+      cfg.calibration.samples = static_cast<int>(ncal);
+      cfg.calibration.test_samples = static_cast<int>(rows - ncal);
+    }
   }
 
   if (const toml::table* loc = top.Table("localisation")) {

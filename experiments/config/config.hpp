@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <toml++/toml.h>
@@ -12,6 +13,7 @@
 #include "estimators/calibration_model.hpp"
 #include "estimators/problem.hpp"
 #include "model/gradiometer.hpp"
+#include "model/recording.hpp"
 #include "model/simulator.hpp"
 
 namespace gradcomp {
@@ -27,8 +29,22 @@ struct CalibrationConfig {
   int samples = 50;                               // calibration set
   int test_samples = 100;                         // test set, after the calibration set
   BoundsChoice bounds = BoundsChoice::kPaper;  // "none" by default for the other models
-  // calibration.model: what the estimators fit (estimators/calibration_model.hpp).
+  // calibration.model: what the estimators fit (estimators/calibration_model.hpp),
+  // configured by [calibration.model_settings] (kept alive by configured_model).
   const CalibrationModel* model = &CoefficientsModel();
+  std::shared_ptr<const CalibrationModel> configured_model;
+};
+
+// [recording]: every trial's data from a file instead of the simulator (a real flight
+// segment, or a recording written elsewhere), read through a column mapping as
+// `gradcomp import` reads it. The first train_fraction of its rows are the calibration
+// rows, the rest the test rows (calibration.samples and test_samples follow from it).
+// Only for models of a scalar magnetometer (tolles-lawson): the data hold no truth.
+struct RecordingSourceConfig {
+  std::string file;  // as resolved: relative paths are relative to the experiment file
+  std::string map;   // a built-in mapping name or a mapping file; empty: the identity
+  double train_fraction = 0.7;
+  std::shared_ptr<const Recording> data;
 };
 
 // [localisation]: the localisation metric of every trial whose scenario has a target
@@ -57,6 +73,7 @@ struct ExperimentConfig {
   CalibrationConfig calibration;
   LocalisationConfig localisation;
   EstimatorsConfig estimators;
+  std::optional<RecordingSourceConfig> recording;
   toml::table sweep;  // the raw [sweep] table (dotted key -> array of scalars)
   toml::table raw;    // the whole file as read (sweep values not applied)
 

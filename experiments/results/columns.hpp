@@ -35,6 +35,15 @@ struct TrialRow {
   double loc_before_m = std::numeric_limits<double>::quiet_NaN();
   double loc_after_m = std::numeric_limits<double>::quiet_NaN();
   double loc_crlb_m = std::numeric_limits<double>::quiet_NaN();
+  // Models of a scalar magnetometer (run/scalar_evaluation.hpp): standard deviation of
+  // the interference (or, without truth, of f) on the test rows before and after
+  // compensation, unfiltered and in the model's pass band, and the condition number of
+  // the calibration design; NaN for gradiometer models.
+  double f_before_nT = std::numeric_limits<double>::quiet_NaN();
+  double f_after_nT = std::numeric_limits<double>::quiet_NaN();
+  double f_before_band_nT = std::numeric_limits<double>::quiet_NaN();
+  double f_after_band_nT = std::numeric_limits<double>::quiet_NaN();
+  double condition_number = std::numeric_limits<double>::quiet_NaN();
 
   bool usable() const { return IsUsable(status); }  // Solve maps a non-finite theta to a failure status
 };

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <map>
 #include <numeric>
+#include <set>
 
 #include "experiments/results/results_db.hpp"
 #include "experiments/results/run_dir.hpp"
@@ -155,7 +156,85 @@ LocatedBefore LocatedBeforeOf(const Groups& groups, long long point) {
   return {MedianOfNumbers(before), MedianOfNumbers(crlb)};
 }
 
+// A run of a model of a scalar magnetometer (tolles-lawson; run/scalar_evaluation.hpp):
+// its own columns, in nT.
+bool IsScalarRun(const RunData& d) {
+  return !d.trials.empty() && std::all_of(d.trials.begin(), d.trials.end(), [](const TrialRow& r) {
+    return !r.usable() || std::isfinite(r.f_before_nT);
+  }) && std::any_of(d.trials.begin(), d.trials.end(), [](const TrialRow& r) { return std::isfinite(r.f_before_nT); });
+}
+
+std::string ScalarTableText(const RunData& d, TableFormat fmt_) {
+  const bool tex = fmt_ == TableFormat::kLatex;
+  const auto groups = GroupTrials(d.trials);
+  std::map<long long, const PointRow*> point_of;
+  for (const auto& p : d.points) point_of[p.point] = &p;
+  std::set<std::pair<long long, long long>> trials;
+  for (const auto& t : d.trials) trials.emplace(t.point, t.repetition);
+  const char* pm = tex ? "$\\pm$" : "±";
+  const std::vector<std::string> head = {"Estimator", "After (nT)", "In band (nT)", "Comp. (%)",
+                                         tex ? "$\\theta$ err.\\ (ident.)" : "θ err (identifiable)",
+                                         "Condition", "Time (s)", "OK"};
+  std::string out;
+  auto it = std::back_inserter(out);
+  const auto line = [&](const std::vector<std::string>& cells) {
+    fmt::format_to(it, fmt::runtime(tex ? "{} \\\\\n" : "| {} |\n"), fmt::join(cells, tex ? " & " : " | "));
+  };
+  if (tex) {
+    fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n\\begin{{tabular}}{{lrrrrrrr}}\n\\toprule\n",
+                   d.name, trials.size(), d.total);
+    line(head);
+  } else {
+    fmt::format_to(it, "## {} — {} of {} trials\n\n", d.name, trials.size(), d.total);
+  }
+  long long current = -1;
+  for (const auto& g : groups) {
+    std::vector<double> after, band, comp, terr, cond, time, before, before_band;
+    std::size_t ok = 0;
+    for (const TrialRow* r : g.rows) {
+      time.push_back(r->solve_s);
+      if (!r->usable()) continue;
+      ++ok;
+      after.push_back(r->f_after_nT), band.push_back(r->f_after_band_nT), comp.push_back(r->comp_percent);
+      terr.push_back(r->theta_err_identifiable), cond.push_back(r->condition_number);
+      before.push_back(r->f_before_nT), before_band.push_back(r->f_before_band_nT);
+    }
+    if (g.point != current) {
+      current = g.point;
+      const std::string label = PointLabel(point_of.count(g.point) ? point_of[g.point] : nullptr);
+      const bool truth = std::isfinite(Describe(comp).mean);
+      const std::string what = truth ? "the interference f − fref" : "the scalar magnetometer f (no truth)";
+      if (tex) {
+        fmt::format_to(it, "\\midrule\n");
+        if (!label.empty()) fmt::format_to(it, "\\multicolumn{{8}}{{l}}{{\\emph{{{}}}}} \\\\\n", TexEscape(label));
+        fmt::format_to(it, "\\multicolumn{{8}}{{l}}{{Before: {} nT, in band {} nT}} \\\\\n",
+                       Fixed(Describe(before).mean, 4), Fixed(Describe(before_band).mean, 4));
+      } else {
+        if (!label.empty()) fmt::format_to(it, "### {}\n\n", label);
+        fmt::format_to(it, "Model of a scalar magnetometer. Standard deviation of {} on the test rows (mean "
+                           "removed), before and after compensation, unfiltered and in the model's pass band; "
+                           "comp = 100 (1 − after / before); means {} std over {} repetition(s); medians for θ "
+                           "error, condition number of the calibration design and time. Before compensation: {} "
+                           "nT, in band {} nT.\n\n",
+                       what, pm, g.rows.size(), Fixed(Describe(before).mean, 4), Fixed(Describe(before_band).mean, 4));
+        line(head);
+        fmt::format_to(it, "|---|---:|---:|---:|---:|---:|---:|---:|\n");
+      }
+    }
+    const Stats a = Describe(after), b = Describe(band), c = Describe(comp);
+    line({tex ? "\\texttt{" + TexEscape(g.estimator) + "}" : g.estimator,
+          fmt::format("{} {} {}", Fixed(a.mean, 4), pm, Fixed(a.std, 4)), Fixed(b.mean, 4),
+          fmt::format("{} {} {}", Fixed(c.mean, 1), pm, Fixed(c.std, 1)), Sci(Describe(terr).median),
+          Sci(Describe(cond).median), Sci(Describe(time).median), fmt::format("{}/{}", ok, g.rows.size())});
+    const bool last = &g == &groups.back() || (&g + 1)->point != g.point;
+    if (last && !tex) fmt::format_to(it, "\n");
+  }
+  if (tex) fmt::format_to(it, "\\bottomrule\n\\end{{tabular}}\n");
+  return out;
+}
+
 std::string TableText(const RunData& d, TableFormat fmt_) {
+  if (IsScalarRun(d)) return ScalarTableText(d, fmt_);
   const bool tex = fmt_ == TableFormat::kLatex;
   const auto groups = GroupTrials(d.trials);
   std::map<long long, const PointRow*> point_of;

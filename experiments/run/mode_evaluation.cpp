@@ -7,6 +7,7 @@
 #include "estimators/uncertainty.hpp"
 #include "experiments/run/analysis.hpp"
 #include "experiments/run/metrics.hpp"
+#include "experiments/run/scalar_evaluation.hpp"
 
 namespace gradcomp {
 
@@ -113,6 +114,7 @@ class ModelEvaluation final : public ModeEvaluation {
 }  // namespace
 
 std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data) {
+  if (!model.UsesGradiometer()) return EvaluateScalarModel(model, data);
   if (model.Name() == CoefficientsModel().Name()) return std::make_unique<CoefficientsEvaluation>(mode, data);
   return std::make_unique<ModelEvaluation>(model, mode, data);
 }

@@ -25,6 +25,7 @@ struct ModeData {
   const Vehicle& vehicle;  // the truth
   std::size_t ncal = 0;
   double sigma_nT = 0;
+  double f_sigma_nT = 0;  // the scalar magnetometer's noise (models without a gradiometer)
 };
 
 class ModeEvaluation {
@@ -39,6 +40,8 @@ class ModeEvaluation {
                        std::vector<double>& after) const = 0;
 };
 
+// Models without a gradiometer (tolles-lawson) go to run/scalar_evaluation.hpp; `mode`
+// is then not used.
 std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data);
 
 }  // namespace gradcomp

@@ -1,5 +1,6 @@
 #include "experiments/run/trial.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
@@ -34,13 +35,17 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   const std::uint64_t seed = TrialSeed(cfg.seed, static_cast<long long>(pt.index), rep);
   const std::size_t ncal = static_cast<std::size_t>(cfg.calibration.samples);
   const std::size_t ntest = static_cast<std::size_t>(cfg.calibration.test_samples);
-  const std::vector<SimulatedSample> simulated = Simulate(cfg.scenario, ncal + ntest, seed);
-  const Recording all = ToRecording(simulated, cfg.name);
+  // The data: the simulator's, or the same rows of a file in every trial ([recording]).
+  const std::vector<SimulatedSample> simulated =
+      cfg.recording ? std::vector<SimulatedSample>{} : Simulate(cfg.scenario, ncal + ntest, seed);
+  const Recording all = cfg.recording ? *cfg.recording->data : ToRecording(simulated, cfg.name);
   const Recording test = all.Slice(ncal, ntest);
+  const CalibrationModel& model = *cfg.calibration.model;
   // The localisation metric: the uncompensated error and the bound once per trial.
-  const std::vector<SimulatedSample> test_samples(simulated.begin() + static_cast<std::ptrdiff_t>(ncal),
-                                                  simulated.end());
-  const bool locate = cfg.localisation.enabled && !cfg.scenario.targets.empty() && ntest > 0;
+  const std::vector<SimulatedSample> test_samples(
+      simulated.begin() + static_cast<std::ptrdiff_t>(std::min(ncal, simulated.size())), simulated.end());
+  const bool locate = cfg.localisation.enabled && !cfg.scenario.targets.empty() && ntest > 0 &&
+                      !cfg.recording && model.UsesGradiometer();
   LocalisationMetricOptions loc_opt;
   loc_opt.window = static_cast<std::size_t>(cfg.localisation.window);
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -48,8 +53,8 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   const double loc_crlb = locate ? LocalisationCrlb(test_samples, cfg.scenario, loc_opt) : nan;
   const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
   const EstimatorRegistry& reg = DefaultRegistry();
-  const ModeData data{all, test, grad, cfg.scenario.vehicle, ncal, cfg.scenario.noise.sigma_nT};
-  const CalibrationModel& model = *cfg.calibration.model;
+  const ModeData data{all, test, grad, cfg.scenario.vehicle, ncal, cfg.scenario.noise.sigma_nT,
+                      cfg.scenario.noise.f_sigma_nT};
 
   TrialOutput out;
   for (std::size_t mi = 0; mi < cfg.calibration.modes.size(); ++mi) {
