@@ -18,6 +18,9 @@ and draws what fits the run's sweep:
                     panels per value of the other sweep keys (e.g. noise), one column per mode
   per_sample        the seed's Table 1: per-sample before/after norms (results.sqlite, per_sample)
   comp_by_estimator comp_percent per estimator and mode (runs without one of the sweeps above)
+  f_by_estimator    a model of a scalar magnetometer (tolles-lawson; trials with f_after_nT): std of
+                    the residual after compensation per estimator and sweep point, unfiltered and in
+                    the pass band, the std before as a dashed line (instead of comp_by_estimator)
 
 Files are NAME.png (1600 x 1000 px: 8 x 5 in at 200 dpi) and/or NAME.pdf (vector), each
 written to a temporary name and renamed into place; the paths written are printed.
@@ -143,6 +146,11 @@ class Run:
 
     def has(self, col):
         return col in self.header
+
+    def scalar(self):
+        """A run of a model of a scalar magnetometer: f_before_nT finite in its usable rows."""
+        return self.has("f_before_nT") and any(r["ok"] and math.isfinite(parse_float(r["f_before_nT"]))
+                                              for r in self.rows)
 
     def estimators(self):
         out = []
@@ -600,6 +608,9 @@ def fig_per_sample(run, rows):
         after.setdefault(key, {})[r["sample"]] = r["after"]
         before[r["sample"]] = r["before"]
     samples = sorted(before)
+    shown = 10  # bars per sample a reader can tell apart
+    left_out = cols[shown:]
+    cols = cols[:shown]
     fig, axes = new_figure()
     ax = axes[0][0]
     bars = ["__before__"] + cols
@@ -631,15 +642,23 @@ def fig_per_sample(run, rows):
     ax.set_xticks(range(len(samples)))
     ax.set_xticklabels([str(s + 1) for s in samples])
     ax.set_xlabel("test sample i")
-    ax.set_ylabel("\u2016G \u2212 G_ref\u2016\u2082 (nT/m)" + (", log scale" if logy else ""))
+    scalar = run.scalar()
+    ax.set_ylabel(("|f \u2212 fref| (nT), means removed" if scalar else "\u2016G \u2212 G_ref\u2016\u2082 (nT/m)")
+                  + (", log scale" if logy else ""))
     first = next((r for r in run.rows if r["point"].strip() == "0"), None)
     where = other_keys_label(run, first, None) if first else ""
     ax.set_title("per-sample compensation, first trial" + (f" ({where})" if where else ""))
     ax.grid(True, axis="y", which="both", alpha=0.3)
     legend_outside(ax, fontsize=7.5)
-    caption(fig, "seed Table 1 style: before = \u2016G_m \u2212 G_ref\u2016\u2082 uncompensated, "
-                 "after = \u2016\u011c \u2212 G_ref\u2016\u2082 compensated, first test samples of sweep point 0, "
-                 "repetition 0; hatched: reference mode")
+    if scalar:
+        caption(fig, "scalar magnetometer: before = |f \u2212 fref| (without truth: |f|), after = the same "
+                     "compensated, means removed, first test samples of sweep point 0, repetition 0",
+                f"{len(left_out)} further estimators not drawn (see table.md)" if left_out else "")
+    else:
+        caption(fig, "seed Table 1 style: before = \u2016G_m \u2212 G_ref\u2016\u2082 uncompensated, "
+                     "after = \u2016\u011c \u2212 G_ref\u2016\u2082 compensated, first test samples of sweep point 0, "
+                     "repetition 0; hatched: reference mode",
+                f"{len(left_out)} further estimator columns not drawn (see table.md)" if left_out else "")
     return fig
 
 
@@ -684,6 +703,46 @@ def fig_comp_by_estimator(run):
     if cut:
         mark_off_scale(ax, [x for x, _, _ in drawn], [m for _, m, _ in drawn], "0.15")
     caption(fig, f"{BAR_TEXT}; {OK_TEXT}", CUT_TEXT if cut else "")
+    return fig
+
+
+def fig_f_by_estimator(run):
+    """Scalar-magnetometer models: residual std after compensation per estimator (log)."""
+    ests = run.estimators()
+    ok_rows = [r for r in run.rows if r["ok"]]
+    points, first = [], {}
+    for r in run.rows:
+        if r["point"] not in points:
+            points.append(r["point"])
+        first.setdefault(r["point"], r)
+    panels = [("f_after_nT", "f_before_nT", "unfiltered")]
+    if any(math.isfinite(parse_float(r.get("f_after_band_nT", "nan"))) for r in ok_rows):
+        panels.append(("f_after_band_nT", "f_before_band_nT", "in the pass band"))
+    fig, axes = new_figure(nrows=len(panels), sharex=True)
+    if len(ests) > 12:  # room for many rotated names
+        fig.set_size_inches(max(8.0, 0.22 * len(ests) + 3.0), 7.5)
+    pcol = color_map(points)
+    # Sweep values by their last key component: "terms=..., sigma_nT=0.1".
+    labels = [", ".join(part.split("=", 1)[0].split(".")[-1] + "=" + part.split("=", 1)[1]
+                        for part in other_keys_label(run, first[p], None).split(", ") if "=" in part)
+              or f"point {p}" for p in points]
+    for (col, before_col, what), row in zip(panels, axes):
+        ax = row[0]
+        val = lambda e, p, col=col: quantiles([parse_float(r[col]) for r in ok_rows
+                                               if r["point"] == p and r["estimator"] == e])
+        grouped_bars(ax, ests, points, val, pcol, labels=labels)
+        for p in points:
+            b = quantiles([parse_float(r[before_col]) for r in ok_rows if r["point"] == p])
+            if b:
+                ax.axhline(b[1], color=pcol[p], ls="--", lw=1.0)
+        ax.set_yscale("log")
+        ax.set_ylabel(f"std after (nT), {what}")
+        ax.set_xticklabels(ests, rotation=90, fontsize=6.5)
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    axes[0][0].set_title("scalar magnetometer: residual after compensation per estimator")
+    legend_outside(axes[0][0], fontsize=7)
+    caption(fig, "std of f \u2212 fref (without truth: of f) on the test rows after compensation, median over the "
+                 "repetitions (bars: quartiles); dashed: before compensation")
     return fig
 
 
@@ -766,10 +825,11 @@ def save(fig, out_dir, name, formats):
                 pass
             raise
         if fmt == "png":
-            w, h = round(FIG_SIZE_IN[0] * PNG_DPI), round(FIG_SIZE_IN[1] * PNG_DPI)
+            size_in = fig.get_size_inches()
+            w, h = round(size_in[0] * PNG_DPI), round(size_in[1] * PNG_DPI)
             print(f"wrote {final} ({w}x{h} px)")
         else:
-            print(f"wrote {final} ({FIG_SIZE_IN[0]:g}x{FIG_SIZE_IN[1]:g} in, vector)")
+            print(f"wrote {final} ({fig.get_size_inches()[0]:g}x{fig.get_size_inches()[1]:g} in, vector)")
         written.append(final)
     return written
 
@@ -838,7 +898,8 @@ def main(argv):
                   "comp_percent only")
     dedicated = bool(plan)
     if not dedicated and run.rows:
-        plan.append(("comp_by_estimator", fig_comp_by_estimator))
+        plan.append(("f_by_estimator", fig_f_by_estimator) if run.scalar() else
+                    ("comp_by_estimator", fig_comp_by_estimator))
     if plan and not run.rows:
         plan = []
 
