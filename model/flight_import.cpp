@@ -8,6 +8,7 @@
 #include <iterator>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "model/atomic_file.hpp"
 #include "model/common.hpp"
@@ -113,6 +114,44 @@ Recording ToRecording(const ImportedTable& t, const std::string& source) {
 Recording ReadMappedRecording(const std::string& path, const std::string& map) {
   const ColumnTable table = ReadFlightFile(path);
   return ToRecording(ApplyColumnMap(table, map.empty() ? IdentityMap(table) : LoadColumnMap(map)), path);
+}
+
+Recording ReadRecording(const std::string& path, const ReadOptions& opt, const std::string& map) {
+  // What the format detection cannot tell (no known extension or signature) is read as
+  // a recording CSV, whose reader says what is wrong with it.
+  std::optional<FlightFormat> format;
+  try {
+    format = DetectFlightFormat(path);
+  } catch (const InputError&) {
+  }
+  if (map.empty() && (!format || *format == FlightFormat::kCsv)) return ReadRecordingCsv(path, opt);
+  const ColumnTable table = ReadFlightFile(path);
+  ImportedTable t;
+  try {
+    t = ApplyColumnMap(table, map.empty() ? IdentityMap(table) : LoadColumnMap(map));
+  } catch (const InputError& e) {
+    if (!map.empty()) throw;
+    throw InputError(fmt::format("{} (name the file's columns with a mapping: --map NAME|MAP.toml; `gradcomp import "
+                                 "--print-map sgl` shows one)",
+                                 e.what()));
+  }
+  const int needed = std::clamp(opt.min_sensors, 1, 4);
+  if (t.sensors < needed)
+    throw InputError(fmt::format("{}: {} complete vector sensor(s) (b1x..b{}z) {}; this command needs b1..b{} "
+                                 "(name them in a mapping: --map, see gradcomp import --print-map sgl)",
+                                 path, t.sensors, std::max(1, t.sensors),
+                                 map.empty() ? "under gradcomp's own names" : "through mapping " + map, needed));
+  Recording rec = ToRecording(t, path);
+  if (opt.keep_lines) {
+    rec.header_line = fmt::format("{}", fmt::join(t.names, ","));
+    rec.lines.reserve(t.rows);
+    for (std::size_t r = 0; r < t.rows; ++r) {
+      std::string line;
+      for (std::size_t c = 0; c < t.columns.size(); ++c) fmt::format_to(std::back_inserter(line), "{}{}", c ? "," : "", t.columns[c][r]);
+      rec.lines.push_back(std::move(line));
+    }
+  }
+  return rec;
 }
 
 }  // namespace gradcomp

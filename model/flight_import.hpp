@@ -37,4 +37,12 @@ Recording ToRecording(const ImportedTable& t, const std::string& source);
 // the identity mapping), as a recording in memory: what `gradcomp import` would write.
 Recording ReadMappedRecording(const std::string& path, const std::string& map);
 
+// The recording every command takes: a recording CSV without a mapping is read by
+// ReadRecordingCsv (every dialect, exact line numbers); any other file (MATLAB, HDF5,
+// SGL XYZ) or a CSV with a mapping goes through ReadMappedRecording. The options hold
+// for both: fewer complete sensors than opt.min_sensors is an InputError naming the
+// file and the mapping, and with keep_lines the mapped columns become the header and
+// the lines (numbers in shortest round-trip form), as import would have written them.
+Recording ReadRecording(const std::string& path, const ReadOptions& opt = {}, const std::string& map = "");
+
 }  // namespace gradcomp

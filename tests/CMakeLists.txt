@@ -20,7 +20,8 @@ add_executable(gradcomp_model_tests
   model/test_xyz_file.cpp
   model/test_csv_table.cpp
   model/test_column_map.cpp
-  model/test_scalar_magnetometer.cpp)
+  model/test_scalar_magnetometer.cpp
+  model/test_read_recording.cpp)
 # matio and HDF5 write the test files the readers read.
 target_link_libraries(gradcomp_model_tests
   PRIVATE gradcomp_model gradcomp_test_support GTest::gtest_main gradcomp_warnings
