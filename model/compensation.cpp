@@ -21,14 +21,27 @@ Coefficients Coefficients::FromTheta(const Theta& t) {
 }
 
 Coefficients TrueCoefficients(const Vehicle& v) {
-  Coefficients c;
-  const Mat3 inv = (Mat3::Identity() + v.K[0]).inverse();
-  for (int i = 1; i < 4; ++i) {
-    const Mat3 ki1 = (v.K[i] - v.K[0]) * inv;
-    c.k.block<3, 3>(0, 3 * (i - 1)) = ki1;
-    c.b_nT.col(i - 1) = (v.Bh_nT[i] - v.Bh_nT[0]) - ki1 * v.Bh_nT[0];
+  // A_i = M_i (I + K_i), c_i = M_i Bh_i + o_i (M = I, o = 0 without sensor errors):
+  // k_i1 = A_i A_1^-1 - I, b_i1 = c_i - (I + k_i1) c_1 (model/sensor_errors.hpp; without
+  // sensor errors k_i1 = (K_i - K_1)(I + K_1)^-1, b_i1 = Bh_i - (I + k_i1) Bh_1).
+  std::array<Mat3, 4> a;
+  std::array<Vec3, 4> c;
+  for (int i = 0; i < 4; ++i) {
+    const Mat3 m = v.sensor_errors ? (*v.sensor_errors)[static_cast<std::size_t>(i)].Matrix() : Mat3::Identity();
+    const Vec3 o = v.sensor_errors ? (*v.sensor_errors)[static_cast<std::size_t>(i)].offset_nT : Vec3::Zero();
+    a[static_cast<std::size_t>(i)] = m * (Mat3::Identity() + v.K[i]);
+    c[static_cast<std::size_t>(i)] = m * v.Bh_nT[i] + o;
   }
-  return c;
+  Coefficients out;
+  const Mat3 inv = a[0].inverse();
+  for (int i = 1; i < 4; ++i) {
+    const Mat3 ki1 = v.sensor_errors ? Mat3(a[static_cast<std::size_t>(i)] * inv - Mat3::Identity())
+                                     : Mat3((v.K[i] - v.K[0]) * (Mat3::Identity() + v.K[0]).inverse());
+    out.k.block<3, 3>(0, 3 * (i - 1)) = ki1;
+    out.b_nT.col(i - 1) = v.sensor_errors ? Vec3(c[static_cast<std::size_t>(i)] - (Mat3::Identity() + ki1) * c[0])
+                                          : Vec3((v.Bh_nT[i] - v.Bh_nT[0]) - ki1 * v.Bh_nT[0]);
+  }
+  return out;
 }
 
 Mat3 InterferenceTensor(const Coefficients& c, const Vec3& b1, const Mat3& a) {

@@ -77,6 +77,8 @@ std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::ui
                         (2 * kRateStep_s);
       for (int i = 0; i < 4; ++i) smp.b_nT[i] += sc.vehicle.E_s[i] * rate;
     }
+    if (sc.vehicle.sensor_errors)  // model/sensor_errors.hpp: M_i B + o_i, before the noise
+      for (int i = 0; i < 4; ++i) smp.b_nT[i] = (*sc.vehicle.sensor_errors)[static_cast<std::size_t>(i)].Read(smp.b_nT[i]);
     for (int i = 0; i < 4; ++i) {
       for (int c = 0; c < 3; ++c) smp.b_nT[i][c] += sc.noise.sigma_nT * noise_rng.Normal();
       if (sc.noise.bias_nT) smp.b_nT[i] += (*sc.noise.bias_nT)[i];

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "model/common.hpp"
+#include "model/sensor_errors.hpp"
 #include "model/tolles_lawson.hpp"
 
 namespace gradcomp {
@@ -40,6 +41,10 @@ struct Vehicle {
     std::vector<double> coefficients_nT;  // TlColumnNames(design.terms) order
   };
   std::optional<ScalarMagnetometer> scalar;
+  // The errors of the four fluxgates as mounted (model/sensor_errors.hpp): sensor i
+  // reads M_i B + o_i of the field B at it (interference and eddy field included),
+  // before its noise. None by default.
+  std::optional<SensorErrorSet> sensor_errors;
   // Seed eq. 8: B_i' = B_i + K_i B^b + B_i^h.
   std::array<Vec3, 4> Measure(const std::array<Vec3, 4>& true_b_nT, const Vec3& driver_nT) const;
 

@@ -21,7 +21,8 @@ add_executable(gradcomp_model_tests
   model/test_csv_table.cpp
   model/test_column_map.cpp
   model/test_scalar_magnetometer.cpp
-  model/test_read_recording.cpp)
+  model/test_read_recording.cpp
+  model/test_sensor_errors.cpp)
 # matio and HDF5 write the test files the readers read.
 target_link_libraries(gradcomp_model_tests
   PRIVATE gradcomp_model gradcomp_test_support GTest::gtest_main gradcomp_warnings
@@ -74,7 +75,8 @@ add_executable(gradcomp_harness_tests
   experiments/test_report.cpp
   experiments/test_localisation_metric.cpp
   experiments/test_model_runs.cpp
-  experiments/test_tolles_lawson_runs.cpp)
+  experiments/test_tolles_lawson_runs.cpp
+  experiments/test_sensor_error_runs.cpp)
 target_link_libraries(gradcomp_harness_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings SQLite::SQLite3)
 target_compile_definitions(gradcomp_harness_tests PRIVATE

@@ -159,6 +159,29 @@ Vehicle::ScalarMagnetometer ParseScalarMagnetometer(TomlReader& r, double& sigma
   return m;
 }
 
+// [sensors]: each fluxgate's errors (model/sensor_errors.hpp), 4 x 3 per key.
+SensorErrorSet ParseSensorErrors(TomlReader& r) {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  SensorErrorSet e;
+  const auto read = [&](const char* key, double unit, Vec3 SensorErrors::*field) {
+    if (auto v = r.Vectors3(key, 4))
+      for (std::size_t i = 0; i < 4; ++i) e[i].*field = (*v)[i] * unit;
+  };
+  read("scale", 1.0, &SensorErrors::scale);
+  read("nonorthogonality_deg", kDeg, &SensorErrors::nonorthogonality_rad);
+  read("misalignment_deg", kDeg, &SensorErrors::misalignment_rad);
+  read("offset_nT", 1.0, &SensorErrors::offset_nT);
+  r.RejectUnknown();
+  for (std::size_t i = 0; i < 4; ++i) {
+    try {
+      e[i].Validate(fmt::format("sensor {}", i + 1));
+    } catch (const InputError& err) {
+      throw InputError(fmt::format("{}: [sensors]: {}", r.file(), err.what()));
+    }
+  }
+  return e;
+}
+
 // [calibration.model_settings]: KEY = VALUE for the model (numbers and booleans as
 // their text; strings as they are).
 Settings ModelSettings(const toml::table& t, const std::string& file) {
@@ -240,8 +263,8 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     TomlReader r(*rt, file, "recording");
     cfg.recording = ParseRecordingSource(r, file);
     // What the simulator would use does not apply to data from a file.
-    for (const char* t : {"vehicle", "background", "target", "trajectory", "noise", "scalar_magnetometer",
-                          "localisation"})
+    for (const char* t : {"vehicle", "background", "target", "trajectory", "noise", "sensors",
+                          "scalar_magnetometer", "localisation"})
       if (table.contains(t))
         throw InputError(fmt::format("{}: [{}] does not apply with [recording] (the data come from {}); remove it",
                                      file, t, cfg.recording->file));
@@ -322,6 +345,11 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       cfg.scenario.noise.bias_nT = bias;
     }
     r.RejectUnknown();
+  }
+
+  if (const toml::table* se = top.Table("sensors")) {
+    TomlReader r(*se, file, "sensors");
+    cfg.scenario.vehicle.sensor_errors = ParseSensorErrors(r);
   }
 
   if (const toml::table* sm = top.Table("scalar_magnetometer")) {

@@ -1,0 +1,78 @@
+// [sensors] in the harness (issue 18): the fluxgates' own errors in the simulator, and
+// the seed's coefficients absorbing them where model/sensor_errors.hpp says they do.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "experiments/config/estimator_specs.hpp"
+#include "experiments/config/sweep.hpp"
+#include "experiments/run/trial.hpp"
+#include "test_support.hpp"
+
+namespace gradcomp {
+namespace {
+
+constexpr const char* kSensorErrors = R"(
+name = "sensors"
+seed = 3
+[array]
+layout = "trirectangular"
+baseline_m = 1.0
+[vehicle]
+preset = "lv2013"
+[trajectory]
+kind = "random_attitude"
+spread_m = 3.0
+[sensors]
+scale = [[0.002, -0.001, 0.003], [-0.004, 0.001, 0.002], [0.001, 0.003, -0.002], [0.0, -0.002, 0.001]]
+nonorthogonality_deg = [[0.1, -0.2, 0.05], [0.3, 0.1, -0.1], [-0.2, 0.0, 0.2], [0.1, 0.1, 0.1]]
+misalignment_deg = [[0.2, 0.0, -0.3], [0.0, 0.4, 0.1], [-0.5, 0.2, 0.0], [0.1, -0.1, 0.3]]
+offset_nT = [[10.0, -5.0, 3.0], [0.0, 8.0, -2.0], [-6.0, 1.0, 4.0], [2.0, 2.0, -9.0]]
+[calibration]
+mode = ["reference"]
+samples = 40
+test_samples = 20
+bounds = "none"
+[localisation]
+enabled = false
+[estimators]
+names = ["lls"]
+)";
+
+TrialRow RunOne(const std::string& text) {
+  SweepPoint pt;
+  pt.config = ParseExperiment(toml::parse(text), "unit.toml");
+  return RunTrial(pt, 0, BuildEstimatorSpecs(pt.config), 0).rows.at(0);
+}
+
+// No target: the errors act on uniform fields only and the coefficients absorb them:
+// lls finds the effective coefficients and compensates everything.
+TEST(SensorErrorRuns, AbsorbedInAUniformField) {
+  const TrialRow r = RunOne(kSensorErrors);
+  EXPECT_LT(r.theta_err, 1e-8);
+  EXPECT_GT(r.comp_percent, 99.9999);
+}
+
+// A target near the array: the residual (M_i - I) dB_i of its differences stays.
+TEST(SensorErrorRuns, TheTargetsDifferencesStayDistorted) {
+  std::string text = kSensorErrors;
+  text.replace(text.find("[sensors]"), 9,
+               "[[target]]\nposition_m = [0.0, 0.0, 8.0]\nmoment_Am2 = [20000.0, 10000.0, 50000.0]\n[sensors]");
+  const TrialRow r = RunOne(text);
+  EXPECT_LT(r.comp_percent, 99.99);
+  EXPECT_GT(r.comp_percent, 90.0);
+  // Without the errors the same scenario compensates exactly.
+  text.erase(text.find("[sensors]"), text.find("[calibration]") - text.find("[sensors]"));
+  EXPECT_GT(RunOne(text).comp_percent, 99.9999);
+}
+
+TEST(SensorErrorRuns, ImpossibleErrorsAreRefused) {
+  std::string text = kSensorErrors;
+  text.replace(text.find("[0.002, -0.001, 0.003]"), 22, "[0.7, -0.001, 0.003]");
+  const std::string msg = test::InputErrorMessage([&] { ParseExperiment(toml::parse(text), "u.toml"); });
+  EXPECT_TRUE(test::Contains(msg, "sensor 1")) << msg;
+  EXPECT_TRUE(test::Contains(msg, "scale")) << msg;
+}
+
+}  // namespace
+}  // namespace gradcomp
