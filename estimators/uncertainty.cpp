@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
+#include <stdexcept>
 
 #include "estimators/pseudo_inverse.hpp"
 #include "estimators/registry.hpp"
@@ -123,6 +124,18 @@ CramerRao CramerRaoBound(const CalibrationProblem& p, double sigma_nT, double ra
       c.covariance_theta(ti, tk) = scale[ti] * scale[tk] * c.covariance_internal(i, k);
     }
   return c;
+}
+
+Vector36 ModelErrorBias(const CalibrationProblem& p, const std::vector<Mat3>& g_ext, double rank_tol) {
+  if (g_ext.size() != p.samples())
+    throw std::invalid_argument(fmt::format("ModelErrorBias: {} tensors for {} samples", g_ext.size(), p.samples()));
+  if (p.mode() == Mode::kReference) return Vector36::Zero();
+  const int n = p.residuals_per_sample();
+  Eigen::MatrixXd ye = Eigen::MatrixXd::Zero(4, n);
+  for (std::size_t s = 0; s < p.samples(); ++s)
+    ye.noalias() += p.Phi(s) * ModeFunctional(p.mode(), g_ext[s]).head(n).transpose();
+  const Eigen::Matrix<double, 4, 9> rhs = ye * p.C().topRows(n);
+  return SolveKroneckerMinNorm(p.Gram(), rhs, p.Q(), rank_tol).x;
 }
 
 LlsSolution SolveGeneralisedLeastSquares(const CalibrationProblem& p, double rank_tol) {

@@ -52,6 +52,18 @@ struct CramerRao {
 };
 CramerRao CramerRaoBound(const CalibrationProblem& p, double sigma_nT, double rank_tol = 1e-7);
 
+// The model error's bias of lls (and gls, which equals it) in internal coordinates. The
+// linear model takes the data of a sample to be y_s = C X^T phi~_s + noise; the external
+// field's difference tensor G_ext,s (the reference tensor, gref_* of a simulated
+// recording) adds e_s = L vec(G_ext,s), L the mode's functional, unless the mode removes
+// it: the reference mode subtracts G_ref (e = 0), the constraint mode assumes G_ext
+// symmetric and traceless, which a finite baseline breaks. So y = A x + e + noise, and the
+// minimum-norm estimate pinv(A) y has the bias pinv(A) e = Phi^+ (Y_e C) Q^+ with
+// Y_e = sum phi~_s e_s^T (lls.hpp), in the identifiable subspace. Its squared norm adds to
+// the bound: E |P (x^ - x)|^2 = trace(CRLB) + |bias|^2. g_ext: one tensor per sample of p
+// (nT/m). Zero in reference mode.
+Vector36 ModelErrorBias(const CalibrationProblem& p, const std::vector<Mat3>& g_ext, double rank_tol = 1e-7);
+
 // Generalised least squares with the covariance above (minimum norm when
 // rank-deficient). Equal to lls up to rounding; see the header comment.
 LlsSolution SolveGeneralisedLeastSquares(const CalibrationProblem& p, double rank_tol = 1e-7);

@@ -26,9 +26,17 @@ struct TrialRow {
   int rank = -1;
   double solve_s = 0, objective = 0, comp_percent = 0, before_nT_m = 0, after_nT_m = 0,
          after_true_nT_m = 0, theta_err = 0, theta_err_identifiable = 0;
+  // comp_percent with the Frobenius instead of the spectral norm per sample (for
+  // comparison with work that uses it); NaN in runs written before it existed.
+  double comp_frobenius_percent = std::numeric_limits<double>::quiet_NaN();
   // Cramer-Rao bound of theta_err_identifiable (relative RMS), CRLB / MSE on the
   // identifiable subspace, and the mode's best comp_percent on the test set.
   double crlb_theta = 0, efficiency = 0, achievable_comp_percent = 0;
+  // The model error's bias of theta_err_identifiable at the least-squares optimum
+  // (relative, as crlb_theta; estimators/uncertainty.hpp ModelErrorBias): the expected
+  // squared error is crlb_theta^2 + bias_theta^2. 0 in reference mode; NaN for models
+  // other than the coefficients and in runs written before it existed.
+  double bias_theta = std::numeric_limits<double>::quiet_NaN();
   // The target located from the test samples (run/localisation_metric.hpp): median
   // position error before and after compensation and the fit's position CRLB; NaN
   // without a target or with [localisation] enabled = false.

@@ -352,7 +352,7 @@ std::string IdentifiabilitySection(const Trials& t) {
            "crlb_theta).</p>\n";
   struct Acc {
     std::set<std::string> ranks;
-    std::vector<double> achievable, crlb;
+    std::vector<double> achievable, crlb, bias;
   };
   std::vector<std::string> modes;
   std::map<std::string, Acc> by_mode;
@@ -370,6 +370,7 @@ std::string IdentifiabilitySection(const Trials& t) {
     };
     num("achievable_comp_percent", a.achievable);
     num("crlb_theta", a.crlb);
+    num("bias_theta", a.bias);
   }
   auto range = [](std::vector<double> v, const char* f) -> std::string {
     if (v.empty()) return "–";
@@ -383,12 +384,15 @@ std::string IdentifiabilitySection(const Trials& t) {
     std::string ranks;
     for (const auto& r : a.ranks) ranks += (ranks.empty() ? "" : ", ") + r;
     body.push_back({m, ranks.empty() ? "–" : ranks, range(a.achievable, "{:.1f} ({:.1f} – {:.1f})"),
-                    range(a.crlb, "{:.3g} ({:.3g} – {:.3g})")});
+                    range(a.crlb, "{:.3g} ({:.3g} – {:.3g})"), range(a.bias, "{:.3g} ({:.3g} – {:.3g})")});
   }
   return "<p>Per mode over every trial: the numerical ranks the estimators reported (of the model's "
-         "parameters), the best compensation the mode can reach on the calibration rows (median, range) and "
-         "the Cramér–Rao bound on the identifiable parameters (median, range; 0 for noise-free data).</p>\n" +
-         TableHtml({"mode", "rank", "achievable comp (%)", "CRLB θ"}, {"", "", "num", "num"}, body);
+         "parameters), the best compensation of the test rows with what the calibration rows identify "
+         "(median, range), the Cramér–Rao bound on the identifiable parameters (median, range; 0 for "
+         "noise-free data) and the model error's bias of the least-squares optimum beside it (median, range; "
+         "0 in reference mode; the expected squared error is CRLB² + bias²).</p>\n" +
+         TableHtml({"mode", "rank", "achievable comp (%)", "CRLB θ", "model-error bias θ"},
+                   {"", "", "num", "num", "num"}, body);
 }
 
 std::string ManifestSection(const nlohmann::json& m) {

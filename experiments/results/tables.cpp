@@ -71,6 +71,32 @@ struct Group {
   std::vector<const TrialRow*> rows;
 };
 
+// The efficiency of a group of trials: mean CRLB^2 / mean squared error on the
+// identifiable subspace over the same (usable) trials, the ratio of means. The mean of
+// the per-trial ratios would be biased upwards (E[1/X] > 1/E[X]); NaN without a bound
+// (noise-free). with_bias: the same with the model error's squared bias added to the
+// bound, mean (CRLB^2 + bias^2) / MSE, about 1 for an estimator at the optimum also
+// when the model is not exact (NaN without bias_theta).
+struct Efficiency {
+  double noise_only = NAN, with_bias = NAN;
+};
+Efficiency EfficiencyRatioOfMeans(const std::vector<const TrialRow*>& rows) {
+  std::vector<double> crlb2, expected2, err2;
+  for (const TrialRow* r : rows) {
+    if (!r->usable() || !std::isfinite(r->theta_err_identifiable) || !std::isfinite(r->crlb_theta)) continue;
+    crlb2.push_back(r->crlb_theta * r->crlb_theta);
+    expected2.push_back(r->crlb_theta * r->crlb_theta + r->bias_theta * r->bias_theta);  // NaN without bias
+    err2.push_back(r->theta_err_identifiable * r->theta_err_identifiable);
+  }
+  const double bound = Describe(crlb2).mean, mse = Describe(err2).mean;
+  Efficiency e;
+  if (!(bound > 0 && mse > 0)) return e;
+  e.noise_only = bound / mse;
+  if (std::all_of(expected2.begin(), expected2.end(), [](double v) { return std::isfinite(v); }))
+    e.with_bias = Describe(expected2).mean / mse;
+  return e;
+}
+
 // Per (point, mode, estimator), in that order.
 std::vector<Group> GroupTrials(const std::vector<TrialRow>& trials) {
   std::map<std::tuple<long long, int, int>, Group> groups;
@@ -173,9 +199,9 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
                                    [](const TrialRow& r) { return std::isfinite(r.loc_before_m); });
   if (tex) {
     fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n", d.name, done_trials, d.total);
-    fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrrr{}r}}\n\\toprule\n", locates ? "r" : "");
-    fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & Achievable (\\%) & After (nT/m) & After vs true (nT/m) & "
-                       "$\\theta$ err.\\ (ident.) & Efficiency & {}Time (s) & OK \\\\\n",
+    fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrrrrr{}r}}\n\\toprule\n", locates ? "r" : "");
+    fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & Comp.\\ Frobenius (\\%) & Achievable (\\%) & After (nT/m) & After vs true (nT/m) & "
+                       "$\\theta$ err.\\ (ident.) & Efficiency & Eff.\\ with bias & {}Time (s) & OK \\\\\n",
                    locates ? "Located (m) & " : "");
   } else {
     fmt::format_to(it, "## {} — {} of {} trials\n\n", d.name, done_trials, d.total);
@@ -188,51 +214,52 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
       const std::size_t reps = g.rows.size();
       if (tex) {
         fmt::format_to(it, "\\midrule\n");
-        if (!label.empty()) fmt::format_to(it, "\\multicolumn{{10}}{{l}}{{\\emph{{{}}}}} \\\\\n", TexEscape(label));
+        if (!label.empty()) fmt::format_to(it, "\\multicolumn{{12}}{{l}}{{\\emph{{{}}}}} \\\\\n", TexEscape(label));
       } else {
         if (!label.empty()) fmt::format_to(it, "### {}\n\n", label);
-        fmt::format_to(it, "Mean {} std over {} repetition(s) for comp; mean achievable; efficiency = mean CRLB² / "
-                           "mean squared θ error on the identifiable subspace; medians for θ error and time.\n\n", pm, reps);
+        fmt::format_to(it, "comp = 100 (1 − Σ‖Ĝ − G_ref‖ / Σ‖G_m − G_ref‖) over the test samples, ‖·‖ the spectral "
+                           "norm per sample (comp F: the Frobenius norm). "
+                           "Mean {} std over {} repetition(s) for comp; means for comp F and achievable; efficiency = mean CRLB² / "
+                           "mean squared θ error on the identifiable subspace (ratio of means), "
+                           "eff. with bias = mean (CRLB² + model-error bias²) / the same; medians for θ error and time.\n\n", pm, reps);
         if (locates) {
           const LocatedBefore lb = LocatedBeforeOf(groups, g.point);
           fmt::format_to(it, "Target located from the test samples (median position error over the repetitions): "
                              "{} m before compensation, CRLB {} m; \"located\" after each calibration.\n\n",
                          Metres(lb.before_m), Fixed(lb.crlb_m, 3));
         }
-        fmt::format_to(it, "| mode | estimator | comp (%) | achievable (%) | after (nT/m) | after vs true (nT/m) | "
-                           "θ err (identifiable) | efficiency | {}time (s) | ok |\n", locates ? "located (m) | " : "");
-        fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|---:|{}---:|\n", locates ? "---:|" : "");
+        fmt::format_to(it, "| mode | estimator | comp (%) | comp F (%) | achievable (%) | after (nT/m) | after vs true (nT/m) | "
+                           "θ err (identifiable) | efficiency | eff. with bias | {}time (s) | ok |\n", locates ? "located (m) | " : "");
+        fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|{}---:|\n", locates ? "---:|" : "");
       }
     }
     // Estimates over the usable trials (IsUsable), the bound and the time over all.
-    std::vector<double> comp, after, after_true, terr, time, ach, eff, err2, located;
+    std::vector<double> comp, comp_f, after, after_true, terr, time, ach, located;
     std::size_t ok = 0;
     for (const TrialRow* r : g.rows) {
       time.push_back(r->solve_s), ach.push_back(r->achievable_comp_percent);
-      eff.push_back(r->crlb_theta * r->crlb_theta);
       if (!r->usable()) continue;
       ++ok;
-      comp.push_back(r->comp_percent), after.push_back(r->after_nT_m), after_true.push_back(r->after_true_nT_m);
+      comp.push_back(r->comp_percent), comp_f.push_back(r->comp_frobenius_percent), after.push_back(r->after_nT_m), after_true.push_back(r->after_true_nT_m);
       terr.push_back(r->theta_err_identifiable);
       located.push_back(r->loc_after_m);
-      err2.push_back(r->theta_err_identifiable * r->theta_err_identifiable);
     }
-    const Stats c = Describe(comp), a = Describe(after), at = Describe(after_true), te = Describe(terr),
+    const Stats c = Describe(comp), cf = Describe(comp_f), a = Describe(after), at = Describe(after_true), te = Describe(terr),
                 tm = Describe(time), ac = Describe(ach);
-    // Efficiency over the repetitions: mean CRLB^2 / mean squared error (identifiable).
-    const double crlb2 = Describe(eff).mean;
-    const double efficiency = crlb2 > 0 ? crlb2 / Describe(err2).mean : NAN;  // no bound without noise
+    const Efficiency efficiency = EfficiencyRatioOfMeans(g.rows);
     std::string name = g.estimator;
     if (tex) {
       const std::string esc = TexEscape(name);
-      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {} & {}{} & {}/{} \\\\\n", ToString(g.mode),
-                     esc, Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
-                     Sci(te.median), Fixed(efficiency, 2), locates ? Metres(MedianOfNumbers(located)) + " & " : "",
+      fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {} & {} & {} & {}{} & {}/{} \\\\\n",
+                     ToString(g.mode), esc, Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(cf.mean, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
+                     Sci(te.median), Fixed(efficiency.noise_only, 2), Fixed(efficiency.with_bias, 2),
+                     locates ? Metres(MedianOfNumbers(located)) + " & " : "",
                      Sci(tm.median), ok, g.rows.size());
     } else {
-      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {} | {}{} | {}/{} |\n", ToString(g.mode), name,
-                     Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
-                     Sci(te.median), Fixed(efficiency, 2), locates ? Metres(MedianOfNumbers(located)) + " | " : "",
+      fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {} | {} | {} | {}{} | {}/{} |\n", ToString(g.mode),
+                     name, Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(cf.mean, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
+                     Sci(te.median), Fixed(efficiency.noise_only, 2), Fixed(efficiency.with_bias, 2),
+                     locates ? Metres(MedianOfNumbers(located)) + " | " : "",
                      Sci(tm.median), ok, g.rows.size());
     }
     const bool last = &g == &groups.back() || (&g + 1)->point != g.point;
@@ -330,7 +357,7 @@ void WriteRunOutputs(const std::string& dir) {
   s += ",estimator,mode,trials,usable";
   for (const auto& c : TrialColumns())
     if (c.summarized != Summarized::kNo) s += fmt::format(",{0}_mean,{0}_std,{0}_median", c.name);
-  s += "\n";
+  s += ",efficiency_ratio_of_means,efficiency_with_bias_ratio_of_means\n";
   for (const auto& g : GroupTrials(d.trials)) {
     s += fmt::format("{}", g.point);
     sweep_values(s, g.point);
@@ -345,6 +372,9 @@ void WriteRunOutputs(const std::string& dir) {
       const Stats st = Describe(v);
       s += fmt::format(",{},{},{}", Num(st.mean), Num(st.std), Num(st.median));
     }
+    const Efficiency eff = EfficiencyRatioOfMeans(g.rows);
+    AddField(s, Num(eff.noise_only));
+    AddField(s, Num(eff.with_bias));
     s += "\n";
   }
   WriteFileAtomically(dir + "/summary.csv", s);

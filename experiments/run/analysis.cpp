@@ -65,6 +65,11 @@ AnalysisReport Analyze(const Recording& rec, const Gradiometer& grad, Mode mode,
   }
   const CramerRao crlb = CramerRaoBound(p, std::isfinite(r.sigma_nT) ? r.sigma_nT : 0.0, rank_tol);
   r.crlb_rms_internal = std::sqrt(crlb.mse_internal);
+  if (rec.has_gref) {
+    std::vector<Mat3> g_ext(rec.rows);
+    for (std::size_t s = 0; s < rec.rows; ++s) g_ext[s] = rec.Gref(s);
+    r.model_error_bias_internal = ModelErrorBias(p, g_ext, rank_tol).norm();
+  }
   double mse = 0;
   for (std::size_t s = 0; s < p.samples(); ++s) mse += PredictedCompensationMse(p, crlb, p.Phi(s));
   r.predicted_residual_rms_nT_m = std::sqrt(mse / static_cast<double>(p.samples()));
@@ -102,6 +107,12 @@ std::string ToText(const AnalysisReport& r) {
   fmt::format_to(it, "noise sigma {:.4g} nT ({}): Cramer-Rao bound on the identifiable coefficients {:.4g} "
                      "(RMS, internal scaling k/1e-3, b/10 nT); predicted RMS |delta D|_F {:.4g} nT/m\n",
                  r.sigma_nT, r.sigma_source, r.crlb_rms_internal, r.predicted_residual_rms_nT_m);
+  if (r.model_error_bias_internal)
+    fmt::format_to(it, "model-error bias of the least-squares optimum (from gref_*: {}) {:.4g} (internal scaling); "
+                       "expected squared error = bound^2 + bias^2\n",
+                   r.mode == Mode::kConstraint ? "its asymmetry and trace, which this mode assumes zero"
+                                               : "subtracted in this mode",
+                   *r.model_error_bias_internal);
   return o;
 }
 
@@ -124,6 +135,8 @@ std::string ToJson(const AnalysisReport& r) {
   j["sigma_nT"] = std::isfinite(r.sigma_nT) ? nlohmann::json(r.sigma_nT) : nlohmann::json(nullptr);
   j["sigma_source"] = r.sigma_source;
   j["crlb_rms_internal"] = r.crlb_rms_internal;
+  j["model_error_bias_internal"] =
+      r.model_error_bias_internal ? nlohmann::json(*r.model_error_bias_internal) : nlohmann::json(nullptr);
   j["predicted_residual_rms_nT_m"] = r.predicted_residual_rms_nT_m;
   return j.dump(2) + "\n";
 }

@@ -21,6 +21,10 @@ struct AnalysisReport {
   double sigma_nT = 0;                            // given or estimated
   std::string sigma_source;                       // "given" or "estimated from the lls residuals"
   double crlb_rms_internal = 0;                   // sqrt(trace of the bound), internal scaling
+  // |bias| of the least-squares optimum from the model error, internal scaling: in
+  // constraint mode the asymmetry and trace of gref_* (ModelErrorBias); 0 in reference
+  // mode; absent without gref_*. E |P (x^ - x)|^2 = crlb_rms^2 + bias^2.
+  std::optional<double> model_error_bias_internal;
   double predicted_residual_rms_nT_m = 0;         // RMS |delta D|_F over the recording from the bound
 };
 

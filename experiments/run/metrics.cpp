@@ -24,7 +24,7 @@ CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiomete
                                          const CompensationOfRow& compensate, std::size_t keep_each) {
   CompensationMetrics m;
   const std::size_t n = test.rows;
-  std::vector<double> before(n), after(n);
+  std::vector<double> before(n), after(n), before_f(n), after_f(n);
   double after_true = 0;
   for (std::size_t s = 0; s < n; ++s) {
     std::array<Vec3, 4> b;
@@ -34,10 +34,13 @@ CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiomete
     const Mat3 ref = test.has_gref ? test.Gref(s) : Mat3::Zero();
     before[s] = SpectralNorm(gm - ref);
     after[s] = SpectralNorm(g_hat - ref);
+    before_f[s] = (gm - ref).norm();  // Frobenius
+    after_f[s] = (g_hat - ref).norm();
     if (test.has_gtrue) after_true += SpectralNorm(g_hat - test.Gtrue(s));
   }
   const double nan = std::numeric_limits<double>::quiet_NaN();
   m.comp_percent = CompPercent(before, after);
+  m.comp_frobenius_percent = CompPercent(before_f, after_f);
   double sb = 0, sa = 0;
   for (std::size_t s = 0; s < n; ++s) sb += before[s], sa += after[s];
   m.before_nT_m = n ? sb / static_cast<double>(n) : nan;

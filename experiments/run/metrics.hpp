@@ -14,15 +14,17 @@
 namespace gradcomp {
 
 struct CompensationMetrics {
-  double comp_percent = 0;     // 100 (1 - sum |G^ - Gref|_2 / sum |G_m - Gref|_2)
+  double comp_percent = 0;     // 100 (1 - sum |G^ - Gref|_2 / sum |G_m - Gref|_2), spectral norm per sample
+  double comp_frobenius_percent = 0;  // the same with the Frobenius norm per sample
   double before_nT_m = 0;      // mean |G_m - Gref|_2
   double after_nT_m = 0;       // mean |G^ - Gref|_2
   double after_true_nT_m = 0;  // mean |G^ - Gtrue|_2 (NaN without gtrue_*)
   std::vector<double> before_each, after_each;  // per test sample, |.|_2 vs Gref
 };
 
-// comp_percent from per-sample norms (the seed's Table 1 metric); NaN when empty or
-// when there is nothing to compensate.
+// comp_percent from per-sample norms (the seed's Table 1 metric with spectral norms;
+// comp_frobenius_percent with Frobenius norms); NaN when empty or when there is nothing
+// to compensate.
 double CompPercent(const std::vector<double>& before, const std::vector<double>& after);
 
 // Compensates every row of `test` (seed eq. 18) and compares with its gref_* (zero

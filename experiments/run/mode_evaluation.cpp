@@ -19,6 +19,7 @@ double Efficiency(double crlb, double err) { return err > 0 && crlb > 0 ? crlb *
 void SetCompensation(const CompensationMetrics& m, TrialRow& row, std::vector<double>& before,
                      std::vector<double>& after) {
   row.comp_percent = m.comp_percent;
+  row.comp_frobenius_percent = m.comp_frobenius_percent;
   row.before_nT_m = m.before_nT_m;
   row.after_nT_m = m.after_nT_m;
   row.after_true_nT_m = m.after_true_nT_m;
@@ -39,6 +40,14 @@ class CoefficientsEvaluation final : public ModeEvaluation {
     crlb_theta = truth_id_norm > 0 ? std::sqrt(CramerRaoBound(problem_, d.sigma_nT).mse_internal) / truth_id_norm
                                    : kNaN;
     achievable_comp_percent = AchievableCompPercent(d.test, d.grad, id_, truth_);
+    // The model error of the calibration rows: their reference tensor (the simulated
+    // external field's difference tensor), which the constraint mode assumes symmetric
+    // and traceless.
+    if (d.all.has_gref && truth_id_norm > 0) {
+      std::vector<Mat3> g_ext(d.ncal);
+      for (std::size_t s = 0; s < d.ncal; ++s) g_ext[s] = d.all.Gref(s);
+      bias_theta = ModelErrorBias(problem_, g_ext).norm() / truth_id_norm;
+    }
   }
   EstimatorSummary Solve(Estimator& est, const EstimatorOptions& opt) const override {
     return est.Solve(problem_, opt);

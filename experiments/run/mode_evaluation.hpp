@@ -5,6 +5,7 @@
 // model interface (model_uncertainty.hpp).
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -32,6 +33,7 @@ class ModeEvaluation {
   virtual ~ModeEvaluation() = default;
   int rank = -1;
   double crlb_theta = 0, achievable_comp_percent = 0;
+  double bias_theta = std::numeric_limits<double>::quiet_NaN();  // TrialRow::bias_theta
   virtual EstimatorSummary Solve(Estimator& est, const EstimatorOptions& opt) const = 0;
   // Fills the compensation and parameter-error columns of a usable estimate and keeps
   // the first `keep` per-sample norms.

@@ -70,6 +70,7 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.samples = static_cast<long long>(ncal);
       row.rank = eval->rank;
       row.crlb_theta = eval->crlb_theta;
+      row.bias_theta = eval->bias_theta;
       row.achievable_comp_percent = eval->achievable_comp_percent;
       row.loc_before_m = loc_before;
       row.loc_crlb_m = loc_crlb;
@@ -97,7 +98,7 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
           out.per_sample.push_back(
               {row.mode_order, row.estimator_order, row.mode, row.estimator, static_cast<int>(s), before[s], after[s]});
       } else {
-        row.comp_percent = row.before_nT_m = row.after_nT_m = row.after_true_nT_m = nan;
+        row.comp_percent = row.comp_frobenius_percent = row.before_nT_m = row.after_nT_m = row.after_true_nT_m = nan;
         row.theta_err = row.theta_err_identifiable = row.efficiency = nan;
       }
       out.rows.push_back(std::move(row));

@@ -74,6 +74,60 @@ TEST_P(MonteCarlo, GlsReachesTheBoundAndLlsIsNoBetter) {
 INSTANTIATE_TEST_SUITE_P(BothModes, MonteCarlo, ::testing::Values(Mode::kConstraint, Mode::kReference),
                          [](const auto& tp) { return std::string(ToString(tp.param)); });
 
+// The external field's difference tensor of each sample: gref_* of the simulation.
+std::vector<Mat3> ExternalTensors(const Recording& rec) {
+  std::vector<Mat3> g;
+  for (std::size_t s = 0; s < rec.rows; ++s) g.push_back(rec.Gref(s));
+  return g;
+}
+
+TEST(Uncertainty, ModelErrorBiasIsTheNoiseFreeErrorOfLls) {
+  // Noise-free, with a target 30 m away: the constraint-mode lls error on the identifiable
+  // subspace is exactly the bias from the asymmetry and trace of the target's 1 m
+  // difference tensor; the reference mode, which subtracts G_ref, has none.
+  const auto d = MakeDataset(50, 31, /*with_target=*/true);
+  for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
+    const CalibrationProblem p(d.rec, d.grad, mode);
+    const Identifiability id = AnalyzeIdentifiability(p);
+    const Vector36 truth_id = CalibrationProblem::ToInternal(ProjectTheta(id, d.truth));
+    const Vector36 error = SolveLeastSquaresMinNorm(p).x - truth_id;
+    const Vector36 bias = ModelErrorBias(p, ExternalTensors(d.rec));
+    EXPECT_LT((error - bias).norm(), 1e-8 * truth_id.norm()) << ToString(mode);
+    if (mode == Mode::kConstraint) EXPECT_GT(bias.norm(), 1e-3 * truth_id.norm());
+    else EXPECT_EQ(bias.norm(), 0.0);
+  }
+  // Without a target the constraint model is exact.
+  const auto quiet = MakeDataset(50, 31, /*with_target=*/false);
+  const CalibrationProblem p(quiet.rec, quiet.grad, Mode::kConstraint);
+  EXPECT_LT(ModelErrorBias(p, ExternalTensors(quiet.rec)).norm(), 1e-9);
+}
+
+TEST(MonteCarloWithTarget, TheMseIsTheBoundPlusTheSquaredBias) {
+  // Constraint mode with a target: the model error biases lls/gls, and their mean squared
+  // error on the identifiable subspace is the bound plus the squared bias, neither alone.
+  const auto d = MakeDataset(50, 31, /*with_target=*/true);
+  const double sigma = 1.0;
+  const CalibrationProblem clean(d.rec, d.grad, Mode::kConstraint);
+  const Identifiability id = AnalyzeIdentifiability(clean);
+  const double bound = CramerRaoBound(clean, sigma).mse_internal;
+  const double bias2 = ModelErrorBias(clean, ExternalTensors(d.rec)).squaredNorm();
+  const Vector36 truth_id = CalibrationProblem::ToInternal(ProjectTheta(id, d.truth));
+  const int trials = 400;
+  double mse = 0;
+  for (int t = 0; t < trials; ++t) {
+    const Recording noisy = AddNoise(d.rec, sigma, 5000 + static_cast<std::uint64_t>(t));
+    const CalibrationProblem p(noisy, d.grad, Mode::kConstraint);
+    const LlsSolution g = SolveGeneralisedLeastSquares(p);
+    mse += (CalibrationProblem::ToInternal(ProjectTheta(id, CalibrationProblem::FromInternal(g.x))) - truth_id)
+               .squaredNorm();
+  }
+  mse /= trials;
+  // Both parts matter here, so the test fails when either is left out.
+  EXPECT_GT(bias2, 0.2 * bound) << "bias^2 " << bias2 << " bound " << bound;
+  EXPECT_GT(bound, 0.2 * bias2) << "bias^2 " << bias2 << " bound " << bound;
+  EXPECT_NEAR(mse / (bound + bias2), 1.0, 0.10) << "MSE " << mse << " bound " << bound << " bias^2 " << bias2;
+}
+
 TEST(Uncertainty, GlsEqualsLlsBecauseEveryEquationSharesItsRegressors) {
   const auto d = MakeDataset(40, 32, true, 2.0);
   for (Mode m : {Mode::kConstraint, Mode::kReference}) {

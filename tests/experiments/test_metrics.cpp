@@ -59,6 +59,28 @@ TEST(Metrics, EvaluateCompensationByHand) {
   EXPECT_TRUE(std::isnan(m.after_true_nT_m));  // no gtrue_* columns
 }
 
+TEST(Metrics, FrobeniusCompensationPerSampleSummed) {
+  // Two samples, a = I. Before: G_m - G_ref = diag(3, 0, -4) (spectral 4, Frobenius 5) and
+  // diag(0, 0, -4) (4 and 4). b41 = (0, 0, -4) leaves diag(3, 0, 0) (3 and 3) and zero.
+  // Spectral: 100 (1 - 3 / 8) = 62.5 %; Frobenius per sample, summed: 100 (1 - 3 / 9) =
+  // 66.67 % (the Frobenius norm of the stacked samples would give 100 (1 - 3 / sqrt 41)).
+  const Gradiometer grad = Gradiometer::Trirectangular(1.0);
+  Mat3 gref;
+  gref << 1, 2, 0, 2, -1, 0, 0, 0, 0;
+  Recording rec = OneSample(gref + Vec3(3, 0, -4).asDiagonal().toDenseMatrix(), Vec3(100, 0, 0), gref);
+  const Recording second = OneSample(gref + Vec3(0, 0, -4).asDiagonal().toDenseMatrix(), Vec3(0, 50, 0), gref);
+  rec.rows = 2;
+  rec.b_nT.insert(rec.b_nT.end(), second.b_nT.begin(), second.b_nT.end());
+  rec.gref.insert(rec.gref.end(), second.gref.begin(), second.gref.end());
+  Coefficients c;
+  c.b_nT(2, 2) = -4.0;
+  const CompensationMetrics m = EvaluateCompensation(rec, grad, c, 2);
+  EXPECT_NEAR(m.comp_percent, 62.5, 1e-10);
+  EXPECT_NEAR(m.comp_frobenius_percent, 100.0 * (1.0 - 3.0 / 9.0), 1e-10);
+  // Nothing removed: 0 % in both norms.
+  EXPECT_NEAR(EvaluateCompensation(rec, grad, Coefficients{}).comp_frobenius_percent, 0.0, 1e-12);
+}
+
 TEST(Metrics, ThetaErrorInInternalScaling) {
   Theta truth = Theta::Zero(), est = Theta::Zero();
   truth[0] = 1e-3;   // internal 1

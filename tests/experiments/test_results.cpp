@@ -75,9 +75,11 @@ TrialRow Row(int estimator_order, SolveStatus status, double comp, double crlb) 
   r.solve_s = 0.5 * (estimator_order + 1);
   r.objective = 2.0;
   r.comp_percent = comp;
+  r.comp_frobenius_percent = comp - 1;
   r.before_nT_m = 10, r.after_nT_m = 5, r.after_true_nT_m = 4;
   r.theta_err = 0.1, r.theta_err_identifiable = 0.05;
   r.crlb_theta = crlb;
+  r.bias_theta = 0.02;
   r.efficiency = 0.9;
   r.achievable_comp_percent = 99;
   r.loc_before_m = 12.5, r.loc_after_m = 0.25, r.loc_crlb_m = 0.01;
@@ -101,6 +103,7 @@ class RunDirectory : public ::testing::Test {
     for (long long rep = 0; rep < 4; ++rep) {
       TrialRow r = rows[static_cast<std::size_t>(rep)];
       r.repetition = rep;
+      if (rep == 0) r.theta_err_identifiable = 0.1;  // so the ratio of means differs from the mean of ratios
       db.CommitTrial(0, rep, {r}, {});
     }
     db.SetMeta(meta::kExperiment, "name = \"hand\"");
@@ -124,17 +127,22 @@ TEST_F(RunDirectory, EveryColumnRoundTripsThroughTheDatabase) {
   EXPECT_TRUE(std::isnan(trials[2].comp_percent));  // NaN stored as NULL, read back as NaN
 }
 
-// A database written before a column existed (here: loc_before_m dropped by hand)
-// gains it when opened, empty (NaN), and keeps everything else.
+// A database written before a column existed (here: loc_before_m and
+// comp_frobenius_percent dropped by hand) gains it when opened, empty (NaN), and keeps
+// everything else.
 TEST_F(RunDirectory, OlderDatabaseGainsNewColumnsAsNaN) {
   sqlite3* raw = nullptr;
   ASSERT_EQ(sqlite3_open(dir.File("results.sqlite").c_str(), &raw), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(raw, "ALTER TABLE trials DROP COLUMN loc_before_m", nullptr, nullptr, nullptr), SQLITE_OK);
+  for (const char* col : {"loc_before_m", "comp_frobenius_percent"})
+    ASSERT_EQ(sqlite3_exec(raw, (std::string("ALTER TABLE trials DROP COLUMN ") + col).c_str(), nullptr, nullptr,
+                           nullptr),
+              SQLITE_OK);
   sqlite3_close(raw);
   ResultsDb db(dir.File("results.sqlite"));
   const auto trials = db.Trials();
   ASSERT_EQ(trials.size(), 4u);
   EXPECT_TRUE(std::isnan(trials[0].loc_before_m));
+  EXPECT_TRUE(std::isnan(trials[0].comp_frobenius_percent));
   EXPECT_EQ(trials[0].loc_after_m, 0.25);
   EXPECT_EQ(trials[0].comp_percent, 10);
 }
@@ -182,10 +190,18 @@ TEST_F(RunDirectory, SummaryAndTableAverageTheUsableTrials) {
   // The bound and the time over all four trials.
   EXPECT_DOUBLE_EQ(std::stod(at("crlb_theta_mean")), (0.01 + 0.03 + 0.05 + 0.07) / 4);
   EXPECT_DOUBLE_EQ(std::stod(at("solve_s_mean")), 0.5);
+  // Efficiency over the usable trials as the ratio of means: mean CRLB^2 (0.01^2, 0.03^2)
+  // over the mean squared error (0.1^2, 0.05^2) = 5e-4 / 6.25e-3 = 0.08, not the mean of
+  // the per-trial ratios (0.01 + 0.36) / 2 = 0.185; no averaged per-trial column.
+  EXPECT_NEAR(std::stod(at("efficiency_ratio_of_means")), 0.08, 1e-12);
+  EXPECT_EQ(std::find(header.begin(), header.end(), "efficiency_mean"), header.end());
+  // With the model error's bias (0.02) added to the bound: (5e-4 + 4e-4) / 6.25e-3 = 0.144.
+  EXPECT_NEAR(std::stod(at("efficiency_with_bias_ratio_of_means")), 0.144, 1e-12);
   // The table: the same mean and 2 of 4 usable ("ok").
   const std::string md = RunTable(dir.path().string(), TableFormat::kMarkdown);
   EXPECT_TRUE(Contains(md, "| reference | est | 20.0 ± 14.1 |")) << md;
   EXPECT_TRUE(Contains(md, "| 2/4 |")) << md;
+  EXPECT_TRUE(Contains(md, "| 0.08 | 0.14 |")) << md;
 }
 
 TEST(EstimatorSpecs, EverySettingIsCheckedWithoutSolving) {
