@@ -1,4 +1,5 @@
 // gradcomp analyze: the achievable fraction against what lls actually reaches.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -7,6 +8,7 @@
 #include "estimators/lls.hpp"
 #include "experiments/run/analysis.hpp"
 #include "experiments/run/metrics.hpp"
+#include "experiments/run/mode_evaluation.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {
@@ -69,6 +71,60 @@ TEST(Analyze, CommandPrintsJsonForAnyRecording) {
 // --first/--samples select the rows as calibrate does: 4 rows of random attitudes give
 // [B1'; 1] full rank (4 x 9 = 36 in reference mode), 3 are too few; rows past the
 // end are bad input naming the option.
+// 50 rows flown on one survey line (phi constant without a target), then 50 rows at
+// random attitudes.
+Recording StillThenTurning(bool with_target) {
+  Scenario still;
+  still.positions_m = Gradiometer::Trirectangular(1.0).positions_m();
+  still.vehicle = Lv2013Vehicle();
+  still.background = EarthField{50000, 60, -5};
+  if (with_target) still.targets.push_back(Dipole{Vec3(0, 0, 30), Vec3(2e4, 1e4, 5e4)});
+  still.trajectory.kind = TrajectoryKind::kSurvey;
+  still.trajectory.lines = 1;
+  Scenario turning = still;
+  turning.trajectory.kind = TrajectoryKind::kRandomAttitude;
+  std::vector<SimulatedSample> samples = Simulate(still, 50, 6);
+  const std::vector<SimulatedSample> more = Simulate(turning, 50, 7);
+  samples.insert(samples.end(), more.begin(), more.end());
+  return ToRecording(samples, "rows");
+}
+
+TEST(Harness, IdentifiabilityComesFromTheCalibrationRowsAlone) {
+  // A trial's rank, bound and bias must be those of the 50 rows it calibrates on, not of
+  // the recording with its test rows.
+  const Gradiometer grad = Gradiometer::Trirectangular(1.0);
+  const Theta truth = TrueCoefficients(Lv2013Vehicle()).ToTheta();
+  for (bool with_target : {false, true}) {
+    const Recording all = StillThenTurning(with_target);
+    const Recording test = all.Slice(50, 50);
+    const ModeData data{all, test, grad, Lv2013Vehicle(), 50, 1.0};
+    for (Mode m : {Mode::kReference, Mode::kConstraint}) {
+      const std::string what = fmt::format("{}, target {}", ToString(m), with_target);
+      const auto eval = EvaluateMode(CoefficientsModel(), m, data);
+      const CalibrationProblem calibration(all, grad, m, 0, 50), every_row(all, grad, m);
+      if (!with_target) {  // phi constant: rank 9 / 4 on the calibration rows, 36 / 16 on all
+        EXPECT_EQ(eval->rank, m == Mode::kReference ? 9 : 4) << what;
+        EXPECT_EQ(AnalyzeIdentifiability(every_row).rank, m == Mode::kReference ? 36 : 16) << what;
+      }
+      // The bound and the bias of the calibration rows, relative to the truth's
+      // identifiable part there; the same figures of every row differ.
+      const Identifiability id = AnalyzeIdentifiability(calibration);
+      const double norm = CalibrationProblem::ToInternal(ProjectTheta(id, truth)).norm();
+      const double crlb = std::sqrt(CramerRaoBound(calibration, 1.0).mse_internal) / norm;
+      EXPECT_NEAR(eval->crlb_theta, crlb, 1e-12 * crlb) << what;
+      const double norm_all =
+          CalibrationProblem::ToInternal(ProjectTheta(AnalyzeIdentifiability(every_row), truth)).norm();
+      EXPECT_GT(std::abs(std::sqrt(CramerRaoBound(every_row, 1.0).mse_internal) / norm_all - crlb), 0.1 * crlb)
+          << what;
+      std::vector<Mat3> g_ext;
+      for (std::size_t s = 0; s < 50; ++s) g_ext.push_back(all.Gref(s));
+      const double bias = ModelErrorBias(calibration, g_ext).norm() / norm;
+      EXPECT_NEAR(eval->bias_theta, bias, 1e-12 * (1 + bias)) << what;
+      if (with_target && m == Mode::kConstraint) EXPECT_GT(bias, 0) << what;
+    }
+  }
+}
+
 TEST(Analyze, RowSelectionIsCalibratesOwn) {
   test::TempDir dir;
   const std::string lv = test::Quote(test::kSourceDir + "/experiments/lv2013.toml");
