@@ -91,6 +91,17 @@ if(EXISTS /usr/bin/python3)
     ENVIRONMENT "GRADCOMP_PLOT_SCRIPT=${PROJECT_SOURCE_DIR}/scripts/plot.py")
 endif()
 
+# The README's research numbers (issue 15): scripts/readme_numbers.py on a hand-made
+# results directory, and every marked number of README.md against the committed results.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME readme_numbers_script COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_readme_numbers.py)
+  add_test(NAME readme_numbers
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/readme_numbers.py --check ${PROJECT_SOURCE_DIR}/README.md
+            --results ${PROJECT_SOURCE_DIR}/results)
+  set_tests_properties(readme_numbers_script readme_numbers PROPERTIES LABELS scripts TIMEOUT 60
+    ENVIRONMENT "GRADCOMP_README_NUMBERS=${PROJECT_SOURCE_DIR}/scripts/readme_numbers.py")
+endif()
+
 # The run report in headless Chromium (Debian's chromium, installed by
 # scripts/install-deps.sh): loads the page of a small run, checks that it shows every
 # table and figure without console errors, and takes a screenshot.
