@@ -223,12 +223,11 @@ def main(argv=None):
             return 1
         print(f"readme_numbers: {count} numbers agree with {root}")
         return 0
-    if errors:
-        return 1
     if new != text:
         a.readme.write_text(new, encoding="utf-8")
-    print(f"readme_numbers: {count} numbers, {len(mismatches)} rewritten")
-    return 0
+    print(f"readme_numbers: {count} numbers, {len(mismatches)} rewritten, {len(errors)} left as they were "
+          "(cannot be computed)")
+    return 1 if errors else 0
 
 
 if __name__ == "__main__":
