@@ -17,7 +17,8 @@ COLUMN     a summary.csv column (comp_percent_mean, efficiency_ratio_of_means, .
            per_sample:before / per_sample:after (the first trial's per-sample norms)
 FORMAT     a Python format spec (.1f, .2f, .3g, .2e; default .1f)
 AGG        one (default: exactly one row must match), pm, range (min–max of the values
-           as formatted, i.e. the range the table shows), min, max
+           as formatted, i.e. the range the table shows), min, max, median (NaN
+           dropped, +inf kept, as the tables' "located" column: trials:loc_after_m)
 
 Negative numbers are written with a minus sign (U+2212), as the README's prose does.
 
@@ -37,7 +38,7 @@ from pathlib import Path
 
 MARKER = re.compile(r"<!--=\s*(?P<spec>[^>]*?)\s*-->(?P<text>.*?)<!--/-->", re.S)
 MINUS = "\u2212"
-AGGREGATES = ("one", "pm", "range", "min", "max")
+AGGREGATES = ("one", "pm", "range", "min", "max", "median")
 
 
 class SpecError(Exception):
@@ -95,8 +96,10 @@ def _same_value(cell, values):
 
 
 def fmt(value, spec):
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+    if value is None or (isinstance(value, float) and math.isnan(value)):
         return "–"
+    if math.isinf(value):
+        return "not located" if value > 0 else MINUS + "inf"
     text = format(value, spec)
     if text.startswith("-"):
         stripped = text[1:]
@@ -171,6 +174,12 @@ def evaluate(spec, root):
     if agg in ("min", "max"):
         finite = [v for v in values if math.isfinite(v)]
         return fmt((min if agg == "min" else max)(finite) if finite else float("nan"), form)
+    if agg == "median":
+        v = sorted(x for x in values if not math.isnan(x))
+        if not v:
+            return "–"
+        m = len(v) // 2
+        return fmt(v[m] if len(v) % 2 or v[m - 1] == v[m] else 0.5 * (v[m - 1] + v[m]), form)
     if agg == "range":
         shown = [fmt(v, form) for v in values if math.isfinite(v)]
         if not shown:
