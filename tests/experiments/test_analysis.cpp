@@ -125,6 +125,28 @@ TEST(Harness, IdentifiabilityComesFromTheCalibrationRowsAlone) {
   }
 }
 
+TEST(Analyze, ReportsTheModelErrorBiasBesideTheBound) {
+  // Noise-free with a target: the constraint-mode lls error on the identifiable subspace is
+  // the model error's bias analyze reports; the reference mode has none; no gref_*, no bias.
+  const Recording rec = StillThenTurning(/*with_target=*/true);
+  const Gradiometer grad = Gradiometer::Trirectangular(1.0);
+  const Theta truth = TrueCoefficients(Lv2013Vehicle()).ToTheta();
+  const AnalysisReport c = Analyze(rec, grad, Mode::kConstraint, 1.0);
+  ASSERT_TRUE(c.model_error_bias_internal.has_value());
+  const CalibrationProblem p(rec, grad, Mode::kConstraint);
+  const Vector36 error =
+      SolveLeastSquaresMinNorm(p).x - CalibrationProblem::ToInternal(ProjectTheta(c.id, truth));
+  EXPECT_GT(error.norm(), 0);
+  EXPECT_NEAR(*c.model_error_bias_internal, error.norm(), 1e-8 * error.norm());
+  EXPECT_TRUE(test::Contains(ToText(c), "model-error bias")) << ToText(c);
+  EXPECT_EQ(nlohmann::json::parse(ToJson(c))["model_error_bias_internal"].get<double>(), *c.model_error_bias_internal);
+  EXPECT_EQ(*Analyze(rec, grad, Mode::kReference, 1.0).model_error_bias_internal, 0.0);
+  Recording no_ref = rec;
+  no_ref.has_gref = false;
+  no_ref.gref.clear();
+  EXPECT_FALSE(Analyze(no_ref, grad, Mode::kConstraint, 1.0).model_error_bias_internal.has_value());
+}
+
 TEST(Analyze, RowSelectionIsCalibratesOwn) {
   test::TempDir dir;
   const std::string lv = test::Quote(test::kSourceDir + "/experiments/lv2013.toml");
