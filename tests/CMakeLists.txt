@@ -94,7 +94,8 @@ endif()
 # The README's research numbers (issue 15): scripts/readme_numbers.py on a hand-made
 # results directory, and every marked number of README.md against the committed results.
 if(EXISTS /usr/bin/python3)
-  add_test(NAME readme_numbers_script COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_readme_numbers.py)
+  add_test(NAME readme_numbers_script
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_readme_numbers.py)
   add_test(NAME readme_numbers
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/readme_numbers.py --check ${PROJECT_SOURCE_DIR}/README.md
             --results ${PROJECT_SOURCE_DIR}/results)

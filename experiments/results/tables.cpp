@@ -200,8 +200,9 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
   if (tex) {
     fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n", d.name, done_trials, d.total);
     fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrrrrr{}r}}\n\\toprule\n", locates ? "r" : "");
-    fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & Comp.\\ Frobenius (\\%) & Achievable (\\%) & After (nT/m) & After vs true (nT/m) & "
-                       "$\\theta$ err.\\ (ident.) & Efficiency & Eff.\\ with bias & {}Time (s) & OK \\\\\n",
+    fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & Comp.\\ Frobenius (\\%) & Achievable (\\%) & After (nT/m) & "
+                       "After vs true (nT/m) & $\\theta$ err.\\ (ident.) & Efficiency & Eff.\\ with bias & "
+                       "{}Time (s) & OK \\\\\n",
                    locates ? "Located (m) & " : "");
   } else {
     fmt::format_to(it, "## {} — {} of {} trials\n\n", d.name, done_trials, d.total);
@@ -217,19 +218,23 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
         if (!label.empty()) fmt::format_to(it, "\\multicolumn{{12}}{{l}}{{\\emph{{{}}}}} \\\\\n", TexEscape(label));
       } else {
         if (!label.empty()) fmt::format_to(it, "### {}\n\n", label);
-        fmt::format_to(it, "comp = 100 (1 − Σ‖Ĝ − G_ref‖ / Σ‖G_m − G_ref‖) over the test samples, ‖·‖ the spectral "
-                           "norm per sample (comp F: the Frobenius norm). "
-                           "Mean {} std over {} repetition(s) for comp; means for comp F and achievable; efficiency = mean CRLB² / "
-                           "mean squared θ error on the identifiable subspace (ratio of means), "
-                           "eff. with bias = mean (CRLB² + model-error bias²) / the same; medians for θ error and time.\n\n", pm, reps);
+        fmt::format_to(it,
+                       "comp = 100 (1 − Σ‖Ĝ − G_ref‖ / Σ‖G_m − G_ref‖) over the test samples, ‖·‖ the spectral "
+                       "norm per sample (comp F: the Frobenius norm). Mean {} std over {} repetition(s) for comp; "
+                       "means for comp F and achievable; efficiency = mean CRLB² / mean squared θ error on the "
+                       "identifiable subspace (ratio of means), eff. with bias = mean (CRLB² + model-error bias²) / "
+                       "the same; medians for θ error and time.\n\n",
+                       pm, reps);
         if (locates) {
           const LocatedBefore lb = LocatedBeforeOf(groups, g.point);
           fmt::format_to(it, "Target located from the test samples (median position error over the repetitions): "
                              "{} m before compensation, CRLB {} m; \"located\" after each calibration.\n\n",
                          Metres(lb.before_m), Fixed(lb.crlb_m, 3));
         }
-        fmt::format_to(it, "| mode | estimator | comp (%) | comp F (%) | achievable (%) | after (nT/m) | after vs true (nT/m) | "
-                           "θ err (identifiable) | efficiency | eff. with bias | {}time (s) | ok |\n", locates ? "located (m) | " : "");
+        fmt::format_to(it,
+                       "| mode | estimator | comp (%) | comp F (%) | achievable (%) | after (nT/m) | "
+                       "after vs true (nT/m) | θ err (identifiable) | efficiency | eff. with bias | {}time (s) | ok |\n",
+                       locates ? "located (m) | " : "");
         fmt::format_to(it, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|{}---:|\n", locates ? "---:|" : "");
       }
     }
@@ -240,24 +245,27 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
       time.push_back(r->solve_s), ach.push_back(r->achievable_comp_percent);
       if (!r->usable()) continue;
       ++ok;
-      comp.push_back(r->comp_percent), comp_f.push_back(r->comp_frobenius_percent), after.push_back(r->after_nT_m), after_true.push_back(r->after_true_nT_m);
+      comp.push_back(r->comp_percent), comp_f.push_back(r->comp_frobenius_percent);
+      after.push_back(r->after_nT_m), after_true.push_back(r->after_true_nT_m);
       terr.push_back(r->theta_err_identifiable);
       located.push_back(r->loc_after_m);
     }
-    const Stats c = Describe(comp), cf = Describe(comp_f), a = Describe(after), at = Describe(after_true), te = Describe(terr),
-                tm = Describe(time), ac = Describe(ach);
+    const Stats c = Describe(comp), cf = Describe(comp_f), a = Describe(after), at = Describe(after_true),
+                te = Describe(terr), tm = Describe(time), ac = Describe(ach);
     const Efficiency efficiency = EfficiencyRatioOfMeans(g.rows);
     std::string name = g.estimator;
     if (tex) {
       const std::string esc = TexEscape(name);
       fmt::format_to(it, "{} & \\texttt{{{}}} & {} {} {} & {} & {} & {} & {} & {} & {} & {} & {}{} & {}/{} \\\\\n",
-                     ToString(g.mode), esc, Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(cf.mean, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
+                     ToString(g.mode), esc, Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(cf.mean, 1), Fixed(ac.mean, 1),
+                     Fixed(a.mean, 3), Fixed(at.mean, 3),
                      Sci(te.median), Fixed(efficiency.noise_only, 2), Fixed(efficiency.with_bias, 2),
                      locates ? Metres(MedianOfNumbers(located)) + " & " : "",
                      Sci(tm.median), ok, g.rows.size());
     } else {
       fmt::format_to(it, "| {} | {} | {} {} {} | {} | {} | {} | {} | {} | {} | {} | {}{} | {}/{} |\n", ToString(g.mode),
-                     name, Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(cf.mean, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3), Fixed(at.mean, 3),
+                     name, Fixed(c.mean, 1), pm, Fixed(c.std, 1), Fixed(cf.mean, 1), Fixed(ac.mean, 1), Fixed(a.mean, 3),
+                     Fixed(at.mean, 3),
                      Sci(te.median), Fixed(efficiency.noise_only, 2), Fixed(efficiency.with_bias, 2),
                      locates ? Metres(MedianOfNumbers(located)) + " | " : "",
                      Sci(tm.median), ok, g.rows.size());
