@@ -60,6 +60,9 @@ MODE_ORDER = ("constraint", "reference")
 MODE_STYLE = {"constraint": "-", "reference": "--"}
 BAND_TEXT = "line: median over repetitions; band: 25\u201375 % quantiles"
 BAR_TEXT = "bar: median over repetitions; error bar: 25\u201375 % quantiles"
+# comp_percent: 100 (1 - sum |G^ - Gref|_2 / sum |G_m - Gref|_2), the spectral norm per
+# test sample, summed (the seed's Table 1 metric; comp_frobenius_percent uses |.|_F).
+COMP_LABEL = "compensation (%, \u2016\u00b7\u2016\u2082 per sample)"
 # Compensation axes are cut here when an estimator is far worse than no compensation
 # (comp_percent = -100 %: the residual is twice the uncompensated one); off-scale medians
 # are marked and printed at the cut.
@@ -365,7 +368,7 @@ def fig_comp_vs_samples(run):
         ax.axhline(0, color="0.3", lw=0.6)
         ax.grid(True, which="major", alpha=0.35)
         ax.grid(True, which="minor", alpha=0.12)
-    axes[0][0].set_ylabel("compensation (%)")
+    axes[0][0].set_ylabel(COMP_LABEL)
     shared_legend(list(axes[0]), fontsize=8, title="estimator", title_fontsize=8)
     cut = cut_comp_axis(axes[0][0], [v for _, (x, med, lo), _ in drawn_lines for v in med + lo])
     if cut:
@@ -565,7 +568,7 @@ def fig_excitation(run):
     for ax in comp_axes[1:]:
         ax.sharey(comp_axes[0])
         ax.tick_params(labelleft=False)
-    comp_axes[0].set_ylabel("compensation (%)")
+    comp_axes[0].set_ylabel(COMP_LABEL)
     legend_outside(comp_axes[-1], fontsize=7, title="estimator", title_fontsize=7)
     cut = cut_comp_axis(comp_axes[0], [m for _, bl in all_bars for _, m, _ in bl])
     if cut:
@@ -677,7 +680,7 @@ def fig_comp_by_estimator(run):
         ax.set_xlabel("sweep point")
         legend_outside(ax, fontsize=7.5)
     ax.axhline(0, color="0.3", lw=0.6)
-    ax.set_ylabel("compensation (%)")
+    ax.set_ylabel(COMP_LABEL)
     ax.set_title("compensation per estimator and mode")
     ax.grid(True, axis="y", alpha=0.3)
     cut = cut_comp_axis(ax, [m for _, m, _ in drawn])
