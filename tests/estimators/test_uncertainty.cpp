@@ -93,8 +93,11 @@ TEST(Uncertainty, ModelErrorBiasIsTheNoiseFreeErrorOfLls) {
     const Vector36 error = SolveLeastSquaresMinNorm(p).x - truth_id;
     const Vector36 bias = ModelErrorBias(p, ExternalTensors(d.rec));
     EXPECT_LT((error - bias).norm(), 1e-8 * truth_id.norm()) << ToString(mode);
-    if (mode == Mode::kConstraint) EXPECT_GT(bias.norm(), 1e-3 * truth_id.norm());
-    else EXPECT_EQ(bias.norm(), 0.0);
+    if (mode == Mode::kConstraint) {
+      EXPECT_GT(bias.norm(), 1e-3 * truth_id.norm());
+    } else {
+      EXPECT_EQ(bias.norm(), 0.0);
+    }
   }
   // Without a target the constraint model is exact.
   const auto quiet = MakeDataset(50, 31, /*with_target=*/false);

@@ -120,7 +120,9 @@ TEST(Harness, IdentifiabilityComesFromTheCalibrationRowsAlone) {
       for (std::size_t s = 0; s < 50; ++s) g_ext.push_back(all.Gref(s));
       const double bias = ModelErrorBias(calibration, g_ext).norm() / norm;
       EXPECT_NEAR(eval->bias_theta, bias, 1e-12 * (1 + bias)) << what;
-      if (with_target && m == Mode::kConstraint) EXPECT_GT(bias, 0) << what;
+      if (with_target && m == Mode::kConstraint) {
+        EXPECT_GT(bias, 0) << what;
+      }
     }
   }
 }
