@@ -11,6 +11,7 @@ add_library(gradcomp_estimators
   lls.cpp
   uncertainty.cpp
   dipole_fit.cpp
+  ellipsoid_fit.cpp
   versions.cpp
   ga.cpp
   ceres_estimator.cpp
