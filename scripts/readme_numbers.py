@@ -8,7 +8,9 @@ comes from; the text between the marker and its end is what the script computes:
 
 RUN        a directory under the results root (lv2013, noise, ...)
 SELECT     sweep values of the run's points, key=v1/v2,key2=v (keys as in summary.csv
-           without their table prefix: sigma_nT, samples, bounds, kind, model), or *
+           without their table prefix: sigma_nT, samples, bounds, kind, model), or *;
+           a value that holds commas (terms=permanent,induced5) is written with ';'
+           (terms=permanent;induced5)
 MODE       constraint, reference, or * (several: constraint/reference)
 ESTIMATOR  an estimator name, several separated by /, or *
 COLUMN     a summary.csv column (comp_percent_mean, efficiency_ratio_of_means, ...), a
@@ -85,7 +87,7 @@ def matches(row, select, mode, estimator):
 
 def _same_value(cell, values):
     for v in values:
-        if cell == v:
+        if cell == v or cell.replace(",", ";") == v:
             return True
         try:
             if float(cell) == float(v):

@@ -151,10 +151,17 @@ TEST(ModelRuns, RunModelOptionIsTheExperimentKey) {
   EXPECT_EQ(both.status, 2);
   EXPECT_TRUE(Contains(both.err, "[sweep]")) << both.err;
   EXPECT_EQ(RunCli(cwd, "run s.toml --dry-run").status, 0);
-  // A scalar-magnetometer model has nothing to fit in a simulated gradiometer run.
+  // A scalar-magnetometer model has no modes and needs a scalar magnetometer, which
+  // this gradiometer run does not simulate.
   const auto tl = RunCli(cwd, "run t.toml --model tolles-lawson --dry-run");
   EXPECT_EQ(tl.status, 2);
-  EXPECT_TRUE(Contains(tl.err, "calibration.model")) << tl.err;
+  EXPECT_TRUE(Contains(tl.err, "calibration.mode")) << tl.err;
+  text = test::ReadFile(dir.File("t.toml"));
+  text.erase(text.find("mode = ["), text.find("\n", text.find("mode = [")) - text.find("mode = [") + 1);
+  test::WriteFile(dir.File("t.toml"), text);
+  const auto no_scalar = RunCli(cwd, "run t.toml --model tolles-lawson --dry-run");
+  EXPECT_EQ(no_scalar.status, 2);
+  EXPECT_TRUE(Contains(no_scalar.err, "[scalar_magnetometer]")) << no_scalar.err;
 }
 
 }  // namespace
