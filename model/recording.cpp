@@ -55,6 +55,9 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
   out.has_f = has_f;
   copy(f_nT, out.f_nT, 1);
   out.header_line = header_line;
+  out.comments = comments;
+  out.has_array = has_array;
+  out.array_positions_m = array_positions_m;
   if (!lines.empty())
     out.lines.assign(lines.begin() + static_cast<std::ptrdiff_t>(first),
                      lines.begin() + static_cast<std::ptrdiff_t>(first + count));
@@ -178,7 +181,61 @@ std::string NormalizeDialect(std::string_view text, const std::string& source) {
   }
   return out;
 }
+constexpr std::string_view kArrayKey = "array positions_m";
+
+// A comment line "# array positions_m = [[x, y, z], ...]" into rec; other comments
+// are kept only.
+void ReadComment(std::string_view line, std::size_t line_no, Recording& rec) {
+  rec.comments.emplace_back(line);
+  std::string_view c = Trim(line);
+  c.remove_prefix(1);  // '#'
+  c = Trim(c);
+  if (c.substr(0, kArrayKey.size()) != kArrayKey) return;
+  c.remove_prefix(kArrayKey.size());
+  c = Trim(c);
+  const auto bad = [&](const char* what) {
+    throw InputError(fmt::format("{}: line {}: comment '{}': {}; expected \"# {} = [[x, y, z], [x, y, z], "
+                                 "[x, y, z], [x, y, z]]\" (the four sensors' positions in m)",
+                                 rec.source, line_no, Trim(line), what, kArrayKey));
+  };
+  if (c.empty() || c.front() != '=') bad("no '='");
+  c.remove_prefix(1);
+  std::vector<double> v;
+  const char* p = c.data();
+  const char* const end = p + c.size();
+  while (p < end) {
+    if (*p == '[' || *p == ']' || *p == ',' || *p == ' ' || *p == '\t') {
+      ++p;
+      continue;
+    }
+    double x = 0;
+    const auto res = std::from_chars(p, end, x);
+    if (res.ec != std::errc() || !std::isfinite(x)) bad("not a list of numbers");
+    v.push_back(x);
+    p = res.ptr;
+  }
+  if (v.size() != 12) bad(fmt::format("{} numbers instead of 12", v.size()).c_str());
+  if (rec.has_array) bad("the array is given twice");
+  for (int i = 0; i < 4; ++i) rec.array_positions_m[i] = Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+  rec.has_array = true;
+}
 }  // namespace
+
+std::string FormatArray(const std::array<Vec3, 4>& positions_m) {
+  std::vector<std::string> s;
+  for (const auto& p : positions_m) s.push_back(fmt::format("[{}, {}, {}]", p[0], p[1], p[2]));
+  return fmt::format("[{}]", fmt::join(s, ", "));
+}
+
+std::string ArrayComment(const std::array<Vec3, 4>& positions_m) {
+  return fmt::format("{} = {}", kArrayKey, FormatArray(positions_m));
+}
+
+double ArrayDistance(const std::array<Vec3, 4>& a, const std::array<Vec3, 4>& b) {
+  double d = 0;
+  for (int i = 0; i < 4; ++i) d = std::max(d, (a[i] - b[i]).norm());
+  return d;
+}
 
 Recording ParseRecordingCsv(std::string_view text, const std::string& source,
                             const ReadOptions& opt) {
@@ -190,7 +247,11 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
   std::string_view line;
   bool have_header = false;
   while (reader.Next(&line)) {
-    if (IsBlank(line) || Trim(line).front() == '#') continue;
+    if (IsBlank(line)) continue;
+    if (Trim(line).front() == '#') {
+      ReadComment(line, reader.line_no(), rec);
+      continue;
+    }
     have_header = true;
     break;
   }
@@ -435,7 +496,7 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
 }
 
 void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
-                       const std::string& comment) {
+                       const std::string& comment, const std::array<Vec3, 4>* positions_m) {
   // Never write what the reader would reject: every field and tensor value finite
   // and within |x| <= kMaxAbsValue.
   for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -457,6 +518,7 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
   fmt::memory_buffer out;
   auto it = std::back_inserter(out);
   if (!comment.empty()) fmt::format_to(it, "# {}\n", comment);
+  if (positions_m) fmt::format_to(it, "# {}\n", ArrayComment(*positions_m));
   fmt::format_to(it, "t,roll,pitch,yaw,{}", fmt::join(RequiredColumns(), ","));
   for (const char* s : kTensorSuffix) fmt::format_to(it, ",gref_{}", s);
   for (const char* s : kTensorSuffix) fmt::format_to(it, ",gtrue_{}", s);

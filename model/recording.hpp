@@ -29,6 +29,12 @@ struct Recording {
   // (without line ending), so that compensate can keep every input column.
   std::string header_line;
   std::vector<std::string> lines;
+  // The '#' comment lines before the header, as written (without line ending).
+  std::vector<std::string> comments;
+  // The array the recording was made with, when a comment line says so
+  // ("# array positions_m = [[x, y, z], ...]", four sensors in m; simulate writes it).
+  bool has_array = false;
+  std::array<Vec3, 4> array_positions_m{};
 
   const double* Row(std::size_t s) const { return b_nT.data() + 12 * s; }
   Vec3 B(std::size_t s, int sensor) const {  // sensor 0..3
@@ -73,8 +79,18 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
 
 // Columns: t, roll, pitch, yaw, b1x..b4z, gref_xx..gref_zz, gtrue_xx..gtrue_zz.
 // Written atomically; numbers in shortest round-trip form (byte-identical per seed).
+// With positions_m, a comment line records the array (ArrayComment).
 void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
-                       const std::string& comment = "");
+                       const std::string& comment = "", const std::array<Vec3, 4>* positions_m = nullptr);
+
+// The comment text (without "# ") that records an array in a recording:
+// "array positions_m = [[x, y, z], [x, y, z], [x, y, z], [x, y, z]]" in shortest
+// round-trip form.
+std::string ArrayComment(const std::array<Vec3, 4>& positions_m);
+// Largest distance (m) between corresponding sensors of two arrays.
+double ArrayDistance(const std::array<Vec3, 4>& a, const std::array<Vec3, 4>& b);
+// An array for messages: "[[x, y, z], ...]".
+std::string FormatArray(const std::array<Vec3, 4>& positions_m);
 
 // Required column names in SPEC order.
 const std::array<std::string, 12>& RequiredColumns();

@@ -210,7 +210,7 @@ RecordingPtr SimulateRecording(const py::object& experiment, std::optional<long 
 Gradiometer ArrayArgument(const py::object& array, const RecordingData& data) {
   if (array.is_none()) {
     if (!data.positions_m)
-      throw InputError(fmt::format("{}: array=: the recording holds no array (only simulated ones do); give a TOML "
+      throw InputError(fmt::format("{}: array=: the recording holds no array (only simulated ones and files with an \"# array positions_m\" comment do); give a TOML "
                                    "file with an [array] table or the (4, 3) sensor positions in m",
                                    data.rec.source));
     return Gradiometer::FromPositions(*data.positions_m);
@@ -309,6 +309,7 @@ void BindRecording(py::module_& m) {
         ReadOptions ro;
         ro.min_sensors = min_sensors;
         d->rec = ReadRecordingCsv(path, ro);
+        if (d->rec.has_array) d->positions_m = d->rec.array_positions_m;  // its "# array positions_m" comment
         return d;
       },
       py::arg("path"), py::arg("min_sensors") = 4);

@@ -32,8 +32,9 @@ struct CliResult {
 // Runs gradcomp with `args` (already quoted) in directory `cwd`; stdout is discarded
 // unless out is given.
 inline CliResult RunCli(const std::string& cwd, const std::string& args, std::string* out = nullptr) {
-  const std::string cmd = "cd " + Quote(cwd) + " && " + Quote(kExe) + " " + args +
-                          (out ? " 2>/dev/null" : " 2>&1 >/dev/null");
+  // The redirections before args, so that a redirection in args (RunCliBoth) wins.
+  const std::string cmd = "cd " + Quote(cwd) + " && " + Quote(kExe) + (out ? " 2>/dev/null " : " 2>&1 >/dev/null ") +
+                          args;
   CliResult r;
   std::FILE* p = popen(cmd.c_str(), "r");
   if (!p) {

@@ -12,13 +12,15 @@
 #include "experiments/results/output_guard.hpp"
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/config.hpp"
+#include "model/recording.hpp"
 
 namespace gradcomp::cli {
 
 namespace {
 struct CalibrateArgs {
   std::string recording, array, mode, estimator, bounds = "paper", out, model = "coefficients";
-  std::optional<long long> seed, max_iterations, max_evaluations, samples, first;
+  std::optional<std::string> seed;
+  std::optional<long long> max_iterations, max_evaluations, samples, first;
   std::optional<double> time_budget_s, sigma;
   std::vector<std::string> settings;
 };
@@ -49,6 +51,15 @@ RowRange SelectRows(std::size_t rows, std::optional<long long> first_arg, std::o
   return {first, count};
 }
 
+void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b) {
+  constexpr double kTolerance_m = 1e-6;
+  const double d = ArrayDistance(a.positions_m, b.positions_m);
+  if (d > kTolerance_m)
+    throw InputError(fmt::format("array mismatch: {} has sensors at {} m, {} at {} m (a sensor {:.6g} m apart); "
+                                 "coefficients apply only to the array they were calibrated on",
+                                 a.what, FormatArray(a.positions_m), b.what, FormatArray(b.positions_m), d));
+}
+
 Settings ParseSettings(const std::vector<std::string>& kv) {
   Settings s;
   for (const auto& item : kv) {
@@ -76,7 +87,7 @@ Runner AddCalibrate(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
   sub->add_option("--out", a->out, "Coefficients JSON to write")->required();
-  sub->add_option("--seed", a->seed, "Seed of stochastic estimators (default 1)");
+  sub->add_option("--seed", a->seed, "Seed of stochastic estimators, 0 to 2^64 - 1 (default 1)");
   sub->add_option("--max-iterations", a->max_iterations, "Iteration/generation limit (0: estimator default)");
   sub->add_option("--max-evaluations", a->max_evaluations, "Evaluation limit (0: estimator default)");
   sub->add_option("--time-budget", a->time_budget_s, "Time budget of the solve in seconds (default 60)");
@@ -125,6 +136,10 @@ Runner AddCalibrate(CLI::App& app) {
     ReadOptions read;
     read.min_sensors = model.SensorsNeeded();
     const Recording rec = ReadRecordingCsv(a->recording, read);
+    if (gradiometer && rec.has_array)
+      RefuseArrayMismatch({"--array " + a->array, grad.positions_m()},
+                          {"the recording " + a->recording + " ('# array positions_m' comment)",
+                           rec.array_positions_m});
     const auto [first, count] = SelectRows(rec.rows, a->first, a->samples);
     if (gradiometer && count < kMinSamples)
       throw InputError(fmt::format("{}: {} sample(s) given; {} mode needs at least {} samples (4 unknowns per "
@@ -138,10 +153,7 @@ Runner AddCalibrate(CLI::App& app) {
     EstimatorOptions opt;
     opt.bounds = BoundsOf(bounds_choice);
     opt.settings = estimator_settings;
-    if (a->seed) {
-      if (*a->seed < 0) throw InputError("--seed: expected a non-negative integer");
-      opt.seed = static_cast<std::uint64_t>(*a->seed);
-    }
+    if (a->seed) opt.seed = ParseSeed(*a->seed, "--seed");
     if (a->max_iterations) opt.max_iterations = *a->max_iterations;
     if (a->max_evaluations) opt.max_evaluations = *a->max_evaluations;
     if (a->time_budget_s) opt.time_budget_s = *a->time_budget_s;
@@ -176,6 +188,7 @@ Runner AddCalibrate(CLI::App& app) {
     c.message = sum.message;
     c.bounds = ToString(bounds_choice);
     c.source = a->recording;
+    c.first = first;
     c.samples = count;
     c.objective = sum.objective;
     c.rank = rank;

@@ -20,7 +20,7 @@ namespace gradcomp::cli {
 namespace {
 // What every model's coefficients file says of its solve.
 CoefficientsFile SolvedFile(const CalibrationModel& model, const std::string& estimator, const EstimatorSummary& sum,
-                            const std::string& bounds, const std::string& recording, std::size_t count, int rank) {
+                            const std::string& bounds, const std::string& recording, std::size_t first, std::size_t count, int rank) {
   CoefficientsFile c;
   c.model = model.Name();
   c.parameters = sum.parameters;
@@ -29,6 +29,7 @@ CoefficientsFile SolvedFile(const CalibrationModel& model, const std::string& es
   c.message = sum.message;
   c.bounds = bounds;
   c.source = recording;
+  c.first = static_cast<long long>(first);
   c.samples = static_cast<long long>(count);
   c.objective = sum.objective;
   c.rank = rank;
@@ -55,7 +56,7 @@ int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recordin
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, x);
   if (sigma && !(*sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
 
-  CoefficientsFile c = SolvedFile(model, estimator, sum, bounds, recording, count, id.rank);
+  CoefficientsFile c = SolvedFile(model, estimator, sum, bounds, recording, first, count, id.rank);
   c.positions_m = grad.positions_m();
   c.coefficients = Coefficients::FromTheta(sum.theta);
   c.mode = ToString(mode);
@@ -82,7 +83,7 @@ int RunScalarModelCalibration(const CalibrationModel& model, const Recording& re
     return 1;
   }
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, problem.ToInternal(sum.parameters));
-  CoefficientsFile c = SolvedFile(model, estimator, sum, bounds, recording, count, id.rank);
+  CoefficientsFile c = SolvedFile(model, estimator, sum, bounds, recording, first, count, id.rank);
   c.model_settings = model.SettingValues();
   c.has_condition_number = true;
   c.condition_number = rows.condition_number;

@@ -4,12 +4,14 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <array>
 #include <functional>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "estimators/estimator.hpp"
+#include "model/common.hpp"
 
 namespace gradcomp::cli {
 
@@ -38,6 +40,14 @@ struct RowRange {
   long long first = 0, count = 0;
 };
 RowRange SelectRows(std::size_t rows, std::optional<long long> first, std::optional<long long> samples);
+
+// Refuses (InputError naming both and the largest sensor offset) two arrays that
+// differ by more than 1 um in any sensor position: coefficients belong to one array.
+struct NamedArray {
+  std::string what;  // e.g. "--coeffs c.json", "the recording r.csv ('# array positions_m' comment)"
+  std::array<Vec3, 4> positions_m;
+};
+void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b);
 
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);

@@ -4,6 +4,7 @@
 #include "experiments/results/output_guard.hpp"
 #include "experiments/cli/commands.hpp"
 #include "model/atomic_file.hpp"
+#include "experiments/config/config.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
 
@@ -11,8 +12,13 @@ namespace gradcomp::cli {
 
 namespace {
 struct CompensateArgs {
-  std::string recording, coeffs, out;
+  std::string recording, coeffs, out, array;
 };
+
+// The recording's '#' comment lines, kept at the top of the output as they were.
+void CopyComments(const Recording& rec, fmt::memory_buffer& out) {
+  for (const auto& c : rec.comments) fmt::format_to(std::back_inserter(out), "{}\n", c);
+}
 }  // namespace
 
 Runner AddCompensate(CLI::App& app) {
@@ -24,9 +30,14 @@ Runner AddCompensate(CLI::App& app) {
   sub->add_option("recording", a->recording, "Recording CSV")->required();
   sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate")->required();
   sub->add_option("--out", a->out, "Compensated CSV to write")->required();
+  sub->add_option("--array", a->array,
+                  "TOML file with the recording's [array] table: refused unless it is the coefficients' array "
+                  "(the recording's '# array positions_m' comment, which simulate writes, is checked too)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
-    RefuseOverwrite({"--out", a->out}, {{"the recording", a->recording}, {"--coeffs", a->coeffs}});
+    std::vector<NamedPath> inputs = {{"the recording", a->recording}, {"--coeffs", a->coeffs}};
+    if (!a->array.empty()) inputs.push_back({"--array", a->array});
+    RefuseOverwrite({"--out", a->out}, inputs);
     const CoefficientsFile c = ReadCoefficients(a->coeffs);
     const std::shared_ptr<const CalibrationModel> configured = ModelOf(c, a->coeffs);
     const CalibrationModel& model = *configured;
@@ -63,6 +74,7 @@ Runner AddCompensate(CLI::App& app) {
       const Eigen::VectorXd tl = model.ScalarInterference(c.parameters, rec);
       fmt::memory_buffer out;
       auto it = std::back_inserter(out);
+      CopyComments(rec, out);
       fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added, ","));
       for (std::size_t s = 0; s < rec.rows; ++s) {
         const double f_tl = tl[static_cast<Eigen::Index>(s)];
@@ -71,6 +83,8 @@ Runner AddCompensate(CLI::App& app) {
       WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
       fmt::print("wrote {}: {} compensated samples ({} coefficients, model {})\n", a->out, rec.rows,
                  c.estimator.empty() ? "unnamed" : c.estimator, model.Name());
+      if (!a->array.empty())
+        fmt::print(stderr, "gradcomp: warning: model '{}' uses no array: --array ignored\n", model.Name());
       return 0;
     }
     Gradiometer grad = Gradiometer::Trirectangular(1.0);
@@ -82,6 +96,11 @@ Runner AddCompensate(CLI::App& app) {
     ReadOptions ro;
     ro.keep_lines = true;
     const Recording rec = ReadRecordingCsv(a->recording, ro);
+    const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
+    if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);
+    if (rec.has_array)
+      RefuseArrayMismatch({"the recording " + a->recording + " ('# array positions_m' comment)", rec.array_positions_m},
+                          coeffs_array);
     std::vector<std::string> added;
     for (const char* s : kTensorSuffix) added.push_back(std::string("g") + s);
     for (const char* s : kTensorSuffix) added.push_back(std::string("gm_") + s);
@@ -90,7 +109,9 @@ Runner AddCompensate(CLI::App& app) {
     const std::vector<Vec3> rate = model.NeedsRate() ? ReferenceRate(rec) : std::vector<Vec3>();
     fmt::memory_buffer out;
     auto it = std::back_inserter(out);
+    CopyComments(rec, out);
     fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added, ","));
+    double before = 0, after = 0;  // sums of ||G_m - G_ref||_2 and ||G^ - G_ref||_2 (nT/m)
     for (std::size_t s = 0; s < rec.rows; ++s) {
       std::array<Vec3, 4> b;
       for (int i = 0; i < 4; ++i) b[i] = rec.B(s, i);
@@ -98,6 +119,10 @@ Runner AddCompensate(CLI::App& app) {
       const Mat3 g = c.model == "coefficients" ? Compensate(gm, c.coefficients, b[0], grad.a())  // seed eq. 18
                                                : model.Compensate(c.parameters, gm, b[0],
                                                                   rate.empty() ? Vec3::Zero() : rate[s], grad.a());
+      if (rec.has_gref) {
+        before += SpectralNorm(gm - rec.Gref(s));
+        after += SpectralNorm(g - rec.Gref(s));
+      }
       fmt::format_to(it, "{}", rec.lines[s]);
       for (int r = 0; r < 3; ++r)
         for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", g(r, col));
@@ -108,6 +133,16 @@ Runner AddCompensate(CLI::App& app) {
     WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
     fmt::print("wrote {}: {} compensated samples ({} coefficients, {} mode)\n", a->out, rec.rows,
                c.estimator.empty() ? "unnamed" : c.estimator, c.mode.empty() ? "unknown" : c.mode);
+    if (rec.has_gref) {
+      const double m = static_cast<double>(rec.rows);
+      fmt::print("against gref_*: mean ||G_m - G_ref||_2 {:.4g} nT/m before, mean ||G^ - G_ref||_2 {:.4g} nT/m after\n",
+                 before / m, after / m);
+      if (after > before)
+        fmt::print(stderr,
+                   "gradcomp: warning: compensation made {} worse against its gref_* columns ({:.4g} nT/m after, "
+                   "{:.4g} before): the coefficients may belong to another vehicle, array or recording\n",
+                   a->recording, after / m, before / m);
+    }
     return 0;
   };
 }

@@ -13,7 +13,7 @@ namespace {
 struct SimulateArgs {
   std::string scenario, out;
   std::optional<long long> samples;
-  std::optional<long long> seed;
+  std::optional<std::string> seed;
 };
 }  // namespace
 
@@ -25,7 +25,7 @@ Runner AddSimulate(CLI::App& app) {
   sub->add_option("--out", args->out, "Recording CSV to write")->required();
   sub->add_option("--samples", args->samples,
                   "Number of rows (default: calibration.samples + calibration.test_samples)");
-  sub->add_option("--seed", args->seed, "Random seed (default: the file's seed)");
+  sub->add_option("--seed", args->seed, "Random seed, 0 to 2^64 - 1 (default: the file's seed)");
   return [sub, args]() -> int {
     if (!sub->parsed()) return -1;
     RefuseOverwrite({"--out", args->out}, {{"the scenario", args->scenario}});
@@ -36,14 +36,11 @@ Runner AddSimulate(CLI::App& app) {
         throw InputError(fmt::format("--samples: expected an integer from 1 to 1e8, got {}", *args->samples));
       n = static_cast<std::size_t>(*args->samples);
     }
-    std::uint64_t seed = cfg.seed;
-    if (args->seed) {
-      if (*args->seed < 0) throw InputError("--seed: expected a non-negative integer");
-      seed = static_cast<std::uint64_t>(*args->seed);
-    }
+    const std::uint64_t seed = args->seed ? ParseSeed(*args->seed, "--seed") : cfg.seed;
     const auto samples = Simulate(cfg.scenario, n, seed);
     WriteRecordingCsv(args->out, samples,
-                      fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n));
+                      fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n),
+                      &cfg.scenario.positions_m);
 
     // Summary: how strong the interference is against the target signal.
     const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);

@@ -1,6 +1,8 @@
 #include "experiments/config/config.hpp"
 
 #include <fmt/format.h>
+#include <algorithm>
+#include <charconv>
 
 #include "experiments/config/toml_reader.hpp"
 
@@ -137,6 +139,20 @@ int PositiveCount(TomlReader& r, const char* key, int fallback, int minimum) {
 
 }  // namespace
 
+std::uint64_t ParseSeed(std::string_view text, const std::string& what) {
+  std::uint64_t v = 0;
+  const char* const end = text.data() + text.size();
+  const bool digits = !text.empty() && std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+  const auto res = digits ? std::from_chars(text.data(), end, v) : std::from_chars_result{text.data(), std::errc::invalid_argument};
+  if (res.ec == std::errc::result_out_of_range)
+    throw InputError(fmt::format("{} {}: out of range: a seed is an integer from 0 to 18446744073709551615 (2^64 - 1)",
+                                 what, text));
+  if (res.ec != std::errc() || res.ptr != end)
+    throw InputError(fmt::format("{} '{}': expected a seed, an integer from 0 to 18446744073709551615 (2^64 - 1)", what,
+                                 text));
+  return v;
+}
+
 Gradiometer ParseArray(const toml::table& t, const std::string& file, const std::string& prefix) {
   TomlReader r(t, file, prefix);
   return CheckedGradiometer(ArrayPositions(r), fmt::format("{}: [{}]", file, prefix));
@@ -158,8 +174,17 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     if (v->empty()) top.Fail("name", "a non-empty name");
     cfg.name = *v;
   }
-  if (auto v = top.Integer("seed")) {
-    if (*v < 0) top.Fail("seed", "a non-negative integer");
+  // A TOML integer stops at 2^63 - 1: larger seeds are written as a string of digits.
+  if (const toml::node* n = table.get("seed"); n && n->is_string()) {
+    const std::string text = *top.String("seed");
+    try {
+      cfg.seed = ParseSeed(text, "seed");
+    } catch (const InputError&) {
+      top.Fail("seed", fmt::format("an integer from 0 to 2^64 - 1 (a string of decimal digits), got \"{}\"", text));
+    }
+  } else if (auto v = top.Integer("seed")) {
+    if (*v < 0)
+      top.Fail("seed", "an integer from 0 to 2^64 - 1 (above 2^63 - 1 as a string: seed = \"18446744073709551615\")");
     cfg.seed = static_cast<std::uint64_t>(*v);
   }
   cfg.repetitions = PositiveCount(top, "repetitions", cfg.repetitions, 1);

@@ -6,6 +6,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <toml++/toml.h>
 #include <vector>
 
@@ -64,6 +65,11 @@ struct ExperimentConfig {
     return static_cast<std::size_t>(calibration.samples + calibration.test_samples);
   }
 };
+
+// A seed: every unsigned 64-bit integer, in decimal digits (0 ... 18446744073709551615 =
+// 2^64 - 1). Anything else (a sign, a fraction, a larger number, text) is an InputError
+// that begins with `what` (e.g. "--seed").
+std::uint64_t ParseSeed(std::string_view text, const std::string& what);
 
 // Reads and validates an experiment file; InputError names file, line and key.
 ExperimentConfig LoadExperiment(const std::string& path);

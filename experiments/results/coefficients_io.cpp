@@ -78,7 +78,7 @@ std::string CoefficientsToJson(const CoefficientsFile& c) {
   }
   if (model->UsesGradiometer()) j["mode"] = c.mode;
   const std::pair<const char*, nlohmann::json> scalars[] = {
-      {"estimator", c.estimator},   {"samples", c.samples},
+      {"estimator", c.estimator},   {"first", c.first}, {"samples", c.samples},
       {"objective", c.objective}, {"rank", c.rank},           {"status", c.status},
       {"iterations", c.iterations}, {"evaluations", c.evaluations}, {"solve_time_s", c.solve_time_s},
       {"bounds", c.bounds},     {"message", c.message},       {"source", c.source}};
@@ -225,6 +225,11 @@ CoefficientsFile ParseCoefficients(const std::string& text, const std::string& s
   c.message = Str(j, "message", source, false);
   c.bounds = Str(j, "bounds", source, false);
   c.source = Str(j, "source", source, false);
+  if (j.contains("first")) {
+    const double f = Finite(j["first"], source, "first");
+    if (f < 0 || f != std::floor(f)) Bad(source, "first", "a non-negative integer (the first calibration row)");
+    c.first = static_cast<long long>(f);
+  }
   if (j.contains("samples")) c.samples = static_cast<long long>(Finite(j["samples"], source, "samples"));
   if (j.contains("objective")) c.objective = Finite(j["objective"], source, "objective");
   if (j.contains("rank")) {

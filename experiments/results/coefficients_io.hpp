@@ -35,6 +35,8 @@ struct CoefficientsFile {
   double condition_number = 0.0;
   std::string warning;
   long long rows_fitted = 0;
+  // The calibration rows: [first, first + samples) of the source recording.
+  long long first = 0;
   long long samples = 0;
   double objective = 0.0;
   int rank = 0;  // identifiable parameters of the model's (36 for the coefficients)
