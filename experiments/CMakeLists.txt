@@ -58,7 +58,8 @@ add_library(gradcomp_experiments_cli
   cli/import.cpp
   cli/calibrate_model.cpp
   cli/models.cpp
-  cli/estimators.cpp)
+  cli/estimators.cpp
+  cli/rerun.cpp)
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_run CLI11::CLI11
   PRIVATE gradcomp_warnings)

@@ -35,7 +35,8 @@ add_executable(gradcomp_experiments_tests
   experiments/test_locate_cli.cpp
   experiments/test_import_cli.cpp
   experiments/test_tolles_lawson_cli.cpp
-  experiments/test_compensate_cli.cpp)
+  experiments/test_compensate_cli.cpp
+  experiments/test_seed_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE

@@ -33,6 +33,7 @@ Runner AddAnalyze(CLI::App& app);
 Runner AddTable(CLI::App& app);
 Runner AddReport(CLI::App& app);
 Runner AddImport(CLI::App& app);
+Runner AddRerun(CLI::App& app);
 
 // The rows --first/--samples choose of a recording of `rows` rows: [first, first +
 // count), default all; InputError naming the option when they are out of range.

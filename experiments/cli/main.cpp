@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   runners.push_back(gradcomp::cli::AddImport(app));
   runners.push_back(gradcomp::cli::AddAnalyze(app));
   runners.push_back(gradcomp::cli::AddRun(app));
+  runners.push_back(gradcomp::cli::AddRerun(app));
   runners.push_back(gradcomp::cli::AddMerge(app));
   runners.push_back(gradcomp::cli::AddTable(app));
   runners.push_back(gradcomp::cli::AddReport(app));

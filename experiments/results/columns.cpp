@@ -20,6 +20,8 @@ const ResultColumn kColumns[] = {
     {"point", kI, "", "sweep point, 0-based, in sweep order", &R::point, true, kNo},
     {"repetition", kI, "", "repetition of the point, 0-based", &R::repetition, true, kNo},
     {"seed", kT, "", "the trial's data seed (each estimator's is derived from it and its name)", &R::seed, true, kNo},
+    {"estimator_seed", kT, "", "the estimator's seed, DeriveSeed({seed, FNV-1a hash of its name})",
+     &R::estimator_seed, true, kNo},
     {"estimator", kT, "", "estimator name", &R::estimator, true, kNo},
     {"mode", kT, "", "calibration mode: constraint or reference", &R::mode, true, kNo},
     {"samples", kI, "", "calibration samples", &R::samples, true, kNo},

@@ -19,7 +19,7 @@ struct TrialRow {
   long long point = 0, repetition = 0;
   int mode_order = 0, estimator_order = 0;
   Mode mode = Mode::kConstraint;
-  std::string estimator, seed;
+  std::string estimator, seed, estimator_seed;
   SolveStatus status = SolveStatus::kFailed;
   std::string message;
   long long samples = 0, iterations = 0, evaluations = 0;

@@ -67,6 +67,7 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.mode = mode;
       row.estimator = spec.name;
       row.seed = fmt::format("{}", seed);
+      row.estimator_seed = fmt::format("{}", opt.seed);
       row.samples = static_cast<long long>(ncal);
       row.rank = eval->rank;
       row.crlb_theta = eval->crlb_theta;
