@@ -1,5 +1,7 @@
 #include "estimators/estimator.hpp"
 
+#include "model/suggest.hpp"
+
 #include <charconv>
 #include <cmath>
 #include <exception>
@@ -84,8 +86,8 @@ void Settings::RejectUnknown(const std::string& estimator,
     for (const char* n : known) ok = ok || k == n;
     if (!ok) {
       std::vector<std::string> names(known.begin(), known.end());
-      throw InputError(fmt::format("estimator '{}': unknown setting '{}'; known settings: {}", estimator,
-                                   k, names.empty() ? std::string("none") : fmt::format("{}", fmt::join(names, ", "))));
+      throw InputError(fmt::format("estimator '{}': unknown setting '{}'{}; known settings: {}", estimator,
+                                   k, DidYouMean(k, names), names.empty() ? std::string("none") : fmt::format("{}", fmt::join(names, ", "))));
     }
   }
 }

@@ -1,5 +1,7 @@
 #include "estimators/registry.hpp"
 
+#include "model/suggest.hpp"
+
 #include <fmt/format.h>
 
 namespace gradcomp {
@@ -26,7 +28,10 @@ std::unique_ptr<Estimator> EstimatorRegistry::Create(const std::string& name) co
     if (e.info.name == name) return e.factory(name);
   for (const auto& f : families_)
     if (name.rfind(f.prefix, 0) == 0) return f.factory(name);  // throws for an unknown member
-  throw InputError(fmt::format("unknown estimator '{}'; valid names: {}", name, ValidNamesText()));
+  std::vector<std::string> names;
+  for (const auto& i : List()) names.push_back(i.name);
+  throw InputError(fmt::format("unknown estimator '{}'{}; valid names: {}", name, DidYouMean(name, names),
+                               ValidNamesText()));
 }
 
 std::vector<EstimatorInfo> EstimatorRegistry::List() const {

@@ -59,7 +59,8 @@ add_library(gradcomp_experiments_cli
   cli/calibrate_model.cpp
   cli/models.cpp
   cli/estimators.cpp
-  cli/rerun.cpp)
+  cli/rerun.cpp
+  cli/parse_errors.cpp)
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_run CLI11::CLI11
   PRIVATE gradcomp_warnings)

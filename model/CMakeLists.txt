@@ -1,6 +1,7 @@
 # model: physics and simulation of the seed paper. Depends on nothing of ours.
 add_library(gradcomp_model
   dipole.cpp
+  suggest.cpp
   localisation.cpp
   gradiometer.cpp
   background.cpp

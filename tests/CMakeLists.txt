@@ -19,7 +19,8 @@ add_executable(gradcomp_model_tests
   model/test_hdf5_file.cpp
   model/test_xyz_file.cpp
   model/test_csv_table.cpp
-  model/test_column_map.cpp)
+  model/test_column_map.cpp
+  model/test_suggest.cpp)
 # matio and HDF5 write the test files the readers read.
 target_link_libraries(gradcomp_model_tests
   PRIVATE gradcomp_model gradcomp_test_support GTest::gtest_main gradcomp_warnings
@@ -36,7 +37,8 @@ add_executable(gradcomp_experiments_tests
   experiments/test_import_cli.cpp
   experiments/test_tolles_lawson_cli.cpp
   experiments/test_compensate_cli.cpp
-  experiments/test_seed_cli.cpp)
+  experiments/test_seed_cli.cpp
+  experiments/test_did_you_mean_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE

@@ -35,6 +35,11 @@ Runner AddReport(CLI::App& app);
 Runner AddImport(CLI::App& app);
 Runner AddRerun(CLI::App& app);
 
+// The message of a command-line parse error: an unknown command or option is named
+// with the nearest valid one ("did you mean"), otherwise CLI11's message; both with
+// where to find the valid ones.
+std::string ExplainParseError(const CLI::App& app, int argc, const char* const* argv, const CLI::ParseError& e);
+
 // The rows --first/--samples choose of a recording of `rows` rows: [first, first +
 // count), default all; InputError naming the option when they are out of range.
 struct RowRange {

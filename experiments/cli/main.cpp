@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
+    fmt::print(stderr, "gradcomp: error: {}\n", gradcomp::cli::ExplainParseError(app, argc, argv, e));
     return gradcomp::cli::kExitBadInput;
   }
   // The one place where errors become exit statuses: bad input (InputError, and

@@ -235,10 +235,12 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       Dipole d;
       auto pos = r.Vector3("position_m");
       auto mom = r.Vector3("moment_Am2");
-      if (!pos || !mom)
+      if (!pos || !mom) {
+        r.RejectUnknown();  // a mistyped key first: "did you mean"
         throw InputError(fmt::format("{}: {}: needs position_m = [x, y, z] (m) and moment_Am2 = "
                                      "[mx, my, mz] (A m^2)",
                                      file, prefix));
+      }
       if (pos->cwiseAbs().maxCoeff() > 1e6) r.Fail("position_m", "coordinates within 1e6 m");
       if (mom->cwiseAbs().maxCoeff() > 1e12) r.Fail("moment_Am2", "components within 1e12 A m^2");
       d.position_m = *pos;

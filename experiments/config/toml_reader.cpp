@@ -1,5 +1,7 @@
 #include "experiments/config/toml_reader.hpp"
 
+#include "model/suggest.hpp"
+
 #include <cmath>
 #include <fmt/format.h>
 #include <sstream>
@@ -176,7 +178,14 @@ void TomlReader::RejectUnknown() const {
     if (!used_.count(key)) {
       const auto& src = v.source();
       const std::string where = src.begin.line > 0 ? fmt::format("{}:{}", file_, src.begin.line) : file_;
-      throw InputError(fmt::format("{}: unknown key '{}'", where, Path(key)));
+      std::vector<std::string> known;
+      for (const auto& u : used_)
+        if (!table_.contains(u)) known.push_back(u);  // the keys this table takes that the file does not give
+      const std::string hint = DidYouMean(key, known);
+      throw InputError(fmt::format("{}: unknown key '{}'{}", where, Path(key),
+                                   hint.empty() && !prefix_.empty()
+                                       ? fmt::format(" (not a key of [{}]; it takes: {})", prefix_, fmt::join(used_, ", "))
+                                       : hint));
     }
   }
 }
