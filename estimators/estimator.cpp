@@ -79,6 +79,12 @@ bool Settings::Bool(const std::string& key, bool fallback) const {
   throw InputError(fmt::format("estimator setting '{}': expected true or false, got '{}'", key, it->second));
 }
 
+std::string BoundsUsed(const EstimatorInfo& info, const std::string& requested) {
+  if (!info.uses_bounds) return "none";
+  if (info.needs_box && requested == "none") return "box";
+  return requested;
+}
+
 void Settings::RejectUnknown(const std::string& estimator,
                              std::initializer_list<const char*> known) const {
   for (const auto& [k, v] : values_) {

@@ -105,6 +105,12 @@ struct EstimatorInfo {
   double objective_ratio = 1.0;  // kGlobalWithinBudget: the excess ratio it reaches
 };
 
+// The bounds an estimator actually applies when asked for `requested` ("paper", "none"
+// or a model's preset): "none" when it ignores bounds (lls, gls), "box" (the model's
+// default finite box, Bounds::WideBox() for the coefficients) when it needs a box and
+// none was asked for, else `requested`. What calibrate records and prints.
+std::string BoundsUsed(const EstimatorInfo& info, const std::string& requested);
+
 class Estimator {
  public:
   virtual ~Estimator() = default;

@@ -39,7 +39,7 @@ CalibrationData Calibrate(const RecordingData& data, const py::object& array, co
   // is the command line's.
   const Mode mode = ModeFromString(mode_name);
   const CalibrationModel& model = ModelByName(model_name);
-  const std::string bounds = bounds_arg.value_or(model.Name() == "coefficients" ? "paper" : "none");
+  const std::string bounds = bounds_arg.value_or("none");
   if (model.Name() != "coefficients") model.BoundsPreset(bounds);  // InputError for an unsupported preset
   const BoundsChoice bounds_choice = BoundsChoiceFromString(bounds);
   auto est = DefaultRegistry().Create(estimator);
@@ -74,8 +74,9 @@ CalibrationData Calibrate(const RecordingData& data, const py::object& array, co
   c.model = model.Name();
   c.mode = ToString(mode);
   c.estimator = estimator;
-  c.bounds = model.Name() == "coefficients" ? ToString(bounds_choice) : bounds;
+  c.bounds = BoundsUsed(est->Info(), model.Name() == "coefficients" ? ToString(bounds_choice) : bounds);
   c.source = rec.source;
+  c.first = first;
   c.samples = count;
   EstimatorSummary sum;
   {

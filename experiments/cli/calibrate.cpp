@@ -18,7 +18,7 @@ namespace gradcomp::cli {
 
 namespace {
 struct CalibrateArgs {
-  std::string recording, array, mode, estimator, bounds = "paper", out, model = "coefficients";
+  std::string recording, array, mode, estimator, bounds = "none", out, model = "coefficients";
   std::optional<std::string> seed;
   std::optional<long long> max_iterations, max_evaluations, samples, first;
   std::optional<double> time_budget_s, sigma;
@@ -83,7 +83,9 @@ Runner AddCalibrate(CLI::App& app) {
                   "gradiometer (tolles-lawson)");
   sub->add_option("--estimator", a->estimator, "Estimator name (see `gradcomp estimators`)")->required();
   sub->add_option("--bounds", a->bounds,
-                  "paper (0<=k<=0.01, 0<=b<=10 nT; coefficients model only) or none (default for other models)")
+                  "none (default) or paper (the seed's eq. 21 box 0<=k<=0.01, 0<=b<=10 nT; coefficients model only); the "
+                  "bounds used (none for estimators that ignore bounds, box for those that need one) are printed and "
+                  "recorded")
       ->capture_default_str();
   sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
   sub->add_option("--out", a->out, "Coefficients JSON to write")->required();
@@ -186,7 +188,7 @@ Runner AddCalibrate(CLI::App& app) {
     c.estimator = a->estimator;
     c.status = ToString(sum.status);
     c.message = sum.message;
-    c.bounds = ToString(bounds_choice);
+    c.bounds = BoundsUsed(est->Info(), ToString(bounds_choice));
     c.source = a->recording;
     c.first = first;
     c.samples = count;
@@ -207,8 +209,9 @@ Runner AddCalibrate(CLI::App& app) {
       return 1;
     }
     WriteCoefficients(a->out, c);
-    fmt::print("{} {}: {} samples, rank {} of 36, F = {:.6g}, {} iterations, {:.3g} s, {}\n", a->estimator,
-               ToString(mode), count, rank, sum.objective, sum.iterations, sum.solve_time_s, ToString(sum.status));
+    fmt::print("{} {}: {} samples, rank {} of 36, F = {:.6g}, {} iterations, {:.3g} s, {}, bounds {}\n", a->estimator,
+               ToString(mode), count, rank, sum.objective, sum.iterations, sum.solve_time_s, ToString(sum.status),
+               c.bounds);
     return 0;
   };
 }

@@ -19,7 +19,8 @@ namespace gradcomp::cli {
 
 namespace {
 // What every model's coefficients file says of its solve.
-CoefficientsFile SolvedFile(const CalibrationModel& model, const std::string& estimator, const EstimatorSummary& sum,
+CoefficientsFile SolvedFile(const CalibrationModel& model, const Estimator& est, const std::string& estimator,
+                            const EstimatorSummary& sum,
                             const std::string& bounds, const std::string& recording, std::size_t first, std::size_t count, int rank) {
   CoefficientsFile c;
   c.model = model.Name();
@@ -27,7 +28,7 @@ CoefficientsFile SolvedFile(const CalibrationModel& model, const std::string& es
   c.estimator = estimator;
   c.status = ToString(sum.status);
   c.message = sum.message;
-  c.bounds = bounds;
+  c.bounds = BoundsUsed(est.Info(), bounds);
   c.source = recording;
   c.first = static_cast<long long>(first);
   c.samples = static_cast<long long>(count);
@@ -56,14 +57,14 @@ int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recordin
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, x);
   if (sigma && !(*sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
 
-  CoefficientsFile c = SolvedFile(model, estimator, sum, bounds, recording, first, count, id.rank);
+  CoefficientsFile c = SolvedFile(model, est, estimator, sum, bounds, recording, first, count, id.rank);
   c.positions_m = grad.positions_m();
   c.coefficients = Coefficients::FromTheta(sum.theta);
   c.mode = ToString(mode);
   WriteCoefficients(out, c);
-  fmt::print("{} {} {}: {} samples, rank {} of {}, F = {:.6g}, {} iterations, {:.3g} s, {}\n", estimator,
+  fmt::print("{} {} {}: {} samples, rank {} of {}, F = {:.6g}, {} iterations, {:.3g} s, {}, bounds {}\n", estimator,
              model.Name(), ToString(mode), count, id.rank, model.Dimension(), sum.objective, sum.iterations,
-             sum.solve_time_s, ToString(sum.status));
+             sum.solve_time_s, ToString(sum.status), c.bounds);
   return 0;
 }
 
@@ -83,7 +84,7 @@ int RunScalarModelCalibration(const CalibrationModel& model, const Recording& re
     return 1;
   }
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, problem.ToInternal(sum.parameters));
-  CoefficientsFile c = SolvedFile(model, estimator, sum, bounds, recording, first, count, id.rank);
+  CoefficientsFile c = SolvedFile(model, est, estimator, sum, bounds, recording, first, count, id.rank);
   c.model_settings = model.SettingValues();
   c.has_condition_number = true;
   c.condition_number = rows.condition_number;

@@ -170,8 +170,9 @@ def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLi
         array: a TOML file with an [array] table, the (4, 3) sensor positions in m, or
             None for the array a simulated recording carries.
         model: a calibration model (:func:`models`).
-        bounds: ``"paper"`` (default for the coefficients model), ``"none"`` (default
-            for the others) or a model's preset.
+        bounds: ``"none"`` (default), ``"paper"`` (the seed's box, coefficients model)
+            or a model's preset; the file records the bounds used (``"none"`` for
+            estimators that ignore bounds, ``"box"`` for those that need one).
         settings: estimator settings, e.g. ``{"population": 40}`` (the command line's
             ``--set KEY=VALUE``).
         first, samples: the rows used, ``[first, first + samples)`` (default all).

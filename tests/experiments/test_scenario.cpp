@@ -297,7 +297,7 @@ TEST(Scenario, SampleCountsMustBePositive) {
   ExpectAll(ErrorOf(With("test_samples = 60", "test_samples = -1")), {"calibration.test_samples"});
   ExpectAll(ErrorOf(With("repetitions = 3", "repetitions = 0")), {"repetitions"});
   ExpectAll(ErrorOf(With("repetitions = 3", "repetitions = -2")), {"repetitions"});
-  ExpectAll(ErrorOf(With("seed = 42", "seed = -1")), {"seed", "non-negative"});
+  ExpectAll(ErrorOf(With("seed = 42", "seed = -1")), {"seed", "an integer from 0 to 2^64 - 1"});
 }
 
 TEST(Scenario, OtherRangeChecksNameTheKey) {
