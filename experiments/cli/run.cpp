@@ -43,7 +43,8 @@ Runner AddRun(CLI::App& app) {
   sub->add_option("experiment", a->experiment, "Experiment TOML file")->required();
   sub->add_option("--out", a->out,
                   "Output directory (default results/<name>, results/<name>-shard-I-of-N with --shard)");
-  sub->add_option("--threads", a->threads, "Worker threads (default: all cores); results do not depend on it");
+  sub->add_option("--threads", a->threads, "Worker threads: 0 (default) all cores; at most one per trial to run (a larger N runs that many; "
+                  "N above the core count shares the cores); results do not depend on it");
   sub->add_option("--shard", a->shard,
                   "I/N: run only the I-th of N slices of the trial list (balanced by planned cost); combine "
                   "the N shard directories with `gradcomp merge`");
