@@ -165,7 +165,9 @@ class Run:
         if not self.db_path.is_file():
             return [], f"{self.db_path}: not found, no per-sample figure"
         try:
-            uri = self.db_path.resolve().as_uri() + "?mode=ro"
+            # immutable: a finished run's database, read without the -wal/-shm files a
+            # read-only connection to a WAL database would create and cannot remove.
+            uri = self.db_path.resolve().as_uri() + "?mode=ro&immutable=1"
             con = sqlite3.connect(uri, uri=True)
             try:
                 cur = con.execute(

@@ -75,6 +75,7 @@ def write_trials(run_dir, sweep_keys, rows, drop=()):
 def write_per_sample(run_dir, n=8):
     con = sqlite3.connect(run_dir / "results.sqlite")
     try:
+        con.execute("PRAGMA journal_mode=WAL")  # as gradcomp run writes it
         con.execute("CREATE TABLE per_sample(mode_order INTEGER, estimator_order INTEGER, mode TEXT, "
                     "estimator TEXT, sample INTEGER, before_nT_m REAL, after_nT_m REAL, "
                     "PRIMARY KEY(mode, estimator, sample))")
@@ -199,6 +200,9 @@ class PlotScriptTest(unittest.TestCase):
         self.assert_png(run / "per_sample.png")
         for name in ("comp_vs_samples", "time_vs_samples", "theta_vs_sigma", "excitation"):
             self.assertFalse((run / f"{name}.png").exists(), f"{name}.png drawn without a sweep")
+        # Reading the WAL-mode database leaves no -wal/-shm files behind (run --quiet --plots).
+        for suffix in ("-wal", "-shm"):
+            self.assertFalse((run / f"results.sqlite{suffix}").exists(), f"results.sqlite{suffix} left behind")
 
     def test_missing_column(self):
         run = self.make("run", samples_run, drop=("comp_percent",))
