@@ -7,6 +7,7 @@
 #include "experiments/cli/commands.hpp"
 #include "experiments/results/html_report.hpp"
 #include "experiments/results/plot_script.hpp"
+#include "experiments/results/run_dir.hpp"
 #include "experiments/results/tables.hpp"
 #include "experiments/run/runner.hpp"
 
@@ -18,6 +19,23 @@ struct RunArgs {
   int threads = 0;
   bool resume = false, quiet = false, plots = false, report = false, dry_run = false;
 };
+
+// The dry run's line on the output directory: new, or what a run would find there.
+std::string OutputDirectoryText(const std::string& dir, bool resume) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return fmt::format("output directory {} (new)\n", dir);
+  if (!fs::is_directory(dir, ec))
+    return fmt::format("output directory {}: collision: it is a file, not a directory; choose another --out\n", dir);
+  if (fs::exists(fs::path(dir) / "results.sqlite", ec))
+    return resume ? fmt::format("output directory {} holds a run: --resume continues it (when it is this "
+                                "experiment's)\n",
+                                dir)
+                  : fmt::format("output directory {}: collision: it already holds a run; the run would refuse it: "
+                                "add --resume to continue it, or choose another --out\n",
+                                dir);
+  return fmt::format("output directory {} (exists, holds no run)\n", dir);
+}
 
 // Runs the plot script on dir; says plainly why not when it cannot.
 void MakePlots(const std::string& dir) {
@@ -54,7 +72,8 @@ Runner AddRun(CLI::App& app) {
   sub->add_flag("--quiet", a->quiet, "No progress output and no table on stdout");
   sub->add_flag("--dry-run", a->dry_run,
                 "Check the experiment and its estimator settings, print the plan (trials and planned cost, per "
-                "shard with --shard) and exit without running");
+                "shard with --shard) and the output directory (new, or a collision with a run in it), and exit "
+                "without running");
   sub->add_flag("--plots", a->plots, "Draw the figures with scripts/plot.py after the run (needs python3-matplotlib)");
   sub->add_flag("--report", a->report,
                 "Write the run report (one self-contained HTML page, DIR/report.html) after the run");
@@ -69,7 +88,10 @@ Runner AddRun(CLI::App& app) {
     opt.model = a->model;
     if (!a->shard.empty()) opt.shard = ParseShard(a->shard);
     if (a->dry_run) {
-      fmt::print("{}", PlanText(PrepareExperiment(a->experiment, opt.model), opt.shard));
+      const PreparedExperiment prepared = PrepareExperiment(a->experiment, opt.model);
+      fmt::print("{}", PlanText(prepared, opt.shard));
+      fmt::print("{}", OutputDirectoryText(opt.out_dir.empty() ? DefaultRunDir(prepared.cfg.name, opt.shard) : opt.out_dir,
+                                           opt.resume));
       return 0;
     }
     const RunResult run = RunExperiment(a->experiment, opt);
