@@ -3,7 +3,10 @@
 // columns and compared with the directory's trials.csv (every column but the time).
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <charconv>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
