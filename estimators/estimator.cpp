@@ -1,5 +1,7 @@
 #include "estimators/estimator.hpp"
 
+#include "model/suggest.hpp"
+
 #include <charconv>
 #include <cmath>
 #include <exception>
@@ -77,6 +79,12 @@ bool Settings::Bool(const std::string& key, bool fallback) const {
   throw InputError(fmt::format("estimator setting '{}': expected true or false, got '{}'", key, it->second));
 }
 
+std::string BoundsUsed(const EstimatorInfo& info, const std::string& requested) {
+  if (!info.uses_bounds) return "none";
+  if (info.needs_box && requested == "none") return "box";
+  return requested;
+}
+
 void Settings::RejectUnknown(const std::string& estimator,
                              std::initializer_list<const char*> known) const {
   for (const auto& [k, v] : values_) {
@@ -84,8 +92,8 @@ void Settings::RejectUnknown(const std::string& estimator,
     for (const char* n : known) ok = ok || k == n;
     if (!ok) {
       std::vector<std::string> names(known.begin(), known.end());
-      throw InputError(fmt::format("estimator '{}': unknown setting '{}'; known settings: {}", estimator,
-                                   k, names.empty() ? std::string("none") : fmt::format("{}", fmt::join(names, ", "))));
+      throw InputError(fmt::format("estimator '{}': unknown setting '{}'{}; known settings: {}", estimator,
+                                   k, DidYouMean(k, names), names.empty() ? std::string("none") : fmt::format("{}", fmt::join(names, ", "))));
     }
   }
 }

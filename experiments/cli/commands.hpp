@@ -4,12 +4,14 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <array>
 #include <functional>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "estimators/estimator.hpp"
+#include "model/common.hpp"
 
 namespace gradcomp::cli {
 
@@ -31,6 +33,12 @@ Runner AddAnalyze(CLI::App& app);
 Runner AddTable(CLI::App& app);
 Runner AddReport(CLI::App& app);
 Runner AddImport(CLI::App& app);
+Runner AddRerun(CLI::App& app);
+
+// The message of a command-line parse error: an unknown command or option is named
+// with the nearest valid one ("did you mean"), otherwise CLI11's message; both with
+// where to find the valid ones.
+std::string ExplainParseError(const CLI::App& app, int argc, const char* const* argv, const CLI::ParseError& e);
 
 // The rows --first/--samples choose of a recording of `rows` rows: [first, first +
 // count), default all; InputError naming the option when they are out of range.
@@ -38,6 +46,14 @@ struct RowRange {
   long long first = 0, count = 0;
 };
 RowRange SelectRows(std::size_t rows, std::optional<long long> first, std::optional<long long> samples);
+
+// Refuses (InputError naming both and the largest sensor offset) two arrays that
+// differ by more than 1 um in any sensor position: coefficients belong to one array.
+struct NamedArray {
+  std::string what;  // e.g. "--coeffs c.json", "the recording r.csv ('# array positions_m' comment)"
+  std::array<Vec3, 4> positions_m;
+};
+void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b);
 
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);
