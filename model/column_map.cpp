@@ -158,10 +158,11 @@ ColumnMap ParseColumnMap(std::string_view text, const std::string& source) {
         if (s.size() != 2 || s[0] != 'b' || s[1] < '1' || s[1] > '4')
           throw InputError(fmt::format("{}: expected a sensor b1..b4", Where(source, an, k2)));
         const toml::array* arr = an.as_array();
+        const toml::node& axes_node = an;  // clang before 16 cannot capture a structured binding
         auto bad = [&]() {
           return InputError(fmt::format("{}: expected three signed sensor axes such as [\"+x\", \"-z\", \"+y\"], "
                                         "each axis once",
-                                        Where(source, an, k2)));
+                                        Where(source, axes_node, k2)));
         };
         if (!arr || arr->size() != 3) throw bad();
         std::array<int, 3> ax{};
@@ -185,7 +186,9 @@ ColumnMap ParseColumnMap(std::string_view text, const std::string& source) {
   }
   // Units named for source columns must be known for the quantity they feed.
   for (const auto& [col, unit] : m.units) {
-    const auto it = std::find_if(m.columns.begin(), m.columns.end(), [&](const auto& p) { return p.second == col; });
+    const std::string& column = col;  // captured below (clang before 16 cannot capture a binding)
+    const auto it =
+        std::find_if(m.columns.begin(), m.columns.end(), [&](const auto& p) { return p.second == column; });
     const bool is_time = m.time_column && *m.time_column == col;
     if (it == m.columns.end() && !is_time)
       throw InputError(fmt::format("{}: [units] names '{}', which no quantity in [columns] or [time] uses",

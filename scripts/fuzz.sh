@@ -14,10 +14,22 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undef
        -fno-sanitize-recover=undefined -I. -isystem /usr/include/eigen3
        -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
 model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
-       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/csv_table.cpp model/atomic_file.cpp)
+       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/csv_table.cpp model/atomic_file.cpp
+       model/tolles_lawson.cpp model/sensor_errors.cpp model/suggest.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
-        estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp model/tolles_lawson.cpp estimators/problem.cpp)
+        estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp)
+# An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
+flight=(model/flight_import.cpp model/column_map.cpp model/hdf5_file.cpp model/mat_file.cpp model/xyz_file.cpp)
+read -r -a flight_flags <<< "$(pkg-config --cflags --libs matio hdf5)"
+# The built-in mappings, embedded as model/CMakeLists.txt embeds them.
+mkdir -p "$out/generated/model"
+{
+  echo "// Generated from model/maps/*.toml by scripts/fuzz.sh."
+  for m in magnav-tl sgl; do printf '{"%s", R"gcmap(%s\n)gcmap"},\n' "$m" "$(cat "model/maps/$m.toml")"; done
+} > "$out/generated/model/builtin_maps.inc.tmp"
+mv "$out/generated/model/builtin_maps.inc.tmp" "$out/generated/model/builtin_maps.inc"
+flags+=(-I"$out/generated")
 
 build() {  # name, sources..., then -- libraries
   local name=$1; shift
@@ -33,7 +45,7 @@ build() {  # name, sources..., then -- libraries
 
 build fuzz_recording tests/fuzz/fuzz_recording.cpp "${model[@]}"
 build fuzz_experiment tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp \
-      experiments/config/sweep.cpp "${models[@]}" "${model[@]}" -- -ltomlplusplus
+      experiments/config/sweep.cpp "${models[@]}" "${model[@]}" "${flight[@]}" -- -ltomlplusplus "${flight_flags[@]}"
 build fuzz_coefficients tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" \
       "${model[@]}"
 
