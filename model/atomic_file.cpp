@@ -71,6 +71,19 @@ void AtomicOutputFile::Commit() {
   committed_ = true;
 }
 
+std::string ReadWholeFile(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+  std::string text;
+  char buf[1 << 16];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
+  const bool err = std::ferror(f);
+  std::fclose(f);
+  if (err) throw InputError(fmt::format("{}: read error", path));
+  return text;
+}
+
 void WriteFileAtomically(const std::string& path, std::string_view content) {
   AtomicOutputFile f(path);
   f.Write(content);

@@ -30,4 +30,8 @@ class AtomicOutputFile {
 // Writes a whole string atomically.
 void WriteFileAtomically(const std::string& path, std::string_view content);
 
+// The whole content of a file (any kind, pipes too); InputError naming the path when it
+// cannot be opened or read.
+std::string ReadWholeFile(const std::string& path);
+
 }  // namespace gradcomp

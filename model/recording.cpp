@@ -470,16 +470,7 @@ Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt) {
       ::close(fd);
     }
   }
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
-  std::string text;
-  char buf[1 << 16];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
-  const bool err = std::ferror(f);
-  std::fclose(f);
-  if (err) throw InputError(fmt::format("{}: read error", path));
-  return ParseRecordingCsv(text, path, opt);
+  return ParseRecordingCsv(ReadWholeFile(path), path, opt);
 }
 
 Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::string& source) {

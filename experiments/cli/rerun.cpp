@@ -29,17 +29,6 @@ struct RerunArgs {
   std::string dir, trial, out;
 };
 
-std::string ReadText(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
-  std::string text;
-  char buf[1 << 16];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
-  std::fclose(f);
-  return text;
-}
-
 // A CSV field as trials.csv writes it (line breaks as spaces, quoted when needed).
 std::string Field(std::string s) {
   for (char& c : s)
@@ -88,7 +77,7 @@ Runner AddRerun(CLI::App& app) {
     if (!a->out.empty()) RefuseOverwrite({"--out", a->out}, {{"the manifest", manifest_path}, {"trials.csv", trials_path}});
     nlohmann::json manifest;
     try {
-      manifest = nlohmann::json::parse(ReadText(manifest_path));
+      manifest = nlohmann::json::parse(ReadWholeFile(manifest_path));
     } catch (const nlohmann::json::exception&) {
       throw InputError(fmt::format("{}: not valid JSON: expected a run directory's manifest", manifest_path));
     }
@@ -127,7 +116,7 @@ Runner AddRerun(CLI::App& app) {
     else WriteFileAtomically(a->out, csv);
 
     // The directory's rows of this trial, by (mode, estimator).
-    const std::string text = ReadText(trials_path);
+    const std::string text = ReadWholeFile(trials_path);
     std::istringstream in(text);
     std::string line;
     std::getline(in, line);

@@ -38,7 +38,8 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   // The data: the simulator's, or the same rows of a file in every trial ([recording]).
   const std::vector<SimulatedSample> simulated =
       cfg.recording ? std::vector<SimulatedSample>{} : Simulate(cfg.scenario, ncal + ntest, seed);
-  const Recording all = cfg.recording ? *cfg.recording->data : ToRecording(simulated, cfg.name);
+  const Recording simulated_rec = cfg.recording ? Recording{} : ToRecording(simulated, cfg.name);
+  const Recording& all = cfg.recording ? *cfg.recording->data : simulated_rec;
   const Recording test = all.Slice(ncal, ntest);
   const CalibrationModel& model = *cfg.calibration.model;
   // The localisation metric: the uncompensated error and the bound once per trial.

@@ -44,11 +44,7 @@ test_samples = 50
 names = ["lls"]
 )";
 
-TrialOutput Trial(const std::string& text) {
-  SweepPoint pt;
-  pt.config = ParseExperiment(toml::parse(text), "unit.toml");
-  return RunTrial(pt, 0, BuildEstimatorSpecs(pt.config), 0);
-}
+using test::RunTrialOf;
 
 // With eddy currents present, the eddy model compensates the test rows to the accuracy
 // of the central differences of dB1'/dt, all 63 parameters seen; the coefficients
@@ -56,13 +52,13 @@ TrialOutput Trial(const std::string& text) {
 TEST(ModelRuns, EddyModelCompensatesWhatTheCoefficientsCannot) {
   std::string with_eddy = kEddyExperiment;
   with_eddy.replace(with_eddy.find("[calibration]"), 13, "[calibration]\nmodel = \"eddy\"");
-  const TrialOutput eddy = Trial(with_eddy);
+  const TrialOutput eddy = RunTrialOf(with_eddy);
   ASSERT_EQ(eddy.rows.size(), 1u);
   const TrialRow& e = eddy.rows[0];
   EXPECT_EQ(e.rank, 63);
   EXPECT_GT(e.comp_percent, 99.9) << e.message;
   EXPECT_LT(e.theta_err, 2e-2);
-  const TrialOutput coefficients = Trial(kEddyExperiment);
+  const TrialOutput coefficients = RunTrialOf(kEddyExperiment);
   ASSERT_EQ(coefficients.rows.size(), 1u);
   const TrialRow& c = coefficients.rows[0];
   EXPECT_EQ(c.rank, 36);

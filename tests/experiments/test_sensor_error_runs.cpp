@@ -7,6 +7,7 @@
 #include "experiments/config/estimator_specs.hpp"
 #include "experiments/config/sweep.hpp"
 #include "experiments/run/trial.hpp"
+#include "experiments/tiny_experiment.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {
@@ -39,11 +40,7 @@ enabled = false
 names = ["lls"]
 )";
 
-TrialRow RunOne(const std::string& text) {
-  SweepPoint pt;
-  pt.config = ParseExperiment(toml::parse(text), "unit.toml");
-  return RunTrial(pt, 0, BuildEstimatorSpecs(pt.config), 0).rows.at(0);
-}
+TrialRow RunOne(const std::string& text) { return test::RunTrialOf(text).rows.at(0); }
 
 // No target: the errors act on uniform fields only and the coefficients absorb them:
 // lls finds the effective coefficients and compensates everything.

@@ -11,6 +11,7 @@
 #include "experiments/config/estimator_specs.hpp"
 #include "experiments/config/sweep.hpp"
 #include "experiments/run/trial.hpp"
+#include "experiments/tiny_experiment.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {
@@ -56,16 +57,12 @@ std::string WithSigma(double sigma) {
   return s;
 }
 
-TrialOutput Trial(const std::string& text, long long rep = 0) {
-  SweepPoint pt;
-  pt.config = ParseExperiment(toml::parse(text), "unit.toml");
-  return RunTrial(pt, rep, BuildEstimatorSpecs(pt.config), 0);
-}
+using test::RunTrialOf;
 
 // Noise-free, the model is the simulator's: every estimator recovers the coefficients
 // and removes the interference, in the band and outside it.
 TEST(TollesLawsonRuns, RecoversTheSimulatedCoefficients) {
-  const TrialOutput out = Trial(WithSigma(0.0));
+  const TrialOutput out = RunTrialOf(WithSigma(0.0));
   ASSERT_EQ(out.rows.size(), 2u);
   for (const TrialRow& r : out.rows) {
     EXPECT_EQ(r.rank, 8) << r.estimator;
@@ -84,7 +81,7 @@ TEST(TollesLawsonRuns, RecoversTheSimulatedCoefficients) {
 // of the test rows' f - fref - A p is sigma (plus the small estimation error), in the
 // band the band's share of it.
 TEST(TollesLawsonRuns, OnlyTheNoiseIsLeft) {
-  const TrialOutput out = Trial(WithSigma(1.0));
+  const TrialOutput out = RunTrialOf(WithSigma(1.0));
   const TrialRow& r = out.rows[0];
   ASSERT_EQ(r.estimator, "lls");
   EXPECT_NEAR(r.f_after_nT, 1.0, 0.15);  // 100 test rows: the sample std within ~7 %
@@ -99,7 +96,7 @@ TEST(TollesLawsonRuns, UnfilteredModelHasNoBand) {
   std::string text = WithSigma(0.1);
   text.replace(text.find("terms = \"permanent,induced5\"\n[estimators]"), 28,
                "terms = \"permanent,induced5\"\nband_hz = \"none\"\n");
-  const TrialOutput out = Trial(text);
+  const TrialOutput out = RunTrialOf(text);
   const TrialRow& r = out.rows[0];
   EXPECT_TRUE(std::isnan(r.f_after_band_nT));
   EXPECT_TRUE(std::isnan(r.f_before_band_nT));

@@ -2,7 +2,21 @@
 // and 10 test samples, noise 0.5 nT, a target, no estimators (tests add them).
 #pragma once
 
+#include <string>
+#include <toml++/toml.h>
+
+#include "experiments/config/estimator_specs.hpp"
+#include "experiments/config/sweep.hpp"
+#include "experiments/run/trial.hpp"
+
 namespace gradcomp::test {
+
+// One trial (repetition `rep`, sweep point 0) of an experiment given as TOML text.
+inline TrialOutput RunTrialOf(const std::string& text, long long rep = 0) {
+  SweepPoint pt;
+  pt.config = ParseExperiment(toml::parse(text), "unit.toml");
+  return RunTrial(pt, rep, BuildEstimatorSpecs(pt.config), 0);
+}
 
 inline constexpr const char* kTinyExperiment = R"(
 name = "tiny"
