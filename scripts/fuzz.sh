@@ -21,7 +21,8 @@ models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estim
         estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
 flight=(model/flight_import.cpp model/column_map.cpp model/hdf5_file.cpp model/mat_file.cpp model/xyz_file.cpp)
-read -r -a flight_flags <<< "$(pkg-config --cflags --libs matio hdf5)"
+read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5)"
+read -r -a flight_libs <<< "$(pkg-config --libs matio hdf5)"
 # The built-in mappings, embedded as model/CMakeLists.txt embeds them.
 mkdir -p "$out/generated/model"
 {
@@ -31,23 +32,42 @@ mkdir -p "$out/generated/model"
 mv "$out/generated/model/builtin_maps.inc.tmp" "$out/generated/model/builtin_maps.inc"
 flags+=(-I"$out/generated")
 
-build() {  # name, sources..., then -- libraries
+# Every source is compiled once, both cores at a time, into $out/obj; the targets
+# link the objects they need.
+objdir="$out/obj"
+mkdir -p "$objdir"
+object_of() { local o=${1//\//_}; echo "$objdir/${o%.cpp}.o"; }
+compile_all() {  # sources...
+  local stale=() src
+  for src in $(printf '%s\n' "$@" | sort -u); do
+    local obj; obj=$(object_of "$src")
+    if [ ! -f "$obj" ] || [ -n "$(find "$src" model estimators experiments -name '*.hpp' -newer "$obj" -print -quit)" ] \
+       || [ "$src" -nt "$obj" ]; then stale+=("$src"); fi
+  done
+  [ ${#stale[@]} -eq 0 ] && return 0
+  echo "fuzz: compiling ${#stale[@]} source(s)" >&2
+  export CXX objdir; export -f object_of
+  printf '%s\n' "${stale[@]}" | xargs -P "${FUZZ_JOBS:-2}" -I{} bash -c \
+    'obj=$(object_of "$1"); "$CXX" "${@:2}" -c "$1" -o "$obj.tmp" && mv "$obj.tmp" "$obj"' _ {} \
+    "${flags[@]}" "${flight_cflags[@]}"
+}
+link() {  # name, sources..., then -- libraries
   local name=$1; shift
-  local srcs=() libs=()
-  while [ $# -gt 0 ] && [ "$1" != "--" ]; do srcs+=("$1"); shift; done
+  local objs=() libs=()
+  while [ $# -gt 0 ] && [ "$1" != "--" ]; do objs+=("$(object_of "$1")"); shift; done
   [ $# -gt 0 ] && shift && libs=("$@")
-  if [ ! -x "$out/$name" ] || [ -n "$(find "${srcs[@]}" model estimators/*.hpp experiments/*/*.hpp -newer "$out/$name" -print -quit)" ]; then
-    echo "fuzz: building $name" >&2
-    "$CXX" "${flags[@]}" "${srcs[@]}" -o "$out/$name.tmp" -lfmt "${libs[@]}"
-    mv "$out/$name.tmp" "$out/$name"
-  fi
+  "$CXX" "${flags[@]}" "${objs[@]}" -o "$out/$name.tmp" -lfmt "${libs[@]}"
+  mv "$out/$name.tmp" "$out/$name"
 }
 
-build fuzz_recording tests/fuzz/fuzz_recording.cpp "${model[@]}"
-build fuzz_experiment tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp \
-      experiments/config/sweep.cpp "${models[@]}" "${model[@]}" "${flight[@]}" -- -ltomlplusplus "${flight_flags[@]}"
-build fuzz_coefficients tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" \
-      "${model[@]}"
+recording_srcs=(tests/fuzz/fuzz_recording.cpp "${model[@]}")
+experiment_srcs=(tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp
+                 experiments/config/sweep.cpp "${models[@]}" "${model[@]}" "${flight[@]}")
+coefficients_srcs=(tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" "${model[@]}")
+compile_all "${recording_srcs[@]}" "${experiment_srcs[@]}" "${coefficients_srcs[@]}"
+link fuzz_recording "${recording_srcs[@]}"
+link fuzz_experiment "${experiment_srcs[@]}" -- -ltomlplusplus "${flight_libs[@]}"
+link fuzz_coefficients "${coefficients_srcs[@]}"
 
 status=0
 for target in recording experiment coefficients; do
