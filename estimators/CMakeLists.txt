@@ -18,7 +18,8 @@ add_library(gradcomp_estimators
   ipopt_estimator.cpp
   nlopt_estimator.cpp
   cmaes_estimator.cpp
-  tolles_lawson_model.cpp)
+  tolles_lawson_model.cpp
+  sensor_model.cpp)
 target_link_libraries(gradcomp_estimators
   PUBLIC gradcomp_model
   PRIVATE gradcomp_warnings Ceres::ceres NLopt::nlopt Pagmo::pagmo PkgConfig::IPOPT)

@@ -10,6 +10,7 @@
 #include "estimators/eddy_model.hpp"
 #include "estimators/estimator.hpp"
 #include "estimators/physical_model.hpp"
+#include "estimators/sensor_model.hpp"
 #include "estimators/tolles_lawson_model.hpp"
 
 namespace gradcomp {
@@ -113,7 +114,8 @@ std::string CalibrationModel::DescribeDirection(const Eigen::VectorXd& x) const 
 
 const std::vector<const CalibrationModel*>& Models() {
   static const std::vector<const CalibrationModel*> models = {&CoefficientsModel(), &PhysicalModel(),
-                                                              &EddyModel(), &TollesLawsonModel()};
+                                                              &EddyModel(), &TollesLawsonModel(),
+                                                              &SensorModel()};
   return models;
 }
 
@@ -162,21 +164,27 @@ std::vector<Vec3> ReferenceRate(const Recording& rec) {
 }
 
 ModelProblem::ModelProblem(const CalibrationProblem& linear)
-    : linear_(&linear), model_(&CoefficientsModel()) {}
+    : linear_(&linear), model_(&CoefficientsModel()), mode_(linear.mode()) {}
 
 ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode)
     : ModelProblem(model, rec, grad, mode, 0, rec.rows) {}
 
 ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad, Mode mode,
                            std::size_t first, std::size_t count)
-    : model_(&model) {
+    : model_(&model), rec_(&rec), first_(first), mode_(mode) {
   if (!model.UsesGradiometer()) {
     BuildOwnRows(rec, first, count);
     return;
   }
   if (!model.Supports(mode))
-    throw InputError(fmt::format("model '{}' does not support mode '{}'", model.Name(), ToString(mode)));
-  owned_ = std::make_unique<CalibrationProblem>(rec, grad, mode, first, count);
+    throw InputError(fmt::format("model '{}' does not support mode '{}'{}", model.Name(), ToString(mode),
+                                 mode == Mode::kScalar ? " (the scalar mode calibrates model 'sensors')" : ""));
+  model.CheckData(rec, first, count);
+  // The scalar mode has no residuals of the seed's coefficients: the gradiometer's
+  // data (G_m, B1') come from the constraint mode's problem, whose residuals the
+  // model's own replace.
+  owned_ = std::make_unique<CalibrationProblem>(rec, grad, mode == Mode::kScalar ? Mode::kConstraint : mode, first,
+                                                count);
   linear_ = owned_.get();
   if (model.NeedsRate()) {
     const std::vector<Vec3> all = ReferenceRate(rec);
@@ -190,7 +198,7 @@ ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec)
     : ModelProblem(model, rec, 0, rec.rows) {}
 
 ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, std::size_t first, std::size_t count)
-    : model_(&model) {
+    : model_(&model), rec_(&rec), first_(first) {
   if (model.UsesGradiometer())
     throw InputError(fmt::format("model '{}' reads the gradiometer: it needs an array and a mode", model.Name()));
   BuildOwnRows(rec, first, count);

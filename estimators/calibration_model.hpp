@@ -80,8 +80,21 @@ class CalibrationModel {
   virtual const std::string& Description() const = 0;
   virtual const std::vector<ModelParameter>& Parameters() const = 0;
   int Dimension() const { return static_cast<int>(Parameters().size()); }
-  // Modes whose residuals the model defines (both, for every gradiometer model here).
-  virtual bool Supports(Mode) const { return true; }
+  // Modes whose residuals the model defines: the seed's constraint and reference modes
+  // for every model of the coefficients here; the scalar mode only for the sensors'
+  // own models (sensor_model.hpp).
+  virtual bool Supports(Mode m) const { return m != Mode::kScalar; }
+  // Residuals per sample in a mode: the seed's (4 or 9) unless the model defines its own.
+  virtual int SampleResidualCount(Mode m) const { return ResidualsPerSample(m); }
+  // The noise covariance (n x n, per unit white noise on the sensors' readings) of
+  // sample s's residuals at internal x, for the Cramer-Rao bound. False (the default):
+  // the mode's constant covariance (the seed's residual map applied to the noise).
+  virtual bool SampleNoiseCovariance(const ModelProblem&, std::size_t, const double*, Eigen::MatrixXd*) const {
+    return false;
+  }
+  // Checks the recording has what the model reads (rows [first, first + count));
+  // throws InputError naming the recording and what is missing. Default: nothing.
+  virtual void CheckData(const Recording&, std::size_t, std::size_t) const {}
   // The model reads the gradiometer (array and mode). False: it builds its own rows
   // from the recording (BuildRows) and needs only SensorsNeeded() vector sensors.
   virtual bool UsesGradiometer() const { return true; }
@@ -185,9 +198,12 @@ class ModelProblem {
   const CalibrationProblem& linear() const;
   int dimension() const { return model_->Dimension(); }
   int core_dimension() const { return model_->CoreDimension(); }
-  Mode mode() const { return linear().mode(); }  // gradiometer models only
+  Mode mode() const { return mode_; }  // gradiometer models only
+  // The recording and the first of its rows the problem reads (sample s is row first() + s).
+  const Recording& recording() const { return *rec_; }
+  std::size_t first() const { return first_; }
   std::size_t samples() const { return linear_ ? linear_->samples() : rows_samples_; }
-  int residuals_per_sample() const { return linear_ ? linear_->residuals_per_sample() : 1; }
+  int residuals_per_sample() const { return linear_ ? model_->SampleResidualCount(mode_) : 1; }
   // A model with its own data: its rows (std::logic_error for gradiometer models).
   const AffineRows& rows() const;
   bool affine() const { return model_->Affine(); }
@@ -225,6 +241,9 @@ class ModelProblem {
   std::size_t rows_samples_ = 0;
   double syy_ = 0;
   const CalibrationModel* model_;
+  const Recording* rec_ = nullptr;
+  std::size_t first_ = 0;
+  Mode mode_ = Mode::kConstraint;
   std::vector<Vec3> rate_;
   // Dense core statistics: F(z) = syy + 2 z^T g + z^T H z (only when !CoreIsCoefficients).
   Eigen::MatrixXd h_;

@@ -14,15 +14,20 @@ namespace {
 
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-// sum_s J_s^T W J_s (W = identity when null).
-Eigen::MatrixXd Information(const ModelProblem& p, const Eigen::VectorXd& x, const Eigen::MatrixXd* w) {
+// sum_s J_s^T W_s J_s: W_s = identity when w is null, else *w, or the inverse of the
+// model's own covariance of sample s when it has one (per_sample).
+Eigen::MatrixXd Information(const ModelProblem& p, const Eigen::VectorXd& x, const Eigen::MatrixXd* w,
+                            bool per_sample = false) {
   const int d = p.dimension(), n = p.residuals_per_sample();
   Eigen::MatrixXd info = Eigen::MatrixXd::Zero(d, d);
   Eigen::VectorXd r(n);
   RowMatrix j(n, d);
+  Eigen::MatrixXd cov(n, n);
   for (std::size_t s = 0; s < p.samples(); ++s) {
     p.SampleResiduals(s, x.data(), r.data(), j.data());
-    if (w)
+    if (per_sample && p.model().SampleNoiseCovariance(p, s, x.data(), &cov))
+      info.noalias() += j.transpose() * cov.ldlt().solve(j);
+    else if (w)
       info.noalias() += j.transpose() * (*w) * j;
     else
       info.noalias() += j.transpose() * j;
@@ -62,11 +67,11 @@ ModelCramerRao ModelCramerRaoBound(const ModelProblem& p, const Eigen::VectorXd&
   const int n = p.residuals_per_sample(), d = p.dimension();
   // A model with its own rows (one residual per row): white noise, W = 1.
   const Eigen::MatrixXd w =
-      p.has_linear() ? Eigen::MatrixXd(ResidualNoiseCovariance(p.mode(), p.linear().gradiometer().a())
-                                           .topLeftCorner(n, n)
-                                           .inverse())
-                     : Eigen::MatrixXd::Identity(n, n);
-  c.fisher_internal = Information(p, x, &w);
+      p.has_linear() && ResidualsPerSample(p.mode()) == n
+          ? Eigen::MatrixXd(
+                ResidualNoiseCovariance(p.mode(), p.linear().gradiometer().a()).topLeftCorner(n, n).inverse())
+          : Eigen::MatrixXd::Identity(n, n);
+  c.fisher_internal = Information(p, x, &w, /*per_sample=*/true);
   const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(c.fisher_internal, rank_tol * rank_tol);
   c.covariance_internal = sigma_nT * sigma_nT * e.inverse;
   c.mse_internal = c.covariance_internal.trace();

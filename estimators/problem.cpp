@@ -7,10 +7,13 @@ namespace gradcomp {
 Mode ModeFromString(const std::string& s) {
   if (s == "constraint") return Mode::kConstraint;
   if (s == "reference") return Mode::kReference;
-  throw InputError(fmt::format("unknown mode '{}'; expected constraint or reference", s));
+  if (s == "scalar") return Mode::kScalar;
+  throw InputError(fmt::format("unknown mode '{}'; expected constraint, reference or scalar", s));
 }
 
-const char* ToString(Mode m) { return m == Mode::kConstraint ? "constraint" : "reference"; }
+const char* ToString(Mode m) {
+  return m == Mode::kConstraint ? "constraint" : m == Mode::kReference ? "reference" : "scalar";
+}
 
 Bounds Bounds::Paper() {
   Bounds b;
@@ -102,6 +105,9 @@ CalibrationProblem::CalibrationProblem(const Recording& rec, const Gradiometer& 
                                        std::size_t first, std::size_t count)
     : rec_(&rec), first_(first), mode_(mode), grad_(grad), n_(ResidualsPerSample(mode)),
       samples_(count) {
+  if (mode == Mode::kScalar)
+    throw InputError("the seed's coefficients have no residuals in the scalar mode (the field's magnitude at each "
+                     "sensor): it calibrates models of the sensors (model 'sensors')");
   if (first + count > rec.rows)
     throw InputError(fmt::format("{}: samples {}..{} requested but the recording has {} rows",
                                  rec.source, first, first + count, rec.rows));

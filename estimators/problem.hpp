@@ -24,11 +24,16 @@
 
 namespace gradcomp {
 
-enum class Mode { kConstraint, kReference };
+// Calibration modes: the seed's constraints (eq. 19-21), a known reference tensor, and
+// the field's magnitude at each sensor (issue 18: self-calibration without a reference
+// tensor; only models of the sensors themselves have residuals in it, see
+// estimators/sensor_model.hpp).
+enum class Mode { kConstraint, kReference, kScalar };
 Mode ModeFromString(const std::string& s);  // throws InputError
 const char* ToString(Mode m);
-// Residuals per sample: 4 (constraint) or 9 (reference).
-inline int ResidualsPerSample(Mode m) { return m == Mode::kConstraint ? 4 : 9; }
+// Residuals per sample of the seed's coefficients: 4 (constraint) or 9 (reference);
+// the scalar mode has none of theirs (0).
+inline int ResidualsPerSample(Mode m) { return m == Mode::kConstraint ? 4 : m == Mode::kReference ? 9 : 0; }
 
 using Vector36 = Eigen::Matrix<double, kNumTheta, 1>;
 using Matrix36 = Eigen::Matrix<double, kNumTheta, kNumTheta>;
