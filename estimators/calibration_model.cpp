@@ -191,6 +191,7 @@ ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, 
     rate_.assign(all.begin() + static_cast<std::ptrdiff_t>(first),
                  all.begin() + static_cast<std::ptrdiff_t>(first + count));
   }
+  own_residuals_ = model.SampleResidualCount(mode) != ResidualsPerSample(mode);
   if (!model.CoreIsCoefficients()) AccumulateDense();
 }
 
@@ -238,10 +239,12 @@ void ModelProblem::AccumulateDense() {
   const Eigen::VectorXd z0 = Eigen::VectorXd::Zero(c);
   Eigen::VectorXd r(n);
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> j(n, c);
+  syy_ = 0;
   for (std::size_t s = 0; s < samples(); ++s) {
     model_->CoreResiduals(*this, s, z0.data(), r.data(), j.data());
     h_.noalias() += j.transpose() * j;
     g_.noalias() += j.transpose() * r;
+    syy_ += r.squaredNorm();
   }
 }
 

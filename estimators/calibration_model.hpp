@@ -219,7 +219,9 @@ class ModelProblem {
   // --- Objective from sufficient statistics (independent of the sample count). ---
   double Objective(const double* x) const;
   double ObjectiveAndGradient(const double* x, double* grad) const;
-  double ZeroObjective() const { return linear_ ? linear_->ZeroObjective() : syy_; }  // F at z = 0
+  // F at z = 0: the linear problem's when the residuals are the seed's, else the dense
+  // statistics' own.
+  double ZeroObjective() const { return linear_ && !own_residuals_ ? linear_->ZeroObjective() : syy_; }
   // Gauss-Newton Hessian (d x d) at x: exact for affine models.
   Eigen::MatrixXd Hessian(const double* x) const;
   // The core's constant Hessian 2 H (core_dimension^2).
@@ -244,6 +246,8 @@ class ModelProblem {
   const Recording* rec_ = nullptr;
   std::size_t first_ = 0;
   Mode mode_ = Mode::kConstraint;
+  // The model's residuals are not the seed's of this mode (SampleResidualCount differs).
+  bool own_residuals_ = false;
   std::vector<Vec3> rate_;
   // Dense core statistics: F(z) = syy + 2 z^T g + z^T H z (only when !CoreIsCoefficients).
   Eigen::MatrixXd h_;

@@ -61,6 +61,19 @@ ModelIdentifiability AnalyzeModelIdentifiability(const ModelProblem& p, const Ei
   return id;
 }
 
+double ResidualNoiseTrace(const ModelProblem& p, const Eigen::VectorXd& x) {
+  const int n = p.residuals_per_sample();
+  if (!p.has_linear()) return static_cast<double>(p.samples());  // own rows: white, one per row
+  const double constant = ResidualsPerSample(p.mode()) == n
+                              ? ResidualNoiseCovariance(p.mode(), p.linear().gradiometer().a()).topLeftCorner(n, n).trace()
+                              : static_cast<double>(n);
+  Eigen::MatrixXd cov(n, n);
+  double sum = 0;
+  for (std::size_t s = 0; s < p.samples(); ++s)
+    sum += p.model().SampleNoiseCovariance(p, s, x.data(), &cov) ? cov.trace() : constant;
+  return sum;
+}
+
 ModelCramerRao ModelCramerRaoBound(const ModelProblem& p, const Eigen::VectorXd& x, double sigma_nT, double rank_tol) {
   ModelCramerRao c;
   c.sigma_nT = sigma_nT;

@@ -30,6 +30,11 @@ struct ModelIdentifiability {
 ModelIdentifiability AnalyzeModelIdentifiability(const ModelProblem& p, const Eigen::VectorXd& x,
                                                  double rank_tol = 1e-7);
 
+// sum_s tr(Sigma_s): the residuals' noise variance per unit sigma^2 summed over the
+// samples, at internal x (the model's own per-sample covariance, or the mode's), so that
+// E F ~ sigma^2 (that - rank) for white noise (to first order).
+double ResidualNoiseTrace(const ModelProblem& p, const Eigen::VectorXd& x);
+
 struct ModelCramerRao {
   double sigma_nT = 0;
   Eigen::MatrixXd fisher_internal;      // per unit sigma^2: sum J^T Sigma^-1 J

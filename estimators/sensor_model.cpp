@@ -320,4 +320,9 @@ const CalibrationModel& SensorModel() {
   return model;
 }
 
+const CalibrationModel& ModelForMode(const CalibrationModel& model, Mode mode) {
+  if (mode == Mode::kScalar && model.Name() == CoefficientsModel().Name()) return SensorModel();
+  return model;
+}
+
 }  // namespace gradcomp

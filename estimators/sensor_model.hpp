@@ -102,4 +102,9 @@ class SensorModelImpl final : public CalibrationModel {
 // The model with its default settings (the registry's entry).
 const CalibrationModel& SensorModel();
 
+// The model a mode calibrates: `model` itself, except that the scalar mode with the
+// seed's coefficients (the default model, which has no residuals in it) calibrates the
+// sensors' own models (SensorModel()).
+const CalibrationModel& ModelForMode(const CalibrationModel& model, Mode mode);
+
 }  // namespace gradcomp

@@ -63,7 +63,8 @@ add_executable(gradcomp_estimators_tests
   estimators/test_models.cpp
   estimators/test_model_conformance.cpp
   estimators/test_tolles_lawson_model.cpp
-  estimators/test_ellipsoid_fit.cpp)
+  estimators/test_ellipsoid_fit.cpp
+  estimators/test_sensor_model.cpp)
 target_link_libraries(gradcomp_estimators_tests
   PRIVATE gradcomp_estimators gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_include_directories(gradcomp_estimators_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/estimators)

@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 #include <optional>
 
+#include "estimators/sensor_model.hpp"
 #include "experiments/run/analysis.hpp"
 #include "experiments/run/model_analysis.hpp"
 #include "experiments/cli/commands.hpp"
@@ -12,7 +13,7 @@ namespace {
 struct AnalyzeArgs {
   std::string recording, array, mode, model = "coefficients";
   bool json = false;
-  std::optional<double> sigma, rank_tol;
+  std::optional<double> sigma, rank_tol, intensity_nT;
   std::optional<long long> first, samples;
 };
 }  // namespace
@@ -24,7 +25,9 @@ Runner AddAnalyze(CLI::App& app) {
                  "excitation, achievable compensation, Cramer-Rao bound");
   sub->add_option("recording", a->recording, "Recording CSV")->required();
   sub->add_option("--array", a->array, "TOML file with an [array] table")->required();
-  sub->add_option("--mode", a->mode, "constraint or reference")->required();
+  sub->add_option("--mode", a->mode, "constraint, reference or scalar (the sensors' own models)")->required();
+  sub->add_option("--intensity-nT", a->intensity_nT,
+                  "Scalar mode: the field's magnitude (nT) of a quiet area, for recordings without f_nT");
   sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
   sub->add_flag("--json", a->json, "Print JSON instead of text");
   sub->add_option("--first", a->first, "First row analysed (0-based, default 0), as calibrate --first");
@@ -34,7 +37,16 @@ Runner AddAnalyze(CLI::App& app) {
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     const Mode mode = ModeFromString(a->mode);
-    const CalibrationModel& model = ModelByName(a->model);
+    const CalibrationModel& base = ModelForMode(ModelByName(a->model), mode);
+    std::shared_ptr<const CalibrationModel> configured(std::shared_ptr<const CalibrationModel>(), &base);
+    if (a->intensity_nT) {
+      if (mode != Mode::kScalar)
+        throw InputError("--intensity-nT: only for the scalar mode (--mode scalar), which needs the field's magnitude");
+      Settings s;
+      s.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
+      configured = base.Configure(s);
+    }
+    const CalibrationModel& model = *configured;
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
     const double tol = a->rank_tol.value_or(1e-7);
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");

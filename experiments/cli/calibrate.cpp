@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "estimators/calibration_model.hpp"
+#include "estimators/sensor_model.hpp"
 #include "estimators/lls.hpp"
 #include "estimators/registry.hpp"
 #include "estimators/uncertainty.hpp"
@@ -21,7 +22,7 @@ struct CalibrateArgs {
   std::string recording, array, mode, estimator, bounds = "none", out, model = "coefficients";
   std::optional<std::string> seed;
   std::optional<long long> max_iterations, max_evaluations, samples, first;
-  std::optional<double> time_budget_s, sigma;
+  std::optional<double> time_budget_s, sigma, intensity_nT;
   std::vector<std::string> settings;
 };
 
@@ -79,8 +80,11 @@ Runner AddCalibrate(CLI::App& app) {
                   "TOML file with an [array] table (an experiment file works); required unless the model uses no "
                   "array (tolles-lawson)");
   sub->add_option("--mode", a->mode,
-                  "constraint (seed eq. 19-21) or reference (gref_* or zero); required unless the model uses no "
+                  "constraint (seed eq. 19-21), reference (gref_* or zero) or scalar (the field's magnitude: f_nT "
+                  "or --intensity-nT; calibrates the sensors' own models); required unless the model uses no "
                   "gradiometer (tolles-lawson)");
+  sub->add_option("--intensity-nT", a->intensity_nT,
+                  "Scalar mode: the field's magnitude (nT) of a quiet area, for recordings without f_nT");
   sub->add_option("--estimator", a->estimator, "Estimator name (see `gradcomp estimators`)")->required();
   sub->add_option("--bounds", a->bounds,
                   "none (default) or paper (the seed's eq. 21 box 0<=k<=0.01, 0<=b<=10 nT; coefficients model only); the "
@@ -105,9 +109,17 @@ Runner AddCalibrate(CLI::App& app) {
     std::vector<NamedPath> inputs = {{"the recording", a->recording}};
     if (!a->array.empty()) inputs.push_back({"--array", a->array});
     RefuseOverwrite({"--out", a->out}, inputs);
-    const CalibrationModel& base_model = ModelByName(a->model);
+    // The scalar mode calibrates the sensors' own models (ModelForMode).
+    const CalibrationModel& base_model =
+        a->mode.empty() ? ModelByName(a->model) : ModelForMode(ModelByName(a->model), ModeFromString(a->mode));
     // --set: the model's own keys configure the model, the rest go to the estimator.
     Settings model_settings, estimator_settings;
+    if (a->intensity_nT) {
+      const std::vector<std::string> keys = base_model.SettingKeys();
+      if (std::find(keys.begin(), keys.end(), "intensity_nT") == keys.end())
+        throw InputError("--intensity-nT: only for the scalar mode (--mode scalar), which needs the field's magnitude");
+      model_settings.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
+    }
     {
       const Settings all = ParseSettings(a->settings);
       const std::vector<std::string> keys = base_model.SettingKeys();

@@ -7,6 +7,7 @@
 #include <charconv>
 
 #include "estimators/estimator.hpp"
+#include "estimators/sensor_model.hpp"
 #include "experiments/config/toml_reader.hpp"
 #include "model/flight_import.hpp"
 
@@ -387,11 +388,11 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   if (const toml::table* cal = top.Table("calibration")) {
     TomlReader r(*cal, file, "calibration");
     if (auto m = r.Strings("mode")) {
-      if (m->empty()) r.Fail("mode", "\"constraint\", \"reference\" or a list of them");
+      if (m->empty()) r.Fail("mode", "\"constraint\", \"reference\", \"scalar\" or a list of them");
       cfg.calibration.modes.clear();
       for (const auto& s : *m) {
-        if (s != "constraint" && s != "reference")
-          r.Fail("mode", fmt::format("\"constraint\" or \"reference\", got \"{}\"", s));
+        if (s != "constraint" && s != "reference" && s != "scalar")
+          r.Fail("mode", fmt::format("\"constraint\", \"reference\" or \"scalar\", got \"{}\"", s));
         cfg.calibration.modes.push_back(ModeFromString(s));
       }
     }
@@ -435,7 +436,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       cfg.calibration.bounds = BoundsChoiceFromString(*b);
     }
     for (Mode m : cfg.calibration.modes)
-      if (!model.Supports(m))
+      if (!ModelForMode(model, m).Supports(m))
         r.Fail("mode", fmt::format("a mode model '{}' supports, not \"{}\"", model.Name(), ToString(m)));
     r.RejectUnknown();
   }

@@ -3,7 +3,11 @@
 #include <cmath>
 #include <limits>
 
+#include <fmt/format.h>
+
+#include "estimators/estimator.hpp"
 #include "estimators/model_uncertainty.hpp"
+#include "estimators/sensor_model.hpp"
 #include "estimators/uncertainty.hpp"
 #include "experiments/run/analysis.hpp"
 #include "experiments/run/metrics.hpp"
@@ -121,6 +125,20 @@ class ModelEvaluation final : public ModeEvaluation {
 };
 
 }  // namespace
+
+std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& model, Mode mode,
+                                                    const Scenario& scenario) {
+  const CalibrationModel& m = ModelForMode(model, mode);
+  // Not owned: the registry's models and the configured model outlive every trial.
+  std::shared_ptr<const CalibrationModel> out(std::shared_ptr<const CalibrationModel>(), &m);
+  if (&m == &SensorModel() && !scenario.vehicle.scalar) {
+    // No scalar magnetometer: the simulated area's intensity, as in a quiet area.
+    Settings s;
+    s.Set("intensity_nT", fmt::format("{}", scenario.background.intensity_nT));
+    out = m.Configure(s);
+  }
+  return out;
+}
 
 std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data) {
   if (!model.UsesGradiometer()) return EvaluateScalarModel(model, data);

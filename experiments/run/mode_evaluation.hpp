@@ -15,6 +15,7 @@
 #include "model/compensation.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
+#include "model/simulator.hpp"
 #include "model/vehicle.hpp"
 
 namespace gradcomp {
@@ -41,6 +42,12 @@ class ModeEvaluation {
   virtual void Metrics(const EstimatorSummary& sum, std::size_t keep, TrialRow& row, std::vector<double>& before,
                        std::vector<double>& after) const = 0;
 };
+
+// The model a trial's mode calibrates (estimators/sensor_model.hpp's ModelForMode): in
+// the scalar mode the sensors' own models, reading the simulated scalar magnetometer's
+// f_nT, or without one the scenario's intensity (a quiet area of known intensity).
+std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& model, Mode mode,
+                                                    const Scenario& scenario);
 
 // Models without a gradiometer (tolles-lawson) go to run/scalar_evaluation.hpp; `mode`
 // is then not used.

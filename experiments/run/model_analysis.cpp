@@ -34,9 +34,7 @@ ModelAnalysisReport AnalyzeModel(const CalibrationModel& model, const Recording&
   } else {
     // E F = sigma^2 (samples tr(Sigma) - rank) for white noise: Sigma the residual
     // covariance per unit sigma^2 (uncertainty.hpp), approximately for a nonlinear model.
-    const int n = p.residuals_per_sample();
-    const double trace = ResidualNoiseCovariance(mode, grad.a()).topLeftCorner(n, n).trace();
-    const double dof = static_cast<double>(p.samples()) * trace - r.id.rank;
+    const double dof = ResidualNoiseTrace(p, fit.x) - r.id.rank;
     r.sigma_nT = dof > 0 ? std::sqrt(std::max(0.0, r.objective) / dof) : std::nan("");
     r.sigma_source = "estimated from the least-squares residuals (includes any model error)";
   }

@@ -60,7 +60,8 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   TrialOutput out;
   for (std::size_t mi = 0; mi < cfg.calibration.modes.size(); ++mi) {
     const Mode mode = cfg.calibration.modes[mi];
-    const std::unique_ptr<ModeEvaluation> eval = EvaluateMode(model, mode, data);
+    const std::shared_ptr<const CalibrationModel> mode_model = ModelForMode(model, mode, cfg.scenario);
+    const std::unique_ptr<ModeEvaluation> eval = EvaluateMode(*mode_model, mode, data);
     for (std::size_t ei = 0; ei < specs.size(); ++ei) {
       const EstimatorSpec& spec = specs[ei];
       EstimatorOptions opt = spec.options;

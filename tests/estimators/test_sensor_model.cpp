@@ -103,6 +103,30 @@ TEST(SensorModel, CoreResidualsAreAffineWithTheirJacobian) {
   }
 }
 
+// The objective from the dense sufficient statistics equals the sum over the samples'
+// residuals, at the nominal start and near the optimum of noisy data, where it is
+// small against its terms (F(0) ~ 1e12 nT^2 here).
+TEST(SensorModel, ObjectiveFromStatisticsMatchesTheSamples) {
+  const Vehicle v = VehicleWithSensorErrors();
+  const Recording rec = Readings(v, 100, 1.0, 13);
+  const ModelProblem p(Model(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(kSensorModelParameters);
+  EXPECT_NEAR(p.Objective(zero.data()), p.ObjectiveBySamples(zero.data()), 1e-9 * p.ObjectiveBySamples(zero.data()));
+  // F at the core's zero (not x = 0, which is W = I): the squared residuals at z = 0.
+  double f0 = 0;
+  Eigen::VectorXd r(kSensorModelResiduals);
+  const Eigen::VectorXd z0 = Eigen::VectorXd::Zero(88);
+  for (std::size_t s = 0; s < p.samples(); ++s) {
+    Model().CoreResiduals(p, s, z0.data(), r.data(), nullptr);
+    f0 += r.squaredNorm();
+  }
+  EXPECT_NEAR(p.ZeroObjective(), f0, 1e-12 * f0);
+  const Eigen::VectorXd x = p.ToInternal(Model().TrueParameters(v));
+  const double by_samples = p.ObjectiveBySamples(x.data());
+  EXPECT_GT(by_samples, 100.0);  // ~ 10 residuals x 100 samples x sigma^2
+  EXPECT_NEAR(p.Objective(x.data()), by_samples, 1e-3 * by_samples);
+}
+
 // At the vehicle's true sensor models (TrueParameters, derived from the physics in the
 // model's header) every residual of noise-free readings vanishes, and the coefficients
 // they imply are TrueCoefficients' (model/compensation.cpp, an independent derivation).
