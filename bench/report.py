@@ -2,12 +2,12 @@
 """Markdown report of a gradcomp_bench run (issue #6). Standard library only.
 
 Usage: report.py --bench bench.json --e2e e2e.json --machine machine.json --out bench.md
-                 [--readme bench/README.md [--readme README.md]]
+                 [--readme bench/README.md [--readme docs/benchmarks.md]]
 
 bench.json is Google Benchmark's JSON output; e2e.json and machine.json are written by
 scripts/bench.sh. With --readme (repeatable), the section between the markers
 <!-- bench-table:begin --> and <!-- bench-table:end --> of each file is replaced by the
-report, so the README always shows the latest table and the machine it came from.
+report, so those pages always show the latest table and the machine it came from.
 """
 import argparse
 import json

@@ -7,6 +7,7 @@ add_library(gradcomp_estimators
   eddy_model.cpp
   model_uncertainty.cpp
   estimator.cpp
+  setting_table.cpp
   registry.cpp
   lls.cpp
   uncertainty.cpp

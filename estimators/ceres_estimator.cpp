@@ -62,16 +62,33 @@ namespace gradcomp {
 
 namespace {
 
-// The settings above, typed.
+// The settings above, one row each: checked and documented from this table.
+const SettingTable& CeresSettingTable() {
+  static const SettingTable table = {
+      {"loss", SettingType::kChoice, "none", "none | huber | cauchy",
+       "robust loss on each sample's |r_s|^2 (none: plain least squares)"},
+      {"loss_scale", SettingType::kNumber, "1", "> 0",
+       "the loss's scale in nT/m: samples with |r_s| above it are down-weighted"},
+      {"gradient_tolerance", SettingType::kNumber, "1e-10", ">= 0",
+       "Ceres' max-norm projected-gradient test, in (nT/m)^2 per unit of the internal parameters"},
+      {"linear_solver", SettingType::kChoice, "dense_qr", "dense_qr | dense_normal_cholesky",
+       "Ceres' linear solver of each Levenberg-Marquardt step"},
+      {"active_set", SettingType::kBool, "true", "",
+       "after the bounded solve, fix the parameters at an active bound and solve again for the rest"},
+  };
+  return table;
+}
+
+// The settings, typed (checked by the table first).
 struct CeresSettings {
-  std::string loss = "none";  // none | huber | cauchy
-  double loss_scale = 1.0;    // nT/m
+  std::string loss = "none";
+  double loss_scale = 1.0;  // nT/m
   double gradient_tolerance = 1e-10;
-  std::string linear_solver = "dense_qr";  // dense_qr | dense_normal_cholesky
+  std::string linear_solver = "dense_qr";
   bool active_set = true;
 
   static CeresSettings Read(const std::string& name, const Settings& s) {
-    s.RejectUnknown(name, {"loss", "loss_scale", "gradient_tolerance", "linear_solver", "active_set"});
+    s.Check(name, CeresSettingTable());
     CeresSettings c;
     c.loss = s.String("loss", c.loss);
     c.loss_scale = s.Number("loss_scale", c.loss_scale);
@@ -80,19 +97,7 @@ struct CeresSettings {
     c.active_set = s.Bool("active_set", c.active_set);
     return c;
   }
-  bool IsValid(std::string* error) const {
-    std::string e;
-    if (loss != "none" && loss != "huber" && loss != "cauchy")
-      e = fmt::format("loss must be none, huber or cauchy, got '{}'", loss);
-    else if (!(loss_scale > 0))
-      e = fmt::format("loss_scale must be > 0 (nT/m), got {}", loss_scale);
-    else if (!(gradient_tolerance >= 0))
-      e = fmt::format("gradient_tolerance must be >= 0, got {}", gradient_tolerance);
-    else if (linear_solver != "dense_qr" && linear_solver != "dense_normal_cholesky")
-      e = fmt::format("linear_solver must be dense_qr or dense_normal_cholesky, got '{}'", linear_solver);
-    if (error && !e.empty()) *error = e;
-    return e.empty();
-  }
+  bool IsValid(std::string*) const { return true; }  // the table's ranges are all there is
 };
 
 // Shared by the residual blocks and the callback; Ceres runs single-threaded here.
@@ -219,7 +224,7 @@ class CeresEstimator final : public Estimator {
                                  "Ceres Levenberg-Marquardt on per-sample residuals, analytic Jacobian, "
                                  "optional robust loss",
                                  /*uses_bounds=*/true, /*needs_box=*/false, /*stochastic=*/false,
-                                 Accuracy::kExact};
+                                 Accuracy::kExact, /*objective_ratio=*/1.0, CeresSettingTable(), "ceres"};
     return i;
   }
 

@@ -76,27 +76,32 @@ unsigned Seed32(std::uint64_t seed, std::uint64_t stream) {
   return static_cast<unsigned>(DeriveSeed({seed, stream}) >> 32);
 }
 
-// The settings above, typed. generations 0: max_iterations, else the default.
+// The settings above, one row each: checked and documented from this table.
+const SettingTable& CmaesSettingTable() {
+  static const SettingTable table = {
+      {"population", SettingType::kInteger, "16", "[5, 100000]",
+       "lambda, the offspring per generation (mu = lambda / 2 recombine; pagmo needs at least 5)"},
+      {"generations", SettingType::kInteger, "max_iterations, else 4000", ">= 1", "the generation limit"},
+      {"sigma0", SettingType::kNumber, "0.3", "(0, 1]",
+       "the initial step as a fraction of each side of the box"},
+  };
+  return table;
+}
+
+// The settings, typed (checked by the table first). generations -1: not given.
 struct CmaesSettings {
   long long population = kDefaultPopulation, generations = 0;
   double sigma0 = kDefaultSigma0;
 
   static CmaesSettings Read(const std::string& name, const Settings& s) {
-    s.RejectUnknown(name, {"population", "generations", "sigma0"});
+    s.Check(name, CmaesSettingTable());
     CmaesSettings c;
     c.population = s.Integer("population", c.population);
     c.generations = s.values().count("generations") ? s.Integer("generations", 0) : -1;
     c.sigma0 = s.Number("sigma0", c.sigma0);
     return c;
   }
-  bool IsValid(std::string* error) const {
-    std::string e;
-    if (population < 5 || population > 100000) e = fmt::format("population must be in [5, 100000], got {}", population);
-    else if (generations == 0 || generations < -1) e = fmt::format("generations must be >= 1, got {}", generations);
-    else if (!(sigma0 > 0.0 && sigma0 <= 1.0)) e = fmt::format("sigma0 must be in (0, 1], got {}", sigma0);
-    if (error && !e.empty()) *error = e;
-    return e.empty();
-  }
+  bool IsValid(std::string*) const { return true; }  // the table's ranges are all there is
 };
 
 // The settings of one solve, checked.
@@ -132,7 +137,8 @@ class Cmaes final : public Estimator {
     static const EstimatorInfo i{"cmaes",
                                  "CMA-ES (pagmo2), population 16, sigma0 0.3 of the box, bounds by clipping",
                                  /*uses_bounds=*/true, /*needs_box=*/true, /*stochastic=*/true,
-                                 Accuracy::kGlobalWithinBudget, /*objective_ratio=*/1e-3};
+                                 Accuracy::kGlobalWithinBudget, /*objective_ratio=*/1e-3, CmaesSettingTable(),
+                                 "pagmo"};
     return i;
   }
 

@@ -98,6 +98,24 @@ void Settings::RejectUnknown(const std::string& estimator,
   }
 }
 
+void Settings::Check(const std::string& estimator, const SettingTable& table) const {
+  std::vector<std::string> names;
+  for (const auto& row : table) names.push_back(row.name);
+  for (const auto& [k, v] : values_) {
+    const SettingSpec* row = nullptr;
+    for (const auto& r : table)
+      if (r.name == k) row = &r;
+    if (row == nullptr)
+      throw InputError(fmt::format("estimator '{}': unknown setting '{}'{}; known settings: {} "
+                                   "(`gradcomp estimators {}` lists them)",
+                                   estimator, k, DidYouMean(k, names),
+                                   names.empty() ? std::string("none") : fmt::format("{}", fmt::join(names, ", ")),
+                                   estimator));
+    const std::string err = CheckSettingValue(*row, v);
+    if (!err.empty()) throw InputError(fmt::format("estimator '{}': setting '{}': {}", estimator, k, err));
+  }
+}
+
 bool EstimatorOptions::IsValid(std::string* error) const {
   auto fail = [&](std::string msg) {
     if (error) *error = std::move(msg);
@@ -133,7 +151,7 @@ void Estimator::CheckGenericOptions(const EstimatorOptions& options) const {
 
 void Estimator::CheckOptions(const EstimatorOptions& options) const {
   CheckGenericOptions(options);
-  options.settings.RejectUnknown(Info().name, {});
+  options.settings.Check(Info().name, Info().settings);
 }
 
 double Estimator::PlannedSeconds(long long samples, const EstimatorOptions&) const {

@@ -10,6 +10,7 @@
 
 #include "estimators/calibration_model.hpp"
 #include "estimators/problem.hpp"
+#include "estimators/setting_table.hpp"
 
 namespace gradcomp {
 
@@ -45,6 +46,10 @@ class Settings {
   bool Bool(const std::string& key, bool fallback) const;
   // Throws InputError for the first key not in `known`, listing the known keys.
   void RejectUnknown(const std::string& estimator, std::initializer_list<const char*> known) const;
+  // Checks every given key against the estimator's table: unknown keys (with the
+  // nearest known one), types, ranges and choices. Throws InputError naming the
+  // estimator, the key and what was expected. The typed getters above then cannot fail.
+  void Check(const std::string& estimator, const SettingTable& table) const;
 
  private:
   std::map<std::string, std::string> values_;
@@ -103,6 +108,8 @@ struct EstimatorInfo {
   bool stochastic = false;  // true: the seed matters
   Accuracy accuracy = Accuracy::kBestEffort;
   double objective_ratio = 1.0;  // kGlobalWithinBudget: the excess ratio it reaches
+  SettingTable settings;         // what --set accepts: checked and documented from here
+  std::string backend;           // the library that solves: a key of BackendVersions(), or "gradcomp"
 };
 
 // The bounds an estimator actually applies when asked for `requested` ("paper", "none"

@@ -14,44 +14,42 @@
 
 namespace gradcomp {
 
-GaOptions GaOptions::FromSettings(const Settings& s) {
-  s.RejectUnknown("ga", {"population", "gene_bits", "generation_gap", "crossover", "mutation",
-                         "mutation_bit_rate", "selective_pressure", "coding", "generations",
-                         "stall_generations"});
-  GaOptions o;
-  auto fail = [](const std::string& msg) { throw InputError("estimator 'ga': " + msg); };
-  const long long pop = s.Integer("population", o.population);
-  if (pop < 2 || pop > 1000000) fail(fmt::format("population must be in [2, 1000000], got {}", pop));
-  o.population = static_cast<int>(pop);
-  const long long bits = s.Integer("gene_bits", o.gene_bits);
-  if (bits < 1 || bits > 52) fail(fmt::format("gene_bits must be in [1, 52], got {}", bits));
-  o.gene_bits = static_cast<int>(bits);
-  o.generation_gap = s.Number("generation_gap", o.generation_gap);
-  if (!(o.generation_gap > 0.0 && o.generation_gap <= 1.0))
-    fail(fmt::format("generation_gap must be in (0, 1], got {}", o.generation_gap));
-  auto probability = [&](const char* key, double fallback) {
-    const double v = s.Number(key, fallback);
-    if (!(v >= 0.0 && v <= 1.0)) fail(fmt::format("{} must be a probability in [0, 1], got {}", key, v));
-    return v;
+const SettingTable& GaSettingTable() {
+  static const SettingTable table = {
+      {"population", SettingType::kInteger, "30", "[2, 1000000]", "N, the individuals per generation"},
+      {"gene_bits", SettingType::kInteger, "10", "[1, 52]",
+       "bits per gene: each coefficient on a grid of 2^gene_bits points across its box"},
+      {"generation_gap", SettingType::kNumber, "0.9", "(0, 1]",
+       "the seed's 'coping probability': round(gap N) offspring replace the worst parents each generation"},
+      {"crossover", SettingType::kNumber, "0.8", "[0, 1]", "probability of single-point crossover per mating pair"},
+      {"mutation", SettingType::kNumber, "0.8", "[0, 1]", "probability that an offspring is mutated"},
+      {"mutation_bit_rate", SettingType::kNumber, "1/L (L the chromosome length)", "[0, 1]",
+       "rate at which each bit of a mutated offspring flips"},
+      {"selective_pressure", SettingType::kNumber, "2", "[1, 2]",
+       "linear ranking's pressure (2: the best gets fitness 2, the worst 0)"},
+      {"coding", SettingType::kChoice, "gray", "gray | binary", "how a gene's bits map to its value"},
+      {"generations", SettingType::kInteger, "max_iterations, else 5000", ">= 1",
+       "the generation limit (the GA has no convergence test)"},
+      {"stall_generations", SettingType::kInteger, "0 (off)", ">= 0",
+       "stop (converged) when the best F has not dropped by more than function_tolerance |F| for this many "
+       "generations"},
   };
-  o.crossover = probability("crossover", o.crossover);
-  o.mutation = probability("mutation", o.mutation);
-  if (s.values().count("mutation_bit_rate")) o.mutation_bit_rate = probability("mutation_bit_rate", 0.0);
+  return table;
+}
+
+GaOptions GaOptions::FromSettings(const Settings& s) {
+  s.Check("ga", GaSettingTable());  // every key, type and range
+  GaOptions o;
+  o.population = static_cast<int>(s.Integer("population", o.population));
+  o.gene_bits = static_cast<int>(s.Integer("gene_bits", o.gene_bits));
+  o.generation_gap = s.Number("generation_gap", o.generation_gap);
+  o.crossover = s.Number("crossover", o.crossover);
+  o.mutation = s.Number("mutation", o.mutation);
+  o.mutation_bit_rate = s.Number("mutation_bit_rate", o.mutation_bit_rate);
   o.selective_pressure = s.Number("selective_pressure", o.selective_pressure);
-  if (!(o.selective_pressure >= 1.0 && o.selective_pressure <= 2.0))
-    fail(fmt::format("selective_pressure must be in [1, 2], got {}", o.selective_pressure));
-  const std::string coding = s.String("coding", o.gray ? "gray" : "binary");
-  if (coding == "gray" || coding == "binary") {
-    o.gray = coding == "gray";
-  } else {
-    fail(fmt::format("coding must be binary or gray, got '{}'", coding));
-  }
+  o.gray = s.String("coding", "gray") == "gray";
   o.generations = s.Integer("generations", 0);
-  if (s.values().count("generations") && o.generations < 1)
-    fail(fmt::format("generations must be >= 1, got {}", o.generations));
   o.stall_generations = s.Integer("stall_generations", 0);
-  if (o.stall_generations < 0)
-    fail(fmt::format("stall_generations must be >= 0 (0: off), got {}", o.stall_generations));
   return o;
 }
 
@@ -132,7 +130,7 @@ class Ga final : public Estimator {
         "ranking + SUS, single-point crossover, elitist reinsertion)",
         /*uses_bounds=*/true, /*needs_box=*/true, /*stochastic=*/true,
         // 10-bit genes: the grid optimum is ~1e-2 F(0) (see ga.hpp); 0.1 with margin.
-        Accuracy::kGlobalWithinBudget, /*objective_ratio=*/0.1};
+        Accuracy::kGlobalWithinBudget, /*objective_ratio=*/0.1, GaSettingTable(), "gradcomp"};
     return i;
   }
 

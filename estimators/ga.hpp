@@ -81,4 +81,7 @@ struct GaOptions {
   static GaOptions FromSettings(const Settings& s);
 };
 
+// The settings above, one row each: what FromSettings checks and the docs list.
+const SettingTable& GaSettingTable();
+
 }  // namespace gradcomp

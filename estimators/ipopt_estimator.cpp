@@ -59,26 +59,30 @@ namespace {
 constexpr long long kDefaultMaxIterations = 200;
 constexpr double kIpoptInf = 2e19;
 
-// The settings above, typed. No tol: mapped from function_tolerance.
+// The settings above, one row each: checked and documented from this table.
+const SettingTable& IpoptSettingTable() {
+  static const SettingTable table = {
+      {"mu_strategy", SettingType::kChoice, "monotone", "monotone | adaptive",
+       "Ipopt's barrier parameter update (monotone is Ipopt's own default)"},
+      {"tol", SettingType::kNumber, "clamp(1e4 function_tolerance, 1e-12, 1e-2)", "> 0",
+       "Ipopt's tol (scaled optimality error), overriding the mapping from function_tolerance"},
+  };
+  return table;
+}
+
+// The settings, typed (checked by the table first). No tol: mapped from function_tolerance.
 struct IpoptSettings {
-  std::string mu_strategy = "monotone";  // monotone | adaptive
+  std::string mu_strategy = "monotone";
   std::optional<double> tol;
 
   static IpoptSettings Read(const std::string& name, const Settings& s) {
-    s.RejectUnknown(name, {"mu_strategy", "tol"});
+    s.Check(name, IpoptSettingTable());
     IpoptSettings c;
     c.mu_strategy = s.String("mu_strategy", c.mu_strategy);
     if (s.values().count("tol")) c.tol = s.Number("tol", 0);
     return c;
   }
-  bool IsValid(std::string* error) const {
-    std::string e;
-    if (mu_strategy != "monotone" && mu_strategy != "adaptive")
-      e = fmt::format("mu_strategy must be monotone or adaptive, got '{}'", mu_strategy);
-    else if (tol && !(*tol > 0)) e = fmt::format("tol must be > 0, got {}", *tol);
-    if (error && !e.empty()) *error = e;
-    return e.empty();
-  }
+  bool IsValid(std::string*) const { return true; }  // the table's ranges are all there is
 };
 
 const char* StatusName(Ipopt::ApplicationReturnStatus s) {
@@ -287,7 +291,7 @@ class IpoptEstimator final : public Estimator {
   static const EstimatorInfo& info() {
     static const EstimatorInfo i{"ipopt", "Ipopt interior point on F with bounds, exact gradient and Hessian",
                                  /*uses_bounds=*/true, /*needs_box=*/false, /*stochastic=*/false,
-                                 Accuracy::kExact};
+                                 Accuracy::kExact, /*objective_ratio=*/1.0, IpoptSettingTable(), "ipopt"};
     return i;
   }
 

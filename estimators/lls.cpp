@@ -10,33 +10,35 @@ namespace gradcomp {
 
 namespace {
 
-// Settings of lls and gls: rank_tol (relative singular-value tolerance, default 1e-7)
-// and ridge (lambda >= 0, default 0: F + lambda |p|^2 in the model's physical units).
+// Settings of lls and gls, typed (the rows of ClosedFormSettingTable, checked there).
 struct ClosedFormSettings {
   double rank_tol = 1e-7;
   double ridge = 0.0;
 
   static ClosedFormSettings Read(const std::string& name, const Settings& s) {
-    s.RejectUnknown(name, {"rank_tol", "ridge"});
+    s.Check(name, ClosedFormSettingTable());
     ClosedFormSettings c;
     c.rank_tol = s.Number("rank_tol", c.rank_tol);
     c.ridge = s.Number("ridge", c.ridge);
     return c;
   }
-  bool IsValid(std::string* error) const {
-    if (!(rank_tol > 0 && rank_tol < 1)) {
-      if (error) *error = fmt::format("rank_tol must be in (0, 1), got {}", rank_tol);
-      return false;
-    }
-    if (!(ridge >= 0)) {
-      if (error) *error = fmt::format("ridge must be >= 0, got {}", ridge);
-      return false;
-    }
-    return true;
-  }
+  bool IsValid(std::string*) const { return true; }  // the table's ranges are all there is
 };
 
 }  // namespace
+
+const SettingTable& ClosedFormSettingTable() {
+  static const SettingTable table = {
+      {"rank_tol", SettingType::kNumber, "1e-7", "(0, 1)",
+       "relative singular-value tolerance: singular values below rank_tol times the largest count as zero "
+       "(the numerical rank reported, the minimum-norm solution along the rest)"},
+      {"ridge", SettingType::kNumber, "0", ">= 0",
+       "ridge lambda: minimise F + lambda |p|^2, p the model's parameters in their physical units "
+       "(MagNav.jl's lambda for tolles-lawson; with lambda > 0 the coefficients are solved through the "
+       "dense normal equations)"},
+  };
+  return table;
+}
 
 void ClosedFormEstimator::CheckOptions(const EstimatorOptions& o) const {
   CheckGenericOptions(o);
@@ -159,7 +161,8 @@ LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_to
 
 void RegisterLls(EstimatorRegistry& r) {
   const EstimatorInfo info{"lls", "linear least squares, minimum-norm when rank-deficient (4x4 Gram, O(m))",
-                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false, Accuracy::kExact};
+                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false, Accuracy::kExact,
+                           /*objective_ratio=*/1.0, ClosedFormSettingTable(), "eigen"};
   r.Add(info, [info](const std::string&) {
     return std::make_unique<ClosedFormEstimator>(info, &SolveLeastSquaresMinNorm);
   });

@@ -22,6 +22,9 @@ struct LlsSolution {
 LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matrix<double, 4, 9>& rhs,
                                   const Eigen::Matrix<double, 9, 9>& q, double rank_tol);
 
+// The settings of lls and gls (rank_tol, ridge).
+const SettingTable& ClosedFormSettingTable();
+
 // The closed-form estimators (lls, gls): one solve, settings rank_tol and ridge
 // (lambda >= 0: minimise F + lambda |p|^2, p the model's parameters in physical units;
 // through the dense path below, also for the coefficients), bounds ignored.

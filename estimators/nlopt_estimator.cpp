@@ -97,6 +97,25 @@ struct AlgoTraits {
 };
 
 bool StartsWith(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
+
+// The settings of one algorithm (population and local only where they apply), one row
+// each: what ReadSettings checks and the docs list.
+SettingTable SettingTableOf(const AlgoTraits& t) {
+  SettingTable table;
+  if (t.population) {
+    const std::string def = t.name == "GN_ISRES"   ? "50"
+                            : t.name == "GN_CRS2_LM" ? "NLopt's: 10 (n + 1)"
+                            : t.name == "GN_ESCH"    ? "NLopt's: 40 parents + 60 offspring"
+                                                     : "NLopt's: 4 points per iteration";
+    table.push_back({"population", SettingType::kInteger, def, "[1, 10000000]", "the algorithm's population"});
+  }
+  if (t.needs_local)
+    table.push_back({"local", SettingType::kName, t.gradient ? "LD_LBFGS" : "LN_BOBYQA", "",
+                     "the NLopt name of the local optimiser (a supported L* algorithm, not AUGLAG)"});
+  table.push_back({"initial_step", SettingType::kNumber, "NLopt's, from the bounds and the start", "> 0",
+                   "NLopt's initial step, in internal units"});
+  return table;
+}
 bool Contains(const std::string& s, const char* p) { return s.find(p) != std::string::npos; }
 
 // Serialises the solves that draw from NLopt's global random-number generator.
@@ -206,7 +225,8 @@ std::vector<AlgoTraits> BuildTable() {
     if (n == "GN_ISRES" || n == "GN_CRS2_LM") accuracy = Accuracy::kGlobalWithinBudget, ratio = 1e-3;
     if (n == "GN_ESCH") accuracy = Accuracy::kGlobalWithinBudget, ratio = 1e-2;
     if (direct) accuracy = Accuracy::kGlobalWithinBudget, ratio = 0.3;
-    t.info = EstimatorInfo{kPrefix + n, desc, t.uses_bounds, /*needs_box=*/t.global, t.stochastic, accuracy, ratio};
+    t.info = EstimatorInfo{kPrefix + n, desc, t.uses_bounds, /*needs_box=*/t.global, t.stochastic, accuracy, ratio,
+                           SettingTableOf(t), "nlopt"};
     table.push_back(std::move(t));
   }
   return table;
@@ -335,30 +355,21 @@ class NloptEstimator final : public Estimator {
   };
   NloptSettings ReadSettings(const Settings& s) const {
     const std::string& ename = t_->info.name;
-    s.RejectUnknown(ename, {"population", "local", "initial_step"});
     auto fail = [&](const std::string& msg) { throw InputError(fmt::format("estimator '{}': {}", ename, msg)); };
+    if (s.values().count("population") && !t_->population)
+      fail("setting 'population' applies only to GN_CRS2_LM, GN_ISRES, GN_ESCH and the MLSL variants");
+    if (s.values().count("local") && !t_->needs_local) fail("setting 'local' applies only to AUGLAG and MLSL variants");
+    s.Check(ename, t_->info.settings);  // every key, type and range
     NloptSettings ns;
-    long long& population = ns.population;
-    if (s.values().count("population")) {
-      if (!t_->population)
-        fail("setting 'population' applies only to GN_CRS2_LM, GN_ISRES, GN_ESCH and the MLSL variants");
-      population = s.Integer("population", 0);
-      if (population < 1 || population > 10000000) fail(fmt::format("population must be in [1, 1e7], got {}", population));
-    }
+    ns.population = s.Integer("population", 0);
     if (t_->needs_local) {
-      std::string def = t_->gradient ? "LD_LBFGS" : "LN_BOBYQA";
-      const std::string lname = s.String("local", def);
+      const std::string lname = s.String("local", t_->gradient ? "LD_LBFGS" : "LN_BOBYQA");
       ns.local = Find(lname);
       const AlgoTraits* local = ns.local;
       if (!local || local->global || !local->supported || local->needs_local)
         fail(fmt::format("local must be a supported local NLopt algorithm (L*, not AUGLAG), got '{}'", lname));
-    } else if (s.values().count("local")) {
-      fail("setting 'local' applies only to AUGLAG and MLSL variants");
     }
-    if (s.values().count("initial_step")) {
-      ns.initial_step = s.Number("initial_step", 0);
-      if (!(ns.initial_step > 0)) fail(fmt::format("initial_step must be > 0, got {}", ns.initial_step));
-    }
+    ns.initial_step = s.Number("initial_step", 0);
     return ns;
   }
 

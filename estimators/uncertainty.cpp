@@ -178,7 +178,8 @@ void RegisterGls(EstimatorRegistry& r) {
   const EstimatorInfo info{"gls",
                            "generalised least squares with the difference-algorithm noise covariance "
                            "(equals lls here: same regressors in every equation)",
-                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false, Accuracy::kExact};
+                           /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false, Accuracy::kExact,
+                           /*objective_ratio=*/1.0, ClosedFormSettingTable(), "eigen"};
   r.Add(info, [info](const std::string&) {
     return std::make_unique<ClosedFormEstimator>(info, &SolveGeneralisedLeastSquares);
   });

@@ -4,7 +4,7 @@
 #   bench.json    Google Benchmark's JSON output
 #   e2e.json      `gradcomp calibrate` end to end on a 10^6-row recording
 #   machine.json  where it ran
-#   bench.md      the Markdown table (also copied into bench/README.md)
+#   bench.md      the Markdown table (also copied into bench/README.md and docs/benchmarks.md)
 # Options: BENCH_FILTER=REGEX runs only matching benchmarks; BENCH_E2E_ROWS=N changes
 # the end-to-end recording (default 1000000); BENCH_SKIP_E2E=1 skips it. Extra
 # arguments go to gradcomp_bench (e.g. --benchmark_repetitions=3).
@@ -90,10 +90,10 @@ json.dump({
     "suite_seconds": float(sys.argv[2]),
 }, open(sys.argv[1], "w"), indent=1)
 EOF
-# The table goes into bench/README.md, and into README.md too when it carries the markers
-# <!-- bench-table:begin --> / <!-- bench-table:end -->.
+# The table goes into bench/README.md, and into docs/benchmarks.md too when it carries the
+# markers <!-- bench-table:begin --> / <!-- bench-table:end -->.
 readmes=(--readme bench/README.md)
-if grep -q -- '<!-- bench-table:begin -->' README.md 2>/dev/null; then readmes+=(--readme README.md); fi
+if grep -q -- '<!-- bench-table:begin -->' docs/benchmarks.md 2>/dev/null; then readmes+=(--readme docs/benchmarks.md); fi
 python3 bench/report.py --bench "$out/bench.json" --e2e "$e2e_json" --machine "$out/machine.json" \
   --out "$out/bench.md" "${readmes[@]}"
-echo "bench.sh: wrote $out/bench.json, $out/bench.md and the table in bench/README.md$([[ ${#readmes[@]} -gt 2 ]] && echo ' and README.md')"
+echo "bench.sh: wrote $out/bench.json, $out/bench.md and the table in bench/README.md$([[ ${#readmes[@]} -gt 2 ]] && echo ' and docs/benchmarks.md')"

@@ -188,6 +188,8 @@ def make_workdir(gradcomp):
 def run_file(path, gradcomp, keep):
     examples = examples_of(path)
     results = []
+    if not any(ex.runnable and not ex.skip for ex in examples):  # nothing to run: no directory
+        return [(ex, "skip", ex.skip) for ex in examples if ex.runnable]
     workdir, bindir = make_workdir(gradcomp)
     env = dict(os.environ, PATH=f"{bindir}:{os.environ.get('PATH', '')}")
     try:

@@ -1,14 +1,14 @@
 #!/usr/bin/env python3
 """Compensation against the number of calibration samples, through the Python module.
 
-Redraws the README's figure results/samples/comp_vs_samples.png for the lls estimator:
+Redraws the figure (docs/results.md) results/samples/comp_vs_samples.png for the lls estimator:
 every trial of the committed run results/samples is recomputed in Python from its seed
 (gradcomp.simulate, calibrate, compensate), its comp_percent computed here with numpy
 and compared with the run's, and the medians over repetitions drawn per mode.
 
     PYTHONPATH=build/release/python python3 scripts/example_module.py OUT.png [--repetitions N]
 
-Needs the built module (README "From Python"), numpy, pandas and matplotlib (Debian's
+Needs the built module (docs/guide.md "From Python"), numpy, pandas and matplotlib (Debian's
 python3-numpy, python3-pandas, python3-matplotlib). Exit status 1 when a recomputed
 trial differs from the committed one. Written as notebook cells (# %%).
 """

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The README's research numbers from the committed results, and a check that they agree.
+"""The documentation's research numbers from the committed results, and a check that they agree.
 
 Every number the README quotes from a run is wrapped in a marker that says where it
 comes from; the text between the marker and its end is what the script computes:
@@ -24,8 +24,10 @@ AGG        one (default: exactly one row must match), pm, range (min–max of th
 
 Negative numbers are written with a minus sign (U+2212), as the README's prose does.
 
-    scripts/readme_numbers.py --check README.md [--results results]   # exit 1 on a mismatch
-    scripts/readme_numbers.py --write README.md [--results results]   # rewrite the numbers
+    scripts/readme_numbers.py --check README.md docs/*.md [--results results]   # exit 1 on a mismatch
+    scripts/readme_numbers.py --write README.md docs/*.md [--results results]   # rewrite the numbers
+
+The results root defaults to results/ in the nearest folder at or above each page.
 
 Only the standard library (csv, sqlite3), so ctest runs it with /usr/bin/python3.
 """
@@ -209,34 +211,49 @@ def process(text, root):
     return MARKER.sub(repl, text), mismatches, errors
 
 
+def results_root_of(page):
+    """results/ in the nearest folder at or above the page's (docs/x.md: the repository's)."""
+    for d in [page.resolve().parent, *page.resolve().parents]:
+        if (d / "results").is_dir():
+            return d / "results"
+    return page.resolve().parent / "results"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     group = ap.add_mutually_exclusive_group(required=True)
     group.add_argument("--check", action="store_true", help="exit 1 when a number differs from the results")
     group.add_argument("--write", action="store_true", help="rewrite the numbers from the results")
-    ap.add_argument("readme", type=Path)
-    ap.add_argument("--results", type=Path, help="results root (default: results/ beside the README)")
+    ap.add_argument("pages", type=Path, nargs="+", metavar="PAGE.md")
+    ap.add_argument("--results", type=Path,
+                    help="results root (default: results/ in the nearest folder at or above each page)")
     a = ap.parse_args(argv)
-    root = a.results or a.readme.resolve().parent / "results"
-    text = a.readme.read_text(encoding="utf-8")
+    status = 0
+    for page in a.pages:
+        status = max(status, one_page(page, a.results or results_root_of(page), a.check))
+    return status
+
+
+def one_page(page, root, check):
+    text = page.read_text(encoding="utf-8")
     new, mismatches, errors = process(text, root)
     count = len(MARKER.findall(text))
     for line, spec, err in errors:
-        print(f"{a.readme}:{line}: <!--= {spec} -->: {err}", file=sys.stderr)
-    if a.check:
+        print(f"{page}:{line}: <!--= {spec} -->: {err}", file=sys.stderr)
+    if check:
         for line, spec, found, computed in mismatches:
-            print(f"{a.readme}:{line}: README says {found!r}, {root} gives {computed!r} (<!--= {spec} -->)",
+            print(f"{page}:{line}: the page says {found!r}, {root} gives {computed!r} (<!--= {spec} -->)",
                   file=sys.stderr)
         if errors or mismatches:
-            print(f"readme_numbers: {len(mismatches)} of {count} numbers disagree with the results, "
-                  f"{len(errors)} cannot be computed; `scripts/readme_numbers.py --write {a.readme}` rewrites them "
+            print(f"readme_numbers: {page}: {len(mismatches)} of {count} numbers disagree with the results, "
+                  f"{len(errors)} cannot be computed; `scripts/readme_numbers.py --write {page}` rewrites them "
                   "from the results", file=sys.stderr)
             return 1
-        print(f"readme_numbers: {count} numbers agree with {root}")
+        print(f"readme_numbers: {page}: {count} numbers agree with {root}")
         return 0
     if new != text:
-        a.readme.write_text(new, encoding="utf-8")
-    print(f"readme_numbers: {count} numbers, {len(mismatches)} rewritten, {len(errors)} left as they were "
+        page.write_text(new, encoding="utf-8")
+    print(f"readme_numbers: {page}: {count} numbers, {len(mismatches)} rewritten, {len(errors)} left as they were "
           "(cannot be computed)")
     return 1 if errors else 0
 

@@ -63,7 +63,8 @@ add_executable(gradcomp_estimators_tests
   estimators/test_models.cpp
   estimators/test_model_conformance.cpp
   estimators/test_tolles_lawson_model.cpp
-  estimators/test_ellipsoid_fit.cpp)
+  estimators/test_ellipsoid_fit.cpp
+  estimators/test_setting_table.cpp)
 target_link_libraries(gradcomp_estimators_tests
   PRIVATE gradcomp_estimators gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_include_directories(gradcomp_estimators_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/estimators)
@@ -103,14 +104,16 @@ if(EXISTS /usr/bin/python3)
     ENVIRONMENT "GRADCOMP_PLOT_SCRIPT=${PROJECT_SOURCE_DIR}/scripts/plot.py")
 endif()
 
-# The README's research numbers (issue 15): scripts/readme_numbers.py on a hand-made
-# results directory, and every marked number of README.md against the committed results.
+# The documentation's research numbers (issue 15): scripts/readme_numbers.py on a
+# hand-made results directory, and every marked number of README.md and docs/*.md
+# against the committed results.
+file(GLOB GRADCOMP_DOC_PAGES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)
 if(EXISTS /usr/bin/python3)
   add_test(NAME readme_numbers_script
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_readme_numbers.py)
   add_test(NAME readme_numbers
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/readme_numbers.py --check ${PROJECT_SOURCE_DIR}/README.md
-            --results ${PROJECT_SOURCE_DIR}/results)
+            ${GRADCOMP_DOC_PAGES} --results ${PROJECT_SOURCE_DIR}/results)
   set_tests_properties(readme_numbers_script readme_numbers PROPERTIES LABELS scripts TIMEOUT 60
     ENVIRONMENT "GRADCOMP_README_NUMBERS=${PROJECT_SOURCE_DIR}/scripts/readme_numbers.py")
 endif()
@@ -127,11 +130,17 @@ set_tests_properties(report_browser PROPERTIES
 
 # The documentation's shell examples (README.md, docs/*.md) run as written, from a fresh
 # directory, by scripts/doc_examples.py (directives in the Markdown shrink or skip a few).
-file(GLOB GRADCOMP_DOC_PAGES ${PROJECT_SOURCE_DIR}/docs/*.md)
 add_test(NAME doc_examples
   COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/doc_examples.py --gradcomp $<TARGET_FILE:gradcomp>
           ${PROJECT_SOURCE_DIR}/README.md ${GRADCOMP_DOC_PAGES})
 set_tests_properties(doc_examples PROPERTIES LABELS docs TIMEOUT 600)
+
+# docs/estimators.md is generated from the estimator registry (`gradcomp estimators
+# --markdown`); it fails when the committed page and the code differ.
+add_test(NAME estimators_doc
+  COMMAND bash -c "\"$1\" estimators --markdown | diff -u \"$2\" - || { echo 'docs/estimators.md differs from the registry: regenerate it with gradcomp estimators --markdown > docs/estimators.md' >&2; exit 1; }"
+          estimators_doc $<TARGET_FILE:gradcomp> ${PROJECT_SOURCE_DIR}/docs/estimators.md)
+set_tests_properties(estimators_doc PROPERTIES LABELS docs TIMEOUT 60)
 
 # scripts/slurm/submit.sh on a real single-node Slurm cluster (munged, slurmctld,
 # slurmd on loopback, started and stopped by the test; issue #9). Needs root: it

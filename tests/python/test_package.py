@@ -1,5 +1,5 @@
 """The package as a user meets it: docstrings and type stubs for every public name, the
-README's Python example, the example script, and `cmake --install` into a virtual
+the guide's Python example (docs/guide.md), the example script, and `cmake --install` into a virtual
 environment."""
 import ast
 import inspect
@@ -47,11 +47,11 @@ def test_the_stubs_declare_every_public_name_with_the_runtime_signature():
 
 
 def readme_python_block():
-    text = (SOURCE / "README.md").read_text()
+    text = (SOURCE / "docs" / "guide.md").read_text()
     section = text[text.index("## From Python"):]
     section = section[:section.index("\n## ", 4)]
     blocks = re.findall(r"```python\n(.*?)```", section, re.S)
-    assert blocks, "README 'From Python' has no python block"
+    assert blocks, "docs/guide.md 'From Python' has no python block"
     return blocks[0]
 
 
