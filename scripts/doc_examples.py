@@ -35,6 +35,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,6 +55,7 @@ class Usage(Exception):
 class Example:
     def __init__(self, path, line, lang, body, directives):
         self.path, self.line, self.lang = path, line, lang
+        self.seconds = 0.0
         self.skip = None
         self.replace = []
         self.exit = 0
@@ -200,6 +202,7 @@ def run_file(path, gradcomp, keep):
                 results.append((ex, "skip", ex.skip))
                 continue
             failure = None
+            started = time.monotonic()
             for cmd, expected in ex.steps:
                 for old, new in ex.replace:
                     cmd = cmd.replace(old, new)
@@ -220,6 +223,7 @@ def run_file(path, gradcomp, keep):
                     if not ok:
                         failure = f"$ {cmd}\n  shown output line not found: {missing!r}\n  actual output:\n{indent(out)}"
                         break
+            ex.seconds = time.monotonic() - started
             results.append((ex, "FAIL" if failure else "ok", failure))
     finally:
         if keep:
@@ -254,7 +258,8 @@ def main(argv):
         failed = passed = skipped = 0
         for f in a.files:
             for ex, status, detail in run_file(f, a.gradcomp, a.keep):
-                print(f"{status:4} {ex.label()}: {ex.steps[0][0]}" + (f"  ({detail})" if status == "skip" else ""))
+                took = f" [{ex.seconds:.1f} s]" if status != "skip" else ""
+                print(f"{status:4} {ex.label()}{took}: {ex.steps[0][0]}" + (f"  ({detail})" if status == "skip" else ""))
                 if status == "FAIL":
                     failed += 1
                     print(detail)

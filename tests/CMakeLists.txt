@@ -43,7 +43,8 @@ add_executable(gradcomp_experiments_tests
   experiments/test_seed_cli.cpp
   experiments/test_did_you_mean_cli.cpp
   experiments/test_calibrate_bounds_cli.cpp
-  experiments/test_dry_run_cli.cpp)
+  experiments/test_dry_run_cli.cpp
+  experiments/test_estimators_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE
