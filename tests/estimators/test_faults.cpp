@@ -16,7 +16,7 @@ class FaultyEstimator final : public Estimator {
  public:
   explicit FaultyEstimator(Fault f) : fault_(f) {}
   const EstimatorInfo& Info() const override {
-    static const EstimatorInfo i{"faulty", "injects a fault", true, false, false};
+    static const EstimatorInfo i{"faulty", "injects a fault", true, false, false, Accuracy::kBestEffort, 1.0, {}, "gradcomp"};
     return i;
   }
 
