@@ -10,6 +10,7 @@
 #include <sstream>
 #include <utility>
 
+#include "estimators/sensor_model.hpp"
 #include "model/atomic_file.hpp"
 
 namespace gradcomp {
@@ -70,6 +71,19 @@ std::string CoefficientsToJson(const CoefficientsFile& c) {
     // The same in the model's order (an object's keys come out sorted).
     j["parameter_names"] = names;
     j["parameter_values"] = values;
+    // The scalar mode's sensor models, as matrices: B^_i = W_i (b_i - o_i) (written for
+    // reading only; the parameters above are what a reader of the file takes).
+    if (dynamic_cast<const SensorModelImpl*>(model.get()) != nullptr) {
+      const std::array<Mat3, 4> w = SensorModelImpl::Matrices(c.parameters);
+      const std::array<Vec3, 4> o = SensorModelImpl::Offsets(c.parameters);
+      json sensors = json::array();
+      for (std::size_t i = 0; i < 4; ++i) {
+        json m = json::array();
+        for (int r = 0; r < 3; ++r) m.push_back({w[i](r, 0), w[i](r, 1), w[i](r, 2)});
+        sensors.push_back({{"matrix", m}, {"offset_nT", {o[i][0], o[i][1], o[i][2]}}});
+      }
+      j["sensors"] = sensors;
+    }
   }
   if (c.has_condition_number) {
     j["condition_number"] = std::isfinite(c.condition_number) ? json(c.condition_number) : json("inf");

@@ -63,6 +63,29 @@ TEST(SensorErrorRuns, TheTargetsDifferencesStayDistorted) {
   EXPECT_GT(RunOne(text).comp_percent, 99.9999);
 }
 
+// The scalar mode (model `sensors`) in the harness, from the background's intensity
+// (no scalar magnetometer): in a uniform field it finds the sensors and the coefficients
+// they imply exactly, with neither a reference tensor nor the seed's constraints.
+TEST(SensorErrorRuns, TheScalarModeCalibratesWithoutAReference) {
+  std::string text = kSensorErrors;
+  text.replace(text.find("mode = [\"reference\"]"), 21, "mode = [\"scalar\"]");
+  text.replace(text.find("samples = 40"), 12, "samples = 100");
+  const TrialRow r = RunOne(text);
+  EXPECT_EQ(r.mode, Mode::kScalar);
+  EXPECT_EQ(r.rank, 45);
+  EXPECT_LT(r.theta_err, 1e-6);
+  EXPECT_GT(r.comp_percent, 99.9999);
+  // A target near the array changes |B| and the field across it: the mode is biased
+  // (the assumption of one known magnitude fails), though it still removes most of the
+  // interference.
+  text.replace(text.find("[sensors]"), 9,
+               "[[target]]\nposition_m = [0.0, 0.0, 15.0]\nmoment_Am2 = [20000.0, 10000.0, 50000.0]\n[sensors]");
+  const TrialRow near = RunOne(text);
+  EXPECT_GT(near.theta_err, 1e-4);
+  EXPECT_LT(near.comp_percent, 99.99);
+  EXPECT_GT(near.comp_percent, 50.0);
+}
+
 TEST(SensorErrorRuns, ImpossibleErrorsAreRefused) {
   std::string text = kSensorErrors;
   text.replace(text.find("[0.002, -0.001, 0.003]"), 22, "[0.7, -0.001, 0.003]");
