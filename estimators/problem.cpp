@@ -1,6 +1,11 @@
 #include "estimators/problem.hpp"
 
+#include <algorithm>
 #include <fmt/format.h>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <stdexcept>
 
 namespace gradcomp {
 
@@ -115,7 +120,7 @@ CalibrationProblem::CalibrationProblem(const Recording& rec, const Gradiometer& 
 }
 
 Mat3 CalibrationProblem::Gm(std::size_t s) const {
-  const double* b = rec_->Row(first_ + s);
+  const double* b = Rec().Row(first_ + s);
   Mat3 delta;
   for (int i = 0; i < 3; ++i)
     for (int c = 0; c < 3; ++c) delta(c, i) = b[3 * (i + 1) + c] - b[c];
@@ -127,33 +132,101 @@ Eigen::Matrix<double, 9, 1> CalibrationProblem::Y(std::size_t s) const {
 }
 
 Eigen::Vector4d CalibrationProblem::Phi(std::size_t s) const {
-  const double* b = rec_->Row(first_ + s);
+  const double* b = Rec().Row(first_ + s);
   return Eigen::Vector4d(b[0] * kScaleK, b[1] * kScaleK, b[2] * kScaleK, kScaleB_nT);
 }
 
-void CalibrationProblem::Accumulate() {
+void ProblemStatistics::Add(const ProblemStatistics& o) {
+  samples += o.samples;
+  phi += o.phi;
+  yfull += o.yfull;
+  s_gg += o.s_gg;
+}
+
+ProblemStatistics AccumulateBlock(const Recording& rec, const Mat3& a, bool use_gref, std::size_t first,
+                                  std::size_t count) {
   // One O(m) pass. y depends on the mode only through a fixed linear functional of
   // G_m - G_ref, so accumulate Y_full = sum phi~ vec(G_m - G_ref)^T (4 x 9) and
   // S = sum vec vec^T (9 x 9) and map them at the end.
+  ProblemStatistics st;
+  st.samples = count;
   Eigen::Matrix4d phi = Eigen::Matrix4d::Zero();
   Eigen::Matrix<double, 4, 9> yfull = Eigen::Matrix<double, 4, 9>::Zero();
   Eigen::Matrix<double, 9, 9> s_gg = Eigen::Matrix<double, 9, 9>::Zero();
-  const Mat3& a = grad_.a();
-  const bool ref = has_reference_;
-  for (std::size_t s = 0; s < samples_; ++s) {
-    const double* b = rec_->Row(first_ + s);
+  for (std::size_t s = first; s < first + count; ++s) {
+    const double* b = rec.Row(s);
     Mat3 delta;
     for (int i = 0; i < 3; ++i)
       for (int c = 0; c < 3; ++c) delta(c, i) = b[3 * (i + 1) + c] - b[c];
     Mat3 g = delta * a;
-    if (ref) g -= rec_->Gref(first_ + s);
+    if (use_gref) g -= rec.Gref(s);
     const Tensor9 v = Flatten(g);
     const Eigen::Vector4d f(b[0] * kScaleK, b[1] * kScaleK, b[2] * kScaleK, kScaleB_nT);
     phi.noalias() += f * f.transpose();
     yfull.noalias() += f * v.transpose();
     s_gg.noalias() += v * v.transpose();
   }
-  phi_ = phi;
+  st.phi = phi, st.yfull = yfull, st.s_gg = s_gg;
+  return st;
+}
+
+CalibrationProblem::CalibrationProblem(const ProblemStatistics& stats, const Gradiometer& grad, Mode mode,
+                                       bool has_reference)
+    : rec_(nullptr), first_(0), mode_(mode), grad_(grad), n_(ResidualsPerSample(mode)), samples_(stats.samples) {
+  has_reference_ = mode == Mode::kReference && has_reference;
+  c_ = ResidualMap(mode, grad.a());
+  q_ = c_.transpose() * c_;
+  Finish(stats);
+  for (int g = 0; g < 9; ++g)
+    for (int h = 0; h < 9; ++h) hessian_.block<4, 4>(4 * g, 4 * h) = 2.0 * q_(g, h) * phi_;
+}
+
+ProblemStatistics AccumulateStatistics(const Recording& rec, const Mat3& a, bool use_gref, std::size_t first,
+                                       std::size_t count, std::size_t block_rows) {
+  // Blocks summed on their own, added in order (kStatisticsBlockRows).
+  block_rows = std::max<std::size_t>(1, block_rows);
+  ProblemStatistics total;
+  for (std::size_t b = 0; b < count; b += block_rows)
+    total.Add(AccumulateBlock(rec, a, use_gref, first + b, std::min(block_rows, count - b)));
+  return total;
+}
+
+ProblemStatistics StreamStatistics(RecordingStream& stream, const Mat3& a, bool use_gref, std::size_t first,
+                                   std::size_t count, int threads, std::size_t block_rows, std::size_t* rows) {
+  const std::size_t end = count > 0 ? first + count : std::numeric_limits<std::size_t>::max();
+  std::map<std::size_t, ProblemStatistics> parts;
+  std::mutex mu;
+  StreamOptions so;
+  so.chunk_rows = std::max<std::size_t>(1, block_rows);
+  so.align_row = first;
+  so.threads = threads;
+  const std::size_t n = stream.ForEachChunk(so, [&](std::size_t chunk, std::size_t row0, const Recording& part) {
+    const std::size_t b = std::max(first, row0), e = std::min(end, row0 + part.rows);
+    if (b >= e) return;
+    ProblemStatistics st = AccumulateBlock(part, a, use_gref, b - row0, e - b);
+    const std::lock_guard<std::mutex> lock(mu);
+    parts.emplace(chunk, std::move(st));
+  });
+  if (rows) *rows = n;
+  ProblemStatistics total;
+  for (const auto& [chunk, st] : parts) total.Add(st);
+  return total;
+}
+
+const Recording& CalibrationProblem::Rec() const {
+  if (!rec_)
+    throw std::logic_error("CalibrationProblem: built from statistics alone, it has no per-sample data");
+  return *rec_;
+}
+
+void CalibrationProblem::Accumulate() {
+  Finish(AccumulateStatistics(*rec_, grad_.a(), has_reference_, first_, samples_));
+}
+
+void CalibrationProblem::Finish(const ProblemStatistics& stats) {
+  phi_ = stats.phi;
+  const Eigen::Matrix<double, 4, 9>& yfull = stats.yfull;
+  const Eigen::Matrix<double, 9, 9>& s_gg = stats.s_gg;
   // Functional L (9 x 9 map from vec(G) to y; first n rows used).
   Eigen::Matrix<double, 9, 9> l = Eigen::Matrix<double, 9, 9>::Zero();
   for (int i = 0; i < 9; ++i) {

@@ -21,6 +21,7 @@
 #include "model/compensation.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
+#include "model/recording_stream.hpp"
 
 namespace gradcomp {
 
@@ -56,6 +57,44 @@ struct Bounds {
   static Bounds FromName(const std::string& name);
 };
 
+// Rows per block of the sufficient-statistics sums: each block of samples
+// [first + k B, first + (k + 1) B) is summed on its own from zero, and the block sums
+// are added in block order. A recording read whole and one read chunk by chunk on any
+// number of threads (model/recording_stream.hpp, chunks aligned to `first`) so give
+// the same statistics to the last bit; up to B samples it is one plain sum.
+inline constexpr std::size_t kStatisticsBlockRows = 65536;
+
+// The data of the L2 objective (see above), before the mode's functional is applied:
+// Phi = sum phi~ phi~^T, Yfull = sum phi~ vec(G_m - G_ref)^T, S = sum vec vec^T.
+struct ProblemStatistics {
+  std::size_t samples = 0;
+  Eigen::Matrix4d phi = Eigen::Matrix4d::Zero();
+  Eigen::Matrix<double, 4, 9> yfull = Eigen::Matrix<double, 4, 9>::Zero();
+  Eigen::Matrix<double, 9, 9> s_gg = Eigen::Matrix<double, 9, 9>::Zero();
+  // this += other (the next block in order).
+  void Add(const ProblemStatistics& other);
+};
+
+// One block: samples [first, first + count) of rec summed in order from zero, with
+// G_ref = gref_* when use_gref (reference mode with a reference), else zero.
+ProblemStatistics AccumulateBlock(const Recording& rec, const Mat3& a, bool use_gref, std::size_t first,
+                                  std::size_t count);
+
+// Samples [first, first + count) in blocks of block_rows (the last shorter), each
+// block by AccumulateBlock, added in block order: what CalibrationProblem sums.
+ProblemStatistics AccumulateStatistics(const Recording& rec, const Mat3& a, bool use_gref, std::size_t first,
+                                       std::size_t count, std::size_t block_rows = kStatisticsBlockRows);
+
+// Rows [first, first + count) (count 0: to the last row) of a recording read chunk by
+// chunk (chunks of block_rows aligned to `first`, on `threads` threads, 0: all):
+// each chunk's rows summed by AccumulateBlock, the sums added in chunk order, so the
+// result is AccumulateStatistics(whole recording, ..., block_rows) to the last bit on
+// any thread count. *rows (if given) receives the recording's row count, which the
+// caller checks the selection against (nothing is summed beyond the last row).
+ProblemStatistics StreamStatistics(RecordingStream& stream, const Mat3& a, bool use_gref, std::size_t first,
+                                   std::size_t count, int threads = 0, std::size_t block_rows = kStatisticsBlockRows,
+                                   std::size_t* rows = nullptr);
+
 class CalibrationProblem {
  public:
   // Samples [first, first + count) of rec. Reference mode without gref_* assumes a
@@ -65,6 +104,13 @@ class CalibrationProblem {
   CalibrationProblem(const Recording& rec, const Gradiometer& grad, Mode mode, std::size_t first,
                      std::size_t count);
 
+  // From statistics summed elsewhere (a recording read chunk by chunk): only the
+  // sufficient-statistics path; the per-sample functions throw std::logic_error
+  // (has_samples() is false). has_reference: the sums used gref_*.
+  CalibrationProblem(const ProblemStatistics& stats, const Gradiometer& grad, Mode mode, bool has_reference);
+
+  // False for a problem built from statistics alone.
+  bool has_samples() const { return rec_ != nullptr; }
   Mode mode() const { return mode_; }
   std::size_t samples() const { return samples_; }
   int residuals_per_sample() const { return n_; }
@@ -104,9 +150,9 @@ class CalibrationProblem {
   double SampleObjectiveDirect(std::size_t s, const Theta& theta) const;
 
   // Measured quantities of sample s (0-based within the problem).
-  Vec3 B1(std::size_t s) const { return rec_->B(first_ + s, 0); }
+  Vec3 B1(std::size_t s) const { return Rec().B(first_ + s, 0); }
   Mat3 Gm(std::size_t s) const;
-  Mat3 Gref(std::size_t s) const { return has_reference_ ? rec_->Gref(first_ + s) : Mat3::Zero(); }
+  Mat3 Gref(std::size_t s) const { return has_reference_ ? Rec().Gref(first_ + s) : Mat3::Zero(); }
   // Residual map C (first n rows of a 9 x 9 matrix) and y_s.
   const Eigen::Matrix<double, 9, 9>& C() const { return c_; }
   Eigen::Matrix<double, 9, 1> Y(std::size_t s) const;
@@ -114,7 +160,9 @@ class CalibrationProblem {
   Eigen::Vector4d Phi(std::size_t s) const;
 
  private:
+  const Recording& Rec() const;  // std::logic_error without samples
   void Accumulate();
+  void Finish(const ProblemStatistics& stats);
   const Recording* rec_;
   std::size_t first_;
   Mode mode_;

@@ -152,6 +152,19 @@ double EstimateSigma(const CalibrationProblem& p, const Theta& theta, int rank) 
   const Eigen::MatrixXd w = InverseBlock(ResidualNoiseCovariance(p.mode(), p.gradiometer().a()), n);
   const Vector36 x = CalibrationProblem::ToInternal(theta);
   double rss = 0;
+  if (!p.has_samples()) {
+    // From the sufficient statistics: sum r^T W r with r = y - C X^T phi~ is
+    // tr(W Syy) - 2 tr(W C X^T Y) + tr(C^T W C X^T Phi X) (clamped at 0: it cancels).
+    const Eigen::Map<const Eigen::Matrix<double, 4, 9>> X(x.data());
+    const Eigen::MatrixXd c = p.C().topRows(n);
+    const Eigen::MatrixXd syy = p.SyyMat().topLeftCorner(n, n);
+    const Eigen::MatrixXd y = p.Ymat().leftCols(n);
+    const Eigen::MatrixXd xt = X.transpose();
+    rss = (w * syy).trace() - 2.0 * (w * c * xt * y).trace() + (c.transpose() * w * c * xt * p.Gram() * X).trace();
+    rss = std::max(rss, 0.0);
+    const double dof0 = static_cast<double>(p.samples()) * n - rank;
+    return dof0 > 0 ? std::sqrt(rss / dof0) : std::numeric_limits<double>::quiet_NaN();
+  }
   Eigen::VectorXd r(n);
   for (std::size_t s = 0; s < p.samples(); ++s) {
     double buf[9];

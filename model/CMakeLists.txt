@@ -10,10 +10,12 @@ add_library(gradcomp_model
   trajectory.cpp
   simulator.cpp
   recording.cpp
+  recording_stream.cpp
   atomic_file.cpp
   tolles_lawson.cpp
   mat_file.cpp
   hdf5_file.cpp
+  hdf5_recording.cpp
   xyz_file.cpp
   csv_table.cpp
   column_map.cpp

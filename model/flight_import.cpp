@@ -13,6 +13,7 @@
 #include "model/atomic_file.hpp"
 #include "model/common.hpp"
 #include "model/hdf5_file.hpp"
+#include "model/recording_stream.hpp"
 #include "model/mat_file.hpp"
 #include "model/xyz_file.hpp"
 
@@ -124,6 +125,9 @@ Recording ReadRecording(const std::string& path, const ReadOptions& opt, const s
     format = DetectFlightFormat(path);
   } catch (const InputError&) {
   }
+  // An HDF5 recording under gradcomp's own names (simulate --format hdf5, import),
+  // told by its signature whatever its extension.
+  if (map.empty() && IsHdf5Recording(path)) return ReadRecordingChunked(path, opt);
   if (map.empty() && (!format || *format == FlightFormat::kCsv)) return ReadRecordingCsv(path, opt);
   const ColumnTable table = ReadFlightFile(path);
   ImportedTable t;

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <stdexcept>
 #include <unordered_map>
 
 #include "model/atomic_file.hpp"
@@ -103,6 +104,10 @@ class LineReader {
   explicit LineReader(std::string_view text) : text_(text) {
     if (text_.size() >= 3 && std::memcmp(text_.data(), "\xEF\xBB\xBF", 3) == 0) text_.remove_prefix(3);
   }
+  // A range of whole lines inside a file, whose first line is line_no_before + 1.
+  LineReader(std::string_view lines, std::size_t line_no_before) : text_(lines), line_no_(line_no_before) {}
+  // The text after the line last returned.
+  std::string_view rest() const { return pos_ >= text_.size() ? std::string_view() : text_.substr(pos_); }
   bool Next(std::string_view* line) {
     if (pos_ >= text_.size()) return false;
     const char* start = text_.data() + pos_;
@@ -185,6 +190,9 @@ std::string NormalizeDialect(std::string_view text, const std::string& source) {
 }
 constexpr std::string_view kArrayKey = "array positions_m";
 
+Target TargetOf(std::uint16_t code) { return {static_cast<Slot>(code >> 8), static_cast<std::uint8_t>(code & 0xFF)}; }
+std::uint16_t CodeOf(Target t) { return static_cast<std::uint16_t>((static_cast<unsigned>(t.slot) << 8) | t.index); }
+
 // A comment line "# array positions_m = [[x, y, z], ...]" into rec; other comments
 // are kept only.
 void ReadComment(std::string_view line, std::size_t line_no, Recording& rec) {
@@ -239,11 +247,13 @@ double ArrayDistance(const std::array<Vec3, 4>& a, const std::array<Vec3, 4>& b)
   return d;
 }
 
-Recording ParseRecordingCsv(std::string_view text, const std::string& source,
-                            const ReadOptions& opt) {
-  const std::string normalized = NormalizeDialect(text, source);
-  if (!normalized.empty()) text = normalized;
-  Recording rec;
+std::string NormalizeRecordingDialect(std::string_view text, const std::string& source) {
+  return NormalizeDialect(text, source);
+}
+
+CsvRecordingParser::CsvRecordingParser(std::string_view text, const std::string& source, const ReadOptions& opt)
+    : opt_(opt) {
+  Recording& rec = header_;
   rec.source = source;
   LineReader reader(text);
   std::string_view line;
@@ -261,9 +271,10 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
     throw InputError(fmt::format(
         "{}: empty file: expected a header row naming at least the columns b1x..b4z", source));
   const std::size_t header_line_no = reader.line_no();
+  header_line_no_ = header_line_no;
 
   // Header.
-  std::vector<std::string> names;
+  std::vector<std::string>& names = names_;
   for (std::size_t start = 0;;) {
     const std::size_t comma = line.find(',', start);
     names.emplace_back(Trim(line.substr(start, comma == std::string_view::npos ? line.npos : comma - start)));
@@ -344,17 +355,28 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
   rec.has_f = group("scalar magnetometer", {"f_nT"}, Slot::kF);
   rec.has_fref = group("scalar magnetometer truth", {"fref_nT"}, Slot::kFref);
   if (opt.keep_lines) rec.header_line = std::string(line);
+  targets_.reserve(targets.size());
+  for (const Target& t : targets) targets_.push_back(CodeOf(t));
+  data_ = reader.rest();
+}
 
-  // Rows.
+void CsvRecordingParser::ParseRows(std::string_view text, std::size_t line_no_before, Recording& rec) const {
+  const std::string& source = header_.source;
+  const std::vector<std::string>& names = names_;
+  const ReadOptions& opt = opt_;
+  LineReader reader(text, line_no_before);
+  std::string_view line;
   const std::size_t estimate =
       static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
-  ReserveLarge(rec.b_nT, 12 * estimate);
-  if (rec.has_gref) ReserveLarge(rec.gref, 9 * estimate);
-  if (rec.has_gtrue) ReserveLarge(rec.gtrue, 9 * estimate);
-  if (rec.has_attitude) ReserveLarge(rec.attitude, 3 * estimate);
-  if (rec.has_t) ReserveLarge(rec.t_s, estimate);
-  if (rec.has_f) ReserveLarge(rec.f_nT, estimate);
-  if (rec.has_fref) ReserveLarge(rec.fref_nT, estimate);
+  const auto reserve = [&](std::vector<double>& v, std::size_t width) { ReserveLarge(v, v.size() + width * estimate); };
+  reserve(rec.b_nT, 12);
+  if (rec.has_gref) reserve(rec.gref, 9);
+  if (rec.has_gtrue) reserve(rec.gtrue, 9);
+  if (rec.has_attitude) reserve(rec.attitude, 3);
+  if (rec.has_t) reserve(rec.t_s, 1);
+  if (rec.has_f) reserve(rec.f_nT, 1);
+  if (rec.has_fref) reserve(rec.fref_nT, 1);
+  if (opt.keep_lines) rec.lines.reserve(rec.lines.size() + estimate);
   const std::size_t ncol = names.size();
   double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0, fr = 0.0;
   std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN());  // absent sensors
@@ -376,7 +398,7 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
       if (col >= ncol)
         throw InputError(fmt::format("{}: line {}: too many fields: expected {} as in the header",
                                      source, reader.line_no(), ncol));
-      const Target tg = targets[col];
+      const Target tg = TargetOf(targets_[col]);
       if (tg.slot == Slot::kIgnore) {
         const void* cp = std::memchr(p, ',', static_cast<std::size_t>(end - p));
         p = cp ? static_cast<const char*>(cp) : end;
@@ -431,8 +453,72 @@ Recording ParseRecordingCsv(std::string_view text, const std::string& source,
     if (opt.keep_lines) rec.lines.emplace_back(line);
     ++rec.rows;
   }
+}
+
+void CsvRecordingParser::AppendColumns(const std::vector<const double*>& columns, std::size_t count,
+                                       std::size_t first_row, Recording& rec) const {
+  const std::string& source = header_.source;
+  const std::size_t ncol = names_.size();
+  if (columns.size() != ncol) throw std::logic_error("AppendColumns: one pointer per header column expected");
+  const auto reserve = [&](std::vector<double>& v, std::size_t width) { v.reserve(v.size() + width * count); };
+  reserve(rec.b_nT, 12);
+  if (rec.has_gref) reserve(rec.gref, 9);
+  if (rec.has_gtrue) reserve(rec.gtrue, 9);
+  if (rec.has_attitude) reserve(rec.attitude, 3);
+  if (rec.has_t) reserve(rec.t_s, 1);
+  if (rec.has_f) reserve(rec.f_nT, 1);
+  if (rec.has_fref) reserve(rec.fref_nT, 1);
+  double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0, fr = 0.0;
+  std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN());  // absent sensors
+  for (std::size_t r = 0; r < count; ++r) {
+    for (std::size_t col = 0; col < ncol; ++col) {
+      const Target tg = TargetOf(targets_[col]);
+      if (tg.slot == Slot::kIgnore) continue;
+      const double v = columns[col][r];
+      if (!std::isfinite(v))
+        throw InputError(fmt::format("{}: row {}, column {}: expected a finite number, got {}", source,
+                                     first_row + r + 1, names_[col], v));
+      const bool bounded = tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue ||
+                           tg.slot == Slot::kF || tg.slot == Slot::kFref;
+      if (bounded && std::fabs(v) > kMaxAbsValue)
+        throw InputError(fmt::format("{}: row {}, column {}: value {} is out of range (|x| <= {:g})", source,
+                                     first_row + r + 1, names_[col], v, kMaxAbsValue));
+      switch (tg.slot) {
+        case Slot::kB: b[tg.index] = v; break;
+        case Slot::kGref: gr[tg.index] = v; break;
+        case Slot::kGtrue: gt[tg.index] = v; break;
+        case Slot::kAttitude: att[tg.index] = v; break;
+        case Slot::kT: t = v; break;
+        case Slot::kF: fs = v; break;
+        case Slot::kFref: fr = v; break;
+        case Slot::kIgnore: break;
+      }
+    }
+    rec.b_nT.insert(rec.b_nT.end(), b, b + 12);
+    if (rec.has_gref) rec.gref.insert(rec.gref.end(), gr, gr + 9);
+    if (rec.has_gtrue) rec.gtrue.insert(rec.gtrue.end(), gt, gt + 9);
+    if (rec.has_attitude) rec.attitude.insert(rec.attitude.end(), att, att + 3);
+    if (rec.has_t) rec.t_s.push_back(t);
+    if (rec.has_f) rec.f_nT.push_back(fs);
+    if (rec.has_fref) rec.fref_nT.push_back(fr);
+    if (opt_.keep_lines) {
+      std::string line;
+      for (std::size_t c = 0; c < ncol; ++c)
+        fmt::format_to(std::back_inserter(line), "{}{}", c ? "," : "", columns[c] ? columns[c][r] : 0.0);
+      rec.lines.push_back(std::move(line));
+    }
+    ++rec.rows;
+  }
+}
+
+Recording ParseRecordingCsv(std::string_view text, const std::string& source, const ReadOptions& opt) {
+  const std::string normalized = NormalizeDialect(text, source);
+  if (!normalized.empty()) text = normalized;
+  const CsvRecordingParser parser(text, source, opt);
+  Recording rec = parser.header();
+  parser.ParseRows(parser.data(), parser.header_line_no(), rec);
   if (rec.rows == 0)
-    throw InputError(fmt::format("{}: no data rows after the header (line {})", source, header_line_no));
+    throw InputError(fmt::format("{}: no data rows after the header (line {})", source, parser.header_line_no()));
   return rec;
 }
 
@@ -495,8 +581,7 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
   return rec;
 }
 
-void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
-                       const std::string& comment, const std::array<Vec3, 4>* positions_m) {
+void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>& samples) {
   // Never write what the reader would reject: every field and tensor value finite
   // and within |x| <= kMaxAbsValue.
   const bool scalar = !samples.empty() && !std::isnan(samples.front().f_nT);
@@ -517,6 +602,12 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
       }
     if (scalar) check(smp.f_nT, "f_nT"), check(smp.fref_nT, "fref_nT");
   }
+}
+
+void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
+                       const std::string& comment, const std::array<Vec3, 4>* positions_m) {
+  CheckRecordable(path, samples);
+  const bool scalar = !samples.empty() && !std::isnan(samples.front().f_nT);
   fmt::memory_buffer out;
   auto it = std::back_inserter(out);
   if (!comment.empty()) fmt::format_to(it, "# {}\n", comment);

@@ -3,6 +3,8 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -76,6 +78,45 @@ Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt = {})
 Recording ParseRecordingCsv(std::string_view text, const std::string& source,
                             const ReadOptions& opt = {});
 
+// The reader in parts, for reading a recording chunk by chunk (recording_stream.hpp):
+// the comments and header of a recording CSV in the plain dialect, then any range of
+// its data lines, with the file's line numbers in messages.
+class CsvRecordingParser {
+ public:
+  // Reads the '#' comments and the header (InputError as ReadRecordingCsv). `text`
+  // must outlive the parser.
+  CsvRecordingParser(std::string_view text, const std::string& source, const ReadOptions& opt);
+  // The recording's columns, comments and array, without rows.
+  const Recording& header() const { return header_; }
+  // The text after the header line, and the header's line number (1-based).
+  std::string_view data() const { return data_; }
+  std::size_t header_line_no() const { return header_line_no_; }
+  // Appends the data rows of `lines` (whole lines of the file; the first is line
+  // line_no_before + 1) to `out`, a copy of header() or of a recording so filled.
+  void ParseRows(std::string_view lines, std::size_t line_no_before, Recording& out) const;
+  // The same from columns already numbers (a binary recording): columns[c] holds
+  // `count` values of header column c (nullptr: a column the recording ignores), rows
+  // first_row.. (0-based) of the file; messages name the row and the column.
+  void AppendColumns(const std::vector<const double*>& columns, std::size_t count, std::size_t first_row,
+                     Recording& out) const;
+  const std::vector<std::string>& names() const { return names_; }
+  // Whether header column c is read (not ignored).
+  bool Reads(std::size_t c) const { return (targets_[c] >> 8) != 0; }
+
+ private:
+  Recording header_;
+  std::vector<std::string> names_;
+  std::vector<std::uint16_t> targets_;  // where each column goes (slot << 8 | index)
+  ReadOptions opt_;
+  std::string_view data_;
+  std::size_t header_line_no_ = 0;
+};
+
+// A spreadsheet dialect (';' or tab separators, quotes, decimal commas, an empty
+// trailing column) rewritten line by line into the plain one, keeping line numbers;
+// empty when the text is plain already.
+std::string NormalizeRecordingDialect(std::string_view text, const std::string& source);
+
 // A recording in memory from simulated samples, as simulate would write and the reader
 // would read it (t, attitude, b, gref, gtrue; f_nT and fref_nT with a scalar magnetometer).
 Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::string& source);
@@ -86,6 +127,10 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
 // With positions_m, a comment line records the array (ArrayComment).
 void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
                        const std::string& comment = "", const std::array<Vec3, 4>* positions_m = nullptr);
+
+// InputError naming `path` and the sample when a value is beyond what a recording
+// holds (not finite, or |x| > 1e9 in a field or tensor column): what the writers check.
+void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>& samples);
 
 // The comment text (without "# ") that records an array in a recording:
 // "array positions_m = [[x, y, z], [x, y, z], [x, y, z], [x, y, z]]" in shortest

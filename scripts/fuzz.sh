@@ -20,7 +20,7 @@ model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
         estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
-flight=(model/flight_import.cpp model/column_map.cpp model/hdf5_file.cpp model/mat_file.cpp model/xyz_file.cpp)
+flight=(model/flight_import.cpp model/column_map.cpp model/hdf5_file.cpp model/hdf5_recording.cpp model/recording_stream.cpp model/mat_file.cpp model/xyz_file.cpp)
 read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5)"
 read -r -a flight_libs <<< "$(pkg-config --libs matio hdf5)"
 # The built-in mappings, embedded as model/CMakeLists.txt embeds them.

@@ -14,9 +14,11 @@ add_executable(gradcomp_model_tests
   model/test_background.cpp
   model/test_trajectory.cpp
   model/test_recording.cpp
+  model/test_recording_stream.cpp
   model/test_tolles_lawson.cpp
   model/test_mat_file.cpp
   model/test_hdf5_file.cpp
+  model/test_hdf5_recording.cpp
   model/test_xyz_file.cpp
   model/test_csv_table.cpp
   model/test_column_map.cpp
@@ -43,7 +45,8 @@ add_executable(gradcomp_experiments_tests
   experiments/test_seed_cli.cpp
   experiments/test_did_you_mean_cli.cpp
   experiments/test_calibrate_bounds_cli.cpp
-  experiments/test_dry_run_cli.cpp)
+  experiments/test_dry_run_cli.cpp
+  experiments/test_streaming_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE
@@ -55,6 +58,7 @@ gtest_discover_tests(gradcomp_experiments_tests DISCOVERY_TIMEOUT 30 PROPERTIES 
 
 add_executable(gradcomp_estimators_tests
   estimators/test_problem.cpp
+  estimators/test_streaming_statistics.cpp
   estimators/test_lls.cpp
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp

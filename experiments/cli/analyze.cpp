@@ -3,6 +3,7 @@
 
 #include "experiments/run/analysis.hpp"
 #include "experiments/run/model_analysis.hpp"
+#include "model/flight_import.hpp"
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/config.hpp"
 
@@ -10,7 +11,7 @@ namespace gradcomp::cli {
 
 namespace {
 struct AnalyzeArgs {
-  std::string recording, array, mode, model = "coefficients";
+  std::string recording, array, mode, model = "coefficients", map;
   bool json = false;
   std::optional<double> sigma, rank_tol;
   std::optional<long long> first, samples;
@@ -22,7 +23,9 @@ Runner AddAnalyze(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "analyze", "What a recording lets a mode identify: rank, singular values, unobservable directions, "
                  "excitation, achievable compensation, Cramer-Rao bound");
-  sub->add_option("recording", a->recording, "Recording CSV")->required();
+  sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
+  sub->add_option("--map", a->map,
+                  "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--array", a->array, "TOML file with an [array] table")->required();
   sub->add_option("--mode", a->mode, "constraint or reference")->required();
   sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
@@ -39,7 +42,7 @@ Runner AddAnalyze(CLI::App& app) {
     const double tol = a->rank_tol.value_or(1e-7);
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
     const Gradiometer grad = LoadArray(a->array);
-    const Recording all = ReadRecordingCsv(a->recording);
+    const Recording all = ReadRecording(a->recording, {}, a->map);
     // The same rows calibrate --first/--samples would calibrate on.
     const auto [first, count] = SelectRows(all.rows, a->first, a->samples);
     const Recording rec = all.Slice(static_cast<std::size_t>(first), static_cast<std::size_t>(count));

@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <utility>
 
@@ -12,13 +13,16 @@
 #include "experiments/results/output_guard.hpp"
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/config.hpp"
+#include "model/flight_import.hpp"
+#include "model/hdf5_recording.hpp"
 #include "model/recording.hpp"
+#include "model/recording_stream.hpp"
 
 namespace gradcomp::cli {
 
 namespace {
 struct CalibrateArgs {
-  std::string recording, array, mode, estimator, bounds = "none", out, model = "coefficients";
+  std::string recording, array, mode, estimator, bounds = "none", out, model = "coefficients", map;
   std::optional<std::string> seed;
   std::optional<long long> max_iterations, max_evaluations, samples, first;
   std::optional<double> time_budget_s, sigma;
@@ -60,6 +64,19 @@ void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b) {
                                  a.what, FormatArray(a.positions_m), b.what, FormatArray(b.positions_m), d));
 }
 
+namespace {
+// A recording under gradcomp's own names that the chunked reader reads (an HDF5
+// recording, or what ReadRecording reads as a recording CSV), not a flight file.
+bool IsRecordingFile(const std::string& path) {
+  if (HasHdf5Signature(path)) return IsHdf5Recording(path);
+  try {
+    return DetectFlightFormat(path) == FlightFormat::kCsv;
+  } catch (const InputError&) {
+    return true;
+  }
+}
+}  // namespace
+
 Settings ParseSettings(const std::vector<std::string>& kv) {
   Settings s;
   for (const auto& item : kv) {
@@ -74,7 +91,9 @@ Settings ParseSettings(const std::vector<std::string>& kv) {
 Runner AddCalibrate(CLI::App& app) {
   auto a = std::make_shared<CalibrateArgs>();
   CLI::App* sub = app.add_subcommand("calibrate", "Estimate the compensation coefficients k, b from a recording");
-  sub->add_option("recording", a->recording, "Recording CSV")->required();
+  sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
+  sub->add_option("--map", a->map,
+                  "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--array", a->array,
                   "TOML file with an [array] table (an experiment file works); required unless the model uses no "
                   "array (tolles-lawson)");
@@ -137,17 +156,39 @@ Runner AddCalibrate(CLI::App& app) {
     const Gradiometer grad = gradiometer ? LoadArray(a->array) : Gradiometer::Trirectangular(1.0);
     ReadOptions read;
     read.min_sensors = model.SensorsNeeded();
-    const Recording rec = ReadRecordingCsv(a->recording, read);
-    if (gradiometer && rec.has_array)
+    // The closed-form estimators of the coefficients need only the sufficient
+    // statistics: the recording is then read chunk by chunk on every core (memory
+    // independent of its length); every other path reads it whole.
+    const bool streaming = model.Name() == "coefficients" && (a->estimator == "lls" || a->estimator == "gls") &&
+                           estimator_settings.values().count("ridge") == 0 && a->map.empty() &&
+                           IsRecordingFile(a->recording);
+    std::optional<RecordingStream> stream;
+    std::optional<Recording> whole;
+    if (streaming)
+      stream.emplace(a->recording, read);
+    else
+      whole.emplace(ReadRecording(a->recording, read, a->map));
+    const Recording& header = streaming ? stream->header() : *whole;
+    if (gradiometer && header.has_array)
       RefuseArrayMismatch({"--array " + a->array, grad.positions_m()},
                           {"the recording " + a->recording + " ('# array positions_m' comment)",
-                           rec.array_positions_m});
-    const auto [first, count] = SelectRows(rec.rows, a->first, a->samples);
+                           header.array_positions_m});
+    std::optional<ProblemStatistics> streamed;
+    std::size_t rows = streaming ? 0 : whole->rows;
+    if (streaming) {
+      // Chunks aligned to --first, summed per chunk and added in chunk order: the
+      // statistics of CalibrationProblem(rec, ...) to the last bit, on any thread count.
+      const std::size_t lo = static_cast<std::size_t>(std::max(0LL, a->first.value_or(0)));
+      const std::size_t hi = a->samples && *a->samples > 0 ? lo + static_cast<std::size_t>(*a->samples) : lo;
+      const bool use_gref = mode == Mode::kReference && header.has_gref;
+      streamed = StreamStatistics(*stream, grad.a(), use_gref, lo, hi - lo, 0, kStatisticsBlockRows, &rows);
+    }
+    const auto [first, count] = SelectRows(rows, a->first, a->samples);
     if (gradiometer && count < kMinSamples)
       throw InputError(fmt::format("{}: {} sample(s) given; {} mode needs at least {} samples (4 unknowns per "
                                    "coefficient group: phi = [B1', 1])",
                                    a->recording, count, ToString(mode), kMinSamples));
-    if (gradiometer && mode == Mode::kReference && !rec.has_gref)
+    if (gradiometer && mode == Mode::kReference && !header.has_gref)
       fmt::print(stderr,
                  "gradcomp: warning: {} has no gref_* columns: reference mode assumes a zero reference "
                  "tensor (a magnetically quiet area)\n",
@@ -170,13 +211,14 @@ Runner AddCalibrate(CLI::App& app) {
       fmt::print(stderr, "gradcomp: warning: model '{}' writes no coefficient uncertainty: --sigma ignored\n",
                  model.Name());
     if (!gradiometer)
-      return RunScalarModelCalibration(model, rec, a->recording, a->estimator, a->bounds, a->out, *est,
+      return RunScalarModelCalibration(model, *whole, a->recording, a->estimator, a->bounds, a->out, *est,
                                        static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt);
     if (model.Name() != "coefficients")
-      return RunModelCalibration(model, mode, rec, grad, a->recording, a->estimator, a->bounds, a->out, a->sigma, *est,
+      return RunModelCalibration(model, mode, *whole, grad, a->recording, a->estimator, a->bounds, a->out, a->sigma, *est,
                                  static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt);
-    const CalibrationProblem problem(rec, grad, mode, static_cast<std::size_t>(first),
-                                     static_cast<std::size_t>(count));
+    const CalibrationProblem problem =
+        streaming ? CalibrationProblem(*streamed, grad, mode, header.has_gref)
+                  : CalibrationProblem(*whole, grad, mode, static_cast<std::size_t>(first), static_cast<std::size_t>(count));
     const EstimatorSummary sum = est->Solve(problem, opt);
     const int rank = SolveLeastSquaresMinNorm(problem).rank;
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");

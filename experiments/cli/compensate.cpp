@@ -6,13 +6,14 @@
 #include "model/atomic_file.hpp"
 #include "experiments/config/config.hpp"
 #include "model/gradiometer.hpp"
+#include "model/flight_import.hpp"
 #include "model/recording.hpp"
 
 namespace gradcomp::cli {
 
 namespace {
 struct CompensateArgs {
-  std::string recording, coeffs, out, array;
+  std::string recording, coeffs, out, array, map;
 };
 
 // The recording's '#' comment lines, kept at the top of the output as they were.
@@ -27,7 +28,9 @@ Runner AddCompensate(CLI::App& app) {
       "compensate",
       "Apply coefficients to a recording (seed eq. 18): adds gxx..gzz and gm_xx..gm_zz; for a tolles-lawson file "
       "f_tl_nT (the modelled interference) and f_c_nT (f_nT compensated)");
-  sub->add_option("recording", a->recording, "Recording CSV")->required();
+  sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
+  sub->add_option("--map", a->map,
+                  "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate")->required();
   sub->add_option("--out", a->out, "Compensated CSV to write")->required();
   sub->add_option("--array", a->array,
@@ -64,7 +67,7 @@ Runner AddCompensate(CLI::App& app) {
       ReadOptions ro;
       ro.keep_lines = true;
       ro.min_sensors = model.SensorsNeeded();
-      const Recording rec = ReadRecordingCsv(a->recording, ro);
+      const Recording rec = ReadRecording(a->recording, ro, a->map);
       if (!rec.has_f)
         throw InputError(fmt::format("{}: model '{}' compensates the scalar magnetometer column f_nT, which the "
                                      "recording lacks",
@@ -95,7 +98,7 @@ Runner AddCompensate(CLI::App& app) {
     }
     ReadOptions ro;
     ro.keep_lines = true;
-    const Recording rec = ReadRecordingCsv(a->recording, ro);
+    const Recording rec = ReadRecording(a->recording, ro, a->map);
     const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
     if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);
     if (rec.has_array)

@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "experiments/cli/commands.hpp"
+#include "model/hdf5_recording.hpp"
 #include "model/column_map.hpp"
 #include "model/common.hpp"
 #include "model/flight_import.hpp"
@@ -33,7 +34,8 @@ Runner AddImport(CLI::App& app) {
       "Read a flight-data file (MATLAB .mat v5/v7.3, HDF5 .h5, SGL .xyz, CSV) into a recording CSV through a "
       "column mapping");
   sub->add_option("file", a->file, "Flight-data file");
-  sub->add_option("--out", a->out, "Recording CSV to write (t, roll, pitch, yaw, b1x.., f_nT as mapped)");
+  sub->add_option("--out", a->out,
+                  "Recording to write (t, roll, pitch, yaw, b1x.., f_nT as mapped): CSV, or HDF5 for a .h5/.hdf5 name");
   sub->add_option("--map", a->map,
                   "Column mapping: a built-in name (magnav-tl, sgl) or a mapping TOML file; default: the file "
                   "already uses gradcomp's column names");
@@ -76,9 +78,13 @@ Runner AddImport(CLI::App& app) {
     opt.line = a->line;
     const ImportedTable t = ApplyColumnMap(table, map, opt);
     const std::string how = a->map.empty() ? "its own column names" : "mapping " + a->map;
-    WriteImportedCsv(a->out, t,
-                     fmt::format("imported by gradcomp import from {} with {}{}", a->file, how,
-                                 a->line ? fmt::format(", line {}", *a->line) : std::string()));
+    const std::string comment = fmt::format("imported by gradcomp import from {} with {}{}", a->file, how,
+                                            a->line ? fmt::format(", line {}", *a->line) : std::string());
+    // A .h5 / .hdf5 --out is written as an HDF5 recording (one dataset per column).
+    if (OutputRecordingFormat("", a->out) == RecordingFormat::kHdf5)
+      WriteHdf5Columns(a->out, t.names, t.columns, {"# " + comment});
+    else
+      WriteImportedCsv(a->out, t, comment);
     fmt::print("wrote {}: {} rows, columns {} (from {}, {})\n", a->out, t.rows, fmt::join(t.names, ","), a->file,
                how);
     return 0;

@@ -18,6 +18,7 @@
 #include "model/compensation.hpp"
 #include "model/gradiometer.hpp"
 #include "model/localisation.hpp"
+#include "model/flight_import.hpp"
 #include "model/recording.hpp"
 
 namespace gradcomp::cli {
@@ -25,7 +26,7 @@ namespace gradcomp::cli {
 namespace {
 
 struct LocateArgs {
-  std::string recording, array, coeffs, background, out;
+  std::string recording, array, coeffs, background, out, map;
   long long window = 1;
   double sigma_nT = 0.0;
   std::string fit_data = "fields";
@@ -118,7 +119,9 @@ Runner AddLocate(CLI::App& app) {
       "locate",
       "Locate a dipole target from the (compensated) tensor: per sample (closed form p = 3 G^-1 B) or per "
       "window (least-squares fit); writes position, moment, status and the tensor invariants");
-  sub->add_option("recording", a->recording, "Recording CSV")->required();
+  sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
+  sub->add_option("--map", a->map,
+                  "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--array", a->array, "TOML file with an [array] table (an experiment file works)")->required();
   sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate: locate from the compensated tensor");
   sub->add_option("--window", a->window,
@@ -177,7 +180,7 @@ Runner AddLocate(CLI::App& app) {
 
     ReadOptions ro;
     ro.keep_lines = true;
-    const Recording rec = ReadRecordingCsv(a->recording, ro);
+    const Recording rec = ReadRecording(a->recording, ro, a->map);
     const std::vector<std::string> header = SplitHeader(rec.header_line);
     const std::vector<Vec3> vehicle = ReadGroup(rec, header, kVehicleColumns, "vehicle position");
     const std::vector<Vec3> truth = ReadGroup(rec, header, kTruthColumns, "true target position");

@@ -5,15 +5,17 @@
 #include "experiments/config/config.hpp"
 #include "experiments/results/output_guard.hpp"
 #include "model/compensation.hpp"
+#include "model/hdf5_recording.hpp"
 #include "model/recording.hpp"
 
 namespace gradcomp::cli {
 
 namespace {
 struct SimulateArgs {
-  std::string scenario, out;
+  std::string scenario, out, format;
   std::optional<long long> samples;
   std::optional<std::string> seed;
+  int deflate = 0;
 };
 }  // namespace
 
@@ -22,7 +24,10 @@ Runner AddSimulate(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "simulate", "Simulate a scenario (an experiment file) and write a Recording CSV with truth columns");
   sub->add_option("scenario", args->scenario, "Scenario/experiment TOML file")->required();
-  sub->add_option("--out", args->out, "Recording CSV to write")->required();
+  sub->add_option("--out", args->out, "Recording to write (CSV, or HDF5 with --format hdf5 or a .h5 name)")->required();
+  sub->add_option("--format", args->format,
+                  "csv or hdf5 (one dataset per column; default: hdf5 for a .h5/.hdf5 --out, else csv)");
+  sub->add_option("--deflate", args->deflate, "HDF5 only: deflate (gzip) level 0-9 (default 0: uncompressed)");
   sub->add_option("--samples", args->samples,
                   "Number of rows (default: calibration.samples + calibration.test_samples)");
   sub->add_option("--seed", args->seed, "Random seed, 0 to 2^64 - 1 (default: the file's seed)");
@@ -41,9 +46,16 @@ Runner AddSimulate(CLI::App& app) {
     }
     const std::uint64_t seed = args->seed ? ParseSeed(*args->seed, "--seed") : cfg.seed;
     const auto samples = Simulate(cfg.scenario, n, seed);
-    WriteRecordingCsv(args->out, samples,
-                      fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n),
-                      &cfg.scenario.positions_m);
+    const RecordingFormat format = OutputRecordingFormat(args->format, args->out);
+    if (args->deflate < 0 || args->deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
+    const std::string comment = fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n);
+    if (format == RecordingFormat::kHdf5) {
+      Hdf5WriteOptions ho;
+      ho.deflate_level = args->deflate;
+      WriteRecordingHdf5(args->out, samples, comment, &cfg.scenario.positions_m, ho);
+    } else {
+      WriteRecordingCsv(args->out, samples, comment, &cfg.scenario.positions_m);
+    }
 
     // Summary: how strong the interference is against the target signal.
     const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);

@@ -1,0 +1,366 @@
+#include "model/hdf5_recording.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fmt/format.h>
+#include <fstream>
+#include <hdf5.h>
+#include <stdexcept>
+
+#include "model/common.hpp"
+
+#include <unistd.h>
+
+namespace gradcomp {
+
+namespace {
+
+// Closes an HDF5 handle on scope exit.
+class H5Handle {
+ public:
+  H5Handle() = default;
+  H5Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  ~H5Handle() { Reset(); }
+  H5Handle(H5Handle&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
+  H5Handle& operator=(H5Handle&& o) noexcept {
+    if (this != &o) Reset(), id_ = o.id_, close_ = o.close_, o.id_ = -1;
+    return *this;
+  }
+  H5Handle(const H5Handle&) = delete;
+  H5Handle& operator=(const H5Handle&) = delete;
+  hid_t get() const { return id_; }
+  // Closes now; false when the library reports an error.
+  bool Reset() {
+    const bool ok = id_ < 0 || close_(id_) >= 0;
+    id_ = -1;
+    return ok;
+  }
+
+ private:
+  hid_t id_ = -1;
+  herr_t (*close_)(hid_t) = nullptr;
+};
+
+// Where a column's values are in a Recording: member, row width, index in the row.
+struct ColumnSpec {
+  std::string name;
+  std::vector<double> Recording::*member;
+  std::size_t width, index;
+};
+
+std::vector<ColumnSpec> ColumnsOf(const Recording& h) {
+  std::vector<ColumnSpec> c;
+  if (h.has_t) c.push_back({"t", &Recording::t_s, 1, 0});
+  if (h.has_attitude)
+    for (std::size_t i = 0; i < 3; ++i)
+      c.push_back({std::string(i == 0 ? "roll" : i == 1 ? "pitch" : "yaw"), &Recording::attitude, 3, i});
+  for (std::size_t i = 0; i < 3 * static_cast<std::size_t>(h.sensors); ++i)
+    c.push_back({RequiredColumns()[i], &Recording::b_nT, 12, i});
+  if (h.has_gref)
+    for (std::size_t i = 0; i < 9; ++i) c.push_back({std::string("gref_") + kTensorSuffix[i], &Recording::gref, 9, i});
+  if (h.has_gtrue)
+    for (std::size_t i = 0; i < 9; ++i) c.push_back({std::string("gtrue_") + kTensorSuffix[i], &Recording::gtrue, 9, i});
+  if (h.has_f) c.push_back({"f_nT", &Recording::f_nT, 1, 0});
+  if (h.has_fref) c.push_back({"fref_nT", &Recording::fref_nT, 1, 0});
+  return c;
+}
+
+void WriteStringAttribute(hid_t obj, const char* name, const std::string& value) {
+  H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(type.get(), std::max<std::size_t>(1, value.size()));
+  H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
+  H5Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  H5Handle attr(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  std::string buf = value.empty() ? std::string(1, '\0') : value;
+  if (attr.get() < 0 || H5Awrite(attr.get(), type.get(), buf.data()) < 0)
+    throw std::runtime_error(fmt::format("cannot write HDF5 attribute {}", name));
+}
+
+}  // namespace
+
+RecordingFormat OutputRecordingFormat(const std::string& format, const std::string& out_path) {
+  if (format == "csv") return RecordingFormat::kCsv;
+  if (format == "hdf5" || format == "h5") return RecordingFormat::kHdf5;
+  if (!format.empty()) throw InputError(fmt::format("--format '{}': expected csv or hdf5", format));
+  const auto ends = [&](const char* ext) {
+    const std::size_t n = std::strlen(ext);
+    if (out_path.size() < n) return false;
+    for (std::size_t i = 0; i < n; ++i)
+      if (std::tolower(static_cast<unsigned char>(out_path[out_path.size() - n + i])) != ext[i]) return false;
+    return true;
+  };
+  return ends(".h5") || ends(".hdf5") ? RecordingFormat::kHdf5 : RecordingFormat::kCsv;
+}
+
+bool HasHdf5Signature(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char head[8] = {};
+  return in.read(head, 8) && std::memcmp(head, "\x89HDF\r\n\x1a\n", 8) == 0;
+}
+
+struct Hdf5RecordingWriter::Impl {
+  std::string path, tmp;
+  std::vector<ColumnSpec> columns;
+  std::vector<H5Handle> datasets;
+  H5Handle file, dcpl;
+  std::size_t rows = 0;
+  bool committed = false;
+  H5Handle Create(const std::string& name) {
+    const hsize_t zero = 0, unlimited = H5S_UNLIMITED;
+    H5Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
+    H5Handle ds(H5Dcreate2(file.get(), name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+                H5Dclose);
+    if (ds.get() < 0) throw InputError(fmt::format("{}: cannot create dataset {}", path, name));
+    return ds;
+  }
+};
+
+namespace {
+// Appends n values to a 1-D extendible dataset holding `start` values.
+bool AppendValues(hid_t ds, hsize_t start, hsize_t n, const double* values) {
+  const hsize_t total = start + n;
+  if (H5Dset_extent(ds, &total) < 0) return false;
+  H5Handle space(H5Dget_space(ds), H5Sclose), mem(H5Screate_simple(1, &n, nullptr), H5Sclose);
+  return space.get() >= 0 && H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, &start, nullptr, &n, nullptr) >= 0 &&
+         H5Dwrite(ds, H5T_NATIVE_DOUBLE, mem.get(), space.get(), H5P_DEFAULT, values) >= 0;
+}
+}  // namespace
+
+void Hdf5RecordingWriter::AppendNamed(const std::vector<std::string>& names,
+                                      const std::vector<std::vector<double>>& columns) {
+  Impl& m = *impl_;
+  for (std::size_t k = 0; k < names.size() && k < columns.size(); ++k) {
+    H5Handle ds = m.Create(names[k]);
+    if (!columns[k].empty() && !AppendValues(ds.get(), 0, columns[k].size(), columns[k].data()))
+      throw InputError(fmt::format("{}: cannot write dataset {} (disk full?)", m.path, names[k]));
+    m.datasets.push_back(std::move(ds));
+  }
+}
+
+Hdf5RecordingWriter::Hdf5RecordingWriter(const std::string& path, const Recording& header,
+                                         const Hdf5WriteOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  Impl& m = *impl_;
+  m.path = path;
+  std::string templ = path + ".tmp-XXXXXX";
+  const int fd = ::mkstemp(templ.data());
+  if (fd < 0) throw InputError(fmt::format("{}: cannot write here: {}", path, std::strerror(errno)));
+  ::close(fd);
+  m.tmp = templ;
+  H5Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
+  H5Pset_link_creation_order(fcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
+  m.file = H5Handle(H5Fcreate(m.tmp.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT), H5Fclose);
+  if (m.file.get() < 0) throw InputError(fmt::format("{}: cannot create an HDF5 file", path));
+  std::string comments;
+  for (const auto& c : header.comments) comments += (comments.empty() ? "" : "\n") + c;
+  WriteStringAttribute(m.file.get(), "comments", comments);
+  if (header.has_array) {
+    double p[12];
+    for (int i = 0; i < 4; ++i)
+      for (int k = 0; k < 3; ++k) p[3 * i + k] = header.array_positions_m[static_cast<std::size_t>(i)][k];
+    const hsize_t dims[2] = {4, 3};
+    H5Handle space(H5Screate_simple(2, dims, nullptr), H5Sclose);
+    H5Handle attr(H5Acreate2(m.file.get(), "array_positions_m", H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                  H5Aclose);
+    if (attr.get() < 0 || H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, p) < 0)
+      throw InputError(fmt::format("{}: cannot write the array attribute", path));
+  }
+  m.columns = ColumnsOf(header);
+  const hsize_t chunk = std::max<std::size_t>(1, options.chunk_rows);
+  m.dcpl = H5Handle(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  H5Pset_chunk(m.dcpl.get(), 1, &chunk);
+  if (options.deflate_level > 0)
+    H5Pset_deflate(m.dcpl.get(), static_cast<unsigned>(std::min(9, options.deflate_level)));
+  for (const auto& c : m.columns) m.datasets.push_back(m.Create(c.name));
+}
+
+Hdf5RecordingWriter::~Hdf5RecordingWriter() {
+  if (!impl_->committed) {
+    impl_->datasets.clear();
+    impl_->file.Reset();
+    if (!impl_->tmp.empty()) std::remove(impl_->tmp.c_str());
+  }
+}
+
+void Hdf5RecordingWriter::Append(const Recording& rows) {
+  Impl& m = *impl_;
+  if (rows.rows == 0) return;
+  const hsize_t n = rows.rows, start = m.rows, total = m.rows + rows.rows;
+  std::vector<double> buf(rows.rows);
+  for (std::size_t k = 0; k < m.columns.size(); ++k) {
+    const ColumnSpec& c = m.columns[k];
+    const std::vector<double>& v = rows.*(c.member);
+    if (v.size() < rows.rows * c.width)
+      throw std::logic_error(fmt::format("Hdf5RecordingWriter: rows without column {}", c.name));
+    for (std::size_t r = 0; r < rows.rows; ++r) buf[r] = v[r * c.width + c.index];
+    if (!AppendValues(m.datasets[k].get(), start, n, buf.data())) throw InputError(fmt::format("{}: cannot write dataset {} (disk full?)", m.path, c.name));
+  }
+  m.rows = total;
+}
+
+void Hdf5RecordingWriter::Commit() {
+  Impl& m = *impl_;
+  bool ok = true;
+  for (auto& d : m.datasets) ok = d.Reset() && ok;
+  ok = m.dcpl.Reset() && ok;
+  ok = m.file.Reset() && ok;
+  if (!ok) throw InputError(fmt::format("{}: cannot finish the HDF5 file (disk full?)", m.path));
+  if (std::rename(m.tmp.c_str(), m.path.c_str()) != 0)
+    throw InputError(fmt::format("{}: cannot rename into place: {}", m.path, std::strerror(errno)));
+  m.committed = true;
+}
+
+void WriteRecordingHdf5(const std::string& path, const Recording& rec, const Hdf5WriteOptions& options) {
+  Hdf5RecordingWriter w(path, rec, options);
+  w.Append(rec);
+  w.Commit();
+}
+
+void WriteRecordingHdf5(const std::string& path, const std::vector<SimulatedSample>& samples,
+                        const std::string& comment, const std::array<Vec3, 4>* positions_m,
+                        const Hdf5WriteOptions& options) {
+  CheckRecordable(path, samples);
+  Recording header = ToRecording(std::vector<SimulatedSample>(), path);
+  header.has_f = header.has_fref = !samples.empty() && !std::isnan(samples.front().f_nT);
+  if (!comment.empty()) header.comments.push_back("# " + comment);
+  if (positions_m) {
+    header.comments.push_back("# " + ArrayComment(*positions_m));
+    header.has_array = true;
+    header.array_positions_m = *positions_m;
+  }
+  Hdf5RecordingWriter w(path, header, options);
+  const std::size_t step = std::max<std::size_t>(1, options.chunk_rows);
+  for (std::size_t i = 0; i < samples.size(); i += step) {
+    const std::vector<SimulatedSample> part(samples.begin() + static_cast<std::ptrdiff_t>(i),
+                                            samples.begin() + static_cast<std::ptrdiff_t>(std::min(samples.size(), i + step)));
+    w.Append(ToRecording(part, path));
+  }
+  w.Commit();
+}
+
+void WriteHdf5Columns(const std::string& path, const std::vector<std::string>& names,
+                      const std::vector<std::vector<double>>& columns, const std::vector<std::string>& comments,
+                      const Hdf5WriteOptions& options) {
+  // Through the writer: each column as a one-column "recording" of its own member.
+  Recording header;
+  header.comments = comments;
+  header.sensors = 0;
+  Hdf5RecordingWriter w(path, header, options);
+  w.AppendNamed(names, columns);
+  w.Commit();
+}
+
+struct Hdf5RecordingFile::Impl {
+  std::string path;
+  H5Handle file;
+  std::vector<std::string> names, comments;
+  std::vector<H5Handle> datasets;
+  std::size_t rows = 0;
+};
+
+namespace {
+struct ListState {
+  std::vector<std::string> names;
+};
+#if H5_VERSION_GE(1, 12, 0)
+using LinkInfo = H5L_info2_t;
+herr_t Iterate(hid_t g, H5_index_t idx, hsize_t* i, H5L_iterate2_t f, void* d) {
+  return H5Literate2(g, idx, H5_ITER_INC, i, f, d);
+}
+#else
+using LinkInfo = H5L_info_t;
+herr_t Iterate(hid_t g, H5_index_t idx, hsize_t* i, H5L_iterate_t f, void* d) {
+  return H5Literate(g, idx, H5_ITER_INC, i, f, d);
+}
+#endif
+// Every link of the root group; what is no dataset fails to open as one and is skipped.
+herr_t ListLink(hid_t, const char* name, const LinkInfo*, void* data) {
+  static_cast<ListState*>(data)->names.emplace_back(name);
+  return 0;
+}
+}  // namespace
+
+Hdf5RecordingFile::Hdf5RecordingFile(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  Impl& m = *impl_;
+  m.path = path;
+  if (H5Fis_hdf5(path.c_str()) <= 0) throw InputError(fmt::format("{}: not an HDF5 file (or cannot be opened)", path));
+  m.file = H5Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (m.file.get() < 0) throw InputError(fmt::format("{}: cannot open as an HDF5 file", path));
+  ListState st;
+  hsize_t idx = 0;
+  // Creation order (as written) where the file tracks it, else by name.
+  if (Iterate(m.file.get(), H5_INDEX_CRT_ORDER, &idx, ListLink, &st) < 0) {
+    st.names.clear();
+    idx = 0;
+    Iterate(m.file.get(), H5_INDEX_NAME, &idx, ListLink, &st);
+  }
+  bool have_rows = false;
+  std::string first_name;
+  for (const auto& name : st.names) {
+    H5Handle ds(H5Dopen2(m.file.get(), name.c_str(), H5P_DEFAULT), H5Dclose);
+    if (ds.get() < 0) continue;
+    H5Handle type(H5Dget_type(ds.get()), H5Tclose);
+    const H5T_class_t cls = H5Tget_class(type.get());
+    H5Handle space(H5Dget_space(ds.get()), H5Sclose);
+    if ((cls != H5T_INTEGER && cls != H5T_FLOAT) || H5Sget_simple_extent_ndims(space.get()) != 1) continue;
+    hsize_t n = 0;
+    H5Sget_simple_extent_dims(space.get(), &n, nullptr);
+    if (!have_rows) {
+      m.rows = static_cast<std::size_t>(n), have_rows = true, first_name = name;
+    } else if (n != m.rows) {
+      throw InputError(fmt::format("{}: dataset '{}' has {} values but '{}' has {}: every column of a recording "
+                                   "has one value per row",
+                                   path, name, n, first_name, m.rows));
+    }
+    m.names.push_back(name);
+    m.datasets.push_back(std::move(ds));
+  }
+  if (m.names.empty())
+    throw InputError(fmt::format("{}: no 1-D numeric datasets in the root group: an HDF5 recording holds one per "
+                                 "column (b1x..b4z, ...)",
+                                 path));
+  if (H5Aexists(m.file.get(), "comments") > 0) {
+    H5Handle attr(H5Aopen(m.file.get(), "comments", H5P_DEFAULT), H5Aclose);
+    H5Handle type(H5Aget_type(attr.get()), H5Tclose);
+    if (H5Tget_class(type.get()) == H5T_STRING && !H5Tis_variable_str(type.get())) {
+      std::string text(H5Tget_size(type.get()), '\0');
+      if (H5Aread(attr.get(), type.get(), text.data()) >= 0) {
+        text.resize(std::strlen(text.c_str()));
+        std::size_t pos = 0;
+        while (pos < text.size()) {
+          std::size_t nl = text.find('\n', pos);
+          if (nl == std::string::npos) nl = text.size();
+          m.comments.push_back(text.substr(pos, nl - pos));
+          pos = nl + 1;
+        }
+      }
+    }
+  }
+}
+
+Hdf5RecordingFile::~Hdf5RecordingFile() = default;
+
+const std::vector<std::string>& Hdf5RecordingFile::names() const { return impl_->names; }
+std::size_t Hdf5RecordingFile::rows() const { return impl_->rows; }
+const std::vector<std::string>& Hdf5RecordingFile::comments() const { return impl_->comments; }
+
+void Hdf5RecordingFile::Read(std::size_t c, std::size_t first, std::size_t count, double* out) const {
+  const Impl& m = *impl_;
+  if (count == 0) return;
+  const hid_t ds = m.datasets.at(c).get();
+  const hsize_t start = first, n = count;
+  H5Handle space(H5Dget_space(ds), H5Sclose);
+  H5Handle mem(H5Screate_simple(1, &n, nullptr), H5Sclose);
+  if (space.get() < 0 || H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, &start, nullptr, &n, nullptr) < 0 ||
+      H5Dread(ds, H5T_NATIVE_DOUBLE, mem.get(), space.get(), H5P_DEFAULT, out) < 0)
+    throw InputError(fmt::format("{}: dataset '{}': rows {} to {} cannot be read as numbers", m.path, m.names[c],
+                                 first + 1, first + count));
+}
+
+}  // namespace gradcomp

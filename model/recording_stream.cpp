@@ -1,0 +1,276 @@
+#include "model/recording_stream.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <exception>
+#include <mutex>
+#include <fmt/format.h>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "model/atomic_file.hpp"
+#include "model/common.hpp"
+#include "model/hdf5_recording.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace gradcomp {
+
+int DefaultThreads() {
+  const unsigned n = std::thread::hardware_concurrency();
+  return n == 0 ? 1 : static_cast<int>(std::min(n, 64u));
+}
+
+namespace {
+
+bool BlankLine(const char* p, const char* end) {
+  for (; p < end; ++p)
+    if (*p != ' ' && *p != '\t' && *p != '\r') return false;
+  return true;
+}
+
+// Empties a chunk's row vectors, keeping their capacity for the next chunk.
+void ClearRows(Recording& r) {
+  r.rows = 0;
+  for (auto* v : {&r.b_nT, &r.f_nT, &r.fref_nT, &r.gref, &r.gtrue, &r.t_s, &r.attitude}) v->clear();
+  r.lines.clear();
+}
+
+// One chunk of the text: whole lines [begin, end) of the data, its first row and the
+// line number before its first line.
+struct Piece {
+  std::size_t begin = 0, end = 0, first_row = 0, line_before = 0, chunk = 0;
+};
+
+}  // namespace
+
+struct RecordingStream::Impl {
+  std::string path;
+  void* map = nullptr;
+  std::size_t map_size = 0;
+  std::string owned;  // the whole text when not mapped, or the normalised dialect
+  std::optional<CsvRecordingParser> parser;
+  std::optional<Hdf5RecordingFile> h5;  // an HDF5 recording: parser reads its header_text
+  std::string header_text;
+  bool keep_lines = false;
+  bool used = false;
+  ~Impl() {
+    if (map) ::munmap(map, map_size);
+  }
+};
+
+RecordingStream::RecordingStream(const std::string& path, const ReadOptions& opt) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.path = path;
+  m.keep_lines = opt.keep_lines;
+  if (HasHdf5Signature(path)) {
+    // The datasets' names become a header line, the comments attribute its comment
+    // lines: the CSV reader's rules for columns, groups and the array hold alike.
+    m.h5.emplace(path);
+    for (const auto& c : m.h5->comments()) {
+      if (c.empty() || c.front() != '#') continue;
+      m.header_text += c + "\n";
+    }
+    for (std::size_t i = 0; i < m.h5->names().size(); ++i) {
+      const std::string& n = m.h5->names()[i];
+      if (n.find_first_of(",\n\r\"") != std::string::npos)
+        throw InputError(fmt::format("{}: dataset name '{}' holds a comma, quote or line break, which a recording's "
+                                     "column names cannot",
+                                     path, n));
+      m.header_text += (i ? "," : "") + n;
+    }
+    m.header_text += "\n";
+    m.parser.emplace(m.header_text, path, opt);
+    return;
+  }
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+  struct stat st {};
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    void* p = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
+    if (p != MAP_FAILED) {
+      m.map = p;
+      m.map_size = static_cast<std::size_t>(st.st_size);
+      ::madvise(p, m.map_size, MADV_SEQUENTIAL);
+    }
+  }
+  ::close(fd);
+  std::string_view text;
+  if (m.map) {
+    text = std::string_view(static_cast<const char*>(m.map), m.map_size);
+  } else {
+    m.owned = ReadWholeFile(path);
+    text = m.owned;
+  }
+  std::string normalized = NormalizeRecordingDialect(text, path);
+  if (!normalized.empty()) {
+    m.owned = std::move(normalized);
+    text = m.owned;
+    if (m.map) ::munmap(m.map, m.map_size), m.map = nullptr;
+  }
+  m.parser.emplace(text, path, opt);
+}
+
+RecordingStream::~RecordingStream() = default;
+
+const Recording& RecordingStream::header() const { return impl_->parser->header(); }
+
+std::size_t RecordingStream::ForEachChunk(
+    const StreamOptions& options,
+    const std::function<void(std::size_t chunk, std::size_t first_row, const Recording& rows)>& consume) {
+  Impl& m = *impl_;
+  if (m.used) throw std::logic_error("RecordingStream::ForEachChunk called twice");
+  m.used = true;
+  const CsvRecordingParser& parser = *m.parser;
+  const std::size_t chunk_rows = std::max<std::size_t>(1, options.chunk_rows);
+  const std::size_t threads = static_cast<std::size_t>(std::max(1, options.threads > 0 ? options.threads : DefaultThreads()));
+  const std::string_view data = parser.data();
+  const char* const base = data.data();
+  std::vector<Recording> buffers(threads, parser.header());
+  const auto next_chunk_rows = [&](std::size_t row) {
+    const std::size_t want = (options.align_row % chunk_rows + chunk_rows - row % chunk_rows) % chunk_rows;
+    return want == 0 ? chunk_rows : want;
+  };
+  // Runs work(i) for i < n on up to n threads; rethrows the first exception in order.
+  const auto run = [](std::size_t n, const std::function<void(std::size_t)>& work) {
+    std::vector<std::exception_ptr> errors(n);
+    const auto guarded = [&](std::size_t i) {
+      try {
+        work(i);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    };
+    {
+      std::vector<std::jthread> workers;
+      for (std::size_t i = 1; i < n; ++i) workers.emplace_back(guarded, i);
+      guarded(0);
+    }
+    for (const auto& e : errors)
+      if (e) std::rethrow_exception(e);
+  };
+  if (m.h5) {
+    // Hyperslabs read in turn (one HDF5 library), converted and consumed in parallel.
+    const Hdf5RecordingFile& f = *m.h5;
+    const std::size_t ncol = f.names().size(), total = f.rows();
+    std::vector<std::vector<double>> columns(threads * ncol);
+    std::vector<bool> needed(ncol);
+    for (std::size_t c = 0; c < ncol; ++c) needed[c] = parser.Reads(c) || m.keep_lines;
+    std::size_t row = 0, chunk = 0;
+    while (row < total) {
+      std::vector<Piece> pieces;
+      while (pieces.size() < threads && row < total) {
+        Piece pc;
+        pc.first_row = row, pc.chunk = chunk++;
+        const std::size_t n = std::min(next_chunk_rows(row), total - row);
+        pc.begin = row, pc.end = row + n;
+        for (std::size_t c = 0; c < ncol; ++c) {
+          if (!needed[c]) continue;
+          std::vector<double>& col = columns[pieces.size() * ncol + c];
+          col.resize(n);
+          f.Read(c, row, n, col.data());
+        }
+        row += n;
+        pieces.push_back(pc);
+      }
+      run(pieces.size(), [&](std::size_t i) {
+        Recording& out = buffers[i];
+        ClearRows(out);
+        const Piece& pc = pieces[i];
+        std::vector<const double*> cols(ncol);
+        for (std::size_t c = 0; c < ncol; ++c) cols[c] = needed[c] ? columns[i * ncol + c].data() : nullptr;
+        parser.AppendColumns(cols, pc.end - pc.begin, pc.first_row, out);
+        consume(pc.chunk, pc.first_row, out);
+      });
+    }
+    if (total == 0) throw InputError(fmt::format("{}: no rows (its datasets are empty)", m.path));
+    return total;
+  }
+  std::size_t pos = 0, row = 0, line = parser.header_line_no(), chunk = 0, released = 0;
+  while (pos < data.size()) {
+    // The next group of up to `threads` chunks: a sequential scan for line ends.
+    std::vector<Piece> pieces;
+    while (pieces.size() < threads && pos < data.size()) {
+      const std::size_t want = next_chunk_rows(row);
+      Piece pc;
+      pc.begin = pos, pc.first_row = row, pc.line_before = line, pc.chunk = chunk;
+      std::size_t got = 0;
+      while (got < want && pos < data.size()) {
+        const char* start = base + pos;
+        const void* nl = std::memchr(start, '\n', data.size() - pos);
+        const std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - start) : data.size() - pos;
+        if (!BlankLine(start, start + len)) ++got;
+        pos += std::min(len + 1, data.size() - pos);
+        ++line;
+      }
+      if (got == 0) break;  // blank lines at the end
+      pc.end = pos;
+      row += got;
+      ++chunk;
+      pieces.push_back(pc);
+    }
+    if (pieces.empty()) break;
+    run(pieces.size(), [&](std::size_t i) {
+      Recording& out = buffers[i];
+      ClearRows(out);
+      const Piece& pc = pieces[i];
+      parser.ParseRows(data.substr(pc.begin, pc.end - pc.begin), pc.line_before, out);
+      consume(pc.chunk, pc.first_row, out);
+    });
+    if (m.map) {  // release the pages read so far: the resident memory stays a few chunks
+      const auto offset = static_cast<std::size_t>(base - static_cast<const char*>(m.map)) + pos;
+      const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+      const std::size_t done = offset / page * page;
+      if (done > released) ::madvise(static_cast<char*>(m.map) + released, done - released, MADV_DONTNEED);
+      released = std::max(released, done);
+    }
+  }
+  if (row == 0)
+    throw InputError(fmt::format("{}: no data rows after the header (line {})", m.path, parser.header_line_no()));
+  return row;
+}
+
+Recording ReadRecordingChunked(const std::string& path, const ReadOptions& opt) {
+  RecordingStream stream(path, opt);
+  std::vector<Recording> parts;
+  std::mutex mu;
+  stream.ForEachChunk({}, [&](std::size_t chunk, std::size_t, const Recording& rows) {
+    const std::lock_guard<std::mutex> lock(mu);
+    if (parts.size() <= chunk) parts.resize(chunk + 1);
+    parts[chunk] = rows;
+  });
+  Recording rec = stream.header();
+  std::size_t total = 0;
+  for (const auto& p : parts) total += p.rows;
+  const auto append = [&](std::vector<double> Recording::*member, std::size_t width) {
+    std::vector<double>& v = rec.*member;
+    if (parts.empty() || (parts.front().*member).empty()) return;
+    v.reserve(total * width);
+    for (const auto& p : parts) v.insert(v.end(), (p.*member).begin(), (p.*member).end());
+  };
+  append(&Recording::b_nT, 12);
+  append(&Recording::gref, 9);
+  append(&Recording::gtrue, 9);
+  append(&Recording::t_s, 1);
+  append(&Recording::attitude, 3);
+  append(&Recording::f_nT, 1);
+  append(&Recording::fref_nT, 1);
+  if (opt.keep_lines)
+    for (auto& p : parts)
+      for (auto& l : p.lines) rec.lines.push_back(std::move(l));
+  rec.rows = total;
+  return rec;
+}
+
+bool IsHdf5Recording(const std::string& path) {
+  if (!HasHdf5Signature(path)) return false;
+  const Hdf5RecordingFile f(path);
+  return std::find(f.names().begin(), f.names().end(), "b1x") != f.names().end();
+}
+
+}  // namespace gradcomp
