@@ -8,7 +8,13 @@
 //   DataPath/csv_parse/rows:N               ParseRecordingCsv on text in memory
 //   DataPath/csv_read/rows:N                ReadRecordingCsv of a file (page cache warm)
 //   DataPath/csv_read_lls/rows:N            ReadRecordingCsv + CalibrationProblem + lls:
-//                                           what `gradcomp calibrate --estimator lls` does
+//                                           the whole-file path
+//   DataPath/stream_csv_lls/rows:N          RecordingStream + StreamStatistics (chunks of
+//                                           64 Ki rows on every core) + lls: what
+//                                           `gradcomp calibrate --estimator lls` does
+//   DataPath/hdf5_read/rows:N               ReadRecordingChunked of the same rows as an
+//                                           HDF5 recording (bytes: its 8 B per value read)
+//   DataPath/stream_hdf5_lls/rows:N         calibrate's path from that HDF5 recording
 // bytes_per_second counts the bytes each benchmark actually reads (the CSV text for
 // the CSV benchmarks); items_per_second counts samples (rows).
 #include <cstdio>
@@ -19,6 +25,8 @@
 
 #include "bench/bench_common.hpp"
 #include "estimators/registry.hpp"
+#include "model/hdf5_recording.hpp"
+#include "model/recording_stream.hpp"
 
 namespace gradcomp::bench {
 
@@ -80,11 +88,18 @@ struct CsvFixture {
     rows = CsvRows();
     const char* tmp = std::getenv("TMPDIR");
     path = fmt::format("{}/gradcomp_bench_{}.csv", tmp && *tmp ? tmp : "/tmp", ::getpid());
-    WriteRecordingCsv(path, RepeatedSamples(rows), "gradcomp_bench");
+    h5 = path.substr(0, path.size() - 4) + ".h5";
+    const auto samples = RepeatedSamples(rows);
+    WriteRecordingCsv(path, samples, "gradcomp_bench");
+    WriteRecordingHdf5(h5, samples, "gradcomp_bench", nullptr);
     std::ifstream in(path, std::ios::binary);
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  ~CsvFixture() { std::remove(path.c_str()); }
+  ~CsvFixture() {
+    std::remove(path.c_str());
+    std::remove(h5.c_str());
+  }
+  std::string h5;
   CsvFixture(const CsvFixture&) = delete;
   CsvFixture& operator=(const CsvFixture&) = delete;
 };
@@ -133,6 +148,42 @@ void BM_CsvReadLls(benchmark::State& state) {
   SetCsvCounters(state, f);
 }
 
+// calibrate's streaming path: statistics chunk by chunk, then lls.
+void BM_StreamLls(benchmark::State& state, bool hdf5) {
+  const CsvFixture& f = Csv();
+  auto lls = DefaultRegistry().Create("lls");
+  const EstimatorOptions opt;
+  for (auto _ : state) {
+    RecordingStream stream(hdf5 ? f.h5 : f.path);
+    std::size_t rows = 0;
+    const ProblemStatistics st =
+        StreamStatistics(stream, BenchGradiometer().a(), stream.header().has_gref, 0, 0, 0, kStatisticsBlockRows, &rows);
+    const CalibrationProblem p(st, BenchGradiometer(), Mode::kReference, stream.header().has_gref);
+    const EstimatorSummary sum = lls->Solve(p, opt);
+    benchmark::DoNotOptimize(sum.theta.data());
+    if (rows != f.rows) return Fail(state, "row count mismatch");
+  }
+  if (hdf5) {
+    state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * f.rows));
+    state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * f.rows * 21 * sizeof(double)));
+  } else {
+    SetCsvCounters(state, f);
+  }
+}
+
+void BM_Hdf5Read(benchmark::State& state) {
+  const CsvFixture& f = Csv();
+  std::size_t columns = 0;
+  for (auto _ : state) {
+    const Recording rec = ReadRecordingChunked(f.h5);
+    benchmark::DoNotOptimize(rec.b_nT.data());
+    if (rec.rows != f.rows) return Fail(state, "row count mismatch");
+    columns = 4 + 12 + 9 + 9;
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * f.rows));
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * f.rows * columns * sizeof(double)));
+}
+
 }  // namespace
 
 void RegisterDataPathBenchmarks() {
@@ -160,6 +211,17 @@ void RegisterDataPathBenchmarks() {
                    1.0);
   ApplyRunSettings(benchmark::RegisterBenchmark("DataPath/csv_read_lls", BM_CsvReadLls)
                        ->ArgName("rows")->Arg(csv_rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                   1.0);
+  ApplyRunSettings(benchmark::RegisterBenchmark("DataPath/stream_csv_lls", [](benchmark::State& st) {
+                     BM_StreamLls(st, false);
+                   })->ArgName("rows")->Arg(csv_rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                   1.0);
+  ApplyRunSettings(benchmark::RegisterBenchmark("DataPath/hdf5_read", BM_Hdf5Read)
+                       ->ArgName("rows")->Arg(csv_rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                   1.0);
+  ApplyRunSettings(benchmark::RegisterBenchmark("DataPath/stream_hdf5_lls", [](benchmark::State& st) {
+                     BM_StreamLls(st, true);
+                   })->ArgName("rows")->Arg(csv_rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
                    1.0);
 }
 

@@ -180,6 +180,24 @@ def report(ctx, runs, bigo, rms, e2e, machine):
             w(f"| gradcomp simulate, {e2e.get('rows')} rows (setup of the above) | {e2e['simulate_s']:.2f} s | "
               f"{fmt_rate(e2e.get('bytes', 0) / e2e['simulate_s'], 'B/s')} | "
               f"{fmt_rate(e2e.get('rows', 0) / e2e['simulate_s'], '/s')} |")
+        rows = e2e.get("rows", 0)
+        if e2e.get("calibrate_hdf5_reference_s"):
+            t = sorted(e2e["calibrate_hdf5_reference_s"])[len(e2e["calibrate_hdf5_reference_s"]) // 2]
+            w(f"| gradcomp calibrate (lls, reference) from HDF5, {rows} rows, process end to end | {t:.2f} s | "
+              f"{fmt_rate(e2e.get('hdf5_bytes', 0) / t, 'B/s')} | {fmt_rate(rows / t, '/s')} |")
+        if e2e.get("compensate_s"):
+            t = e2e["compensate_s"]
+            w(f"| gradcomp compensate, {rows} rows, process end to end | {t:.2f} s | "
+              f"{fmt_rate(e2e.get('bytes', 0) / t, 'B/s')} | {fmt_rate(rows / t, '/s')} |")
+        if e2e.get("simulate_hdf5_s"):
+            t = e2e["simulate_hdf5_s"]
+            w(f"| gradcomp simulate --format hdf5, {rows} rows | {t:.2f} s | "
+              f"{fmt_rate(e2e.get('hdf5_bytes', 0) / t, 'B/s')} | {fmt_rate(rows / t, '/s')} |")
+        rss = e2e.get("peak_rss_kib") or {}
+        if any(rss.values()):
+            w("")
+            w("Peak resident memory (whole process): " + ", ".join(
+                f"{k.replace('_', ' ')} {v / 1024:.0f} MiB" for k, v in rss.items() if v))
     w("")
 
     # --- Kernels -------------------------------------------------------------------------

@@ -13,6 +13,7 @@
 
 #include "model/common.hpp"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace gradcomp {
@@ -150,6 +151,11 @@ Hdf5RecordingWriter::Hdf5RecordingWriter(const std::string& path, const Recordin
   std::string templ = path + ".tmp-XXXXXX";
   const int fd = ::mkstemp(templ.data());
   if (fd < 0) throw InputError(fmt::format("{}: cannot write here: {}", path, std::strerror(errno)));
+  // mkstemp creates 0600: give the file the mode a newly created file gets (0666
+  // less the umask), as the other writers' files have.
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::fchmod(fd, 0666 & ~mask);
   ::close(fd);
   m.tmp = templ;
   H5Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);

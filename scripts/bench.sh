@@ -2,7 +2,8 @@
 # Builds gradcomp in release mode, runs the benchmark suite (bench/, Google Benchmark)
 # and writes results/bench/:
 #   bench.json    Google Benchmark's JSON output
-#   e2e.json      `gradcomp calibrate` end to end on a 10^6-row recording
+#   e2e.json      `gradcomp simulate`, `calibrate` (from CSV and from HDF5) and
+#                 `compensate` end to end on a 10^6-row recording, with peak memory
 #   machine.json  where it ran
 #   bench.md      the Markdown table (also copied into bench/README.md)
 # Options: BENCH_FILTER=REGEX runs only matching benchmarks; BENCH_E2E_ROWS=N changes
@@ -35,28 +36,54 @@ rows=${BENCH_E2E_ROWS:-1000000}
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/gradcomp_bench.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
 e2e_json="$out/e2e.json"
+# Each command timed whole-process (wall clock) with its peak resident memory
+# (/usr/bin/time's maximum resident set size, KiB; 0 when /usr/bin/time is absent).
+run_timed() {  # command... -> "seconds peak_kib"
+  local t rss=0
+  t=$(now)
+  if [[ -x /usr/bin/time ]]; then
+    /usr/bin/time -f %M -o "$tmp/rss.txt" "$@" >"$tmp/cmd.log" 2>&1 || { cat "$tmp/cmd.log" >&2; exit 1; }
+    rss=$(tail -n 1 "$tmp/rss.txt")
+  else
+    "$@" >"$tmp/cmd.log" 2>&1 || { cat "$tmp/cmd.log" >&2; exit 1; }
+  fi
+  echo "$(elapsed "$t" "$(now)") $rss"
+}
 if [[ "${BENCH_SKIP_E2E:-0}" != "1" ]]; then
-  t0=$(now)
-  "$gradcomp" simulate experiments/lv2013.toml --samples "$rows" --out "$tmp/rec.csv" >/dev/null
-  sim_s=$(elapsed "$t0" "$(now)")
+  read -r sim_s sim_rss < <(run_timed "$gradcomp" simulate experiments/lv2013.toml --samples "$rows" --out "$tmp/rec.csv")
+  read -r sim_h5_s sim_h5_rss < <(run_timed "$gradcomp" simulate experiments/lv2013.toml --samples "$rows" \
+    --format hdf5 --out "$tmp/rec.h5")
   bytes=$(stat -c %s "$tmp/rec.csv")
-  run_calibrate() {  # mode -> seconds
-    local t
-    t=$(now)
-    "$gradcomp" calibrate "$tmp/rec.csv" --array experiments/lv2013.toml --mode "$1" --estimator lls \
-      --out "$tmp/coefficients.json" >"$tmp/calibrate.log" 2>&1 || { cat "$tmp/calibrate.log" >&2; exit 1; }
-    elapsed "$t" "$(now)"
+  h5_bytes=$(stat -c %s "$tmp/rec.h5")
+  run_calibrate() {  # recording mode -> "seconds peak_kib"
+    rm -f "$tmp/coefficients.json"
+    run_timed "$gradcomp" calibrate "$1" --array experiments/lv2013.toml --mode "$2" --estimator lls \
+      --out "$tmp/coefficients.json"
   }
-  ref=() con=()
-  for _ in 1 2 3; do ref+=("$(run_calibrate reference)"); done
-  con+=("$(run_calibrate constraint)")
-  echo "bench.sh: calibrate $rows rows (lls, reference): ${ref[*]} s; constraint: ${con[*]} s"
-  python3 - "$e2e_json" "$rows" "$bytes" "$sim_s" "${ref[*]}" "${con[*]}" <<'EOF'
+  ref=() con=() h5=() ref_rss=() h5_rss=()
+  for _ in 1 2 3; do read -r s m < <(run_calibrate "$tmp/rec.csv" reference); ref+=("$s"); ref_rss+=("$m"); done
+  read -r s m < <(run_calibrate "$tmp/rec.csv" constraint); con+=("$s")
+  for _ in 1 2 3; do read -r s m < <(run_calibrate "$tmp/rec.h5" reference); h5+=("$s"); h5_rss+=("$m"); done
+  rm -f "$tmp/comp.csv"
+  read -r comp_s comp_rss < <(run_timed "$gradcomp" compensate "$tmp/rec.csv" --coeffs "$tmp/coefficients.json" \
+    --out "$tmp/comp.csv")
+  echo "bench.sh: simulate $rows rows: CSV ${sim_s} s (${sim_rss} KiB), HDF5 ${sim_h5_s} s (${sim_h5_rss} KiB)"
+  echo "bench.sh: calibrate $rows rows (lls, reference) from CSV: ${ref[*]} s (${ref_rss[*]} KiB); constraint: ${con[*]} s"
+  echo "bench.sh: calibrate $rows rows (lls, reference) from HDF5: ${h5[*]} s (${h5_rss[*]} KiB)"
+  echo "bench.sh: compensate $rows rows: ${comp_s} s (${comp_rss} KiB)"
+  python3 - "$e2e_json" "$rows" "$bytes" "$sim_s" "${ref[*]}" "${con[*]}" "$h5_bytes" "${h5[*]}" "$sim_h5_s" \
+    "$comp_s" "${ref_rss[*]}" "${h5_rss[*]}" "$comp_rss" "$sim_rss" <<'EOF'
 import json, sys
-path, rows, size, sim, ref, con = sys.argv[1:]
+(path, rows, size, sim, ref, con, h5_size, h5, sim_h5, comp, ref_rss, h5_rss, comp_rss, sim_rss) = sys.argv[1:]
+floats = lambda s: [float(x) for x in s.split()]
 json.dump({"rows": int(rows), "bytes": int(size), "simulate_s": float(sim),
-           "calibrate_reference_s": [float(x) for x in ref.split()],
-           "calibrate_constraint_s": [float(x) for x in con.split()],
+           "calibrate_reference_s": floats(ref),
+           "calibrate_constraint_s": floats(con),
+           "hdf5_bytes": int(h5_size), "simulate_hdf5_s": float(sim_h5),
+           "calibrate_hdf5_reference_s": floats(h5),
+           "compensate_s": float(comp),
+           "peak_rss_kib": {"calibrate_csv": max(floats(ref_rss)), "calibrate_hdf5": max(floats(h5_rss)),
+                            "compensate": float(comp_rss), "simulate": float(sim_rss)},
            "page_cache": "warm (the file was just written)"}, open(path, "w"), indent=1)
 EOF
 else

@@ -118,7 +118,8 @@ TEST(StreamingCli, Hdf5RecordingWorksInCompensateAnalyzeAndImport) {
   std::string out_h5, out_csv;
   ASSERT_EQ(RunCli(cwd, "analyze rec.h5 --array " + Quote(kLv2013) + " --mode constraint", &out_h5).status, 0);
   ASSERT_EQ(RunCli(cwd, "analyze rec.csv --array " + Quote(kLv2013) + " --mode constraint", &out_csv).status, 0);
-  EXPECT_EQ(out_h5, out_csv);
+  ASSERT_EQ(out_h5.substr(0, 7), "rec.h5:");  // the report names its file, then is the same
+  EXPECT_EQ(out_h5.substr(6), out_csv.substr(7));
   // import: a CSV recording into HDF5 (by the .h5 name) and back.
   ASSERT_EQ(RunCli(cwd, "import rec.csv --out imported.h5").status, 0);
   EXPECT_TRUE(HasHdf5Signature(dir.File("imported.h5")));

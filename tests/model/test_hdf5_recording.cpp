@@ -75,6 +75,7 @@ TEST(Hdf5Recording, RoundTripEqualsTheCsvBitForBit) {
       ho.deflate_level = deflate;
       WriteRecordingHdf5(h5, samples, "a comment", &pos, ho);
       EXPECT_TRUE(HasHdf5Signature(h5));
+      EXPECT_EQ(test::FileMode(h5), test::NewFileMode());
       EXPECT_FALSE(HasHdf5Signature(csv));
       const Recording from_csv = ReadRecordingCsv(csv);
       ExpectSameRecording(ReadRecordingChunked(h5), from_csv);
