@@ -174,6 +174,7 @@ void RegisterKernelBenchmarks() {
     if (!model->UsesGradiometer()) continue;  // tolles-lawson: its own rows, no array or mode
     for (Mode mode : {Mode::kConstraint, Mode::kReference})
       for (bool gradient : {false, true}) {
+        if (!model->Supports(mode)) continue;  // sensors: the scalar mode only (it needs f_nT)
         const std::string name = fmt::format("ModelObjective/{}/{}/{}", model->Name(),
                                              gradient ? "value_and_gradient" : "value", ToString(mode));
         auto* b = benchmark::RegisterBenchmark(name.c_str(), [model, mode, gradient](benchmark::State& st) {

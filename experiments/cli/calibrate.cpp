@@ -136,7 +136,9 @@ Runner AddCalibrate(CLI::App& app) {
     if (a->intensity_nT) {
       const std::vector<std::string> keys = base_model.SettingKeys();
       if (std::find(keys.begin(), keys.end(), "intensity_nT") == keys.end())
-        throw InputError("--intensity-nT: only for the scalar mode (--mode scalar), which needs the field's magnitude");
+        throw InputError(fmt::format("--intensity-nT: model '{}' takes no field magnitude (only the scalar mode, "
+                                     "--mode scalar, with its model 'sensors' does)",
+                                     base_model.Name()));
       model_settings.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
     }
     {

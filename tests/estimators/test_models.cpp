@@ -43,14 +43,15 @@ RowMatrix NumericJacobian(const ModelProblem& p, std::size_t s, const Eigen::Vec
   return j;
 }
 
-TEST(Models, RegistryListsTheFourAndRejectsUnknownNames) {
-  ASSERT_EQ(Models().size(), 4u);
+TEST(Models, RegistryListsTheFiveAndRejectsUnknownNames) {
+  ASSERT_EQ(Models().size(), 5u);
   EXPECT_EQ(Models()[0]->Name(), "coefficients");
   EXPECT_EQ(&ModelByName("physical"), &PhysicalModel());
   EXPECT_EQ(ModelByName("eddy").Dimension(), 63);
   const std::string msg = test::InputErrorMessage([] { ModelByName("tolles_lawson"); });
   EXPECT_TRUE(test::Contains(msg, "tolles_lawson"));
-  EXPECT_TRUE(test::Contains(msg, "coefficients, physical, eddy, tolles-lawson"));
+  EXPECT_TRUE(test::Contains(msg, "coefficients, physical, eddy, tolles-lawson, sensors"));
+  EXPECT_EQ(ModelByName("sensors").Dimension(), 45);
 }
 
 TEST(CoefficientsModel, IsTodaysProblemBitForBit) {

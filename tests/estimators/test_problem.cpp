@@ -111,7 +111,7 @@ TEST(ProblemScaling, InternalRoundTripAndOrder) {
 TEST(ProblemErrors, ModesAndBoundsByName) {
   EXPECT_EQ(ModeFromString("constraint"), Mode::kConstraint);
   EXPECT_EQ(ModeFromString("reference"), Mode::kReference);
-  EXPECT_TRUE(test::Contains(test::InputErrorMessage([] { ModeFromString("both"); }), "constraint or reference"));
+  EXPECT_TRUE(test::Contains(test::InputErrorMessage([] { ModeFromString("both"); }), "constraint, reference or scalar"));
   const Bounds paper = Bounds::FromName("paper");
   EXPECT_EQ(paper.upper[0], 0.01);
   EXPECT_EQ(paper.upper[35], 10.0);

@@ -82,12 +82,11 @@ TEST_F(ScalarModeCli, RefusesWhatItCannotUse) {
   r = RunCli(Cwd(), "calibrate rec.csv --array s.toml --mode constraint --intensity-nT 50000 --estimator lls --out "
                     "c.json");
   EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(Contains(r.err, "only for the scalar mode")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "takes no field magnitude")) << r.err;
   r = RunCli(Cwd(), "calibrate rec.csv --array s.toml --mode scalar --intensity-nT 48 --estimator lls --out c.json");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "intensity_nT must be the field's magnitude in nT")) << r.err;
-  r = RunCli(Cwd(), "calibrate rec.csv --array s.toml --mode scalar --model physical --intensity-nT 50000 "
-                    "--estimator lls --out c.json");
+  r = RunCli(Cwd(), "calibrate rec.csv --array s.toml --mode scalar --model physical --estimator lls --out c.json");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "does not support mode 'scalar'")) << r.err;
 }

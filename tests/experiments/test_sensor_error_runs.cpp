@@ -68,8 +68,9 @@ TEST(SensorErrorRuns, TheTargetsDifferencesStayDistorted) {
 // they imply exactly, with neither a reference tensor nor the seed's constraints.
 TEST(SensorErrorRuns, TheScalarModeCalibratesWithoutAReference) {
   std::string text = kSensorErrors;
-  text.replace(text.find("mode = [\"reference\"]"), 21, "mode = [\"scalar\"]");
-  text.replace(text.find("samples = 40"), 12, "samples = 100");
+  const std::string reference_mode = "mode = [\"reference\"]", calibration_samples = "samples = 40";
+  text.replace(text.find(reference_mode), reference_mode.size(), "mode = [\"scalar\"]");
+  text.replace(text.find(calibration_samples), calibration_samples.size(), "samples = 100");
   const TrialRow r = RunOne(text);
   EXPECT_EQ(r.mode, Mode::kScalar);
   EXPECT_EQ(r.rank, 45);
