@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/QR>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "estimators/estimator.hpp"
@@ -67,8 +68,15 @@ SensorModelImpl::SensorModelImpl(double intensity_nT) : intensity_nT_(intensity_
 
 std::shared_ptr<const CalibrationModel> SensorModelImpl::Configure(const Settings& settings) const {
   if (settings.empty()) return std::shared_ptr<const CalibrationModel>(std::shared_ptr<const CalibrationModel>(), this);
-  settings.RejectUnknown("model 'sensors'", {"intensity_nT"});
-  const double f = settings.Number("intensity_nT", 0);
+  double f = 0;
+  for (const auto& [key, value] : settings.values()) {
+    if (key != "intensity_nT")
+      throw InputError(fmt::format("model 'sensors': unknown setting '{}'; known: intensity_nT", key));
+    char* end = nullptr;
+    f = std::strtod(value.c_str(), &end);
+    if (value.empty() || end != value.c_str() + value.size())
+      throw InputError(fmt::format("model 'sensors': intensity_nT must be a number of nT, got '{}'", value));
+  }
   if (!(f >= 1000 && f <= 100000))
     throw InputError(fmt::format("model 'sensors': intensity_nT must be the field's magnitude in nT, between 1000 "
                                  "and 100000 (the Earth's is 22000 to 67000); got {}",

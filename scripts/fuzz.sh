@@ -19,7 +19,7 @@ model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
         estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp
-        estimators/sensor_model.cpp estimators/uncertainty.cpp)
+        estimators/sensor_model.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
 flight=(model/flight_import.cpp model/column_map.cpp model/hdf5_file.cpp model/hdf5_recording.cpp model/recording_stream.cpp model/mat_file.cpp model/xyz_file.cpp)
 read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5)"
@@ -64,11 +64,13 @@ link() {  # name, sources..., then -- libraries
 recording_srcs=(tests/fuzz/fuzz_recording.cpp "${model[@]}")
 experiment_srcs=(tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp
                  experiments/config/sweep.cpp "${models[@]}" "${model[@]}" "${flight[@]}")
-coefficients_srcs=(tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" "${model[@]}")
+# The calibration problem streams recordings (model/recording_stream.cpp, HDF5 too).
+coefficients_srcs=(tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" "${model[@]}"
+                   "${flight[@]}")
 compile_all "${recording_srcs[@]}" "${experiment_srcs[@]}" "${coefficients_srcs[@]}"
 link fuzz_recording "${recording_srcs[@]}"
 link fuzz_experiment "${experiment_srcs[@]}" -- -ltomlplusplus "${flight_libs[@]}"
-link fuzz_coefficients "${coefficients_srcs[@]}"
+link fuzz_coefficients "${coefficients_srcs[@]}" -- -ltomlplusplus "${flight_libs[@]}"
 
 status=0
 for target in recording experiment coefficients; do

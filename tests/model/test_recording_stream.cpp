@@ -79,7 +79,8 @@ Collected Stream(const std::string& path, std::size_t chunk_rows, std::size_t al
 }
 
 bool SameBits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+  // memcmp may not be given the null data() of an empty vector.
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
 }
 
 TEST(RecordingStream, RowsEqualTheWholeFileReaderForAnyChunkSizeAndThreadCount) {
