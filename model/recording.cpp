@@ -76,6 +76,52 @@ struct Target {
   std::uint8_t index = 0;
 };
 
+// One data row's values by slot, as the text and the column parsers store them; absent
+// sensors stay NaN.
+struct RowValues {
+  double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0, fr = 0.0;
+  RowValues() { std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN()); }
+  // Field values limited to |x| <= kMaxAbsValue (not t or the attitude).
+  static bool Bounded(Slot s) {
+    return s == Slot::kB || s == Slot::kGref || s == Slot::kGtrue || s == Slot::kF || s == Slot::kFref;
+  }
+  void Set(Target tg, double v) {
+    switch (tg.slot) {
+      case Slot::kB: b[tg.index] = v; break;
+      case Slot::kGref: gr[tg.index] = v; break;
+      case Slot::kGtrue: gt[tg.index] = v; break;
+      case Slot::kAttitude: att[tg.index] = v; break;
+      case Slot::kT: t = v; break;
+      case Slot::kF: fs = v; break;
+      case Slot::kFref: fr = v; break;
+      case Slot::kIgnore: break;
+    }
+  }
+  // The row's values onto the columns rec has (rows and lines are the caller's).
+  void AppendTo(Recording& rec) const {
+    rec.b_nT.insert(rec.b_nT.end(), b, b + 12);
+    if (rec.has_gref) rec.gref.insert(rec.gref.end(), gr, gr + 9);
+    if (rec.has_gtrue) rec.gtrue.insert(rec.gtrue.end(), gt, gt + 9);
+    if (rec.has_attitude) rec.attitude.insert(rec.attitude.end(), att, att + 3);
+    if (rec.has_t) rec.t_s.push_back(t);
+    if (rec.has_f) rec.f_nT.push_back(fs);
+    if (rec.has_fref) rec.fref_nT.push_back(fr);
+  }
+};
+
+// Room for `rows` more rows in every column rec has, through `reserve(vector, size)`.
+template <typename Reserve>
+void ReserveRows(Recording& rec, std::size_t rows, Reserve reserve) {
+  const auto more = [&](std::vector<double>& v, std::size_t width) { reserve(v, v.size() + width * rows); };
+  more(rec.b_nT, 12);
+  if (rec.has_gref) more(rec.gref, 9);
+  if (rec.has_gtrue) more(rec.gtrue, 9);
+  if (rec.has_attitude) more(rec.attitude, 3);
+  if (rec.has_t) more(rec.t_s, 1);
+  if (rec.has_f) more(rec.f_nT, 1);
+  if (rec.has_fref) more(rec.fref_nT, 1);
+}
+
 constexpr double kMaxAbsValue = 1e9;
 
 // reserve() and, for large buffers, ask for transparent huge pages before the first
@@ -368,18 +414,10 @@ void CsvRecordingParser::ParseRows(std::string_view text, std::size_t line_no_be
   std::string_view line;
   const std::size_t estimate =
       static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
-  const auto reserve = [&](std::vector<double>& v, std::size_t width) { ReserveLarge(v, v.size() + width * estimate); };
-  reserve(rec.b_nT, 12);
-  if (rec.has_gref) reserve(rec.gref, 9);
-  if (rec.has_gtrue) reserve(rec.gtrue, 9);
-  if (rec.has_attitude) reserve(rec.attitude, 3);
-  if (rec.has_t) reserve(rec.t_s, 1);
-  if (rec.has_f) reserve(rec.f_nT, 1);
-  if (rec.has_fref) reserve(rec.fref_nT, 1);
+  ReserveRows(rec, estimate, ReserveLarge);
   if (opt.keep_lines) rec.lines.reserve(rec.lines.size() + estimate);
   const std::size_t ncol = names.size();
-  double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0, fr = 0.0;
-  std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN());  // absent sensors
+  RowValues row;
   while (reader.Next(&line)) {
     if (IsBlank(line)) continue;
     std::size_t col = 0;
@@ -417,23 +455,11 @@ void CsvRecordingParser::ParseRows(std::string_view text, std::size_t line_no_be
         if (res.ec == std::errc::result_out_of_range || !std::isfinite(v))
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",
                                        source, reader.line_no(), col + 1, names[col], trimmed_field(fstart)));
-        const bool bounded =
-            tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue || tg.slot == Slot::kF ||
-            tg.slot == Slot::kFref;
-        if (bounded && std::fabs(v) > kMaxAbsValue)
+        if (RowValues::Bounded(tg.slot) && std::fabs(v) > kMaxAbsValue)
           throw InputError(fmt::format("{}: line {}, column {} ({}): value {} is out of range (|x| <= {:g})",
                                        source, reader.line_no(), col + 1, names[col], trimmed_field(fstart),
                                        kMaxAbsValue));
-        switch (tg.slot) {
-          case Slot::kB: b[tg.index] = v; break;
-          case Slot::kGref: gr[tg.index] = v; break;
-          case Slot::kGtrue: gt[tg.index] = v; break;
-          case Slot::kAttitude: att[tg.index] = v; break;
-          case Slot::kT: t = v; break;
-          case Slot::kF: fs = v; break;
-          case Slot::kFref: fr = v; break;
-          case Slot::kIgnore: break;
-        }
+        row.Set(tg, v);
         p = r;
       }
       ++col;
@@ -443,13 +469,7 @@ void CsvRecordingParser::ParseRows(std::string_view text, std::size_t line_no_be
     if (col != ncol)
       throw InputError(fmt::format("{}: line {}: too few fields: expected {} as in the header, found {}",
                                    source, reader.line_no(), ncol, col));
-    rec.b_nT.insert(rec.b_nT.end(), b, b + 12);
-    if (rec.has_gref) rec.gref.insert(rec.gref.end(), gr, gr + 9);
-    if (rec.has_gtrue) rec.gtrue.insert(rec.gtrue.end(), gt, gt + 9);
-    if (rec.has_attitude) rec.attitude.insert(rec.attitude.end(), att, att + 3);
-    if (rec.has_t) rec.t_s.push_back(t);
-    if (rec.has_f) rec.f_nT.push_back(fs);
-    if (rec.has_fref) rec.fref_nT.push_back(fr);
+    row.AppendTo(rec);
     if (opt.keep_lines) rec.lines.emplace_back(line);
     ++rec.rows;
   }
@@ -460,16 +480,8 @@ void CsvRecordingParser::AppendColumns(const std::vector<const double*>& columns
   const std::string& source = header_.source;
   const std::size_t ncol = names_.size();
   if (columns.size() != ncol) throw std::logic_error("AppendColumns: one pointer per header column expected");
-  const auto reserve = [&](std::vector<double>& v, std::size_t width) { v.reserve(v.size() + width * count); };
-  reserve(rec.b_nT, 12);
-  if (rec.has_gref) reserve(rec.gref, 9);
-  if (rec.has_gtrue) reserve(rec.gtrue, 9);
-  if (rec.has_attitude) reserve(rec.attitude, 3);
-  if (rec.has_t) reserve(rec.t_s, 1);
-  if (rec.has_f) reserve(rec.f_nT, 1);
-  if (rec.has_fref) reserve(rec.fref_nT, 1);
-  double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0, fr = 0.0;
-  std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN());  // absent sensors
+  ReserveRows(rec, count, [](std::vector<double>& v, std::size_t n) { v.reserve(n); });
+  RowValues row;
   for (std::size_t r = 0; r < count; ++r) {
     for (std::size_t col = 0; col < ncol; ++col) {
       const Target tg = TargetOf(targets_[col]);
@@ -478,29 +490,12 @@ void CsvRecordingParser::AppendColumns(const std::vector<const double*>& columns
       if (!std::isfinite(v))
         throw InputError(fmt::format("{}: row {}, column {}: expected a finite number, got {}", source,
                                      first_row + r + 1, names_[col], v));
-      const bool bounded = tg.slot == Slot::kB || tg.slot == Slot::kGref || tg.slot == Slot::kGtrue ||
-                           tg.slot == Slot::kF || tg.slot == Slot::kFref;
-      if (bounded && std::fabs(v) > kMaxAbsValue)
+      if (RowValues::Bounded(tg.slot) && std::fabs(v) > kMaxAbsValue)
         throw InputError(fmt::format("{}: row {}, column {}: value {} is out of range (|x| <= {:g})", source,
                                      first_row + r + 1, names_[col], v, kMaxAbsValue));
-      switch (tg.slot) {
-        case Slot::kB: b[tg.index] = v; break;
-        case Slot::kGref: gr[tg.index] = v; break;
-        case Slot::kGtrue: gt[tg.index] = v; break;
-        case Slot::kAttitude: att[tg.index] = v; break;
-        case Slot::kT: t = v; break;
-        case Slot::kF: fs = v; break;
-        case Slot::kFref: fr = v; break;
-        case Slot::kIgnore: break;
-      }
+      row.Set(tg, v);
     }
-    rec.b_nT.insert(rec.b_nT.end(), b, b + 12);
-    if (rec.has_gref) rec.gref.insert(rec.gref.end(), gr, gr + 9);
-    if (rec.has_gtrue) rec.gtrue.insert(rec.gtrue.end(), gt, gt + 9);
-    if (rec.has_attitude) rec.attitude.insert(rec.attitude.end(), att, att + 3);
-    if (rec.has_t) rec.t_s.push_back(t);
-    if (rec.has_f) rec.f_nT.push_back(fs);
-    if (rec.has_fref) rec.fref_nT.push_back(fr);
+    row.AppendTo(rec);
     if (opt_.keep_lines) {
       std::string line;
       for (std::size_t c = 0; c < ncol; ++c)
