@@ -4,6 +4,7 @@ add_library(gradcomp_model
   suggest.cpp
   localisation.cpp
   gradiometer.cpp
+  array_geometry.cpp
   background.cpp
   vehicle.cpp
   compensation.cpp

@@ -10,6 +10,7 @@ add_executable(gradcomp_model_tests
   model/test_dipole.cpp
   model/test_localisation.cpp
   model/test_gradiometer.cpp
+  model/test_array_geometry.cpp
   model/test_interference.cpp
   model/test_background.cpp
   model/test_trajectory.cpp
