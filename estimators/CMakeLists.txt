@@ -11,6 +11,7 @@ add_library(gradcomp_estimators
   registry.cpp
   lls.cpp
   uncertainty.cpp
+  array_identifiability.cpp
   dipole_fit.cpp
   ellipsoid_fit.cpp
   versions.cpp

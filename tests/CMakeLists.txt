@@ -64,6 +64,7 @@ add_executable(gradcomp_estimators_tests
   estimators/test_lls.cpp
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp
+  estimators/test_array_identifiability.cpp
   estimators/test_faults.cpp
   estimators/test_dipole_fit.cpp
   estimators/test_models.cpp
