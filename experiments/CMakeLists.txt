@@ -59,6 +59,7 @@ add_library(gradcomp_experiments_cli
   cli/import.cpp
   cli/calibrate_model.cpp
   cli/models.cpp
+  cli/arrays.cpp
   cli/estimators.cpp
   cli/rerun.cpp
   cli/parse_errors.cpp)

@@ -27,6 +27,7 @@ Runner AddCompensate(CLI::App& app);
 Runner AddLocate(CLI::App& app);
 Runner AddEstimators(CLI::App& app);
 Runner AddModels(CLI::App& app);
+Runner AddArrays(CLI::App& app);
 Runner AddRun(CLI::App& app);
 Runner AddMerge(CLI::App& app);
 Runner AddAnalyze(CLI::App& app);

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   runners.push_back(gradcomp::cli::AddReport(app));
   runners.push_back(gradcomp::cli::AddEstimators(app));
   runners.push_back(gradcomp::cli::AddModels(app));
+  runners.push_back(gradcomp::cli::AddArrays(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
