@@ -48,6 +48,7 @@ add_executable(gradcomp_experiments_tests
   experiments/test_calibrate_bounds_cli.cpp
   experiments/test_dry_run_cli.cpp
   experiments/test_estimators_cli.cpp
+  experiments/test_arrays_cli.cpp
   experiments/test_streaming_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
