@@ -15,23 +15,23 @@ namespace {
 // observability analysis.
 constexpr double kRankTol = 1e-9;
 
-int NumericalRank(const Eigen::MatrixXd& m) {
+int NumericalRank(const Eigen::MatrixXd& m, double rank_tol = kRankTol) {
   if (m.size() == 0) return 0;
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(m);
   const auto& s = svd.singularValues();
   if (s.size() == 0 || !(s[0] > 0)) return 0;
   int rank = 0;
   for (Eigen::Index i = 0; i < s.size(); ++i)
-    if (s[i] > kRankTol * s[0]) ++rank;
+    if (s[i] > rank_tol * s[0]) ++rank;
   return rank;
 }
 
 // Is the functional f (a row) a combination of the rows of m?
-bool InRowSpace(const Eigen::MatrixXd& m, const Eigen::RowVectorXd& f) {
+bool InRowSpace(const Eigen::MatrixXd& m, const Eigen::RowVectorXd& f, double rank_tol) {
   Eigen::MatrixXd stacked(m.rows() + 1, f.size());
   if (m.rows() > 0) stacked.topRows(m.rows()) = m;
   stacked.row(m.rows()) = f;
-  return NumericalRank(stacked) == NumericalRank(m);
+  return NumericalRank(stacked, rank_tol) == NumericalRank(m, rank_tol);
 }
 
 std::string ComponentName(int i) { return std::string("G") + kTensorSuffix[static_cast<std::size_t>(i)]; }
@@ -191,7 +191,7 @@ Eigen::Matrix<double, 9, 5> SymmetricTracelessBasis() {
   return t;
 }
 
-TensorObservability ObservabilityOfDirections(const Eigen::MatrixXd& directions) {
+TensorObservability ObservabilityOfDirections(const Eigen::MatrixXd& directions, double rank_tol) {
   // The data of one sample fix G V_k: the nine-component design D9 = I_3 kron V_k^T
   // (row (j, l) reads row j of G along direction l). In the symmetric traceless
   // parameters, D5 = D9 T. A component is measured when its unit functional is in the
@@ -202,15 +202,15 @@ TensorObservability ObservabilityOfDirections(const Eigen::MatrixXd& directions)
   const Eigen::MatrixXd d9 = KronI3(directions.transpose());
   const Eigen::Matrix<double, 9, 5> t = SymmetricTracelessBasis();
   const Eigen::MatrixXd d5 = d9.rows() > 0 ? Eigen::MatrixXd(d9 * t) : Eigen::MatrixXd(0, 5);
-  o.measured_rank = NumericalRank(d9);
-  o.fit_rank = NumericalRank(d5);
+  o.measured_rank = NumericalRank(d9, rank_tol);
+  o.fit_rank = NumericalRank(d5, rank_tol);
   for (int i = 0; i < 9; ++i) {
     Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(9);
     e[i] = 1.0;
     ComponentStatus& s = o.status[static_cast<std::size_t>(i)];
-    if (InRowSpace(d9, e))
+    if (InRowSpace(d9, e, rank_tol))
       s = ComponentStatus::kMeasured;
-    else if (InRowSpace(d5, e * t))
+    else if (InRowSpace(d5, e * t, rank_tol))
       s = ComponentStatus::kInferred;
     else
       s = ComponentStatus::kUnobservable;
@@ -287,13 +287,16 @@ ArrayGeometry ArrayGeometry::FromPositions(const std::vector<Vec3>& positions_m,
   const Vec3& s = g.singular_values_;
   const Eigen::MatrixXd& v = svd.matrixV();
 
-  // What the geometry can still measure when refused: the directions above 1 / limit.
+  // What the geometry can still measure when refused: the directions above 1 / limit,
+  // known to that precision (a plane tilted by less than 1 / limit still measures its
+  // nearest axes' columns).
   auto still = [&]() {
     int k = 0;
     for (int i = 0; i < 3; ++i)
       if (s[0] > 0 && s[i] > s[0] / max_condition) ++k;
     if (k == 0) return std::string("it measures nothing");
-    return fmt::format("as {} it {}", SpanName(k), ObservabilityOfDirections(v.leftCols(k)).Describe());
+    return fmt::format("as {} it {}", SpanName(k),
+                       ObservabilityOfDirections(v.leftCols(k), 1.0 / max_condition).Describe());
   };
   auto cond_of = [&](int k) { return k >= 1 && s[k - 1] > 0 ? s[0] / s[k - 1] : std::numeric_limits<double>::infinity(); };
   const std::string svs = fmt::format("singular values of the baselines {:.3g} {:.3g} {:.3g} m", s[0], s[1], s[2]);

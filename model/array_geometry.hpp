@@ -116,8 +116,9 @@ struct TensorObservability {
 };
 
 // What a set of spanned directions (3 x k, orthonormal columns) can see, decided by
-// rank computations (see the header comment).
-TensorObservability ObservabilityOfDirections(const Eigen::MatrixXd& directions);
+// rank computations (see the header comment) with a relative singular-value tolerance
+// (a direction tilted out of the span by less than about rank_tol still counts).
+TensorObservability ObservabilityOfDirections(const Eigen::MatrixXd& directions, double rank_tol = 1e-9);
 
 // Orthonormal basis (Frobenius) of the symmetric traceless tensors, 9 x 5 in Tensor9
 // order: (xy + yx)/sqrt2, (xz + zx)/sqrt2, (yz + zy)/sqrt2, (xx - yy)/sqrt2,

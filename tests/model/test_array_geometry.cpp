@@ -277,6 +277,7 @@ TEST(ArrayGeometry, DegenerateGeometriesAreRefusedWithTheConditionNumber) {
   });
   EXPECT_TRUE(Contains(msg, "condition number of the baseline matrix over 3 directions is 1.")) << msg;
   EXPECT_TRUE(Contains(msg, "e+08")) << msg;
+  EXPECT_TRUE(Contains(msg, "as a plane it measures Gxx Gxy Gyx Gyy Gzx Gzy")) << msg;
   // A declared plane whose sensors lie on a line.
   msg = InputErrorMessage([] {
     ArrayGeometry::FromPositions({Vec3::Zero(), Vec3(1, 0, 0), Vec3(2, 0, 0), Vec3(3, 0, 0)}, 2);
