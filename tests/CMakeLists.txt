@@ -10,6 +10,7 @@ add_executable(gradcomp_model_tests
   model/test_dipole.cpp
   model/test_localisation.cpp
   model/test_gradiometer.cpp
+  model/test_array_geometry.cpp
   model/test_interference.cpp
   model/test_background.cpp
   model/test_trajectory.cpp
@@ -47,6 +48,7 @@ add_executable(gradcomp_experiments_tests
   experiments/test_calibrate_bounds_cli.cpp
   experiments/test_dry_run_cli.cpp
   experiments/test_estimators_cli.cpp
+  experiments/test_arrays_cli.cpp
   experiments/test_streaming_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
@@ -63,6 +65,7 @@ add_executable(gradcomp_estimators_tests
   estimators/test_lls.cpp
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp
+  estimators/test_array_identifiability.cpp
   estimators/test_faults.cpp
   estimators/test_dipole_fit.cpp
   estimators/test_models.cpp
