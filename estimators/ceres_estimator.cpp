@@ -219,6 +219,13 @@ class CeresEstimator final : public Estimator {
   double PlannedSeconds(long long samples, const EstimatorOptions&) const override {
     return 2e-3 + 1e-4 * static_cast<double>(samples);
   }
+  // One residual block per sample: the Jacobian and residuals Ceres evaluates into and
+  // the copy its linear solver builds (2 x n x (d + 1) doubles), plus the block's own
+  // bookkeeping (about 200 bytes). Measured: 5.6 kB per sample for the coefficients'
+  // reference mode (n = 9, d = 36), against 5.5 kB from this formula.
+  double PlannedBytesPerSample(int residuals_per_sample, int dimension) const override {
+    return 2.0 * residuals_per_sample * (dimension + 1) * sizeof(double) + 200.0;
+  }
   static const EstimatorInfo& info() {
     static const EstimatorInfo i{"ceres",
                                  "Ceres Levenberg-Marquardt on per-sample residuals, analytic Jacobian, "

@@ -158,6 +158,8 @@ double Estimator::PlannedSeconds(long long samples, const EstimatorOptions&) con
   return 2e-3 + 1e-7 * static_cast<double>(samples);
 }
 
+double Estimator::PlannedBytesPerSample(int, int) const { return 0.0; }
+
 EstimatorSummary Estimator::DoSolve(const CalibrationProblem&, const EstimatorOptions&, const Bounds&) {
   throw std::logic_error(fmt::format("estimator '{}' implements neither DoSolve nor DoSolveModel", Info().name));
 }

@@ -140,6 +140,11 @@ class Estimator {
   // and never used to stop a solve. Throws InputError for invalid settings.
   // Default: a local gradient-based solve on the sufficient statistics.
   virtual double PlannedSeconds(long long samples, const EstimatorOptions& options) const;
+  // Bytes the solve holds per calibration sample beyond the problem itself (a run's
+  // memory estimate, `run --dry-run`), for a model with `residuals_per_sample`
+  // residuals and `dimension` parameters. Default 0: the estimators that work on the
+  // sufficient statistics or evaluate F sample by sample hold nothing per sample.
+  virtual double PlannedBytesPerSample(int residuals_per_sample, int dimension) const;
 
  protected:
   // The options common to every estimator (EstimatorOptions::IsValid).

@@ -38,6 +38,8 @@ add_library(gradcomp_experiments_run
   run/shard_plan.cpp
   run/runner.cpp
   run/localisation_metric.cpp
+  run/memory_plan.cpp
+  run/effective_experiment.cpp
   run/mode_evaluation.cpp
   run/scalar_evaluation.cpp
   run/model_analysis.cpp)

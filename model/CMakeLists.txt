@@ -20,7 +20,8 @@ add_library(gradcomp_model
   csv_table.cpp
   column_map.cpp
   flight_import.cpp
-  sensor_errors.cpp)
+  sensor_errors.cpp
+  plausibility.cpp)
 target_include_directories(gradcomp_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(gradcomp_model PUBLIC Eigen3::Eigen fmt::fmt PRIVATE gradcomp_warnings)
 

@@ -58,6 +58,7 @@ Runner AddAnalyze(CLI::App& app) {
     // The same rows calibrate --first/--samples would calibrate on.
     const auto [first, count] = SelectRows(all.rows, a->first, a->samples);
     const Recording rec = all.Slice(static_cast<std::size_t>(first), static_cast<std::size_t>(count));
+    WarnFieldUnits(rec, 0, rec.rows, a->recording);
     if (model.Name() != CoefficientsModel().Name()) {
       const ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, a->sigma, tol);
       fmt::print("{}", a->json ? ToJson(r) : ToText(r));

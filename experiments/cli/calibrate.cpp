@@ -78,6 +78,14 @@ bool IsRecordingFile(const std::string& path) {
 }
 }  // namespace
 
+void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording) {
+  for (const auto& w : FieldLevelWarnings(levels, recording)) fmt::print(stderr, "gradcomp: warning: {}\n", w);
+}
+
+void WarnFieldUnits(const Recording& rec, std::size_t first, std::size_t count, const std::string& recording) {
+  WarnFieldUnits(FieldLevels(rec, first, count), recording);
+}
+
 Settings ParseSettings(const std::vector<std::string>& kv) {
   Settings s;
   for (const auto& item : kv) {
@@ -202,6 +210,17 @@ Runner AddCalibrate(CLI::App& app) {
       throw InputError(fmt::format("{}: {} sample(s) given; {} mode needs at least {} samples (4 unknowns per "
                                    "coefficient group: phi = [B1', 1])",
                                    a->recording, count, ToString(mode), kMinSamples));
+    if (streaming) {
+      // The RMS of |B_1| from the statistics: Phi's top-left block sums B_1 B_1^T kScaleK^2.
+      RecordingFieldLevels levels;
+      levels.f_rms_nT = std::nan("");
+      if (streamed->samples > 0)
+        levels.sensor1_rms_nT =
+            std::sqrt(streamed->phi.topLeftCorner<3, 3>().trace() / static_cast<double>(streamed->samples)) / kScaleK;
+      WarnFieldUnits(levels, a->recording);
+    } else {
+      WarnFieldUnits(*whole, static_cast<std::size_t>(first), static_cast<std::size_t>(count), a->recording);
+    }
     if (gradiometer && mode == Mode::kReference && !header.has_gref)
       fmt::print(stderr,
                  "gradcomp: warning: {} has no gref_* columns: reference mode assumes a zero reference "

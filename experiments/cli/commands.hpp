@@ -12,6 +12,8 @@
 
 #include "estimators/estimator.hpp"
 #include "model/common.hpp"
+#include "model/plausibility.hpp"
+#include "model/recording.hpp"
 
 namespace gradcomp::cli {
 
@@ -54,6 +56,12 @@ struct NamedArray {
   std::array<Vec3, 4> positions_m;
 };
 void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b);
+
+// Prints a warning (stderr) for each field level of rows [first, first + count) of a
+// recording that is nowhere near the Earth's field (model/plausibility.hpp): numbers
+// in µT, gauss or pT read as nT.
+void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording);
+void WarnFieldUnits(const Recording& rec, std::size_t first, std::size_t count, const std::string& recording);
 
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);

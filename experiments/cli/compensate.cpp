@@ -68,6 +68,7 @@ Runner AddCompensate(CLI::App& app) {
       ro.keep_lines = true;
       ro.min_sensors = model.SensorsNeeded();
       const Recording rec = ReadRecording(a->recording, ro, a->map);
+      WarnFieldUnits(rec, 0, rec.rows, a->recording);
       if (!rec.has_f)
         throw InputError(fmt::format("{}: model '{}' compensates the scalar magnetometer column f_nT, which the "
                                      "recording lacks",
@@ -99,6 +100,7 @@ Runner AddCompensate(CLI::App& app) {
     ReadOptions ro;
     ro.keep_lines = true;
     const Recording rec = ReadRecording(a->recording, ro, a->map);
+    WarnFieldUnits(rec, 0, rec.rows, a->recording);
     const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
     if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);
     if (rec.has_array)

@@ -181,6 +181,7 @@ Runner AddLocate(CLI::App& app) {
     ReadOptions ro;
     ro.keep_lines = true;
     const Recording rec = ReadRecording(a->recording, ro, a->map);
+    WarnFieldUnits(rec, 0, rec.rows, a->recording);
     const std::vector<std::string> header = SplitHeader(rec.header_line);
     const std::vector<Vec3> vehicle = ReadGroup(rec, header, kVehicleColumns, "vehicle position");
     const std::vector<Vec3> truth = ReadGroup(rec, header, kTruthColumns, "true target position");

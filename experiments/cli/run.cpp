@@ -72,8 +72,8 @@ Runner AddRun(CLI::App& app) {
   sub->add_flag("--quiet", a->quiet, "No progress output and no table on stdout");
   sub->add_flag("--dry-run", a->dry_run,
                 "Check the experiment and its estimator settings, print the plan (trials and planned cost, per "
-                "shard with --shard) and the output directory (new, or a collision with a run in it), and exit "
-                "without running");
+                "shard with --shard; the memory it needs) and the output directory (new, or a collision with a run "
+                "in it), and exit without running (exit 2 when the run would not fit in memory)");
   sub->add_flag("--plots", a->plots, "Draw the figures with scripts/plot.py after the run (needs python3-matplotlib)");
   sub->add_flag("--report", a->report,
                 "Write the run report (one self-contained HTML page, DIR/report.html) after the run");
@@ -89,9 +89,11 @@ Runner AddRun(CLI::App& app) {
     if (!a->shard.empty()) opt.shard = ParseShard(a->shard);
     if (a->dry_run) {
       const PreparedExperiment prepared = PrepareExperiment(a->experiment, opt.model);
-      fmt::print("{}", PlanText(prepared, opt.shard));
+      for (const auto& w : prepared.warnings) fmt::print(stderr, "gradcomp: warning: {}\n", w);
+      fmt::print("{}", PlanText(prepared, opt.shard, opt.threads));
       fmt::print("{}", OutputDirectoryText(opt.out_dir.empty() ? DefaultRunDir(prepared.cfg.name, opt.shard) : opt.out_dir,
                                            opt.resume));
+      CheckRunMemory(prepared, opt.shard, opt.threads);  // the run would refuse it: so does the plan
       return 0;
     }
     const RunResult run = RunExperiment(a->experiment, opt);

@@ -4,6 +4,7 @@
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/results/output_guard.hpp"
+#include "experiments/run/memory_plan.hpp"
 #include "model/compensation.hpp"
 #include "model/hdf5_recording.hpp"
 #include "model/recording.hpp"
@@ -35,6 +36,7 @@ Runner AddSimulate(CLI::App& app) {
     if (!sub->parsed()) return -1;
     RefuseOverwrite({"--out", args->out}, {{"the scenario", args->scenario}});
     const ExperimentConfig cfg = LoadExperiment(args->scenario);
+    for (const auto& w : cfg.warnings) fmt::print(stderr, "gradcomp: warning: {}\n", w);
     if (cfg.recording)
       throw InputError(fmt::format("{}: its data come from [recording] ({}): nothing to simulate", args->scenario,
                                    cfg.recording->file));
@@ -45,9 +47,31 @@ Runner AddSimulate(CLI::App& app) {
       n = static_cast<std::size_t>(*args->samples);
     }
     const std::uint64_t seed = args->seed ? ParseSeed(*args->seed, "--seed") : cfg.seed;
-    const auto samples = Simulate(cfg.scenario, n, seed);
     const RecordingFormat format = OutputRecordingFormat(args->format, args->out);
     if (args->deflate < 0 || args->deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
+    {
+      // Said before anything is simulated: the file's size, and the memory the samples
+      // and the written file take (refused beyond the machine's).
+      const double columns = 4 + 12 + 9 + 9 + (cfg.scenario.vehicle.scalar ? 2 : 0);
+      const double rows = static_cast<double>(n);
+      const bool csv = format == RecordingFormat::kCsv;
+      // CSV: a number in shortest round-trip form takes at most 24 characters and a
+      // separator; HDF5: 8 bytes each, before compression.
+      const double file_bytes = rows * columns * (csv ? 25.0 : 8.0);
+      const double memory_bytes = rows * static_cast<double>(sizeof(SimulatedSample)) + file_bytes;
+      std::string source;
+      const double limit = MachineMemoryBytes(&source);
+      if (limit > 0 && memory_bytes > limit)
+        throw InputError(fmt::format("simulate: {} rows need about {} of memory (the samples and the file as "
+                                     "written), more than this machine's {} ({}); simulate fewer rows (--samples) "
+                                     "or several files with other seeds",
+                                     n, BytesText(memory_bytes), BytesText(limit), source));
+      if (n >= 1000000)
+        fmt::print(stderr, "gradcomp simulate: {} rows x {} columns: the file will be {} {}, about {} of memory\n", n,
+                   columns, csv ? "at most" : (args->deflate > 0 ? "at most" : "about"), BytesText(file_bytes),
+                   BytesText(memory_bytes));
+    }
+    const auto samples = Simulate(cfg.scenario, n, seed);
     const std::string comment = fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n);
     if (format == RecordingFormat::kHdf5) {
       Hdf5WriteOptions ho;

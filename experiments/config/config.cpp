@@ -10,6 +10,7 @@
 #include "estimators/sensor_model.hpp"
 #include "experiments/config/toml_reader.hpp"
 #include "model/flight_import.hpp"
+#include "model/plausibility.hpp"
 
 namespace gradcomp {
 
@@ -25,7 +26,15 @@ Bounds BoundsOf(BoundsChoice b) { return b == BoundsChoice::kPaper ? Bounds::Pap
 
 namespace {
 
-std::array<Vec3, 4> ArrayPositions(TomlReader& r) {
+// CheckPlausible at key of r (file, line and key in the message): a warning appended
+// to `warnings`, or an InputError for an impossible value.
+void CheckValue(const TomlReader& r, const std::string& key, Quantity q, double value,
+                std::vector<std::string>& warnings) {
+  std::string w = CheckPlausible(q, value, r.Where(key));
+  if (!w.empty()) warnings.push_back(std::move(w));
+}
+
+std::array<Vec3, 4> ArrayPositions(TomlReader& r, std::vector<std::string>* warnings = nullptr) {
   const bool has_positions = r.Has("positions_m"), has_layout = r.Has("layout");
   if (has_positions == has_layout)
     throw InputError(fmt::format("{}: [array] needs exactly one of positions_m = [[x,y,z] x4] or "
@@ -46,6 +55,17 @@ std::array<Vec3, 4> ArrayPositions(TomlReader& r) {
     p = {Vec3::Zero(), Vec3(*d, 0, 0), Vec3(0, *d, 0), Vec3(0, 0, *d)};
   }
   r.RejectUnknown();
+  if (warnings) {
+    const std::string key = has_positions ? "positions_m" : "baseline_m";
+    for (int i = 1; i < 4; ++i) {
+      const double baseline_m = (p[i] - p[0]).norm();
+      // Coincident sensors are refused as a singular array (Gradiometer::FromPositions).
+      if (baseline_m > 0) {
+        CheckValue(r, key, Quantity::kBaseline_m, baseline_m, *warnings);
+        if (has_layout) break;  // one baseline for all three
+      }
+    }
+  }
   return p;
 }
 
@@ -57,7 +77,7 @@ Gradiometer CheckedGradiometer(const std::array<Vec3, 4>& p, const std::string& 
   }
 }
 
-Vehicle ParseVehicle(TomlReader& r) {
+Vehicle ParseVehicle(TomlReader& r, std::vector<std::string>& warnings) {
   Vehicle v;
   auto preset = r.String("preset");
   const bool has_k = r.Has("K"), has_bh = r.Has("Bh_nT");
@@ -87,10 +107,64 @@ Vehicle ParseVehicle(TomlReader& r) {
   } catch (const InputError& e) {
     throw InputError(fmt::format("{}: {}", r.Where("K"), e.what()));
   }
+  // Physically plausible (model/plausibility.hpp): the largest entry of each sensor's.
+  const std::string key_k = has_k ? "K" : "preset", key_bh = has_bh ? "Bh_nT" : "preset";
+  for (int i = 0; i < 4; ++i) {
+    CheckValue(r, key_k, Quantity::kInducedCoefficient, v.K[i].cwiseAbs().maxCoeff(), warnings);
+    CheckValue(r, key_bh, Quantity::kPermanentField_nT, v.Bh_nT[i].norm(), warnings);
+    CheckValue(r, "E_s", Quantity::kEddyTime_s, v.E_s[i].cwiseAbs().maxCoeff(), warnings);
+  }
   return v;
 }
 
-TrajectoryConfig ParseTrajectory(TomlReader& r) {
+// Which trajectory kinds a knob of [trajectory] applies to (model/trajectory.hpp).
+enum KindMask : unsigned { kRandomAttitude = 1, kManeuver = 2, kSurvey = 4, kSmooth = 8, kAllKinds = 15 };
+struct TrajectoryKnob {
+  const char* key;
+  unsigned kinds;
+};
+constexpr TrajectoryKnob kTrajectoryKnobs[] = {
+    {"rate_hz", kAllKinds},
+    {"center_m", kRandomAttitude | kManeuver | kSmooth},
+    {"spread_m", kRandomAttitude},
+    {"roll_amplitude_deg", kManeuver | kSmooth},
+    {"pitch_amplitude_deg", kManeuver | kSmooth},
+    {"yaw_amplitude_deg", kManeuver | kSmooth},
+    {"period_s", kManeuver | kSmooth},
+    {"cycles", kManeuver},
+    {"max_rate_deg_s", kSmooth},
+    {"heading_deg", kSurvey | kSmooth},
+    {"speed_mps", kManeuver | kSurvey | kSmooth},
+    {"line_length_m", kSurvey},
+    {"line_spacing_m", kSurvey},
+    {"lines", kSurvey},
+    {"offset_m", kSurvey},
+    {"depth_m", kSurvey},
+    {"alternate", kSurvey},
+};
+
+unsigned MaskOf(TrajectoryKind k) {
+  switch (k) {
+    case TrajectoryKind::kRandomAttitude: return kRandomAttitude;
+    case TrajectoryKind::kManeuver: return kManeuver;
+    case TrajectoryKind::kSurvey: return kSurvey;
+    case TrajectoryKind::kSmooth: return kSmooth;
+  }
+  return 0;
+}
+
+// The kinds a knob applies to, for messages: "maneuver, smooth".
+std::string KindsText(unsigned kinds) {
+  std::vector<std::string> names;
+  for (TrajectoryKind k : {TrajectoryKind::kRandomAttitude, TrajectoryKind::kManeuver, TrajectoryKind::kSurvey,
+                           TrajectoryKind::kSmooth})
+    if (kinds & MaskOf(k)) names.push_back(ToString(k));
+  return fmt::format("{}", fmt::join(names, ", "));
+}
+
+// swept_kinds: the kinds a [sweep] of trajectory.kind gives (KindMask), 0 without one:
+// a knob must apply to the kind or to one of them.
+TrajectoryConfig ParseTrajectory(TomlReader& r, unsigned swept_kinds) {
   TrajectoryConfig c;
   if (auto kind = r.String("kind")) {
     try {
@@ -99,6 +173,15 @@ TrajectoryConfig ParseTrajectory(TomlReader& r) {
       throw InputError(fmt::format("{}: {}", r.Where("kind"), e.what()));
     }
   }
+  // A knob of another kind is an error, not silently ignored.
+  const unsigned kinds = MaskOf(c.kind) | swept_kinds;
+  for (const auto& knob : kTrajectoryKnobs)
+    if (r.Has(knob.key) && !(knob.kinds & kinds))
+      throw InputError(fmt::format("{}: does not apply to kind = \"{}\"{} (only to {}); remove it or change the kind",
+                                   r.Where(knob.key), ToString(c.kind),
+                                   swept_kinds ? fmt::format(" nor to the kinds of the sweep ({})", KindsText(swept_kinds))
+                                               : "",
+                                   KindsText(knob.kinds)));
   // The numeric knobs of every kind (ranges checked by TrajectoryConfig::Validate).
   static constexpr std::pair<const char*, double TrajectoryConfig::*> kNumbers[] = {
       {"rate_hz", &TrajectoryConfig::rate_hz},
@@ -257,7 +340,7 @@ Gradiometer LoadArray(const std::string& path) {
   return ParseArray(*a, path, "array");
 }
 
-ExperimentConfig ParseExperiment(const toml::table& table, const std::string& file) {
+ExperimentConfig ParseExperiment(const toml::table& table, const std::string& file, bool sweep_point) {
   ExperimentConfig cfg;
   cfg.file = file;
   cfg.raw = table;
@@ -300,7 +383,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   if (!array && !cfg.recording) throw InputError(fmt::format("{}: missing required table [array]", file));
   if (array) {
     TomlReader r(*array, file, "array");
-    cfg.scenario.positions_m = ArrayPositions(r);
+    cfg.scenario.positions_m = ArrayPositions(r, &cfg.warnings);
     CheckedGradiometer(cfg.scenario.positions_m, fmt::format("{}: [array]", file));
   } else {
     cfg.scenario.positions_m = Gradiometer::Trirectangular(1.0).positions_m();  // unused: no gradiometer model
@@ -310,7 +393,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   if (!vehicle && !cfg.recording) throw InputError(fmt::format("{}: missing required table [vehicle]", file));
   if (vehicle) {
     TomlReader r(*vehicle, file, "vehicle");
-    cfg.scenario.vehicle = ParseVehicle(r);
+    cfg.scenario.vehicle = ParseVehicle(r, cfg.warnings);
     if (auto d = r.String("induced_driver")) {
       if (*d == "reference_total") cfg.scenario.induced_driver = InducedDriver::kReferenceTotal;
       else if (*d == "earth") cfg.scenario.induced_driver = InducedDriver::kEarthOnly;
@@ -325,6 +408,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     e.intensity_nT = r.Number("intensity_nT", e.intensity_nT);
     if (!(e.intensity_nT >= 0) || e.intensity_nT > 1e6)
       r.Fail("intensity_nT", "a field intensity from 0 to 1e6 nT");
+    CheckValue(r, "intensity_nT", Quantity::kEarthField_nT, e.intensity_nT, cfg.warnings);
     e.inclination_deg = r.Number("inclination_deg", e.inclination_deg);
     if (std::fabs(e.inclination_deg) > 90) r.Fail("inclination_deg", "an angle from -90 to 90 degrees");
     e.declination_deg = r.Number("declination_deg", e.declination_deg);
@@ -350,6 +434,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       if (mom->cwiseAbs().maxCoeff() > 1e12) r.Fail("moment_Am2", "components within 1e12 A m^2");
       d.position_m = *pos;
       d.moment_Am2 = *mom;
+      CheckValue(r, "moment_Am2", Quantity::kMoment_Am2, mom->norm(), cfg.warnings);
       r.RejectUnknown();
       cfg.scenario.targets.push_back(d);
     }
@@ -357,7 +442,19 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
 
   if (const toml::table* tr = top.Table("trajectory")) {
     TomlReader r(*tr, file, "trajectory");
-    cfg.scenario.trajectory = ParseTrajectory(r);
+    unsigned swept_kinds = 0;
+    if (const toml::table* sw = top.Table("sweep"))
+      if (const toml::array* kinds = (*sw)["trajectory.kind"].as_array())
+        for (const auto& k : *kinds) {
+          const auto name = k.value<std::string>();
+          if (!name) continue;
+          try {
+            swept_kinds |= MaskOf(TrajectoryKindFromString(*name));
+          } catch (const InputError&) {
+            // An unknown kind is the sweep's error, named when its point is read.
+          }
+        }
+    cfg.scenario.trajectory = ParseTrajectory(r, sweep_point ? kAllKinds : swept_kinds);
   }
 
   if (const toml::table* nz = top.Table("noise")) {
@@ -365,6 +462,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     cfg.scenario.noise.sigma_nT = r.Number("sigma_nT", 0.0);
     if (!(cfg.scenario.noise.sigma_nT >= 0) || cfg.scenario.noise.sigma_nT > 1e6)
       r.Fail("sigma_nT", "a non-negative number of nT, at most 1e6");
+    CheckValue(r, "sigma_nT", Quantity::kSensorNoise_nT, cfg.scenario.noise.sigma_nT, cfg.warnings);
     if (auto b = r.Vectors3("bias_nT", 4)) {
       std::array<Vec3, 4> bias;
       for (int i = 0; i < 4; ++i) bias[i] = (*b)[i];
@@ -383,6 +481,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   if (const toml::table* sm = top.Table("scalar_magnetometer")) {
     TomlReader r(*sm, file, "scalar_magnetometer");
     cfg.scenario.vehicle.scalar = ParseScalarMagnetometer(r, cfg.scenario.noise.f_sigma_nT);
+    CheckValue(r, "sigma_nT", Quantity::kSensorNoise_nT, cfg.scenario.noise.f_sigma_nT, cfg.warnings);
   }
 
   if (const toml::table* cal = top.Table("calibration")) {

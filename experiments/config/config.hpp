@@ -77,6 +77,9 @@ struct ExperimentConfig {
   std::optional<RecordingSourceConfig> recording;
   toml::table sweep;  // the raw [sweep] table (dotted key -> array of scalars)
   toml::table raw;    // the whole file as read (sweep values not applied)
+  // Physical values outside their plausible range (model/plausibility.hpp): file, line,
+  // key, value and the unit the number looks like; the commands print them.
+  std::vector<std::string> warnings;
 
   std::size_t TotalSamples() const {
     return static_cast<std::size_t>(calibration.samples + calibration.test_samples);
@@ -93,7 +96,10 @@ ExperimentConfig LoadExperiment(const std::string& path);
 // The same with calibration.model set to `model` (run --model): as if the file said it.
 // InputError when the file's [sweep] varies calibration.model.
 ExperimentConfig LoadExperiment(const std::string& path, const std::string& model);
-ExperimentConfig ParseExperiment(const toml::table& table, const std::string& file);
+// sweep_point: the table is one point of a [sweep] (ExpandSweep, without the [sweep]
+// table): the checks of the whole sweep were made on the file (a [trajectory] knob must
+// apply to the kind or to one of the kinds the sweep gives it) and are not repeated.
+ExperimentConfig ParseExperiment(const toml::table& table, const std::string& file, bool sweep_point = false);
 
 // Reads the [array] table of any TOML file (an experiment file works as one).
 Gradiometer LoadArray(const std::string& path);

@@ -95,7 +95,7 @@ std::vector<SweepPoint> ExpandSweep(const ExperimentConfig& cfg) {
       sp.values.push_back(ScalarText(v));
     }
     try {
-      sp.config = ParseExperiment(t, cfg.file);
+      sp.config = ParseExperiment(t, cfg.file, /*sweep_point=*/true);
     } catch (const InputError& e) {
       if (axes.empty()) throw;
       std::vector<std::string> desc;

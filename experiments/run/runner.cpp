@@ -17,6 +17,8 @@
 #include "experiments/results/results_db.hpp"
 #include "experiments/results/run_dir.hpp"
 #include "experiments/results/tables.hpp"
+#include "experiments/run/effective_experiment.hpp"
+#include "experiments/run/memory_plan.hpp"
 #include "experiments/run/shard_plan.hpp"
 #include "experiments/run/trial.hpp"
 
@@ -73,11 +75,35 @@ PreparedExperiment PrepareExperiment(const std::string& experiment_path, const s
                                    cfg.file, p.config.calibration.samples));
   // Every estimator setting typed and checked (Estimator::CheckOptions); nothing solved.
   for (const auto& p : x.points) x.specs.push_back(BuildEstimatorSpecs(p.config));
-
+  std::set<std::string> seen;
+  const auto add = [&](const std::vector<std::string>& warnings) {
+    for (const auto& w : warnings)
+      if (seen.insert(w).second) x.warnings.push_back(w);
+  };
+  add(cfg.warnings);
+  // A point repeats the file's warnings; only those of its swept keys are its own.
+  for (const auto& p : x.points)
+    for (const auto& w : p.config.warnings)
+      for (std::size_t k = 0; k < p.keys.size(); ++k)
+        if (w.find(p.keys[k] + ":") != std::string::npos) {
+          add({fmt::format("{} (sweep point {}: {} = {})", w, p.index + 1, p.keys[k], p.values[k])});
+          break;
+        }
   return x;
 }
 
-std::string PlanText(const PreparedExperiment& x, const ShardSpec& shard) {
+namespace {
+MemoryPlan RunMemory(const PreparedExperiment& x, const ShardSpec& shard, int threads) {
+  const long long trials = static_cast<long long>(ShardTrials(x.points, x.specs, x.cfg.repetitions, shard).size());
+  return PlanMemory(x.points, x.specs, trials, threads);
+}
+}  // namespace
+
+void CheckRunMemory(const PreparedExperiment& x, const ShardSpec& shard, int threads) {
+  RefuseOverMemory(RunMemory(x, shard, threads), x.points, x.cfg.file);
+}
+
+std::string PlanText(const PreparedExperiment& x, const ShardSpec& shard, int threads) {
   const TrialPlan plan = PlanTrials(x.points, x.specs, x.cfg.repetitions);
   long long total_us = 0;
   for (long long c : plan.cost_us) total_us += c;
@@ -99,6 +125,7 @@ std::string PlanText(const PreparedExperiment& x, const ShardSpec& shard) {
   }
   out += "(planned: nominal single-core seconds from the estimators' evaluation budgets; a guide for "
          "balancing shards, not a promise)\n";
+  out += MemoryText(RunMemory(x, shard, threads));
   return out;
 }
 
@@ -108,6 +135,8 @@ RunResult RunExperiment(const std::string& experiment_path, const RunOptions& ro
   const std::vector<SweepPoint>& points = prepared.points;
   const std::vector<std::vector<EstimatorSpec>>& specs = prepared.specs;
 
+  for (const auto& w : prepared.warnings) fmt::print(stderr, "gradcomp: warning: {}\n", w);
+  CheckRunMemory(prepared, ropt.shard, ropt.threads);  // before anything is written
   const std::string dir = ropt.out_dir.empty() ? DefaultRunDir(cfg.name, ropt.shard) : ropt.out_dir;
   for (const auto& f : RunDirectoryFiles(dir))
     RefuseOverwrite({"--out", f}, {{"the experiment file", experiment_path}});
@@ -234,6 +263,7 @@ RunResult RunExperiment(const std::string& experiment_path, const RunOptions& ro
 
   WriteRunOutputs(dir);
   nlohmann::json extra = nlohmann::json::object();
+  extra["effective_experiment"] = EffectiveExperimentJson(cfg, BuildEstimatorSpecs(cfg));
   if (ropt.shard.active()) extra["shard"] = shard_text;
   WriteManifest(dir, db, threads, NowIso(), extra);
   if (!worker_error.empty()) throw std::runtime_error("trial failed: " + worker_error);

@@ -18,13 +18,21 @@ struct PreparedExperiment {
   ExperimentConfig cfg;
   std::vector<SweepPoint> points;
   std::vector<std::vector<EstimatorSpec>> specs;  // per point
+  // The experiment's plausibility warnings (ExperimentConfig::warnings) of the file and
+  // of every sweep point, each once, in order.
+  std::vector<std::string> warnings;
 };
 // model: when not empty, calibration.model overridden (run --model).
 PreparedExperiment PrepareExperiment(const std::string& experiment_path, const std::string& model = "");
 
 // The plan of a run as text (gradcomp run --dry-run): trials and planned cost in all,
-// and per shard when shard is active.
-std::string PlanText(const PreparedExperiment& experiment, const ShardSpec& shard);
+// per shard when shard is active, and the memory estimate (run/memory_plan.hpp) for
+// `threads` (0: one per core).
+std::string PlanText(const PreparedExperiment& experiment, const ShardSpec& shard, int threads = 0);
+
+// InputError when the run (its shard) would need more memory than the machine has
+// (RefuseOverMemory): what RunExperiment checks before it writes anything.
+void CheckRunMemory(const PreparedExperiment& experiment, const ShardSpec& shard, int threads);
 
 struct RunOptions {
   std::string out_dir;  // default results/<name>, results/<name>-shard-I-of-N with a shard
