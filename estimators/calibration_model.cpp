@@ -131,6 +131,10 @@ const CalibrationModel& ModelByName(const std::string& name) {
   throw InputError(fmt::format("unknown model '{}'; valid models: {}", name, ModelNamesText()));
 }
 
+unsigned CalibrationModel::RecordingColumns(Mode m) const {
+  return (m == Mode::kReference ? kColumnsGref : 0u) | (NeedsRate() ? kColumnsTime : 0u);
+}
+
 std::vector<Vec3> ReferenceRate(const Recording& rec) {
   if (!rec.has_t)
     throw InputError(fmt::format("{}: the eddy model needs a t column (s) to differentiate B1' in time", rec.source));

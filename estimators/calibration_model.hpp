@@ -99,6 +99,11 @@ class CalibrationModel {
   // from the recording (BuildRows) and needs only SensorsNeeded() vector sensors.
   virtual bool UsesGradiometer() const { return true; }
   virtual int SensorsNeeded() const { return 4; }
+  // The optional recording columns the model reads in mode m (a mask of
+  // model/recording.hpp's ColumnGroup), so that a command ignores the others (a 'nan'
+  // in a column nobody reads is no error). Default: gref_* in the reference mode, and
+  // t when the model NeedsRate().
+  virtual unsigned RecordingColumns(Mode m) const;
 
   // Model settings (KEY=VALUE, e.g. terms=permanent,induced): the keys the model knows
   // and the model configured by them (its parameters may depend on them). The result

@@ -77,6 +77,7 @@ class SensorModelImpl final : public CalibrationModel {
   std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const override;
   std::vector<std::pair<std::string, std::string>> SettingValues() const override;
   void CheckData(const Recording& rec, std::size_t first, std::size_t count) const override;
+  unsigned RecordingColumns(Mode) const override { return kColumnsF; }  // the field's magnitude
   void CoreResiduals(const ModelProblem& p, std::size_t s, const double* z, double* r, double* jac) const override;
   void Lift(const double* x, double* z, double* dzdx) const override;
   bool SampleNoiseCovariance(const ModelProblem& p, std::size_t s, const double* x,

@@ -71,6 +71,7 @@ class TollesLawsonModelImpl final : public CalibrationModel {
   int CoreDimension() const override { return static_cast<int>(parameters_.size()); }
   bool UsesGradiometer() const override { return false; }
   int SensorsNeeded() const override { return 1; }
+  unsigned RecordingColumns(Mode) const override { return kColumnsTime | kColumnsF; }  // the filter's rate, f
   std::vector<std::string> SettingKeys() const override { return TlModelSettings::Keys(); }
   std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const override;
   std::vector<std::pair<std::string, std::string>> SettingValues() const override;

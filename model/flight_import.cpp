@@ -129,6 +129,10 @@ Recording ReadRecording(const std::string& path, const ReadOptions& opt, const s
   // told by its signature whatever its extension.
   if (map.empty() && IsHdf5Recording(path)) return ReadRecordingChunked(path, opt);
   if (map.empty() && (!format || *format == FlightFormat::kCsv)) return ReadRecordingCsv(path, opt);
+  if (opt.skip_bad_rows)
+    throw InputError(fmt::format("{}: --skip-bad-rows reads recordings (CSV, or HDF5 under gradcomp's column names); "
+                                 "a file read through a column mapping has every row checked and cannot skip rows",
+                                 path));
   const ColumnTable table = ReadFlightFile(path);
   ImportedTable t;
   try {

@@ -43,6 +43,8 @@ Recording ReadMappedRecording(const std::string& path, const std::string& map);
 // for both: fewer complete sensors than opt.min_sensors is an InputError naming the
 // file and the mapping, and with keep_lines the mapped columns become the header and
 // the lines (numbers in shortest round-trip form), as import would have written them.
+// opt.columns and opt.skip_bad_rows apply to recordings; a mapped file is read whole and
+// refuses skip_bad_rows (InputError).
 Recording ReadRecording(const std::string& path, const ReadOptions& opt = {}, const std::string& map = "");
 
 }  // namespace gradcomp

@@ -124,6 +124,12 @@ void ReserveRows(Recording& rec, std::size_t rows, Reserve reserve) {
 
 constexpr double kMaxAbsValue = 1e9;
 
+// A bad row left out (ReadOptions::skip_bad_rows): counted, and named while few.
+void SkipRow(Recording& rec, const char* message) {
+  if (rec.skipped.size() < Recording::kSkippedListed) rec.skipped.emplace_back(message);
+  ++rec.skipped_rows;
+}
+
 // reserve() and, for large buffers, ask for transparent huge pages before the first
 // touch: fresh anonymous memory costs one page fault per 4 KiB page otherwise.
 void ReserveLarge(std::vector<double>& v, std::size_t n) {
@@ -394,12 +400,16 @@ CsvRecordingParser::CsvRecordingParser(std::string_view text, const std::string&
     gref_names.push_back(std::string("gref_") + s);
     gtrue_names.push_back(std::string("gtrue_") + s);
   }
-  rec.has_gref = group("gref", gref_names, Slot::kGref);
-  rec.has_gtrue = group("gtrue", gtrue_names, Slot::kGtrue);
-  rec.has_attitude = group("attitude", {"roll", "pitch", "yaw"}, Slot::kAttitude);
-  rec.has_t = group("time", {"t"}, Slot::kT);
-  rec.has_f = group("scalar magnetometer", {"f_nT"}, Slot::kF);
-  rec.has_fref = group("scalar magnetometer truth", {"fref_nT"}, Slot::kFref);
+  // A group the command does not read stays ignored, as an unknown column.
+  const auto used = [&](ColumnGroup g, const std::string& what, const std::vector<std::string>& members, Slot slot) {
+    return (opt.columns & g) != 0 && group(what, members, slot);
+  };
+  rec.has_gref = used(kColumnsGref, "gref", gref_names, Slot::kGref);
+  rec.has_gtrue = used(kColumnsGtrue, "gtrue", gtrue_names, Slot::kGtrue);
+  rec.has_attitude = used(kColumnsAttitude, "attitude", {"roll", "pitch", "yaw"}, Slot::kAttitude);
+  rec.has_t = used(kColumnsTime, "time", {"t"}, Slot::kT);
+  rec.has_f = used(kColumnsF, "scalar magnetometer", {"f_nT"}, Slot::kF);
+  rec.has_fref = used(kColumnsFref, "scalar magnetometer truth", {"fref_nT"}, Slot::kFref);
   if (opt.keep_lines) rec.header_line = std::string(line);
   targets_.reserve(targets.size());
   for (const Target& t : targets) targets_.push_back(CodeOf(t));
@@ -420,55 +430,61 @@ void CsvRecordingParser::ParseRows(std::string_view text, std::size_t line_no_be
   RowValues row;
   while (reader.Next(&line)) {
     if (IsBlank(line)) continue;
-    std::size_t col = 0;
-    const char* p = line.data();
-    const char* const end = p + line.size();
-    auto raw_field = [&](const char* from) {  // for messages only
-      const void* cp = std::memchr(from, ',', static_cast<std::size_t>(end - from));
-      return std::string_view(from, static_cast<std::size_t>((cp ? static_cast<const char*>(cp) : end) - from));
-    };
-    auto trimmed_field = [&](const char* from) {  // as the number was read: trimmed, no '+'
-      std::string_view f = Trim(raw_field(from));
-      if (!f.empty() && f.front() == '+') f.remove_prefix(1);
-      return f;
-    };
-    while (true) {
-      if (col >= ncol)
-        throw InputError(fmt::format("{}: line {}: too many fields: expected {} as in the header",
-                                     source, reader.line_no(), ncol));
-      const Target tg = TargetOf(targets_[col]);
-      if (tg.slot == Slot::kIgnore) {
-        const void* cp = std::memchr(p, ',', static_cast<std::size_t>(end - p));
-        p = cp ? static_cast<const char*>(cp) : end;
-      } else {
-        const char* const fstart = p;
-        const char* q = p;
-        while (q < end && (*q == ' ' || *q == '\t')) ++q;
-        if (q < end && *q == '+') ++q;
-        double v = 0.0;
-        const auto res = std::from_chars(q, end, v);
-        const char* r = res.ptr;
-        while (r < end && (*r == ' ' || *r == '\t')) ++r;
-        if (res.ec == std::errc::invalid_argument || (r < end && *r != ','))
-          throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'",
-                                       source, reader.line_no(), col + 1, names[col], raw_field(fstart)));
-        if (res.ec == std::errc::result_out_of_range || !std::isfinite(v))
-          throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",
-                                       source, reader.line_no(), col + 1, names[col], trimmed_field(fstart)));
-        if (RowValues::Bounded(tg.slot) && std::fabs(v) > kMaxAbsValue)
-          throw InputError(fmt::format("{}: line {}, column {} ({}): value {} is out of range (|x| <= {:g})",
-                                       source, reader.line_no(), col + 1, names[col], trimmed_field(fstart),
-                                       kMaxAbsValue));
-        row.Set(tg, v);
-        p = r;
+    try {
+      std::size_t col = 0;
+      const char* p = line.data();
+      const char* const end = p + line.size();
+      auto raw_field = [&](const char* from) {  // for messages only
+        const void* cp = std::memchr(from, ',', static_cast<std::size_t>(end - from));
+        return std::string_view(from, static_cast<std::size_t>((cp ? static_cast<const char*>(cp) : end) - from));
+      };
+      auto trimmed_field = [&](const char* from) {  // as the number was read: trimmed, no '+'
+        std::string_view f = Trim(raw_field(from));
+        if (!f.empty() && f.front() == '+') f.remove_prefix(1);
+        return f;
+      };
+      while (true) {
+        if (col >= ncol)
+          throw InputError(fmt::format("{}: line {}: too many fields: expected {} as in the header",
+                                       source, reader.line_no(), ncol));
+        const Target tg = TargetOf(targets_[col]);
+        if (tg.slot == Slot::kIgnore) {
+          const void* cp = std::memchr(p, ',', static_cast<std::size_t>(end - p));
+          p = cp ? static_cast<const char*>(cp) : end;
+        } else {
+          const char* const fstart = p;
+          const char* q = p;
+          while (q < end && (*q == ' ' || *q == '\t')) ++q;
+          if (q < end && *q == '+') ++q;
+          double v = 0.0;
+          const auto res = std::from_chars(q, end, v);
+          const char* r = res.ptr;
+          while (r < end && (*r == ' ' || *r == '\t')) ++r;
+          if (res.ec == std::errc::invalid_argument || (r < end && *r != ','))
+            throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'",
+                                         source, reader.line_no(), col + 1, names[col], raw_field(fstart)));
+          if (res.ec == std::errc::result_out_of_range || !std::isfinite(v))
+            throw InputError(fmt::format("{}: line {}, column {} ({}): expected a finite number, got '{}'",
+                                         source, reader.line_no(), col + 1, names[col], trimmed_field(fstart)));
+          if (RowValues::Bounded(tg.slot) && std::fabs(v) > kMaxAbsValue)
+            throw InputError(fmt::format("{}: line {}, column {} ({}): value {} is out of range (|x| <= {:g})",
+                                         source, reader.line_no(), col + 1, names[col], trimmed_field(fstart),
+                                         kMaxAbsValue));
+          row.Set(tg, v);
+          p = r;
+        }
+        ++col;
+        if (p == end) break;
+        ++p;  // the comma
       }
-      ++col;
-      if (p == end) break;
-      ++p;  // the comma
+      if (col != ncol)
+        throw InputError(fmt::format("{}: line {}: too few fields: expected {} as in the header, found {}",
+                                     source, reader.line_no(), ncol, col));
+    } catch (const InputError& e) {
+      if (!opt.skip_bad_rows) throw;
+      SkipRow(rec, e.what());
+      continue;
     }
-    if (col != ncol)
-      throw InputError(fmt::format("{}: line {}: too few fields: expected {} as in the header, found {}",
-                                   source, reader.line_no(), ncol, col));
     row.AppendTo(rec);
     if (opt.keep_lines) rec.lines.emplace_back(line);
     ++rec.rows;
@@ -483,17 +499,23 @@ void CsvRecordingParser::AppendColumns(const std::vector<const double*>& columns
   ReserveRows(rec, count, [](std::vector<double>& v, std::size_t n) { v.reserve(n); });
   RowValues row;
   for (std::size_t r = 0; r < count; ++r) {
-    for (std::size_t col = 0; col < ncol; ++col) {
-      const Target tg = TargetOf(targets_[col]);
-      if (tg.slot == Slot::kIgnore) continue;
-      const double v = columns[col][r];
-      if (!std::isfinite(v))
-        throw InputError(fmt::format("{}: row {}, column {}: expected a finite number, got {}", source,
-                                     first_row + r + 1, names_[col], v));
-      if (RowValues::Bounded(tg.slot) && std::fabs(v) > kMaxAbsValue)
-        throw InputError(fmt::format("{}: row {}, column {}: value {} is out of range (|x| <= {:g})", source,
-                                     first_row + r + 1, names_[col], v, kMaxAbsValue));
-      row.Set(tg, v);
+    try {
+      for (std::size_t col = 0; col < ncol; ++col) {
+        const Target tg = TargetOf(targets_[col]);
+        if (tg.slot == Slot::kIgnore) continue;
+        const double v = columns[col][r];
+        if (!std::isfinite(v))
+          throw InputError(fmt::format("{}: row {}, column {}: expected a finite number, got {}", source,
+                                       first_row + r + 1, names_[col], v));
+        if (RowValues::Bounded(tg.slot) && std::fabs(v) > kMaxAbsValue)
+          throw InputError(fmt::format("{}: row {}, column {}: value {} is out of range (|x| <= {:g})", source,
+                                       first_row + r + 1, names_[col], v, kMaxAbsValue));
+        row.Set(tg, v);
+      }
+    } catch (const InputError& e) {
+      if (!opt_.skip_bad_rows) throw;
+      SkipRow(rec, e.what());
+      continue;
     }
     row.AppendTo(rec);
     if (opt_.keep_lines) {

@@ -39,6 +39,12 @@ struct Recording {
   // ("# array positions_m = [[x, y, z], ...]", four sensors in m; simulate writes it).
   bool has_array = false;
   std::array<Vec3, 4> array_positions_m{};
+  // Only with ReadOptions::skip_bad_rows: the data rows left out for a bad value or a
+  // wrong field count, and the messages of the first kSkippedListed of them (the
+  // message a read without skipping would have thrown: file, line, column).
+  std::size_t skipped_rows = 0;
+  std::vector<std::string> skipped;
+  static constexpr std::size_t kSkippedListed = 10;
 
   const double* Row(std::size_t s) const { return b_nT.data() + 12 * s; }
   Vec3 B(std::size_t s, int sensor) const {  // sensor 0..3
@@ -54,8 +60,26 @@ struct Recording {
   static Mat3 TensorAt(const std::vector<double>& v, std::size_t s);
 };
 
+// The optional column groups of a recording, as a mask (ReadOptions::columns).
+enum ColumnGroup : unsigned {
+  kColumnsTime = 1,      // t
+  kColumnsAttitude = 2,  // roll, pitch, yaw
+  kColumnsGref = 4,      // gref_*
+  kColumnsGtrue = 8,     // gtrue_*
+  kColumnsF = 16,        // f_nT
+  kColumnsFref = 32,     // fref_nT
+  kAllColumnGroups = 63,
+};
+
 struct ReadOptions {
   bool keep_lines = false;
+  // The optional groups a command reads; the others are ignored as unknown columns
+  // are (neither parsed nor checked: a 'nan' in a column the command does not use is
+  // no error) and their has_* flags stay false.
+  unsigned columns = kAllColumnGroups;
+  // Leave out data rows with a bad value or a wrong field count instead of refusing
+  // the file; Recording::skipped_rows counts them, Recording::skipped names the first.
+  bool skip_bad_rows = false;
   // Fewest vector sensors a command needs (1..4): a one-sensor model (Tolles-Lawson)
   // reads recordings with b1x,b1y,b1z only. Sensors present must be 1..k, complete.
   int min_sensors = 4;

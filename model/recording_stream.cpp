@@ -39,6 +39,8 @@ void ClearRows(Recording& r) {
   r.rows = 0;
   for (auto* v : {&r.b_nT, &r.f_nT, &r.fref_nT, &r.gref, &r.gtrue, &r.t_s, &r.attitude}) v->clear();
   r.lines.clear();
+  r.skipped_rows = 0;
+  r.skipped.clear();
 }
 
 // One chunk of the text: whole lines [begin, end) of the data, its first row and the
@@ -249,7 +251,8 @@ Recording ReadRecordingChunked(const std::string& path, const ReadOptions& opt) 
   for (const auto& p : parts) total += p.rows;
   const auto append = [&](std::vector<double> Recording::*member, std::size_t width) {
     std::vector<double>& v = rec.*member;
-    if (parts.empty() || (parts.front().*member).empty()) return;
+    // (A part may be empty: every row of its chunk skipped, ReadOptions::skip_bad_rows.)
+    if (std::all_of(parts.begin(), parts.end(), [&](const Recording& p) { return (p.*member).empty(); })) return;
     v.reserve(total * width);
     for (const auto& p : parts) v.insert(v.end(), (p.*member).begin(), (p.*member).end());
   };
@@ -264,6 +267,11 @@ Recording ReadRecordingChunked(const std::string& path, const ReadOptions& opt) 
     for (auto& p : parts)
       for (auto& l : p.lines) rec.lines.push_back(std::move(l));
   rec.rows = total;
+  for (const auto& p : parts) {
+    rec.skipped_rows += p.skipped_rows;
+    for (const auto& m : p.skipped)
+      if (rec.skipped.size() < Recording::kSkippedListed) rec.skipped.push_back(m);
+  }
   return rec;
 }
 

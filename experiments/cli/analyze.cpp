@@ -13,7 +13,7 @@ namespace gradcomp::cli {
 namespace {
 struct AnalyzeArgs {
   std::string recording, array, mode, model = "coefficients", map;
-  bool json = false;
+  bool json = false, skip_bad_rows = false;
   std::optional<double> sigma, rank_tol, intensity_nT;
   std::optional<long long> first, samples;
 };
@@ -25,6 +25,7 @@ Runner AddAnalyze(CLI::App& app) {
       "analyze", "What a recording lets a mode identify: rank, singular values, unobservable directions, "
                  "excitation, achievable compensation, Cramer-Rao bound");
   sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
+  sub->add_flag("--skip-bad-rows", a->skip_bad_rows, kSkipBadRowsHelp);
   sub->add_option("--map", a->map,
                   "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--array", a->array, "TOML file with an [array] table")->required();
@@ -54,7 +55,11 @@ Runner AddAnalyze(CLI::App& app) {
     const double tol = a->rank_tol.value_or(1e-7);
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
     const Gradiometer grad = LoadArray(a->array);
-    const Recording all = ReadRecording(a->recording, {}, a->map);
+    ReadOptions read;
+    read.columns = model.RecordingColumns(mode) | kColumnsAttitude;  // the attitude's range is reported
+    read.skip_bad_rows = a->skip_bad_rows;
+    const Recording all = ReadRecording(a->recording, read, a->map);
+    ReportSkippedRows(all, a->recording);
     // The same rows calibrate --first/--samples would calibrate on.
     const auto [first, count] = SelectRows(all.rows, a->first, a->samples);
     const Recording rec = all.Slice(static_cast<std::size_t>(first), static_cast<std::size_t>(count));

@@ -28,6 +28,7 @@ struct CalibrateArgs {
   std::optional<long long> max_iterations, max_evaluations, samples, first;
   std::optional<double> time_budget_s, sigma, intensity_nT;
   std::vector<std::string> settings;
+  bool skip_bad_rows = false;
 };
 
 // Fewest samples that give the 4x4 Gram matrix full rank (both modes).
@@ -86,6 +87,15 @@ void WarnFieldUnits(const Recording& rec, std::size_t first, std::size_t count, 
   WarnFieldUnits(FieldLevels(rec, first, count), recording);
 }
 
+void ReportSkippedRows(const Recording& rec, const std::string& recording) {
+  if (rec.skipped_rows == 0) return;
+  const std::size_t more = rec.skipped_rows - rec.skipped.size();
+  fmt::print(stderr, "gradcomp: warning: {}: {} bad row(s) skipped (--skip-bad-rows), {} kept:\n", recording,
+             rec.skipped_rows, rec.rows);
+  for (const auto& m : rec.skipped) fmt::print(stderr, "  {}\n", m);
+  if (more > 0) fmt::print(stderr, "  ... and {} more\n", more);
+}
+
 Settings ParseSettings(const std::vector<std::string>& kv) {
   Settings s;
   for (const auto& item : kv) {
@@ -126,6 +136,7 @@ Runner AddCalibrate(CLI::App& app) {
   sub->add_option("--time-budget", a->time_budget_s, "Time budget of the solve in seconds (default 60)");
   sub->add_option("--first", a->first, "First row used (0-based, default 0)");
   sub->add_option("--samples", a->samples, "Number of rows used (default: all from --first)");
+  sub->add_flag("--skip-bad-rows", a->skip_bad_rows, kSkipBadRowsHelp);
   sub->add_option("--set", a->settings,
                   "Estimator or model setting KEY=VALUE (repeatable; the model's keys, e.g. tolles-lawson's terms, "
                   "go to the model, the rest to the estimator)");
@@ -178,18 +189,21 @@ Runner AddCalibrate(CLI::App& app) {
     const Gradiometer grad = gradiometer ? LoadArray(a->array) : Gradiometer::Trirectangular(1.0);
     ReadOptions read;
     read.min_sensors = model.SensorsNeeded();
+    read.columns = model.RecordingColumns(mode);  // the columns it does not read are ignored
+    read.skip_bad_rows = a->skip_bad_rows;
     // The closed-form estimators of the coefficients need only the sufficient
     // statistics: the recording is then read chunk by chunk on every core (memory
     // independent of its length); every other path reads it whole.
     const bool streaming = model.Name() == "coefficients" && (a->estimator == "lls" || a->estimator == "gls") &&
                            estimator_settings.values().count("ridge") == 0 && a->map.empty() &&
-                           IsRecordingFile(a->recording);
+                           !a->skip_bad_rows && IsRecordingFile(a->recording);
     std::optional<RecordingStream> stream;
     std::optional<Recording> whole;
     if (streaming)
       stream.emplace(a->recording, read);
     else
       whole.emplace(ReadRecording(a->recording, read, a->map));
+    if (whole) ReportSkippedRows(*whole, a->recording);
     const Recording& header = streaming ? stream->header() : *whole;
     if (gradiometer && header.has_array)
       RefuseArrayMismatch({"--array " + a->array, grad.positions_m()},

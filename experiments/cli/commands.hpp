@@ -63,6 +63,15 @@ void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b);
 void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording);
 void WarnFieldUnits(const Recording& rec, std::size_t first, std::size_t count, const std::string& recording);
 
+// Says on stderr how many bad rows --skip-bad-rows left out of a recording, and the
+// messages of the first of them (nothing when none was).
+void ReportSkippedRows(const Recording& rec, const std::string& recording);
+// The help text of --skip-bad-rows, the same on every command.
+inline constexpr const char* kSkipBadRowsHelp =
+    "Leave out data rows with a bad value (not a number, nan, out of range) or a wrong number of fields in the "
+    "columns this command reads, instead of refusing the file; says how many and which (--first/--samples count "
+    "the rows kept)";
+
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);
 

@@ -14,6 +14,7 @@ namespace gradcomp::cli {
 namespace {
 struct CompensateArgs {
   std::string recording, coeffs, out, array, map;
+  bool skip_bad_rows = false;
 };
 
 // The recording's '#' comment lines, kept at the top of the output as they were.
@@ -29,6 +30,8 @@ Runner AddCompensate(CLI::App& app) {
       "Apply coefficients to a recording (seed eq. 18): adds gxx..gzz and gm_xx..gm_zz; for a tolles-lawson file "
       "f_tl_nT (the modelled interference) and f_c_nT (f_nT compensated)");
   sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
+  sub->add_flag("--skip-bad-rows", a->skip_bad_rows,
+                std::string(kSkipBadRowsHelp) + "; the rows skipped are not written");
   sub->add_option("--map", a->map,
                   "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate")->required();
@@ -67,7 +70,10 @@ Runner AddCompensate(CLI::App& app) {
       ReadOptions ro;
       ro.keep_lines = true;
       ro.min_sensors = model.SensorsNeeded();
+      ro.columns = model.RecordingColumns(Mode::kReference);
+      ro.skip_bad_rows = a->skip_bad_rows;
       const Recording rec = ReadRecording(a->recording, ro, a->map);
+      ReportSkippedRows(rec, a->recording);
       WarnFieldUnits(rec, 0, rec.rows, a->recording);
       if (!rec.has_f)
         throw InputError(fmt::format("{}: model '{}' compensates the scalar magnetometer column f_nT, which the "
@@ -99,7 +105,10 @@ Runner AddCompensate(CLI::App& app) {
     }
     ReadOptions ro;
     ro.keep_lines = true;
+    ro.columns = kColumnsGref;  // the before/after figures; every input column is kept as written
+    ro.skip_bad_rows = a->skip_bad_rows;
     const Recording rec = ReadRecording(a->recording, ro, a->map);
+    ReportSkippedRows(rec, a->recording);
     WarnFieldUnits(rec, 0, rec.rows, a->recording);
     const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
     if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);

@@ -27,6 +27,7 @@ namespace {
 
 struct LocateArgs {
   std::string recording, array, coeffs, background, out, map;
+  bool skip_bad_rows = false;
   long long window = 1;
   double sigma_nT = 0.0;
   std::string fit_data = "fields";
@@ -120,6 +121,8 @@ Runner AddLocate(CLI::App& app) {
       "Locate a dipole target from the (compensated) tensor: per sample (closed form p = 3 G^-1 B) or per "
       "window (least-squares fit); writes position, moment, status and the tensor invariants");
   sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
+  sub->add_flag("--skip-bad-rows", a->skip_bad_rows,
+                std::string(kSkipBadRowsHelp) + "; the rows skipped are not written");
   sub->add_option("--map", a->map,
                   "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--array", a->array, "TOML file with an [array] table (an experiment file works)")->required();
@@ -180,7 +183,9 @@ Runner AddLocate(CLI::App& app) {
 
     ReadOptions ro;
     ro.keep_lines = true;
+    ro.skip_bad_rows = a->skip_bad_rows;
     const Recording rec = ReadRecording(a->recording, ro, a->map);
+    ReportSkippedRows(rec, a->recording);
     WarnFieldUnits(rec, 0, rec.rows, a->recording);
     const std::vector<std::string> header = SplitHeader(rec.header_line);
     const std::vector<Vec3> vehicle = ReadGroup(rec, header, kVehicleColumns, "vehicle position");

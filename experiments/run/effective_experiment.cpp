@@ -125,7 +125,8 @@ json Estimators(const std::vector<EstimatorSpec>& specs) {
     e["parameter_tolerance"] = o.parameter_tolerance;
     json given = json::object(), defaults = json::object();
     for (const auto& [k, v] : o.settings.values()) given[k] = v;
-    for (const SettingSpec& spec : reg.Create(s.name)->Info().settings)
+    const std::unique_ptr<Estimator> estimator = reg.Create(s.name);
+    for (const SettingSpec& spec : estimator->Info().settings)
       if (!given.contains(spec.name)) defaults[spec.name] = spec.default_text;
     e["settings"] = given;
     e["default_settings"] = defaults;
