@@ -28,7 +28,7 @@ constexpr std::array<PhysicalRange, 9> kRanges = {{
      "eddy currents in a hull decay within milliseconds to a fraction of a second"},
     {"a sensor noise sigma", "nT", 0, 100, 1e6, false, "fluxgates have 0.01 to 1 nT of white noise"},
     {"a baseline", "m", 0.05, 10, 100, false, "gradiometer baselines are centimetres to metres"},
-    {"a dipole moment |m|", "A m^2", 0, 1e7, 1e12, false, "a large ship's moment is about 1e6 A m^2"},
+    {"a dipole moment |m|", "A m^2", 0, 1e7, 2e12, false, "a large ship's moment is about 1e6 A m^2"},
 }};
 
 // Units a field may have been written in, and what one of them is in nT.

@@ -56,7 +56,9 @@ Runner AddAnalyze(CLI::App& app) {
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
     const Gradiometer grad = LoadArray(a->array);
     ReadOptions read;
-    read.columns = model.RecordingColumns(mode) | kColumnsAttitude;  // the attitude's range is reported
+    // Besides the model's columns: gref_* and gtrue_* (the achievable compensation and
+    // the model-error bias) and the attitude (its range is reported).
+    read.columns = model.RecordingColumns(mode) | kColumnsGref | kColumnsGtrue | kColumnsAttitude;
     read.skip_bad_rows = a->skip_bad_rows;
     const Recording all = ReadRecording(a->recording, read, a->map);
     ReportSkippedRows(all, a->recording);
