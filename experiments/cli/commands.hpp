@@ -12,6 +12,8 @@
 
 #include "estimators/estimator.hpp"
 #include "model/common.hpp"
+#include "model/plausibility.hpp"
+#include "model/recording.hpp"
 
 namespace gradcomp::cli {
 
@@ -55,6 +57,21 @@ struct NamedArray {
   std::array<Vec3, 4> positions_m;
 };
 void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b);
+
+// Prints a warning (stderr) for each field level of rows [first, first + count) of a
+// recording that is nowhere near the Earth's field (model/plausibility.hpp): numbers
+// in µT, gauss or pT read as nT.
+void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording);
+void WarnFieldUnits(const Recording& rec, std::size_t first, std::size_t count, const std::string& recording);
+
+// Says on stderr how many bad rows --skip-bad-rows left out of a recording, and the
+// messages of the first of them (nothing when none was).
+void ReportSkippedRows(const Recording& rec, const std::string& recording);
+// The help text of --skip-bad-rows, the same on every command.
+inline constexpr const char* kSkipBadRowsHelp =
+    "Leave out data rows with a bad value (not a number, nan, out of range) or a wrong number of fields in the "
+    "columns this command reads, instead of refusing the file; says how many and which (--first/--samples count "
+    "the rows kept)";
 
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);
