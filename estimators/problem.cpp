@@ -168,10 +168,19 @@ ProblemStatistics AccumulateBlock(const Recording& rec, const Mat3& a, bool use_
     if (use_gref) g -= rec.Gref(s);
     const Tensor9 v = Flatten(g);
     const Eigen::Vector4d f(b[0] * kScaleK, b[1] * kScaleK, b[2] * kScaleK, kScaleB_nT);
-    phi.noalias() += f * f.transpose();
+    // The outer products f f^T and v v^T are symmetric: their upper triangles only
+    // (each entry the same single product added in the same order, so the same bits
+    // as the full products), mirrored below.
+    for (int j = 0; j < 4; ++j)
+      for (int i = 0; i <= j; ++i) phi(i, j) += f[i] * f[j];
     yfull.noalias() += f * v.transpose();
-    s_gg.noalias() += v * v.transpose();
+    for (int j = 0; j < 9; ++j)
+      for (int i = 0; i <= j; ++i) s_gg(i, j) += v[i] * v[j];
   }
+  for (int j = 0; j < 4; ++j)
+    for (int i = j + 1; i < 4; ++i) phi(i, j) = phi(j, i);
+  for (int j = 0; j < 9; ++j)
+    for (int i = j + 1; i < 9; ++i) s_gg(i, j) = s_gg(j, i);
   st.phi = phi, st.yfull = yfull, st.s_gg = s_gg;
   return st;
 }

@@ -227,18 +227,25 @@ void WriteRecordingHdf5(const std::string& path, const Recording& rec, const Hdf
   w.Commit();
 }
 
-void WriteRecordingHdf5(const std::string& path, const std::vector<SimulatedSample>& samples,
-                        const std::string& comment, const std::array<Vec3, 4>* positions_m,
-                        const Hdf5WriteOptions& options) {
-  CheckRecordable(path, samples);
+Recording SimulatedRecordingHeader(const std::string& path, bool scalar, const std::string& comment,
+                                   const std::array<Vec3, 4>* positions_m) {
   Recording header = ToRecording(std::vector<SimulatedSample>(), path);
-  header.has_f = header.has_fref = !samples.empty() && !std::isnan(samples.front().f_nT);
+  header.has_f = header.has_fref = scalar;
   if (!comment.empty()) header.comments.push_back("# " + comment);
   if (positions_m) {
     header.comments.push_back("# " + ArrayComment(*positions_m));
     header.has_array = true;
     header.array_positions_m = *positions_m;
   }
+  return header;
+}
+
+void WriteRecordingHdf5(const std::string& path, const std::vector<SimulatedSample>& samples,
+                        const std::string& comment, const std::array<Vec3, 4>* positions_m,
+                        const Hdf5WriteOptions& options) {
+  CheckRecordable(path, samples);
+  const Recording header =
+      SimulatedRecordingHeader(path, !samples.empty() && !std::isnan(samples.front().f_nT), comment, positions_m);
   Hdf5RecordingWriter w(path, header, options);
   const std::size_t step = std::max<std::size_t>(1, options.chunk_rows);
   for (std::size_t i = 0; i < samples.size(); i += step) {

@@ -57,6 +57,11 @@ void WriteRecordingHdf5(const std::string& path, const std::vector<SimulatedSamp
                         const std::string& comment, const std::array<Vec3, 4>* positions_m,
                         const Hdf5WriteOptions& options = {});
 
+// The columns (with f_nT, fref_nT when scalar), comments and array of simulated
+// samples' recording, without rows: the header a Hdf5RecordingWriter of them takes.
+Recording SimulatedRecordingHeader(const std::string& path, bool scalar, const std::string& comment,
+                                   const std::array<Vec3, 4>* positions_m);
+
 // Named columns of equal length (import's mapped table) as an HDF5 recording, with
 // the comment lines as the "comments" attribute; atomically.
 void WriteHdf5Columns(const std::string& path, const std::vector<std::string>& names,

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <fmt/compile.h>
 #include <fmt/format.h>
 #include <fstream>
 #include <iterator>
@@ -576,54 +577,91 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
   return rec;
 }
 
-void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>& samples) {
+void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>& samples, std::size_t first) {
   // Never write what the reader would reject: every field and tensor value finite
-  // and within |x| <= kMaxAbsValue.
+  // and within |x| <= kMaxAbsValue. (The column's name is made only for the message.)
   const bool scalar = !samples.empty() && !std::isnan(samples.front().f_nT);
+  const auto ok = [](double v) { return std::isfinite(v) && std::fabs(v) <= kMaxAbsValue; };
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const auto& smp = samples[i];
-    auto check = [&](double v, const std::string& column) {
-      if (!std::isfinite(v) || std::fabs(v) > kMaxAbsValue)
-        throw InputError(fmt::format("{}: sample {}: {} = {:g} is beyond what a recording holds (|x| <= {:g}); "
-                                     "the scenario's magnitudes (moments, noise, distances) are out of range",
-                                     path, i + 1, column, v, kMaxAbsValue));
+    auto fail = [&](double v, const std::string& column) {
+      throw InputError(fmt::format("{}: sample {}: {} = {:g} is beyond what a recording holds (|x| <= {:g}); "
+                                   "the scenario's magnitudes (moments, noise, distances) are out of range",
+                                   path, first + i + 1, column, v, kMaxAbsValue));
     };
     for (int k = 0; k < 4; ++k)
-      for (int a = 0; a < 3; ++a) check(smp.b_nT[k][a], fmt::format("b{}{}", k + 1, "xyz"[a]));
+      for (int a = 0; a < 3; ++a)
+        if (!ok(smp.b_nT[k][a])) fail(smp.b_nT[k][a], fmt::format("b{}{}", k + 1, "xyz"[a]));
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) {
-        check(smp.gref(r, c), "gref");
-        check(smp.gtrue(r, c), "gtrue");
+        if (!ok(smp.gref(r, c))) fail(smp.gref(r, c), "gref");
+        if (!ok(smp.gtrue(r, c))) fail(smp.gtrue(r, c), "gtrue");
       }
-    if (scalar) check(smp.f_nT, "f_nT"), check(smp.fref_nT, "fref_nT");
+    if (scalar) {
+      if (!ok(smp.f_nT)) fail(smp.f_nT, "f_nT");
+      if (!ok(smp.fref_nT)) fail(smp.fref_nT, "fref_nT");
+    }
   }
 }
 
-void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
-                       const std::string& comment, const std::array<Vec3, 4>* positions_m) {
-  CheckRecordable(path, samples);
-  const bool scalar = !samples.empty() && !std::isnan(samples.front().f_nT);
-  fmt::memory_buffer out;
-  auto it = std::back_inserter(out);
+namespace {
+// x as "{}" formats it (shortest round-trip form), without parsing a format string.
+inline void AppendNumber(fmt::memory_buffer& out, double x) { fmt::format_to(fmt::appender(out), FMT_COMPILE("{}"), x); }
+// Bytes gathered before each write to the file: a buffer reused, never the whole file.
+constexpr std::size_t kWriteBufferBytes = std::size_t{1} << 22;
+}  // namespace
+
+SimulatedCsvWriter::SimulatedCsvWriter(const std::string& path, bool scalar, const std::string& comment,
+                                       const std::array<Vec3, 4>* positions_m)
+    : path_(path), scalar_(scalar), file_(path) {
+  auto it = fmt::appender(buf_);
   if (!comment.empty()) fmt::format_to(it, "# {}\n", comment);
   if (positions_m) fmt::format_to(it, "# {}\n", ArrayComment(*positions_m));
   fmt::format_to(it, "t,roll,pitch,yaw,{}", fmt::join(RequiredColumns(), ","));
   for (const char* s : kTensorSuffix) fmt::format_to(it, ",gref_{}", s);
   for (const char* s : kTensorSuffix) fmt::format_to(it, ",gtrue_{}", s);
   if (scalar) fmt::format_to(it, ",f_nT,fref_nT");
-  fmt::format_to(it, "\n");
+  buf_.push_back('\n');
+}
+
+void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std::size_t first) {
+  CheckRecordable(path_, samples, first);
+  fmt::memory_buffer& out = buf_;
   for (const auto& smp : samples) {
-    fmt::format_to(it, "{},{},{},{}", smp.pose.t_s, smp.pose.attitude.roll_deg,
-                   smp.pose.attitude.pitch_deg, smp.pose.attitude.yaw_deg);
-    for (const auto& b : smp.b_nT) fmt::format_to(it, ",{},{},{}", b[0], b[1], b[2]);
+    AppendNumber(out, smp.pose.t_s);
+    for (double v : {smp.pose.attitude.roll_deg, smp.pose.attitude.pitch_deg, smp.pose.attitude.yaw_deg})
+      out.push_back(','), AppendNumber(out, v);
+    for (const auto& b : smp.b_nT)
+      for (int c = 0; c < 3; ++c) out.push_back(','), AppendNumber(out, b[c]);
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) fmt::format_to(it, ",{}", smp.gref(r, c));
+      for (int c = 0; c < 3; ++c) out.push_back(','), AppendNumber(out, smp.gref(r, c));
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) fmt::format_to(it, ",{}", smp.gtrue(r, c));
-    if (scalar) fmt::format_to(it, ",{},{}", smp.f_nT, smp.fref_nT);
-    fmt::format_to(it, "\n");
+      for (int c = 0; c < 3; ++c) out.push_back(','), AppendNumber(out, smp.gtrue(r, c));
+    if (scalar_) {
+      out.push_back(','), AppendNumber(out, smp.f_nT);
+      out.push_back(','), AppendNumber(out, smp.fref_nT);
+    }
+    out.push_back('\n');
+    if (out.size() >= kWriteBufferBytes) {
+      file_.Write(std::string_view(out.data(), out.size()));
+      out.clear();
+    }
   }
-  WriteFileAtomically(path, std::string_view(out.data(), out.size()));
+}
+
+void SimulatedCsvWriter::Commit() {
+  file_.Write(std::string_view(buf_.data(), buf_.size()));
+  buf_.clear();
+  file_.Commit();
+}
+
+void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
+                       const std::string& comment, const std::array<Vec3, 4>* positions_m) {
+  CheckRecordable(path, samples);
+  const bool scalar = !samples.empty() && !std::isnan(samples.front().f_nT);
+  SimulatedCsvWriter w(path, scalar, comment, positions_m);
+  w.Append(samples, 0);
+  w.Commit();
 }
 
 }  // namespace gradcomp

@@ -8,6 +8,9 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
+
+#include "model/atomic_file.hpp"
 #include "model/common.hpp"
 #include "model/simulator.hpp"
 
@@ -130,7 +133,26 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
 
 // InputError naming `path` and the sample when a value is beyond what a recording
 // holds (not finite, or |x| > 1e9 in a field or tensor column): what the writers check.
-void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>& samples);
+// `first`: the index of samples[0] in the recording (messages count samples from 1).
+void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>& samples, std::size_t first = 0);
+
+// WriteRecordingCsv chunk by chunk: the header at construction, rows as they come
+// (through a bounded buffer), the file in place at Commit (absent if never committed).
+class SimulatedCsvWriter {
+ public:
+  // scalar: the samples carry the scalar magnetometer (f_nT, fref_nT columns).
+  SimulatedCsvWriter(const std::string& path, bool scalar, const std::string& comment = "",
+                     const std::array<Vec3, 4>* positions_m = nullptr);
+  // Checks (CheckRecordable) and appends samples; `first` is the index of samples[0].
+  void Append(const std::vector<SimulatedSample>& samples, std::size_t first);
+  void Commit();
+
+ private:
+  std::string path_;
+  bool scalar_;
+  AtomicOutputFile file_;
+  fmt::memory_buffer buf_;
+};
 
 // The comment text (without "# ") that records an array in a recording:
 // "array positions_m = [[x, y, z], [x, y, z], [x, y, z], [x, y, z]]" in shortest

@@ -12,6 +12,7 @@
 
 #include "model/atomic_file.hpp"
 #include "model/common.hpp"
+#include "model/flight_import.hpp"
 #include "model/hdf5_recording.hpp"
 
 #include <fcntl.h>
@@ -271,6 +272,15 @@ bool IsHdf5Recording(const std::string& path) {
   if (!HasHdf5Signature(path)) return false;
   const Hdf5RecordingFile f(path);
   return std::find(f.names().begin(), f.names().end(), "b1x") != f.names().end();
+}
+
+bool IsStreamableRecording(const std::string& path) {
+  if (HasHdf5Signature(path)) return IsHdf5Recording(path);
+  try {
+    return DetectFlightFormat(path) == FlightFormat::kCsv;
+  } catch (const InputError&) {
+    return true;
+  }
 }
 
 }  // namespace gradcomp

@@ -68,4 +68,8 @@ Recording ReadRecordingChunked(const std::string& path, const ReadOptions& opt =
 // gradcomp's own column names (what simulate and import write), not a flight file.
 bool IsHdf5Recording(const std::string& path);
 
+// True for what RecordingStream reads as ReadRecording would without a mapping: an HDF5
+// recording, or a file ReadRecording takes for a recording CSV (not a flight file).
+bool IsStreamableRecording(const std::string& path);
+
 }  // namespace gradcomp

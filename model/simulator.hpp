@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <vector>
@@ -48,6 +49,12 @@ struct SimulatedSample {
 // else. The scalar magnetometer's eddy terms use per-sample derivatives of the whole
 // series (MagNav.jl's fdm), as the model computes them on a segment.
 std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::uint64_t seed);
+
+// The same samples handed to consume(first, samples) in order, chunk_rows at a time
+// (the last chunk shorter), the chunk's vector reused: memory of one chunk, not of n
+// samples (except with a scalar magnetometer, whose eddy terms need the whole series).
+void SimulateChunked(const Scenario& sc, std::size_t n, std::uint64_t seed, std::size_t chunk_rows,
+                     const std::function<void(std::size_t first, const std::vector<SimulatedSample>& samples)>& consume);
 
 // The true fields at the four sensors (body frame) for one pose.
 std::array<Vec3, 4> TrueSensorFields(const Scenario& sc, const Pose& pose);

@@ -85,10 +85,10 @@ Vec3 HeadingDirection(double heading_deg) {
   return Vec3(std::cos(heading_deg * kDegToRad), std::sin(heading_deg * kDegToRad), 0.0);
 }
 
-std::vector<Pose> RandomAttitudes(const TrajectoryConfig& c, std::size_t n, Rng& rng) {
+std::vector<Pose> RandomAttitudes(const TrajectoryConfig& c, std::size_t first, std::size_t n, Rng& rng) {
   std::vector<Pose> out(n);
-  for (std::size_t s = 0; s < n; ++s) {
-    Pose& p = out[s];
+  for (std::size_t s = first; s < first + n; ++s) {
+    Pose& p = out[s - first];
     p.t_s = static_cast<double>(s) / c.rate_hz;
     p.body_to_ned = RandomRotation(rng);
     p.attitude = AttitudeFromRotation(p.body_to_ned);
@@ -99,12 +99,12 @@ std::vector<Pose> RandomAttitudes(const TrajectoryConfig& c, std::size_t n, Rng&
   return out;
 }
 
-std::vector<Pose> Maneuver(const TrajectoryConfig& c, std::size_t n) {
+std::vector<Pose> Maneuver(const TrajectoryConfig& c, std::size_t first, std::size_t n) {
   const double segment_s = c.cycles * c.period_s;  // one axis on one heading
   const double pattern_s = 12.0 * segment_s;       // 4 headings x 3 axes
   std::vector<Pose> out(n);
-  for (std::size_t s = 0; s < n; ++s) {
-    Pose& p = out[s];
+  for (std::size_t s = first; s < first + n; ++s) {
+    Pose& p = out[s - first];
     p.t_s = static_cast<double>(s) / c.rate_hz;
     const double tp = std::fmod(p.t_s, pattern_s);
     const int seg = std::min(11, static_cast<int>(tp / segment_s));
@@ -127,14 +127,14 @@ std::vector<Pose> Maneuver(const TrajectoryConfig& c, std::size_t n) {
   return out;
 }
 
-std::vector<Pose> Survey(const TrajectoryConfig& c, std::size_t n) {
+std::vector<Pose> Survey(const TrajectoryConfig& c, std::size_t first, std::size_t n) {
   const double step_m = c.speed_mps / c.rate_hz;
   const auto per_line = static_cast<std::size_t>(std::floor(c.line_length_m / step_m)) + 1;
   const Vec3 u = HeadingDirection(c.heading_deg);
   const Vec3 v = HeadingDirection(c.heading_deg + 90.0);
   std::vector<Pose> out(n);
-  for (std::size_t s = 0; s < n; ++s) {
-    Pose& p = out[s];
+  for (std::size_t s = first; s < first + n; ++s) {
+    Pose& p = out[s - first];
     p.t_s = static_cast<double>(s) / c.rate_hz;
     const std::size_t line = (s / per_line) % static_cast<std::size_t>(c.lines);
     const double along = -0.5 * c.line_length_m + static_cast<double>(s % per_line) * step_m;
@@ -147,9 +147,9 @@ std::vector<Pose> Survey(const TrajectoryConfig& c, std::size_t n) {
   return out;
 }
 
-std::vector<Pose> Smooth(const TrajectoryConfig& c, std::size_t n) {
+std::vector<Pose> Smooth(const TrajectoryConfig& c, std::size_t first, std::size_t n) {
   std::vector<Pose> out(n);
-  for (std::size_t s = 0; s < n; ++s) out[s] = SmoothPose(c, static_cast<double>(s) / c.rate_hz);
+  for (std::size_t s = first; s < first + n; ++s) out[s - first] = SmoothPose(c, static_cast<double>(s) / c.rate_hz);
   return out;
 }
 
@@ -168,11 +168,15 @@ Pose SmoothPose(const TrajectoryConfig& c, double t) {
 }
 
 std::vector<Pose> GenerateTrajectory(const TrajectoryConfig& cfg, std::size_t n, Rng& rng) {
+  return GenerateTrajectory(cfg, 0, n, rng);
+}
+
+std::vector<Pose> GenerateTrajectory(const TrajectoryConfig& cfg, std::size_t first, std::size_t n, Rng& rng) {
   switch (cfg.kind) {
-    case TrajectoryKind::kRandomAttitude: return RandomAttitudes(cfg, n, rng);
-    case TrajectoryKind::kManeuver: return Maneuver(cfg, n);
-    case TrajectoryKind::kSurvey: return Survey(cfg, n);
-    case TrajectoryKind::kSmooth: return Smooth(cfg, n);
+    case TrajectoryKind::kRandomAttitude: return RandomAttitudes(cfg, first, n, rng);
+    case TrajectoryKind::kManeuver: return Maneuver(cfg, first, n);
+    case TrajectoryKind::kSurvey: return Survey(cfg, first, n);
+    case TrajectoryKind::kSmooth: return Smooth(cfg, first, n);
   }
   return {};
 }

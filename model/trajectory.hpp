@@ -67,6 +67,9 @@ struct Pose {
 
 // n poses; patterns shorter than n samples repeat. Random draws come from rng.
 std::vector<Pose> GenerateTrajectory(const TrajectoryConfig& cfg, std::size_t n, Rng& rng);
+// Poses [first, first + n) of that trajectory: called for consecutive ranges with the
+// same rng, the poses of one call for all of them (a trajectory made chunk by chunk).
+std::vector<Pose> GenerateTrajectory(const TrajectoryConfig& cfg, std::size_t first, std::size_t n, Rng& rng);
 
 // The smooth kind's pose at any time t (the simulator differentiates it in time).
 Pose SmoothPose(const TrajectoryConfig& cfg, double t_s);

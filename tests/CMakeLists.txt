@@ -13,6 +13,7 @@ add_executable(gradcomp_model_tests
   model/test_interference.cpp
   model/test_background.cpp
   model/test_trajectory.cpp
+  model/test_simulator_chunks.cpp
   model/test_recording.cpp
   model/test_recording_stream.cpp
   model/test_tolles_lawson.cpp

@@ -1,4 +1,9 @@
+#include <fmt/compile.h>
 #include <fmt/format.h>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
 
 #include "experiments/results/coefficients_io.hpp"
 #include "experiments/results/output_guard.hpp"
@@ -8,6 +13,7 @@
 #include "model/gradiometer.hpp"
 #include "model/flight_import.hpp"
 #include "model/recording.hpp"
+#include "model/recording_stream.hpp"
 
 namespace gradcomp::cli {
 
@@ -98,46 +104,108 @@ Runner AddCompensate(CLI::App& app) {
     }
     ReadOptions ro;
     ro.keep_lines = true;
-    const Recording rec = ReadRecording(a->recording, ro, a->map);
-    const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
-    if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);
-    if (rec.has_array)
-      RefuseArrayMismatch({"the recording " + a->recording + " ('# array positions_m' comment)", rec.array_positions_m},
-                          coeffs_array);
     std::vector<std::string> added;
     for (const char* s : kTensorSuffix) added.push_back(std::string("g") + s);
     for (const char* s : kTensorSuffix) added.push_back(std::string("gm_") + s);
-    refuse_duplicates(rec, added);
+    // Recordings under gradcomp's names stream chunk by chunk (memory of a few chunks),
+    // unless the model's eddy terms need dB1'/dt over the whole series of t.
+    const bool streaming = a->map.empty() && !model.NeedsRate() && IsStreamableRecording(a->recording);
+    std::optional<RecordingStream> stream;
+    std::optional<Recording> whole;
+    if (streaming)
+      stream.emplace(a->recording, ro);
+    else
+      whole.emplace(ReadRecording(a->recording, ro, a->map));
+    const Recording& header = streaming ? stream->header() : *whole;
+    const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
+    if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);
+    if (header.has_array)
+      RefuseArrayMismatch({"the recording " + a->recording + " ('# array positions_m' comment)",
+                           header.array_positions_m},
+                          coeffs_array);
+    refuse_duplicates(header, added);
     // Models with eddy terms need dB1'/dt from the recording's t (bad input without).
-    const std::vector<Vec3> rate = model.NeedsRate() ? ReferenceRate(rec) : std::vector<Vec3>();
-    fmt::memory_buffer out;
-    auto it = std::back_inserter(out);
-    CopyComments(rec, out);
-    fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added, ","));
-    double before = 0, after = 0;  // sums of ||G_m - G_ref||_2 and ||G^ - G_ref||_2 (nT/m)
-    for (std::size_t s = 0; s < rec.rows; ++s) {
-      std::array<Vec3, 4> b;
-      for (int i = 0; i < 4; ++i) b[i] = rec.B(s, i);
-      const Mat3 gm = grad.DifferenceTensor(b);
-      const Mat3 g = c.model == "coefficients" ? Compensate(gm, c.coefficients, b[0], grad.a())  // seed eq. 18
-                                               : model.Compensate(c.parameters, gm, b[0],
-                                                                  rate.empty() ? Vec3::Zero() : rate[s], grad.a());
-      if (rec.has_gref) {
-        before += SpectralNorm(gm - rec.Gref(s));
-        after += SpectralNorm(g - rec.Gref(s));
+    const std::vector<Vec3> rate = model.NeedsRate() ? ReferenceRate(*whole) : std::vector<Vec3>();
+    const bool seed_model = c.model == "coefficients";
+    // One chunk's output lines, and its ||G_m - G_ref||_2, ||G^ - G_ref||_2 per row.
+    struct Part {
+      fmt::memory_buffer text;
+      std::vector<double> before, after;
+    };
+    const auto compensate_rows = [&](const Recording& rec, std::size_t row0, Part& part) {
+      auto it = fmt::appender(part.text);
+      std::size_t bytes = 0;  // the lines and 18 numbers of at most 24 characters each
+      for (const std::string& line : rec.lines) bytes += line.size() + 18 * 25 + 1;
+      part.text.reserve(bytes);
+      part.before.reserve(rec.rows), part.after.reserve(rec.rows);
+      for (std::size_t s = 0; s < rec.rows; ++s) {
+        std::array<Vec3, 4> b;
+        for (int i = 0; i < 4; ++i) b[i] = rec.B(s, i);
+        const Mat3 gm = grad.DifferenceTensor(b);
+        const Mat3 g = seed_model ? Compensate(gm, c.coefficients, b[0], grad.a())  // seed eq. 18
+                                  : model.Compensate(c.parameters, gm, b[0],
+                                                     rate.empty() ? Vec3::Zero() : rate[row0 + s], grad.a());
+        if (rec.has_gref) {
+          part.before.push_back(SpectralNorm(gm - rec.Gref(s)));
+          part.after.push_back(SpectralNorm(g - rec.Gref(s)));
+        }
+        const std::string& line = rec.lines[s];
+        part.text.append(line.data(), line.data() + line.size());
+        for (int r = 0; r < 3; ++r)
+          for (int col = 0; col < 3; ++col) part.text.push_back(','), fmt::format_to(it, FMT_COMPILE("{}"), g(r, col));
+        for (int r = 0; r < 3; ++r)
+          for (int col = 0; col < 3; ++col) part.text.push_back(','), fmt::format_to(it, FMT_COMPILE("{}"), gm(r, col));
+        part.text.push_back('\n');
       }
-      fmt::format_to(it, "{}", rec.lines[s]);
-      for (int r = 0; r < 3; ++r)
-        for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", g(r, col));
-      for (int r = 0; r < 3; ++r)
-        for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", gm(r, col));
-      fmt::format_to(it, "\n");
+    };
+    // Written as it comes, in file order; committed only after the last row, so a bad
+    // row anywhere leaves no output.
+    AtomicOutputFile file(a->out);
+    {
+      fmt::memory_buffer head;
+      CopyComments(header, head);
+      fmt::format_to(fmt::appender(head), "{},{}\n", header.header_line, fmt::join(added, ","));
+      file.Write(std::string_view(head.data(), head.size()));
     }
-    WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
-    fmt::print("wrote {}: {} compensated samples ({} coefficients, {} mode)\n", a->out, rec.rows,
+    double before = 0, after = 0;  // sums of ||G_m - G_ref||_2 and ||G^ - G_ref||_2 (nT/m), in row order
+    std::size_t rows = 0;
+    const auto emit = [&](const Part& part) {
+      file.Write(std::string_view(part.text.data(), part.text.size()));
+      for (double v : part.before) before += v;
+      for (double v : part.after) after += v;
+    };
+    if (streaming) {
+      std::mutex mu;
+      std::map<std::size_t, std::unique_ptr<Part>> ready;  // chunks done but not yet written
+      std::vector<std::unique_ptr<Part>> pool;  // written parts, their buffers reused
+      std::size_t next = 0;
+      rows = stream->ForEachChunk({}, [&](std::size_t chunk, std::size_t row0, const Recording& part_rows) {
+        std::unique_ptr<Part> part;
+        {
+          const std::lock_guard<std::mutex> lock(mu);
+          if (!pool.empty()) part = std::move(pool.back()), pool.pop_back();
+        }
+        if (!part) part = std::make_unique<Part>();
+        part->text.clear(), part->before.clear(), part->after.clear();
+        compensate_rows(part_rows, row0, *part);
+        const std::lock_guard<std::mutex> lock(mu);
+        ready.emplace(chunk, std::move(part));
+        for (auto i = ready.begin(); i != ready.end() && i->first == next; i = ready.erase(i), ++next) {
+          emit(*i->second);
+          pool.push_back(std::move(i->second));
+        }
+      });
+    } else {
+      Part part;
+      compensate_rows(*whole, 0, part);
+      emit(part);
+      rows = whole->rows;
+    }
+    file.Commit();
+    fmt::print("wrote {}: {} compensated samples ({} coefficients, {} mode)\n", a->out, rows,
                c.estimator.empty() ? "unnamed" : c.estimator, c.mode.empty() ? "unknown" : c.mode);
-    if (rec.has_gref) {
-      const double m = static_cast<double>(rec.rows);
+    if (header.has_gref) {
+      const double m = static_cast<double>(rows);
       fmt::print("against gref_*: mean ||G_m - G_ref||_2 {:.4g} nT/m before, mean ||G^ - G_ref||_2 {:.4g} nT/m after\n",
                  before / m, after / m);
       if (after > before)

@@ -45,26 +45,38 @@ Runner AddSimulate(CLI::App& app) {
       n = static_cast<std::size_t>(*args->samples);
     }
     const std::uint64_t seed = args->seed ? ParseSeed(*args->seed, "--seed") : cfg.seed;
-    const auto samples = Simulate(cfg.scenario, n, seed);
     const RecordingFormat format = OutputRecordingFormat(args->format, args->out);
     if (args->deflate < 0 || args->deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
     const std::string comment = fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n);
-    if (format == RecordingFormat::kHdf5) {
-      Hdf5WriteOptions ho;
-      ho.deflate_level = args->deflate;
-      WriteRecordingHdf5(args->out, samples, comment, &cfg.scenario.positions_m, ho);
-    } else {
-      WriteRecordingCsv(args->out, samples, comment, &cfg.scenario.positions_m);
-    }
+    const bool scalar = cfg.scenario.vehicle.scalar.has_value();
+    // Chunk by chunk: each chunk written and summed, so memory stays one chunk's.
+    std::optional<SimulatedCsvWriter> csv;
+    std::optional<Hdf5RecordingWriter> h5;
+    Hdf5WriteOptions ho;
+    ho.deflate_level = args->deflate;
+    if (format == RecordingFormat::kHdf5)
+      h5.emplace(args->out, SimulatedRecordingHeader(args->out, scalar, comment, &cfg.scenario.positions_m), ho);
+    else
+      csv.emplace(args->out, scalar, comment, &cfg.scenario.positions_m);
 
     // Summary: how strong the interference is against the target signal.
     const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
     double interference = 0, signal = 0, residual_truth = 0;
-    for (const auto& s : samples) {
-      interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
-      signal += SpectralNorm(s.gref);
-      residual_truth += SpectralNorm(s.gref - s.gtrue);
-    }
+    SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, const std::vector<SimulatedSample>& part) {
+      if (h5) {
+        CheckRecordable(args->out, part, first);
+        h5->Append(ToRecording(part, args->out));
+      } else {
+        csv->Append(part, first);
+      }
+      for (const auto& s : part) {
+        interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
+        signal += SpectralNorm(s.gref);
+        residual_truth += SpectralNorm(s.gref - s.gtrue);
+      }
+    });
+    if (h5) h5->Commit();
+    else csv->Commit();
     const double m = static_cast<double>(n);
     const Coefficients truth = TrueCoefficients(cfg.scenario.vehicle);
     if (args->samples)

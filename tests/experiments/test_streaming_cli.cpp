@@ -6,11 +6,14 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "estimators/lls.hpp"
 #include "estimators/problem.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/results/coefficients_io.hpp"
+#include "model/compensation.hpp"
 #include "model/flight_import.hpp"
 #include "model/hdf5_recording.hpp"
 #include "model/recording.hpp"
@@ -125,6 +128,74 @@ TEST(StreamingCli, Hdf5RecordingWorksInCompensateAnalyzeAndImport) {
   EXPECT_TRUE(HasHdf5Signature(dir.File("imported.h5")));
   const Recording back = ReadRecording(dir.File("imported.h5"));
   EXPECT_EQ(back.b_nT, ReadRecordingCsv(dir.File("rec.csv")).b_nT);
+}
+
+// compensate streams a recording chunk by chunk: over two chunks, every input line
+// and comment kept in order, G_m the difference tensor of the row's own b columns
+// (seed eq. 17 with the array's a) and G^ seed eq. 18 with the file's coefficients, at
+// the chunk boundary too; a bad row in the last chunk leaves no output.
+TEST(StreamingCli, CompensateStreamsTwoChunksKeepingEveryLineAndABadLastRowLeavesNothing) {
+  TempDir dir;
+  const std::string cwd = dir.path().string();
+  ASSERT_EQ(RunCli(cwd, "simulate " + Quote(kLv2013) + " --samples 66000 --seed 5 --out rec.csv").status, 0);
+  ASSERT_EQ(RunCli(cwd, "calibrate rec.csv --array " + Quote(kLv2013) +
+                            " --mode reference --estimator lls --samples 500 --out c.json")
+                .status,
+            0);
+  ASSERT_EQ(RunCli(cwd, "compensate rec.csv --coeffs c.json --out comp.csv").status, 0);
+  const std::string in = test::ReadFile(dir.File("rec.csv")), out = test::ReadFile(dir.File("comp.csv"));
+  std::vector<std::string> in_lines, out_lines;
+  for (const auto& [text, lines] : {std::pair{&in, &in_lines}, std::pair{&out, &out_lines}}) {
+    std::size_t pos = 0;
+    while (pos < text->size()) {
+      const std::size_t nl = text->find('\n', pos);
+      lines->push_back(text->substr(pos, nl - pos));
+      pos = nl + 1;
+    }
+  }
+  ASSERT_EQ(out_lines.size(), in_lines.size());
+  ASSERT_EQ(out_lines[0], in_lines[0]);  // the comments
+  ASSERT_EQ(out_lines[1], in_lines[1]);
+  const Recording rec = ReadRecordingCsv(dir.File("rec.csv"));
+  const Recording comp = ReadRecordingCsv(dir.File("comp.csv"));
+  ASSERT_EQ(comp.rows, 66000u);
+  const Gradiometer grad = LoadArray(kLv2013);
+  const CoefficientsFile c = ReadCoefficients(dir.File("c.json"));
+  const std::size_t header = 3;  // two comments and the header line
+  for (std::size_t s : {std::size_t{0}, std::size_t{65535}, std::size_t{65536}, std::size_t{65999}}) {
+    SCOPED_TRACE(s);
+    const std::string& line = out_lines[header + s];
+    ASSERT_EQ(line.substr(0, in_lines[header + s].size() + 1), in_lines[header + s] + ",");
+    // The 18 added fields: gxx..gzz, then gm_xx..gm_zz.
+    std::vector<double> added;
+    std::size_t pos = in_lines[header + s].size() + 1;
+    while (pos <= line.size()) {
+      const std::size_t comma = std::min(line.find(',', pos), line.size());
+      added.push_back(std::stod(line.substr(pos, comma - pos)));
+      pos = comma + 1;
+    }
+    ASSERT_EQ(added.size(), 18u);
+    Mat3 delta;
+    for (int i = 0; i < 3; ++i) delta.col(i) = rec.B(s, i + 1) - rec.B(s, 0);
+    const Mat3 gm = delta * grad.a();
+    const Mat3 g = Compensate(gm, c.coefficients, rec.B(s, 0), grad.a());
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 3; ++col) {
+        EXPECT_NEAR(added[static_cast<std::size_t>(9 + 3 * r + col)], gm(r, col), 1e-9 * (1 + std::abs(gm(r, col))));
+        EXPECT_NEAR(added[static_cast<std::size_t>(3 * r + col)], g(r, col), 1e-9 * (1 + std::abs(g(r, col))));
+      }
+  }
+  // A bad value in the last chunk: status 2, its line named, no output, no temporary file.
+  std::string bad = in;
+  const std::size_t last = bad.rfind('\n', bad.size() - 2) + 1;
+  bad.replace(last, bad.find(',', last) - last, "x");
+  test::WriteFile(dir.File("bad.csv"), bad);
+  const auto before = dir.Entries().size();
+  const test::CliResult r = RunCli(cwd, "compensate bad.csv --coeffs c.json --out comp_bad.csv");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "bad.csv: line " + std::to_string(header + 66000) + ", column 1 (t)")) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("comp_bad.csv")));
+  EXPECT_EQ(dir.Entries().size(), before);
 }
 
 }  // namespace
