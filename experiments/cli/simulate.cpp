@@ -1,4 +1,5 @@
 #include <fmt/format.h>
+#include <algorithm>
 #include <optional>
 
 #include "experiments/cli/commands.hpp"
@@ -49,46 +50,60 @@ Runner AddSimulate(CLI::App& app) {
     const std::uint64_t seed = args->seed ? ParseSeed(*args->seed, "--seed") : cfg.seed;
     const RecordingFormat format = OutputRecordingFormat(args->format, args->out);
     if (args->deflate < 0 || args->deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
+    const std::string comment = fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n);
+    const bool scalar = cfg.scenario.vehicle.scalar.has_value();
+    // Chunk by chunk: each chunk written and summed, so memory stays one chunk's.
+    std::optional<SimulatedCsvWriter> csv;
+    std::optional<Hdf5RecordingWriter> h5;
+    Hdf5WriteOptions ho;
+    ho.deflate_level = args->deflate;
     {
       // Said before anything is simulated: the file's size, and the memory the samples
-      // and the written file take (refused beyond the machine's).
-      const double columns = 4 + 12 + 9 + 9 + (cfg.scenario.vehicle.scalar ? 2 : 0);
+      // take (refused beyond the machine's): a chunk at a time, or the whole series with
+      // a scalar magnetometer (its eddy terms need it).
+      const double columns = 4 + 12 + 9 + 9 + (scalar ? 2 : 0);
       const double rows = static_cast<double>(n);
-      const bool csv = format == RecordingFormat::kCsv;
+      const bool as_csv = format == RecordingFormat::kCsv;
       // CSV: a number in shortest round-trip form takes at most 24 characters and a
       // separator; HDF5: 8 bytes each, before compression.
-      const double file_bytes = rows * columns * (csv ? 25.0 : 8.0);
-      const double memory_bytes = rows * static_cast<double>(sizeof(SimulatedSample)) + file_bytes;
+      const double file_bytes = rows * columns * (as_csv ? 25.0 : 8.0);
+      const double held_rows = scalar ? rows : std::min(rows, static_cast<double>(ho.chunk_rows));
+      const double memory_bytes = held_rows * (static_cast<double>(sizeof(SimulatedSample)) + 8.0 * columns);
       std::string source;
       const double limit = MachineMemoryBytes(&source);
       if (limit > 0 && memory_bytes > limit)
-        throw InputError(fmt::format("simulate: {} rows need about {} of memory (the samples and the file as "
-                                     "written), more than this machine's {} ({}); simulate fewer rows (--samples) "
-                                     "or several files with other seeds",
+        throw InputError(fmt::format("simulate: {} rows need about {} of memory (the whole series: the scalar "
+                                     "magnetometer's eddy terms need it), more than this machine's {} ({}); simulate "
+                                     "fewer rows (--samples) or several files with other seeds",
                                      n, BytesText(memory_bytes), BytesText(limit), source));
       if (n >= 1000000)
         fmt::print(stderr, "gradcomp simulate: {} rows x {} columns: the file will be {} {}, about {} of memory\n", n,
-                   columns, csv ? "at most" : (args->deflate > 0 ? "at most" : "about"), BytesText(file_bytes),
+                   columns, as_csv || args->deflate > 0 ? "at most" : "about", BytesText(file_bytes),
                    BytesText(memory_bytes));
     }
-    const auto samples = Simulate(cfg.scenario, n, seed);
-    const std::string comment = fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n);
-    if (format == RecordingFormat::kHdf5) {
-      Hdf5WriteOptions ho;
-      ho.deflate_level = args->deflate;
-      WriteRecordingHdf5(args->out, samples, comment, &cfg.scenario.positions_m, ho);
-    } else {
-      WriteRecordingCsv(args->out, samples, comment, &cfg.scenario.positions_m);
-    }
+    if (format == RecordingFormat::kHdf5)
+      h5.emplace(args->out, SimulatedRecordingHeader(args->out, scalar, comment, &cfg.scenario.positions_m), ho);
+    else
+      csv.emplace(args->out, scalar, comment, &cfg.scenario.positions_m);
 
     // Summary: how strong the interference is against the target signal.
     const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
     double interference = 0, signal = 0, residual_truth = 0;
-    for (const auto& s : samples) {
-      interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
-      signal += SpectralNorm(s.gref);
-      residual_truth += SpectralNorm(s.gref - s.gtrue);
-    }
+    SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, const std::vector<SimulatedSample>& part) {
+      if (h5) {
+        CheckRecordable(args->out, part, first);
+        h5->Append(ToRecording(part, args->out));
+      } else {
+        csv->Append(part, first);
+      }
+      for (const auto& s : part) {
+        interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
+        signal += SpectralNorm(s.gref);
+        residual_truth += SpectralNorm(s.gref - s.gtrue);
+      }
+    });
+    if (h5) h5->Commit();
+    else csv->Commit();
     const double m = static_cast<double>(n);
     const Coefficients truth = TrueCoefficients(cfg.scenario.vehicle);
     if (args->samples)
