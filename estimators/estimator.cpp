@@ -6,6 +6,8 @@
 #include <cmath>
 #include <exception>
 #include <stdexcept>
+#include <string>
+#include <utility>
 #include <fmt/format.h>
 #include <vector>
 
@@ -147,6 +149,21 @@ std::string EstimatorSummary::BriefReport() const {
 void Estimator::CheckGenericOptions(const EstimatorOptions& options) const {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(fmt::format("estimator '{}': {}", Info().name, err));
+  // A setting that stands in for a generic limit (its default is "max_iterations, else
+  // N": ga's and cmaes's generations) may not be given beside that limit with another
+  // value: one limit, stated once.
+  for (const SettingSpec& spec : Info().settings) {
+    for (const auto& [generic, value] : {std::pair<const char*, long long>{"max_iterations", options.max_iterations},
+                                         std::pair<const char*, long long>{"max_evaluations", options.max_evaluations}}) {
+      if (value == 0 || spec.default_text.rfind(generic, 0) != 0) continue;
+      const auto given = options.settings.values().find(spec.name);
+      if (given != options.settings.values().end() && given->second != std::to_string(value))
+        throw InputError(fmt::format("estimator '{}': {} = {} and {} = {} both set its {}; give one of them ({} "
+                                     "is {} when not given)",
+                                     Info().name, generic, value, spec.name, given->second, spec.description,
+                                     spec.name, generic));
+    }
+  }
 }
 
 void Estimator::CheckOptions(const EstimatorOptions& options) const {

@@ -26,7 +26,7 @@ struct CalibrateArgs {
   std::string recording, array, mode, estimator, bounds = "none", out, model = "coefficients", map;
   std::optional<std::string> seed;
   std::optional<long long> max_iterations, max_evaluations, samples, first;
-  std::optional<double> time_budget_s, sigma, intensity_nT;
+  std::optional<double> time_budget_s, sigma, intensity_nT, function_tolerance, parameter_tolerance;
   std::vector<std::string> settings;
   bool skip_bad_rows = false;
 };
@@ -134,6 +134,11 @@ Runner AddCalibrate(CLI::App& app) {
   sub->add_option("--max-iterations", a->max_iterations, "Iteration/generation limit (0: estimator default)");
   sub->add_option("--max-evaluations", a->max_evaluations, "Evaluation limit (0: estimator default)");
   sub->add_option("--time-budget", a->time_budget_s, "Time budget of the solve in seconds (default 60)");
+  sub->add_option("--function-tolerance", a->function_tolerance,
+                  "Relative change of F that stops a local solve (default 1e-14; experiment key function_tolerance)");
+  sub->add_option("--parameter-tolerance", a->parameter_tolerance,
+                  "Relative change of the parameters that stops a local solve (default 1e-12; experiment key "
+                  "parameter_tolerance)");
   sub->add_option("--first", a->first, "First row used (0-based, default 0)");
   sub->add_option("--samples", a->samples, "Number of rows used (default: all from --first)");
   sub->add_flag("--skip-bad-rows", a->skip_bad_rows, kSkipBadRowsHelp);
@@ -247,6 +252,8 @@ Runner AddCalibrate(CLI::App& app) {
     if (a->max_iterations) opt.max_iterations = *a->max_iterations;
     if (a->max_evaluations) opt.max_evaluations = *a->max_evaluations;
     if (a->time_budget_s) opt.time_budget_s = *a->time_budget_s;
+    if (a->function_tolerance) opt.function_tolerance = *a->function_tolerance;
+    if (a->parameter_tolerance) opt.parameter_tolerance = *a->parameter_tolerance;
     try {
       est->CheckOptions(opt);  // every setting typed and checked before solving
     } catch (const InputError& e) {

@@ -31,7 +31,7 @@ namespace {
 void CheckValue(const TomlReader& r, const std::string& key, Quantity q, double value,
                 std::vector<std::string>& warnings) {
   std::string w = CheckPlausible(q, value, r.Where(key));
-  if (!w.empty()) warnings.push_back(std::move(w));
+  if (!w.empty() && std::find(warnings.begin(), warnings.end(), w) == warnings.end()) warnings.push_back(std::move(w));
 }
 
 std::array<Vec3, 4> ArrayPositions(TomlReader& r, std::vector<std::string>* warnings = nullptr) {

@@ -56,6 +56,26 @@ class StopSignals {
   void (*old_term_)(int) = SIG_DFL;
 };
 
+// A TOML node as text (for comparing two nodes).
+std::string NodeText(const toml::node& n) {
+  std::ostringstream ss;
+  n.visit([&](const auto& x) { ss << x; });
+  return ss.str();
+}
+
+// The dotted keys whose values differ between two experiment tables (a key in one
+// only counts as differing), in the order of `a` then of `b`'s new keys.
+void ChangedKeys(const toml::table& a, const toml::table& b, const std::string& prefix, std::vector<std::string>& out) {
+  const auto path = [&](std::string_view k) { return prefix.empty() ? std::string(k) : prefix + "." + std::string(k); };
+  for (const auto& [k, v] : a) {
+    const toml::node* w = b.get(k.str());
+    if (w && v.is_table() && w->is_table()) ChangedKeys(*v.as_table(), *w->as_table(), path(k.str()), out);
+    else if (!w || NodeText(v) != NodeText(*w)) out.push_back(path(k.str()));
+  }
+  for (const auto& [k, v] : b)
+    if (!a.contains(k.str())) out.push_back(path(k.str()));
+}
+
 std::string ExperimentText(const ExperimentConfig& cfg) {
   std::ostringstream ss;
   ss << toml::toml_formatter(cfg.raw);
@@ -151,10 +171,29 @@ RunResult RunExperiment(const std::string& experiment_path, const RunOptions& ro
   if (auto old = db.Meta(meta::kExperiment)) {
     if (!ropt.resume)
       throw InputError(fmt::format("{}: already holds a run; use --resume to continue it, or another --out", dir));
-    if (*old != text)
-      throw InputError(fmt::format("{}: holds a run of a different experiment (the file changed since); "
-                                   "choose another --out",
-                                   dir));
+    if (*old != text) {
+      // A finished study grows by more repetitions (new trials only, the others kept);
+      // any other change is named and refused.
+      std::vector<std::string> changed;
+      toml::table before;
+      try {
+        before = toml::parse(*old);
+      } catch (const toml::parse_error&) {
+      }
+      ChangedKeys(before, cfg.raw, "", changed);
+      const auto old_reps = before["repetitions"].value<long long>().value_or(1);
+      const bool grows = changed == std::vector<std::string>{"repetitions"} && cfg.repetitions > old_reps &&
+                         !ropt.shard.active() && !db.Meta(meta::kMergedFrom);
+      if (!grows)
+        throw InputError(fmt::format("{}: holds a run of a different experiment: {} changed since; --resume adds only "
+                                     "repetitions (a larger `repetitions`, nothing else changed, not a shard); "
+                                     "choose another --out",
+                                     dir, changed.empty() ? std::string("its text") : fmt::format("{}", fmt::join(changed, ", "))));
+      if (!ropt.quiet)
+        fmt::print(stderr, "gradcomp run: {}: repetitions {} -> {}: the new trials are added to the {} done\n", dir,
+                   old_reps, cfg.repetitions, db.DoneTrials().size());
+      db.SetMeta(meta::kExperiment, text);
+    }
     if (db.Meta(meta::kMergedFrom))
       throw InputError(fmt::format("{}: holds merged shards (gradcomp merge), not a run to resume; choose another --out",
                                    dir));
@@ -184,7 +223,9 @@ RunResult RunExperiment(const std::string& experiment_path, const RunOptions& ro
     for (const auto& p : points) rows.push_back({static_cast<long long>(p.index), p.keys, p.values});
     db.SetPoints(rows);
     db.SetMeta(meta::kExperiment, text);  // last: the mark of a started run
-  } else if (ropt.shard.active()) {
+  } else if (!ropt.shard.active()) {
+    db.SetMeta(meta::kTrialsTotal, std::to_string(total));  // more after a study grew
+  } else {
     const std::set<std::pair<long long, long long>> want(mine.begin(), mine.end());
     if (db.Assigned() != want)
       throw InputError(fmt::format("{}: shard {} was started with another plan of trials (a different gradcomp "

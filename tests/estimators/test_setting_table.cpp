@@ -126,5 +126,31 @@ TEST(SettingTable, EveryEstimatorEnforcesExactlyItsDocumentedTable) {
   EXPECT_GT(refusals, 60);  // most rows have a finite bound
 }
 
+TEST(SettingTable, AGenericLimitAndTheSettingThatStandsForItAreGivenOnce) {
+  for (const char* name : {"ga", "cmaes"}) {
+    const auto est = DefaultRegistry().Create(name);
+    EstimatorOptions o;
+    o.settings.Set("generations", "100");
+    EXPECT_NO_THROW(est->CheckOptions(o)) << name;  // the setting alone
+    o.max_iterations = 100;
+    EXPECT_NO_THROW(est->CheckOptions(o)) << name;  // both, the same limit
+    o.max_iterations = 30;
+    try {
+      est->CheckOptions(o);
+      ADD_FAILURE() << name << ": max_iterations 30 beside generations 100 accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("max_iterations = 30 and generations = 100 both set"), std::string::npos)
+          << e.what();
+    }
+    o.settings = Settings{};
+    EXPECT_NO_THROW(est->CheckOptions(o)) << name;  // the generic limit alone
+  }
+  // An estimator without such a setting takes max_iterations with any setting.
+  EstimatorOptions o;
+  o.max_iterations = 30;
+  o.settings.Set("loss", "huber");
+  EXPECT_NO_THROW(DefaultRegistry().Create("ceres")->CheckOptions(o));
+}
+
 }  // namespace
 }  // namespace gradcomp

@@ -40,6 +40,22 @@ TEST(EstimatorsCli, DetailShowsEverySettingAndCalibrateEnforcesIt) {
   EXPECT_TRUE(Contains(unknown.err, "(did you mean 'rank_tol'?)")) << unknown.err;
   EXPECT_TRUE(Contains(unknown.err, "gradcomp estimators lls")) << unknown.err;
 
+  // The limits of an experiment file are calibrate's too; a limit is given once.
+  const auto conflict = RunCli(cwd, "calibrate rec.csv --array " + lv +
+                                        " --mode reference --estimator ga --max-iterations 30 --set generations=100 "
+                                        "--out c.json");
+  EXPECT_EQ(conflict.status, 2);
+  EXPECT_TRUE(Contains(conflict.err, "max_iterations = 30 and generations = 100 both set")) << conflict.err;
+  const auto tol = RunCli(cwd, "calibrate rec.csv --array " + lv +
+                                   " --mode reference --estimator ceres --function-tolerance -1 --out c.json");
+  EXPECT_EQ(tol.status, 2);
+  EXPECT_TRUE(Contains(tol.err, "function_tolerance must be >= 0, got -1")) << tol.err;
+  EXPECT_EQ(RunCli(cwd, "calibrate rec.csv --array " + lv +
+                            " --mode reference --estimator ceres --function-tolerance 1e-10 --parameter-tolerance 1e-8 "
+                            "--out c.json")
+                .status,
+            0);
+
   const auto typo = RunCli(cwd, "estimators cmaez");
   EXPECT_EQ(typo.status, 2);
   EXPECT_TRUE(Contains(typo.err, "did you mean 'cmaes'")) << typo.err;

@@ -3,6 +3,7 @@
 // memory a run needs, and the effective experiment the manifest records.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
@@ -140,6 +141,58 @@ TEST(ExperimentChecks, ManifestRecordsTheEffectiveExperiment) {
   EXPECT_FALSE(ga.at("default_settings").contains("generations"));
   EXPECT_FALSE(ga.at("default_settings").empty());
   EXPECT_DOUBLE_EQ(ga.at("time_budget_s").get<double>(), 60.0);
+}
+
+// The data lines of a CSV text (without its header).
+std::vector<std::string> DataLines(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t start = text.find('\n') + 1;
+  for (std::size_t end; (end = text.find('\n', start)) != std::string::npos; start = end + 1)
+    out.push_back(text.substr(start, end - start));
+  return out;
+}
+
+TEST(ExperimentChecks, AFinishedStudyGrowsByRepetitionsAndNamesAnyOtherChange) {
+  test::TempDir dir;
+  const std::string cwd = dir.path().string();
+  const std::string lls = "\n[estimators]\nnames = [\"lls\"]\n";
+  test::WriteFile(dir.File("tiny.toml"), Tiny() + lls);
+  ASSERT_EQ(test::RunCli(cwd, "run tiny.toml --quiet").status, 0);
+  const std::vector<std::string> before = DataLines(test::ReadFile(dir.File("results/tiny/trials.csv")));
+  ASSERT_EQ(before.size(), 6u);  // 3 repetitions x 2 modes
+  // Another seed is another study: refused, naming the key.
+  test::WriteFile(dir.File("tiny.toml"), Tiny("seed = 7", "seed = 8") + lls);
+  const test::CliResult seed = test::RunCli(cwd, "run tiny.toml --quiet --resume");
+  EXPECT_EQ(seed.status, 2);
+  EXPECT_TRUE(Contains(seed.err, "seed changed since")) << seed.err;
+  // Two more repetitions: the new trials only.
+  test::WriteFile(dir.File("tiny.toml"), Tiny("repetitions = 3", "repetitions = 5") + lls);
+  const test::CliResult grow = test::RunCli(cwd, "run tiny.toml --resume");
+  ASSERT_EQ(grow.status, 0) << grow.err;
+  EXPECT_TRUE(Contains(grow.err, "repetitions 3 -> 5")) << grow.err;
+  const std::vector<std::string> after = DataLines(test::ReadFile(dir.File("results/tiny/trials.csv")));
+  ASSERT_EQ(after.size(), 10u);
+  // The first trials are those of the first run; a fresh run of 5 gives the same rows.
+  test::WriteFile(dir.File("five.toml"), Tiny("repetitions = 3", "repetitions = 5") + lls);
+  ASSERT_EQ(test::RunCli(cwd, "run five.toml --quiet --out fresh").status, 0);
+  const std::vector<std::string> fresh = DataLines(test::ReadFile(dir.File("fresh/trials.csv")));
+  ASSERT_EQ(fresh.size(), 10u);
+  // Every field but solve_s, which differs run to run.
+  const std::string header = test::ReadFile(dir.File("fresh/trials.csv")).substr(0, fresh.empty() ? 0 : 4096);
+  const std::string head = header.substr(0, header.find('\n'));
+  const auto solve_field = std::count(head.begin(), head.begin() + static_cast<std::ptrdiff_t>(head.find("solve_s")), ',');
+  const auto without_time = [&](const std::string& line) {
+    std::string out;
+    std::size_t start = 0;
+    for (long field = 0; start <= line.size(); ++field) {
+      const std::size_t end = std::min(line.find(',', start), line.size());
+      if (field != solve_field) out += line.substr(start, end - start) + ",";
+      start = end + 1;
+    }
+    return out;
+  };
+  ASSERT_NE(head.find("solve_s"), std::string::npos);
+  for (std::size_t i = 0; i < 10; ++i) EXPECT_EQ(without_time(after[i]), without_time(fresh[i])) << i;
 }
 
 }  // namespace

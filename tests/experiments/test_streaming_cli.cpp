@@ -185,15 +185,17 @@ TEST(StreamingCli, CompensateStreamsTwoChunksKeepingEveryLineAndABadLastRowLeave
         EXPECT_NEAR(added[static_cast<std::size_t>(3 * r + col)], g(r, col), 1e-9 * (1 + std::abs(g(r, col))));
       }
   }
-  // A bad value in the last chunk: status 2, its line named, no output, no temporary file.
+  // A bad value in the last chunk, in a column compensate reads (b1x, the 5th; t is not
+  // read): status 2, its line named, no output, no temporary file.
   std::string bad = in;
-  const std::size_t last = bad.rfind('\n', bad.size() - 2) + 1;
-  bad.replace(last, bad.find(',', last) - last, "x");
+  std::size_t field = bad.rfind('\n', bad.size() - 2) + 1;
+  for (int i = 0; i < 4; ++i) field = bad.find(',', field) + 1;
+  bad.replace(field, bad.find(',', field) - field, "x");
   test::WriteFile(dir.File("bad.csv"), bad);
   const auto before = dir.Entries().size();
   const test::CliResult r = RunCli(cwd, "compensate bad.csv --coeffs c.json --out comp_bad.csv");
   EXPECT_EQ(r.status, 2) << r.err;
-  EXPECT_TRUE(Contains(r.err, "bad.csv: line " + std::to_string(header + 66000) + ", column 1 (t)")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "bad.csv: line " + std::to_string(header + 66000) + ", column 5 (b1x)")) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.File("comp_bad.csv")));
   EXPECT_EQ(dir.Entries().size(), before);
 }
