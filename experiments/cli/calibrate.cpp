@@ -66,18 +66,6 @@ void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b) {
                                  a.what, FormatArray(a.positions_m), b.what, FormatArray(b.positions_m), d));
 }
 
-namespace {
-// A recording under gradcomp's own names that the chunked reader reads (an HDF5
-// recording, or what ReadRecording reads as a recording CSV), not a flight file.
-bool IsRecordingFile(const std::string& path) {
-  if (HasHdf5Signature(path)) return IsHdf5Recording(path);
-  try {
-    return DetectFlightFormat(path) == FlightFormat::kCsv;
-  } catch (const InputError&) {
-    return true;
-  }
-}
-}  // namespace
 
 void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording) {
   for (const auto& w : FieldLevelWarnings(levels, recording)) fmt::print(stderr, "gradcomp: warning: {}\n", w);
@@ -201,7 +189,7 @@ Runner AddCalibrate(CLI::App& app) {
     // independent of its length); every other path reads it whole.
     const bool streaming = model.Name() == "coefficients" && (a->estimator == "lls" || a->estimator == "gls") &&
                            estimator_settings.values().count("ridge") == 0 && a->map.empty() &&
-                           !a->skip_bad_rows && IsRecordingFile(a->recording);
+                           !a->skip_bad_rows && IsStreamableRecording(a->recording);
     std::optional<RecordingStream> stream;
     std::optional<Recording> whole;
     if (streaming)
