@@ -111,7 +111,10 @@ TEST_P(Conformance, SameSeedGivesIdenticalSummary) {
   const CalibrationProblem p(d.rec, d.grad, Mode::kReference);
   const auto est = DefaultRegistry().Create(GetParam());
   EstimatorOptions o = WideOptions(99);
-  if (est->Info().stochastic) o.max_evaluations = 0;
+  // Identity needs no convergence: a budget of 2000 evaluations (not the default, which
+  // runs the slow global algorithms for seconds) still takes every estimator through
+  // its seeded start, its iterations and its stopping test.
+  o.max_evaluations = 2000;
   const EstimatorSummary a = est->Solve(p, o);
   const EstimatorSummary b = DefaultRegistry().Create(GetParam())->Solve(p, o);
   EXPECT_EQ(a.status, b.status);
