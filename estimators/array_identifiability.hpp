@@ -49,7 +49,7 @@ struct ArrayModeMap {
   int redundancy_equations = 0;       // constraint: 3 (N - 1 - k)
   int symmetry_trace_equations = 0;   // constraint: 3 k - rank H
 };
-// Refuses Mode::kScalar (InputError).
+// Refuses Mode::kScalar and Mode::kIntegrated (InputError).
 ArrayModeMap ArrayResidualMap(const ArrayGeometry& geometry, Mode mode);
 
 struct ArrayModeAnalysis {

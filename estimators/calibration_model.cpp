@@ -182,12 +182,13 @@ ModelProblem::ModelProblem(const CalibrationModel& model, const Recording& rec, 
   }
   if (!model.Supports(mode))
     throw InputError(fmt::format("model '{}' does not support mode '{}'{}", model.Name(), ToString(mode),
-                                 mode == Mode::kScalar ? " (the scalar mode calibrates model 'sensors')" : ""));
+                                 SensorsMode(mode) ? fmt::format(" (the {} mode calibrates model 'sensors')", ToString(mode))
+                                                   : std::string()));
   model.CheckData(rec, first, count);
-  // The scalar mode has no residuals of the seed's coefficients: the gradiometer's
-  // data (G_m, B1') come from the constraint mode's problem, whose residuals the
-  // model's own replace.
-  owned_ = std::make_unique<CalibrationProblem>(rec, grad, mode == Mode::kScalar ? Mode::kConstraint : mode, first,
+  // The scalar and integrated modes have no residuals of the seed's coefficients: the
+  // gradiometer's data (G_m, B1') come from the constraint mode's problem, whose
+  // residuals the model's own replace.
+  owned_ = std::make_unique<CalibrationProblem>(rec, grad, SensorsMode(mode) ? Mode::kConstraint : mode, first,
                                                 count);
   linear_ = owned_.get();
   if (model.NeedsRate()) {

@@ -81,9 +81,9 @@ class CalibrationModel {
   virtual const std::vector<ModelParameter>& Parameters() const = 0;
   int Dimension() const { return static_cast<int>(Parameters().size()); }
   // Modes whose residuals the model defines: the seed's constraint and reference modes
-  // for every model of the coefficients here; the scalar mode only for the sensors'
-  // own models (sensor_model.hpp).
-  virtual bool Supports(Mode m) const { return m != Mode::kScalar; }
+  // for every model of the coefficients here; the scalar and integrated modes only for
+  // the sensors' own models (sensor_model.hpp).
+  virtual bool Supports(Mode m) const { return !SensorsMode(m); }
   // Residuals per sample in a mode: the seed's (4 or 9) unless the model defines its own.
   virtual int SampleResidualCount(Mode m) const { return ResidualsPerSample(m); }
   // The noise covariance (n x n, per unit white noise on the sensors' readings) of

@@ -13,11 +13,18 @@ Mode ModeFromString(const std::string& s) {
   if (s == "constraint") return Mode::kConstraint;
   if (s == "reference") return Mode::kReference;
   if (s == "scalar") return Mode::kScalar;
-  throw InputError(fmt::format("unknown mode '{}'; expected constraint, reference or scalar", s));
+  if (s == "integrated") return Mode::kIntegrated;
+  throw InputError(fmt::format("unknown mode '{}'; expected constraint, reference, scalar or integrated", s));
 }
 
 const char* ToString(Mode m) {
-  return m == Mode::kConstraint ? "constraint" : m == Mode::kReference ? "reference" : "scalar";
+  switch (m) {
+    case Mode::kConstraint: return "constraint";
+    case Mode::kReference: return "reference";
+    case Mode::kScalar: return "scalar";
+    case Mode::kIntegrated: return "integrated";
+  }
+  return "constraint";
 }
 
 Bounds Bounds::Paper() {
@@ -110,9 +117,10 @@ CalibrationProblem::CalibrationProblem(const Recording& rec, const Gradiometer& 
                                        std::size_t first, std::size_t count)
     : rec_(&rec), first_(first), mode_(mode), grad_(grad), n_(ResidualsPerSample(mode)),
       samples_(count) {
-  if (mode == Mode::kScalar)
-    throw InputError("the seed's coefficients have no residuals in the scalar mode (the field's magnitude at each "
-                     "sensor): it calibrates models of the sensors (model 'sensors')");
+  if (SensorsMode(mode))
+    throw InputError(fmt::format("the seed's coefficients have no residuals in the {} mode (the field's magnitude at "
+                                 "each sensor{}): it calibrates models of the sensors (model 'sensors')",
+                                 ToString(mode), mode == Mode::kIntegrated ? ", the corrected fields' tensor" : ""));
   if (first + count > rec.rows)
     throw InputError(fmt::format("{}: samples {}..{} requested but the recording has {} rows",
                                  rec.source, first, first + count, rec.rows));

@@ -25,15 +25,18 @@
 
 namespace gradcomp {
 
-// Calibration modes: the seed's constraints (eq. 19-21), a known reference tensor, and
-// the field's magnitude at each sensor (issue 18: self-calibration without a reference
-// tensor; only models of the sensors themselves have residuals in it, see
-// estimators/sensor_model.hpp).
-enum class Mode { kConstraint, kReference, kScalar };
+// Calibration modes: the seed's constraints (eq. 19-21), a known reference tensor, the
+// field's magnitude at each sensor, and the seed's tensor constraints on the corrected
+// sensors' fields together with their magnitudes (issue 18: calibration without a
+// reference tensor; only models of the sensors themselves have residuals in the last
+// two, see estimators/sensor_model.hpp).
+enum class Mode { kConstraint, kReference, kScalar, kIntegrated };
 Mode ModeFromString(const std::string& s);  // throws InputError
 const char* ToString(Mode m);
+// The modes whose residuals only models of the sensors define (scalar, integrated).
+inline bool SensorsMode(Mode m) { return m == Mode::kScalar || m == Mode::kIntegrated; }
 // Residuals per sample of the seed's coefficients: 4 (constraint) or 9 (reference);
-// the scalar mode has none of theirs (0).
+// the scalar and integrated modes have none of theirs (0).
 inline int ResidualsPerSample(Mode m) { return m == Mode::kConstraint ? 4 : m == Mode::kReference ? 9 : 0; }
 
 using Vector36 = Eigen::Matrix<double, kNumTheta, 1>;

@@ -52,8 +52,9 @@ double Whiten(int i, int k) { return (i == k ? 1.0 : 0.0) - 1.0 / 6.0; }
 
 SensorModelImpl::SensorModelImpl(double intensity_nT) : intensity_nT_(intensity_nT) {
   description_ =
-      "each sensor's linear model B^ = (I + dW)(b - o), from the field's magnitude and vector matching (45 "
-      "parameters; scalar mode)";
+      "each sensor's linear model B^ = (I + dW)(b - o), from the field's magnitude and vector matching (scalar "
+      "mode) or the magnitude and the seed's tensor constraints on the corrected fields (integrated mode); 45 "
+      "parameters";
   for (int i = 0; i < 4; ++i) {
     for (int m = 0; m < MatrixCount(i); ++m) {
       const auto [r, c] = MatrixEntry(i, m);
@@ -88,21 +89,28 @@ std::vector<std::pair<std::string, std::string>> SensorModelImpl::SettingValues(
   return {{"intensity_nT", intensity_nT_ > 0 ? fmt::format("{}", intensity_nT_) : std::string("f_nT")}};
 }
 
-double SensorModelImpl::Magnitude(const Recording& rec, std::size_t row) const {
-  return intensity_nT_ > 0 ? intensity_nT_ : rec.f_nT[row];
+double SensorModelImpl::Magnitude(const Recording& rec, std::size_t row, int sensor) const {
+  if (intensity_nT_ > 0) return intensity_nT_;
+  return rec.has_f_sensors ? rec.FSensor(row, sensor) : rec.f_nT[row];
 }
 
 void SensorModelImpl::CheckData(const Recording& rec, std::size_t first, std::size_t count) const {
   if (intensity_nT_ > 0) return;
-  if (!rec.has_f)
+  if (!rec.has_f_sensors && !rec.has_f)
     throw InputError(fmt::format(
-        "{}: the scalar mode needs the field's magnitude at the sensors: a column f_nT (a scalar magnetometer) or "
-        "the intensity of a quiet area (--intensity-nT F; model setting intensity_nT)",
+        "{}: model 'sensors' (the scalar and integrated modes) needs the field's magnitude at the sensors: columns "
+        "f1_nT..f4_nT (one magnitude per sensor), a column f_nT (a scalar magnetometer, the same magnitude for all "
+        "four) or the intensity of a quiet area (--intensity-nT F; model setting intensity_nT)",
         rec.source));
   for (std::size_t s = first; s < first + count; ++s)
-    if (!(rec.f_nT[s] > 0) || !std::isfinite(rec.f_nT[s]))
-      throw InputError(fmt::format("{}: data row {}: f_nT must be a positive magnitude in nT for the scalar mode, got {}",
-                                   rec.source, s + 1, rec.f_nT[s]));
+    for (int i = 0; i < (rec.has_f_sensors ? 4 : 1); ++i) {
+      const double f = rec.has_f_sensors ? rec.FSensor(s, i) : rec.f_nT[s];
+      if (!(f > 0) || !std::isfinite(f))
+        throw InputError(fmt::format("{}: data row {}: {} must be a positive magnitude in nT for the {} modes, got {}",
+                                     rec.source, s + 1,
+                                     rec.has_f_sensors ? fmt::format("f{}_nT", i + 1) : std::string("f_nT"),
+                                     "scalar and integrated", f));
+    }
 }
 
 std::array<Mat3, 4> SensorModelImpl::Matrices(const Eigen::VectorXd& p) {
@@ -191,19 +199,16 @@ void SensorModelImpl::Lift(const double* x, double* z, double* dzdx) const {
   }
 }
 
-void SensorModelImpl::CoreResiduals(const ModelProblem& p, std::size_t s, const double* z, double* r,
-                                    double* jac) const {
-  const Recording& rec = p.recording();
-  const std::size_t row = p.first() + s;
-  const double f = Magnitude(rec, row);
-  constexpr int nc = 88;
-  if (jac) std::fill(jac, jac + kSensorModelResiduals * nc, 0.0);
-  std::array<Vec3, 4> b;
-  for (int i = 0; i < 4; ++i) b[static_cast<std::size_t>(i)] = rec.B(row, i);
-  // Scalar rows: (F^2 - q) / (2F), q = b^T Q b - 2 v^T b + c.
+namespace {
+
+// Scalar rows (both modes): r_i = (F_i^2 - q_i) / (2 F_i), q_i = b^T Q b - 2 v^T b + c;
+// jac (rows x nc, row-major) gets row i's entries if not null.
+void ScalarRows(const std::array<Vec3, 4>& b, const std::array<double, 4>& f, const double* z, double* r, double* jac,
+                int nc) {
   for (int i = 0; i < 4; ++i) {
     const double* zi = z + kCorePerSensor * i;
     const Vec3& bi = b[static_cast<std::size_t>(i)];
+    const double fi = f[static_cast<std::size_t>(i)];
     double dq[10];  // dq/d(Q 6, v 3, c)
     for (int e = 0; e < 6; ++e) {
       const int a = kSym[e][0], c = kSym[e][1];
@@ -213,34 +218,144 @@ void SensorModelImpl::CoreResiduals(const ModelProblem& p, std::size_t s, const 
     dq[9] = 1.0;
     double q = 0;
     for (int e = 0; e < 10; ++e) q += dq[e] * zi[12 + e];
-    r[i] = (f * f - q) / (2.0 * f);
+    r[i] = (fi * fi - q) / (2.0 * fi);
     if (jac)
-      for (int e = 0; e < 10; ++e) jac[i * nc + kCorePerSensor * i + 12 + e] = -dq[e] / (2.0 * f);
+      for (int e = 0; e < 10; ++e) jac[i * nc + kCorePerSensor * i + 12 + e] = -dq[e] / (2.0 * fi);
   }
+}
+
+// e . B^_i = e . (W_i b_i - u_i) at core z, and its gradient over sensor i's first 12
+// core entries (W row-major e_r b_c, u -e_a).
+double FieldAlong(const double* z, int i, const Vec3& bi, const Vec3& e, double* grad) {
+  const double* zi = z + kCorePerSensor * i;
+  double v = 0;
+  for (int rr = 0; rr < 3; ++rr)
+    for (int c = 0; c < 3; ++c) {
+      grad[3 * rr + c] = e[rr] * bi[c];
+      v += grad[3 * rr + c] * zi[3 * rr + c];
+    }
+  for (int a = 0; a < 3; ++a) {
+    grad[9 + a] = -e[a];
+    v += grad[9 + a] * zi[9 + a];
+  }
+  return v;
+}
+
+// The seed's tensor functionals (eq. 19-20: asymmetry 12, 13, 23 and trace) of the
+// tensor G^ = Delta^ a fused by the difference algorithm from the corrected fields
+// (Delta^ column j = B^_(j+2) - B^_1), as weights on the fields:
+//   f_m(G^) = sum_i w[m][i] . B^_i.
+// A unit B^_i(c) puts row c of G^ at row i-1 of a (i >= 1) or at minus the sum of a's
+// rows (i = 0).
+using TensorWeights = std::array<std::array<Vec3, 4>, 4>;
+TensorWeights TensorRowWeights(const Mat3& a) {
+  TensorWeights w;
+  for (int i = 0; i < 4; ++i) {
+    const Vec3 alpha = i == 0 ? Vec3(-a.colwise().sum().transpose()) : Vec3(a.row(i - 1).transpose());
+    for (int c = 0; c < 3; ++c) {
+      Mat3 unit = Mat3::Zero();
+      unit.row(c) = alpha.transpose();
+      const Eigen::Matrix<double, 9, 1> f = ModeFunctional(Mode::kConstraint, unit);
+      for (int m = 0; m < 4; ++m) w[static_cast<std::size_t>(m)][static_cast<std::size_t>(i)][c] = f[m];
+    }
+  }
+  return w;
+}
+
+using IntegratedNoiseMap = Eigen::Matrix<double, kSensorModelIntegratedResiduals, 12>;
+
+// dr/dn of the integrated mode's raw (unwhitened) rows at sensor models (W, o), n the 12
+// reading noises: scalar row i -(W_i^T B^_i)^T / F_i on sensor i, tensor row m
+// -w[m][i]^T W_i on sensor i.
+IntegratedNoiseMap IntegratedNoise(const std::array<Vec3, 4>& b, const std::array<double, 4>& f,
+                                   const std::array<Mat3, 4>& w, const std::array<Vec3, 4>& o,
+                                   const TensorWeights& tw) {
+  IntegratedNoiseMap l = IntegratedNoiseMap::Zero();
+  for (int i = 0; i < 4; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Vec3 field = w[k] * (b[k] - o[k]);
+    l.block<1, 3>(i, 3 * i) = -(w[k].transpose() * field).transpose() / f[k];
+    for (int m = 0; m < 4; ++m) l.block<1, 3>(4 + m, 3 * i) = -(tw[static_cast<std::size_t>(m)][k].transpose() * w[k]);
+  }
+  return l;
+}
+
+// The integrated mode's whitening: the Cholesky factor L of the raw rows' noise
+// covariance N0 N0^T at the nominal sensors (W = I, o = 0: the readings themselves),
+// which depends on the sample's readings only, so the whitened rows L^-1 r stay affine
+// in the core.
+Eigen::Matrix<double, kSensorModelIntegratedResiduals, kSensorModelIntegratedResiduals> IntegratedWhitening(
+    const std::array<Vec3, 4>& b, const std::array<double, 4>& f, const TensorWeights& tw) {
+  std::array<Mat3, 4> identity;
+  std::array<Vec3, 4> zero;
+  for (auto& m : identity) m = Mat3::Identity();
+  for (auto& v : zero) v = Vec3::Zero();
+  const IntegratedNoiseMap n0 = IntegratedNoise(b, f, identity, zero, tw);
+  const Eigen::Matrix<double, kSensorModelIntegratedResiduals, kSensorModelIntegratedResiduals> cov =
+      n0 * n0.transpose();
+  return cov.llt().matrixL();
+}
+
+}  // namespace
+
+std::array<Vec3, 4> SensorModelImpl::Readings(const Recording& rec, std::size_t row) {
+  std::array<Vec3, 4> b;
+  for (int i = 0; i < 4; ++i) b[static_cast<std::size_t>(i)] = rec.B(row, i);
+  return b;
+}
+
+std::array<double, 4> SensorModelImpl::Magnitudes(const Recording& rec, std::size_t row) const {
+  std::array<double, 4> f;
+  for (int i = 0; i < 4; ++i) f[static_cast<std::size_t>(i)] = Magnitude(rec, row, i);
+  return f;
+}
+
+void SensorModelImpl::CoreResiduals(const ModelProblem& p, std::size_t s, const double* z, double* r,
+                                    double* jac) const {
+  const Recording& rec = p.recording();
+  const std::size_t row = p.first() + s;
+  constexpr int nc = 88;
+  const std::array<Vec3, 4> b = Readings(rec, row);
+  const std::array<double, 4> f = Magnitudes(rec, row);
+  if (p.mode() == Mode::kIntegrated) {
+    // Raw rows: 4 scalar (nT), then minus the seed's 4 tensor functionals of the fused
+    // corrected fields (nT/m; eq. 19-20), whitened by the nominal noise covariance.
+    constexpr int n = kSensorModelIntegratedResiduals;
+    const TensorWeights tw = TensorRowWeights(p.linear().gradiometer().a());
+    Eigen::Matrix<double, n, 1> raw;
+    Eigen::Matrix<double, n, nc, Eigen::RowMajor> jraw = Eigen::Matrix<double, n, nc, Eigen::RowMajor>::Zero();
+    ScalarRows(b, f, z, raw.data(), jac ? jraw.data() : nullptr, nc);
+    double grad[12];
+    for (int m = 0; m < 4; ++m) {
+      double v = 0;
+      for (int i = 0; i < 4; ++i) {
+        v += FieldAlong(z, i, b[static_cast<std::size_t>(i)],
+                        tw[static_cast<std::size_t>(m)][static_cast<std::size_t>(i)], grad);
+        if (jac)
+          for (int a = 0; a < 12; ++a) jraw(4 + m, kCorePerSensor * i + a) = -grad[a];
+      }
+      raw[4 + m] = -v;
+    }
+    const auto l = IntegratedWhitening(b, f, tw);
+    const auto tri = l.triangularView<Eigen::Lower>();
+    Eigen::Map<Eigen::Matrix<double, n, 1>> rmap(r);
+    rmap = tri.solve(raw);
+    if (jac) {
+      Eigen::Map<Eigen::Matrix<double, n, nc, Eigen::RowMajor>> jmap(jac);
+      jmap = tri.solve(jraw);
+    }
+    return;
+  }
+  if (jac) std::fill(jac, jac + kSensorModelResiduals * nc, 0.0);
+  ScalarRows(b, f, z, r, jac, nc);
   // Matching rows: e_j . (B^_i - B^_1), B^ = W b - u, whitened over i = 2..4.
   const auto [e1, e2] = Across(b[0]);
   const Vec3 e[2] = {e1, e2};
-  // d(e . B^_i)/dz_i: W row-major entries e_r b_c, u entries -e_a.
-  auto field_along = [&](int i, const Vec3& ej, double* grad) {
-    const double* zi = z + kCorePerSensor * i;
-    const Vec3& bi = b[static_cast<std::size_t>(i)];
-    double v = 0;
-    for (int rr = 0; rr < 3; ++rr)
-      for (int c = 0; c < 3; ++c) {
-        grad[3 * rr + c] = ej[rr] * bi[c];
-        v += grad[3 * rr + c] * zi[3 * rr + c];
-      }
-    for (int a = 0; a < 3; ++a) {
-      grad[9 + a] = -ej[a];
-      v += grad[9 + a] * zi[9 + a];
-    }
-    return v;
-  };
   for (int j = 0; j < 2; ++j) {
     double g1[12], gi[3][12];
-    const double v1 = field_along(0, e[j], g1);
+    const double v1 = FieldAlong(z, 0, b[0], e[j], g1);
     double d[3];
-    for (int i = 1; i < 4; ++i) d[i - 1] = field_along(i, e[j], gi[i - 1]) - v1;
+    for (int i = 1; i < 4; ++i) d[i - 1] = FieldAlong(z, i, b[static_cast<std::size_t>(i)], e[j], gi[i - 1]) - v1;
     for (int i = 0; i < 3; ++i) {
       const int row_r = 4 + 3 * j + i;
       double v = 0;
@@ -261,21 +376,30 @@ void SensorModelImpl::CoreResiduals(const ModelProblem& p, std::size_t s, const 
 
 bool SensorModelImpl::SampleNoiseCovariance(const ModelProblem& p, std::size_t s, const double* x,
                                             Eigen::MatrixXd* cov) const {
-  // r = L n to first order, n the 12 reading noises: scalar rows -(W_i^T B^_i)^T / F on
-  // sensor i; matching rows sum_k T(i, k) e_j^T (W_k n_k - W_1 n_1).
   const Recording& rec = p.recording();
   const std::size_t row = p.first() + s;
-  const double f = Magnitude(rec, row);
+  const std::array<Vec3, 4> b = Readings(rec, row);
+  const std::array<double, 4> f = Magnitudes(rec, row);
   const Eigen::VectorXd par = FromInternal(Eigen::Map<const Eigen::VectorXd>(x, kSensorModelParameters));
   const std::array<Mat3, 4> w = Matrices(par);
   const std::array<Vec3, 4> o = Offsets(par);
+  if (p.mode() == Mode::kIntegrated) {
+    // r = L^-1 N n to first order at the parameters' sensor models (N: IntegratedNoise).
+    const TensorWeights tw = TensorRowWeights(p.linear().gradiometer().a());
+    const auto l = IntegratedWhitening(b, f, tw);
+    const IntegratedNoiseMap m = l.triangularView<Eigen::Lower>().solve(IntegratedNoise(b, f, w, o, tw));
+    *cov = m * m.transpose();
+    return true;
+  }
+  // r = L n to first order, n the 12 reading noises: scalar rows -(W_i^T B^_i)^T / F_i on
+  // sensor i; matching rows sum_k T(i, k) e_j^T (W_k n_k - W_1 n_1).
   Eigen::Matrix<double, kSensorModelResiduals, 12> l = Eigen::Matrix<double, kSensorModelResiduals, 12>::Zero();
   for (int i = 0; i < 4; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    const Vec3 field = w[k] * (rec.B(row, i) - o[k]);
-    l.block<1, 3>(i, 3 * i) = -(w[k].transpose() * field).transpose() / f;
+    const Vec3 field = w[k] * (b[k] - o[k]);
+    l.block<1, 3>(i, 3 * i) = -(w[k].transpose() * field).transpose() / f[k];
   }
-  const auto [e1, e2] = Across(rec.B(row, 0));
+  const auto [e1, e2] = Across(b[0]);
   const Vec3 e[2] = {e1, e2};
   for (int j = 0; j < 2; ++j)
     for (int i = 0; i < 3; ++i)
@@ -329,7 +453,7 @@ const CalibrationModel& SensorModel() {
 }
 
 const CalibrationModel& ModelForMode(const CalibrationModel& model, Mode mode) {
-  if (mode == Mode::kScalar && model.Name() == CoefficientsModel().Name()) return SensorModel();
+  if (SensorsMode(mode) && model.Name() == CoefficientsModel().Name()) return SensorModel();
   return model;
 }
 

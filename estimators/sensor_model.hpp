@@ -45,8 +45,26 @@
 // (the target again) biases the ellipsoids. Both are what the scalar mode is: honest
 // far from targets, biased near them (experiments/selfcal.toml measures how much).
 //
-// Settings: intensity_nT (F for every sample, a quiet area of known intensity; default:
-// the recording's f_nT column). A recording without f_nT and no intensity_nT is refused.
+// The integrated mode (issue 18): the same parameters and magnitudes, no uniform field
+// assumed. Per sample 8 residuals: the 4 scalar rows, and minus the seed's tensor
+// constraints (eq. 19-20: asymmetry 12, 13, 23 and trace, nT/m) of the tensor the
+// difference algorithm fuses from the corrected fields, G^ = [B^_2 - B^_1, B^_3 - B^_1,
+// B^_4 - B^_1] a, linear in (W_i, u_i) and so affine in the same core. The 8 rows are
+// whitened together by L^-1, L L^T their first-order noise covariance at the nominal
+// sensors (W = I, o = 0: from the sample's readings alone, so the rows stay affine in
+// z; the scalar rows share the readings' noise with the tensor rows). The tensor rows
+// hold anywhere (a target's tensor is symmetric and traceless); they see the sensors'
+// relative rotations through the field itself (dR_i B, ~50 000 nT), so no vector
+// matching is needed: rank 45 near and far from a target (docs/identifiability.md).
+// What the 45 parameters cannot hold: the tensor rows also see the common rotation R of
+// the gauge (B^_i = R B_i gives G^ = R G, not symmetric), where the field has a gradient;
+// so near a target the gauge's truth (R from the QR of A_1^-1) leaves residuals of order
+// |R - I| |G| and a small bias (measured in tests/estimators/test_sensor_model_integrated.cpp).
+//
+// Magnitudes: F_i per sensor from the recording's f1_nT..f4_nT, else f_nT for all four.
+// Settings: intensity_nT (F for every sample and sensor, a quiet area of known
+// intensity; it overrides the columns). A recording with neither column and no
+// intensity_nT is refused.
 #pragma once
 
 #include <array>
@@ -59,7 +77,8 @@
 namespace gradcomp {
 
 inline constexpr int kSensorModelParameters = 45;
-inline constexpr int kSensorModelResiduals = 10;
+inline constexpr int kSensorModelResiduals = 10;             // scalar mode
+inline constexpr int kSensorModelIntegratedResiduals = 8;    // integrated mode
 
 class SensorModelImpl final : public CalibrationModel {
  public:
@@ -68,8 +87,10 @@ class SensorModelImpl final : public CalibrationModel {
   const std::string& Name() const override { return name_; }
   const std::string& Description() const override { return description_; }
   const std::vector<ModelParameter>& Parameters() const override { return parameters_; }
-  bool Supports(Mode m) const override { return m == Mode::kScalar; }
-  int SampleResidualCount(Mode) const override { return kSensorModelResiduals; }
+  bool Supports(Mode m) const override { return SensorsMode(m); }
+  int SampleResidualCount(Mode m) const override {
+    return m == Mode::kIntegrated ? kSensorModelIntegratedResiduals : kSensorModelResiduals;
+  }
   bool Affine() const override { return false; }
   bool CoreIsCoefficients() const override { return false; }
   int CoreDimension() const override { return 88; }
@@ -77,7 +98,8 @@ class SensorModelImpl final : public CalibrationModel {
   std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const override;
   std::vector<std::pair<std::string, std::string>> SettingValues() const override;
   void CheckData(const Recording& rec, std::size_t first, std::size_t count) const override;
-  unsigned RecordingColumns(Mode) const override { return kColumnsF; }  // the field's magnitude
+  // The field's magnitude: per sensor (f1_nT..f4_nT) or one for all (f_nT).
+  unsigned RecordingColumns(Mode) const override { return kColumnsF | kColumnsFSensors; }
   void CoreResiduals(const ModelProblem& p, std::size_t s, const double* z, double* r, double* jac) const override;
   void Lift(const double* x, double* z, double* dzdx) const override;
   bool SampleNoiseCovariance(const ModelProblem& p, std::size_t s, const double* x,
@@ -91,8 +113,12 @@ class SensorModelImpl final : public CalibrationModel {
   static std::array<Vec3, 4> Offsets(const Eigen::VectorXd& p);
   // Parameters from sensor models (W_1 must be upper triangular).
   static Eigen::VectorXd FromSensors(const std::array<Mat3, 4>& w, const std::array<Vec3, 4>& o_nT);
-  // The magnitude F_s used for row `row` of rec.
-  double Magnitude(const Recording& rec, std::size_t row) const;
+  // The magnitude F_s used for sensor `sensor` (0..3) on row `row` of rec: the setting
+  // intensity_nT when given, else the recording's f<sensor+1>_nT when it has the four,
+  // else its f_nT.
+  double Magnitude(const Recording& rec, std::size_t row, int sensor) const;
+  std::array<double, 4> Magnitudes(const Recording& rec, std::size_t row) const;
+  static std::array<Vec3, 4> Readings(const Recording& rec, std::size_t row);
 
  private:
   std::string name_ = "sensors", description_;

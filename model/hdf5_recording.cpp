@@ -67,6 +67,8 @@ std::vector<ColumnSpec> ColumnsOf(const Recording& h) {
     for (std::size_t i = 0; i < 9; ++i) c.push_back({std::string("gtrue_") + kTensorSuffix[i], &Recording::gtrue, 9, i});
   if (h.has_f) c.push_back({"f_nT", &Recording::f_nT, 1, 0});
   if (h.has_fref) c.push_back({"fref_nT", &Recording::fref_nT, 1, 0});
+  if (h.has_f_sensors)
+    for (std::size_t i = 0; i < 4; ++i) c.push_back({fmt::format("f{}_nT", i + 1), &Recording::f_sensors_nT, 4, i});
   return c;
 }
 

@@ -58,6 +58,8 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
   copy(f_nT, out.f_nT, 1);
   out.has_fref = has_fref;
   copy(fref_nT, out.fref_nT, 1);
+  out.has_f_sensors = has_f_sensors;
+  copy(f_sensors_nT, out.f_sensors_nT, 4);
   out.header_line = header_line;
   out.comments = comments;
   out.has_array = has_array;
@@ -71,7 +73,7 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
 namespace {
 
 // Where a column's values go.
-enum class Slot : std::uint8_t { kIgnore, kB, kGref, kGtrue, kT, kAttitude, kF, kFref };
+enum class Slot : std::uint8_t { kIgnore, kB, kGref, kGtrue, kT, kAttitude, kF, kFref, kFSensors };
 struct Target {
   Slot slot = Slot::kIgnore;
   std::uint8_t index = 0;
@@ -80,11 +82,12 @@ struct Target {
 // One data row's values by slot, as the text and the column parsers store them; absent
 // sensors stay NaN.
 struct RowValues {
-  double b[12], gr[9], gt[9], att[3], t = 0.0, fs = 0.0, fr = 0.0;
+  double b[12], gr[9], gt[9], att[3], fi[4] = {0, 0, 0, 0}, t = 0.0, fs = 0.0, fr = 0.0;
   RowValues() { std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN()); }
   // Field values limited to |x| <= kMaxAbsValue (not t or the attitude).
   static bool Bounded(Slot s) {
-    return s == Slot::kB || s == Slot::kGref || s == Slot::kGtrue || s == Slot::kF || s == Slot::kFref;
+    return s == Slot::kB || s == Slot::kGref || s == Slot::kGtrue || s == Slot::kF || s == Slot::kFref ||
+           s == Slot::kFSensors;
   }
   void Set(Target tg, double v) {
     switch (tg.slot) {
@@ -95,6 +98,7 @@ struct RowValues {
       case Slot::kT: t = v; break;
       case Slot::kF: fs = v; break;
       case Slot::kFref: fr = v; break;
+      case Slot::kFSensors: fi[tg.index] = v; break;
       case Slot::kIgnore: break;
     }
   }
@@ -107,6 +111,7 @@ struct RowValues {
     if (rec.has_t) rec.t_s.push_back(t);
     if (rec.has_f) rec.f_nT.push_back(fs);
     if (rec.has_fref) rec.fref_nT.push_back(fr);
+    if (rec.has_f_sensors) rec.f_sensors_nT.insert(rec.f_sensors_nT.end(), fi, fi + 4);
   }
 };
 
@@ -121,6 +126,7 @@ void ReserveRows(Recording& rec, std::size_t rows, Reserve reserve) {
   if (rec.has_t) more(rec.t_s, 1);
   if (rec.has_f) more(rec.f_nT, 1);
   if (rec.has_fref) more(rec.fref_nT, 1);
+  if (rec.has_f_sensors) more(rec.f_sensors_nT, 4);
 }
 
 constexpr double kMaxAbsValue = 1e9;
@@ -411,6 +417,8 @@ CsvRecordingParser::CsvRecordingParser(std::string_view text, const std::string&
   rec.has_t = used(kColumnsTime, "time", {"t"}, Slot::kT);
   rec.has_f = used(kColumnsF, "scalar magnetometer", {"f_nT"}, Slot::kF);
   rec.has_fref = used(kColumnsFref, "scalar magnetometer truth", {"fref_nT"}, Slot::kFref);
+  rec.has_f_sensors =
+      used(kColumnsFSensors, "per-sensor magnitude", {"f1_nT", "f2_nT", "f3_nT", "f4_nT"}, Slot::kFSensors);
   if (opt.keep_lines) rec.header_line = std::string(line);
   targets_.reserve(targets.size());
   for (const Target& t : targets) targets_.push_back(CodeOf(t));

@@ -28,6 +28,11 @@ struct Recording {
   std::vector<double> f_nT;      // rows (nT)
   bool has_fref = false;         // fref_nT: the interference-free total field (simulated truth)
   std::vector<double> fref_nT;   // rows (nT)
+  // f1_nT..f4_nT: the field's magnitude at each vector sensor (e.g. a scalar
+  // magnetometer beside each fluxgate), rows x 4.
+  bool has_f_sensors = false;
+  std::vector<double> f_sensors_nT;
+  double FSensor(std::size_t s, int sensor) const { return f_sensors_nT[4 * s + static_cast<std::size_t>(sensor)]; }
   std::vector<double> gref;      // rows x 9 (nT/m)
   std::vector<double> gtrue;     // rows x 9 (nT/m)
   std::vector<double> t_s;       // rows
@@ -71,7 +76,8 @@ enum ColumnGroup : unsigned {
   kColumnsGtrue = 8,     // gtrue_*
   kColumnsF = 16,        // f_nT
   kColumnsFref = 32,     // fref_nT
-  kAllColumnGroups = 63,
+  kColumnsFSensors = 64,  // f1_nT..f4_nT
+  kAllColumnGroups = 127,
 };
 
 struct ReadOptions {
@@ -92,7 +98,8 @@ struct ReadOptions {
 // column, duplicated header name, non-numeric, NaN/Inf or out-of-range value (|x| > 1e9
 // in a field or tensor column), short or long row, empty file or no data rows.
 // Optional column f_nT (a scalar magnetometer, nT) is read into f_nT when present, and
-// fref_nT (its interference-free truth, as simulate writes it) into fref_nT.
+// fref_nT (its interference-free truth, as simulate writes it) into fref_nT, and the
+// group f1_nT..f4_nT (the magnitude at each sensor, all four or none) into f_sensors_nT.
 // Spreadsheet exports are read too: ';' or tab separators (detected from the header),
 // RFC 4180 quoted names and fields, an empty trailing column, decimal commas with ';'
 // or tab separators; where that would be a guess (mixed separators, a number that

@@ -195,7 +195,7 @@ py::list ModelList() {
     d["dimension"] = m->Dimension();
     d["affine"] = m->Affine();
     py::list modes;
-    for (Mode mode : {Mode::kConstraint, Mode::kReference, Mode::kScalar})
+    for (Mode mode : {Mode::kConstraint, Mode::kReference, Mode::kScalar, Mode::kIntegrated})
       if (m->Supports(mode)) modes.append(ToString(mode));
     d["modes"] = modes;
     py::list params;

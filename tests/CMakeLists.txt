@@ -78,6 +78,7 @@ add_executable(gradcomp_estimators_tests
   estimators/test_tolles_lawson_model.cpp
   estimators/test_ellipsoid_fit.cpp
   estimators/test_sensor_model.cpp
+  estimators/test_sensor_model_integrated.cpp
   estimators/test_setting_table.cpp)
 target_link_libraries(gradcomp_estimators_tests
   PRIVATE gradcomp_estimators gradcomp_test_support GTest::gtest_main gradcomp_warnings)

@@ -29,9 +29,12 @@ Runner AddAnalyze(CLI::App& app) {
   sub->add_option("--map", a->map,
                   "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--array", a->array, "TOML file with an [array] table")->required();
-  sub->add_option("--mode", a->mode, "constraint, reference or scalar (the sensors' own models)")->required();
+  sub->add_option("--mode", a->mode,
+                  "constraint, reference, scalar or integrated (the last two: the sensors' own models)")
+      ->required();
   sub->add_option("--intensity-nT", a->intensity_nT,
-                  "Scalar mode: the field's magnitude (nT) of a quiet area, for recordings without f_nT");
+                  "Scalar and integrated modes: the field's magnitude (nT) of a quiet area, for recordings without "
+                  "f_nT or f1_nT..f4_nT");
   sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
   sub->add_flag("--json", a->json, "Print JSON instead of text");
   sub->add_option("--first", a->first, "First row analysed (0-based, default 0), as calibrate --first");
@@ -44,8 +47,9 @@ Runner AddAnalyze(CLI::App& app) {
     const CalibrationModel& base = ModelForMode(ModelByName(a->model), mode);
     std::shared_ptr<const CalibrationModel> configured(std::shared_ptr<const CalibrationModel>(), &base);
     if (a->intensity_nT) {
-      if (mode != Mode::kScalar)
-        throw InputError("--intensity-nT: only for the scalar mode (--mode scalar), which needs the field's magnitude");
+      if (!SensorsMode(mode))
+        throw InputError("--intensity-nT: only for the scalar and integrated modes (--mode scalar or integrated), "
+                         "which need the field's magnitude");
       Settings s;
       s.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
       configured = base.Configure(s);

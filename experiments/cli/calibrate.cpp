@@ -105,11 +105,13 @@ Runner AddCalibrate(CLI::App& app) {
                   "TOML file with an [array] table (an experiment file works); required unless the model uses no "
                   "array (tolles-lawson)");
   sub->add_option("--mode", a->mode,
-                  "constraint (seed eq. 19-21), reference (gref_* or zero) or scalar (the field's magnitude: f_nT "
-                  "or --intensity-nT; calibrates the sensors' own models); required unless the model uses no "
-                  "gradiometer (tolles-lawson)");
+                  "constraint (seed eq. 19-21), reference (gref_* or zero), scalar (the field's magnitude: "
+                  "f1_nT..f4_nT, f_nT or --intensity-nT, and vector matching) or integrated (the magnitude and the "
+                  "seed's eq. 19-20 on the corrected fields); the last two calibrate the sensors' own models; "
+                  "required unless the model uses no gradiometer (tolles-lawson)");
   sub->add_option("--intensity-nT", a->intensity_nT,
-                  "Scalar mode: the field's magnitude (nT) of a quiet area, for recordings without f_nT");
+                  "Scalar and integrated modes: the field's magnitude (nT) of a quiet area, for recordings without "
+                  "f_nT or f1_nT..f4_nT");
   sub->add_option("--estimator", a->estimator, "Estimator name (see `gradcomp estimators`)")->required();
   sub->add_option("--bounds", a->bounds,
                   "none (default) or paper (the seed's eq. 21 box 0<=k<=0.01, 0<=b<=10 nT; coefficients model only); the "
@@ -140,7 +142,7 @@ Runner AddCalibrate(CLI::App& app) {
     std::vector<NamedPath> inputs = {{"the recording", a->recording}};
     if (!a->array.empty()) inputs.push_back({"--array", a->array});
     RefuseOverwrite({"--out", a->out}, inputs);
-    // The scalar mode calibrates the sensors' own models (ModelForMode).
+    // The scalar and integrated modes calibrate the sensors' own models (ModelForMode).
     const CalibrationModel& base_model =
         a->mode.empty() ? ModelByName(a->model) : ModelForMode(ModelByName(a->model), ModeFromString(a->mode));
     // --set: the model's own keys configure the model, the rest go to the estimator.
@@ -148,8 +150,8 @@ Runner AddCalibrate(CLI::App& app) {
     if (a->intensity_nT) {
       const std::vector<std::string> keys = base_model.SettingKeys();
       if (std::find(keys.begin(), keys.end(), "intensity_nT") == keys.end())
-        throw InputError(fmt::format("--intensity-nT: model '{}' takes no field magnitude (only the scalar mode, "
-                                     "--mode scalar, with its model 'sensors' does)",
+        throw InputError(fmt::format("--intensity-nT: model '{}' takes no field magnitude (only the scalar and "
+                                     "integrated modes, --mode scalar or integrated, with their model 'sensors' do)",
                                      base_model.Name()));
       model_settings.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
     }

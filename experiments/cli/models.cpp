@@ -13,7 +13,7 @@ Runner AddModels(CLI::App& app) {
     if (!sub->parsed()) return -1;
     for (const CalibrationModel* m : Models()) {
       std::vector<std::string> modes;
-      for (Mode mode : {Mode::kConstraint, Mode::kReference, Mode::kScalar})
+      for (Mode mode : {Mode::kConstraint, Mode::kReference, Mode::kScalar, Mode::kIntegrated})
         if (m->Supports(mode)) modes.push_back(ToString(mode));
       if (m->UsesGradiometer())
         fmt::print("{:<13} {:>2} parameters, {}, modes {}: {}\n", m->Name(), m->Dimension(),

@@ -487,11 +487,13 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   if (const toml::table* cal = top.Table("calibration")) {
     TomlReader r(*cal, file, "calibration");
     if (auto m = r.Strings("mode")) {
-      if (m->empty()) r.Fail("mode", "\"constraint\", \"reference\", \"scalar\" or a list of them");
+      if (m->empty())
+        r.Fail("mode", "\"constraint\", \"reference\", \"scalar\", \"integrated\" or a list of them");
       cfg.calibration.modes.clear();
       for (const auto& s : *m) {
-        if (s != "constraint" && s != "reference" && s != "scalar")
-          r.Fail("mode", fmt::format("\"constraint\", \"reference\" or \"scalar\", got \"{}\"", s));
+        if (s != "constraint" && s != "reference" && s != "scalar" && s != "integrated")
+          r.Fail("mode",
+                 fmt::format("\"constraint\", \"reference\", \"scalar\" or \"integrated\", got \"{}\"", s));
         cfg.calibration.modes.push_back(ModeFromString(s));
       }
     }
