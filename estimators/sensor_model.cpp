@@ -86,7 +86,8 @@ std::shared_ptr<const CalibrationModel> SensorModelImpl::Configure(const Setting
 }
 
 std::vector<std::pair<std::string, std::string>> SensorModelImpl::SettingValues() const {
-  return {{"intensity_nT", intensity_nT_ > 0 ? fmt::format("{}", intensity_nT_) : std::string("f_nT")}};
+  return {{"intensity_nT",
+           intensity_nT_ > 0 ? fmt::format("{}", intensity_nT_) : std::string("f1_nT..f4_nT or f_nT")}};
 }
 
 double SensorModelImpl::Magnitude(const Recording& rec, std::size_t row, int sensor) const {
@@ -265,8 +266,8 @@ TensorWeights TensorRowWeights(const Mat3& a) {
 using IntegratedNoiseMap = Eigen::Matrix<double, kSensorModelIntegratedResiduals, 12>;
 
 // dr/dn of the integrated mode's raw (unwhitened) rows at sensor models (W, o), n the 12
-// reading noises: scalar row i -(W_i^T B^_i)^T / F_i on sensor i, tensor row m
-// -w[m][i]^T W_i on sensor i.
+// reading noises: tensor row m (0..3) -w[m][i]^T W_i on sensor i, scalar row 4 + i
+// -(W_i^T B^_i)^T / F_i on sensor i.
 IntegratedNoiseMap IntegratedNoise(const std::array<Vec3, 4>& b, const std::array<double, 4>& f,
                                    const std::array<Mat3, 4>& w, const std::array<Vec3, 4>& o,
                                    const TensorWeights& tw) {
@@ -274,8 +275,8 @@ IntegratedNoiseMap IntegratedNoise(const std::array<Vec3, 4>& b, const std::arra
   for (int i = 0; i < 4; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const Vec3 field = w[k] * (b[k] - o[k]);
-    l.block<1, 3>(i, 3 * i) = -(w[k].transpose() * field).transpose() / f[k];
-    for (int m = 0; m < 4; ++m) l.block<1, 3>(4 + m, 3 * i) = -(tw[static_cast<std::size_t>(m)][k].transpose() * w[k]);
+    l.block<1, 3>(4 + i, 3 * i) = -(w[k].transpose() * field).transpose() / f[k];
+    for (int m = 0; m < 4; ++m) l.block<1, 3>(m, 3 * i) = -(tw[static_cast<std::size_t>(m)][k].transpose() * w[k]);
   }
   return l;
 }
@@ -283,7 +284,10 @@ IntegratedNoiseMap IntegratedNoise(const std::array<Vec3, 4>& b, const std::arra
 // The integrated mode's whitening: the Cholesky factor L of the raw rows' noise
 // covariance N0 N0^T at the nominal sensors (W = I, o = 0: the readings themselves),
 // which depends on the sample's readings only, so the whitened rows L^-1 r stay affine
-// in the core.
+// in the core. The tensor rows come first, so that the first four whitened rows are
+// combinations of the tensor rows alone: they vanish at z = 0, and the dense
+// statistics (expanded about z = 0) do not lose them to the cancellation of the scalar
+// rows' F / 2 (any square root of the covariance gives the same objective).
 Eigen::Matrix<double, kSensorModelIntegratedResiduals, kSensorModelIntegratedResiduals> IntegratedWhitening(
     const std::array<Vec3, 4>& b, const std::array<double, 4>& f, const TensorWeights& tw) {
   std::array<Mat3, 4> identity;
@@ -318,13 +322,14 @@ void SensorModelImpl::CoreResiduals(const ModelProblem& p, std::size_t s, const 
   const std::array<Vec3, 4> b = Readings(rec, row);
   const std::array<double, 4> f = Magnitudes(rec, row);
   if (p.mode() == Mode::kIntegrated) {
-    // Raw rows: 4 scalar (nT), then minus the seed's 4 tensor functionals of the fused
-    // corrected fields (nT/m; eq. 19-20), whitened by the nominal noise covariance.
+    // Raw rows: minus the seed's 4 tensor functionals of the fused corrected fields
+    // (nT/m; eq. 19-20), then the 4 scalar rows (nT), whitened by the nominal noise
+    // covariance.
     constexpr int n = kSensorModelIntegratedResiduals;
     const TensorWeights tw = TensorRowWeights(p.linear().gradiometer().a());
     Eigen::Matrix<double, n, 1> raw;
     Eigen::Matrix<double, n, nc, Eigen::RowMajor> jraw = Eigen::Matrix<double, n, nc, Eigen::RowMajor>::Zero();
-    ScalarRows(b, f, z, raw.data(), jac ? jraw.data() : nullptr, nc);
+    ScalarRows(b, f, z, raw.data() + 4, jac ? jraw.data() + 4 * nc : nullptr, nc);
     double grad[12];
     for (int m = 0; m < 4; ++m) {
       double v = 0;
@@ -332,9 +337,9 @@ void SensorModelImpl::CoreResiduals(const ModelProblem& p, std::size_t s, const 
         v += FieldAlong(z, i, b[static_cast<std::size_t>(i)],
                         tw[static_cast<std::size_t>(m)][static_cast<std::size_t>(i)], grad);
         if (jac)
-          for (int a = 0; a < 12; ++a) jraw(4 + m, kCorePerSensor * i + a) = -grad[a];
+          for (int a = 0; a < 12; ++a) jraw(m, kCorePerSensor * i + a) = -grad[a];
       }
-      raw[4 + m] = -v;
+      raw[m] = -v;
     }
     const auto l = IntegratedWhitening(b, f, tw);
     const auto tri = l.triangularView<Eigen::Lower>();

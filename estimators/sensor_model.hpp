@@ -46,10 +46,10 @@
 // far from targets, biased near them (experiments/selfcal.toml measures how much).
 //
 // The integrated mode (issue 18): the same parameters and magnitudes, no uniform field
-// assumed. Per sample 8 residuals: the 4 scalar rows, and minus the seed's tensor
-// constraints (eq. 19-20: asymmetry 12, 13, 23 and trace, nT/m) of the tensor the
-// difference algorithm fuses from the corrected fields, G^ = [B^_2 - B^_1, B^_3 - B^_1,
-// B^_4 - B^_1] a, linear in (W_i, u_i) and so affine in the same core. The 8 rows are
+// assumed. Per sample 8 residuals: minus the seed's tensor constraints (eq. 19-20:
+// asymmetry 12, 13, 23 and trace, nT/m) of the tensor the difference algorithm fuses
+// from the corrected fields, G^ = [B^_2 - B^_1, B^_3 - B^_1, B^_4 - B^_1] a, linear in
+// (W_i, u_i) and so affine in the same core; then the 4 scalar rows. The 8 rows are
 // whitened together by L^-1, L L^T their first-order noise covariance at the nominal
 // sensors (W = I, o = 0: from the sample's readings alone, so the rows stay affine in
 // z; the scalar rows share the readings' noise with the tensor rows). The tensor rows
@@ -59,7 +59,9 @@
 // What the 45 parameters cannot hold: the tensor rows also see the common rotation R of
 // the gauge (B^_i = R B_i gives G^ = R G, not symmetric), where the field has a gradient;
 // so near a target the gauge's truth (R from the QR of A_1^-1) leaves residuals of order
-// |R - I| |G| and a small bias (measured in tests/estimators/test_sensor_model_integrated.cpp).
+// |R - I| |G|; and the difference algorithm's tensor of a target's field is symmetric
+// and traceless only to first order in baseline / distance. Each biases b by a few
+// hundredths of a nT at 30 m (tests/estimators/test_sensor_model_integrated.cpp).
 //
 // Magnitudes: F_i per sensor from the recording's f1_nT..f4_nT, else f_nT for all four.
 // Settings: intensity_nT (F for every sample and sensor, a quiet area of known

@@ -38,6 +38,7 @@ const std::vector<Quantity>& Quantities() {
                                 "b3x", "b3y", "b3z", "b4x", "b4y", "b4z"};
     for (const char* n : b) v.push_back({n, Kind::kField});
     v.push_back({"f_nT", Kind::kField});
+    for (const char* n : {"f1_nT", "f2_nT", "f3_nT", "f4_nT"}) v.push_back({n, Kind::kField});
     return v;
   }();
   return q;

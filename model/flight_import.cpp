@@ -1,6 +1,7 @@
 #include "model/flight_import.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cstring>
 #include <fmt/format.h>
@@ -103,6 +104,28 @@ Recording ToRecording(const ImportedTable& t, const std::string& source) {
     }
   if (const std::vector<double>* v = column("t")) finite(*v, "t"), rec.t_s = *v, rec.has_t = true;
   if (const std::vector<double>* v = column("f_nT")) finite(*v, "f_nT"), rec.f_nT = *v, rec.has_f = true;
+  {
+    // The magnitude at each sensor: all four columns or none.
+    std::array<const std::vector<double>*, 4> fi{};
+    std::vector<std::string> missing;
+    for (int i = 0; i < 4; ++i) {
+      const std::string name = fmt::format("f{}_nT", i + 1);
+      fi[static_cast<std::size_t>(i)] = column(name);
+      if (!fi[static_cast<std::size_t>(i)]) missing.push_back(name);
+    }
+    if (!missing.empty() && missing.size() < 4)
+      throw InputError(fmt::format("{}: incomplete per-sensor magnitude columns: missing {}", source,
+                                   fmt::join(missing, ", ")));
+    if (missing.empty()) {
+      rec.has_f_sensors = true;
+      rec.f_sensors_nT.resize(4 * t.rows);
+      for (int i = 0; i < 4; ++i) {
+        const std::vector<double>& v = *fi[static_cast<std::size_t>(i)];
+        finite(v, fmt::format("f{}_nT", i + 1));
+        for (std::size_t r = 0; r < t.rows; ++r) rec.f_sensors_nT[4 * r + static_cast<std::size_t>(i)] = v[r];
+      }
+    }
+  }
   const std::vector<double>*roll = column("roll"), *pitch = column("pitch"), *yaw = column("yaw");
   if (roll && pitch && yaw) {
     rec.has_attitude = true;

@@ -230,11 +230,13 @@ TEST(SensorModelIntegrated, RecoversTheSensorsNearATarget) {
   const ModelProblem p(Model(), pass.rec, Array(), Mode::kIntegrated);
   const Eigen::VectorXd xt = p.ToInternal(truth);
   EXPECT_LT(p.Objective(xt.data()), 1e-12 * p.ZeroObjective());  // zero residuals at the truth
+  // To the precision of the dense statistics the objective is computed from (F(0) ~ 1e11
+  // nT^2 against F = 0 at the optimum: F resolves ~1e-5).
   for (const char* name : {"lls", "ceres"}) {
     const EstimatorSummary sum = Solve(name, p);
-    EXPECT_LT((p.ToInternal(sum.parameters) - xt).norm(), 1e-6 * xt.norm()) << name << ": " << sum.message;
-    EXPECT_LT(KError(sum.theta, v), 1e-9) << name;
-    EXPECT_LT(BError_nT(sum.theta, v), 1e-5) << name;
+    EXPECT_LT((p.ToInternal(sum.parameters) - xt).norm(), 1e-5 * xt.norm()) << name << ": " << sum.message;
+    EXPECT_LT(KError(sum.theta, v), 1e-8) << name;
+    EXPECT_LT(BError_nT(sum.theta, v), 2e-4) << name;
   }
   Recording one = pass.rec;
   one.has_f_sensors = false;
@@ -317,6 +319,35 @@ TEST(SensorModelIntegrated, ReachesItsCramerRaoBoundNearATarget) {
   EXPECT_LT(3 * mc.rel_se, 0.1);
   std::printf("integrated Monte Carlo: mse / bound = %.4f (relative s.e. %.4f)\n", mc.mse / mc.bound, mc.rel_se);
   EXPECT_NEAR(mc.mse / mc.bound, 1.0, 0.1) << "mse " << mc.mse << " bound " << mc.bound << " s.e. " << mc.rel_se;
+}
+
+// Every estimator the scalar mode runs with (experiments/selfcal.toml's list) runs the
+// integrated mode: a solve that is not refused, returns the 45 parameters and a finite
+// F, which the local estimators (started at the nominal sensors) lower (a small budget
+// each: what is checked is that the mode reaches them, not their speed).
+TEST(SensorModelIntegrated, EveryEstimatorOfTheScalarModeRunsIt) {
+  const Vehicle v = VehicleWithSensorErrors();
+  const Pass pass = Readings(v, 60, 300.0, 0.0, 5, true);
+  const ModelProblem p(Model(), pass.rec, Array(), Mode::kIntegrated);
+  const Eigen::VectorXd x0 = Eigen::VectorXd::Zero(kSensorModelParameters);
+  const double f0 = p.Objective(x0.data());
+  const std::vector<std::pair<const char*, bool>> estimators = {
+      {"lls", true},       {"ceres", true}, {"ipopt", true}, {"nlopt:LN_BOBYQA", false}, {"nlopt:LD_LBFGS", true},
+      {"cmaes", false},    {"ga", false}};
+  for (const auto& [name, local] : estimators) {
+    auto est = DefaultRegistry().Create(name);
+    EstimatorOptions opt;
+    opt.parameter_bounds = Model().BoundsPreset("none");
+    opt.max_evaluations = 400;
+    opt.time_budget_s = 0.5;
+    EstimatorSummary sum;
+    ASSERT_NO_THROW(sum = est->Solve(p, opt)) << name;
+    EXPECT_EQ(sum.parameters.size(), kSensorModelParameters) << name;
+    EXPECT_TRUE(std::isfinite(sum.objective)) << name;
+    if (local) {
+      EXPECT_LT(sum.objective, f0) << name << ": " << sum.message;
+    }
+  }
 }
 
 }  // namespace

@@ -104,9 +104,10 @@ TEST_F(ScalarModeCli, IntegratedModeCalibratesAndAnalyzes) {
   EXPECT_EQ(j["model"], "sensors");
   EXPECT_EQ(j["mode"], "integrated");
   EXPECT_EQ(j["rank"], 45);
+  // (To the precision of the model's dense statistics: F(0) ~ 1e11 nT^2 resolves ~1e-5.)
   const ExperimentConfig cfg = LoadExperiment(dir.File("s.toml"));
   const Theta truth = TrueCoefficients(cfg.scenario.vehicle).ToTheta();
-  EXPECT_LT((ReadCoefficients(dir.File("c.json")).coefficients.ToTheta() - truth).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((ReadCoefficients(dir.File("c.json")).coefficients.ToTheta() - truth).cwiseAbs().maxCoeff(), 1e-4);
   std::string out;
   ASSERT_EQ(
       RunCli(Cwd(), "analyze rec.csv --array s.toml --mode integrated --intensity-nT 50000 --json", &out).status, 0);
@@ -156,7 +157,7 @@ TEST_F(ScalarModeCli, ReadsPerSensorMagnitudes) {
                     .status,
                 0)
           << file << " " << mode;
-      EXPECT_LT((ReadCoefficients(dir.File(out)).coefficients.ToTheta() - truth).cwiseAbs().maxCoeff(), 1e-6)
+      EXPECT_LT((ReadCoefficients(dir.File(out)).coefficients.ToTheta() - truth).cwiseAbs().maxCoeff(), 1e-4)
           << file << " " << mode;
     }
   test::WriteFile(dir.File("g.csv"), WithColumns(csv, "f1_nT,f2_nT", "50000,50000"));

@@ -87,6 +87,21 @@ TEST(SensorErrorRuns, TheScalarModeCalibratesWithoutAReference) {
   EXPECT_GT(near.comp_percent, 50.0);
 }
 
+// The integrated mode (the magnitudes with the seed's eq. 19-20 on the corrected
+// fields) in the harness, from the background's intensity: in a uniform field it finds
+// the coefficients exactly as the scalar mode does.
+TEST(SensorErrorRuns, TheIntegratedModeCalibratesWithoutAReference) {
+  std::string text = kSensorErrors;
+  const std::string reference_mode = "mode = [\"reference\"]", calibration_samples = "samples = 40";
+  text.replace(text.find(reference_mode), reference_mode.size(), "mode = [\"integrated\"]");
+  text.replace(text.find(calibration_samples), calibration_samples.size(), "samples = 100");
+  const TrialRow r = RunOne(text);
+  EXPECT_EQ(r.mode, Mode::kIntegrated);
+  EXPECT_EQ(r.rank, 45);
+  EXPECT_LT(r.theta_err, 1e-6);
+  EXPECT_GT(r.comp_percent, 99.9999);
+}
+
 TEST(SensorErrorRuns, ImpossibleErrorsAreRefused) {
   std::string text = kSensorErrors;
   text.replace(text.find("[0.002, -0.001, 0.003]"), 22, "[0.7, -0.001, 0.003]");
