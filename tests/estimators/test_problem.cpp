@@ -111,7 +111,12 @@ TEST(ProblemScaling, InternalRoundTripAndOrder) {
 TEST(ProblemErrors, ModesAndBoundsByName) {
   EXPECT_EQ(ModeFromString("constraint"), Mode::kConstraint);
   EXPECT_EQ(ModeFromString("reference"), Mode::kReference);
-  EXPECT_TRUE(test::Contains(test::InputErrorMessage([] { ModeFromString("both"); }), "constraint, reference or scalar"));
+  EXPECT_EQ(ModeFromString("scalar"), Mode::kScalar);
+  EXPECT_EQ(ModeFromString("integrated"), Mode::kIntegrated);
+  for (Mode m : {Mode::kConstraint, Mode::kReference, Mode::kScalar, Mode::kIntegrated})
+    EXPECT_EQ(ModeFromString(ToString(m)), m);
+  EXPECT_TRUE(test::Contains(test::InputErrorMessage([] { ModeFromString("both"); }),
+                             "constraint, reference, scalar or integrated"));
   const Bounds paper = Bounds::FromName("paper");
   EXPECT_EQ(paper.upper[0], 0.01);
   EXPECT_EQ(paper.upper[35], 10.0);

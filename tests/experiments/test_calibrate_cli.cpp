@@ -111,7 +111,7 @@ TEST_F(CalibrateCli, BadInputExitsTwoWithoutOutput) {
   };
   const std::vector<Case> cases = {
       {"calibrate rec.csv --array " + kLv + " --mode reference --estimator simplex --out c.json", "valid names"},
-      {"calibrate rec.csv --array " + kLv + " --mode both --estimator lls --out c.json", "constraint, reference or scalar"},
+      {"calibrate rec.csv --array " + kLv + " --mode both --estimator lls --out c.json", "constraint, reference, scalar or integrated"},
       {"calibrate rec.csv --array " + kLv + " --mode constraint --estimator lls --samples 3 --out c.json",
        "at least 4"},
       {"calibrate rec.csv --array " + kLv + " --mode constraint --estimator lls --bounds loose --out c.json",
