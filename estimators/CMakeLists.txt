@@ -6,6 +6,7 @@ add_library(gradcomp_estimators
   physical_model.cpp
   eddy_model.cpp
   model_uncertainty.cpp
+  prior.cpp
   estimator.cpp
   setting_table.cpp
   registry.cpp

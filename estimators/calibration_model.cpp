@@ -254,11 +254,21 @@ void ModelProblem::AccumulateDense() {
 
 double ModelProblem::Objective(const double* x) const {
   // The coefficients model: exactly today's sufficient-statistics objective.
-  if (is_coefficients()) return linear_->ObjectiveInternal(x);
+  if (uses_linear_forms()) return linear_->ObjectiveInternal(x);
   return ObjectiveAndGradient(x, nullptr);
 }
 
+double ModelProblem::DataObjective(const double* x) const {
+  if (is_coefficients()) return linear_->ObjectiveInternal(x);
+  return DataObjectiveAndGradient(x, nullptr);
+}
+
 double ModelProblem::ObjectiveAndGradient(const double* x, double* grad) const {
+  const double f = DataObjectiveAndGradient(x, grad);
+  return prior_ ? f + prior_->Value(x, grad) : f;
+}
+
+double ModelProblem::DataObjectiveAndGradient(const double* x, double* grad) const {
   const int d = dimension(), c = core_dimension();
   const bool lifted = !model_->Affine();
   Eigen::VectorXd zbuf;
@@ -295,12 +305,18 @@ Eigen::MatrixXd ModelProblem::CoreHessian() const {
 }
 
 Eigen::MatrixXd ModelProblem::Hessian(const double* x) const {
-  if (model_->Affine()) return CoreHessian();
-  const int d = dimension(), c = core_dimension();
-  Eigen::VectorXd z(c);
-  Eigen::MatrixXd dzdx(c, d);
-  model_->Lift(x, z.data(), dzdx.data());
-  return dzdx.transpose() * CoreHessian() * dzdx;
+  Eigen::MatrixXd h;
+  if (model_->Affine()) {
+    h = CoreHessian();
+  } else {
+    const int d = dimension(), c = core_dimension();
+    Eigen::VectorXd z(c);
+    Eigen::MatrixXd dzdx(c, d);
+    model_->Lift(x, z.data(), dzdx.data());
+    h = dzdx.transpose() * CoreHessian() * dzdx;
+  }
+  if (prior_) h += 2.0 * prior_->lambda();
+  return h;
 }
 
 void ModelProblem::SampleResiduals(std::size_t s, const double* x, double* r, double* jac) const {
@@ -328,6 +344,11 @@ double ModelProblem::ObjectiveBySamples(const double* x) const {
   for (std::size_t s = 0; s < samples(); ++s) {
     SampleResiduals(s, x, r.data(), nullptr);
     f += r.squaredNorm();
+  }
+  if (prior_) {
+    Eigen::VectorXd rp(prior_->rank());
+    prior_->Residuals(x, rp.data(), nullptr);
+    f += rp.squaredNorm();
   }
   return f;
 }

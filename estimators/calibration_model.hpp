@@ -35,6 +35,7 @@
 #include <utility>
 #include <vector>
 
+#include "estimators/prior.hpp"
 #include "estimators/problem.hpp"
 #include "model/vehicle.hpp"
 
@@ -212,9 +213,21 @@ class ModelProblem {
   // A model with its own data: its rows (std::logic_error for gradiometer models).
   const AffineRows& rows() const;
   bool affine() const { return model_->Affine(); }
-  // True when this is the coefficients model: estimators may use CalibrationProblem's
-  // specialised forms (QrObjective, long-double objective) and stay bit-identical.
+  // True when this is the coefficients model (its parameters are theta).
   bool is_coefficients() const { return model_->CoreIsCoefficients() && model_->Affine(); }
+  // The coefficients model without a prior: estimators may use CalibrationProblem's
+  // specialised forms (QrObjective, long-double objective) and stay bit-identical.
+  bool uses_linear_forms() const { return is_coefficients() && !prior_; }
+
+  // --- A Gaussian prior (prior.hpp), in internal coordinates. ---
+  // Once set, Objective, ObjectiveAndGradient, Hessian and ObjectiveBySamples include
+  // (x - x0)^T Lambda (x - x0) (its gradient, 2 Lambda); the per-sample estimators add
+  // PriorResiduals as one more residual block. CoreHessian, ZeroObjective and
+  // DataObjective stay the data's alone. Null: no prior.
+  void SetPrior(std::shared_ptr<const PriorTerm> prior) { prior_ = std::move(prior); }
+  const PriorTerm* prior() const { return prior_.get(); }
+  // The data's F alone (no prior term).
+  double DataObjective(const double* x) const;
   // dB1'/dt of sample s (nT/s); zero when the model does not use it.
   Vec3 Rate(std::size_t s) const { return rate_.empty() ? Vec3::Zero() : rate_[s]; }
 
@@ -222,24 +235,28 @@ class ModelProblem {
   Eigen::VectorXd FromInternal(const Eigen::VectorXd& x) const { return model_->FromInternal(x); }
 
   // --- Objective from sufficient statistics (independent of the sample count). ---
+  // With a prior: F plus the prior's term (the MAP objective).
   double Objective(const double* x) const;
   double ObjectiveAndGradient(const double* x, double* grad) const;
   // F at z = 0: the linear problem's when the residuals are the seed's, else the dense
   // statistics' own.
   double ZeroObjective() const { return linear_ && !own_residuals_ ? linear_->ZeroObjective() : syy_; }
-  // Gauss-Newton Hessian (d x d) at x: exact for affine models.
+  // Gauss-Newton Hessian (d x d) at x: exact for affine models (plus 2 Lambda with a prior).
   Eigen::MatrixXd Hessian(const double* x) const;
   // The core's constant Hessian 2 H (core_dimension^2).
   Eigen::MatrixXd CoreHessian() const;
 
   // --- Per-sample path. ---
-  // Residuals r (n) at internal x; jac (n x d, row-major) if not null.
+  // Residuals r (n) at internal x; jac (n x d, row-major) if not null. The data's only:
+  // the prior's are PriorResiduals.
   void SampleResiduals(std::size_t s, const double* x, double* r, double* jac) const;
-  // F by summing the per-sample residuals (the generic path; a check of the above).
+  // F by summing the per-sample residuals (the generic path; a check of the above),
+  // plus the prior's residuals.
   double ObjectiveBySamples(const double* x) const;
 
  private:
   void AccumulateDense();
+  double DataObjectiveAndGradient(const double* x, double* grad) const;
   void BuildOwnRows(const Recording& rec, std::size_t first, std::size_t count);
   std::unique_ptr<CalibrationProblem> owned_;
   const CalibrationProblem* linear_ = nullptr;
@@ -257,6 +274,7 @@ class ModelProblem {
   // Dense core statistics: F(z) = syy + 2 z^T g + z^T H z (only when !CoreIsCoefficients).
   Eigen::MatrixXd h_;
   Eigen::VectorXd g_;
+  std::shared_ptr<const PriorTerm> prior_;
 };
 
 }  // namespace gradcomp

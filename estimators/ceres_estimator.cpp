@@ -39,6 +39,8 @@
 //                                     (nT/m)^2 per unit of x (default 1e-10, Ceres' own)
 //   linear_solver = dense_qr | dense_normal_cholesky   (default dense_qr)
 //   active_set = true | false         the active-set refinement above (default true)
+// A prior on the problem (prior.hpp) is one more residual block, U (x - x0), never
+// under the robust loss.
 // Always single-threaded (num_threads = 1) and silent (logging_type SILENT).
 // Reported: iterations = summary.iterations.size() (iteration 0 included), summed over
 // the solves (iteration 0 counted once). evaluations = num_residual_evaluations +
@@ -137,6 +139,22 @@ class SampleCost final : public ceres::CostFunction {
   EvalState* state_;
 };
 
+// The prior's residual block r_p = U (x - x0) (prior.hpp): linear, its Jacobian U.
+class PriorCost final : public ceres::CostFunction {
+ public:
+  explicit PriorCost(const PriorTerm& prior) : prior_(prior) {
+    set_num_residuals(prior.rank());
+    mutable_parameter_block_sizes()->push_back(prior.dimension());
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    prior_.Residuals(parameters[0], residuals, jacobians != nullptr ? jacobians[0] : nullptr);
+    return true;
+  }
+
+ private:
+  const PriorTerm& prior_;
+};
+
 class EvaluationLimit final : public ceres::IterationCallback {
  public:
   EvaluationLimit(const EvalState* state, long long limit) : state_(state), limit_(limit) {}
@@ -181,6 +199,8 @@ Eigen::VectorXd CostGradient(const ModelProblem& p, const ceres::LossFunction* l
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < d; ++j) g[j] += w * jac[static_cast<std::size_t>(i * d + j)] * r[i];
   }
+  // The prior's block (never under the loss): U^T U (x - x0) = Lambda (x - x0).
+  if (p.prior() != nullptr) g += p.prior()->lambda() * (x - p.prior()->mean_internal());
   return g;
 }
 
@@ -197,6 +217,7 @@ ceres::Solver::Summary RunCeres(const ModelProblem& p, const ParameterBounds& ib
   ceres::Problem problem(popt);
   double* xd = x->data();
   for (std::size_t s = 0; s < p.samples(); ++s) problem.AddResidualBlock(new SampleCost(p, s, state), loss, xd);
+  if (p.prior() != nullptr && p.prior()->rank() > 0) problem.AddResidualBlock(new PriorCost(*p.prior()), nullptr, xd);
   if (!held.empty()) problem.SetManifold(xd, new ceres::SubsetManifold(d, held));
   for (int i = 0; i < d; ++i) {
     if (std::find(held.begin(), held.end(), i) != held.end()) continue;
@@ -253,7 +274,7 @@ class CeresEstimator final : public Estimator {
     std::vector<int> fixed;  // lower == upper: always constant
     for (int i = 0; i < d; ++i)
       if (ib.lower[i] == ib.upper[i]) fixed.push_back(i);
-    if (fixed.size() == static_cast<std::size_t>(d) || p.samples() == 0) {
+    if (fixed.size() == static_cast<std::size_t>(d) || (p.samples() == 0 && p.prior() == nullptr)) {
       sum.status = SolveStatus::kConverged;
       sum.parameters = p.FromInternal(x);
       sum.message = p.samples() == 0 ? "no samples: nothing to fit" : "every coefficient fixed by its bounds";

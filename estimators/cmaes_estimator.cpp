@@ -151,7 +151,7 @@ class Cmaes final : public Estimator {
     if (!ib.IsFinite()) throw std::logic_error("cmaes needs a finite box");  // Solve() guarantees it
 
     std::optional<QrObjective> objective;
-    if (p.is_coefficients()) objective.emplace(p.linear());
+    if (p.uses_linear_forms()) objective.emplace(p.linear());
     CalibrationUdp udp;
     udp.objective = objective ? &*objective : nullptr;
     udp.model = &p;

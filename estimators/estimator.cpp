@@ -186,6 +186,8 @@ EstimatorSummary Estimator::DoSolveModel(const ModelProblem& problem, const Esti
   if (!problem.is_coefficients())
     throw InputError(fmt::format("estimator '{}' supports only the coefficients model, not '{}'", Info().name,
                                  problem.model().Name()));
+  if (!problem.uses_linear_forms())
+    throw InputError(fmt::format("estimator '{}' does not take a prior", Info().name));
   Bounds b;
   b.lower = internal_bounds.lower;
   b.upper = internal_bounds.upper;
@@ -251,7 +253,8 @@ EstimatorSummary Estimator::Solve(const ModelProblem& problem, const EstimatorOp
     } else {
       // F is a sum of squares; the sufficient-statistics form can round a zero optimum
       // to a tiny negative number.
-      sum.objective = problem.is_coefficients()
+      // With a prior: the objective minimised (F plus the prior's term).
+      sum.objective = problem.uses_linear_forms()
                           ? std::max(0.0, problem.linear().Objective(sum.theta))
                           : std::max(0.0, problem.Objective(problem.ToInternal(sum.parameters).data()));
       if (!std::isfinite(sum.objective)) sum.status = SolveStatus::kNumericalFailure;

@@ -76,7 +76,8 @@ struct EstimatorSummary {
   SolveStatus status = SolveStatus::kFailed;
   Theta theta = Theta::Zero();   // physical units: the coefficients the estimate implies
   Eigen::VectorXd parameters;    // the model's parameters, its physical units (= theta for coefficients)
-  double objective = -1.0;       // F(parameters), (nT/m)^2, from the sufficient statistics
+  double objective = -1.0;       // F(parameters), (nT/m)^2, from the sufficient statistics;
+                                 // with a prior (prior.hpp) F plus its term, what was minimised
   long long iterations = 0;      // iterations or generations
   long long evaluations = 0;     // objective (or residual block) evaluations
   double solve_time_s = -1.0;    // wall clock; -1 when the solve did not run

@@ -162,7 +162,7 @@ class CalibrationNlp final : public Ipopt::TNLP {
   CalibrationNlp(const ModelProblem& p, const ParameterBounds& ib, const Eigen::VectorXd& x0,
                  const Deadline& deadline, long long max_evaluations)
       : p_(p), n_(p.dimension()), ib_(ib), x0_(x0), deadline_(deadline), max_evaluations_(max_evaluations), x_(x0) {
-    if (p.is_coefficients()) f_.emplace(p.linear());
+    if (p.uses_linear_forms()) f_.emplace(p.linear());
   }
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,

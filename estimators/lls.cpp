@@ -54,7 +54,7 @@ EstimatorSummary ClosedFormEstimator::DoSolveModel(const ModelProblem& mp, const
   const double tol = settings.rank_tol;
   // Ridge breaks the Kronecker structure of the coefficients' normal equations: the
   // dense path then serves every model alike.
-  if (!mp.is_coefficients() || settings.ridge > 0) {
+  if (!mp.uses_linear_forms() || settings.ridge > 0) {
     const GenericLlsResult g =
         SolveModelLeastSquares(mp, tol, o.max_iterations > 0 ? o.max_iterations : 100, settings.ridge);
     EstimatorSummary sum;
@@ -136,6 +136,7 @@ GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, 
       out.x = trial;
       out.message = ridge > 0 ? fmt::format("normal equations of {} unknowns with ridge {:g}, rank {}", d, ridge, out.rank)
                               : fmt::format("normal equations of {} unknowns, rank {}", d, out.rank);
+      if (p.prior() != nullptr) out.message += fmt::format(" with the prior ({} directions)", p.prior()->rank());
       return out;
     }
     if (!(ft <= f)) {

@@ -62,7 +62,9 @@ struct GenericLlsResult {
   bool converged = true;
   std::string message;
 };
-// ridge > 0 minimises F + ridge |p|^2 (p the model's parameters in physical units;
+// With a prior on p (prior.hpp) its term is part of the objective and of the Hessian:
+// for affine models the augmented normal equations (H + Lambda) x = -g + Lambda x0, the
+// MAP estimate. ridge > 0 minimises F + ridge |p|^2 (p the model's parameters in physical units;
 // MagNav.jl's lambda for Tolles-Lawson): (H + ridge T^T T) x = -g for affine models.
 GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, long long max_iterations,
                                         double ridge = 0.0);

@@ -41,8 +41,11 @@ ModelIdentifiability AnalyzeModelIdentifiability(const ModelProblem& p, const Ei
   ModelIdentifiability id;
   id.rank_tol = rank_tol;
   id.dimension = p.dimension();
-  const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(Information(p, x, nullptr), rank_tol * rank_tol);
+  const Eigen::MatrixXd data = Information(p, x, nullptr);
+  const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(
+      p.prior() != nullptr ? Eigen::MatrixXd(data + p.prior()->lambda()) : data, rank_tol * rank_tol);
   id.rank = e.rank;
+  id.data_rank = p.prior() != nullptr ? PseudoInverseOfSymmetricDynamic(data, rank_tol * rank_tol).rank : e.rank;
   id.projector = e.projector;
   for (int i = 0; i < id.dimension; ++i) id.singular_values.push_back(std::sqrt(std::max(0.0, e.eigenvalues[i])));
   std::sort(id.singular_values.begin(), id.singular_values.end(), std::greater<>());
@@ -85,8 +88,12 @@ ModelCramerRao ModelCramerRaoBound(const ModelProblem& p, const Eigen::VectorXd&
                 ResidualNoiseCovariance(p.mode(), p.linear().gradiometer().a()).topLeftCorner(n, n).inverse())
           : Eigen::MatrixXd::Identity(n, n);
   c.fisher_internal = Information(p, x, &w, /*per_sample=*/true);
-  const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(c.fisher_internal, rank_tol * rank_tol);
-  c.covariance_internal = sigma_nT * sigma_nT * e.inverse;
+  c.prior_information_internal =
+      p.prior() != nullptr ? p.prior()->information_internal() : Eigen::MatrixXd::Zero(d, d);
+  const double s2 = sigma_nT * sigma_nT;
+  const DynamicPseudoInverse e =
+      PseudoInverseOfSymmetricDynamic(c.fisher_internal + s2 * c.prior_information_internal, rank_tol * rank_tol);
+  c.covariance_internal = s2 * e.inverse;
   c.mse_internal = c.covariance_internal.trace();
   // p = FromInternal(x) is linear (a scaling, possibly permuted): its matrix maps
   // internal covariances to physical ones.

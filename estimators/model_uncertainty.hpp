@@ -8,6 +8,10 @@
 // own parameters. For the coefficients model J_s = -(C kron phi~_s^T), so J^T J =
 // Q kron Phi and I = (Q~ kron Phi) / sigma^2: the closed forms of uncertainty.hpp are
 // the linear special case (a test checks that both agree).
+// With a prior on the problem (prior.hpp): the design information is J^T J + Lambda
+// (the rank with the prior; full when the prior covers the data's null space) and the
+// posterior information I + I0 (I0 = Sigma0^+ in internal coordinates), so the bound is
+// (I + I0)^+: the Bayesian (van Trees) bound of the MAP estimate.
 #pragma once
 
 #include <string>
@@ -20,8 +24,9 @@ namespace gradcomp {
 struct ModelIdentifiability {
   double rank_tol = 0;
   int dimension = 0;
-  int rank = 0;
-  std::vector<double> singular_values;  // of the scaled design J, descending
+  int rank = 0;       // with the prior, when the problem has one
+  int data_rank = 0;  // of the data alone (rank when there is no prior)
+  std::vector<double> singular_values;  // of the scaled design J (with the prior: of J^T J + Lambda), descending
   double condition = 0;                 // largest / smallest counted singular value
   Eigen::MatrixXd null_space;           // internal coordinates, orthonormal columns
   Eigen::MatrixXd projector;            // onto the identifiable subspace (internal)
@@ -37,8 +42,10 @@ double ResidualNoiseTrace(const ModelProblem& p, const Eigen::VectorXd& x);
 
 struct ModelCramerRao {
   double sigma_nT = 0;
-  Eigen::MatrixXd fisher_internal;      // per unit sigma^2: sum J^T Sigma^-1 J
-  Eigen::MatrixXd covariance_internal;  // sigma^2 (fisher)^+, on the identifiable subspace
+  Eigen::MatrixXd fisher_internal;      // per unit sigma^2: sum J^T Sigma^-1 J (the data's)
+  Eigen::MatrixXd prior_information_internal;  // I0 (zero without a prior)
+  // sigma^2 (fisher + sigma^2 I0)^+ = (fisher / sigma^2 + I0)^+, on the identifiable subspace
+  Eigen::MatrixXd covariance_internal;
   Eigen::MatrixXd covariance;           // the same in the model's parameters and units
   double mse_internal = 0;              // trace of covariance_internal
 };

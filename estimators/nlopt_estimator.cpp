@@ -398,7 +398,7 @@ class NloptEstimator final : public Estimator {
     const std::vector<double> start = x;
     nlopt::opt opt(t_->alg, static_cast<unsigned>(n));
     std::optional<QrObjective> qr;
-    if (p.is_coefficients()) qr.emplace(p.linear());
+    if (p.uses_linear_forms()) qr.emplace(p.linear());
     Objective objective;
     objective.qr = qr ? &*qr : nullptr;
     objective.model = &p;

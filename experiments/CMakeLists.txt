@@ -60,6 +60,7 @@ add_library(gradcomp_experiments_cli
   cli/locate.cpp
   cli/import.cpp
   cli/calibrate_model.cpp
+  cli/prior_option.cpp
   cli/models.cpp
   cli/arrays.cpp
   cli/estimators.cpp

@@ -54,7 +54,8 @@ add_executable(gradcomp_experiments_tests
   experiments/test_arrays_cli.cpp
   experiments/test_streaming_cli.cpp
   experiments/test_experiment_checks.cpp
-  experiments/test_units_and_rows_cli.cpp)
+  experiments/test_units_and_rows_cli.cpp
+  experiments/test_prior_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE
@@ -75,6 +76,7 @@ add_executable(gradcomp_estimators_tests
   estimators/test_dipole_fit.cpp
   estimators/test_models.cpp
   estimators/test_model_conformance.cpp
+  estimators/test_prior.cpp
   estimators/test_tolles_lawson_model.cpp
   estimators/test_ellipsoid_fit.cpp
   estimators/test_sensor_model.cpp

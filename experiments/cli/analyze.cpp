@@ -4,6 +4,7 @@
 #include "estimators/sensor_model.hpp"
 #include "experiments/run/analysis.hpp"
 #include "experiments/run/model_analysis.hpp"
+#include "estimators/prior.hpp"
 #include "model/flight_import.hpp"
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/config.hpp"
@@ -12,7 +13,7 @@ namespace gradcomp::cli {
 
 namespace {
 struct AnalyzeArgs {
-  std::string recording, array, mode, model = "coefficients", map;
+  std::string recording, array, mode, model = "coefficients", map, prior;
   bool json = false, skip_bad_rows = false;
   std::optional<double> sigma, rank_tol, intensity_nT;
   std::optional<long long> first, samples;
@@ -38,6 +39,9 @@ Runner AddAnalyze(CLI::App& app) {
   sub->add_option("--samples", a->samples, "Number of rows analysed (default: all from --first), as calibrate");
   sub->add_option("--sigma", a->sigma, "Sensor noise sigma in nT (default: estimated from the lls residuals)");
   sub->add_option("--rank-tol", a->rank_tol, "Relative singular-value tolerance of the rank (default 1e-7)");
+  sub->add_option("--prior", a->prior,
+                  "Coefficients JSON of an earlier calibration (same model and array, with its uncertainty): rank, "
+                  "estimate (MAP) and bound with its information added (sigma: --sigma, else the prior's)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     const Mode mode = ModeFromString(a->mode);
@@ -55,6 +59,13 @@ Runner AddAnalyze(CLI::App& app) {
     const double tol = a->rank_tol.value_or(1e-7);
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
     const Gradiometer grad = LoadArray(a->array);
+    std::optional<GaussianPrior> prior;
+    std::optional<double> sigma = a->sigma;
+    std::string sigma_source;
+    if (!a->prior.empty()) {
+      prior = LoadPrior(a->prior, model, "--array " + a->array, grad.positions_m());
+      sigma = PriorSigma(*prior, a->sigma, &sigma_source);
+    }
     ReadOptions read;
     // Besides the model's columns: gref_* and gtrue_* (the achievable compensation and
     // the model-error bias) and the attitude (its range is reported).
@@ -66,8 +77,11 @@ Runner AddAnalyze(CLI::App& app) {
     const auto [first, count] = SelectRows(all.rows, a->first, a->samples);
     const Recording rec = all.Slice(static_cast<std::size_t>(first), static_cast<std::size_t>(count));
     WarnFieldUnits(rec, 0, rec.rows, a->recording);
-    if (model.Name() != CoefficientsModel().Name()) {
-      const ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, a->sigma, tol);
+    // With a prior every model, the coefficients too, goes through the model analysis
+    // (the information of its Jacobian plus the prior's).
+    if (model.Name() != CoefficientsModel().Name() || prior) {
+      ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, sigma, tol, prior ? &*prior : nullptr);
+      if (prior) r.sigma_source = sigma_source;
       fmt::print("{}", a->json ? ToJson(r) : ToText(r));
       return 0;
     }

@@ -8,6 +8,8 @@
 #include "estimators/calibration_model.hpp"
 #include "estimators/sensor_model.hpp"
 #include "estimators/lls.hpp"
+#include "estimators/model_uncertainty.hpp"
+#include "estimators/prior.hpp"
 #include "estimators/registry.hpp"
 #include "estimators/uncertainty.hpp"
 #include "experiments/results/coefficients_io.hpp"
@@ -23,7 +25,7 @@ namespace gradcomp::cli {
 
 namespace {
 struct CalibrateArgs {
-  std::string recording, array, mode, estimator, bounds = "none", out, model = "coefficients", map;
+  std::string recording, array, mode, estimator, bounds = "none", out, model = "coefficients", map, prior;
   std::optional<std::string> seed;
   std::optional<long long> max_iterations, max_evaluations, samples, first;
   std::optional<double> time_budget_s, sigma, intensity_nT, function_tolerance, parameter_tolerance;
@@ -40,7 +42,7 @@ constexpr long long kMinSamples = 4;
 int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recording& rec, const Gradiometer& grad,
                         const std::string& recording, const std::string& estimator, const std::string& bounds,
                         const std::string& out, std::optional<double> sigma, Estimator& est, std::size_t first,
-                        std::size_t count, EstimatorOptions opt);
+                        std::size_t count, EstimatorOptions opt, const GaussianPrior* prior);
 // calibrate for a model with its own rows, no array and no mode (tolles-lawson).
 int RunScalarModelCalibration(const CalibrationModel& model, const Recording& rec, const std::string& recording,
                               const std::string& estimator, const std::string& bounds, const std::string& out,
@@ -134,11 +136,17 @@ Runner AddCalibrate(CLI::App& app) {
                   "Estimator or model setting KEY=VALUE (repeatable; the model's keys, e.g. tolles-lawson's terms, "
                   "go to the model, the rest to the estimator)");
   sub->add_option("--sigma", a->sigma,
-                  "Sensor noise sigma (nT) for the coefficient uncertainty (default: estimated from the residuals)");
+                  "Sensor noise sigma (nT) for the coefficient uncertainty (default: estimated from the residuals; "
+                  "with --prior: the prior's sigma_nT)");
+  sub->add_option("--prior", a->prior,
+                  "Coefficients JSON of an earlier calibration (same model and array, with its uncertainty): the "
+                  "maximum a-posteriori estimate combining it with this recording (the data's noise sigma weighs "
+                  "them: --sigma, else the prior's)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     std::vector<NamedPath> inputs = {{"the recording", a->recording}};
     if (!a->array.empty()) inputs.push_back({"--array", a->array});
+    if (!a->prior.empty()) inputs.push_back({"--prior", a->prior});
     RefuseOverwrite({"--out", a->out}, inputs);
     // The scalar mode calibrates the sensors' own models (ModelForMode).
     const CalibrationModel& base_model =
@@ -180,6 +188,18 @@ Runner AddCalibrate(CLI::App& app) {
     const EstimatorRegistry& reg = DefaultRegistry();
     auto est = reg.Create(a->estimator);
     const Gradiometer grad = gradiometer ? LoadArray(a->array) : Gradiometer::Trirectangular(1.0);
+    // --prior: checked (model, array, its uncertainty) before the recording is read.
+    std::optional<GaussianPrior> prior;
+    std::string prior_sigma_source;
+    double prior_sigma_nT = 0;
+    if (!a->prior.empty()) {
+      if (!gradiometer)
+        throw InputError(fmt::format("--prior: model '{}' writes no uncertainty of its parameters, so it takes no "
+                                     "prior; a prior is for the gradiometer's models",
+                                     model.Name()));
+      prior = LoadPrior(a->prior, model, "--array " + a->array, grad.positions_m());
+      prior_sigma_nT = PriorSigma(*prior, a->sigma, &prior_sigma_source);
+    }
     ReadOptions read;
     read.min_sensors = model.SensorsNeeded();
     read.columns = model.RecordingColumns(mode);  // the columns it does not read are ignored
@@ -188,7 +208,7 @@ Runner AddCalibrate(CLI::App& app) {
     // statistics: the recording is then read chunk by chunk on every core (memory
     // independent of its length); every other path reads it whole.
     const bool streaming = model.Name() == "coefficients" && (a->estimator == "lls" || a->estimator == "gls") &&
-                           estimator_settings.values().count("ridge") == 0 && a->map.empty() &&
+                           estimator_settings.values().count("ridge") == 0 && a->map.empty() && a->prior.empty() &&
                            !a->skip_bad_rows && IsStreamableRecording(a->recording);
     std::optional<RecordingStream> stream;
     std::optional<Recording> whole;
@@ -257,13 +277,19 @@ Runner AddCalibrate(CLI::App& app) {
                                        static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt);
     if (model.Name() != "coefficients")
       return RunModelCalibration(model, mode, *whole, grad, a->recording, a->estimator, a->bounds, a->out, a->sigma, *est,
-                                 static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt);
+                                 static_cast<std::size_t>(first), static_cast<std::size_t>(count), opt,
+                                 prior ? &*prior : nullptr);
     const CalibrationProblem problem =
         streaming ? CalibrationProblem(*streamed, grad, mode, header.has_gref)
                   : CalibrationProblem(*whole, grad, mode, static_cast<std::size_t>(first), static_cast<std::size_t>(count));
-    const EstimatorSummary sum = est->Solve(problem, opt);
-    const int rank = SolveLeastSquaresMinNorm(problem).rank;
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
+    // With a prior: the MAP estimate on the model problem with the prior attached, its
+    // rank and the posterior's bound (estimators/prior.hpp, model_uncertainty.hpp).
+    ModelProblem map_problem(problem);
+    if (prior) AttachPrior(map_problem, *prior, prior_sigma_nT);
+    const EstimatorSummary sum = prior ? est->Solve(map_problem, opt) : est->Solve(problem, opt);
+    const Eigen::VectorXd map_x = map_problem.ToInternal(sum.parameters);
+    const int rank = prior ? AnalyzeModelIdentifiability(map_problem, map_x).rank : SolveLeastSquaresMinNorm(problem).rank;
 
     CoefficientsFile c;
     c.positions_m = grad.positions_m();
@@ -282,20 +308,32 @@ Runner AddCalibrate(CLI::App& app) {
     c.evaluations = sum.evaluations;
     c.solve_time_s = sum.solve_time_s;
     // Uncertainty of the identifiable combinations for white sensor noise.
-    c.sigma_nT = a->sigma ? *a->sigma : EstimateSigma(problem, sum.theta, rank);
-    c.sigma_source = a->sigma ? "given (--sigma)" : "estimated from the residuals of these coefficients";
-    if (std::isfinite(c.sigma_nT)) {
+    if (prior) {
+      c.sigma_nT = prior_sigma_nT;
+      c.sigma_source = prior_sigma_source;
       c.has_uncertainty = true;
-      c.covariance = CramerRaoBound(problem, c.sigma_nT).covariance_theta;
+      c.covariance = ModelCramerRaoBound(map_problem, map_x, c.sigma_nT).covariance;
+      c.prior_source = a->prior;
+      c.prior_rank = map_problem.prior()->rank();
+    } else {
+      c.sigma_nT = a->sigma ? *a->sigma : EstimateSigma(problem, sum.theta, rank);
+      c.sigma_source = a->sigma ? "given (--sigma)" : "estimated from the residuals of these coefficients";
+      if (std::isfinite(c.sigma_nT)) {
+        c.has_uncertainty = true;
+        c.covariance = CramerRaoBound(problem, c.sigma_nT).covariance_theta;
+      }
     }
     if (!sum.IsUsable()) {
       fmt::print(stderr, "gradcomp: estimator {} failed: {}\n", a->estimator, sum.BriefReport());
       return 1;
     }
     WriteCoefficients(a->out, c);
-    fmt::print("{} {}: {} samples, rank {} of 36, F = {:.6g}, {} iterations, {:.3g} s, {}, bounds {}\n", a->estimator,
-               ToString(mode), count, rank, sum.objective, sum.iterations, sum.solve_time_s, ToString(sum.status),
-               c.bounds);
+    fmt::print("{} {}: {} samples, rank {} of 36{}, F = {:.6g}, {} iterations, {:.3g} s, {}, bounds {}\n", a->estimator,
+               ToString(mode), count, rank,
+               prior ? fmt::format(" with the prior (data alone {}; sigma {:g} nT, {})",
+                                   SolveLeastSquaresMinNorm(problem).rank, c.sigma_nT, c.sigma_source)
+                     : std::string(),
+               sum.objective, sum.iterations, sum.solve_time_s, ToString(sum.status), c.bounds);
     return 0;
   };
 }

@@ -11,6 +11,7 @@
 #include <optional>
 
 #include "estimators/model_uncertainty.hpp"
+#include "estimators/prior.hpp"
 #include "estimators/uncertainty.hpp"
 #include "experiments/results/coefficients_io.hpp"
 #include "experiments/cli/commands.hpp"
@@ -44,8 +45,15 @@ CoefficientsFile SolvedFile(const CalibrationModel& model, const Estimator& est,
 int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recording& rec, const Gradiometer& grad,
                         const std::string& recording, const std::string& estimator, const std::string& bounds,
                         const std::string& out, std::optional<double> sigma, Estimator& est, std::size_t first,
-                        std::size_t count, EstimatorOptions opt) {
-  const ModelProblem problem(model, rec, grad, mode, first, count);
+                        std::size_t count, EstimatorOptions opt, const GaussianPrior* prior) {
+  ModelProblem problem(model, rec, grad, mode, first, count);
+  if (sigma && !(*sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
+  std::string sigma_source;
+  double sigma_nT = std::nan("");
+  if (prior) {
+    sigma_nT = PriorSigma(*prior, sigma, &sigma_source);
+    AttachPrior(problem, *prior, sigma_nT);
+  }
   opt.parameter_bounds = model.BoundsPreset(bounds);
   const EstimatorSummary sum = est.Solve(problem, opt);
   const bool usable = sum.status != SolveStatus::kFailed && sum.status != SolveStatus::kNumericalFailure;
@@ -55,16 +63,41 @@ int RunModelCalibration(const CalibrationModel& model, Mode mode, const Recordin
   }
   const Eigen::VectorXd x = problem.ToInternal(sum.parameters);
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, x);
-  if (sigma && !(*sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
 
   CoefficientsFile c = SolvedFile(model, est, estimator, sum, bounds, recording, first, count, id.rank);
   c.positions_m = grad.positions_m();
   c.coefficients = Coefficients::FromTheta(sum.theta);
   c.mode = ToString(mode);
+  // The uncertainty of the model's parameters (Cramer-Rao bound at the estimate; with a
+  // prior the posterior's): given sigma, or estimated as analyze does, E F = sigma^2
+  // (sum tr Sigma_s - rank) for white noise.
+  if (!prior) {
+    if (sigma) {
+      sigma_nT = *sigma;
+      sigma_source = "given (--sigma)";
+    } else {
+      const double dof = ResidualNoiseTrace(problem, x) - id.data_rank;
+      sigma_nT = dof > 0 ? std::sqrt(std::max(0.0, problem.DataObjective(x.data())) / dof) : std::nan("");
+      sigma_source = "estimated from the residuals of these parameters";
+    }
+  }
+  if (std::isfinite(sigma_nT)) {
+    c.has_uncertainty = true;
+    c.sigma_nT = sigma_nT;
+    c.sigma_source = sigma_source;
+    c.parameter_covariance = ModelCramerRaoBound(problem, x, sigma_nT).covariance;
+    if (prior) {
+      c.prior_source = prior->source;
+      c.prior_rank = problem.prior()->rank();
+    }
+  }
   WriteCoefficients(out, c);
-  fmt::print("{} {} {}: {} samples, rank {} of {}, F = {:.6g}, {} iterations, {:.3g} s, {}, bounds {}\n", estimator,
-             model.Name(), ToString(mode), count, id.rank, model.Dimension(), sum.objective, sum.iterations,
-             sum.solve_time_s, ToString(sum.status), c.bounds);
+  fmt::print("{} {} {}: {} samples, rank {} of {}{}, F = {:.6g}, {} iterations, {:.3g} s, {}, bounds {}\n", estimator,
+             model.Name(), ToString(mode), count, id.rank, model.Dimension(),
+             prior ? fmt::format(" with the prior (data alone {}; sigma {:g} nT, {})", id.data_rank, sigma_nT,
+                                 sigma_source)
+                   : std::string(),
+             sum.objective, sum.iterations, sum.solve_time_s, ToString(sum.status), c.bounds);
   return 0;
 }
 

@@ -58,6 +58,17 @@ struct NamedArray {
 };
 void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b);
 
+// --prior FILE (calibrate, analyze): an earlier calibration's coefficients file as a
+// Gaussian prior for `model` (estimators/prior.hpp; coefficients_io.hpp: PriorOf).
+// For a gradiometer model its positions_m must be those of `array_positions_m`
+// (named by array_flag, e.g. "--array a.toml"). InputError naming the file and key.
+GaussianPrior LoadPrior(const std::string& path, const CalibrationModel& model, const std::string& array_flag,
+                        const std::array<Vec3, 4>& array_positions_m);
+// The data's noise sigma (nT) that weighs a prior: --sigma when given, else the prior
+// calibration's own (its uncertainty.sigma_nT: the same sensors). InputError when that
+// is not positive. *source receives where it came from.
+double PriorSigma(const GaussianPrior& prior, std::optional<double> sigma, std::string* source);
+
 // Prints a warning (stderr) for each field level of rows [first, first + count) of a
 // recording that is nowhere near the Earth's field (model/plausibility.hpp): numbers
 // in µT, gauss or pT read as nT.

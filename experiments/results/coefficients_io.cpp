@@ -101,18 +101,36 @@ std::string CoefficientsToJson(const CoefficientsFile& c) {
     json u;
     u["sigma_nT"] = c.sigma_nT;
     u["sigma_source"] = c.sigma_source;
-    u["description"] =
-        "Cramer-Rao bound of the identifiable combinations: covariance of the projection of theta (k row-major, "
-        "then b row-major; b in nT) on the identifiable subspace, for white sensor noise sigma_nT";
+    const auto matrix = [](const Eigen::MatrixXd& m, json* se, json* cov) {
+      for (Eigen::Index i = 0; i < m.rows(); ++i) {
+        se->push_back(std::sqrt(std::max(0.0, m(i, i))));
+        json row = json::array();
+        for (Eigen::Index k = 0; k < m.cols(); ++k) row.push_back(m(i, k));
+        cov->push_back(row);
+      }
+    };
     json se = json::array(), cov = json::array();
-    for (int i = 0; i < 36; ++i) {
-      se.push_back(std::sqrt(std::max(0.0, c.covariance(i, i))));
-      json row = json::array();
-      for (int m = 0; m < 36; ++m) row.push_back(c.covariance(i, m));
-      cov.push_back(row);
+    if (c.model == "coefficients") {
+      u["description"] =
+          "Cramer-Rao bound of the identifiable combinations: covariance of the projection of theta (k row-major, "
+          "then b row-major; b in nT) on the identifiable subspace, for white sensor noise sigma_nT";
+      matrix(c.covariance, &se, &cov);
+      u["theta_standard_error"] = se;
+      u["theta_covariance"] = cov;
+    } else {
+      u["description"] =
+          "Cramer-Rao bound of the identifiable combinations: covariance of the model's parameters "
+          "(parameter_names' order and units) on their identifiable subspace, for white sensor noise sigma_nT";
+      matrix(c.parameter_covariance, &se, &cov);
+      u["parameter_standard_error"] = se;
+      u["parameter_covariance"] = cov;
     }
-    u["theta_standard_error"] = se;
-    u["theta_covariance"] = cov;
+    if (!c.prior_source.empty()) {
+      u["prior"] = {{"source", c.prior_source}, {"rank", c.prior_rank}};
+      u["description"] = u["description"].get<std::string>() +
+                         "; a MAP estimate with a prior: the posterior's bound (the data's and the prior's "
+                         "information)";
+    }
     j["uncertainty"] = u;
   }
   return j.dump(2) + "\n";
@@ -262,9 +280,71 @@ CoefficientsFile ParseCoefficients(const std::string& text, const std::string& s
       if (!(c.condition_number >= 1)) Bad(source, "condition_number", "a number >= 1 or \"inf\"");
     }
   }
+  if (j.contains("uncertainty")) {
+    const json& u = j.at("uncertainty");
+    if (!u.is_object()) Bad(source, "uncertainty", "an object (sigma_nT, theta_covariance, ...)");
+    if (!u.contains("sigma_nT")) Bad(source, "uncertainty.sigma_nT", "a number of nT (key missing)");
+    c.sigma_nT = Finite(u.at("sigma_nT"), source, "uncertainty.sigma_nT");
+    if (c.sigma_nT < 0) Bad(source, "uncertainty.sigma_nT", "a non-negative number of nT");
+    c.sigma_source = Str(u, "sigma_source", source, false);
+    if (c.model == "coefficients" && u.contains("theta_covariance")) {
+      const auto cov = Matrix(u, source + ": key \"uncertainty\"", "theta_covariance", 36, 36, 1e30);
+      for (int r = 0; r < 36; ++r)
+        for (int m = 0; m < 36; ++m) c.covariance(r, m) = cov[static_cast<std::size_t>(36 * r + m)];
+      c.has_uncertainty = true;
+    }
+    if (c.model != "coefficients" && u.contains("parameter_covariance")) {
+      const int d = model->Dimension();
+      const auto cov = Matrix(u, source + ": key \"uncertainty\"", "parameter_covariance", d, d, 1e30);
+      c.parameter_covariance = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          cov.data(), d, d);
+      c.has_uncertainty = true;
+    }
+    if (u.contains("prior") && u.at("prior").is_object()) {
+      c.prior_source = Str(u.at("prior"), "source", source, false);
+      if (u.at("prior").contains("rank"))
+        c.prior_rank = static_cast<int>(Finite(u.at("prior").at("rank"), source, "uncertainty.prior.rank"));
+    }
+  }
   if (j.contains("rows_fitted")) c.rows_fitted = static_cast<long long>(Finite(j["rows_fitted"], source, "rows_fitted"));
   c.warning = Str(j, "warning", source, false);
   return c;
+}
+
+GaussianPrior PriorOf(const CoefficientsFile& c, const CalibrationModel& model, const std::string& path) {
+  if (c.model != model.Name())
+    throw InputError(fmt::format("{}: key \"model\": the prior was calibrated with model '{}', this calibration "
+                                 "uses model '{}'; a prior applies only to the same model",
+                                 path, c.model, model.Name()));
+  const std::vector<std::pair<std::string, std::string>> settings = model.SettingValues();
+  const std::shared_ptr<const CalibrationModel> own = ModelOf(c, path);
+  if (own->SettingValues() != settings)
+    throw InputError(fmt::format("{}: key \"model_settings\": the prior's model settings differ from this "
+                                 "calibration's (its parameters are not the same)",
+                                 path));
+  GaussianPrior p;
+  p.source = path;
+  p.model = c.model;
+  p.sigma_nT = c.sigma_nT;
+  if (model.Name() == "coefficients") {
+    if (!c.has_uncertainty)
+      throw InputError(fmt::format("{}: key \"uncertainty\" (with \"theta_covariance\") missing: a prior needs the "
+                                   "earlier calibration's covariance, which calibrate writes when the noise sigma "
+                                   "is known (--sigma, or estimated from the residuals)",
+                                   path));
+    p.mean = c.coefficients.ToTheta();
+    p.covariance = c.covariance;
+  } else {
+    if (c.parameter_covariance.rows() == 0)
+      throw InputError(fmt::format("{}: key \"uncertainty.parameter_covariance\" missing: a prior needs the earlier "
+                                   "calibration's covariance of the model's parameters, which calibrate writes "
+                                   "when the noise sigma is known (--sigma, or estimated from the residuals)",
+                                   path));
+    p.mean = c.parameters;
+    p.covariance = c.parameter_covariance;
+  }
+  CheckPrior(p, model);
+  return p;
 }
 
 CoefficientsFile ReadCoefficients(const std::string& path) {

@@ -49,7 +49,22 @@ struct CoefficientsFile {
   double sigma_nT = 0.0;
   std::string sigma_source;
   Eigen::Matrix<double, 36, 36> covariance = Eigen::Matrix<double, 36, 36>::Zero();
+  // Models other than the coefficients: the covariance of their parameters (the
+  // model's order and units; empty when not computed), under uncertainty as
+  // parameter_covariance.
+  Eigen::MatrixXd parameter_covariance;
+  // The calibration was a MAP estimate with a prior (calibrate --prior): the prior's
+  // file and its rank; the covariance above is then the posterior's.
+  std::string prior_source;
+  int prior_rank = 0;
 };
+
+// A coefficients file as a prior (estimators/prior.hpp) for `model`: its parameters
+// (theta for the coefficients model) and the covariance of its uncertainty. Throws
+// InputError naming the file and the key for another model, other model settings or a
+// file without the uncertainty (uncertainty.theta_covariance, or
+// uncertainty.parameter_covariance for the other models).
+GaussianPrior PriorOf(const CoefficientsFile& c, const CalibrationModel& model, const std::string& path);
 
 // The model of a file, configured by its model_settings. Throws InputError naming the
 // key for an unknown model or a bad setting.

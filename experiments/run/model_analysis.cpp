@@ -10,11 +10,18 @@
 namespace gradcomp {
 
 ModelAnalysisReport AnalyzeModel(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad,
-                                 Mode mode, std::optional<double> sigma_nT, double rank_tol) {
+                                 Mode mode, std::optional<double> sigma_nT, double rank_tol,
+                                 const GaussianPrior* prior) {
   if (rec.rows < 4)
     throw InputError(fmt::format("{}: {} sample(s); analysis needs at least 4", rec.source, rec.rows));
-  const ModelProblem p(model, rec, grad, mode);
+  ModelProblem p(model, rec, grad, mode);
   ModelAnalysisReport r;
+  if (prior) {
+    if (!sigma_nT) throw std::logic_error("AnalyzeModel: a prior needs the noise sigma");
+    AttachPrior(p, *prior, *sigma_nT);
+    r.prior_source = prior->source;
+    r.prior_rank = p.prior()->rank();
+  }
   r.source = rec.source;
   r.model = model.Name();
   r.mode = mode;
@@ -26,7 +33,7 @@ ModelAnalysisReport AnalyzeModel(const CalibrationModel& model, const Recording&
   const GenericLlsResult fit = SolveModelLeastSquares(p, rank_tol, 100);
   r.estimate = p.FromInternal(fit.x);
   r.estimate_note = fit.message;
-  r.objective = p.Objective(fit.x.data());
+  r.objective = p.DataObjective(fit.x.data());
   r.id = AnalyzeModelIdentifiability(p, fit.x, rank_tol);
   if (sigma_nT) {
     r.sigma_nT = *sigma_nT;
@@ -50,6 +57,10 @@ std::string ToText(const ModelAnalysisReport& r) {
   fmt::format_to(it, "estimate: {} (F = {:.6g} (nT/m)^2)\n", r.estimate_note, r.objective);
   fmt::format_to(it, "rank {} of {} (tolerance {:g} relative on singular values, Jacobian at the estimate)\n",
                  r.id.rank, r.dimension, r.id.rank_tol);
+  if (!r.prior_source.empty())
+    fmt::format_to(it, "with the prior {} (its covariance of rank {}): the data alone identify {} of {}; the estimate "
+                       "is the MAP, the bound the posterior's\n",
+                   r.prior_source, r.prior_rank, r.id.data_rank, r.dimension);
   std::vector<std::string> sv;
   for (double s : r.id.singular_values) sv.push_back(fmt::format("{:.3g}", s));
   fmt::format_to(it, "singular values (scaled Jacobian): {}\n", fmt::join(sv, " "));
@@ -81,6 +92,8 @@ std::string ToJson(const ModelAnalysisReport& r) {
   j["objective"] = number(r.objective);
   j["rank"] = r.id.rank;
   j["rank_tolerance"] = r.id.rank_tol;
+  if (!r.prior_source.empty())
+    j["prior"] = {{"source", r.prior_source}, {"rank", r.prior_rank}, {"data_rank", r.id.data_rank}};
   j["singular_values"] = r.id.singular_values;
   j["condition_number"] = number(r.id.condition);
   j["unobservable"] = r.id.unobservable;

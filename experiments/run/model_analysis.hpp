@@ -26,11 +26,18 @@ struct ModelAnalysisReport {
   double sigma_nT = 0;         // given, or estimated from the residuals
   std::string sigma_source;
   double crlb_rms_internal = 0;  // sqrt(trace) of the bound, the model's internal coordinates
+  // With a prior (analyze --prior): its file, the rank of its covariance; id.rank is the
+  // rank with the prior, id.data_rank the data's alone, the estimate the MAP and the
+  // bound the posterior's.
+  std::string prior_source;
+  int prior_rank = 0;
 };
 
 // Throws InputError for too few samples or a model that needs what the recording lacks.
+// With a prior (estimators/prior.hpp), sigma_nT must be given (it weighs the prior).
 ModelAnalysisReport AnalyzeModel(const CalibrationModel& model, const Recording& rec, const Gradiometer& grad,
-                                 Mode mode, std::optional<double> sigma_nT, double rank_tol = 1e-7);
+                                 Mode mode, std::optional<double> sigma_nT, double rank_tol = 1e-7,
+                                 const GaussianPrior* prior = nullptr);
 std::string ToText(const ModelAnalysisReport& r);
 std::string ToJson(const ModelAnalysisReport& r);
 
