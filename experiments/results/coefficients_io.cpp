@@ -316,12 +316,16 @@ GaussianPrior PriorOf(const CoefficientsFile& c, const CalibrationModel& model, 
     throw InputError(fmt::format("{}: key \"model\": the prior was calibrated with model '{}', this calibration "
                                  "uses model '{}'; a prior applies only to the same model",
                                  path, c.model, model.Name()));
-  const std::vector<std::pair<std::string, std::string>> settings = model.SettingValues();
+  // The same parameters (settings that shape them, e.g. tolles-lawson's terms, agree;
+  // others, e.g. the scalar mode's intensity_nT, may differ).
   const std::shared_ptr<const CalibrationModel> own = ModelOf(c, path);
-  if (own->SettingValues() != settings)
-    throw InputError(fmt::format("{}: key \"model_settings\": the prior's model settings differ from this "
-                                 "calibration's (its parameters are not the same)",
-                                 path));
+  std::vector<std::string> mine, theirs;
+  for (const ModelParameter& q : model.Parameters()) mine.push_back(q.name);
+  for (const ModelParameter& q : own->Parameters()) theirs.push_back(q.name);
+  if (mine != theirs)
+    throw InputError(fmt::format("{}: key \"model_settings\": the prior's model has {} parameters, this "
+                                 "calibration's {} (other settings): a prior needs the same parameters",
+                                 path, theirs.size(), mine.size()));
   GaussianPrior p;
   p.source = path;
   p.model = c.model;
