@@ -62,6 +62,48 @@ TEST_F(PriorCli, CalibrateWithAReferencePriorHasFullRankAndThePosteriorsUncertai
   EXPECT_EQ(j["prior"]["rank"].get<int>(), 36);
 }
 
+TEST(PriorScalarCli, TheScalarModesSensorModelTakesItsOwnPosteriorAsAPrior) {
+  // The sensors model (45 parameters) writes its parameters' covariance; a later
+  // calibration takes it as a prior and records the posterior's.
+  test::TempDir dir;
+  const std::string cwd = dir.path().string();
+  test::WriteFile(dir.File("s.toml"), R"(
+[array]
+layout = "trirectangular"
+baseline_m = 1.0
+[vehicle]
+preset = "lv2013"
+[background]
+intensity_nT = 50000.0
+[trajectory]
+kind = "random_attitude"
+spread_m = 3.0
+[sensors]
+scale = [[0.002, -0.001, 0.003], [-0.004, 0.001, 0.002], [0.001, 0.003, -0.002], [0.0, -0.002, 0.001]]
+offset_nT = [[10.0, -5.0, 3.0], [0.0, 8.0, -2.0], [-6.0, 1.0, 4.0], [2.0, 2.0, -9.0]]
+)");
+  ASSERT_EQ(RunCli(cwd, "simulate s.toml --out rec.csv --samples 300").status, 0);
+  const std::string base = "calibrate rec.csv --array s.toml --mode scalar --intensity-nT 50000 --estimator lls ";
+  ASSERT_EQ(RunCli(cwd, base + "--samples 150 --sigma 1 --out first.json").status, 0);
+  const CoefficientsFile first = ReadCoefficients(dir.File("first.json"));
+  ASSERT_EQ(first.parameter_covariance.rows(), 45);
+  std::string out;
+  ASSERT_EQ(RunCli(cwd, base + "--first 150 --prior first.json --out second.json", &out).status, 0);
+  EXPECT_TRUE(Contains(out, "rank 45 of 45 with the prior")) << out;
+  const CoefficientsFile second = ReadCoefficients(dir.File("second.json"));
+  EXPECT_EQ(second.prior_source, "first.json");
+  ASSERT_EQ(second.parameter_covariance.rows(), 45);
+  // Twice the information (the same number of rows again): the posterior's variances
+  // are smaller than the prior's.
+  for (int i = 0; i < 45; ++i) EXPECT_LT(second.parameter_covariance(i, i), first.parameter_covariance(i, i)) << i;
+  ASSERT_EQ(RunCli(cwd, "analyze rec.csv --array s.toml --mode scalar --intensity-nT 50000 --first 150 --prior "
+                        "first.json --json",
+                   &out)
+                .status,
+            0);
+  EXPECT_EQ(nlohmann::json::parse(out)["prior"]["rank"].get<int>(), 45);
+}
+
 TEST_F(PriorCli, BadPriorsExitTwoNamingTheFileAndKey) {
   auto refused = [&](const std::string& args, const std::vector<std::string>& says) {
     std::string out;
