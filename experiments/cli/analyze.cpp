@@ -37,7 +37,7 @@ Runner AddAnalyze(CLI::App& app) {
   sub->add_flag("--json", a->json, "Print JSON instead of text");
   sub->add_option("--first", a->first, "First row analysed (0-based, default 0), as calibrate --first");
   sub->add_option("--samples", a->samples, "Number of rows analysed (default: all from --first), as calibrate");
-  sub->add_option("--sigma", a->sigma, "Sensor noise sigma in nT (default: estimated from the lls residuals)");
+  sub->add_option("--sigma", a->sigma, "Sensor noise sigma in nT (default: estimated from the lls residuals; with --prior: the prior's sigma_nT)");
   sub->add_option("--rank-tol", a->rank_tol, "Relative singular-value tolerance of the rank (default 1e-7)");
   sub->add_option("--prior", a->prior,
                   "Coefficients JSON of an earlier calibration (same model and array, with its uncertainty): rank, "

@@ -280,30 +280,39 @@ CoefficientsFile ParseCoefficients(const std::string& text, const std::string& s
       if (!(c.condition_number >= 1)) Bad(source, "condition_number", "a number >= 1 or \"inf\"");
     }
   }
+  // The uncertainty is read back for --prior only: other readers accept any content
+  // there (keys beyond the SPEC's are ignored), so a malformed one is remembered, not
+  // refused, and said when a prior needs it.
   if (j.contains("uncertainty")) {
-    const json& u = j.at("uncertainty");
-    if (!u.is_object()) Bad(source, "uncertainty", "an object (sigma_nT, theta_covariance, ...)");
-    if (!u.contains("sigma_nT")) Bad(source, "uncertainty.sigma_nT", "a number of nT (key missing)");
-    c.sigma_nT = Finite(u.at("sigma_nT"), source, "uncertainty.sigma_nT");
-    if (c.sigma_nT < 0) Bad(source, "uncertainty.sigma_nT", "a non-negative number of nT");
-    c.sigma_source = Str(u, "sigma_source", source, false);
-    if (c.model == "coefficients" && u.contains("theta_covariance")) {
-      const auto cov = Matrix(u, source + ": key \"uncertainty\"", "theta_covariance", 36, 36, 1e30);
-      for (int r = 0; r < 36; ++r)
-        for (int m = 0; m < 36; ++m) c.covariance(r, m) = cov[static_cast<std::size_t>(36 * r + m)];
-      c.has_uncertainty = true;
-    }
-    if (c.model != "coefficients" && u.contains("parameter_covariance")) {
-      const int d = model->Dimension();
-      const auto cov = Matrix(u, source + ": key \"uncertainty\"", "parameter_covariance", d, d, 1e30);
-      c.parameter_covariance = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-          cov.data(), d, d);
-      c.has_uncertainty = true;
-    }
-    if (u.contains("prior") && u.at("prior").is_object()) {
-      c.prior_source = Str(u.at("prior"), "source", source, false);
-      if (u.at("prior").contains("rank"))
-        c.prior_rank = static_cast<int>(Finite(u.at("prior").at("rank"), source, "uncertainty.prior.rank"));
+    try {
+      const json& u = j.at("uncertainty");
+      if (!u.is_object()) Bad(source, "uncertainty", "an object (sigma_nT, theta_covariance, ...)");
+      if (!u.contains("sigma_nT")) Bad(source, "uncertainty.sigma_nT", "a number of nT (key missing)");
+      c.sigma_nT = Finite(u.at("sigma_nT"), source, "uncertainty.sigma_nT");
+      if (c.sigma_nT < 0) Bad(source, "uncertainty.sigma_nT", "a non-negative number of nT");
+      c.sigma_source = Str(u, "sigma_source", source, false);
+      if (c.model == "coefficients" && u.contains("theta_covariance")) {
+        const auto cov = Matrix(u, source + ": key \"uncertainty\"", "theta_covariance", 36, 36, 1e30);
+        for (int r = 0; r < 36; ++r)
+          for (int m = 0; m < 36; ++m) c.covariance(r, m) = cov[static_cast<std::size_t>(36 * r + m)];
+        c.has_uncertainty = true;
+      }
+      if (c.model != "coefficients" && u.contains("parameter_covariance")) {
+        const int d = model->Dimension();
+        const auto cov = Matrix(u, source + ": key \"uncertainty\"", "parameter_covariance", d, d, 1e30);
+        c.parameter_covariance = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            cov.data(), d, d);
+        c.has_uncertainty = true;
+      }
+      if (u.contains("prior") && u.at("prior").is_object()) {
+        c.prior_source = Str(u.at("prior"), "source", source, false);
+        if (u.at("prior").contains("rank"))
+          c.prior_rank = static_cast<int>(Finite(u.at("prior").at("rank"), source, "uncertainty.prior.rank"));
+      }
+    } catch (const InputError& e) {
+      c.has_uncertainty = false;
+      c.parameter_covariance.resize(0, 0);
+      c.uncertainty_error = e.what();
     }
   }
   if (j.contains("rows_fitted")) c.rows_fitted = static_cast<long long>(Finite(j["rows_fitted"], source, "rows_fitted"));
@@ -330,6 +339,8 @@ GaussianPrior PriorOf(const CoefficientsFile& c, const CalibrationModel& model, 
   p.source = path;
   p.model = c.model;
   p.sigma_nT = c.sigma_nT;
+  if (!c.uncertainty_error.empty())
+    throw InputError(fmt::format("{} (a prior needs the earlier calibration's covariance)", c.uncertainty_error));
   if (model.Name() == "coefficients") {
     if (!c.has_uncertainty)
       throw InputError(fmt::format("{}: key \"uncertainty\" (with \"theta_covariance\") missing: a prior needs the "

@@ -57,6 +57,9 @@ struct CoefficientsFile {
   // file and its rank; the covariance above is then the posterior's.
   std::string prior_source;
   int prior_rank = 0;
+  // Read back: what is wrong with a malformed uncertainty (empty: nothing); only a prior
+  // needs it (PriorOf refuses with this message), compensate ignores it.
+  std::string uncertainty_error;
 };
 
 // A coefficients file as a prior (estimators/prior.hpp) for `model`: its parameters
