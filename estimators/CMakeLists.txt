@@ -7,6 +7,7 @@ add_library(gradcomp_estimators
   eddy_model.cpp
   model_uncertainty.cpp
   prior.cpp
+  prior_weight.cpp
   estimator.cpp
   setting_table.cpp
   registry.cpp

@@ -7,7 +7,6 @@
 #include <memory>
 
 #include "estimators/calibration_model.hpp"
-#include "estimators/model_uncertainty.hpp"
 #include "estimators/pseudo_inverse.hpp"
 
 namespace gradcomp {
@@ -84,22 +83,6 @@ void PriorTerm::Residuals(const double* x, double* r, double* jac) const {
   const Eigen::VectorXd dx = Eigen::Map<const Eigen::VectorXd>(x, d) - x0_;
   Eigen::Map<Eigen::VectorXd>(r, rank_) = u_ * dx;
   if (jac) Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(jac, rank_, d) = u_;
-}
-
-double PriorWeight(const ModelProblem& p, double sigma_nT, const Eigen::VectorXd& x) {
-  const double count = static_cast<double>(p.samples()) * p.residuals_per_sample();
-  const double v = count > 0 ? ResidualNoiseTrace(p, x) / count : 1.0;
-  return sigma_nT * sigma_nT * v;
-}
-
-void AttachPrior(ModelProblem& p, const GaussianPrior& prior, double sigma_nT) {
-  CheckPrior(prior, p.model());
-  if (!(sigma_nT > 0) || !std::isfinite(sigma_nT))
-    throw InputError(fmt::format("{}: a prior needs the data's noise sigma > 0 nT to weigh it against the data, "
-                                 "got {:g}",
-                                 prior.source, sigma_nT));
-  const Eigen::VectorXd x0 = p.model().ToInternal(prior.mean);
-  p.SetPrior(std::make_shared<const PriorTerm>(p.model(), prior, PriorWeight(p, sigma_nT, x0)));
 }
 
 }  // namespace gradcomp

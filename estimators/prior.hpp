@@ -79,6 +79,7 @@ class PriorTerm {
   int rank_ = 0;
 };
 
+// In prior_weight.cpp (they need the residuals' noise, model_uncertainty.hpp):
 // sigma^2 v of the data problem p (its prior not counted), v at internal x.
 double PriorWeight(const ModelProblem& p, double sigma_nT, const Eigen::VectorXd& x);
 

@@ -19,7 +19,7 @@ model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
         estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp
-        estimators/sensor_model.cpp)
+        estimators/sensor_model.cpp estimators/prior.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
 flight=(model/flight_import.cpp model/column_map.cpp model/hdf5_file.cpp model/hdf5_recording.cpp model/recording_stream.cpp model/mat_file.cpp model/xyz_file.cpp)
 read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5)"

@@ -10,8 +10,8 @@
 //   the zero start along a direction seen with ~1e-4 sensitivity);
 // - every estimator: finite parameters inside the bounds and the objective it reports
 //   equal to the model's F at its parameters (exact and local ones also F <= F(0)).
-// Budgets are short (max_evaluations 20 000 for the non-exact classes) so the suite
-// stays fast; bounds contain the truth.
+// Budgets are short (max_evaluations 20 000 for the global class, 1 500 for best
+// effort) so the suite stays fast; bounds contain the truth.
 // - tolles-lawson (affine, its own rows: no array, no mode) on a synthetic recording
 //   with known coefficients (the classic 16 terms) and 0.01 nT noise: exact-class estimators reach the
 //   least-squares optimum that the Tolles-Lawson core solves independently (QR) to
@@ -68,8 +68,15 @@ TEST_P(ModelConformance, MeetsItsAccuracyClass) {
   o.seed = 3;
   o.bounds = Bounds::None();
   o.parameter_bounds = c.model->DefaultBox();  // contains the truth
-  if (cls == Accuracy::kGlobalWithinBudget || cls == Accuracy::kBestEffort) o.max_evaluations = 20000;
+  if (cls == Accuracy::kGlobalWithinBudget) o.max_evaluations = 20000;
   o.time_budget_s = cls == Accuracy::kExact || cls == Accuracy::kLocalOptimum ? 20.0 : 1.0;
+  // Best effort promises nothing but a usable result: 1500 evaluations, with the wall
+  // clock only a guard, so the run is the same on any machine (see the Tolles-Lawson
+  // case below for why a time budget alone is no bound).
+  if (cls == Accuracy::kBestEffort) {
+    o.max_evaluations = 1500;
+    o.time_budget_s = 60.0;
+  }
   const Eigen::VectorXd truth = c.model->TrueParameters(d.scenario.vehicle);
   ASSERT_TRUE(o.parameter_bounds->Contains(truth));
   const EstimatorSummary s = est->Solve(p, o);
@@ -146,8 +153,17 @@ TEST_P(TollesLawsonConformance, MeetsItsAccuracyClass) {
   o.bounds = Bounds::None();
   o.parameter_bounds = model.DefaultBox();
   ASSERT_TRUE(o.parameter_bounds->Contains(d.truth));
-  if (cls == Accuracy::kGlobalWithinBudget || cls == Accuracy::kBestEffort) o.max_evaluations = 20000;
+  if (cls == Accuracy::kGlobalWithinBudget) o.max_evaluations = 20000;
   o.time_budget_s = cls == Accuracy::kExact || cls == Accuracy::kLocalOptimum ? 20.0 : 1.0;
+  // Best effort promises nothing but a usable result: 1500 evaluations, with the wall
+  // clock only a guard, so the run is the same on any machine. On this problem NLopt's
+  // LN_NEWUOA_BOUND reaches about 1900 evaluations in a second and, later on its path,
+  // can spend minutes inside one bound-constrained subproblem, where no time budget
+  // reaches it (measured: 2482 evaluations in 114 s).
+  if (cls == Accuracy::kBestEffort) {
+    o.max_evaluations = 1500;
+    o.time_budget_s = 60.0;
+  }
   // The optimum, independently: the core's QR solve of the same filtered rows.
   Eigen::VectorXd bx(400), by(400), bz(400), f(400);
   for (int i = 0; i < 400; ++i) {
