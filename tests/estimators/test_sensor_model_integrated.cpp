@@ -20,6 +20,7 @@
 #include "model/rng.hpp"
 #include "model/trajectory.hpp"
 #include "model/vehicle.hpp"
+#include "sensor_error_fixture.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {
@@ -27,20 +28,7 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-Vehicle VehicleWithSensorErrors(double k_scale = 1.0) {
-  Vehicle v = Lv2013Vehicle();
-  for (auto& k : v.K) k *= k_scale;
-  SensorErrorSet e;
-  for (int i = 0; i < 4; ++i) {
-    const double s = 1.0 + i;
-    e[static_cast<std::size_t>(i)].scale = Vec3(0.002 * s, -0.001 * s, 0.0015);
-    e[static_cast<std::size_t>(i)].nonorthogonality_rad = Vec3(0.1 * kDeg * s, -0.05 * kDeg, 0.08 * kDeg);
-    e[static_cast<std::size_t>(i)].misalignment_rad = Vec3(0.2 * kDeg, -0.1 * kDeg * s, 0.15 * kDeg);
-    e[static_cast<std::size_t>(i)].offset_nT = Vec3(20.0 * s, -15.0, 10.0 * s);
-  }
-  v.sensor_errors = e;
-  return v;
-}
+using test::VehicleWithSensorErrors;
 
 const Gradiometer& Array() {
   static const Gradiometer g = Gradiometer::Trirectangular(1.0);
