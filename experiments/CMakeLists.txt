@@ -4,6 +4,7 @@
 # config: TOML reading, the typed experiment, sweep expansion, estimator specs.
 add_library(gradcomp_experiments_config
   config/toml_reader.cpp
+  config/trial_mode.cpp
   config/config.cpp
   config/sweep.cpp
   config/estimator_specs.cpp)
@@ -42,6 +43,7 @@ add_library(gradcomp_experiments_run
   run/effective_experiment.cpp
   run/mode_evaluation.cpp
   run/scalar_evaluation.cpp
+  run/quiet_area_prior.cpp
   run/model_analysis.cpp)
 target_link_libraries(gradcomp_experiments_run
   PUBLIC gradcomp_experiments_results Threads::Threads

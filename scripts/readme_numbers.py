@@ -11,7 +11,8 @@ SELECT     sweep values of the run's points, key=v1/v2,key2=v (keys as in summar
            without their table prefix: sigma_nT, samples, bounds, kind, model), or *;
            a value that holds commas (terms=permanent,induced5) is written with ';'
            (terms=permanent;induced5)
-MODE       constraint, reference, or * (several: constraint/reference)
+MODE       a mode as trials.csv writes it (constraint, reference, scalar, integrated,
+           constraint+prior, ...), several separated by /, or *
 ESTIMATOR  an estimator name, several separated by /, or *
 COLUMN     a summary.csv column (comp_percent_mean, efficiency_ratio_of_means, ...), a
            summary.csv column stem with AGG pm (comp_percent: mean ± std), or

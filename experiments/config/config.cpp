@@ -7,6 +7,7 @@
 #include <charconv>
 
 #include "estimators/estimator.hpp"
+#include "estimators/registry.hpp"
 #include "estimators/sensor_model.hpp"
 #include "experiments/config/toml_reader.hpp"
 #include "model/flight_import.hpp"
@@ -312,6 +313,25 @@ int PositiveCount(TomlReader& r, const char* key, int fallback, int minimum) {
   return static_cast<int>(*v);
 }
 
+// [prior] (config.hpp PriorConfig).
+PriorConfig ParsePrior(TomlReader& r) {
+  PriorConfig p;
+  p.samples = PositiveCount(r, "samples", p.samples, 1);
+  if (auto e = r.String("estimator")) {
+    if (!DefaultRegistry().Contains(*e))
+      r.Fail("estimator", fmt::format("an estimator's name ({}), got \"{}\"", DefaultRegistry().ValidNamesText(), *e));
+    p.estimator = *e;
+  }
+  if (auto v = r.Vectors3("hard_iron_drift_nT", 4)) {
+    for (std::size_t i = 0; i < 4; ++i) {
+      if (!((*v)[i].cwiseAbs().maxCoeff() <= 1e6)) r.Fail("hard_iron_drift_nT", "drifts within 1e6 nT");
+      p.hard_iron_drift_nT[i] = (*v)[i];
+    }
+  }
+  r.RejectUnknown();
+  return p;
+}
+
 }  // namespace
 
 std::uint64_t ParseSeed(std::string_view text, const std::string& what) {
@@ -488,13 +508,15 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     TomlReader r(*cal, file, "calibration");
     if (auto m = r.Strings("mode")) {
       if (m->empty())
-        r.Fail("mode", "\"constraint\", \"reference\", \"scalar\", \"integrated\" or a list of them");
+        r.Fail("mode", "\"constraint\", \"reference\", \"scalar\", \"integrated\" (each also with \"+prior\") "
+                       "or a list of them");
       cfg.calibration.modes.clear();
       for (const auto& s : *m) {
-        if (s != "constraint" && s != "reference" && s != "scalar" && s != "integrated")
-          r.Fail("mode",
-                 fmt::format("\"constraint\", \"reference\", \"scalar\" or \"integrated\", got \"{}\"", s));
-        cfg.calibration.modes.push_back(ModeFromString(s));
+        try {
+          cfg.calibration.modes.push_back(TrialModeFromString(s));
+        } catch (const InputError& e) {
+          r.Fail("mode", e.what());
+        }
       }
     }
     cfg.calibration.samples = PositiveCount(r, "samples", cfg.calibration.samples, 1);
@@ -521,7 +543,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       if (r.Has("mode"))
         r.Fail("mode", fmt::format("no mode for model '{}' (it fits the scalar magnetometer f_nT); remove the key",
                                    model.Name()));
-      cfg.calibration.modes = {Mode::kReference};
+      cfg.calibration.modes = {TrialMode{Mode::kReference}};
     }
     if (cfg.recording)
       for (const char* key : {"samples", "test_samples"})
@@ -536,8 +558,8 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
                                      model.Name()));
       cfg.calibration.bounds = BoundsChoiceFromString(*b);
     }
-    for (Mode m : cfg.calibration.modes)
-      if (!ModelForMode(model, m).Supports(m))
+    for (const TrialMode& m : cfg.calibration.modes)
+      if (!ModelForMode(model, m.mode).Supports(m.mode))
         r.Fail("mode", fmt::format("a mode model '{}' supports, not \"{}\"", model.Name(), ToString(m)));
     r.RejectUnknown();
   }
@@ -567,6 +589,26 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
                                      file, cfg.recording->train_fraction, ncal, rows));
       cfg.calibration.samples = static_cast<int>(ncal);
       cfg.calibration.test_samples = static_cast<int>(rows - ncal);
+    }
+  }
+
+  {
+    // [prior]: for the "+prior" modes and only for them.
+    const bool wanted = std::any_of(cfg.calibration.modes.begin(), cfg.calibration.modes.end(),
+                                    [](const TrialMode& m) { return m.prior; });
+    const toml::table* pt = top.Table("prior");
+    if (wanted && pt == nullptr)
+      throw InputError(fmt::format("{}: calibration.mode has a \"+prior\" mode: add a [prior] table (the quiet-area "
+                                   "calibration it updates: samples, estimator, hard_iron_drift_nT)",
+                                   file));
+    if (pt != nullptr) {
+      if (!wanted)
+        throw InputError(fmt::format("{}: [prior] is the calibration the \"+prior\" modes update, and "
+                                     "calibration.mode has none: add one (e.g. \"constraint+prior\") or remove "
+                                     "the table",
+                                     file));
+      TomlReader r(*pt, file, "prior");
+      cfg.prior = ParsePrior(r);
     }
   }
 

@@ -2,6 +2,7 @@
 // estimators and sweep. Also read as a scenario by simulate and as an array file.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -13,6 +14,7 @@
 
 #include "estimators/calibration_model.hpp"
 #include "estimators/problem.hpp"
+#include "experiments/config/trial_mode.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
 #include "model/simulator.hpp"
@@ -26,7 +28,7 @@ BoundsChoice BoundsChoiceFromString(const std::string& s);  // throws InputError
 Bounds BoundsOf(BoundsChoice b);
 
 struct CalibrationConfig {
-  std::vector<Mode> modes = {Mode::kConstraint};  // calibration modes, in file order
+  std::vector<TrialMode> modes = {TrialMode{}};  // calibration modes, in file order
   int samples = 50;                               // calibration set
   int test_samples = 100;                         // test set, after the calibration set
   BoundsChoice bounds = BoundsChoice::kPaper;  // "none" by default for the other models
@@ -58,6 +60,19 @@ struct LocalisationConfig {
   std::optional<double> target_distance_m;
 };
 
+// [prior]: the calibration before the mission that the "+prior" modes update (issue 18,
+// run/quiet_area_prior.hpp). The vehicle in a quiet area (the scenario without its
+// targets) with its permanent fields B_i^h lower by hard_iron_drift_nT than in the
+// mission (the drift after a power cycle or a knock), calibrated on `samples` rows of
+// its own by `estimator`, with everything a quiet area gives: the mode's model in the
+// reference mode (the area's tensor is known) or, for the sensors' model, in the
+// integrated mode (its intensity is known). Its estimate and covariance are the prior.
+struct PriorConfig {
+  int samples = 200;
+  std::string estimator = "lls";
+  std::array<Vec3, 4> hard_iron_drift_nT = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+};
+
 struct EstimatorsConfig {
   std::vector<std::string> names;
   // Per-estimator option tables, [estimators.NAME], kept for the estimator layer.
@@ -73,6 +88,7 @@ struct ExperimentConfig {
   Scenario scenario;
   CalibrationConfig calibration;
   LocalisationConfig localisation;
+  std::optional<PriorConfig> prior;  // with a "+prior" mode only
   EstimatorsConfig estimators;
   std::optional<RecordingSourceConfig> recording;
   toml::table sweep;  // the raw [sweep] table (dotted key -> array of scalars)

@@ -23,7 +23,7 @@ const ResultColumn kColumns[] = {
     {"estimator_seed", kT, "", "the estimator's seed, DeriveSeed({seed, FNV-1a hash of its name})",
      &R::estimator_seed, true, kNo},
     {"estimator", kT, "", "estimator name", &R::estimator, true, kNo},
-    {"mode", kT, "", "calibration mode: constraint or reference", &R::mode, true, kNo},
+    {"mode", kT, "", "calibration mode: constraint, reference, scalar or integrated, each also +prior (the MAP with the [prior] calibration)", &R::mode, true, kNo},
     {"samples", kI, "", "calibration samples", &R::samples, true, kNo},
     {"status", kT, "", "how the solve ended (SolveStatus canonical name)", &R::status, true, kNo},
     {"usable", kI, "", "1 when the status gives a usable theta (IsUsable), else 0; metrics are NaN when 0",
@@ -86,7 +86,7 @@ std::string ColumnText(const ResultColumn& c, const TrialRow& r) {
     std::string operator()(int R::*f) const { return fmt::format("{}", r.*f); }
     std::string operator()(double R::*f) const { return Num(r.*f); }
     std::string operator()(std::string R::*f) const { return r.*f; }
-    std::string operator()(Mode R::*f) const { return ToString(r.*f); }
+    std::string operator()(TrialMode R::*f) const { return ToString(r.*f); }
     std::string operator()(SolveStatus R::*f) const { return ToString(r.*f); }
     std::string operator()(bool (R::*f)() const) const { return (r.*f)() ? "1" : "0"; }
   };
@@ -101,7 +101,7 @@ double ColumnNumber(const ResultColumn& c, const TrialRow& r) {
     double operator()(double R::*f) const { return r.*f; }
     double operator()(bool (R::*f)() const) const { return (r.*f)() ? 1 : 0; }
     double operator()(std::string R::*) const { return std::numeric_limits<double>::quiet_NaN(); }
-    double operator()(Mode R::*) const { return std::numeric_limits<double>::quiet_NaN(); }
+    double operator()(TrialMode R::*) const { return std::numeric_limits<double>::quiet_NaN(); }
     double operator()(SolveStatus R::*) const { return std::numeric_limits<double>::quiet_NaN(); }
   };
   return std::visit(V{r}, c.field);

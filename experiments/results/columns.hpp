@@ -11,6 +11,7 @@
 
 #include "estimators/estimator.hpp"
 #include "estimators/problem.hpp"
+#include "experiments/config/trial_mode.hpp"
 
 namespace gradcomp {
 
@@ -18,7 +19,7 @@ namespace gradcomp {
 struct TrialRow {
   long long point = 0, repetition = 0;
   int mode_order = 0, estimator_order = 0;
-  Mode mode = Mode::kConstraint;
+  TrialMode mode;
   std::string estimator, seed, estimator_seed;
   SolveStatus status = SolveStatus::kFailed;
   std::string message;
@@ -63,7 +64,7 @@ enum class Summarized { kNo, kUsableTrials, kAllTrials };
 
 // Where a column's value lives: a member of TrialRow, or (not stored) derived from it.
 using TrialField = std::variant<long long TrialRow::*, int TrialRow::*, double TrialRow::*, std::string TrialRow::*,
-                                Mode TrialRow::*, SolveStatus TrialRow::*, bool (TrialRow::*)() const>;
+                                TrialMode TrialRow::*, SolveStatus TrialRow::*, bool (TrialRow::*)() const>;
 
 struct ResultColumn {
   const char* name;

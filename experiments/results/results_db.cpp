@@ -26,7 +26,7 @@ class Stmt {
   Stmt& operator=(const Stmt&) = delete;
   Stmt& Bind(int i, long long v) { sqlite3_bind_int64(s_, i, v); return *this; }
   Stmt& Bind(int i, int v) { return Bind(i, static_cast<long long>(v)); }
-  Stmt& Bind(int i, Mode v) { return Bind(i, std::string(ToString(v))); }
+  Stmt& Bind(int i, TrialMode v) { return Bind(i, ToString(v)); }
   Stmt& Bind(int i, SolveStatus v) { return Bind(i, std::string(ToString(v))); }
   Stmt& Bind(int i, const std::string& v) {
     sqlite3_bind_text(s_, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
@@ -119,7 +119,7 @@ void ReadRow(Stmt& s, TrialRow& r) {
           else if constexpr (std::is_same_v<F, int TrialRow::*>) r.*f = static_cast<int>(s.Int(i));
           else if constexpr (std::is_same_v<F, double TrialRow::*>) r.*f = s.Real(i);
           else if constexpr (std::is_same_v<F, std::string TrialRow::*>) r.*f = s.Text(i);
-          else if constexpr (std::is_same_v<F, Mode TrialRow::*>) r.*f = ModeFromString(s.Text(i));
+          else if constexpr (std::is_same_v<F, TrialMode TrialRow::*>) r.*f = TrialModeFromString(s.Text(i));
           else if constexpr (std::is_same_v<F, SolveStatus TrialRow::*>) r.*f = SolveStatusFromString(s.Text(i));
         },
         c->field);
@@ -307,7 +307,7 @@ std::vector<PerSampleRow> ResultsDb::PerSample() const {
   while (s.Step()) {
     PerSampleRow r;
     r.mode_order = static_cast<int>(s.Int(0)), r.estimator_order = static_cast<int>(s.Int(1));
-    r.mode = ModeFromString(s.Text(2)), r.estimator = s.Text(3), r.sample = static_cast<int>(s.Int(4));
+    r.mode = TrialModeFromString(s.Text(2)), r.estimator = s.Text(3), r.sample = static_cast<int>(s.Int(4));
     r.before_nT_m = s.Real(5), r.after_nT_m = s.Real(6);
     out.push_back(std::move(r));
   }

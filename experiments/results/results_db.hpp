@@ -18,7 +18,7 @@ namespace gradcomp {
 
 struct PerSampleRow {
   int mode_order = 0, estimator_order = 0;
-  Mode mode = Mode::kConstraint;
+  TrialMode mode;
   std::string estimator;
   int sample = 0;
   double before_nT_m = 0, after_nT_m = 0;

@@ -67,7 +67,7 @@ Stats Describe(std::vector<double> v) {
 struct Group {
   long long point;
   int mode_order, estimator_order;
-  Mode mode;
+  TrialMode mode;
   std::string estimator;
   std::vector<const TrialRow*> rows;
 };
@@ -356,8 +356,8 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
 
   // Seed Table 1 style: the first eight test samples of the first trial.
   if (!d.per_sample.empty()) {
-    std::vector<std::pair<Mode, std::string>> cols;  // (mode, estimator)
-    std::map<std::pair<Mode, std::string>, std::map<int, double>> after;
+    std::vector<std::pair<TrialMode, std::string>> cols;  // (mode, estimator)
+    std::map<std::pair<TrialMode, std::string>, std::map<int, double>> after;
     std::map<int, double> before;
     for (const auto& r : d.per_sample) {
       const auto key = std::make_pair(r.mode, r.estimator);

@@ -152,7 +152,7 @@ json EffectiveExperimentJson(const ExperimentConfig& cfg, const std::vector<Esti
   }
   const CalibrationConfig& c = cfg.calibration;
   json cal;
-  cal["mode"] = Each(c.modes, [](Mode m) { return std::string(ToString(m)); });
+  cal["mode"] = Each(c.modes, [](const TrialMode& m) { return ToString(m); });
   cal["samples"] = c.samples;
   cal["test_samples"] = c.test_samples;
   cal["bounds"] = ToString(c.bounds);
@@ -161,6 +161,13 @@ json EffectiveExperimentJson(const ExperimentConfig& cfg, const std::vector<Esti
   for (const auto& [k, v] : c.model->SettingValues()) settings[k] = v;
   cal["model_settings"] = settings;
   j["calibration"] = cal;
+  if (cfg.prior) {
+    json drift = json::array();
+    for (const Vec3& d : cfg.prior->hard_iron_drift_nT) drift.push_back({d.x(), d.y(), d.z()});
+    j["prior"] = {{"samples", cfg.prior->samples},
+                  {"estimator", cfg.prior->estimator},
+                  {"hard_iron_drift_nT", drift}};
+  }
   j["localisation"] = {{"enabled", cfg.localisation.enabled},
                        {"window", cfg.localisation.window},
                        {"target_distance_m", cfg.localisation.target_distance_m ? json(*cfg.localisation.target_distance_m)

@@ -39,7 +39,8 @@ double TrialBytes(const ExperimentConfig& cfg, const std::vector<EstimatorSpec>&
   // The estimators run one after the other: the largest hold counts.
   const EstimatorRegistry& reg = DefaultRegistry();
   double hold = 0;
-  for (Mode mode : cfg.calibration.modes) {
+  for (const TrialMode& m : cfg.calibration.modes) {
+    const Mode mode = m.mode;
     const auto model = ModelForMode(*cfg.calibration.model, mode, cfg.scenario);
     for (const EstimatorSpec& s : specs)
       hold = std::max(hold, reg.Create(s.name)->PlannedBytesPerSample(model->SampleResidualCount(mode),

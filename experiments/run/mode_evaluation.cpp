@@ -11,6 +11,7 @@
 #include "estimators/uncertainty.hpp"
 #include "experiments/run/analysis.hpp"
 #include "experiments/run/metrics.hpp"
+#include "experiments/run/quiet_area_prior.hpp"
 #include "experiments/run/scalar_evaluation.hpp"
 
 namespace gradcomp {
@@ -78,10 +79,11 @@ class CoefficientsEvaluation final : public ModeEvaluation {
 // through the model (eddy terms need dB1'/dt of the test rows from their t).
 class ModelEvaluation final : public ModeEvaluation {
  public:
-  ModelEvaluation(const CalibrationModel& model, Mode mode, const ModeData& d)
+  ModelEvaluation(const CalibrationModel& model, Mode mode, const ModeData& d, const GaussianPrior* prior)
       : d_(d), model_(model), problem_(model, d.all, d.grad, mode, 0, d.ncal),
-        x_true_(problem_.ToInternal(model.TrueParameters(d.vehicle))),
-        id_(AnalyzeModelIdentifiability(problem_, x_true_)) {
+        x_true_(problem_.ToInternal(model.TrueParameters(d.vehicle))) {
+    if (prior) AttachPrior(problem_, *prior, PriorSigma_nT(d.sigma_nT));
+    id_ = AnalyzeModelIdentifiability(problem_, x_true_);
     if (model.NeedsRate()) rate_ = ReferenceRate(d.test);
     rank = id_.rank;
     const double truth_id_norm = (id_.projector * x_true_).norm();
@@ -118,9 +120,9 @@ class ModelEvaluation final : public ModeEvaluation {
   }
   const ModeData& d_;
   const CalibrationModel& model_;
-  const ModelProblem problem_;
+  ModelProblem problem_;  // the prior attached in the constructor, then not changed
   const Eigen::VectorXd x_true_;
-  const ModelIdentifiability id_;
+  ModelIdentifiability id_;
   std::vector<Vec3> rate_;
 };
 
@@ -140,10 +142,12 @@ std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& mod
   return out;
 }
 
-std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data) {
+std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data,
+                                             const GaussianPrior* prior) {
   if (!model.UsesGradiometer()) return EvaluateScalarModel(model, data);
-  if (model.Name() == CoefficientsModel().Name()) return std::make_unique<CoefficientsEvaluation>(mode, data);
-  return std::make_unique<ModelEvaluation>(model, mode, data);
+  if (model.Name() == CoefficientsModel().Name() && prior == nullptr)
+    return std::make_unique<CoefficientsEvaluation>(mode, data);
+  return std::make_unique<ModelEvaluation>(model, mode, data, prior);
 }
 
 }  // namespace gradcomp

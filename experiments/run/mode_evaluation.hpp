@@ -11,6 +11,7 @@
 
 #include "estimators/calibration_model.hpp"
 #include "estimators/estimator.hpp"
+#include "estimators/prior.hpp"
 #include "experiments/results/columns.hpp"
 #include "model/compensation.hpp"
 #include "model/gradiometer.hpp"
@@ -50,7 +51,11 @@ std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& mod
                                                     const Scenario& scenario);
 
 // Models without a gradiometer (tolles-lawson) go to run/scalar_evaluation.hpp; `mode`
-// is then not used.
-std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data);
+// is then not used. With a prior (a "+prior" mode, run/quiet_area_prior.hpp) every
+// model, the coefficients too, goes through the model interface with the prior attached
+// (weighed at PriorSigma_nT of the data's sigma): the solve is the MAP, rank and bound
+// are the posterior's, and bias_theta is NaN.
+std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data,
+                                             const GaussianPrior* prior = nullptr);
 
 }  // namespace gradcomp

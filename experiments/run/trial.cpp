@@ -4,6 +4,8 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
+#include <optional>
+#include <stdexcept>
 
 #include "estimators/registry.hpp"
 #include "estimators/uncertainty.hpp"
@@ -11,6 +13,7 @@
 #include "experiments/run/localisation_metric.hpp"
 #include "experiments/run/mode_evaluation.hpp"
 #include "experiments/run/metrics.hpp"
+#include "experiments/run/quiet_area_prior.hpp"
 #include "model/rng.hpp"
 
 namespace gradcomp {
@@ -59,9 +62,22 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
 
   TrialOutput out;
   for (std::size_t mi = 0; mi < cfg.calibration.modes.size(); ++mi) {
-    const Mode mode = cfg.calibration.modes[mi];
+    const TrialMode trial_mode = cfg.calibration.modes[mi];
+    const Mode mode = trial_mode.mode;
     const std::shared_ptr<const CalibrationModel> mode_model = ModelForMode(model, mode, cfg.scenario);
-    const std::unique_ptr<ModeEvaluation> eval = EvaluateMode(*mode_model, mode, data);
+    // A "+prior" mode: the quiet-area calibration first; when it fails, so does every
+    // estimator's row of the mode, saying why.
+    std::optional<GaussianPrior> prior;
+    std::string prior_failure;
+    if (trial_mode.prior) {
+      try {
+        prior = QuietAreaPrior(cfg, mode, seed);
+      } catch (const std::runtime_error& e) {
+        prior_failure = e.what();
+      }
+    }
+    const std::unique_ptr<ModeEvaluation> eval =
+        prior_failure.empty() ? EvaluateMode(*mode_model, mode, data, prior ? &*prior : nullptr) : nullptr;
     for (std::size_t ei = 0; ei < specs.size(); ++ei) {
       const EstimatorSpec& spec = specs[ei];
       EstimatorOptions opt = spec.options;
@@ -71,19 +87,24 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.repetition = rep;
       row.mode_order = static_cast<int>(mi);
       row.estimator_order = static_cast<int>(ei);
-      row.mode = mode;
+      row.mode = trial_mode;
       row.estimator = spec.name;
       row.seed = fmt::format("{}", seed);
       row.estimator_seed = fmt::format("{}", opt.seed);
       row.samples = static_cast<long long>(ncal);
-      row.rank = eval->rank;
-      row.crlb_theta = eval->crlb_theta;
-      row.bias_theta = eval->bias_theta;
-      row.achievable_comp_percent = eval->achievable_comp_percent;
+      if (eval) {
+        row.rank = eval->rank;
+        row.crlb_theta = eval->crlb_theta;
+        row.bias_theta = eval->bias_theta;
+        row.achievable_comp_percent = eval->achievable_comp_percent;
+      } else {
+        row.crlb_theta = row.bias_theta = row.achievable_comp_percent = nan;
+      }
       row.loc_before_m = loc_before;
       row.loc_crlb_m = loc_crlb;
       EstimatorSummary sum;
       try {
+        if (!eval) throw std::runtime_error(prior_failure);
         sum = eval->Solve(*reg.Create(spec.name), opt);
       } catch (const std::exception& e) {  // invalid settings found late: record, go on
         sum = EstimatorSummary{};

@@ -115,7 +115,7 @@ TEST(LocalisationMetric, TrialRowsCarryIt) {
   for (const TrialRow& r : out.rows) {
     EXPECT_GT(r.loc_before_m, 1.0) << ToString(r.mode);
     EXPECT_EQ(r.loc_crlb_m, 0.0);
-    if (r.mode == Mode::kReference) EXPECT_LT(r.loc_after_m, 1e-6);
+    if (r.mode.mode == Mode::kReference) EXPECT_LT(r.loc_after_m, 1e-6);
     else EXPECT_TRUE(std::isfinite(r.loc_after_m));
   }
   pt.config.localisation.enabled = false;

@@ -63,7 +63,7 @@ std::vector<std::string> Lines(const std::string& text) {
 TrialRow Row(int estimator_order, SolveStatus status, double comp, double crlb) {
   TrialRow r;
   r.estimator_order = estimator_order;
-  r.mode = Mode::kReference;
+  r.mode = TrialMode{Mode::kReference};
   r.estimator = "est";
   r.seed = "42";
   r.status = status;
@@ -123,7 +123,7 @@ TEST_F(RunDirectory, EveryColumnRoundTripsThroughTheDatabase) {
   const TrialRow& got = trials[1];
   for (const auto& c : TrialColumns()) EXPECT_EQ(ColumnText(c, got), ColumnText(c, want)) << c.name;
   EXPECT_EQ(got.status, SolveStatus::kTimeBudget);
-  EXPECT_EQ(got.mode, Mode::kReference);
+  EXPECT_EQ(got.mode, TrialMode{Mode::kReference});
   EXPECT_TRUE(std::isnan(trials[2].comp_percent));  // NaN stored as NULL, read back as NaN
 }
 

@@ -109,7 +109,7 @@ TEST(Scenario, BaseFileParsesToItsValues) {
   EXPECT_EQ(c.scenario.trajectory.spread_m, 2.0);
   EXPECT_EQ(c.scenario.noise.sigma_nT, 0.25);
   EXPECT_FALSE(c.scenario.noise.bias_nT.has_value());
-  EXPECT_EQ(c.calibration.modes, (std::vector<Mode>{Mode::kConstraint, Mode::kReference}));
+  EXPECT_EQ(c.calibration.modes, (std::vector<TrialMode>{TrialMode{Mode::kConstraint}, TrialMode{Mode::kReference}}));
   EXPECT_EQ(c.calibration.samples, 40);
   EXPECT_EQ(c.calibration.test_samples, 60);
   EXPECT_EQ(c.calibration.bounds, BoundsChoice::kPaper);

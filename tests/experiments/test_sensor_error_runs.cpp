@@ -72,7 +72,7 @@ TEST(SensorErrorRuns, TheScalarModeCalibratesWithoutAReference) {
   text.replace(text.find(reference_mode), reference_mode.size(), "mode = [\"scalar\"]");
   text.replace(text.find(calibration_samples), calibration_samples.size(), "samples = 100");
   const TrialRow r = RunOne(text);
-  EXPECT_EQ(r.mode, Mode::kScalar);
+  EXPECT_EQ(r.mode.mode, Mode::kScalar);
   EXPECT_EQ(r.rank, 45);
   EXPECT_LT(r.theta_err, 1e-6);
   EXPECT_GT(r.comp_percent, 99.9999);
@@ -96,7 +96,7 @@ TEST(SensorErrorRuns, TheIntegratedModeCalibratesWithoutAReference) {
   text.replace(text.find(reference_mode), reference_mode.size(), "mode = [\"integrated\"]");
   text.replace(text.find(calibration_samples), calibration_samples.size(), "samples = 100");
   const TrialRow r = RunOne(text);
-  EXPECT_EQ(r.mode, Mode::kIntegrated);
+  EXPECT_EQ(r.mode.mode, Mode::kIntegrated);
   EXPECT_EQ(r.rank, 45);
   EXPECT_LT(r.theta_err, 1e-6);
   EXPECT_GT(r.comp_percent, 99.9999);
