@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "estimators/lls.hpp"
@@ -13,6 +15,7 @@
 #include "estimators/registry.hpp"
 #include "estimators/uncertainty.hpp"
 #include "fixtures.hpp"
+#include "model/rng.hpp"
 
 namespace gradcomp {
 namespace {
@@ -301,6 +304,65 @@ TEST(Prior, BadPriorsAreRefusedNamingTheSource) {
   refused(small, 1.0, "parameters");
   refused(good, 0.0, "sigma");
   EXPECT_EQ(mp.prior(), nullptr);
+}
+
+}  // namespace
+}  // namespace gradcomp
+
+namespace gradcomp {
+namespace {
+
+// Monte Carlo of the MAP at sigma = 1 nT, drift-free. Each draw: new noise on the same
+// quiet-area readings, their reference-mode lls calibration (mean x0) with the bound's
+// covariance Sigma0 as the prior; new noise on the mission's constraint-mode readings;
+// the MAP by lls. lls is gls in reference mode (every equation shares its regressors),
+// so x0 ~ N(truth, Sigma0) and the MAP's mean squared error is the posterior bound's
+// trace, tr (J^T W J / sigma^2 + Sigma0^+)^-1, computed here from the stacked Jacobian
+// and the difference algorithm's covariance, to Monte Carlo precision (the relative
+// standard error of the mean, sqrt(2 tr C^2 / reps) / tr C for Gaussian errors).
+TEST(Prior, TheMapOfTheConstraintModeReachesThePosteriorBound) {
+  const double sigma = 1.0;
+  const int reps = 200;
+  const test::Dataset quiet = Flight(200, 51, Vec3::Zero());
+  const test::Dataset mission = Flight(300, 52, Vec3::Zero());
+  const Eigen::MatrixXd t = InternalToTheta(), tinv = t.inverse();
+  const Eigen::MatrixXd sigma0 = CramerRaoBound(CalibrationProblem(quiet.rec, quiet.grad, Mode::kReference), sigma)
+                                     .covariance_theta;
+  // The bound, independently: the mission's Fisher information plus the prior's.
+  const CalibrationProblem clean(mission.rec, mission.grad, Mode::kConstraint);
+  const int n = clean.residuals_per_sample();
+  const Eigen::MatrixXd w = ResidualNoiseCovariance(Mode::kConstraint, mission.grad.a()).topLeftCorner(n, n).inverse();
+  const Stacked s = Stack(clean);
+  Eigen::MatrixXd fisher = Eigen::MatrixXd::Zero(kNumTheta, kNumTheta);
+  for (std::size_t k = 0; k < clean.samples(); ++k) {
+    const Eigen::MatrixXd jk = s.j.middleRows(static_cast<Eigen::Index>(k) * n, n);
+    fisher += jk.transpose() * w * jk;
+  }
+  const Eigen::MatrixXd c = (fisher / (sigma * sigma) + Pinv(tinv * sigma0 * tinv.transpose(), 1e-12)).inverse();
+  const double bound = c.trace();
+  const double rel_se = std::sqrt(2.0 * (c * c).trace() / reps) / bound;
+  ASSERT_LT(3 * rel_se, 0.1);
+
+  const Eigen::VectorXd truth = CalibrationProblem::ToInternal(mission.truth);
+  auto lls = DefaultRegistry().Create("lls");
+  EstimatorOptions o;
+  o.bounds = Bounds::None();
+  Recording q = quiet.rec, m = mission.rec;
+  double mse = 0;
+  for (int rep = 0; rep < reps; ++rep) {
+    Rng noise(9100 + static_cast<std::uint64_t>(rep));
+    for (std::size_t k = 0; k < q.b_nT.size(); ++k) q.b_nT[k] = quiet.rec.b_nT[k] + sigma * noise.Normal();
+    for (std::size_t k = 0; k < m.b_nT.size(); ++k) m.b_nT[k] = mission.rec.b_nT[k] + sigma * noise.Normal();
+    const LlsSolution x0 = SolveLeastSquaresMinNorm(CalibrationProblem(q, quiet.grad, Mode::kReference));
+    const GaussianPrior prior{"draw", "coefficients", CalibrationProblem::FromInternal(x0.x), sigma0, sigma};
+    const CalibrationProblem cp(m, mission.grad, Mode::kConstraint);
+    ModelProblem mp(cp);
+    AttachPrior(mp, prior, sigma);
+    const EstimatorSummary sum = lls->Solve(mp, o);
+    mse += (CalibrationProblem::ToInternal(sum.theta) - truth).squaredNorm() / reps;
+  }
+  std::printf("MAP Monte Carlo: mse / posterior bound = %.4f (relative s.e. %.4f)\n", mse / bound, rel_se);
+  EXPECT_NEAR(mse / bound, 1.0, 0.1) << "mse " << mse << " bound " << bound;
 }
 
 }  // namespace
