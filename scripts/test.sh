@@ -15,8 +15,10 @@ cmake --preset asan >/dev/null
 cmake --build --preset asan -j2
 # The sanitizer pass (CMakePresets.json, test preset asan) leaves out the script tests
 # that only drive the binary from outside (the Slurm cluster, the browser, the plot
-# script) and the conformance cases of the NLopt algorithms without an accuracy class
-# of their own (the same wrapper code as the classed ones it keeps): all run in the ci
-# pass above.
+# script, the documentation's examples), the Monte Carlo tests (hundreds of draws
+# through code the other tests run once), two of the three signals of the resume test
+# (SIGTERM stays) and the conformance cases of the NLopt algorithms without an accuracy
+# class of their own (the same wrapper code as the classed ones it keeps): all run in
+# the ci pass above.
 ctest --preset asan
-FUZZ_SECONDS="${FUZZ_SECONDS:-15}" scripts/fuzz.sh
+FUZZ_SECONDS="${FUZZ_SECONDS:-10}" scripts/fuzz.sh

@@ -168,3 +168,11 @@ set_tests_properties(estimators_doc PROPERTIES LABELS docs TIMEOUT 60)
 add_test(NAME slurm_cluster
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/test_slurm.sh $<TARGET_FILE:gradcomp> ${PROJECT_SOURCE_DIR})
 set_tests_properties(slurm_cluster PROPERTIES LABELS slurm TIMEOUT 900)
+
+# The test executables compile their files in batches of 8 (a unity build): the
+# GoogleTest, Eigen and project headers are parsed and instantiated once per batch
+# instead of once per file, which halves the suite's compile time. File-local helpers
+# therefore need names of their own within an executable (or come from
+# test_support.hpp, cli_support.hpp and the fixtures).
+set_target_properties(gradcomp_model_tests gradcomp_experiments_tests gradcomp_estimators_tests
+  gradcomp_harness_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)

@@ -23,6 +23,10 @@ inline std::string Quote(const std::string& s) {
   return q + "'";
 }
 
+// The seed's experiment file, plain and quoted for a command line.
+inline const std::string kLv2013 = kSourceDir + "/experiments/lv2013.toml";
+inline const std::string kLv = Quote(kLv2013);
+
 struct CliResult {
   bool exited = false;  // false: killed by a signal
   int status = -1;

@@ -93,6 +93,8 @@ inline Vec3 RandomUnit(Rng& rng) {
   return v.normalized();
 }
 
+inline constexpr double kDeg = 3.14159265358979323846 / 180.0;  // radians per degree
+
 inline bool Contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
 }

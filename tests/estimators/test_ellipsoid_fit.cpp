@@ -15,7 +15,7 @@
 namespace gradcomp {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+using test::kDeg;
 
 // A fluxgate with large errors and a soft-iron-like distortion: M = (I + K) M_sensor.
 Mat3 KnownM() {

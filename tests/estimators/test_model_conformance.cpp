@@ -31,7 +31,7 @@
 namespace gradcomp {
 namespace {
 
-const test::Dataset& Data() {
+const test::Dataset& ConformanceData() {
   // No target: the true tensor is zero, so the true parameters have zero residual in
   // both modes (with a target the difference algorithm's own error makes G_ref neither
   // symmetric nor traceless, and constraint mode's optimum is not the truth).
@@ -39,13 +39,13 @@ const test::Dataset& Data() {
   return d;
 }
 
-struct Case {
+struct ModelCase {
   std::string estimator;
   const CalibrationModel* model;
   Mode mode;
 };
 
-class ModelConformance : public ::testing::TestWithParam<Case> {};
+class ModelConformance : public ::testing::TestWithParam<ModelCase> {};
 
 double ProjectedGradient(const ModelProblem& p, const Eigen::VectorXd& x, const ParameterBounds& ib) {
   Eigen::VectorXd g(p.dimension());
@@ -59,8 +59,8 @@ double ProjectedGradient(const ModelProblem& p, const Eigen::VectorXd& x, const 
 }
 
 TEST_P(ModelConformance, MeetsItsAccuracyClass) {
-  const Case& c = GetParam();
-  const auto& d = Data();
+  const ModelCase& c = GetParam();
+  const auto& d = ConformanceData();
   const ModelProblem p(*c.model, d.rec, d.grad, c.mode);
   const auto est = DefaultRegistry().Create(c.estimator);
   const Accuracy cls = est->Info().accuracy;
@@ -117,8 +117,8 @@ TEST_P(ModelConformance, MeetsItsAccuracyClass) {
   }
 }
 
-std::vector<Case> Cases() {
-  std::vector<Case> out;
+std::vector<ModelCase> Cases() {
+  std::vector<ModelCase> out;
   for (const auto& info : DefaultRegistry().List())
     for (const CalibrationModel* m : {&PhysicalModel(), &EddyModel()})
       for (Mode mode : {Mode::kConstraint, Mode::kReference}) out.push_back({info.name, m, mode});
@@ -204,7 +204,7 @@ INSTANTIATE_TEST_SUITE_P(EveryEstimator, TollesLawsonConformance, ::testing::Val
                          });
 
 TEST(ModelConformance, CoefficientBoundsAreRejectedForOtherModels) {
-  const auto& d = Data();
+  const auto& d = ConformanceData();
   const ModelProblem p(PhysicalModel(), d.rec, d.grad, Mode::kReference);
   EstimatorOptions o;  // bounds = paper
   const std::string msg = test::InputErrorMessage([&] { DefaultRegistry().Create("lls")->Solve(p, o); });

@@ -23,7 +23,7 @@ namespace {
 
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-const test::Dataset& Data() {
+const test::Dataset& ModelsData() {
   static const test::Dataset d = test::MakeDataset(40, 2013);
   return d;
 }
@@ -55,7 +55,7 @@ TEST(Models, RegistryListsTheFiveAndRejectsUnknownNames) {
 }
 
 TEST(CoefficientsModel, IsTodaysProblemBitForBit) {
-  const auto& d = Data();
+  const auto& d = ModelsData();
   for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
     const CalibrationProblem lp(d.rec, d.grad, mode);
     const ModelProblem wrapped(lp);
@@ -89,7 +89,7 @@ TEST(PhysicalModel, MapIsSeedEquation14AtTheTruth) {
 }
 
 TEST(PhysicalModel, JacobiansMatchFiniteDifferences) {
-  const auto& d = Data();
+  const auto& d = ModelsData();
   const Eigen::VectorXd p0 = PhysicalModel().TrueParameters(d.scenario.vehicle);
   // Map: d theta / d p against central differences (physical units).
   Matrix36 jac;
@@ -137,7 +137,7 @@ Eigen::VectorXd Direction(const std::vector<std::pair<int, double>>& entries) {
 double Seen(const ModelIdentifiability& id, const Eigen::VectorXd& v) { return (id.projector * v).norm() / v.norm(); }
 
 TEST(PhysicalModel, WhatEachModeIdentifies) {
-  const auto& d = Data();
+  const auto& d = ModelsData();
   const Vehicle& veh = d.scenario.vehicle;
   const Eigen::VectorXd x = PhysicalModel().ToInternal(PhysicalModel().TrueParameters(veh));
   const Coefficients k = TrueCoefficients(veh);
@@ -193,7 +193,7 @@ TEST(PhysicalModel, WhatEachModeIdentifies) {
 }
 
 TEST(ModelUncertainty, AgreesWithTheClosedFormsOnTheCoefficients) {
-  const auto& d = Data();
+  const auto& d = ModelsData();
   for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
     const CalibrationProblem lp(d.rec, d.grad, mode);
     const ModelProblem mp(lp);
@@ -221,7 +221,7 @@ Recording WithTimes(Recording rec, const std::vector<double>& t) {
 
 TEST(EddyModel, RateByCentralDifferencesSplitAtGaps) {
   // B1' linear in t on each segment: the differences are exact.
-  Recording rec = Data().rec.Slice(0, 7);
+  Recording rec = ModelsData().rec.Slice(0, 7);
   const std::vector<double> t = {0.0, 0.1, 0.2, 0.3, 5.0, 5.1, 5.2};
   for (std::size_t s = 0; s < 7; ++s)
     for (int c = 0; c < 3; ++c) rec.b_nT[12 * s + c] = (c + 1) * 100.0 * t[s] + (t[s] > 1 ? 7.0 : 0.0);
@@ -237,7 +237,7 @@ TEST(EddyModel, RateByCentralDifferencesSplitAtGaps) {
 }
 
 TEST(EddyModel, RecordingWithoutUsableTimeIsBadInput) {
-  Recording rec = Data().rec.Slice(0, 5);
+  Recording rec = ModelsData().rec.Slice(0, 5);
   rec.has_t = false;
   EXPECT_TRUE(test::Contains(test::InputErrorMessage([&] { ReferenceRate(rec); }), "t column"));
   const std::string msg =
@@ -245,11 +245,11 @@ TEST(EddyModel, RecordingWithoutUsableTimeIsBadInput) {
   EXPECT_TRUE(test::Contains(msg, "data row 3"));
   EXPECT_TRUE(test::Contains(msg, "does not increase"));
   EXPECT_TRUE(test::Contains(
-      test::InputErrorMessage([&] { ModelProblem(EddyModel(), rec, Data().grad, Mode::kReference); }), "t column"));
+      test::InputErrorMessage([&] { ModelProblem(EddyModel(), rec, ModelsData().grad, Mode::kReference); }), "t column"));
 }
 
 TEST(EddyModel, ResidualsStatisticsAndJacobian) {
-  const auto& d = Data();
+  const auto& d = ModelsData();
   for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
     const ModelProblem mp(EddyModel(), d.rec, d.grad, mode);
     ASSERT_EQ(mp.dimension(), 63);

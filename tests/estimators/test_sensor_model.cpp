@@ -23,14 +23,14 @@
 namespace gradcomp {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+using test::kDeg;
 constexpr double kF_nT = 50000.0;
 
 using test::VehicleWithSensorErrors;
 
 // Readings of the four sensors at `n` random attitudes in a uniform field of magnitude
 // kF_nT (the vehicle's induced field driven by it, seed eq. 13), noise sigma_nT.
-Recording Readings(const Vehicle& v, std::size_t n, double sigma_nT, std::uint64_t seed) {
+Recording ScalarReadings(const Vehicle& v, std::size_t n, double sigma_nT, std::uint64_t seed) {
   Rng rng(seed);
   Rng noise(seed + 1000);
   Recording rec;
@@ -50,7 +50,7 @@ Recording Readings(const Vehicle& v, std::size_t n, double sigma_nT, std::uint64
   return rec;
 }
 
-const SensorModelImpl& Model() { return static_cast<const SensorModelImpl&>(SensorModel()); }
+const SensorModelImpl& ScalarModel() { return static_cast<const SensorModelImpl&>(SensorModel()); }
 
 TEST(SensorModel, LiftJacobianMatchesFiniteDifferences) {
   Rng rng(7);
@@ -58,24 +58,24 @@ TEST(SensorModel, LiftJacobianMatchesFiniteDifferences) {
   for (int i = 0; i < x.size(); ++i) x[i] = 0.5 * rng.Normal();
   Eigen::VectorXd z(88), zp(88), zm(88);
   Eigen::MatrixXd jac(88, kSensorModelParameters);
-  Model().Lift(x.data(), z.data(), jac.data());
+  ScalarModel().Lift(x.data(), z.data(), jac.data());
   for (int j = 0; j < x.size(); ++j) {
     const double h = 1e-6;
     Eigen::VectorXd xp = x, xm = x;
     xp[j] += h, xm[j] -= h;
-    Model().Lift(xp.data(), zp.data(), nullptr);
-    Model().Lift(xm.data(), zm.data(), nullptr);
+    ScalarModel().Lift(xp.data(), zp.data(), nullptr);
+    ScalarModel().Lift(xm.data(), zm.data(), nullptr);
     const Eigen::VectorXd fd = (zp - zm) / (2 * h);
     // Rounding of z's entries (up to o^T Q o ~ 1e5) over 2h.
     EXPECT_LT((fd - jac.col(j)).norm(), 1e-6 * (1 + z.cwiseAbs().maxCoeff()))
-        << Model().Parameters()[static_cast<std::size_t>(j)].name;
+        << ScalarModel().Parameters()[static_cast<std::size_t>(j)].name;
   }
 }
 
 TEST(SensorModel, CoreResidualsAreAffineWithTheirJacobian) {
   const Vehicle v = VehicleWithSensorErrors();
-  const Recording rec = Readings(v, 20, 0.0, 3);
-  const ModelProblem p(Model(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
+  const Recording rec = ScalarReadings(v, 20, 0.0, 3);
+  const ModelProblem p(ScalarModel(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
   ASSERT_EQ(p.residuals_per_sample(), kSensorModelResiduals);
   Rng rng(11);
   Eigen::VectorXd z(88);
@@ -85,8 +85,8 @@ TEST(SensorModel, CoreResidualsAreAffineWithTheirJacobian) {
   for (std::size_t s : {0u, 7u, 19u}) {
     Eigen::VectorXd r(kSensorModelResiduals), r0(kSensorModelResiduals);
     Row j(kSensorModelResiduals, 88);
-    Model().CoreResiduals(p, s, z.data(), r.data(), j.data());
-    Model().CoreResiduals(p, s, z0.data(), r0.data(), nullptr);
+    ScalarModel().CoreResiduals(p, s, z.data(), r.data(), j.data());
+    ScalarModel().CoreResiduals(p, s, z0.data(), r0.data(), nullptr);
     // Affine: r(z) = r(0) + J z exactly (to rounding of terms of size b^2 / F).
     EXPECT_LT((r - (r0 + j * z)).norm(), 1e-6 * (1 + r.norm())) << s;
   }
@@ -97,8 +97,8 @@ TEST(SensorModel, CoreResidualsAreAffineWithTheirJacobian) {
 // small against its terms (F(0) ~ 1e12 nT^2 here).
 TEST(SensorModel, ObjectiveFromStatisticsMatchesTheSamples) {
   const Vehicle v = VehicleWithSensorErrors();
-  const Recording rec = Readings(v, 100, 1.0, 13);
-  const ModelProblem p(Model(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
+  const Recording rec = ScalarReadings(v, 100, 1.0, 13);
+  const ModelProblem p(ScalarModel(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(kSensorModelParameters);
   EXPECT_NEAR(p.Objective(zero.data()), p.ObjectiveBySamples(zero.data()), 1e-9 * p.ObjectiveBySamples(zero.data()));
   // F at the core's zero (not x = 0, which is W = I): the squared residuals at z = 0.
@@ -106,11 +106,11 @@ TEST(SensorModel, ObjectiveFromStatisticsMatchesTheSamples) {
   Eigen::VectorXd r(kSensorModelResiduals);
   const Eigen::VectorXd z0 = Eigen::VectorXd::Zero(88);
   for (std::size_t s = 0; s < p.samples(); ++s) {
-    Model().CoreResiduals(p, s, z0.data(), r.data(), nullptr);
+    ScalarModel().CoreResiduals(p, s, z0.data(), r.data(), nullptr);
     f0 += r.squaredNorm();
   }
   EXPECT_NEAR(p.ZeroObjective(), f0, 1e-12 * f0);
-  const Eigen::VectorXd x = p.ToInternal(Model().TrueParameters(v));
+  const Eigen::VectorXd x = p.ToInternal(ScalarModel().TrueParameters(v));
   const double by_samples = p.ObjectiveBySamples(x.data());
   EXPECT_GT(by_samples, 100.0);  // ~ 10 residuals x 100 samples x sigma^2
   EXPECT_NEAR(p.Objective(x.data()), by_samples, 1e-3 * by_samples);
@@ -121,9 +121,9 @@ TEST(SensorModel, ObjectiveFromStatisticsMatchesTheSamples) {
 // they imply are TrueCoefficients' (model/compensation.cpp, an independent derivation).
 TEST(SensorModel, TruthHasZeroResidualsAndImpliesTheTrueCoefficients) {
   const Vehicle v = VehicleWithSensorErrors();
-  const Recording rec = Readings(v, 50, 0.0, 5);
-  const ModelProblem p(Model(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
-  const Eigen::VectorXd truth = Model().TrueParameters(v);
+  const Recording rec = ScalarReadings(v, 50, 0.0, 5);
+  const ModelProblem p(ScalarModel(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
+  const Eigen::VectorXd truth = ScalarModel().TrueParameters(v);
   const Eigen::VectorXd x = p.ToInternal(truth);
   const std::array<Mat3, 4> w = SensorModelImpl::Matrices(truth);
   EXPECT_LT(std::abs(w[0](1, 0)) + std::abs(w[0](2, 0)) + std::abs(w[0](2, 1)), 1e-15);  // the gauge
@@ -134,7 +134,7 @@ TEST(SensorModel, TruthHasZeroResidualsAndImpliesTheTrueCoefficients) {
     worst = std::max(worst, r.cwiseAbs().maxCoeff());
   }
   EXPECT_LT(worst, 1e-6);  // nT, of fields of 50 000 nT
-  const Theta implied = Model().ImpliedTheta(truth);
+  const Theta implied = ScalarModel().ImpliedTheta(truth);
   const Theta expected = TrueCoefficients(v).ToTheta();
   EXPECT_LT((implied - expected).cwiseAbs().maxCoeff(), 1e-9 * (1 + expected.cwiseAbs().maxCoeff()));
 }
@@ -143,15 +143,15 @@ TEST(SensorModel, TruthHasZeroResidualsAndImpliesTheTrueCoefficients) {
 // Gauss-Newton (lls) and Ceres find the truth from the nominal sensors (x = 0).
 TEST(SensorModel, RecoversTheSensorsFromTheNominalStart) {
   const Vehicle v = VehicleWithSensorErrors();
-  const Recording rec = Readings(v, 200, 0.0, 9);
-  const ModelProblem p(Model(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
-  const Eigen::VectorXd truth = Model().TrueParameters(v);
+  const Recording rec = ScalarReadings(v, 200, 0.0, 9);
+  const ModelProblem p(ScalarModel(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
+  const Eigen::VectorXd truth = ScalarModel().TrueParameters(v);
   const ModelIdentifiability id = AnalyzeModelIdentifiability(p, p.ToInternal(truth));
   EXPECT_EQ(id.rank, kSensorModelParameters);
   for (const char* name : {"lls", "ceres"}) {
     auto est = DefaultRegistry().Create(name);
     EstimatorOptions opt;
-    opt.parameter_bounds = Model().BoundsPreset("none");
+    opt.parameter_bounds = ScalarModel().BoundsPreset("none");
     const EstimatorSummary sum = est->Solve(p, opt);
     const Eigen::VectorXd err = p.ToInternal(sum.parameters) - p.ToInternal(truth);
     EXPECT_LT(err.norm(), 1e-6 * p.ToInternal(truth).norm()) << name << ": " << sum.message;
@@ -165,21 +165,21 @@ TEST(SensorModel, RecoversTheSensorsFromTheNominalStart) {
 // four sensors' W_i are alike).
 TEST(SensorModel, ReachesItsCramerRaoBound) {
   const Vehicle v = VehicleWithSensorErrors();
-  const Eigen::VectorXd truth = Model().TrueParameters(v);
-  const Recording clean = Readings(v, 200, 0.0, 21);
-  const ModelProblem p0(Model(), clean, Gradiometer::Trirectangular(1.0), Mode::kScalar);
+  const Eigen::VectorXd truth = ScalarModel().TrueParameters(v);
+  const Recording clean = ScalarReadings(v, 200, 0.0, 21);
+  const ModelProblem p0(ScalarModel(), clean, Gradiometer::Trirectangular(1.0), Mode::kScalar);
   const double bound = ModelCramerRaoBound(p0, p0.ToInternal(truth), 1.0).mse_internal;
   auto est = DefaultRegistry().Create("lls");
   EstimatorOptions opt;
-  opt.parameter_bounds = Model().BoundsPreset("none");
+  opt.parameter_bounds = ScalarModel().BoundsPreset("none");
   double mse = 0;
   constexpr int kReps = 60;
   for (int rep = 0; rep < kReps; ++rep) {
-    Recording rec = Readings(v, 200, 1.0, 21);
+    Recording rec = ScalarReadings(v, 200, 1.0, 21);
     // The same attitudes, new noise: redraw only the noise.
     Rng noise(5000 + static_cast<std::uint64_t>(rep));
     for (std::size_t k = 0; k < rec.b_nT.size(); ++k) rec.b_nT[k] = clean.b_nT[k] + noise.Normal();
-    const ModelProblem p(Model(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
+    const ModelProblem p(ScalarModel(), rec, Gradiometer::Trirectangular(1.0), Mode::kScalar);
     const EstimatorSummary sum = est->Solve(p, opt);
     mse += (p.ToInternal(sum.parameters) - p.ToInternal(truth)).squaredNorm() / kReps;
   }
@@ -188,19 +188,19 @@ TEST(SensorModel, ReachesItsCramerRaoBound) {
 
 TEST(SensorModel, RefusesAMissingMagnitudeAndAnImplausibleIntensity) {
   const Vehicle v = VehicleWithSensorErrors();
-  Recording rec = Readings(v, 20, 0.0, 3);
+  Recording rec = ScalarReadings(v, 20, 0.0, 3);
   rec.has_f = false;
   const Gradiometer grad = Gradiometer::Trirectangular(1.0);
-  EXPECT_NE(test::InputErrorMessage([&] { (void)ModelProblem(Model(), rec, grad, Mode::kScalar); })
+  EXPECT_NE(test::InputErrorMessage([&] { (void)ModelProblem(ScalarModel(), rec, grad, Mode::kScalar); })
                 .find("needs the field's magnitude"),
             std::string::npos);
   Settings s;
   s.Set("intensity_nT", "48");
-  EXPECT_NE(test::InputErrorMessage([&] { (void)Model().Configure(s); })
+  EXPECT_NE(test::InputErrorMessage([&] { (void)ScalarModel().Configure(s); })
                 .find("intensity_nT must be the field's magnitude in nT"),
             std::string::npos);
   s.Set("intensity_nT", "50000");
-  const auto configured = Model().Configure(s);
+  const auto configured = ScalarModel().Configure(s);
   EXPECT_NO_THROW((void)ModelProblem(*configured, rec, grad, Mode::kScalar));
   // The seed's coefficients have no residuals in this mode.
   EXPECT_NE(test::InputErrorMessage([&] { (void)ModelProblem(CoefficientsModel(), rec, grad, Mode::kScalar); })

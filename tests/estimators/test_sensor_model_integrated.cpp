@@ -26,7 +26,7 @@
 namespace gradcomp {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+using test::kDeg;
 
 using test::VehicleWithSensorErrors;
 
@@ -85,12 +85,12 @@ Pass Readings(const Vehicle& v, std::size_t n, double distance_m, double sigma_n
   return pass;
 }
 
-const SensorModelImpl& Model() { return static_cast<const SensorModelImpl&>(SensorModel()); }
+const SensorModelImpl& IntegratedModel() { return static_cast<const SensorModelImpl&>(SensorModel()); }
 
 EstimatorSummary Solve(const char* name, const ModelProblem& p) {
   auto est = DefaultRegistry().Create(name);
   EstimatorOptions opt;
-  opt.parameter_bounds = Model().BoundsPreset("none");
+  opt.parameter_bounds = IntegratedModel().BoundsPreset("none");
   return est->Solve(p, opt);
 }
 
@@ -99,9 +99,9 @@ EstimatorSummary Solve(const char* name, const ModelProblem& p) {
 TEST(SensorModelIntegrated, ResidualsAreAffineInTheCoreWithTheirJacobians) {
   const Vehicle v = VehicleWithSensorErrors();
   const Pass pass = Readings(v, 20, 30.0, 0.0, 3, true);
-  EXPECT_TRUE(Model().Supports(Mode::kIntegrated));
+  EXPECT_TRUE(IntegratedModel().Supports(Mode::kIntegrated));
   EXPECT_EQ(&ModelForMode(CoefficientsModel(), Mode::kIntegrated), &SensorModel());
-  const ModelProblem p(Model(), pass.rec, Array(), Mode::kIntegrated);
+  const ModelProblem p(IntegratedModel(), pass.rec, Array(), Mode::kIntegrated);
   ASSERT_EQ(p.residuals_per_sample(), kSensorModelIntegratedResiduals);
   constexpr int n = kSensorModelIntegratedResiduals;
   using Row = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -114,8 +114,8 @@ TEST(SensorModelIntegrated, ResidualsAreAffineInTheCoreWithTheirJacobians) {
   for (std::size_t s : {0u, 7u, 19u}) {
     Eigen::VectorXd r(n), r0(n);
     Row j(n, 88);
-    Model().CoreResiduals(p, s, z.data(), r.data(), j.data());
-    Model().CoreResiduals(p, s, z0.data(), r0.data(), nullptr);
+    IntegratedModel().CoreResiduals(p, s, z.data(), r.data(), j.data());
+    IntegratedModel().CoreResiduals(p, s, z0.data(), r0.data(), nullptr);
     EXPECT_LT((r - (r0 + j * z)).norm(), 1e-6 * (1 + r.norm())) << s;
     Row jx(n, kSensorModelParameters);
     p.SampleResiduals(s, x.data(), r.data(), jx.data());
@@ -136,16 +136,16 @@ TEST(SensorModelIntegrated, ResidualsAreAffineInTheCoreWithTheirJacobians) {
 TEST(SensorModelIntegrated, NoiseCovarianceMatchesMonteCarlo) {
   const Vehicle v = VehicleWithSensorErrors();
   const Pass pass = Readings(v, 1, 30.0, 0.0, 17, true);
-  const Eigen::VectorXd x = Model().ToInternal(Model().TrueParameters(v));
+  const Eigen::VectorXd x = IntegratedModel().ToInternal(IntegratedModel().TrueParameters(v));
   constexpr int n = kSensorModelIntegratedResiduals;
   Eigen::MatrixXd cov;
   {
-    const ModelProblem p(Model(), pass.rec, Array(), Mode::kIntegrated);
-    ASSERT_TRUE(Model().SampleNoiseCovariance(p, 0, x.data(), &cov));
+    const ModelProblem p(IntegratedModel(), pass.rec, Array(), Mode::kIntegrated);
+    ASSERT_TRUE(IntegratedModel().SampleNoiseCovariance(p, 0, x.data(), &cov));
   }
   Eigen::VectorXd r0(n);
   {
-    const ModelProblem p(Model(), pass.rec, Array(), Mode::kIntegrated);
+    const ModelProblem p(IntegratedModel(), pass.rec, Array(), Mode::kIntegrated);
     p.SampleResiduals(0, x.data(), r0.data(), nullptr);
   }
   Rng noise(99);
@@ -155,7 +155,7 @@ TEST(SensorModelIntegrated, NoiseCovarianceMatchesMonteCarlo) {
   Eigen::VectorXd r(n);
   for (int d = 0; d < kDraws; ++d) {
     for (std::size_t k = 0; k < 12; ++k) rec.b_nT[k] = pass.rec.b_nT[k] + noise.Normal();
-    const ModelProblem p(Model(), rec, Array(), Mode::kIntegrated);
+    const ModelProblem p(IntegratedModel(), rec, Array(), Mode::kIntegrated);
     p.SampleResiduals(0, x.data(), r.data(), nullptr);
     emp += (r - r0) * (r - r0).transpose() / kDraws;
   }
@@ -195,10 +195,10 @@ double BError_nT(const Theta& t, const Vehicle& v) {
 // rows see the sensors' relative rotations through the field itself.
 TEST(SensorModelIntegrated, EveryParameterIsIdentifiableNearAndFar) {
   const Vehicle v = VehicleWithSensorErrors();
-  const Eigen::VectorXd truth = Model().TrueParameters(v);
+  const Eigen::VectorXd truth = IntegratedModel().TrueParameters(v);
   for (double distance_m : {30.0, 300.0}) {
     const Pass pass = Readings(v, 200, distance_m, 0.0, 9, true);
-    const ModelProblem p(Model(), pass.rec, Array(), Mode::kIntegrated);
+    const ModelProblem p(IntegratedModel(), pass.rec, Array(), Mode::kIntegrated);
     const ModelIdentifiability id = AnalyzeModelIdentifiability(p, p.ToInternal(truth));
     EXPECT_EQ(id.rank, kSensorModelParameters) << distance_m;
     EXPECT_LT(id.condition, 1e6) << distance_m;
@@ -213,9 +213,9 @@ TEST(SensorModelIntegrated, EveryParameterIsIdentifiableNearAndFar) {
 // one magnitude (the centroid's) by its scalar rows.
 TEST(SensorModelIntegrated, RecoversTheSensorsNearATarget) {
   const Vehicle v = GaugeExactVehicle();
-  const Eigen::VectorXd truth = Model().TrueParameters(v);
+  const Eigen::VectorXd truth = IntegratedModel().TrueParameters(v);
   const Pass pass = Readings(v, 200, 30.0, 0.0, 9, true, Field::kLinear);
-  const ModelProblem p(Model(), pass.rec, Array(), Mode::kIntegrated);
+  const ModelProblem p(IntegratedModel(), pass.rec, Array(), Mode::kIntegrated);
   const Eigen::VectorXd xt = p.ToInternal(truth);
   EXPECT_LT(p.Objective(xt.data()), 1e-12 * p.ZeroObjective());  // zero residuals at the truth
   // To the precision of the dense statistics the objective is computed from (F(0) ~ 1e11
@@ -229,9 +229,9 @@ TEST(SensorModelIntegrated, RecoversTheSensorsNearATarget) {
   Recording one = pass.rec;
   one.has_f_sensors = false;
   one.f_sensors_nT.clear();
-  const ModelProblem scalar_each(Model(), pass.rec, Array(), Mode::kScalar);
-  const ModelProblem scalar_one(Model(), one, Array(), Mode::kScalar);
-  const ModelProblem integrated_one(Model(), one, Array(), Mode::kIntegrated);
+  const ModelProblem scalar_each(IntegratedModel(), pass.rec, Array(), Mode::kScalar);
+  const ModelProblem scalar_one(IntegratedModel(), one, Array(), Mode::kScalar);
+  const ModelProblem integrated_one(IntegratedModel(), one, Array(), Mode::kIntegrated);
   for (const ModelProblem* q : {&scalar_each, &scalar_one, &integrated_one}) {
     const EstimatorSummary sum = Solve("lls", *q);
     EXPECT_GT(BError_nT(sum.theta, v), 0.3) << ToString(q->mode()) << " " << q->recording().has_f_sensors;
@@ -254,8 +254,8 @@ TEST(SensorModelIntegrated, BiasesNearATargetAreSmall) {
   for (const Case& c : {Case{"gauge rotation", VehicleWithSensorErrors(), Field::kLinear},
                         Case{"difference algorithm", GaugeExactVehicle(), Field::kDipole}}) {
     const Pass near = Readings(c.v, 200, 30.0, 0.0, 9, true, c.field);
-    const ModelProblem integrated(Model(), near.rec, Array(), Mode::kIntegrated);
-    const ModelProblem scalar(Model(), near.rec, Array(), Mode::kScalar);
+    const ModelProblem integrated(IntegratedModel(), near.rec, Array(), Mode::kIntegrated);
+    const ModelProblem scalar(IntegratedModel(), near.rec, Array(), Mode::kScalar);
     const double b_integrated = BError_nT(Solve("lls", integrated).theta, c.v);
     const double b_scalar = BError_nT(Solve("lls", scalar).theta, c.v);
     EXPECT_GT(b_integrated, 1e-3) << c.what;  // the bias exists ...
@@ -264,7 +264,7 @@ TEST(SensorModelIntegrated, BiasesNearATargetAreSmall) {
   }
   const Vehicle v = VehicleWithSensorErrors();
   const Pass far = Readings(v, 200, 300.0, 0.0, 9, true);
-  const ModelProblem integrated_far(Model(), far.rec, Array(), Mode::kIntegrated);
+  const ModelProblem integrated_far(IntegratedModel(), far.rec, Array(), Mode::kIntegrated);
   EXPECT_LT(BError_nT(Solve("lls", integrated_far).theta, v), 1e-4);
 }
 
@@ -276,21 +276,21 @@ struct MonteCarlo {
   double mse = 0, bound = 0, rel_se = 0;
 };
 MonteCarlo RunMonteCarlo(const Vehicle& v, int reps) {
-  const Eigen::VectorXd truth = Model().TrueParameters(v);
+  const Eigen::VectorXd truth = IntegratedModel().TrueParameters(v);
   const Pass clean = Readings(v, 200, 30.0, 0.0, 21, true, Field::kLinear);
-  const ModelProblem p0(Model(), clean.rec, Array(), Mode::kIntegrated);
+  const ModelProblem p0(IntegratedModel(), clean.rec, Array(), Mode::kIntegrated);
   const ModelCramerRao crlb = ModelCramerRaoBound(p0, p0.ToInternal(truth), 1.0);
   MonteCarlo mc;
   mc.bound = crlb.mse_internal;
   mc.rel_se = std::sqrt(2.0 * (crlb.covariance_internal * crlb.covariance_internal).trace() / reps) / mc.bound;
   auto est = DefaultRegistry().Create("lls");
   EstimatorOptions opt;
-  opt.parameter_bounds = Model().BoundsPreset("none");
+  opt.parameter_bounds = IntegratedModel().BoundsPreset("none");
   Recording rec = clean.rec;
   for (int rep = 0; rep < reps; ++rep) {
     Rng noise(7000 + static_cast<std::uint64_t>(rep));
     for (std::size_t k = 0; k < rec.b_nT.size(); ++k) rec.b_nT[k] = clean.rec.b_nT[k] + noise.Normal();
-    const ModelProblem p(Model(), rec, Array(), Mode::kIntegrated);
+    const ModelProblem p(IntegratedModel(), rec, Array(), Mode::kIntegrated);
     const EstimatorSummary sum = est->Solve(p, opt);
     mc.mse += (p.ToInternal(sum.parameters) - p.ToInternal(truth)).squaredNorm() / reps;
   }
@@ -316,7 +316,7 @@ TEST(SensorModelIntegrated, ReachesItsCramerRaoBoundNearATarget) {
 TEST(SensorModelIntegrated, EveryEstimatorOfTheScalarModeRunsIt) {
   const Vehicle v = VehicleWithSensorErrors();
   const Pass pass = Readings(v, 60, 300.0, 0.0, 5, true);
-  const ModelProblem p(Model(), pass.rec, Array(), Mode::kIntegrated);
+  const ModelProblem p(IntegratedModel(), pass.rec, Array(), Mode::kIntegrated);
   const Eigen::VectorXd x0 = Eigen::VectorXd::Zero(kSensorModelParameters);
   const double f0 = p.Objective(x0.data());
   const std::vector<std::pair<const char*, bool>> estimators = {
@@ -325,7 +325,7 @@ TEST(SensorModelIntegrated, EveryEstimatorOfTheScalarModeRunsIt) {
   for (const auto& [name, local] : estimators) {
     auto est = DefaultRegistry().Create(name);
     EstimatorOptions opt;
-    opt.parameter_bounds = Model().BoundsPreset("none");
+    opt.parameter_bounds = IntegratedModel().BoundsPreset("none");
     opt.max_evaluations = 400;
     opt.time_budget_s = 0.5;
     EstimatorSummary sum;

@@ -21,12 +21,12 @@ namespace gradcomp {
 namespace {
 
 template <typename M>
-bool SameBits(const M& a, const M& b) {
+bool SameBitsStatistics(const M& a, const M& b) {
   return std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
 }
 
-bool SameBits(const ProblemStatistics& a, const ProblemStatistics& b) {
-  return a.samples == b.samples && SameBits(a.phi, b.phi) && SameBits(a.yfull, b.yfull) && SameBits(a.s_gg, b.s_gg);
+bool SameBitsStatistics(const ProblemStatistics& a, const ProblemStatistics& b) {
+  return a.samples == b.samples && SameBitsStatistics(a.phi, b.phi) && SameBitsStatistics(a.yfull, b.yfull) && SameBitsStatistics(a.s_gg, b.s_gg);
 }
 
 struct Files {
@@ -75,7 +75,7 @@ TEST(StreamingStatistics, ChunkedEqualsWholeFileToTheLastBitOnAnyThreadCount) {
                 StreamStatistics(stream, f.grad.a(), gref, first, count == 300 - first ? 0 : count, threads, block,
                                  &rows);
             EXPECT_EQ(rows, 300u);
-            EXPECT_TRUE(SameBits(s, AccumulateStatistics(whole, f.grad.a(), gref, first, count, block)));
+            EXPECT_TRUE(SameBitsStatistics(s, AccumulateStatistics(whole, f.grad.a(), gref, first, count, block)));
           }
 }
 
@@ -89,9 +89,9 @@ TEST(StreamingStatistics, ProblemFromStreamMatchesProblemFromRecording) {
     const CalibrationProblem in_memory(whole, f.grad, mode, 20, 200);
     EXPECT_EQ(streamed.samples(), 200u);
     EXPECT_FALSE(streamed.has_samples());
-    EXPECT_TRUE(SameBits(streamed.Gram(), in_memory.Gram()));
-    EXPECT_TRUE(SameBits(streamed.YC(), in_memory.YC()));
-    EXPECT_TRUE(SameBits(streamed.SyyMat(), in_memory.SyyMat()));
+    EXPECT_TRUE(SameBitsStatistics(streamed.Gram(), in_memory.Gram()));
+    EXPECT_TRUE(SameBitsStatistics(streamed.YC(), in_memory.YC()));
+    EXPECT_TRUE(SameBitsStatistics(streamed.SyyMat(), in_memory.SyyMat()));
     EXPECT_THROW((void)streamed.Phi(0), std::logic_error);
   }
 }

@@ -18,7 +18,7 @@ using test::Quote;
 using test::RunCli;
 using test::TempDir;
 
-const std::string kLv = test::Quote(test::kSourceDir + "/experiments/lv2013.toml");
+using test::kLv;
 
 class CalibrateCli : public ::testing::Test {
  protected:

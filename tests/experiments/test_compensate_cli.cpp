@@ -23,7 +23,7 @@ using test::Quote;
 using test::RunCli;
 using test::RunCliBoth;
 
-const std::string kLv = Quote(test::kSourceDir + "/experiments/lv2013.toml");
+using test::kLv;
 
 // The '#' lines at the top of a CSV text.
 std::vector<std::string> CommentLines(const std::string& text) {

@@ -19,11 +19,10 @@ using test::Quote;
 using test::RunCli;
 using test::TempDir;
 
-std::string Data(const char* f) { return test::MagNavData(f); }
 
 TEST(ImportCli, MagNavTlRecordingGivesThePeersCompensation) {
   TempDir dir;
-  const auto r = RunCli(dir.path().string(), "import " + Quote(Data("test_data_TL.mat")) + " --map magnav-tl --out rec.csv");
+  const auto r = RunCli(dir.path().string(), "import " + Quote(test::MagNavData("test_data_TL.mat")) + " --map magnav-tl --out rec.csv");
   ASSERT_EQ(r.status, 0) << r.err;
   const std::string text = test::ReadFile(dir.File("rec.csv"));
   EXPECT_TRUE(Contains(text, "\nt,b1x,b1y,b1z,f_nT\n")) << text.substr(0, 200);
@@ -32,7 +31,7 @@ TEST(ImportCli, MagNavTlRecordingGivesThePeersCompensation) {
   const Recording rec = ReadRecordingCsv(dir.File("rec.csv"), o);
   ASSERT_EQ(rec.rows, 1000u);
   ASSERT_TRUE(rec.has_f && rec.has_t);
-  const ColumnTable peer = ReadMatFile(Data("test_data_TL.mat"));
+  const ColumnTable peer = ReadMatFile(test::MagNavData("test_data_TL.mat"));
   auto col = [&](const char* n) {
     const auto& v = peer.columns[*peer.Find(n)];
     return Eigen::Map<const Eigen::VectorXd>(v.data(), Eigen::Index(v.size()));
@@ -58,7 +57,7 @@ TEST(ImportCli, MagNavTlRecordingGivesThePeersCompensation) {
 
 TEST(ImportCli, SglNeedsALineAndWritesAFourSensorRecording) {
   TempDir dir;
-  const std::string cmd = "import " + Quote(Data("Flt1003_sample.xyz")) + " --map sgl --out rec.csv";
+  const std::string cmd = "import " + Quote(test::MagNavData("Flt1003_sample.xyz")) + " --map sgl --out rec.csv";
   auto r = RunCli(dir.path().string(), cmd);
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "gap in t")) << r.err;
@@ -79,10 +78,10 @@ TEST(ImportCli, PrintMapAndBadInput) {
   auto r = RunCli(dir.path().string(), "import --print-map sgl", &out);
   ASSERT_EQ(r.status, 0);
   EXPECT_EQ(out, test::ReadFile(test::kSourceDir + "/model/maps/sgl.toml"));
-  r = RunCli(dir.path().string(), "import " + Quote(Data("test_data_TL.mat")) + " --out rec.csv");
+  r = RunCli(dir.path().string(), "import " + Quote(test::MagNavData("test_data_TL.mat")) + " --out rec.csv");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "--map magnav-tl|sgl")) << r.err;
-  r = RunCli(dir.path().string(), "import " + Quote(Data("test_data_TL.mat")) + " --map nosuch --out rec.csv");
+  r = RunCli(dir.path().string(), "import " + Quote(test::MagNavData("test_data_TL.mat")) + " --map nosuch --out rec.csv");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "neither a built-in mapping")) << r.err;
   test::WriteFile(dir.File("semi.csv"), "t;b1x,b1y;b1z\n0;1;2\n");

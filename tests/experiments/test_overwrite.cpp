@@ -19,7 +19,7 @@ using test::Contains;
 using test::RunCli;
 using test::TempDir;
 
-const std::string kLv = test::Quote(test::kSourceDir + "/experiments/lv2013.toml");
+using test::kLv;
 
 class Overwrite : public ::testing::Test {
  protected:

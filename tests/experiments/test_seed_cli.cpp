@@ -22,7 +22,7 @@ using test::Contains;
 using test::Quote;
 using test::RunCli;
 
-const std::string kLv = Quote(test::kSourceDir + "/experiments/lv2013.toml");
+using test::kLv;
 
 TEST(Seed, ParseSeedAcceptsTheWholeUnsigned64BitRangeOnly) {
   EXPECT_EQ(ParseSeed("0", "--seed"), 0u);

@@ -19,7 +19,7 @@ namespace {
 using test::Contains;
 using test::TempDir;
 
-const std::string kLv2013 = test::kSourceDir + "/experiments/lv2013.toml";
+using test::kLv2013;
 using test::Quote;
 using test::RunCli;
 

@@ -28,7 +28,7 @@ using test::Quote;
 using test::RunCli;
 using test::TempDir;
 
-const std::string kLv2013 = test::kSourceDir + "/experiments/lv2013.toml";
+using test::kLv2013;
 
 // The coefficients file without its "source" line (the recording's name).
 std::string WithoutSource(const std::string& text) {

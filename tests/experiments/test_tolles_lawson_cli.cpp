@@ -23,13 +23,12 @@ using test::Quote;
 using test::RunCli;
 using test::TempDir;
 
-std::string Data(const char* f) { return test::MagNavData(f); }
 
 class TollesLawsonCli : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto r = RunCli(dir_.path().string(),
-                          "import " + Quote(Data("test_data_TL.mat")) + " --map magnav-tl --out rec.csv");
+                          "import " + Quote(test::MagNavData("test_data_TL.mat")) + " --map magnav-tl --out rec.csv");
     ASSERT_EQ(r.status, 0) << r.err;
   }
   std::string Path() const { return dir_.path().string(); }
@@ -37,7 +36,7 @@ class TollesLawsonCli : public ::testing::Test {
 };
 
 TEST_F(TollesLawsonCli, CalibrateAndCompensateReproduceMagNavsCompensation) {
-  const ColumnTable prm = ReadMatFile(Data("test_data_params.mat"));
+  const ColumnTable prm = ReadMatFile(test::MagNavData("test_data_params.mat"));
   const std::string sets =
       fmt::format("--set band_hz={},{} --set trim={} --set bt_scale_nT={} --set ridge={}",
                   prm.scalars.at("params.TL.pass1"), prm.scalars.at("params.TL.pass2"),
@@ -65,7 +64,7 @@ TEST_F(TollesLawsonCli, CalibrateAndCompensateReproduceMagNavsCompensation) {
   r = RunCli(Path(), "compensate rec.csv --coeffs c.json --out comp.csv");
   ASSERT_EQ(r.status, 0) << r.err;
   const ColumnTable t = ReadCsvTable(dir_.File("comp.csv"));
-  const ColumnTable peer = ReadMatFile(Data("test_data_TL.mat"));
+  const ColumnTable peer = ReadMatFile(test::MagNavData("test_data_TL.mat"));
   const auto& mag_1_c = peer.columns[*peer.Find("TL_data.mag_1_c")];
   const auto& fc = t.columns[*t.Find("f_c_nT")];
   const auto& ftl = t.columns[*t.Find("f_tl_nT")];

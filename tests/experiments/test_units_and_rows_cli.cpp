@@ -19,7 +19,7 @@ using test::Quote;
 using test::RunCli;
 using test::RunCliBoth;
 
-const std::string kLv = Quote(test::kSourceDir + "/experiments/lv2013.toml");
+using test::kLv;
 
 // The lines of a text.
 std::vector<std::string> Lines(const std::string& text) {

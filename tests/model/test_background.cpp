@@ -71,7 +71,7 @@ TEST(Attitude, ElementaryRotationsFollowAerospaceConvention) {
   EXPECT_LT((composite - product).norm(), 1e-15);
 }
 
-double WrapDeg(double d) {
+double WrapBackgroundDeg(double d) {
   d = std::fmod(d, 360.0);
   if (d > 180.0) d -= 360.0;
   if (d <= -180.0) d += 360.0;
@@ -84,9 +84,9 @@ TEST(Attitude, AttitudeFromRotationInvertsBodyToNed) {
     // Away from gimbal lock (pitch +-90), where roll and yaw are not separately defined.
     const Attitude a{rng.Uniform(-179.9, 179.9), rng.Uniform(-89.0, 89.0), rng.Uniform(-179.9, 179.9)};
     const Attitude back = AttitudeFromRotation(BodyToNed(a));
-    EXPECT_NEAR(WrapDeg(back.roll_deg - a.roll_deg), 0.0, 1e-9) << "trial " << trial;
+    EXPECT_NEAR(WrapBackgroundDeg(back.roll_deg - a.roll_deg), 0.0, 1e-9) << "trial " << trial;
     EXPECT_NEAR(back.pitch_deg, a.pitch_deg, 1e-9) << "trial " << trial;
-    EXPECT_NEAR(WrapDeg(back.yaw_deg - a.yaw_deg), 0.0, 1e-9) << "trial " << trial;
+    EXPECT_NEAR(WrapBackgroundDeg(back.yaw_deg - a.yaw_deg), 0.0, 1e-9) << "trial " << trial;
     EXPECT_GE(back.pitch_deg, -90.0);
     EXPECT_LE(back.pitch_deg, 90.0);
   }

@@ -17,12 +17,12 @@ using test::RelErr;
 
 // A random dipole within 10 m of the origin, moment up to ~1e4 A m^2, and an
 // evaluation point 3 to 30 m away from it.
-struct Case {
+struct DipoleCase {
   Dipole d;
   Vec3 x;
 };
-Case RandomCase(Rng& rng) {
-  Case c;
+DipoleCase RandomCase(Rng& rng) {
+  DipoleCase c;
   c.d.position_m = RandomVec(rng, 10.0);
   c.d.moment_Am2 = RandomVec(rng, 1e4);
   c.x = c.d.position_m + rng.Uniform(3.0, 30.0) * RandomUnit(rng);
@@ -44,7 +44,7 @@ Mat3 CentralDifferenceGradient(const Field& field, const Vec3& x, double h) {
 TEST(Dipole, GradientMatchesCentralDifferencesOfField) {
   Rng rng(101);
   for (int trial = 0; trial < 200; ++trial) {
-    const Case c = RandomCase(rng);
+    const DipoleCase c = RandomCase(rng);
     const double r = (c.x - c.d.position_m).norm();
     // Truncation error of central differences is ~ (h/r)^2 * 20/6 relative for an
     // r^-3 field; rounding is ~ eps * r / h. h = 1e-4 r puts both far below 1e-6.
@@ -84,7 +84,7 @@ TEST(Dipole, GradientIsSymmetricAndTraceless) {
   // Outside the sources curl B = 0 and div B = 0 (seed eq. 2).
   Rng rng(103);
   for (int trial = 0; trial < 500; ++trial) {
-    const Case c = RandomCase(rng);
+    const DipoleCase c = RandomCase(rng);
     const Mat3 g = DipoleGradient_nT_m(c.d, c.x);
     const double n = g.norm();
     ASSERT_GT(n, 0.0);
@@ -96,7 +96,7 @@ TEST(Dipole, GradientIsSymmetricAndTraceless) {
 TEST(Dipole, FieldFallsAsInverseCubeAndGradientAsInverseFourthPower) {
   Rng rng(104);
   for (int trial = 0; trial < 200; ++trial) {
-    const Case c = RandomCase(rng);
+    const DipoleCase c = RandomCase(rng);
     const Vec3 u = RandomUnit(rng);
     const double s = rng.Uniform(2.0, 20.0);
     const Vec3 x1 = c.d.position_m + s * u, x2 = c.d.position_m + 2.0 * s * u;
@@ -145,7 +145,7 @@ TEST(Dipole, AxialGradientMatchesTextbookFormula) {
 
 TEST(Dipole, FieldIsLinearInMomentAndTranslationInvariant) {
   Rng rng(105);
-  const Case c = RandomCase(rng);
+  const DipoleCase c = RandomCase(rng);
   Dipole scaled = c.d;
   scaled.moment_Am2 *= -3.0;
   EXPECT_LT(RelErr(DipoleField_nT(scaled, c.x), Vec3(-3.0 * DipoleField_nT(c.d, c.x))), 1e-15);

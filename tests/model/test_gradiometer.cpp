@@ -196,7 +196,7 @@ TEST(Gradiometer, ConditionNumberAndSpectralNorm) {
   d.diagonal() << 3.0, -5.0, 1.0;
   EXPECT_NEAR(SpectralNorm(d), 5.0, 1e-13);
   EXPECT_NEAR(ConditionNumber(d), 5.0, 1e-13);
-  EXPECT_EQ(ConditionNumber(Mat3::Zero()), std::numeric_limits<double>::infinity());
+  EXPECT_EQ(ConditionNumber(Mat3(Mat3::Zero())), std::numeric_limits<double>::infinity());
   EXPECT_EQ(SpectralNorm(Mat3::Zero()), 0.0);
 
   // Invariant under rotations on either side; equal to the largest singular value of a

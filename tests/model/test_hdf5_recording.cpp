@@ -22,7 +22,7 @@ namespace {
 using test::Contains;
 using test::TempDir;
 
-bool SameBits(const std::vector<double>& a, const std::vector<double>& b) {
+bool SameBitsHdf5(const std::vector<double>& a, const std::vector<double>& b) {
   // memcmp may not be given the null data() of an empty vector.
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
 }
@@ -47,13 +47,13 @@ std::vector<SimulatedSample> Samples(std::size_t n, bool scalar) {
 void ExpectSameRecording(const Recording& a, const Recording& b) {
   EXPECT_EQ(a.rows, b.rows);
   EXPECT_EQ(a.sensors, b.sensors);
-  EXPECT_TRUE(SameBits(a.b_nT, b.b_nT));
-  EXPECT_TRUE(SameBits(a.gref, b.gref));
-  EXPECT_TRUE(SameBits(a.gtrue, b.gtrue));
-  EXPECT_TRUE(SameBits(a.t_s, b.t_s));
-  EXPECT_TRUE(SameBits(a.attitude, b.attitude));
-  EXPECT_TRUE(SameBits(a.f_nT, b.f_nT));
-  EXPECT_TRUE(SameBits(a.fref_nT, b.fref_nT));
+  EXPECT_TRUE(SameBitsHdf5(a.b_nT, b.b_nT));
+  EXPECT_TRUE(SameBitsHdf5(a.gref, b.gref));
+  EXPECT_TRUE(SameBitsHdf5(a.gtrue, b.gtrue));
+  EXPECT_TRUE(SameBitsHdf5(a.t_s, b.t_s));
+  EXPECT_TRUE(SameBitsHdf5(a.attitude, b.attitude));
+  EXPECT_TRUE(SameBitsHdf5(a.f_nT, b.f_nT));
+  EXPECT_TRUE(SameBitsHdf5(a.fref_nT, b.fref_nT));
   EXPECT_EQ(a.has_f, b.has_f);
   EXPECT_EQ(a.comments, b.comments);
   EXPECT_EQ(a.has_array, b.has_array);

@@ -6,11 +6,12 @@
 #include "model/common.hpp"
 #include "model/plausibility.hpp"
 #include "model/recording.hpp"
+#include "test_support.hpp"
 
 namespace gradcomp {
 namespace {
 
-bool Contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using test::Contains;
 
 TEST(Plausibility, EarthFieldInMicroteslaIsNamed) {
   // 48 read as nT: 48 uT = 48000 nT would be a plausible field.

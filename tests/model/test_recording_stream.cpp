@@ -78,7 +78,7 @@ Collected Stream(const std::string& path, std::size_t chunk_rows, std::size_t al
   return c;
 }
 
-bool SameBits(const std::vector<double>& a, const std::vector<double>& b) {
+bool SameBitsStream(const std::vector<double>& a, const std::vector<double>& b) {
   // memcmp may not be given the null data() of an empty vector.
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
 }
@@ -94,9 +94,9 @@ TEST(RecordingStream, RowsEqualTheWholeFileReaderForAnyChunkSizeAndThreadCount) 
         SCOPED_TRACE(fmt::format("chunk {} align {} threads {}", chunk, align, threads));
         const Collected c = Stream(path, chunk, align, threads);
         EXPECT_EQ(c.rows, 200u);
-        EXPECT_TRUE(SameBits(c.b_nT, whole.b_nT));
-        EXPECT_TRUE(SameBits(c.gref, whole.gref));
-        EXPECT_TRUE(SameBits(c.t_s, whole.t_s));
+        EXPECT_TRUE(SameBitsStream(c.b_nT, whole.b_nT));
+        EXPECT_TRUE(SameBitsStream(c.gref, whole.gref));
+        EXPECT_TRUE(SameBitsStream(c.t_s, whole.t_s));
         // Boundaries on row 0 and on the rows = align (mod chunk): the first chunk
         // ends at `align` when that is a boundary, then every chunk is full but the last.
         const std::size_t first_len = align % chunk == 0 ? std::min<std::size_t>(chunk, 200) : align % chunk;

@@ -15,7 +15,7 @@
 namespace gradcomp {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+using test::kDeg;
 
 SensorErrorSet RandomErrors(Rng& rng) {
   SensorErrorSet e;

@@ -21,20 +21,20 @@ namespace {
 using test::TempDir;
 
 template <typename M>
-bool SameBits(const M& a, const M& b) {
+bool SameBitsChunks(const M& a, const M& b) {
   return std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
 }
 
 bool SamePose(const Pose& a, const Pose& b) {
-  return std::memcmp(&a.t_s, &b.t_s, sizeof(double)) == 0 && SameBits(a.position_m, b.position_m) &&
-         SameBits(a.body_to_ned, b.body_to_ned) && a.attitude.roll_deg == b.attitude.roll_deg &&
+  return std::memcmp(&a.t_s, &b.t_s, sizeof(double)) == 0 && SameBitsChunks(a.position_m, b.position_m) &&
+         SameBitsChunks(a.body_to_ned, b.body_to_ned) && a.attitude.roll_deg == b.attitude.roll_deg &&
          a.attitude.pitch_deg == b.attitude.pitch_deg && a.attitude.yaw_deg == b.attitude.yaw_deg;
 }
 
 bool SameSample(const SimulatedSample& a, const SimulatedSample& b) {
   for (int i = 0; i < 4; ++i)
-    if (!SameBits(a.b_nT[i], b.b_nT[i])) return false;
-  return SamePose(a.pose, b.pose) && SameBits(a.gref, b.gref) && SameBits(a.gtrue, b.gtrue);
+    if (!SameBitsChunks(a.b_nT[i], b.b_nT[i])) return false;
+  return SamePose(a.pose, b.pose) && SameBitsChunks(a.gref, b.gref) && SameBitsChunks(a.gtrue, b.gtrue);
 }
 
 Scenario NoisyScenario(TrajectoryKind kind) {
@@ -109,8 +109,8 @@ TEST(SimulatorChunks, CsvWrittenInChunksIsTheWholeFileAndReadsBackExactly) {
   const Recording rec = ReadRecordingCsv(dir.File("parts.csv"));
   ASSERT_EQ(rec.rows, samples.size());
   for (std::size_t s = 0; s < rec.rows; ++s) {
-    for (int i = 0; i < 4; ++i) ASSERT_TRUE(SameBits(Vec3(rec.B(s, i)), samples[s].b_nT[i])) << s;
-    ASSERT_TRUE(SameBits(Mat3(rec.Gref(s)), samples[s].gref)) << s;
+    for (int i = 0; i < 4; ++i) ASSERT_TRUE(SameBitsChunks(Vec3(rec.B(s, i)), samples[s].b_nT[i])) << s;
+    ASSERT_TRUE(SameBitsChunks(Mat3(rec.Gref(s)), samples[s].gref)) << s;
     ASSERT_EQ(rec.t_s[s], samples[s].pose.t_s);
   }
 }

@@ -15,7 +15,7 @@ namespace {
 using test::Contains;
 using test::InputErrorMessage;
 
-double WrapDeg(double d) {
+double WrapTrajectoryDeg(double d) {
   d = std::fmod(d, 360.0);
   if (d > 180.0) d -= 360.0;
   if (d <= -180.0) d += 360.0;
@@ -107,7 +107,7 @@ TEST(Trajectory, ManeuverStaysWithinAmplitudesAndVisitsAllHeadings) {
   for (std::size_t s = 0; s < n; ++s) {
     const Pose& p = poses[s];
     const double heading = 90.0 * std::round(p.attitude.yaw_deg / 90.0);
-    const double yaw_dev = WrapDeg(p.attitude.yaw_deg - heading);
+    const double yaw_dev = WrapTrajectoryDeg(p.attitude.yaw_deg - heading);
     headings.insert(static_cast<int>(std::lround(heading)) % 360);
     EXPECT_LE(std::fabs(p.attitude.roll_deg), c.roll_amplitude_deg + 1e-12) << "sample " << s;
     EXPECT_LE(std::fabs(p.attitude.pitch_deg), c.pitch_amplitude_deg + 1e-12) << "sample " << s;
