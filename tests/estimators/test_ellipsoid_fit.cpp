@@ -29,16 +29,16 @@ Mat3 KnownM() {
 }
 const Vec3 kOffset(300.0, -200.0, 150.0);
 
-struct Readings {
+struct SphereReadings {
   std::vector<Vec3> b;
   std::vector<double> f;
   std::vector<Vec3> truth;  // B in the body frame
 };
 
-Readings Sphere(std::size_t n, double sigma_nT, bool varying, std::uint64_t seed) {
+SphereReadings Sphere(std::size_t n, double sigma_nT, bool varying, std::uint64_t seed) {
   Rng rng(seed);
   const Mat3 m = KnownM();
-  Readings r;
+  SphereReadings r;
   for (std::size_t s = 0; s < n; ++s) {
     const double f = varying ? 50000.0 + 300.0 * std::sin(0.01 * static_cast<double>(s)) : 50000.0;
     const Vec3 b = RandomRotation(rng) * Vec3(0, 0, f);
@@ -55,7 +55,7 @@ Readings Sphere(std::size_t n, double sigma_nT, bool varying, std::uint64_t seed
 // magnitude (a scalar magnetometer along the way).
 TEST(EllipsoidFit, RecoversAKnownSensorModelUpToARotation) {
   for (bool varying : {false, true}) {
-    const Readings r = Sphere(200, 0.0, varying, 3);
+    const SphereReadings r = Sphere(200, 0.0, varying, 3);
     const EllipsoidFit fit = FitEllipsoid(r.b, r.f);
     const Mat3 rot = fit.w * KnownM();
     EXPECT_LT((rot.transpose() * rot - Mat3::Identity()).cwiseAbs().maxCoeff(), 1e-10) << varying;
@@ -74,7 +74,7 @@ TEST(EllipsoidFit, RecoversAKnownSensorModelUpToARotation) {
 // shape to ~1e-5, and the rms of the magnitude residual is the noise along the field
 // (1 nT: the noise's component along B).
 TEST(EllipsoidFit, NoiseLeavesSmallErrors) {
-  const Readings r = Sphere(2000, 1.0, false, 5);
+  const SphereReadings r = Sphere(2000, 1.0, false, 5);
   const EllipsoidFit fit = FitEllipsoid(r.b, r.f);
   const Mat3 rot = fit.w * KnownM();
   EXPECT_LT((rot.transpose() * rot - Mat3::Identity()).cwiseAbs().maxCoeff(), 1e-4);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "estimators/calibration_model.hpp"
@@ -159,21 +160,26 @@ TEST(SensorModel, RecoversTheSensorsFromTheNominalStart) {
   }
 }
 
-// At sigma = 1 nT the estimate's mean squared error (internal coordinates, 60 noise
-// draws) is the Cramer-Rao bound's trace to Monte Carlo precision (the bound from each
+// At sigma = 1 nT the estimate's mean squared error (internal coordinates, 200 noise
+// draws) is the Cramer-Rao bound's trace to within 10 %, three standard errors of the
+// mean or more (sqrt(2 tr C^2 / reps) / tr C for Gaussian errors); the bound from each
 // sample's exact first-order covariance; least squares is efficient here because the
-// four sensors' W_i are alike).
+// four sensors' W_i are alike.
 TEST(SensorModel, ReachesItsCramerRaoBound) {
   const Vehicle v = VehicleWithSensorErrors();
   const Eigen::VectorXd truth = ScalarModel().TrueParameters(v);
   const Recording clean = ScalarReadings(v, 200, 0.0, 21);
   const ModelProblem p0(ScalarModel(), clean, Gradiometer::Trirectangular(1.0), Mode::kScalar);
-  const double bound = ModelCramerRaoBound(p0, p0.ToInternal(truth), 1.0).mse_internal;
+  const ModelCramerRao crlb = ModelCramerRaoBound(p0, p0.ToInternal(truth), 1.0);
+  const double bound = crlb.mse_internal;
   auto est = DefaultRegistry().Create("lls");
   EstimatorOptions opt;
   opt.parameter_bounds = ScalarModel().BoundsPreset("none");
   double mse = 0;
-  constexpr int kReps = 60;
+  constexpr int kReps = 200;
+  const double rel_se =
+      std::sqrt(2.0 * (crlb.covariance_internal * crlb.covariance_internal).trace() / kReps) / bound;
+  ASSERT_LT(3 * rel_se, 0.1);
   for (int rep = 0; rep < kReps; ++rep) {
     Recording rec = ScalarReadings(v, 200, 1.0, 21);
     // The same attitudes, new noise: redraw only the noise.
@@ -183,7 +189,8 @@ TEST(SensorModel, ReachesItsCramerRaoBound) {
     const EstimatorSummary sum = est->Solve(p, opt);
     mse += (p.ToInternal(sum.parameters) - p.ToInternal(truth)).squaredNorm() / kReps;
   }
-  EXPECT_NEAR(mse / bound, 1.0, 0.15) << "mse " << mse << " bound " << bound;
+  std::printf("scalar Monte Carlo: mse / bound = %.4f (relative s.e. %.4f)\n", mse / bound, rel_se);
+  EXPECT_NEAR(mse / bound, 1.0, 0.1) << "mse " << mse << " bound " << bound;
 }
 
 TEST(SensorModel, RefusesAMissingMagnitudeAndAnImplausibleIntensity) {
