@@ -71,6 +71,13 @@ add_library(gradcomp_experiments_cli
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_run CLI11::CLI11
   PRIVATE gradcomp_warnings)
+# One file per subcommand, each parsing CLI11, fmt and the project's headers: compiled
+# in batches of 8 (a unity build), which parses them once per batch. File-local
+# helpers therefore need names of their own within the library.
+set_target_properties(gradcomp_experiments_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+# The results and run libraries likewise.
+set_target_properties(gradcomp_experiments_results gradcomp_experiments_run PROPERTIES UNITY_BUILD ON
+  UNITY_BUILD_BATCH_SIZE 8)
 
 # Everything above, for the tests.
 add_library(gradcomp_experiments INTERFACE)

@@ -63,6 +63,7 @@ link() {  # name, sources..., then -- libraries
 
 recording_srcs=(tests/fuzz/fuzz_recording.cpp "${model[@]}")
 experiment_srcs=(tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp
+                 experiments/config/trial_mode.cpp
                  experiments/config/sweep.cpp "${models[@]}" "${model[@]}" "${flight[@]}")
 # The calibration problem streams recordings (model/recording_stream.cpp, HDF5 too).
 coefficients_srcs=(tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" "${model[@]}"

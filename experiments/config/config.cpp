@@ -7,7 +7,6 @@
 #include <charconv>
 
 #include "estimators/estimator.hpp"
-#include "estimators/registry.hpp"
 #include "estimators/sensor_model.hpp"
 #include "experiments/config/toml_reader.hpp"
 #include "model/flight_import.hpp"
@@ -317,11 +316,9 @@ int PositiveCount(TomlReader& r, const char* key, int fallback, int minimum) {
 PriorConfig ParsePrior(TomlReader& r) {
   PriorConfig p;
   p.samples = PositiveCount(r, "samples", p.samples, 1);
-  if (auto e = r.String("estimator")) {
-    if (!DefaultRegistry().Contains(*e))
-      r.Fail("estimator", fmt::format("an estimator's name ({}), got \"{}\"", DefaultRegistry().ValidNamesText(), *e));
-    p.estimator = *e;
-  }
+  // The name is checked against the registry with the estimators' names
+  // (estimator_specs.cpp), which the experiment's parser does not link.
+  if (auto e = r.String("estimator")) p.estimator = *e;
   if (auto v = r.Vectors3("hard_iron_drift_nT", 4)) {
     for (std::size_t i = 0; i < 4; ++i) {
       if (!((*v)[i].cwiseAbs().maxCoeff() <= 1e6)) r.Fail("hard_iron_drift_nT", "drifts within 1e6 nT");

@@ -34,6 +34,9 @@ std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg) {
     if (std::find(names.begin(), names.end(), entry.first) == names.end())
       throw InputError(fmt::format("{}: [estimators.\"{}\"] has options but '{}' is not in estimators.names",
                                    cfg.file, entry.first, entry.first));
+  if (cfg.prior && !reg.Contains(cfg.prior->estimator))
+    throw InputError(fmt::format("{}: prior.estimator: unknown estimator '{}'; valid names: {}", cfg.file,
+                                 cfg.prior->estimator, reg.ValidNamesText()));
   std::vector<EstimatorSpec> specs;
   for (const auto& name : names) {
     if (!reg.Contains(name))

@@ -22,6 +22,6 @@ struct EstimatorSpec {
 // function_tolerance, parameter_tolerance; every other key is an estimator setting,
 // checked by the estimator (Estimator::CheckOptions) without solving anything.
 // Throws InputError for an unknown estimator or an invalid option or setting.
-std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg);
+std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg);  // also checks prior.estimator
 
 }  // namespace gradcomp

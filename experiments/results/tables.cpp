@@ -17,7 +17,7 @@ namespace gradcomp {
 
 namespace {
 
-std::string Num(double v) {
+std::string TableNum(double v) {
   if (std::isnan(v)) return "nan";
   return fmt::format("{}", v);
 }
@@ -457,11 +457,11 @@ void WriteRunOutputs(const std::string& dir) {
       for (const TrialRow* r : g.rows)
         if (c.summarized == Summarized::kAllTrials || r->usable()) v.push_back(ColumnNumber(c, *r));
       const Stats st = Describe(v);
-      s += fmt::format(",{},{},{}", Num(st.mean), Num(st.std), Num(st.median));
+      s += fmt::format(",{},{},{}", TableNum(st.mean), TableNum(st.std), TableNum(st.median));
     }
     const Efficiency eff = EfficiencyRatioOfMeans(g.rows);
-    AddField(s, Num(eff.noise_only));
-    AddField(s, Num(eff.with_bias));
+    AddField(s, TableNum(eff.noise_only));
+    AddField(s, TableNum(eff.with_bias));
     s += "\n";
   }
   WriteFileAtomically(dir + "/summary.csv", s);

@@ -123,7 +123,7 @@ TEST(PriorRuns, AfterADriftTheUpdateKeepsTheOldHardIronWhereTheDataCannotSee) {
 TEST(PriorRuns, BadPriorTablesNameWhatIsWrong) {
   const auto message = [](const std::string& text) {
     try {
-      Parse(text);
+      BuildEstimatorSpecs(Parse(text));
     } catch (const InputError& e) {
       return std::string(e.what());
     }
