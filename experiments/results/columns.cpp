@@ -73,9 +73,9 @@ const ResultColumn kColumns[] = {
     {"estimator_order", kI, "", "position of the estimator in estimators.names", &R::estimator_order, false, kNo},
 };
 
-std::string Num(double v) { return std::isnan(v) ? "nan" : fmt::format("{}", v); }
-
 }  // namespace
+
+std::string NumberText(double v) { return std::isnan(v) ? "nan" : fmt::format("{}", v); }
 
 std::span<const ResultColumn> TrialColumns() { return kColumns; }
 
@@ -84,7 +84,7 @@ std::string ColumnText(const ResultColumn& c, const TrialRow& r) {
     const TrialRow& r;
     std::string operator()(long long R::*f) const { return fmt::format("{}", r.*f); }
     std::string operator()(int R::*f) const { return fmt::format("{}", r.*f); }
-    std::string operator()(double R::*f) const { return Num(r.*f); }
+    std::string operator()(double R::*f) const { return NumberText(r.*f); }
     std::string operator()(std::string R::*f) const { return r.*f; }
     std::string operator()(TrialMode R::*f) const { return ToString(r.*f); }
     std::string operator()(SolveStatus R::*f) const { return ToString(r.*f); }

@@ -8,6 +8,7 @@
 #include <numeric>
 #include <set>
 
+#include "experiments/results/columns.hpp"
 #include "experiments/results/results_db.hpp"
 #include "experiments/results/run_dir.hpp"
 #include "model/atomic_file.hpp"
@@ -16,11 +17,6 @@
 namespace gradcomp {
 
 namespace {
-
-std::string TableNum(double v) {
-  if (std::isnan(v)) return "nan";
-  return fmt::format("{}", v);
-}
 
 // CSV field: quoted when it holds a comma, quote or newline.
 std::string Field(const std::string& s) {
@@ -457,11 +453,11 @@ void WriteRunOutputs(const std::string& dir) {
       for (const TrialRow* r : g.rows)
         if (c.summarized == Summarized::kAllTrials || r->usable()) v.push_back(ColumnNumber(c, *r));
       const Stats st = Describe(v);
-      s += fmt::format(",{},{},{}", TableNum(st.mean), TableNum(st.std), TableNum(st.median));
+      s += fmt::format(",{},{},{}", NumberText(st.mean), NumberText(st.std), NumberText(st.median));
     }
     const Efficiency eff = EfficiencyRatioOfMeans(g.rows);
-    AddField(s, TableNum(eff.noise_only));
-    AddField(s, TableNum(eff.with_bias));
+    AddField(s, NumberText(eff.noise_only));
+    AddField(s, NumberText(eff.with_bias));
     s += "\n";
   }
   WriteFileAtomically(dir + "/summary.csv", s);

@@ -18,8 +18,6 @@ namespace gradcomp {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
 double Efficiency(double crlb, double err) { return err > 0 && crlb > 0 ? crlb * crlb / (err * err) : kNaN; }
 
 void SetCompensation(const CompensationMetrics& m, TrialRow& row, std::vector<double>& before,

@@ -21,6 +21,8 @@
 
 namespace gradcomp {
 
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();  // a metric without a value
+
 struct ModeData {
   const Recording& all;   // calibration rows [0, ncal), then the test rows
   const Recording& test;  // the test rows

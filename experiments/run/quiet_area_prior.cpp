@@ -18,11 +18,15 @@ namespace {
 // The prior's data stream of a trial: apart from the mission's (DeriveSeed of the trial
 // seed alone) and from every estimator's (DeriveSeed with the hash of its name).
 constexpr std::uint64_t kPriorStream = 0x7072696f72ULL;  // "prior"
-}  // namespace
 
+// The mode of the quiet-area calibration of `model` (the model a "+prior" mode
+// calibrates): reference where the model has it (the quiet area's tensor is known: the
+// background's, zero for a uniform field), else integrated (its intensity is known).
 Mode QuietAreaMode(const CalibrationModel& model) {
   return model.Supports(Mode::kReference) ? Mode::kReference : Mode::kIntegrated;
 }
+
+}  // namespace
 
 double PriorSigma_nT(double sigma_nT) { return sigma_nT > 0 ? sigma_nT : 1.0; }
 

@@ -12,11 +12,6 @@
 
 namespace gradcomp {
 
-// The mode of the quiet-area calibration of `model` (the model a "+prior" mode
-// calibrates): reference where the model has it (the quiet area's tensor is known: the
-// background's, zero for a uniform field), else integrated (its intensity is known).
-Mode QuietAreaMode(const CalibrationModel& model);
-
 // The noise sigma that weighs the prior against the data (prior.hpp): the mission's,
 // or 1 nT for noise-free data, which gives the MAP's limit as sigma goes to 0 (the prior
 // and the data share their sigma, so the MAP does not depend on its value).

@@ -10,10 +10,8 @@ namespace gradcomp {
 
 namespace {
 
-constexpr double kNoValue = std::numeric_limits<double>::quiet_NaN();
-
 double StdDev(const Eigen::VectorXd& x) {
-  if (x.size() < 2) return kNoValue;
+  if (x.size() < 2) return kNaN;
   return std::sqrt((x.array() - x.mean()).square().sum() / static_cast<double>(x.size() - 1));
 }
 
@@ -28,7 +26,7 @@ class ScalarEvaluation final : public ModeEvaluation {
     const auto* tl = dynamic_cast<const TollesLawsonModelImpl*>(&model);
     // No bound: the filtered fit sees coloured noise and its design carries the noise
     // of b1'; unfiltered, the fit carries the earth's field (no truth to compare with).
-    crlb_theta = kNoValue;
+    crlb_theta = kNaN;
     if (tl && tl->settings().filter) {
       const TlModelSettings& s = tl->settings();
       const double fs = TollesLawsonModelImpl::SampleRate(d.test, 0, d.test.rows);
@@ -41,7 +39,7 @@ class ScalarEvaluation final : public ModeEvaluation {
     before_band_nT = BandStd(f_);
     achievable_comp_percent =
         truth_ ? CompPercent(model_.ScalarInterference(problem_.FromInternal(id_.projector * x_true_), d.test))
-               : kNoValue;
+               : kNaN;
   }
   EstimatorSummary Solve(Estimator& est, const EstimatorOptions& opt) const override {
     return est.Solve(problem_, opt);
@@ -54,8 +52,8 @@ class ScalarEvaluation final : public ModeEvaluation {
     row.f_after_nT = StdDev(after_f);
     row.f_after_band_nT = BandStd(after_f);
     row.condition_number = condition_number;
-    row.comp_percent = truth_ ? 100.0 * (1.0 - row.f_after_nT / before_nT) : kNoValue;
-    row.before_nT_m = row.after_nT_m = row.after_true_nT_m = kNoValue;  // no tensor
+    row.comp_percent = truth_ ? 100.0 * (1.0 - row.f_after_nT / before_nT) : kNaN;
+    row.before_nT_m = row.after_nT_m = row.after_true_nT_m = kNaN;  // no tensor
     if (truth_) {
       const Eigen::VectorXd e = problem_.ToInternal(sum.parameters) - x_true_;
       const double n = x_true_.norm(), np = (id_.projector * x_true_).norm();
@@ -63,9 +61,9 @@ class ScalarEvaluation final : public ModeEvaluation {
       row.theta_err_identifiable = np > 0 ? (id_.projector * e).norm() / np : (id_.projector * e).norm();
       row.efficiency = crlb_theta > 0 && row.theta_err_identifiable > 0
                            ? crlb_theta * crlb_theta / (row.theta_err_identifiable * row.theta_err_identifiable)
-                           : kNoValue;
+                           : kNaN;
     } else {
-      row.theta_err = row.theta_err_identifiable = row.efficiency = kNoValue;
+      row.theta_err = row.theta_err_identifiable = row.efficiency = kNaN;
     }
     // Per sample: |f - fref| (or f) and the compensated value, means removed.
     const std::size_t n = std::min<std::size_t>(keep, static_cast<std::size_t>(f_.size()));
@@ -82,12 +80,12 @@ class ScalarEvaluation final : public ModeEvaluation {
   }
   // Std of x in the model's pass band (NaN for an unfiltered model or too short a test set).
   double BandStd(const Eigen::VectorXd& x) const {
-    if (band_.sections.empty() || x.size() <= 2 * trim_ + 2) return kNoValue;
+    if (band_.sections.empty() || x.size() <= 2 * trim_ + 2) return kNaN;
     try {
       const Eigen::VectorXd y = FiltFilt(band_, x);
       return StdDev(y.segment(trim_, y.size() - 2 * trim_));
     } catch (const InputError&) {  // shorter than the filter's extension
-      return kNoValue;
+      return kNaN;
     }
   }
   const ModeData& d_;
@@ -99,7 +97,7 @@ class ScalarEvaluation final : public ModeEvaluation {
   Butterworth band_;
   Eigen::Index trim_ = 0;
   Eigen::VectorXd f_;  // f - fref (truth) or f, on the test rows
-  double condition_number = kNoValue, before_nT = kNoValue, before_band_nT = kNoValue;
+  double condition_number = kNaN, before_nT = kNaN, before_band_nT = kNaN;
 };
 
 }  // namespace

@@ -103,13 +103,17 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       row.loc_before_m = loc_before;
       row.loc_crlb_m = loc_crlb;
       EstimatorSummary sum;
-      try {
-        if (!eval) throw std::runtime_error(prior_failure);
-        sum = eval->Solve(*reg.Create(spec.name), opt);
-      } catch (const std::exception& e) {  // invalid settings found late: record, go on
-        sum = EstimatorSummary{};
+      if (!eval) {
         sum.status = SolveStatus::kFailed;
-        sum.message = e.what();
+        sum.message = prior_failure;
+      } else {
+        try {
+          sum = eval->Solve(*reg.Create(spec.name), opt);
+        } catch (const std::exception& e) {  // invalid settings found late: record, go on
+          sum = EstimatorSummary{};
+          sum.status = SolveStatus::kFailed;
+          sum.message = e.what();
+        }
       }
       row.status = sum.status;
       row.message = sum.message;
