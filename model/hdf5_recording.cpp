@@ -1,6 +1,8 @@
 #include "model/hdf5_recording.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -13,6 +15,7 @@
 
 #include "model/common.hpp"
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -270,13 +273,69 @@ void WriteHdf5Columns(const std::string& path, const std::vector<std::string>& n
   w.Commit();
 }
 
+// Where a column's doubles lie in the file, when they lie there as the memory holds
+// them (little-endian IEEE doubles, no filter, every chunk written): then a row range
+// is read with pread, without the library, on any thread.
+struct RawColumn {
+  bool direct = false;
+  std::size_t chunk_rows = 0;       // rows per chunk (contiguous: all the rows)
+  std::vector<std::uint64_t> addr;  // file offset of each chunk's first value
+};
+
 struct Hdf5RecordingFile::Impl {
   std::string path;
   H5Handle file;
   std::vector<std::string> names, comments;
   std::vector<H5Handle> datasets;
+  std::vector<RawColumn> raw;
+  int fd = -1;  // the file, for the direct reads
   std::size_t rows = 0;
+  ~Impl() {
+    if (fd >= 0) ::close(fd);
+  }
 };
+
+namespace {
+// The layout of dataset `ds` of `rows` values, for direct reads (RawColumn).
+RawColumn RawLayout(hid_t ds, std::size_t rows) {
+  RawColumn raw;
+  if constexpr (std::endian::native != std::endian::little) return raw;
+  H5Handle type(H5Dget_type(ds), H5Tclose);
+  H5Handle dcpl(H5Dget_create_plist(ds), H5Pclose);
+  if (type.get() < 0 || dcpl.get() < 0 || H5Tequal(type.get(), H5T_IEEE_F64LE) <= 0 || H5Pget_nfilters(dcpl.get()) != 0)
+    return raw;
+  if (rows == 0) return raw;
+  const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+  if (layout == H5D_CONTIGUOUS) {
+    const haddr_t a = H5Dget_offset(ds);
+    if (a == HADDR_UNDEF) return raw;
+    raw.chunk_rows = rows;
+    raw.addr.push_back(a);
+  } else if (layout == H5D_CHUNKED) {
+#if H5_VERSION_GE(1, 10, 5)
+    hsize_t cdim = 0;
+    if (H5Pget_chunk(dcpl.get(), 1, &cdim) != 1 || cdim == 0) return raw;
+    raw.chunk_rows = static_cast<std::size_t>(cdim);
+    for (std::size_t first = 0; first < rows; first += raw.chunk_rows) {
+      const hsize_t coord = first;
+      unsigned mask = 0;
+      haddr_t a = HADDR_UNDEF;
+      hsize_t size = 0;
+      if (H5Dget_chunk_info_by_coord(ds, &coord, &mask, &a, &size) < 0 || a == HADDR_UNDEF || mask != 0 ||
+          size != cdim * sizeof(double))
+        return {};
+      raw.addr.push_back(a);
+    }
+#else
+    return raw;
+#endif
+  } else {
+    return raw;
+  }
+  raw.direct = true;
+  return raw;
+}
+}  // namespace
 
 namespace {
 struct ListState {
@@ -334,7 +393,16 @@ Hdf5RecordingFile::Hdf5RecordingFile(const std::string& path) : impl_(std::make_
                                    path, name, n, first_name, m.rows));
     }
     m.names.push_back(name);
+    m.raw.push_back(RawLayout(ds.get(), m.rows));
     m.datasets.push_back(std::move(ds));
+  }
+  // Direct reads need the file's addresses to be offsets from its start (no user block).
+  {
+    H5Handle fcpl(H5Fget_create_plist(m.file.get()), H5Pclose);
+    hsize_t userblock = 1;
+    if (fcpl.get() < 0 || H5Pget_userblock(fcpl.get(), &userblock) < 0 || userblock != 0 ||
+        (m.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC)) < 0)
+      for (auto& r : m.raw) r.direct = false;
   }
   if (m.names.empty())
     throw InputError(fmt::format("{}: no 1-D numeric datasets in the root group: an HDF5 recording holds one per "
@@ -365,9 +433,32 @@ const std::vector<std::string>& Hdf5RecordingFile::names() const { return impl_-
 std::size_t Hdf5RecordingFile::rows() const { return impl_->rows; }
 const std::vector<std::string>& Hdf5RecordingFile::comments() const { return impl_->comments; }
 
+bool Hdf5RecordingFile::ReadsDirectly(std::size_t c) const { return impl_->raw.at(c).direct; }
+
 void Hdf5RecordingFile::Read(std::size_t c, std::size_t first, std::size_t count, double* out) const {
   const Impl& m = *impl_;
   if (count == 0) return;
+  if (m.raw.at(c).direct) {
+    const RawColumn& raw = m.raw[c];
+    if (first + count > m.rows) throw std::logic_error("Hdf5RecordingFile::Read: rows beyond the dataset");
+    for (std::size_t row = first; row < first + count;) {
+      const std::size_t k = row / raw.chunk_rows, in = row - k * raw.chunk_rows;
+      const std::size_t n = std::min(first + count - row, raw.chunk_rows - in);
+      char* dst = reinterpret_cast<char*>(out + (row - first));
+      std::size_t want = n * sizeof(double), done = 0;
+      const auto offset = static_cast<off_t>(raw.addr[k] + in * sizeof(double));
+      while (done < want) {
+        const ssize_t got = ::pread(m.fd, dst + done, want - done, offset + static_cast<off_t>(done));
+        if (got < 0 && errno == EINTR) continue;
+        if (got <= 0)
+          throw InputError(fmt::format("{}: dataset '{}': rows {} to {} cannot be read{}", m.path, m.names[c], row + 1,
+                                       row + n, got < 0 ? std::string(": ") + std::strerror(errno) : " (file truncated)"));
+        done += static_cast<std::size_t>(got);
+      }
+      row += n;
+    }
+    return;
+  }
   const hid_t ds = m.datasets.at(c).get();
   const hsize_t start = first, n = count;
   H5Handle space(H5Dget_space(ds), H5Sclose);

@@ -83,8 +83,14 @@ class Hdf5RecordingFile {
   std::size_t rows() const;
   // The "comments" attribute as lines (empty when absent).
   const std::vector<std::string>& comments() const;
-  // Rows [first, first + count) of column c into out (count doubles). Not thread-safe.
+  // Rows [first, first + count) of column c into out (count doubles). Thread-safe for
+  // a column that ReadsDirectly, not otherwise (the HDF5 library is serial).
   void Read(std::size_t c, std::size_t first, std::size_t count, double* out) const;
+  // Whether column c is read without the library: little-endian doubles, stored
+  // contiguously or in chunks without filters, all written, in a file without a user
+  // block (what simulate and import write uncompressed). Such a column's values are
+  // read from the file as they lie there (pread), on any thread.
+  bool ReadsDirectly(std::size_t c) const;
 
  private:
   struct Impl;

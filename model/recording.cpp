@@ -137,18 +137,6 @@ void SkipRow(Recording& rec, const char* message) {
   ++rec.skipped_rows;
 }
 
-// reserve() and, for large buffers, ask for transparent huge pages before the first
-// touch: fresh anonymous memory costs one page fault per 4 KiB page otherwise.
-void ReserveLarge(std::vector<double>& v, std::size_t n) {
-  v.reserve(n);
-  constexpr std::size_t kHuge = std::size_t(2) << 20;
-  const std::size_t bytes = n * sizeof(double);
-  if (bytes < 4 * kHuge) return;
-  const auto begin = reinterpret_cast<std::uintptr_t>(v.data());
-  const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
-  const std::uintptr_t last = (begin + bytes) & ~(kHuge - 1);
-  if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
-}
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -290,6 +278,17 @@ void ReadComment(std::string_view line, std::size_t line_no, Recording& rec) {
 }
 }  // namespace
 
+void ReserveLarge(std::vector<double>& v, std::size_t n) {
+  v.reserve(n);
+  constexpr std::size_t kHuge = std::size_t(2) << 20;
+  const std::size_t bytes = n * sizeof(double);
+  if (bytes < 2 * kHuge) return;
+  const auto begin = reinterpret_cast<std::uintptr_t>(v.data());
+  const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t last = (begin + bytes) & ~(kHuge - 1);
+  if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+}
+
 std::string FormatArray(const std::array<Vec3, 4>& positions_m) {
   std::vector<std::string> s;
   for (const auto& p : positions_m) s.push_back(fmt::format("[{}, {}, {}]", p[0], p[1], p[2]));
@@ -425,14 +424,15 @@ CsvRecordingParser::CsvRecordingParser(std::string_view text, const std::string&
   data_ = reader.rest();
 }
 
-void CsvRecordingParser::ParseRows(std::string_view text, std::size_t line_no_before, Recording& rec) const {
+void CsvRecordingParser::ParseRows(std::string_view text, std::size_t line_no_before, Recording& rec,
+                                   std::size_t rows_hint) const {
   const std::string& source = header_.source;
   const std::vector<std::string>& names = names_;
   const ReadOptions& opt = opt_;
   LineReader reader(text, line_no_before);
   std::string_view line;
   const std::size_t estimate =
-      static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
+      rows_hint > 0 ? rows_hint : static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
   ReserveRows(rec, estimate, ReserveLarge);
   if (opt.keep_lines) rec.lines.reserve(rec.lines.size() + estimate);
   const std::size_t ncol = names.size();
@@ -505,7 +505,8 @@ void CsvRecordingParser::AppendColumns(const std::vector<const double*>& columns
   const std::string& source = header_.source;
   const std::size_t ncol = names_.size();
   if (columns.size() != ncol) throw std::logic_error("AppendColumns: one pointer per header column expected");
-  ReserveRows(rec, count, [](std::vector<double>& v, std::size_t n) { v.reserve(n); });
+  ReserveRows(rec, count, ReserveLarge);
+  if (!opt_.keep_lines && ScatterColumns(columns, count, rec)) return;
   RowValues row;
   for (std::size_t r = 0; r < count; ++r) {
     try {
@@ -535,6 +536,57 @@ void CsvRecordingParser::AppendColumns(const std::vector<const double*>& columns
     }
     ++rec.rows;
   }
+}
+
+bool CsvRecordingParser::ScatterColumns(const std::vector<const double*>& columns, std::size_t count,
+                                        Recording& rec) const {
+  // The checks of the row-by-row loop above, column by column: finite, and bounded
+  // where RowValues::Bounded (one comparison: NaN and infinities fail it too).
+  const std::size_t ncol = names_.size();
+  for (std::size_t col = 0; col < ncol; ++col) {
+    const Target tg = TargetOf(targets_[col]);
+    if (tg.slot == Slot::kIgnore) continue;
+    const double limit = RowValues::Bounded(tg.slot) ? kMaxAbsValue : std::numeric_limits<double>::max();
+    const double* v = columns[col];
+    bool good = true;
+    for (std::size_t r = 0; r < count; ++r) good &= std::fabs(v[r]) <= limit;
+    if (!good) return false;
+  }
+  // Every value good: the rows the loop would append, each column scattered whole.
+  const auto grow = [&](bool has, std::vector<double>& v, std::size_t width, double fill) {
+    if (has) v.resize(v.size() + width * count, fill);
+  };
+  const std::size_t r0 = rec.rows;
+  grow(true, rec.b_nT, 12, std::numeric_limits<double>::quiet_NaN());  // absent sensors NaN
+  grow(rec.has_gref, rec.gref, 9, 0.0);
+  grow(rec.has_gtrue, rec.gtrue, 9, 0.0);
+  grow(rec.has_attitude, rec.attitude, 3, 0.0);
+  grow(rec.has_t, rec.t_s, 1, 0.0);
+  grow(rec.has_f, rec.f_nT, 1, 0.0);
+  grow(rec.has_fref, rec.fref_nT, 1, 0.0);
+  grow(rec.has_f_sensors, rec.f_sensors_nT, 4, 0.0);
+  for (std::size_t col = 0; col < ncol; ++col) {
+    const Target tg = TargetOf(targets_[col]);
+    std::vector<double>* dst = nullptr;
+    std::size_t width = 1;
+    switch (tg.slot) {
+      case Slot::kB: dst = &rec.b_nT, width = 12; break;
+      case Slot::kGref: dst = rec.has_gref ? &rec.gref : nullptr, width = 9; break;
+      case Slot::kGtrue: dst = rec.has_gtrue ? &rec.gtrue : nullptr, width = 9; break;
+      case Slot::kAttitude: dst = rec.has_attitude ? &rec.attitude : nullptr, width = 3; break;
+      case Slot::kT: dst = rec.has_t ? &rec.t_s : nullptr; break;
+      case Slot::kF: dst = rec.has_f ? &rec.f_nT : nullptr; break;
+      case Slot::kFref: dst = rec.has_fref ? &rec.fref_nT : nullptr; break;
+      case Slot::kFSensors: dst = rec.has_f_sensors ? &rec.f_sensors_nT : nullptr, width = 4; break;
+      case Slot::kIgnore: break;
+    }
+    if (!dst) continue;
+    double* out = dst->data() + r0 * width + tg.index;
+    const double* v = columns[col];
+    for (std::size_t r = 0; r < count; ++r) out[r * width] = v[r];
+  }
+  rec.rows += count;
+  return true;
 }
 
 Recording ParseRecordingCsv(std::string_view text, const std::string& source, const ReadOptions& opt) {

@@ -112,6 +112,10 @@ Recording ReadRecordingCsv(const std::string& path, const ReadOptions& opt = {})
 Recording ParseRecordingCsv(std::string_view text, const std::string& source,
                             const ReadOptions& opt = {});
 
+// v.reserve(n) and, for buffers of 4 MiB or more, transparent huge pages asked for
+// before the first touch: fresh memory costs one page fault per 4 KiB page otherwise.
+void ReserveLarge(std::vector<double>& v, std::size_t n);
+
 // The reader in parts, for reading a recording chunk by chunk (recording_stream.hpp):
 // the comments and header of a recording CSV in the plain dialect, then any range of
 // its data lines, with the file's line numbers in messages.
@@ -127,7 +131,10 @@ class CsvRecordingParser {
   std::size_t header_line_no() const { return header_line_no_; }
   // Appends the data rows of `lines` (whole lines of the file; the first is line
   // line_no_before + 1) to `out`, a copy of header() or of a recording so filled.
-  void ParseRows(std::string_view lines, std::size_t line_no_before, Recording& out) const;
+  // `rows_hint`, when known, is the number of data rows in `lines` (for the reserve;
+  // 0: counted).
+  void ParseRows(std::string_view lines, std::size_t line_no_before, Recording& out,
+                 std::size_t rows_hint = 0) const;
   // The same from columns already numbers (a binary recording): columns[c] holds
   // `count` values of header column c (nullptr: a column the recording ignores), rows
   // first_row.. (0-based) of the file; messages name the row and the column.
@@ -138,6 +145,9 @@ class CsvRecordingParser {
   bool Reads(std::size_t c) const { return (targets_[c] >> 8) != 0; }
 
  private:
+  // AppendColumns' fast path: when every value read is good, the columns scattered into
+  // rec's rows whole (true); false, with rec untouched, when some value is bad.
+  bool ScatterColumns(const std::vector<const double*>& columns, std::size_t count, Recording& rec) const;
   Recording header_;
   std::vector<std::string> names_;
   std::vector<std::uint16_t> targets_;  // where each column goes (slot << 8 | index)

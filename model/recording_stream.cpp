@@ -1,6 +1,7 @@
 #include "model/recording_stream.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstring>
 #include <exception>
@@ -48,6 +49,7 @@ void ClearRows(Recording& r) {
 // line number before its first line.
 struct Piece {
   std::size_t begin = 0, end = 0, first_row = 0, line_before = 0, chunk = 0;
+  std::size_t rows = 0;  // the data rows among its lines (CSV)
 };
 
 }  // namespace
@@ -158,45 +160,73 @@ std::size_t RecordingStream::ForEachChunk(
       if (e) std::rethrow_exception(e);
   };
   if (m.h5) {
-    // Hyperslabs read in turn (one HDF5 library), converted and consumed in parallel.
+    // Columns the library must read (compressed, converted) are read on one thread (one
+    // serial HDF5 library), a group of chunks ahead of the conversion and consumption of
+    // the group before, which run in parallel; columns read directly are read by the
+    // thread that converts them.
     const Hdf5RecordingFile& f = *m.h5;
     const std::size_t ncol = f.names().size(), total = f.rows();
-    std::vector<std::vector<double>> columns(threads * ncol);
+    // Each thread's columns for two groups in turn: one block per thread and group,
+    // column c at c * chunk_rows, in huge pages where the system gives them (the first
+    // touch of fresh pages is most of the cost of a read into new memory).
+    std::array<std::vector<std::vector<double>>, 2> columns;
+    for (auto& c : columns) c.resize(threads);
     std::vector<bool> needed(ncol);
     for (std::size_t c = 0; c < ncol; ++c) needed[c] = parser.Reads(c) || m.keep_lines;
     std::size_t row = 0, chunk = 0;
-    while (row < total) {
+    bool direct = true;  // every column read without the library: each thread reads its own
+    for (std::size_t c = 0; c < ncol; ++c) direct = direct && (!needed[c] || f.ReadsDirectly(c));
+    const auto read_piece = [&](const Piece& pc, std::vector<std::vector<double>>& cols, std::size_t i) {
+      std::vector<double>& block = cols[i];
+      if (block.empty()) {
+        ReserveLarge(block, ncol * chunk_rows);
+        block.resize(ncol * chunk_rows);
+      }
+      for (std::size_t c = 0; c < ncol; ++c)
+        if (needed[c]) f.Read(c, pc.begin, pc.end - pc.begin, block.data() + c * chunk_rows);
+    };
+    const auto read_group = [&](std::vector<std::vector<double>>& cols) {
       std::vector<Piece> pieces;
       while (pieces.size() < threads && row < total) {
         Piece pc;
         pc.first_row = row, pc.chunk = chunk++;
         const std::size_t n = std::min(next_chunk_rows(row), total - row);
         pc.begin = row, pc.end = row + n;
-        for (std::size_t c = 0; c < ncol; ++c) {
-          if (!needed[c]) continue;
-          std::vector<double>& col = columns[pieces.size() * ncol + c];
-          col.resize(n);
-          f.Read(c, row, n, col.data());
-        }
+        if (!direct) read_piece(pc, cols, pieces.size());
         row += n;
         pieces.push_back(pc);
       }
-      run(pieces.size(), [&](std::size_t i) {
+      return pieces;
+    };
+    std::size_t slot = 0;
+    std::vector<Piece> group = read_group(columns[slot]);
+    while (!group.empty()) {
+      std::vector<Piece> next;
+      const std::size_t n = group.size();
+      run(n + 1, [&](std::size_t i) {
+        if (i == n) {  // the next group, into the other columns (direct: its pieces only)
+          next = read_group(columns[1 - slot]);
+          return;
+        }
         Recording& out = buffers[i];
         ClearRows(out);
-        const Piece& pc = pieces[i];
+        const Piece& pc = group[i];
+        if (direct) read_piece(pc, columns[slot], i);
         std::vector<const double*> cols(ncol);
-        for (std::size_t c = 0; c < ncol; ++c) cols[c] = needed[c] ? columns[i * ncol + c].data() : nullptr;
+        for (std::size_t c = 0; c < ncol; ++c) cols[c] = needed[c] ? columns[slot][i].data() + c * chunk_rows : nullptr;
         parser.AppendColumns(cols, pc.end - pc.begin, pc.first_row, out);
         consume(pc.chunk, pc.first_row, out);
       });
+      group = std::move(next);
+      if (!direct) slot = 1 - slot;
     }
     if (total == 0) throw InputError(fmt::format("{}: no rows (its datasets are empty)", m.path));
     return total;
   }
   std::size_t pos = 0, row = 0, line = parser.header_line_no(), chunk = 0, released = 0;
-  while (pos < data.size()) {
-    // The next group of up to `threads` chunks: a sequential scan for line ends.
+  // The next group of up to `threads` chunks: a scan for line ends, which runs beside
+  // the parsing of the group before.
+  const auto scan_group = [&] {
     std::vector<Piece> pieces;
     while (pieces.size() < threads && pos < data.size()) {
       const std::size_t want = next_chunk_rows(row);
@@ -213,25 +243,36 @@ std::size_t RecordingStream::ForEachChunk(
       }
       if (got == 0) break;  // blank lines at the end
       pc.end = pos;
+      pc.rows = got;
       row += got;
       ++chunk;
       pieces.push_back(pc);
     }
-    if (pieces.empty()) break;
-    run(pieces.size(), [&](std::size_t i) {
+    return pieces;
+  };
+  std::vector<Piece> group = scan_group();
+  while (!group.empty()) {
+    std::vector<Piece> next;
+    const std::size_t n = group.size();
+    run(n + 1, [&](std::size_t i) {
+      if (i == n) {
+        next = scan_group();
+        return;
+      }
       Recording& out = buffers[i];
       ClearRows(out);
-      const Piece& pc = pieces[i];
-      parser.ParseRows(data.substr(pc.begin, pc.end - pc.begin), pc.line_before, out);
+      const Piece& pc = group[i];
+      parser.ParseRows(data.substr(pc.begin, pc.end - pc.begin), pc.line_before, out, pc.rows);
       consume(pc.chunk, pc.first_row, out);
     });
-    if (m.map) {  // release the pages read so far: the resident memory stays a few chunks
-      const auto offset = static_cast<std::size_t>(base - static_cast<const char*>(m.map)) + pos;
+    if (m.map) {  // release the pages parsed so far: the resident memory stays a few chunks
+      const auto offset = static_cast<std::size_t>(base - static_cast<const char*>(m.map)) + group.back().end;
       const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
       const std::size_t done = offset / page * page;
       if (done > released) ::madvise(static_cast<char*>(m.map) + released, done - released, MADV_DONTNEED);
       released = std::max(released, done);
     }
+    group = std::move(next);
   }
   if (row == 0)
     throw InputError(fmt::format("{}: no data rows after the header (line {})", m.path, parser.header_line_no()));

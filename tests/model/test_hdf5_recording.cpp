@@ -2,7 +2,10 @@
 // recording the CSV gives, bit for bit; bad values and bad files are InputErrors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
 #include <cstring>
 #include <hdf5.h>
 #include <limits>
@@ -126,6 +129,94 @@ TEST(Hdf5Recording, NonFiniteValueNamesRowAndColumn) {
   WriteColumns(h5, cols);
   const std::string msg = test::InputErrorMessage([&] { (void)ReadRecording(h5); });
   EXPECT_TRUE(Contains(msg, "row 14, column b2y: expected a finite number")) << msg;
+}
+
+// A dataset of `type` written through the library (contiguous unless chunk_rows > 0).
+void AddDataset(const std::string& path, const std::string& name, hid_t type, const std::vector<double>& v,
+                hsize_t chunk_rows) {
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  const hsize_t n = v.size();
+  const hid_t space = H5Screate_simple(1, &n, nullptr);
+  const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+  if (chunk_rows > 0) H5Pset_chunk(dcpl, 1, &chunk_rows);
+  const hid_t ds = H5Dcreate2(f, name.c_str(), type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+  ASSERT_GE(ds, 0);
+  EXPECT_GE(H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+  H5Dclose(ds), H5Pclose(dcpl), H5Sclose(space), H5Fclose(f);
+}
+
+std::size_t ColumnIndex(const Hdf5RecordingFile& f, const std::string& name) {
+  const auto it = std::find(f.names().begin(), f.names().end(), name);
+  EXPECT_NE(it, f.names().end()) << name;
+  return static_cast<std::size_t>(it - f.names().begin());
+}
+
+TEST(Hdf5Recording, ValuesStoredAsInMemoryAreReadDirectlyAndEqualWhatWasWritten) {
+  // Columns in every layout: gradcomp's chunked doubles (direct), deflated (library),
+  // contiguous doubles (direct), big-endian doubles and 32-bit integers (library,
+  // converted). Any row range, across chunk boundaries, gives the values written.
+  TempDir dir;
+  const std::size_t rows = 1000;
+  std::vector<double> ramp(rows), ints(rows);
+  for (std::size_t r = 0; r < rows; ++r) ramp[r] = 0.1 * static_cast<double>(r) - 7.25, ints[r] = double(r) - 500;
+  for (const int deflate : {0, 1}) {
+    SCOPED_TRACE(testing::Message() << "deflate " << deflate);
+    const std::string h5 = dir.File(fmt::format("layouts{}.h5", deflate));
+    Hdf5WriteOptions ho;
+    ho.chunk_rows = 64;  // 1000 rows: 15 full chunks and a partial one
+    ho.deflate_level = deflate;
+    WriteHdf5Columns(h5, {"b1x", "b1y"}, {ramp, ints}, {}, ho);
+    AddDataset(h5, "contiguous", H5T_IEEE_F64LE, ramp, 0);
+    AddDataset(h5, "big_endian", H5T_IEEE_F64BE, ramp, 100);
+    AddDataset(h5, "int32", H5T_STD_I32LE, ints, 0);
+    const Hdf5RecordingFile f(h5);
+    EXPECT_EQ(f.ReadsDirectly(ColumnIndex(f, "b1x")), deflate == 0);
+    EXPECT_EQ(f.ReadsDirectly(ColumnIndex(f, "b1y")), deflate == 0);
+    EXPECT_TRUE(f.ReadsDirectly(ColumnIndex(f, "contiguous")));
+    EXPECT_FALSE(f.ReadsDirectly(ColumnIndex(f, "big_endian")));
+    EXPECT_FALSE(f.ReadsDirectly(ColumnIndex(f, "int32")));
+    for (const auto& [name, truth] : {std::pair{"b1x", &ramp}, {"b1y", &ints}, {"contiguous", &ramp},
+                                      {"big_endian", &ramp}, {"int32", &ints}}) {
+      SCOPED_TRACE(name);
+      const std::size_t c = ColumnIndex(f, name);
+      for (const auto& [first, count] : {std::pair<std::size_t, std::size_t>{0, rows}, {63, 2}, {5, 300}, {960, 40},
+                                         {999, 1}}) {
+        std::vector<double> got(count, -1.0);
+        f.Read(c, first, count, got.data());
+        for (std::size_t r = 0; r < count; ++r) ASSERT_EQ(got[r], (*truth)[first + r]) << "row " << first + r;
+      }
+    }
+  }
+}
+
+TEST(Hdf5Recording, TruncatedFileIsAnInputError) {
+  // Half a recording (a copy cut short): an InputError naming the file, from the
+  // library's check of the file's end or from a direct read's short read, never a
+  // crash or a short read taken as data.
+  TempDir dir;
+  const std::string h5 = dir.File("cut.h5");
+  WriteRecordingHdf5(h5, Samples(2000, false), "", nullptr);
+  const auto size = std::filesystem::file_size(h5);
+  std::filesystem::resize_file(h5, size / 2);
+  const std::string msg = test::InputErrorMessage([&] { (void)ReadRecordingChunked(h5); });
+  EXPECT_TRUE(Contains(msg, h5)) << msg;
+}
+
+TEST(Hdf5Recording, OutOfRangeValueNamesRowAndColumnAndSkipsOnlyThatRow) {
+  TempDir dir;
+  auto cols = Sensors(20);
+  cols[7].second[4] = 2e9;  // b3y, row 5: beyond |x| <= 1e9
+  const std::string h5 = dir.File("range.h5");
+  WriteColumns(h5, cols);
+  const std::string msg = test::InputErrorMessage([&] { (void)ReadRecording(h5); });
+  EXPECT_TRUE(Contains(msg, "row 5, column b3y: value 2000000000 is out of range")) << msg;
+  ReadOptions ro;
+  ro.skip_bad_rows = true;
+  const Recording r = ReadRecordingChunked(h5, ro);
+  EXPECT_EQ(r.rows, 19u);
+  EXPECT_EQ(r.skipped_rows, 1u);
+  for (std::size_t s = 0; s < r.rows; ++s) EXPECT_EQ(r.B(s, 2), Vec3(1.0, 1.0, 1.0));
 }
 
 TEST(Hdf5Recording, ColumnsOfDifferentLengthsAndMissingColumnsAreInputErrors) {
