@@ -133,12 +133,27 @@ def report(ctx, runs, bigo, rms, e2e, machine):
         w(f"| CSV reading (ReadRecordingCsv, file in page cache) | {fmt_rate(csv['bytes_per_second'], 'B/s')}, "
           f"{fmt_rate(csv['items_per_second'], 'rows/s')}{extra} | ≥ 200 MB/s | "
           f"{verdict(csv['bytes_per_second'] >= 200e6)} |")
-    if e2e and e2e.get("calibrate_reference_s"):
-        times = e2e["calibrate_reference_s"]
-        best, med = min(times), sorted(times)[len(times) // 2]
-        w(f"| `gradcomp calibrate --estimator lls --mode reference`, {e2e.get('rows', '?')} rows "
-          f"({fmt_rate(e2e.get('bytes'), 'B')}), end to end | median {med:.2f} s "
-          f"(runs: {', '.join(f'{t:.2f}' for t in times)}) | < 2 s | {verdict(med < 2.0)} |")
+    # Whole commands, whole process, on the e2e recording (bench.sh): one row each.
+    e2e_targets = (
+        ("`gradcomp calibrate --estimator lls --mode reference` from CSV", "calibrate_reference_s", "bytes", 0.5),
+        ("`gradcomp calibrate --estimator lls --mode reference` from HDF5", "calibrate_hdf5_reference_s",
+         "hdf5_bytes", 0.15),
+        ("`gradcomp compensate` (CSV in, CSV out)", "compensate_s", "bytes", 1.0),
+        ("`gradcomp simulate` to CSV", "simulate_s", "bytes", 2.0),
+    )
+    for label, key, size_key, goal in e2e_targets if e2e else ():
+        times = e2e.get(key)
+        if times is None:
+            continue
+        times = times if isinstance(times, list) else [times]
+        med = sorted(times)[len(times) // 2]
+        runs_text = f" (runs: {', '.join(f'{t:.2f}' for t in times)})" if len(times) > 1 else ""
+        w(f"| {label}, {e2e.get('rows', '?')} rows ({fmt_rate(e2e.get(size_key), 'B')}), end to end | "
+          f"{'median ' if len(times) > 1 else ''}{med:.2f} s{runs_text} | ≤ {goal:g} s | {verdict(med <= goal)} |")
+    if e2e and e2e.get("startup_s"):
+        times = e2e["startup_s"]
+        w(f"| `gradcomp --help`: the process's start, in every command above | median "
+          f"{sorted(times)[len(times) // 2]:.3f} s | report | – |")
     obj_fams = {}
     for k, v in runs.items():
         if k.startswith("Objective/"):

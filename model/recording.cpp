@@ -1,5 +1,7 @@
 #include "model/recording.hpp"
 
+#include "model/parallel.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -708,8 +710,32 @@ SimulatedCsvWriter::SimulatedCsvWriter(const std::string& path, bool scalar, con
 
 void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std::size_t first) {
   CheckRecordable(path_, samples, first);
-  fmt::memory_buffer& out = buf_;
-  for (const auto& smp : samples) {
+  // Pieces of kRowsPerPiece rows formatted on every thread at once, written in order:
+  // the same bytes as one thread's.
+  constexpr std::size_t kRowsPerPiece = 4096;
+  const auto threads = static_cast<std::size_t>(std::max(1, DefaultThreads()));
+  if (pieces_.size() < threads) pieces_.resize(threads);
+  for (std::size_t begin = 0; begin < samples.size(); begin += threads * kRowsPerPiece) {
+    const std::size_t n = std::min(threads, (samples.size() - begin + kRowsPerPiece - 1) / kRowsPerPiece);
+    RunOnThreads(n, [&](std::size_t i) {
+      const std::size_t from = begin + i * kRowsPerPiece;
+      pieces_[i].clear();
+      FormatRows(samples, from, std::min(samples.size(), from + kRowsPerPiece), pieces_[i]);
+    });
+    for (std::size_t i = 0; i < n; ++i) {
+      buf_.append(pieces_[i].data(), pieces_[i].data() + pieces_[i].size());
+      if (buf_.size() >= kWriteBufferBytes) {
+        file_.Write(std::string_view(buf_.data(), buf_.size()));
+        buf_.clear();
+      }
+    }
+  }
+}
+
+void SimulatedCsvWriter::FormatRows(const std::vector<SimulatedSample>& samples, std::size_t from, std::size_t to,
+                                    fmt::memory_buffer& out) const {
+  for (std::size_t row = from; row < to; ++row) {
+    const SimulatedSample& smp = samples[row];
     AppendNumber(out, smp.pose.t_s);
     for (double v : {smp.pose.attitude.roll_deg, smp.pose.attitude.pitch_deg, smp.pose.attitude.yaw_deg})
       out.push_back(','), AppendNumber(out, v);
@@ -724,10 +750,6 @@ void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std
       out.push_back(','), AppendNumber(out, smp.fref_nT);
     }
     out.push_back('\n');
-    if (out.size() >= kWriteBufferBytes) {
-      file_.Write(std::string_view(out.data(), out.size()));
-      out.clear();
-    }
   }
 }
 

@@ -189,10 +189,14 @@ class SimulatedCsvWriter {
   void Commit();
 
  private:
+  // Rows [from, to) of samples as CSV lines, appended to out.
+  void FormatRows(const std::vector<SimulatedSample>& samples, std::size_t from, std::size_t to,
+                  fmt::memory_buffer& out) const;
   std::string path_;
   bool scalar_;
   AtomicOutputFile file_;
   fmt::memory_buffer buf_;
+  std::vector<fmt::memory_buffer> pieces_;  // one per thread
 };
 
 // The comment text (without "# ") that records an array in a recording:

@@ -15,6 +15,7 @@
 #include "model/common.hpp"
 #include "model/flight_import.hpp"
 #include "model/hdf5_recording.hpp"
+#include "model/parallel.hpp"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -22,11 +23,6 @@
 #include <unistd.h>
 
 namespace gradcomp {
-
-int DefaultThreads() {
-  const unsigned n = std::thread::hardware_concurrency();
-  return n == 0 ? 1 : static_cast<int>(std::min(n, 64u));
-}
 
 namespace {
 
@@ -141,24 +137,7 @@ std::size_t RecordingStream::ForEachChunk(
     const std::size_t want = (options.align_row % chunk_rows + chunk_rows - row % chunk_rows) % chunk_rows;
     return want == 0 ? chunk_rows : want;
   };
-  // Runs work(i) for i < n on up to n threads; rethrows the first exception in order.
-  const auto run = [](std::size_t n, const std::function<void(std::size_t)>& work) {
-    std::vector<std::exception_ptr> errors(n);
-    const auto guarded = [&](std::size_t i) {
-      try {
-        work(i);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-    };
-    {
-      std::vector<std::jthread> workers;
-      for (std::size_t i = 1; i < n; ++i) workers.emplace_back(guarded, i);
-      guarded(0);
-    }
-    for (const auto& e : errors)
-      if (e) std::rethrow_exception(e);
-  };
+  const auto& run = RunOnThreads;
   if (m.h5) {
     // Columns the library must read (compressed, converted) are read on one thread (one
     // serial HDF5 library), a group of chunks ahead of the conversion and consumption of

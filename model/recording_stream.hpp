@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "model/parallel.hpp"  // DefaultThreads
 #include "model/recording.hpp"
 
 namespace gradcomp {
@@ -17,8 +18,6 @@ namespace gradcomp {
 // independent of the thread count (estimators/problem.hpp, kStatisticsBlockRows).
 inline constexpr std::size_t kDefaultChunkRows = 65536;
 
-// The threads a command uses: the machine's hardware threads (at least 1).
-int DefaultThreads();
 
 struct StreamOptions {
   std::size_t chunk_rows = kDefaultChunkRows;  // >= 1

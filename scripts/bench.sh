@@ -64,6 +64,8 @@ if [[ "${BENCH_SKIP_E2E:-0}" != "1" ]]; then
   for _ in 1 2 3; do read -r s m < <(run_calibrate "$tmp/rec.csv" reference); ref+=("$s"); ref_rss+=("$m"); done
   read -r s m < <(run_calibrate "$tmp/rec.csv" constraint); con+=("$s")
   for _ in 1 2 3; do read -r s m < <(run_calibrate "$tmp/rec.h5" reference); h5+=("$s"); h5_rss+=("$m"); done
+  startup=()
+  for _ in 1 2 3; do read -r s m < <(run_timed "$gradcomp" --help); startup+=("$s"); done
   rm -f "$tmp/comp.csv"
   read -r comp_s comp_rss < <(run_timed "$gradcomp" compensate "$tmp/rec.csv" --coeffs "$tmp/coefficients.json" \
     --out "$tmp/comp.csv")
@@ -72,16 +74,17 @@ if [[ "${BENCH_SKIP_E2E:-0}" != "1" ]]; then
   echo "bench.sh: calibrate $rows rows (lls, reference) from HDF5: ${h5[*]} s (${h5_rss[*]} KiB)"
   echo "bench.sh: compensate $rows rows: ${comp_s} s (${comp_rss} KiB)"
   python3 - "$e2e_json" "$rows" "$bytes" "$sim_s" "${ref[*]}" "${con[*]}" "$h5_bytes" "${h5[*]}" "$sim_h5_s" \
-    "$comp_s" "${ref_rss[*]}" "${h5_rss[*]}" "$comp_rss" "$sim_rss" <<'EOF'
+    "$comp_s" "${ref_rss[*]}" "${h5_rss[*]}" "$comp_rss" "$sim_rss" "${startup[*]}" <<'EOF'
 import json, sys
-(path, rows, size, sim, ref, con, h5_size, h5, sim_h5, comp, ref_rss, h5_rss, comp_rss, sim_rss) = sys.argv[1:]
+(path, rows, size, sim, ref, con, h5_size, h5, sim_h5, comp, ref_rss, h5_rss, comp_rss, sim_rss,
+ startup) = sys.argv[1:]
 floats = lambda s: [float(x) for x in s.split()]
 json.dump({"rows": int(rows), "bytes": int(size), "simulate_s": float(sim),
            "calibrate_reference_s": floats(ref),
            "calibrate_constraint_s": floats(con),
            "hdf5_bytes": int(h5_size), "simulate_hdf5_s": float(sim_h5),
            "calibrate_hdf5_reference_s": floats(h5),
-           "compensate_s": float(comp),
+           "compensate_s": float(comp), "startup_s": floats(startup),
            "peak_rss_kib": {"calibrate_csv": max(floats(ref_rss)), "calibrate_hdf5": max(floats(h5_rss)),
                             "compensate": float(comp_rss), "simulate": float(sim_rss)},
            "page_cache": "warm (the file was just written)"}, open(path, "w"), indent=1)

@@ -1,5 +1,6 @@
 #include <fmt/format.h>
 #include <algorithm>
+#include <future>
 #include <optional>
 
 #include "experiments/cli/commands.hpp"
@@ -89,7 +90,13 @@ Runner AddSimulate(CLI::App& app) {
     // Summary: how strong the interference is against the target signal.
     const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
     double interference = 0, signal = 0, residual_truth = 0;
-    SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, const std::vector<SimulatedSample>& part) {
+    // Each chunk is written and summed on a thread of its own while the next one is
+    // simulated; chunks are handled one after the other, in order (the same file and
+    // sums as one thread's).
+    std::vector<SimulatedSample> pending;
+    std::size_t pending_first = 0;
+    std::future<void> writing;
+    const auto write_chunk = [&](std::size_t first, const std::vector<SimulatedSample>& part) {
       if (h5) {
         CheckRecordable(args->out, part, first);
         h5->Append(ToRecording(part, args->out));
@@ -101,7 +108,14 @@ Runner AddSimulate(CLI::App& app) {
         signal += SpectralNorm(s.gref);
         residual_truth += SpectralNorm(s.gref - s.gtrue);
       }
+    };
+    SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, const std::vector<SimulatedSample>& part) {
+      if (writing.valid()) writing.get();  // the chunk before, written (its error, if any, thrown here)
+      pending = part;
+      pending_first = first;
+      writing = std::async(std::launch::async, [&] { write_chunk(pending_first, pending); });
     });
+    if (writing.valid()) writing.get();
     if (h5) h5->Commit();
     else csv->Commit();
     const double m = static_cast<double>(n);

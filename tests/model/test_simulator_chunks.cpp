@@ -94,13 +94,15 @@ TEST(SimulatorChunks, ChunkedSamplesAreTheWholeSimulationForAnyChunkSize) {
 TEST(SimulatorChunks, CsvWrittenInChunksIsTheWholeFileAndReadsBackExactly) {
   TempDir dir;
   const Scenario sc = NoisyScenario(TrajectoryKind::kRandomAttitude);
-  const std::vector<SimulatedSample> samples = Simulate(sc, 250, 4);
+  // 20000 rows: the writer formats pieces of 4096 rows on every thread at once, so the
+  // rows read back in order, value for value, say the pieces were joined in order.
+  const std::vector<SimulatedSample> samples = Simulate(sc, 20000, 4);
   WriteRecordingCsv(dir.File("whole.csv"), samples, "a comment", &sc.positions_m);
   {
     SimulatedCsvWriter w(dir.File("parts.csv"), false, "a comment", &sc.positions_m);
-    for (std::size_t first = 0; first < samples.size(); first += 99)
+    for (std::size_t first = 0; first < samples.size(); first += 9999)
       w.Append(std::vector<SimulatedSample>(samples.begin() + static_cast<std::ptrdiff_t>(first),
-                                            samples.begin() + static_cast<std::ptrdiff_t>(std::min(samples.size(), first + 99))),
+                                            samples.begin() + static_cast<std::ptrdiff_t>(std::min(samples.size(), first + 9999))),
                first);
     w.Commit();
   }
