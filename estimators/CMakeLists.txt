@@ -26,4 +26,19 @@ add_library(gradcomp_estimators
   sensor_model.cpp)
 target_link_libraries(gradcomp_estimators
   PUBLIC gradcomp_model
-  PRIVATE gradcomp_warnings Ceres::ceres NLopt::nlopt Pagmo::pagmo PkgConfig::IPOPT)
+  PRIVATE gradcomp_warnings Ceres::ceres NLopt::nlopt PkgConfig::IPOPT ${CMAKE_DL_LIBS})
+
+# The pagmo2 side of `cmaes`: a module of its own, loaded at the estimator's first solve
+# (cmaes_pagmo.hpp), so that libpagmo's static initialisation (about 60 ms) is not
+# part of every gradcomp process. The estimator finds it beside the program or library
+# that holds it, else where the build made it.
+add_library(gradcomp_cmaes_pagmo MODULE cmaes_pagmo.cpp)
+target_include_directories(gradcomp_cmaes_pagmo PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(gradcomp_cmaes_pagmo PRIVATE gradcomp_warnings Pagmo::pagmo)
+set_target_properties(gradcomp_cmaes_pagmo PROPERTIES CXX_VISIBILITY_PRESET hidden)
+add_dependencies(gradcomp_estimators gradcomp_cmaes_pagmo)
+target_compile_definitions(gradcomp_estimators PRIVATE
+  GRADCOMP_CMAES_MODULE_PATH="$<TARGET_FILE:gradcomp_cmaes_pagmo>"
+  GRADCOMP_CMAES_MODULE_NAME="$<TARGET_FILE_NAME:gradcomp_cmaes_pagmo>")
+# versions.cpp reads pagmo's version from its headers (no linking).
+target_include_directories(gradcomp_estimators PRIVATE $<TARGET_PROPERTY:Pagmo::pagmo,INTERFACE_INCLUDE_DIRECTORIES>)

@@ -32,21 +32,22 @@
 //
 // Settings: population (integer >= 5), generations (integer >= 1), sigma0 (number in
 // (0, 1]).
-#include <pagmo/algorithms/cmaes.hpp>
-#include <pagmo/population.hpp>
-#include <pagmo/problem.hpp>
-#include <pagmo/types.hpp>
+#include <dlfcn.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <filesystem>
 #include <fmt/format.h>
 #include <limits>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "estimators/cmaes_pagmo.hpp"
 #include "estimators/qr_objective.hpp"
 #include "estimators/registry.hpp"
 #include "model/rng.hpp"
@@ -59,17 +60,45 @@ constexpr long long kDefaultPopulation = 16;
 constexpr long long kDefaultGenerations = 4000;
 constexpr double kDefaultSigma0 = 0.3;
 
-// pagmo user-defined problem: F on the internal box.
-struct CalibrationUdp {
+// The pagmo module (cmaes_pagmo.hpp), loaded once, at the first solve: the file
+// beside the program or library that holds this code (an installed Python package),
+// else the one the build made.
+GradcompCmaesRunFn PagmoModule() {
+  static const GradcompCmaesRunFn run = [] {
+    std::vector<std::string> tried;
+    Dl_info self{};
+    if (::dladdr(reinterpret_cast<const void*>(&PagmoModule), &self) != 0 && self.dli_fname)
+      tried.push_back((std::filesystem::path(self.dli_fname).parent_path() / GRADCOMP_CMAES_MODULE_NAME).string());
+    tried.emplace_back(GRADCOMP_CMAES_MODULE_PATH);
+    std::string errors;
+    for (const std::string& path : tried) {
+      if (!std::filesystem::exists(path)) continue;
+      if (void* h = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL)) {
+        void* sym = ::dlsym(h, "gradcomp_cmaes_run");
+        GradcompCmaesRunFn fn = nullptr;
+        if (sym) std::memcpy(&fn, &sym, sizeof fn);  // (object to function pointer)
+        if (fn) return fn;
+        errors += fmt::format("; {} has no gradcomp_cmaes_run", path);
+      } else {
+        errors += fmt::format("; {}: {}", path, ::dlerror());
+      }
+    }
+    throw std::runtime_error(fmt::format("cmaes: cannot load its pagmo module (looked for {}){}",
+                                         fmt::join(tried, " and "), errors));
+  }();
+  return run;
+}
+
+// What the module calls back: F on the internal box, and the deadline.
+struct Callbacks {
   const QrObjective* objective = nullptr;  // the coefficients model
   const ModelProblem* model = nullptr;     // any other model
-  pagmo::vector_double lb, ub;
-
-  pagmo::vector_double fitness(const pagmo::vector_double& x) const {
-    return {objective ? objective->Value(x.data()) : model->Objective(x.data())};
+  const Deadline* deadline = nullptr;
+  static double Objective(void* c, const double* x) {
+    const auto* self = static_cast<const Callbacks*>(c);
+    return self->objective ? self->objective->Value(x) : self->model->Objective(x);
   }
-  std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const { return {lb, ub}; }
-  std::string get_name() const { return "gradcomp calibration objective F"; }
+  static int DeadlinePassed(void* c) { return static_cast<const Callbacks*>(c)->deadline->Passed() ? 1 : 0; }
 };
 
 unsigned Seed32(std::uint64_t seed, std::uint64_t stream) {
@@ -152,63 +181,58 @@ class Cmaes final : public Estimator {
 
     std::optional<QrObjective> objective;
     if (p.uses_linear_forms()) objective.emplace(p.linear());
-    CalibrationUdp udp;
-    udp.objective = objective ? &*objective : nullptr;
-    udp.model = &p;
-    udp.lb.assign(ib.lower.data(), ib.lower.data() + n);
-    udp.ub.assign(ib.upper.data(), ib.upper.data() + n);
-    pagmo::vector_double centre(static_cast<std::size_t>(n));
-    for (int i = 0; i < n; ++i) centre[static_cast<std::size_t>(i)] = 0.5 * (udp.lb[i] + udp.ub[i]);
-
     const Deadline deadline(o.time_budget_s);
-    const auto pop_size = static_cast<pagmo::population::size_type>(lambda);
-    pagmo::population pop(pagmo::problem(udp), pop_size, Seed32(o.seed, 1));
-    pop.set_x(0, centre);
+    Callbacks callbacks;
+    callbacks.objective = objective ? &*objective : nullptr;
+    callbacks.model = &p;
+    callbacks.deadline = &deadline;
+    std::vector<double> centre(static_cast<std::size_t>(n)), best(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) centre[static_cast<std::size_t>(i)] = 0.5 * (ib.lower[i] + ib.upper[i]);
 
+    GradcompCmaesRun run;
+    run.dimension = n;
+    run.lower = ib.lower.data(), run.upper = ib.upper.data(), run.start = centre.data();
+    run.population = static_cast<unsigned long long>(lambda);
+    run.generations = generations;
+    run.max_evaluations = o.max_evaluations > 0 ? static_cast<unsigned long long>(o.max_evaluations)
+                                                : std::numeric_limits<unsigned long long>::max();
+    run.sigma0 = sigma0;
     // ftol: pagmo compares the spread of F in the population with an absolute number.
-    const double ftol = o.function_tolerance * p.ZeroObjective();
-    pagmo::cmaes algo(/*gen=*/1u, -1, -1, -1, -1, sigma0, ftol, o.parameter_tolerance, /*memory=*/true,
-                      /*force_bounds=*/true, Seed32(o.seed, 2));
+    run.ftol = o.function_tolerance * p.ZeroObjective();
+    run.xtol = o.parameter_tolerance;
+    run.population_seed = Seed32(o.seed, 1), run.algorithm_seed = Seed32(o.seed, 2);
+    run.context = &callbacks;
+    run.objective = &Callbacks::Objective;
+    run.deadline_passed = &Callbacks::DeadlinePassed;
+    run.best = best.data();
+    PagmoModule()(&run);
 
-    const unsigned long long max_evals =
-        o.max_evaluations > 0 ? static_cast<unsigned long long>(o.max_evaluations)
-                              : std::numeric_limits<unsigned long long>::max();
     EstimatorSummary sum;
-    long long gen = 0;
-    auto fevals = [&pop] { return pop.get_problem().get_fevals(); };
-    for (;;) {
-      if (gen >= generations) {
+    switch (run.stop) {
+      case GradcompCmaesRun::kGenerations:
         sum.status = SolveStatus::kMaxIterations;
         sum.message = fmt::format("generation limit {}", generations);
         break;
-      }
-      if (fevals() + pop_size > max_evals) {
+      case GradcompCmaesRun::kEvaluations:
         sum.status = SolveStatus::kMaxEvaluations;
         sum.message = fmt::format("evaluation limit {}", o.max_evaluations);
         break;
-      }
-      if (deadline.Passed()) {
+      case GradcompCmaesRun::kDeadline:
         sum.status = SolveStatus::kTimeBudget;
         sum.message = "time budget";
         break;
-      }
-      const auto before = fevals();
-      pop = algo.evolve(std::move(pop));
-      if (fevals() == before) {  // pagmo returned before evaluating: a tolerance was met
-        const auto& f = pop.get_f();
-        const double spread = std::abs(f[pop.best_idx()][0] - f[pop.worst_idx()][0]);
+      case GradcompCmaesRun::kTolerance: {
+        const double spread = std::abs(run.spread);
         sum.status = SolveStatus::kConverged;
-        sum.message = spread < ftol ? fmt::format("ftol: population spread of F {:.3g} < {:.3g}", spread, ftol)
-                                    : fmt::format("xtol: step < {:.3g}", o.parameter_tolerance);
+        sum.message = spread < run.ftol ? fmt::format("ftol: population spread of F {:.3g} < {:.3g}", spread, run.ftol)
+                                        : fmt::format("xtol: step < {:.3g}", o.parameter_tolerance);
         break;
       }
-      ++gen;
     }
-    const pagmo::vector_double best = pop.champion_x();
     sum.parameters = p.FromInternal(Eigen::Map<const Eigen::VectorXd>(best.data(), n));
-    sum.iterations = gen;
-    sum.evaluations = static_cast<long long>(fevals());
-    if (!std::isfinite(pop.champion_f()[0])) {
+    sum.iterations = run.generations_run;
+    sum.evaluations = static_cast<long long>(run.evaluations);
+    if (!std::isfinite(run.best_f)) {
       sum.status = SolveStatus::kNumericalFailure;
       sum.message += "; non-finite objective";
     }

@@ -43,7 +43,8 @@ add_dependencies(_gradcomp gradcomp_python_package)
 # -DGRADCOMP_PYTHON_INSTALL_DIR=lib/python3/dist-packages there.
 set(GRADCOMP_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages"
     CACHE STRING "Where cmake --install puts the gradcomp package, relative to the prefix")
-install(TARGETS _gradcomp LIBRARY DESTINATION ${GRADCOMP_PYTHON_INSTALL_DIR}/gradcomp COMPONENT python)
+install(TARGETS _gradcomp gradcomp_cmaes_pagmo LIBRARY DESTINATION ${GRADCOMP_PYTHON_INSTALL_DIR}/gradcomp
+        COMPONENT python)
 list(TRANSFORM _gradcomp_py_files PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/gradcomp/ OUTPUT_VARIABLE _gradcomp_py_sources)
 install(FILES ${_gradcomp_py_sources} DESTINATION ${GRADCOMP_PYTHON_INSTALL_DIR}/gradcomp COMPONENT python)
 

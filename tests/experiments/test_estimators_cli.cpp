@@ -3,6 +3,8 @@
 // by calibrate with the range the listing shows.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+
 #include "cli_support.hpp"
 #include "estimators/registry.hpp"
 #include "test_support.hpp"
@@ -13,6 +15,26 @@ namespace {
 using test::Contains;
 using test::Quote;
 using test::RunCli;
+
+TEST(EstimatorsCli, PagmoIsLoadedByACmaesSolveAndByNothingElse) {
+  // The dynamic loader says which libraries a process loads (LD_DEBUG=files, on the
+  // child's stderr): libpagmo only where the cmaes estimator solves, through its module.
+  test::TempDir dir;
+  const std::string cwd = dir.path().string();
+  const std::string lv = Quote(test::kSourceDir + "/experiments/lv2013.toml");
+  ASSERT_EQ(RunCli(cwd, "simulate " + lv + " --samples 50 --out rec.csv").status, 0);
+  ASSERT_EQ(::setenv("LD_DEBUG", "files", 1), 0);
+  const auto lls = RunCli(cwd, "calibrate rec.csv --array " + lv + " --mode reference --estimator lls --out l.json");
+  const auto cmaes = RunCli(cwd, "calibrate rec.csv --array " + lv +
+                                     " --mode reference --estimator cmaes --max-evaluations 200 --out c.json");
+  ::unsetenv("LD_DEBUG");
+  EXPECT_EQ(lls.status, 0) << lls.err;
+  EXPECT_EQ(cmaes.status, 0) << cmaes.err;
+  EXPECT_TRUE(Contains(lls.err, "file=libfmt")) << "LD_DEBUG=files printed nothing: " << lls.err.substr(0, 500);
+  EXPECT_FALSE(Contains(lls.err, "libpagmo"));
+  EXPECT_TRUE(Contains(cmaes.err, "file=libpagmo")) << cmaes.err.substr(0, 500);
+  EXPECT_TRUE(Contains(cmaes.err, "gradcomp_cmaes_pagmo"));
+}
 
 TEST(EstimatorsCli, DetailShowsEverySettingAndCalibrateEnforcesIt) {
   test::TempDir dir;
