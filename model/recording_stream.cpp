@@ -145,24 +145,29 @@ std::size_t RecordingStream::ForEachChunk(
     // thread that converts them.
     const Hdf5RecordingFile& f = *m.h5;
     const std::size_t ncol = f.names().size(), total = f.rows();
-    // Each thread's columns for two groups in turn: one block per thread and group,
-    // column c at c * chunk_rows, in huge pages where the system gives them (the first
+    // Each thread's columns for two groups in turn: one block per thread and group, the
+    // needed columns one after the other, chunk_rows values each, in huge pages where the system gives them (the first
     // touch of fresh pages is most of the cost of a read into new memory).
     std::array<std::vector<std::vector<double>>, 2> columns;
     for (auto& c : columns) c.resize(threads);
     std::vector<bool> needed(ncol);
-    for (std::size_t c = 0; c < ncol; ++c) needed[c] = parser.Reads(c) || m.keep_lines;
+    std::vector<std::size_t> at(ncol, 0);  // a needed column's place in a block, in chunk_rows
+    std::size_t width = 0;                 // the needed columns
+    for (std::size_t c = 0; c < ncol; ++c) {
+      needed[c] = parser.Reads(c) || m.keep_lines;
+      if (needed[c]) at[c] = width++;
+    }
     std::size_t row = 0, chunk = 0;
     bool direct = true;  // every column read without the library: each thread reads its own
     for (std::size_t c = 0; c < ncol; ++c) direct = direct && (!needed[c] || f.ReadsDirectly(c));
     const auto read_piece = [&](const Piece& pc, std::vector<std::vector<double>>& cols, std::size_t i) {
       std::vector<double>& block = cols[i];
       if (block.empty()) {
-        ReserveLarge(block, ncol * chunk_rows);
-        block.resize(ncol * chunk_rows);
+        ReserveLarge(block, width * chunk_rows);
+        block.resize(width * chunk_rows);
       }
       for (std::size_t c = 0; c < ncol; ++c)
-        if (needed[c]) f.Read(c, pc.begin, pc.end - pc.begin, block.data() + c * chunk_rows);
+        if (needed[c]) f.Read(c, pc.begin, pc.end - pc.begin, block.data() + at[c] * chunk_rows);
     };
     const auto read_group = [&](std::vector<std::vector<double>>& cols) {
       std::vector<Piece> pieces;
@@ -192,7 +197,7 @@ std::size_t RecordingStream::ForEachChunk(
         const Piece& pc = group[i];
         if (direct) read_piece(pc, columns[slot], i);
         std::vector<const double*> cols(ncol);
-        for (std::size_t c = 0; c < ncol; ++c) cols[c] = needed[c] ? columns[slot][i].data() + c * chunk_rows : nullptr;
+        for (std::size_t c = 0; c < ncol; ++c) cols[c] = needed[c] ? columns[slot][i].data() + at[c] * chunk_rows : nullptr;
         parser.AppendColumns(cols, pc.end - pc.begin, pc.first_row, out);
         consume(pc.chunk, pc.first_row, out);
       });
