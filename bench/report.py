@@ -147,9 +147,10 @@ def report(ctx, runs, bigo, rms, e2e, machine):
             continue
         times = times if isinstance(times, list) else [times]
         med = sorted(times)[len(times) // 2]
-        runs_text = f" (runs: {', '.join(f'{t:.2f}' for t in times)})" if len(times) > 1 else ""
+        # Three significant digits: a time just over its goal must not print as the goal.
+        runs_text = f" (runs: {', '.join(f'{t:.3g}' for t in times)})" if len(times) > 1 else ""
         w(f"| {label}, {e2e.get('rows', '?')} rows ({fmt_rate(e2e.get(size_key), 'B')}), end to end | "
-          f"{'median ' if len(times) > 1 else ''}{med:.2f} s{runs_text} | ≤ {goal:g} s | {verdict(med <= goal)} |")
+          f"{'median ' if len(times) > 1 else ''}{med:.3g} s{runs_text} | ≤ {goal:g} s | {verdict(med <= goal)} |")
     if e2e and e2e.get("startup_s"):
         times = e2e["startup_s"]
         w(f"| `gradcomp --help`: the process's start, in every command above | median "
