@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <bit>
-#include <cstdint>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <fmt/format.h>
@@ -335,9 +335,7 @@ RawColumn RawLayout(hid_t ds, std::size_t rows) {
   raw.direct = true;
   return raw;
 }
-}  // namespace
 
-namespace {
 struct ListState {
   std::vector<std::string> names;
 };
@@ -445,7 +443,8 @@ void Hdf5RecordingFile::Read(std::size_t c, std::size_t first, std::size_t count
       const std::size_t k = row / raw.chunk_rows, in = row - k * raw.chunk_rows;
       const std::size_t n = std::min(first + count - row, raw.chunk_rows - in);
       char* dst = reinterpret_cast<char*>(out + (row - first));
-      std::size_t want = n * sizeof(double), done = 0;
+      const std::size_t want = n * sizeof(double);
+      std::size_t done = 0;
       const auto offset = static_cast<off_t>(raw.addr[k] + in * sizeof(double));
       while (done < want) {
         const ssize_t got = ::pread(m.fd, dst + done, want - done, offset + static_cast<off_t>(done));

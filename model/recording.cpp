@@ -81,6 +81,34 @@ struct Target {
   std::uint8_t index = 0;
 };
 
+// Each slot's columns in a Recording: its values (row-major, `width` a row) and the flag
+// saying the recording has them (none: always there, the vector sensors). Indexed by
+// Slot; kIgnore has none.
+struct SlotColumns {
+  std::vector<double> Recording::*values;
+  bool Recording::*has;
+  std::size_t width;
+};
+constexpr SlotColumns kSlotColumns[] = {
+    {nullptr, nullptr, 0},                                      // kIgnore
+    {&Recording::b_nT, nullptr, 12},                            // kB
+    {&Recording::gref, &Recording::has_gref, 9},                // kGref
+    {&Recording::gtrue, &Recording::has_gtrue, 9},              // kGtrue
+    {&Recording::t_s, &Recording::has_t, 1},                    // kT
+    {&Recording::attitude, &Recording::has_attitude, 3},        // kAttitude
+    {&Recording::f_nT, &Recording::has_f, 1},                   // kF
+    {&Recording::fref_nT, &Recording::has_fref, 1},             // kFref
+    {&Recording::f_sensors_nT, &Recording::has_f_sensors, 4},  // kFSensors
+};
+const SlotColumns& ColumnsOf(Slot s) { return kSlotColumns[static_cast<std::size_t>(s)]; }
+// The slot's values vector when rec has it, else nullptr.
+std::vector<double>* HeldColumns(Recording& rec, Slot s) {
+  const SlotColumns& c = ColumnsOf(s);
+  return c.values && (!c.has || rec.*c.has) ? &(rec.*c.values) : nullptr;
+}
+constexpr Slot kSlots[] = {Slot::kB, Slot::kGref, Slot::kGtrue, Slot::kT, Slot::kAttitude,
+                           Slot::kF, Slot::kFref, Slot::kFSensors};
+
 // One data row's values by slot, as the text and the column parsers store them; absent
 // sensors stay NaN.
 struct RowValues {
@@ -91,44 +119,36 @@ struct RowValues {
     return s == Slot::kB || s == Slot::kGref || s == Slot::kGtrue || s == Slot::kF || s == Slot::kFref ||
            s == Slot::kFSensors;
   }
-  void Set(Target tg, double v) {
-    switch (tg.slot) {
-      case Slot::kB: b[tg.index] = v; break;
-      case Slot::kGref: gr[tg.index] = v; break;
-      case Slot::kGtrue: gt[tg.index] = v; break;
-      case Slot::kAttitude: att[tg.index] = v; break;
-      case Slot::kT: t = v; break;
-      case Slot::kF: fs = v; break;
-      case Slot::kFref: fr = v; break;
-      case Slot::kFSensors: fi[tg.index] = v; break;
+  // The slot's values (ColumnsOf(s).width of them).
+  double* Of(Slot s) {
+    switch (s) {
+      case Slot::kB: return b;
+      case Slot::kGref: return gr;
+      case Slot::kGtrue: return gt;
+      case Slot::kAttitude: return att;
+      case Slot::kT: return &t;
+      case Slot::kF: return &fs;
+      case Slot::kFref: return &fr;
+      case Slot::kFSensors: return fi;
       case Slot::kIgnore: break;
     }
+    return nullptr;
+  }
+  void Set(Target tg, double v) {
+    if (double* d = Of(tg.slot)) d[tg.index] = v;
   }
   // The row's values onto the columns rec has (rows and lines are the caller's).
-  void AppendTo(Recording& rec) const {
-    rec.b_nT.insert(rec.b_nT.end(), b, b + 12);
-    if (rec.has_gref) rec.gref.insert(rec.gref.end(), gr, gr + 9);
-    if (rec.has_gtrue) rec.gtrue.insert(rec.gtrue.end(), gt, gt + 9);
-    if (rec.has_attitude) rec.attitude.insert(rec.attitude.end(), att, att + 3);
-    if (rec.has_t) rec.t_s.push_back(t);
-    if (rec.has_f) rec.f_nT.push_back(fs);
-    if (rec.has_fref) rec.fref_nT.push_back(fr);
-    if (rec.has_f_sensors) rec.f_sensors_nT.insert(rec.f_sensors_nT.end(), fi, fi + 4);
+  void AppendTo(Recording& rec) {
+    for (Slot s : kSlots)
+      if (std::vector<double>* v = HeldColumns(rec, s)) v->insert(v->end(), Of(s), Of(s) + ColumnsOf(s).width);
   }
 };
 
 // Room for `rows` more rows in every column rec has, through `reserve(vector, size)`.
 template <typename Reserve>
 void ReserveRows(Recording& rec, std::size_t rows, Reserve reserve) {
-  const auto more = [&](std::vector<double>& v, std::size_t width) { reserve(v, v.size() + width * rows); };
-  more(rec.b_nT, 12);
-  if (rec.has_gref) more(rec.gref, 9);
-  if (rec.has_gtrue) more(rec.gtrue, 9);
-  if (rec.has_attitude) more(rec.attitude, 3);
-  if (rec.has_t) more(rec.t_s, 1);
-  if (rec.has_f) more(rec.f_nT, 1);
-  if (rec.has_fref) more(rec.fref_nT, 1);
-  if (rec.has_f_sensors) more(rec.f_sensors_nT, 4);
+  for (Slot s : kSlots)
+    if (std::vector<double>* v = HeldColumns(rec, s)) reserve(*v, v->size() + ColumnsOf(s).width * rows);
 }
 
 constexpr double kMaxAbsValue = 1e9;
@@ -138,7 +158,6 @@ void SkipRow(Recording& rec, const char* message) {
   if (rec.skipped.size() < Recording::kSkippedListed) rec.skipped.emplace_back(message);
   ++rec.skipped_rows;
 }
-
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -555,34 +574,15 @@ bool CsvRecordingParser::ScatterColumns(const std::vector<const double*>& column
     if (!good) return false;
   }
   // Every value good: the rows the loop would append, each column scattered whole.
-  const auto grow = [&](bool has, std::vector<double>& v, std::size_t width, double fill) {
-    if (has) v.resize(v.size() + width * count, fill);
-  };
   const std::size_t r0 = rec.rows;
-  grow(true, rec.b_nT, 12, std::numeric_limits<double>::quiet_NaN());  // absent sensors NaN
-  grow(rec.has_gref, rec.gref, 9, 0.0);
-  grow(rec.has_gtrue, rec.gtrue, 9, 0.0);
-  grow(rec.has_attitude, rec.attitude, 3, 0.0);
-  grow(rec.has_t, rec.t_s, 1, 0.0);
-  grow(rec.has_f, rec.f_nT, 1, 0.0);
-  grow(rec.has_fref, rec.fref_nT, 1, 0.0);
-  grow(rec.has_f_sensors, rec.f_sensors_nT, 4, 0.0);
+  for (Slot s : kSlots)
+    if (std::vector<double>* v = HeldColumns(rec, s))  // absent sensors NaN
+      v->resize(v->size() + ColumnsOf(s).width * count, s == Slot::kB ? std::numeric_limits<double>::quiet_NaN() : 0.0);
   for (std::size_t col = 0; col < ncol; ++col) {
     const Target tg = TargetOf(targets_[col]);
-    std::vector<double>* dst = nullptr;
-    std::size_t width = 1;
-    switch (tg.slot) {
-      case Slot::kB: dst = &rec.b_nT, width = 12; break;
-      case Slot::kGref: dst = rec.has_gref ? &rec.gref : nullptr, width = 9; break;
-      case Slot::kGtrue: dst = rec.has_gtrue ? &rec.gtrue : nullptr, width = 9; break;
-      case Slot::kAttitude: dst = rec.has_attitude ? &rec.attitude : nullptr, width = 3; break;
-      case Slot::kT: dst = rec.has_t ? &rec.t_s : nullptr; break;
-      case Slot::kF: dst = rec.has_f ? &rec.f_nT : nullptr; break;
-      case Slot::kFref: dst = rec.has_fref ? &rec.fref_nT : nullptr; break;
-      case Slot::kFSensors: dst = rec.has_f_sensors ? &rec.f_sensors_nT : nullptr, width = 4; break;
-      case Slot::kIgnore: break;
-    }
+    std::vector<double>* dst = HeldColumns(rec, tg.slot);
     if (!dst) continue;
+    const std::size_t width = ColumnsOf(tg.slot).width;
     double* out = dst->data() + r0 * width + tg.index;
     const double* v = columns[col];
     for (std::size_t r = 0; r < count; ++r) out[r * width] = v[r];
@@ -691,8 +691,6 @@ void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>
 namespace {
 // x as "{}" formats it (shortest round-trip form), without parsing a format string.
 inline void AppendNumber(fmt::memory_buffer& out, double x) { fmt::format_to(fmt::appender(out), FMT_COMPILE("{}"), x); }
-// Bytes gathered before each write to the file: a buffer reused, never the whole file.
-constexpr std::size_t kWriteBufferBytes = std::size_t{1} << 22;
 }  // namespace
 
 SimulatedCsvWriter::SimulatedCsvWriter(const std::string& path, bool scalar, const std::string& comment,
@@ -715,6 +713,10 @@ void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std
   constexpr std::size_t kRowsPerPiece = 4096;
   const auto threads = static_cast<std::size_t>(std::max(1, DefaultThreads()));
   if (pieces_.size() < threads) pieces_.resize(threads);
+  if (buf_.size() > 0) {  // the header, before the first rows
+    file_.Write(std::string_view(buf_.data(), buf_.size()));
+    buf_.clear();
+  }
   for (std::size_t begin = 0; begin < samples.size(); begin += threads * kRowsPerPiece) {
     const std::size_t n = std::min(threads, (samples.size() - begin + kRowsPerPiece - 1) / kRowsPerPiece);
     RunOnThreads(n, [&](std::size_t i) {
@@ -722,13 +724,7 @@ void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std
       pieces_[i].clear();
       FormatRows(samples, from, std::min(samples.size(), from + kRowsPerPiece), pieces_[i]);
     });
-    for (std::size_t i = 0; i < n; ++i) {
-      buf_.append(pieces_[i].data(), pieces_[i].data() + pieces_[i].size());
-      if (buf_.size() >= kWriteBufferBytes) {
-        file_.Write(std::string_view(buf_.data(), buf_.size()));
-        buf_.clear();
-      }
-    }
+    for (std::size_t i = 0; i < n; ++i) file_.Write(std::string_view(pieces_[i].data(), pieces_[i].size()));
   }
 }
 

@@ -195,7 +195,7 @@ class SimulatedCsvWriter {
   std::string path_;
   bool scalar_;
   AtomicOutputFile file_;
-  fmt::memory_buffer buf_;
+  fmt::memory_buffer buf_;  // the header, until rows are written after it
   std::vector<fmt::memory_buffer> pieces_;  // one per thread
 };
 

@@ -137,7 +137,6 @@ std::size_t RecordingStream::ForEachChunk(
     const std::size_t want = (options.align_row % chunk_rows + chunk_rows - row % chunk_rows) % chunk_rows;
     return want == 0 ? chunk_rows : want;
   };
-  const auto& run = RunOnThreads;
   if (m.h5) {
     // Columns the library must read (compressed, converted) are read on one thread (one
     // serial HDF5 library), a group of chunks ahead of the conversion and consumption of
@@ -187,7 +186,7 @@ std::size_t RecordingStream::ForEachChunk(
     while (!group.empty()) {
       std::vector<Piece> next;
       const std::size_t n = group.size();
-      run(n + 1, [&](std::size_t i) {
+      RunOnThreads(n + 1, [&](std::size_t i) {
         if (i == n) {  // the next group, into the other columns (direct: its pieces only)
           next = read_group(columns[1 - slot]);
           return;
@@ -238,7 +237,7 @@ std::size_t RecordingStream::ForEachChunk(
   while (!group.empty()) {
     std::vector<Piece> next;
     const std::size_t n = group.size();
-    run(n + 1, [&](std::size_t i) {
+    RunOnThreads(n + 1, [&](std::size_t i) {
       if (i == n) {
         next = scan_group();
         return;

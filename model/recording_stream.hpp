@@ -18,7 +18,6 @@ namespace gradcomp {
 // independent of the thread count (estimators/problem.hpp, kStatisticsBlockRows).
 inline constexpr std::size_t kDefaultChunkRows = 65536;
 
-
 struct StreamOptions {
   std::size_t chunk_rows = kDefaultChunkRows;  // >= 1
   // Chunk boundaries fall on the data rows r with r = align_row (mod chunk_rows), and on

@@ -21,7 +21,8 @@ struct EstimatorSpec {
 // [estimators.NAME]: max_iterations, max_evaluations, time_budget_s,
 // function_tolerance, parameter_tolerance; every other key is an estimator setting,
 // checked by the estimator (Estimator::CheckOptions) without solving anything.
-// Throws InputError for an unknown estimator or an invalid option or setting.
-std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg);  // also checks prior.estimator
+// Throws InputError for an unknown estimator (prior.estimator too) or an invalid option
+// or setting.
+std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg);
 
 }  // namespace gradcomp

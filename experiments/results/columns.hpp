@@ -81,11 +81,11 @@ struct ResultColumn {
 // In trials.csv order (the sweep keys follow `point` there); database-only columns last.
 std::span<const ResultColumn> TrialColumns();
 
-// A value as text, as trials.csv writes it: numbers in shortest form ("nan" for NaN),
-// enums by their canonical names, booleans 0/1.
 // A number as trials.csv and summary.csv write it: "nan", or fmt's shortest text that
 // reads back to the same double.
 std::string NumberText(double v);
+// A value as text, as trials.csv writes it: numbers in shortest form ("nan" for NaN),
+// enums by their canonical names, booleans 0/1.
 std::string ColumnText(const ResultColumn& c, const TrialRow& r);
 // A numeric column's value (integers widened); NaN for text columns.
 double ColumnNumber(const ResultColumn& c, const TrialRow& r);
