@@ -60,15 +60,16 @@ Runner AddSimulate(CLI::App& app) {
     ho.deflate_level = args->deflate;
     {
       // Said before anything is simulated: the file's size, and the memory the samples
-      // take (refused beyond the machine's): a chunk at a time, or the whole series with
-      // a scalar magnetometer (its eddy terms need it).
+      // take (refused beyond the machine's): two chunks at a time (one written while the
+      // next is simulated), or the whole series with a scalar magnetometer (its eddy
+      // terms need it).
       const double columns = 4 + 12 + 9 + 9 + (scalar ? 2 : 0);
       const double rows = static_cast<double>(n);
       const bool as_csv = format == RecordingFormat::kCsv;
       // CSV: a number in shortest round-trip form takes at most 24 characters and a
       // separator; HDF5: 8 bytes each, before compression.
       const double file_bytes = rows * columns * (as_csv ? 25.0 : 8.0);
-      const double held_rows = scalar ? rows : std::min(rows, static_cast<double>(ho.chunk_rows));
+      const double held_rows = scalar ? rows : std::min(rows, 2.0 * static_cast<double>(ho.chunk_rows));
       const double memory_bytes = held_rows * (static_cast<double>(sizeof(SimulatedSample)) + 8.0 * columns);
       std::string source;
       const double limit = MachineMemoryBytes(&source);
