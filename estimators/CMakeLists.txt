@@ -14,6 +14,7 @@ add_library(gradcomp_estimators
   lls.cpp
   uncertainty.cpp
   array_identifiability.cpp
+  array_model.cpp
   dipole_fit.cpp
   ellipsoid_fit.cpp
   versions.cpp

@@ -7,7 +7,8 @@ add_library(gradcomp_experiments_config
   config/trial_mode.cpp
   config/config.cpp
   config/sweep.cpp
-  config/estimator_specs.cpp)
+  config/estimator_specs.cpp
+  config/array_study_config.cpp)
 target_link_libraries(gradcomp_experiments_config
   PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus fmt::fmt
   PRIVATE gradcomp_warnings)
@@ -44,7 +45,8 @@ add_library(gradcomp_experiments_run
   run/mode_evaluation.cpp
   run/scalar_evaluation.cpp
   run/quiet_area_prior.cpp
-  run/model_analysis.cpp)
+  run/model_analysis.cpp
+  run/array_study.cpp)
 target_link_libraries(gradcomp_experiments_run
   PUBLIC gradcomp_experiments_results Threads::Threads
   PRIVATE gradcomp_warnings)

@@ -5,6 +5,7 @@ add_library(gradcomp_model
   localisation.cpp
   gradiometer.cpp
   array_geometry.cpp
+  array_simulator.cpp
   background.cpp
   vehicle.cpp
   compensation.cpp

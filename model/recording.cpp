@@ -48,7 +48,7 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
     o.assign(in.begin() + static_cast<std::ptrdiff_t>(first * width),
              in.begin() + static_cast<std::ptrdiff_t>((first + count) * width));
   };
-  copy(b_nT, out.b_nT, 12);
+  copy(b_nT, out.b_nT, BWidth());
   out.has_gref = has_gref, out.has_gtrue = has_gtrue, out.has_t = has_t,
   out.has_attitude = has_attitude;
   copy(gref, out.gref, 9);

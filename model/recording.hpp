@@ -19,10 +19,15 @@ namespace gradcomp {
 struct Recording {
   std::string source;  // file name, for messages
   std::size_t rows = 0;
-  // b1x,b1y,b1z,...,b4z per row (nT): rows x 12, row-major. Sensors beyond `sensors`
-  // (only with ReadOptions::min_sensors < 4) are absent from the file and hold NaN.
+  // b1x,b1y,b1z,...,bNz per row (nT): rows x BWidth(), row-major. Sensors beyond
+  // `sensors` (only with ReadOptions::min_sensors < 4) are absent from the file and hold
+  // NaN. The files read hold at most four sensors; recordings of more (up to
+  // kMaxArraySensors, model/array_geometry.hpp) are built in memory by the array
+  // simulator (model/array_simulator.hpp).
   std::vector<double> b_nT;
   int sensors = 4;  // vector sensors 1..sensors present
+  // Values per row of b_nT: 12 (four sensors, NaN beyond `sensors`), or 3 N for N > 4.
+  std::size_t BWidth() const { return 3 * static_cast<std::size_t>(sensors > 4 ? sensors : 4); }
   bool has_gref = false, has_gtrue = false, has_t = false, has_attitude = false;
   bool has_f = false;            // a scalar magnetometer column f_nT
   std::vector<double> f_nT;      // rows (nT)
@@ -54,8 +59,8 @@ struct Recording {
   std::vector<std::string> skipped;
   static constexpr std::size_t kSkippedListed = 10;
 
-  const double* Row(std::size_t s) const { return b_nT.data() + 12 * s; }
-  Vec3 B(std::size_t s, int sensor) const {  // sensor 0..3
+  const double* Row(std::size_t s) const { return b_nT.data() + BWidth() * s; }
+  Vec3 B(std::size_t s, int sensor) const {  // sensor 0..sensors - 1
     const double* p = Row(s) + 3 * sensor;
     return Vec3(p[0], p[1], p[2]);
   }

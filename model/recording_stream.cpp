@@ -281,7 +281,7 @@ Recording ReadRecordingChunked(const std::string& path, const ReadOptions& opt) 
     v.reserve(total * width);
     for (const auto& p : parts) v.insert(v.end(), (p.*member).begin(), (p.*member).end());
   };
-  append(&Recording::b_nT, 12);
+  append(&Recording::b_nT, rec.BWidth());
   append(&Recording::gref, 9);
   append(&Recording::gtrue, 9);
   append(&Recording::t_s, 1);

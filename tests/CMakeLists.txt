@@ -11,6 +11,7 @@ add_executable(gradcomp_model_tests
   model/test_localisation.cpp
   model/test_gradiometer.cpp
   model/test_array_geometry.cpp
+  model/test_array_simulator.cpp
   model/test_interference.cpp
   model/test_background.cpp
   model/test_trajectory.cpp
@@ -52,6 +53,7 @@ add_executable(gradcomp_experiments_tests
   experiments/test_dry_run_cli.cpp
   experiments/test_estimators_cli.cpp
   experiments/test_arrays_cli.cpp
+  experiments/test_array_study_cli.cpp
   experiments/test_streaming_cli.cpp
   experiments/test_experiment_checks.cpp
   experiments/test_units_and_rows_cli.cpp
@@ -72,6 +74,7 @@ add_executable(gradcomp_estimators_tests
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp
   estimators/test_array_identifiability.cpp
+  estimators/test_array_model.cpp
   estimators/test_faults.cpp
   estimators/test_dipole_fit.cpp
   estimators/test_models.cpp

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "model/array_geometry.hpp"
 #include "model/common.hpp"
 #include "model/rng.hpp"
 
@@ -94,6 +95,14 @@ inline Vec3 RandomUnit(Rng& rng) {
 }
 
 inline constexpr double kDeg = 3.14159265358979323846 / 180.0;  // radians per degree
+
+// A layout preset of baseline 1 m (model/array_geometry.hpp).
+inline ArrayGeometry PresetArray(ArrayLayout layout, bool centre = false) {
+  ArrayOptions o;
+  o.layout = layout;
+  o.centre = centre;
+  return ArrayGeometry::Build(o);
+}
 
 inline bool Contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;

@@ -10,6 +10,8 @@
 
 #include "estimators/array_identifiability.hpp"
 #include "experiments/cli/commands.hpp"
+#include "experiments/config/array_study_config.hpp"
+#include "experiments/run/array_study.hpp"
 #include "experiments/config/toml_reader.hpp"
 
 namespace gradcomp::cli {
@@ -24,6 +26,7 @@ struct ArraysArgs {
   double sigma_nT = 1.0;
   long long samples = 40;
   std::uint64_t seed = 19;
+  std::string experiment, out;  // the arrays study
 };
 
 int AxisIndex(const std::string& s, const std::string& where) {
@@ -39,41 +42,7 @@ ArrayOptions ReadArrayFile(const std::string& path) {
   const toml::table* a = t["array"].as_table();
   if (!a) throw InputError(fmt::format("{}: no [array] table; expected positions_m or layout", path));
   TomlReader r(*a, path, "array");
-  ArrayOptions o;
-  const bool has_positions = r.Has("positions_m"), has_layout = r.Has("layout");
-  if (has_positions == has_layout)
-    throw InputError(fmt::format("{}: [array] needs exactly one of positions_m = [[x, y, z], ...] ({} to {} sensors) "
-                                 "or layout = NAME",
-                                 path, kMinArraySensors, kMaxArraySensors));
-  if (has_positions) {
-    o.layout = ArrayLayout::kPositions;
-    const toml::array* list = r.Array("positions_m");
-    o.positions_m = *r.Vectors3("positions_m", list->size());
-    if (auto d = r.Integer("dimension")) {
-      if (*d < 0 || *d > 3) r.Fail("dimension", "1 (line), 2 (plane), 3 (volume) or 0 (inferred)");
-      o.dimension = static_cast<int>(*d);
-    }
-  } else {
-    try {
-      o.layout = ArrayLayoutFromString(*r.String("layout"));
-    } catch (const InputError& e) {
-      throw InputError(fmt::format("{}: {}", r.Where("layout"), e.what()));
-    }
-    o.baseline_m = r.Number("baseline_m", 1.0);
-    if (auto n = r.Integer("sensors")) {
-      if (*n < 0 || *n > kMaxArraySensors) r.Fail("sensors", fmt::format("{} to {}", kMinArraySensors, kMaxArraySensors));
-      o.sensors = static_cast<int>(*n);
-    }
-    o.centre = r.Bool("centre").value_or(false);
-    if (auto ax = r.String("axis")) o.axis = AxisIndex(*ax, r.Where("axis"));
-  }
-  r.RejectUnknown();
-  try {
-    o.Validate();
-  } catch (const InputError& e) {
-    throw InputError(fmt::format("{}: [array] {}", path, e.what()));
-  }
-  return o;
+  return ParseArrayOptions(r);
 }
 
 std::vector<ArrayOptions> DefaultPresets(double d) {
@@ -125,6 +94,23 @@ void Print(const ArrayGeometry& g, const std::vector<Vec3>& b1, double sigma) {
              RmsOver(g.FitTensorCovariance() * s2, g.Observability(), false));
 }
 
+// --experiment FILE --out DIR: the study; the options of the single analysis do not apply.
+int RunStudy(const ArraysArgs& a, const CLI::App& sub) {
+  if (a.experiment.empty()) throw InputError("--out goes with --experiment FILE");
+  if (a.out.empty()) throw InputError("--experiment: --out DIR is required (where the study's tables go)");
+  for (const char* opt : {"--layout", "--array", "--baseline-m", "--sensors", "--centre", "--axis", "--sigma",
+                          "--samples", "--seed"})
+    if (sub.count(opt) > 0)
+      throw InputError(fmt::format("{}: not with --experiment (the study file gives the arrays, noise and seed)", opt));
+  const ArrayStudyConfig cfg = LoadArrayStudy(a.experiment);
+  for (const std::string& w : cfg.warnings) fmt::print(stderr, "warning: {}\n", w);
+  const ArrayStudyResult result =
+      RunArrayStudy(cfg, [](const std::string& line) { fmt::print(stderr, "{}\n", line); });
+  WriteArrayStudy(cfg, result, a.out);
+  fmt::print("{}\nWrote {}/arrays.csv, geometries.csv and arrays.md\n", ArrayStudyTable(cfg, result), a.out);
+  return 0;
+}
+
 }  // namespace
 
 Runner AddArrays(CLI::App& app) {
@@ -145,8 +131,13 @@ Runner AddArrays(CLI::App& app) {
   sub->add_option("--samples", a->samples, "Random attitudes of the excitation the ranks are computed over")
       ->capture_default_str();
   sub->add_option("--seed", a->seed, "Seed of the excitation")->capture_default_str();
+  sub->add_option("--experiment", a->experiment,
+                  "Run an arrays study (experiments/arrays.toml): one vehicle and target seen by each [[geometry]], "
+                  "the per-baseline coefficients calibrated per mode, noise level and estimator; needs --out");
+  sub->add_option("--out", a->out, "--experiment: directory for arrays.csv, geometries.csv and arrays.md");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
+    if (!a->experiment.empty() || !a->out.empty()) return RunStudy(*a, *sub);
     if (!a->layout.empty() && !a->array.empty()) throw InputError("--layout and --array: give at most one");
     if (!(a->sigma_nT >= 0) || !std::isfinite(a->sigma_nT)) throw InputError("--sigma: expected a non-negative number of nT");
     if (a->samples < 4 || a->samples > 100000)

@@ -162,61 +162,6 @@ std::string KindsText(unsigned kinds) {
   return fmt::format("{}", fmt::join(names, ", "));
 }
 
-// swept_kinds: the kinds a [sweep] of trajectory.kind gives (KindMask), 0 without one:
-// a knob must apply to the kind or to one of them.
-TrajectoryConfig ParseTrajectory(TomlReader& r, unsigned swept_kinds) {
-  TrajectoryConfig c;
-  if (auto kind = r.String("kind")) {
-    try {
-      c.kind = TrajectoryKindFromString(*kind);
-    } catch (const InputError& e) {
-      throw InputError(fmt::format("{}: {}", r.Where("kind"), e.what()));
-    }
-  }
-  // A knob of another kind is an error, not silently ignored.
-  const unsigned kinds = MaskOf(c.kind) | swept_kinds;
-  for (const auto& knob : kTrajectoryKnobs)
-    if (r.Has(knob.key) && !(knob.kinds & kinds))
-      throw InputError(fmt::format("{}: does not apply to kind = \"{}\"{} (only to {}); remove it or change the kind",
-                                   r.Where(knob.key), ToString(c.kind),
-                                   swept_kinds ? fmt::format(" nor to the kinds of the sweep ({})", KindsText(swept_kinds))
-                                               : "",
-                                   KindsText(knob.kinds)));
-  // The numeric knobs of every kind (ranges checked by TrajectoryConfig::Validate).
-  static constexpr std::pair<const char*, double TrajectoryConfig::*> kNumbers[] = {
-      {"rate_hz", &TrajectoryConfig::rate_hz},
-      {"spread_m", &TrajectoryConfig::spread_m},
-      {"roll_amplitude_deg", &TrajectoryConfig::roll_amplitude_deg},
-      {"pitch_amplitude_deg", &TrajectoryConfig::pitch_amplitude_deg},
-      {"yaw_amplitude_deg", &TrajectoryConfig::yaw_amplitude_deg},
-      {"period_s", &TrajectoryConfig::period_s},
-      {"max_rate_deg_s", &TrajectoryConfig::max_rate_deg_s},
-      {"heading_deg", &TrajectoryConfig::heading_deg},
-      {"speed_mps", &TrajectoryConfig::speed_mps},
-      {"line_length_m", &TrajectoryConfig::line_length_m},
-      {"line_spacing_m", &TrajectoryConfig::line_spacing_m},
-      {"offset_m", &TrajectoryConfig::offset_m},
-      {"depth_m", &TrajectoryConfig::depth_m}};
-  for (const auto& [key, field] : kNumbers) c.*field = r.Number(key, c.*field);
-  static constexpr std::pair<const char*, int TrajectoryConfig::*> kCounts[] = {
-      {"cycles", &TrajectoryConfig::cycles}, {"lines", &TrajectoryConfig::lines}};
-  for (const auto& [key, field] : kCounts) {
-    if (auto v = r.Integer(key)) {
-      if (*v < 1 || *v > 1000000) r.Fail(key, "an integer from 1 to 1000000");
-      c.*field = static_cast<int>(*v);
-    }
-  }
-  if (auto v = r.Vector3("center_m")) c.center_m = *v;
-  if (auto b = r.Bool("alternate")) c.alternate = *b;
-  r.RejectUnknown();
-  try {
-    c.Validate("trajectory.");
-  } catch (const InputError& e) {
-    throw InputError(fmt::format("{}: {}", r.file(), e.what()));
-  }
-  return c;
-}
-
 // [scalar_magnetometer]: the vehicle's Tolles-Lawson interference on a scalar
 // magnetometer beside sensor 1 (Vehicle::ScalarMagnetometer) and its noise.
 Vehicle::ScalarMagnetometer ParseScalarMagnetometer(TomlReader& r, double& sigma_nT) {
@@ -331,6 +276,117 @@ PriorConfig ParsePrior(TomlReader& r) {
 
 }  // namespace
 
+// swept_kinds: the kinds a [sweep] of trajectory.kind gives (KindMask), 0 without one:
+// a knob must apply to the kind or to one of them.
+TrajectoryConfig ParseTrajectory(TomlReader& r, unsigned swept_kinds) {
+  TrajectoryConfig c;
+  if (auto kind = r.String("kind")) {
+    try {
+      c.kind = TrajectoryKindFromString(*kind);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: {}", r.Where("kind"), e.what()));
+    }
+  }
+  // A knob of another kind is an error, not silently ignored.
+  const unsigned kinds = MaskOf(c.kind) | swept_kinds;
+  for (const auto& knob : kTrajectoryKnobs)
+    if (r.Has(knob.key) && !(knob.kinds & kinds))
+      throw InputError(fmt::format("{}: does not apply to kind = \"{}\"{} (only to {}); remove it or change the kind",
+                                   r.Where(knob.key), ToString(c.kind),
+                                   swept_kinds ? fmt::format(" nor to the kinds of the sweep ({})", KindsText(swept_kinds))
+                                               : "",
+                                   KindsText(knob.kinds)));
+  // The numeric knobs of every kind (ranges checked by TrajectoryConfig::Validate).
+  static constexpr std::pair<const char*, double TrajectoryConfig::*> kNumbers[] = {
+      {"rate_hz", &TrajectoryConfig::rate_hz},
+      {"spread_m", &TrajectoryConfig::spread_m},
+      {"roll_amplitude_deg", &TrajectoryConfig::roll_amplitude_deg},
+      {"pitch_amplitude_deg", &TrajectoryConfig::pitch_amplitude_deg},
+      {"yaw_amplitude_deg", &TrajectoryConfig::yaw_amplitude_deg},
+      {"period_s", &TrajectoryConfig::period_s},
+      {"max_rate_deg_s", &TrajectoryConfig::max_rate_deg_s},
+      {"heading_deg", &TrajectoryConfig::heading_deg},
+      {"speed_mps", &TrajectoryConfig::speed_mps},
+      {"line_length_m", &TrajectoryConfig::line_length_m},
+      {"line_spacing_m", &TrajectoryConfig::line_spacing_m},
+      {"offset_m", &TrajectoryConfig::offset_m},
+      {"depth_m", &TrajectoryConfig::depth_m}};
+  for (const auto& [key, field] : kNumbers) c.*field = r.Number(key, c.*field);
+  static constexpr std::pair<const char*, int TrajectoryConfig::*> kCounts[] = {
+      {"cycles", &TrajectoryConfig::cycles}, {"lines", &TrajectoryConfig::lines}};
+  for (const auto& [key, field] : kCounts) {
+    if (auto v = r.Integer(key)) {
+      if (*v < 1 || *v > 1000000) r.Fail(key, "an integer from 1 to 1000000");
+      c.*field = static_cast<int>(*v);
+    }
+  }
+  if (auto v = r.Vector3("center_m")) c.center_m = *v;
+  if (auto b = r.Bool("alternate")) c.alternate = *b;
+  r.RejectUnknown();
+  try {
+    c.Validate("trajectory.");
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", r.file(), e.what()));
+  }
+  return c;
+}
+
+
+EstimatorsConfig ParseEstimators(const toml::table& est, TomlReader& r) {
+  EstimatorsConfig out;
+  if (auto names = r.Strings("names")) out.names = *names;
+  for (const auto& [k, v] : est) {
+    const std::string key(k.str());
+    if (key == "names") continue;
+    r.MarkUsed(key);
+    const toml::table* opts = v.as_table();
+    if (!opts) r.Fail(key, "a table of options for estimator '" + key + "'");
+    out.options[key] = *opts;
+  }
+  return out;
+}
+
+EarthField ParseBackground(TomlReader& r, std::vector<std::string>& warnings) {
+  EarthField e;
+  e.intensity_nT = r.Number("intensity_nT", e.intensity_nT);
+  if (!(e.intensity_nT >= 0) || e.intensity_nT > 1e6) r.Fail("intensity_nT", "a field intensity from 0 to 1e6 nT");
+  CheckValue(r, "intensity_nT", Quantity::kEarthField_nT, e.intensity_nT, warnings);
+  e.inclination_deg = r.Number("inclination_deg", e.inclination_deg);
+  if (std::fabs(e.inclination_deg) > 90) r.Fail("inclination_deg", "an angle from -90 to 90 degrees");
+  e.declination_deg = r.Number("declination_deg", e.declination_deg);
+  r.RejectUnknown();
+  return e;
+}
+
+std::vector<Dipole> ParseTargets(const toml::array& targets, const std::string& file,
+                                 std::vector<std::string>& warnings) {
+  std::vector<Dipole> out;
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    const toml::table* t = targets[i].as_table();
+    const std::string prefix = fmt::format("target[{}]", i);
+    if (!t) throw InputError(fmt::format("{}: {}: expected a table [[target]]", file, prefix));
+    TomlReader r(*t, file, prefix);
+    Dipole d;
+    auto pos = r.Vector3("position_m");
+    auto mom = r.Vector3("moment_Am2");
+    if (!pos || !mom) {
+      r.RejectUnknown();  // a mistyped key first: "did you mean"
+      throw InputError(fmt::format("{}: {}: needs position_m = [x, y, z] (m) and moment_Am2 = "
+                                   "[mx, my, mz] (A m^2)",
+                                   file, prefix));
+    }
+    if (pos->cwiseAbs().maxCoeff() > 1e6) r.Fail("position_m", "coordinates within 1e6 m");
+    if (mom->cwiseAbs().maxCoeff() > 1e12) r.Fail("moment_Am2", "components within 1e12 A m^2");
+    d.position_m = *pos;
+    d.moment_Am2 = *mom;
+    CheckValue(r, "moment_Am2", Quantity::kMoment_Am2, mom->norm(), warnings);
+    r.RejectUnknown();
+    out.push_back(d);
+  }
+  return out;
+}
+
+
 std::uint64_t ParseSeed(std::string_view text, const std::string& what) {
   std::uint64_t v = 0;
   const char* const end = text.data() + text.size();
@@ -421,41 +477,9 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
 
   if (const toml::table* bg = top.Table("background")) {
     TomlReader r(*bg, file, "background");
-    auto& e = cfg.scenario.background;
-    e.intensity_nT = r.Number("intensity_nT", e.intensity_nT);
-    if (!(e.intensity_nT >= 0) || e.intensity_nT > 1e6)
-      r.Fail("intensity_nT", "a field intensity from 0 to 1e6 nT");
-    CheckValue(r, "intensity_nT", Quantity::kEarthField_nT, e.intensity_nT, cfg.warnings);
-    e.inclination_deg = r.Number("inclination_deg", e.inclination_deg);
-    if (std::fabs(e.inclination_deg) > 90) r.Fail("inclination_deg", "an angle from -90 to 90 degrees");
-    e.declination_deg = r.Number("declination_deg", e.declination_deg);
-    r.RejectUnknown();
+    cfg.scenario.background = ParseBackground(r, cfg.warnings);
   }
-
-  if (const toml::array* targets = top.Array("target")) {
-    for (std::size_t i = 0; i < targets->size(); ++i) {
-      const toml::table* t = (*targets)[i].as_table();
-      const std::string prefix = fmt::format("target[{}]", i);
-      if (!t) throw InputError(fmt::format("{}: {}: expected a table [[target]]", file, prefix));
-      TomlReader r(*t, file, prefix);
-      Dipole d;
-      auto pos = r.Vector3("position_m");
-      auto mom = r.Vector3("moment_Am2");
-      if (!pos || !mom) {
-        r.RejectUnknown();  // a mistyped key first: "did you mean"
-        throw InputError(fmt::format("{}: {}: needs position_m = [x, y, z] (m) and moment_Am2 = "
-                                     "[mx, my, mz] (A m^2)",
-                                     file, prefix));
-      }
-      if (pos->cwiseAbs().maxCoeff() > 1e6) r.Fail("position_m", "coordinates within 1e6 m");
-      if (mom->cwiseAbs().maxCoeff() > 1e12) r.Fail("moment_Am2", "components within 1e12 A m^2");
-      d.position_m = *pos;
-      d.moment_Am2 = *mom;
-      CheckValue(r, "moment_Am2", Quantity::kMoment_Am2, mom->norm(), cfg.warnings);
-      r.RejectUnknown();
-      cfg.scenario.targets.push_back(d);
-    }
-  }
+  if (const toml::array* targets = top.Array("target")) cfg.scenario.targets = ParseTargets(*targets, file, cfg.warnings);
 
   if (const toml::table* tr = top.Table("trajectory")) {
     TomlReader r(*tr, file, "trajectory");
@@ -626,15 +650,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
 
   if (const toml::table* est = top.Table("estimators")) {
     TomlReader r(*est, file, "estimators");
-    if (auto names = r.Strings("names")) cfg.estimators.names = *names;
-    for (const auto& [k, v] : *est) {
-      const std::string key(k.str());
-      if (key == "names") continue;
-      r.MarkUsed(key);
-      const toml::table* opts = v.as_table();
-      if (!opts) r.Fail(key, "a table of options for estimator '" + key + "'");
-      cfg.estimators.options[key] = *opts;
-    }
+    cfg.estimators = ParseEstimators(*est, r);
   }
 
   if (const toml::table* sw = top.Table("sweep")) cfg.sweep = *sw;

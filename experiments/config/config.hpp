@@ -117,6 +117,19 @@ ExperimentConfig LoadExperiment(const std::string& path, const std::string& mode
 // apply to the kind or to one of the kinds the sweep gives it) and are not repeated.
 ExperimentConfig ParseExperiment(const toml::table& table, const std::string& file, bool sweep_point = false);
 
+class TomlReader;  // experiments/config/toml_reader.hpp
+// The tables an experiment shares with the arrays study (experiments/run/array_study.hpp):
+// [background], the [[target]] list and [trajectory]. Implausible values append to
+// `warnings`; impossible ones are InputError naming file, line and key. swept_kinds:
+// the trajectory kinds a [sweep] gives (0 without one), so that a knob of one of them
+// is accepted.
+EarthField ParseBackground(TomlReader& r, std::vector<std::string>& warnings);
+std::vector<Dipole> ParseTargets(const toml::array& targets, const std::string& file,
+                                 std::vector<std::string>& warnings);
+TrajectoryConfig ParseTrajectory(TomlReader& r, unsigned swept_kinds = 0);
+// [estimators]: names = [...] and an options table per estimator (r reads `est`).
+EstimatorsConfig ParseEstimators(const toml::table& est, TomlReader& r);
+
 // Reads the [array] table of any TOML file (an experiment file works as one).
 Gradiometer LoadArray(const std::string& path);
 Gradiometer ParseArray(const toml::table& array_table, const std::string& file,

@@ -29,31 +29,37 @@ std::string NodeText(const toml::node& n) {
 
 std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg) {
   const EstimatorRegistry& reg = DefaultRegistry();
-  const auto& names = cfg.estimators.names.empty() ? DefaultEstimatorNames() : cfg.estimators.names;
-  for (const auto& entry : cfg.estimators.options)
-    if (std::find(names.begin(), names.end(), entry.first) == names.end())
-      throw InputError(fmt::format("{}: [estimators.\"{}\"] has options but '{}' is not in estimators.names",
-                                   cfg.file, entry.first, entry.first));
   if (cfg.prior && !reg.Contains(cfg.prior->estimator))
     throw InputError(fmt::format("{}: prior.estimator: unknown estimator '{}'; valid names: {}", cfg.file,
                                  cfg.prior->estimator, reg.ValidNamesText()));
+  return BuildEstimatorSpecs(cfg.estimators, cfg.file, BoundsOf(cfg.calibration.bounds), cfg.time_budget_s);
+}
+
+std::vector<EstimatorSpec> BuildEstimatorSpecs(const EstimatorsConfig& est, const std::string& file,
+                                               const Bounds& bounds, double time_budget_s) {
+  const EstimatorRegistry& reg = DefaultRegistry();
+  const auto& names = est.names.empty() ? DefaultEstimatorNames() : est.names;
+  for (const auto& entry : est.options)
+    if (std::find(names.begin(), names.end(), entry.first) == names.end())
+      throw InputError(fmt::format("{}: [estimators.\"{}\"] has options but '{}' is not in estimators.names",
+                                   file, entry.first, entry.first));
   std::vector<EstimatorSpec> specs;
   for (const auto& name : names) {
     if (!reg.Contains(name))
-      throw InputError(fmt::format("{}: estimators.names: unknown estimator '{}'; valid names: {}", cfg.file, name,
+      throw InputError(fmt::format("{}: estimators.names: unknown estimator '{}'; valid names: {}", file, name,
                                    reg.ValidNamesText()));
     const auto estimator = reg.Create(name);  // unknown family members throw here
     for (const auto& s : specs)
-      if (s.name == name) throw InputError(fmt::format("{}: estimators.names: '{}' listed twice", cfg.file, name));
+      if (s.name == name) throw InputError(fmt::format("{}: estimators.names: '{}' listed twice", file, name));
     EstimatorSpec spec;
     spec.name = name;
-    spec.options.bounds = BoundsOf(cfg.calibration.bounds);
-    spec.options.time_budget_s = cfg.time_budget_s;
-    auto it = cfg.estimators.options.find(name);
-    if (it != cfg.estimators.options.end()) {
+    spec.options.bounds = bounds;
+    spec.options.time_budget_s = time_budget_s;
+    auto it = est.options.find(name);
+    if (it != est.options.end()) {
       for (const auto& [k, v] : it->second) {
         const std::string key(k.str());
-        const std::string where = fmt::format("{}: estimators.\"{}\".{}", cfg.file, name, key);
+        const std::string where = fmt::format("{}: estimators.\"{}\".{}", file, name, key);
         std::string text;
         try {
           text = NodeText(v);
@@ -76,7 +82,7 @@ std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg) {
     try {
       estimator->CheckOptions(spec.options);  // every setting, typed, without solving
     } catch (const InputError& e) {
-      throw InputError(fmt::format("{}: [estimators.\"{}\"]: {}", cfg.file, name, e.what()));
+      throw InputError(fmt::format("{}: [estimators.\"{}\"]: {}", file, name, e.what()));
     }
     specs.push_back(std::move(spec));
   }

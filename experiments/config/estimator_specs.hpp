@@ -24,5 +24,9 @@ struct EstimatorSpec {
 // Throws InputError for an unknown estimator (prior.estimator too) or an invalid option
 // or setting.
 std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg);
+// The same from an [estimators] table of any file (the arrays study), with the bounds
+// and time budget every spec starts from.
+std::vector<EstimatorSpec> BuildEstimatorSpecs(const EstimatorsConfig& est, const std::string& file,
+                                               const Bounds& bounds, double time_budget_s);
 
 }  // namespace gradcomp

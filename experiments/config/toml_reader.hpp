@@ -40,6 +40,7 @@ class TomlReader {
   std::string Where(const std::string& key) const;
   std::string Path(const std::string& key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
   const std::string& file() const { return file_; }
+  const std::string& prefix() const { return prefix_; }
 
   [[noreturn]] void Fail(const std::string& key, const std::string& expected) const;
 

@@ -1,0 +1,128 @@
+// `gradcomp arrays --experiment`: the arrays study end to end on a tiny file (the table
+// and files it writes, the exact cases against what the model says on paper) and bad
+// study files refused with exit 2, naming file and key, and nothing written.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+#include <sstream>
+
+#include "cli_support.hpp"
+#include "test_support.hpp"
+
+namespace gradcomp {
+namespace {
+
+using test::Contains;
+using test::RunCli;
+using test::RunCliBoth;
+
+// No target, a uniform field: the reference mode's model is exact.
+constexpr const char* kTinyStudy = R"(name = "tiny"
+seed = 3
+samples = 60
+validation_samples = 20
+noise_nT = [0.0]
+[[geometry]]
+layout = "trirectangular"
+[[geometry]]
+layout = "axial"
+[[source]]
+position_m = [-2.5, 0.2, 0.3]
+polarisability_m3 = 0.3
+moment_Am2 = [0.6, 0.2, -0.3]
+[trajectory]
+kind = "random_attitude"
+[estimators]
+names = ["lls", "ceres"]
+)";
+
+// arrays.csv as maps from column name to value, one per row.
+std::vector<std::map<std::string, std::string>> ReadRows(const std::string& path) {
+  std::istringstream in(test::ReadFile(path));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  std::stringstream h(line);
+  for (std::string n; std::getline(h, n, ',');) names.push_back(n);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    std::stringstream l(line);
+    std::map<std::string, std::string> row;
+    std::size_t c = 0;
+    for (std::string v; std::getline(l, v, ',');) row[names.at(c++)] = v;
+    EXPECT_EQ(c, names.size()) << line;
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(ArrayStudyCli, TinyStudyWritesItsTablesAndTheExactCasesAreExact) {
+  test::TempDir dir;
+  const std::string cwd = dir.path().string();
+  test::WriteFile(dir.File("tiny.toml"), kTinyStudy);
+  std::string out;
+  ASSERT_EQ(RunCli(cwd, "arrays --experiment tiny.toml --out res", &out).status, 0) << out;
+  EXPECT_TRUE(Contains(out, "| trirectangular | 4 |")) << out;
+  EXPECT_TRUE(Contains(out, "| axial | 2 | Gxx Gyx Gzx | Gxy Gxz | constraint | 0 of 12 |")) << out;
+  for (const char* f : {"arrays.csv", "geometries.csv", "arrays.md"})
+    EXPECT_TRUE(std::filesystem::exists(dir.File(std::string("res/") + f))) << f;
+  const auto rows = ReadRows(dir.File("res/arrays.csv"));
+  ASSERT_EQ(rows.size(), 2u * 2u * 2u);  // geometries x modes x estimators
+  for (const auto& r : rows) {
+    const double achievable = std::stod(r.at("achievable_tensor_pct")), reached = std::stod(r.at("reached_tensor_pct"));
+    if (r.at("mode") == "reference") {
+      // Every coefficient identified, the model exact, no noise: all compensated.
+      EXPECT_EQ(r.at("rank"), r.at("unknowns"));
+      EXPECT_GT(reached, 99.9999) << r.at("geometry") << " " << r.at("estimator");
+      EXPECT_NEAR(achievable, 100.0, 1e-6);
+    } else if (r.at("geometry") == "axial") {
+      EXPECT_EQ(r.at("status"), "no-equations");
+      EXPECT_EQ(r.at("rank"), "0");
+      EXPECT_NEAR(reached, 0.0, 1e-9);  // nothing estimated, nothing removed
+    } else {
+      // The seed's 16 of 36; lls is the minimum-norm estimate, the achievable one.
+      EXPECT_EQ(r.at("rank"), "16");
+      EXPECT_EQ(r.at("equations_per_sample"), "4");
+      if (r.at("estimator") == "lls") {
+        EXPECT_NEAR(reached, achievable, 1e-3);
+      }
+      EXPECT_LT(achievable, 99.0);  // the constraint mode cannot see everything
+    }
+  }
+  EXPECT_TRUE(Contains(test::ReadFile(dir.File("res/geometries.csv")), "axial,2,1,Gxx Gyx Gzx,Gxy Gxz,Gyy - Gzz; Gyz + Gzy,"));
+}
+
+TEST(ArrayStudyCli, BadStudyFilesExit2NamingTheKeyAndWriteNothing) {
+  test::TempDir dir;
+  const std::string cwd = dir.path().string();
+  const std::string tiny = kTinyStudy;
+  const auto expect_refused = [&](const std::string& text, const std::string& args, const std::string& needle) {
+    test::WriteFile(dir.File("bad.toml"), text);
+    std::string out;
+    const auto r = RunCliBoth(cwd, args, &out);
+    EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
+    EXPECT_TRUE(Contains(r.err, needle)) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.File("res"))) << args;
+  };
+  const std::string run = "arrays --experiment bad.toml --out res";
+  std::string t = tiny;
+  expect_refused(t.replace(t.find("layout = \"axial\""), 16, "layout = \"axial\"\nbaseline = 2"), run,
+                 "bad.toml:10: unknown key 'geometry[1].baseline'");
+  t = tiny;
+  expect_refused(t.replace(t.find("[-2.5, 0.2, 0.3]"), 16, "[-0.2, -0.25, -0.25]"), run, "from sensor");
+  t = tiny;
+  expect_refused(t.replace(t.find("noise_nT = [0.0]"), 16, "noise_nT = [-1.0]"), run, "bad.toml:5: noise_nT");
+  t = tiny;
+  expect_refused(t.replace(t.find("names = [\"lls\", \"ceres\"]"), 24, "names = [\"lls\", \"simplex\"]"), run,
+                 "unknown estimator 'simplex'");
+  expect_refused(tiny, "arrays --experiment bad.toml", "--out DIR is required");
+  expect_refused(tiny, "arrays --experiment bad.toml --out res --layout cube", "--layout: not with --experiment");
+  t = tiny;
+  expect_refused(t.replace(t.find("[[geometry]]\nlayout = \"trirectangular\""), 38,
+                           "[[geometry]]\npositions_m = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]\ndimension = 3"),
+                 run, "degenerate array geometry");
+}
+
+}  // namespace
+}  // namespace gradcomp

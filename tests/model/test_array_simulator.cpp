@@ -1,0 +1,130 @@
+// The N-sensor simulator and its hull vehicle (model/array_simulator.hpp): the induced
+// field against the dipole of the source's magnetisation, the per-baseline coefficients
+// derived on paper against the simulated readings, the shared poses of arrays flown on
+// one seed, recordings of more than four sensors, and sources too close refused.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "model/array_simulator.hpp"
+#include "model/rng.hpp"
+#include "test_support.hpp"
+
+namespace gradcomp {
+namespace {
+
+using test::Contains;
+using test::InputErrorMessage;
+using test::RelErr;
+
+HullVehicle TwoSourceHull() {
+  HullVehicle v;
+  v.sources.push_back({Vec3(-2.5, 0.2, 0.3), 0.3, Vec3(0.6, 0.2, -0.3)});
+  v.sources.push_back({Vec3(0.2, 2.1, -0.4), 0.1, Vec3::Zero()});
+  return v;
+}
+
+ArrayScenario ScenarioOf(const ArrayGeometry& g, double sigma_nT) {
+  ArrayScenario sc;
+  sc.positions_m = PlaceArray(g, Vec3::Zero());
+  sc.vehicle = TwoSourceHull();
+  sc.targets = {Dipole{Vec3(0, 0, 15), Vec3(2e4, 1e4, 5e4)}};
+  sc.trajectory.spread_m = 2.0;
+  sc.sigma_nT = sigma_nT;
+  return sc;
+}
+
+TEST(ArraySimulator, InducedFieldIsTheDipoleOfTheSourcesMagnetisation) {
+  // A soft-iron body of polarisability alpha in field B carries m = alpha B / mu0: its
+  // field at p (model/dipole.hpp, mu0 / 4pi (3 (m.u) u - m) / r^3) must be K(p) B.
+  HullVehicle v;
+  v.sources.push_back({Vec3(1.0, -2.0, 0.5), 0.4, Vec3::Zero()});
+  Rng rng(7);
+  const double mu0 = 4e-7 * kPi;
+  for (int k = 0; k < 20; ++k) {
+    const Vec3 p = test::RandomVec(rng, 1.0), b_nT = 5e4 * test::RandomUnit(rng);
+    const Mat3 kp = v.InducedAt(p);
+    const Vec3 m_Am2 = 0.4 * b_nT * 1e-9 / mu0;
+    const Vec3 expected = DipoleField_nT(Dipole{v.sources[0].position_m, m_Am2}, p);
+    EXPECT_LT(RelErr(Vec3(kp * b_nT), expected), 1e-12);
+    EXPECT_LT((kp - kp.transpose()).norm(), 1e-15 * kp.norm());  // symmetric
+    EXPECT_LT(std::abs(kp.trace()), 1e-15 * kp.norm());           // traceless (source-free)
+  }
+}
+
+TEST(ArraySimulator, PerBaselineCoefficientsAsDerivedReproduceTheReadings) {
+  // Noise-free: d_i - d_clean,i = k_i1 B_1' + b_i1 exactly, with k_i1 = (K_i - K_1)
+  // (I + K_1)^-1 and b_i1 = B^h_i - B^h_1 - k_i1 B^h_1 (the header's derivation).
+  const ArrayGeometry g = test::PresetArray(ArrayLayout::kCube);
+  const ArrayScenario sc = ScenarioOf(g, 0.0);
+  const Eigen::VectorXd theta = TrueArrayCoefficients(sc.vehicle, sc.positions_m);
+  ASSERT_EQ(theta.size(), 12 * 7);
+  const int m = 7;
+  double worst = 0, scale = 0;
+  for (const ArraySample& s : SimulateArray(sc, 50, 3)) {
+    for (int i = 1; i < 8; ++i)
+      for (int r = 0; r < 3; ++r) {
+        const double interference = (s.b_nT[static_cast<std::size_t>(i)][r] - s.b_nT[0][r]) -
+                                    (s.clean_nT[static_cast<std::size_t>(i)][r] - s.clean_nT[0][r]);
+        double model = theta[9 * m + m * r + (i - 1)];
+        for (int c = 0; c < 3; ++c) model += theta[3 * m * r + 3 * (i - 1) + c] * s.b_nT[0][c];
+        worst = std::max(worst, std::abs(interference - model));
+        scale = std::max(scale, std::abs(interference));
+      }
+  }
+  EXPECT_GT(scale, 1.0);  // the hull interferes by more than 1 nT
+  EXPECT_LT(worst, 1e-9 * scale);
+}
+
+TEST(ArraySimulator, ArraysOnOneSeedFlyTheSamePosesAndNoiseMovesNothingElse) {
+  const ArrayScenario a = ScenarioOf(test::PresetArray(ArrayLayout::kTrirectangular), 0.0);
+  const ArrayScenario b = ScenarioOf(test::PresetArray(ArrayLayout::kCross, true), 1.0);
+  const std::vector<ArraySample> sa = SimulateArray(a, 30, 11), sb = SimulateArray(b, 30, 11);
+  ArrayScenario a_noisy = a;
+  a_noisy.sigma_nT = 1.0;
+  const std::vector<ArraySample> sn = SimulateArray(a_noisy, 30, 11);
+  double noise2 = 0;
+  for (std::size_t s = 0; s < sa.size(); ++s) {
+    EXPECT_EQ(sa[s].pose.body_to_ned, sb[s].pose.body_to_ned);
+    EXPECT_EQ(sa[s].pose.position_m, sb[s].pose.position_m);
+    EXPECT_EQ(sa[s].clean_nT[0], sn[s].clean_nT[0]);
+    for (std::size_t i = 0; i < 4; ++i) noise2 += (sn[s].b_nT[i] - sa[s].b_nT[i]).squaredNorm();
+  }
+  EXPECT_NEAR(std::sqrt(noise2 / (30.0 * 12.0)), 1.0, 0.15);  // sigma per axis
+}
+
+TEST(ArraySimulator, RecordingsHoldMoreThanFourSensors) {
+  const ArrayGeometry g = test::PresetArray(ArrayLayout::kCube);
+  const std::vector<ArraySample> samples = SimulateArray(ScenarioOf(g, 0.5), 10, 5);
+  const Recording rec = ToArrayRecording(samples, g, "cube");
+  EXPECT_EQ(rec.sensors, 8);
+  EXPECT_EQ(rec.BWidth(), 24u);
+  ASSERT_EQ(rec.b_nT.size(), 240u);
+  for (std::size_t s = 0; s < 10; ++s)
+    for (int i = 0; i < 8; ++i) EXPECT_EQ(rec.B(s, i), samples[s].b_nT[static_cast<std::size_t>(i)]);
+  const Recording part = rec.Slice(4, 3);
+  EXPECT_EQ(part.B(1, 7), rec.B(5, 7));
+  // gref_*: the generalised difference algorithm on the clean fields, close to the
+  // analytic tensor at the centroid for a target 15 m away (curvature over 1 m).
+  for (std::size_t s = 0; s < 10; ++s) EXPECT_LT(RelErr(rec.Gref(s), rec.Gtrue(s)), 0.15);
+  // Fewer than four sensors keep the four-sensor width, NaN beyond.
+  const ArrayGeometry pair = test::PresetArray(ArrayLayout::kAxial);
+  const Recording two = ToArrayRecording(SimulateArray(ScenarioOf(pair, 0.0), 3, 5), pair, "axial");
+  EXPECT_EQ(two.BWidth(), 12u);
+  EXPECT_TRUE(std::isnan(two.B(2, 3)[0]));
+  EXPECT_TRUE(two.B(2, 1).allFinite());
+}
+
+TEST(ArraySimulator, SourcesTooCloseOrUnphysicalAreRefused) {
+  const ArrayGeometry g = test::PresetArray(ArrayLayout::kCube);
+  HullVehicle v;
+  v.sources.push_back({Vec3(0.55, 0.5, 0.5), 0.1, Vec3::Zero()});  // 0.05 m from the cube's corner
+  const std::string msg = InputErrorMessage([&] { v.Validate("hull", PlaceArray(g, Vec3::Zero())); });
+  EXPECT_TRUE(Contains(msg, "hull source 1")) << msg;
+  EXPECT_TRUE(Contains(msg, "from sensor 8")) << msg;
+  v.sources[0] = {Vec3(3, 0, 0), -0.1, Vec3::Zero()};
+  EXPECT_TRUE(Contains(InputErrorMessage([&] { v.Validate("hull", PlaceArray(g, Vec3::Zero())); }), "polarisability_m3"));
+}
+
+}  // namespace
+}  // namespace gradcomp
