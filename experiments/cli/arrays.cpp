@@ -4,6 +4,7 @@
 // per-baseline coefficients out of their 12 (N - 1) unknowns over a rich seeded
 // excitation (estimators/array_identifiability.hpp), and the fused tensor's noise.
 #include <cmath>
+#include <filesystem>
 #include <fmt/format.h>
 #include <memory>
 #include <optional>
@@ -11,6 +12,7 @@
 #include "estimators/array_identifiability.hpp"
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/array_study_config.hpp"
+#include "experiments/results/output_guard.hpp"
 #include "experiments/run/array_study.hpp"
 #include "experiments/config/toml_reader.hpp"
 
@@ -103,11 +105,13 @@ int RunStudy(const ArraysArgs& a, const CLI::App& sub) {
     if (sub.count(opt) > 0)
       throw InputError(fmt::format("{}: not with --experiment (the study file gives the arrays, noise and seed)", opt));
   const ArrayStudyConfig cfg = LoadArrayStudy(a.experiment);
+  for (const char* f : kArrayStudyFiles)
+    RefuseOverwrite({"--out", (std::filesystem::path(a.out) / f).string()}, {{"the study file", a.experiment}});
   for (const std::string& w : cfg.warnings) fmt::print(stderr, "warning: {}\n", w);
   const ArrayStudyResult result =
       RunArrayStudy(cfg, [](const std::string& line) { fmt::print(stderr, "{}\n", line); });
   WriteArrayStudy(cfg, result, a.out);
-  fmt::print("{}\nWrote {}/arrays.csv, geometries.csv and arrays.md\n", ArrayStudyTable(cfg, result), a.out);
+  fmt::print("{}\nWrote {}/summary.csv, geometries.csv and arrays.md\n", ArrayStudyTable(cfg, result), a.out);
   return 0;
 }
 
@@ -134,7 +138,7 @@ Runner AddArrays(CLI::App& app) {
   sub->add_option("--experiment", a->experiment,
                   "Run an arrays study (experiments/arrays.toml): one vehicle and target seen by each [[geometry]], "
                   "the per-baseline coefficients calibrated per mode, noise level and estimator; needs --out");
-  sub->add_option("--out", a->out, "--experiment: directory for arrays.csv, geometries.csv and arrays.md");
+  sub->add_option("--out", a->out, "--experiment: directory for summary.csv, geometries.csv and arrays.md");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
     if (!a->experiment.empty() || !a->out.empty()) return RunStudy(*a, *sub);

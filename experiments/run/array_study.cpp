@@ -175,9 +175,9 @@ std::string ArrayStudyTable(const ArrayStudyConfig& cfg, const ArrayStudyResult&
   for (double s : cfg.noise_nT) noise = std::max(noise, s);
   std::string t = fmt::format("| array | N | measures | infers | mode | rank | achievable | ");
   for (const EstimatorSpec& e : cfg.estimators) t += fmt::format("{} at {:g} nT | ", e.name, noise);
-  t += "bound b (nT at 1 nT) |\n|---|---|---|---|---|---|---|";
+  t += "bound on b (nT) | tensor noise (nT/m) |\n|---|---|---|---|---|---|---|";
   for (std::size_t i = 0; i < cfg.estimators.size(); ++i) t += "---|";
-  t += "---|\n";
+  t += "---|---|\n";
   for (const ArrayStudyGeometry& g : result.geometries)
     for (Mode mode : cfg.modes) {
       const ArrayStudyRow* first = nullptr;
@@ -188,12 +188,14 @@ std::string ArrayStudyTable(const ArrayStudyConfig& cfg, const ArrayStudyResult&
           reached.push_back(&r);
         }
       if (!first) continue;
+      const std::vector<std::string> measured = g.observability.Components(ComponentStatus::kMeasured);
       t += fmt::format("| {} | {} | {} | {} | {} | {} of {} | {:.1f}% | ", g.name, g.sensors,
-                       Join(g.observability.Components(ComponentStatus::kMeasured), "-"),
+                       measured.size() == 9 ? std::string("all nine") : Join(measured, "-"),
                        Join(g.observability.Components(ComponentStatus::kInferred), "-"), ToString(mode), first->rank,
                        first->unknowns, first->achievable_tensor_pct);
       for (const ArrayStudyRow* r : reached) t += fmt::format("{:.1f}% | ", r->reached_tensor_pct);
-      t += first->equations_per_sample > 0 ? fmt::format("{:.3g} |\n", first->crlb_b_rms_nT_1nT) : "- |\n";
+      t += first->equations_per_sample > 0 ? fmt::format("{:.3g} | ", first->crlb_b_rms_nT_1nT) : "- | ";
+      t += fmt::format("{:.3g} |\n", g.tensor_noise_nT_m);
     }
   return t;
 }
@@ -214,14 +216,16 @@ void WriteArrayStudy(const ArrayStudyConfig& cfg, const ArrayStudyResult& result
                        Join(g.observability.unobservable_combinations, "", "; "), g.tensor_noise_nT_m);
   const std::string md = fmt::format("# {}: arrays study\n\nFrom `{}` (seed {}, {} calibration and {} validation samples "
                                      "per case). Tensor compensation in % of the interference in the fitted symmetric "
-                                     "traceless tensor; rank of the mode out of the 12 (N - 1) unknowns.\n\n{}",
+                                     "traceless tensor; rank of the mode out of the 12 (N - 1) unknowns; the bound on "
+                                     "b (rms over the b_i1 the mode identifies) and the fitted tensor's noise (square "
+                                     "root of the trace of its covariance) per 1 nT of sensor noise.\n\n{}",
                                      cfg.name, std::filesystem::path(cfg.file).filename().string(), cfg.seed,
                                      cfg.samples, cfg.validation_samples, ArrayStudyTable(cfg, result));
   std::filesystem::create_directories(out_dir);
   const std::filesystem::path dir(out_dir);
-  WriteFileAtomically((dir / "arrays.csv").string(), csv);
-  WriteFileAtomically((dir / "geometries.csv").string(), geo);
-  WriteFileAtomically((dir / "arrays.md").string(), md);
+  const std::string* contents[] = {&csv, &geo, &md};  // kArrayStudyFiles' order
+  for (std::size_t i = 0; i < std::size(kArrayStudyFiles); ++i)
+    WriteFileAtomically((dir / kArrayStudyFiles[i]).string(), *contents[i]);
 }
 
 }  // namespace gradcomp

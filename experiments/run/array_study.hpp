@@ -57,12 +57,14 @@ struct ArrayStudyResult {
 // progress (may be empty): one line per case as it finishes.
 ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<void(const std::string&)>& progress);
 
-// arrays.csv (one row per case), geometries.csv (what each geometry sees) and arrays.md
+// The files WriteArrayStudy writes.
+inline constexpr const char* kArrayStudyFiles[] = {"summary.csv", "geometries.csv", "arrays.md"};
+// summary.csv (one row per case), geometries.csv (what each geometry sees) and arrays.md
 // (the README table) in out_dir, each written atomically once all are formatted.
 void WriteArrayStudy(const ArrayStudyConfig& cfg, const ArrayStudyResult& result, const std::string& out_dir);
 // The README table: per geometry and mode, what it measures, the rank, the achievable
-// and (at the largest noise level) the reached tensor compensation per estimator, and the
-// coefficients' bound.
+// and (at the largest noise level) the reached tensor compensation per estimator, the
+// bound on b and the fitted tensor's noise, both per 1 nT.
 std::string ArrayStudyTable(const ArrayStudyConfig& cfg, const ArrayStudyResult& result);
 
 }  // namespace gradcomp

@@ -5,6 +5,7 @@
 // field and only to those, and what cannot be fitted refused.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 
 #include "estimators/array_model.hpp"
@@ -124,6 +125,44 @@ TEST(ArrayModel, ConstraintRowsAreBlindToSourceFreeLinearFieldsOnly) {
   };
   EXPECT_LT(rows_for(sym).y.norm(), 1e-9 * sym.norm());
   EXPECT_GT(rows_for(curl).y.norm(), 0.1 * curl.norm());
+}
+
+TEST(ArrayModel, ConstraintModeSeesExactlyWhatTheFittedTensorDiscards) {
+  // Any interference m splits as H a + Omega L^T c. The GLS fit of the symmetric
+  // traceless tensor annihilates Omega L^T c (H^T Omega^-1 Omega L^T = (L H)^T = 0), the
+  // constraint residuals see only c (L H = 0): what the data fix never reaches the
+  // fitted tensor, and coefficients the mode cannot tell apart (a null-space direction
+  // of the design) move the fitted tensor by their whole interference.
+  for (const ArrayGeometry& g : {test::PresetArray(ArrayLayout::kTrirectangular), test::PresetArray(ArrayLayout::kCross),
+                                 test::PresetArray(ArrayLayout::kCross, true), test::PresetArray(ArrayLayout::kCube)}) {
+    const int n = g.sensors(), m = n - 1, groups = 3 * m;
+    const Eigen::MatrixXd l = ArrayResidualMap(g, Mode::kConstraint).l;
+    Eigen::MatrixXd omega = Eigen::MatrixXd::Zero(groups, groups);
+    for (int r = 0; r < 3; ++r) omega.block(r * m, r * m, m, m) = g.DifferenceNoise();
+    Rng rng(5);
+    Eigen::VectorXd c(l.rows());
+    for (Eigen::Index i = 0; i < c.size(); ++i) c[i] = rng.Normal() * 30.0;
+    const Eigen::VectorXd seen = omega * l.transpose() * c;
+    EXPECT_LT(g.FitTensorFromDifferences(seen).norm(), 1e-12 * seen.norm()) << g.layout_name();
+
+    const ArrayScenario sc = HullScenario(g, 0.0, true);
+    const std::vector<ArraySample> samples = SimulateArray(sc, 40, 8);
+    const Recording rec = ToArrayRecording(samples, g, "null");
+    const ArrayCoefficientsModel model(g, Mode::kConstraint);
+    const ModelProblem p(model, rec);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(p.CoreHessian());
+    ASSERT_LT(es.eigenvalues()[0], 1e-9 * es.eigenvalues().maxCoeff());  // rank deficient
+    const Eigen::VectorXd x_null = es.eigenvectors().col(0);          // internal coordinates
+    const Eigen::VectorXd theta_null = p.FromInternal(x_null);
+    for (const ArraySample& smp : samples) {
+      const Eigen::VectorXd interference = ArrayInterference(n, theta_null, smp.b_nT[0]);
+      EXPECT_LT((l * interference).norm(), 1e-9 * interference.norm());  // invisible to the mode
+      const Mat3 fit = g.FitTensorFromDifferences(interference);
+      Eigen::VectorXd back(groups);  // the fitted tensor's own differences
+      for (int j = 0; j < 3; ++j) back.segment(m * j, m) = g.BaselineMatrix() * fit.row(j).transpose();
+      EXPECT_LT((back - interference).norm(), 1e-9 * interference.norm()) << g.layout_name();  // all of it reaches G
+    }
+  }
 }
 
 TEST(ArrayModel, WhatCannotBeFittedIsRefused) {

@@ -37,7 +37,7 @@ kind = "random_attitude"
 names = ["lls", "ceres"]
 )";
 
-// arrays.csv as maps from column name to value, one per row.
+// summary.csv as maps from column name to value, one per row.
 std::vector<std::map<std::string, std::string>> ReadRows(const std::string& path) {
   std::istringstream in(test::ReadFile(path));
   std::string line;
@@ -65,9 +65,9 @@ TEST(ArrayStudyCli, TinyStudyWritesItsTablesAndTheExactCasesAreExact) {
   ASSERT_EQ(RunCli(cwd, "arrays --experiment tiny.toml --out res", &out).status, 0) << out;
   EXPECT_TRUE(Contains(out, "| trirectangular | 4 |")) << out;
   EXPECT_TRUE(Contains(out, "| axial | 2 | Gxx Gyx Gzx | Gxy Gxz | constraint | 0 of 12 |")) << out;
-  for (const char* f : {"arrays.csv", "geometries.csv", "arrays.md"})
+  for (const char* f : {"summary.csv", "geometries.csv", "arrays.md"})
     EXPECT_TRUE(std::filesystem::exists(dir.File(std::string("res/") + f))) << f;
-  const auto rows = ReadRows(dir.File("res/arrays.csv"));
+  const auto rows = ReadRows(dir.File("res/summary.csv"));
   ASSERT_EQ(rows.size(), 2u * 2u * 2u);  // geometries x modes x estimators
   for (const auto& r : rows) {
     const double achievable = std::stod(r.at("achievable_tensor_pct")), reached = std::stod(r.at("reached_tensor_pct"));
@@ -122,6 +122,12 @@ TEST(ArrayStudyCli, BadStudyFilesExit2NamingTheKeyAndWriteNothing) {
   expect_refused(t.replace(t.find("[[geometry]]\nlayout = \"trirectangular\""), 38,
                            "[[geometry]]\npositions_m = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]\ndimension = 3"),
                  run, "degenerate array geometry");
+  // The study's own file is never an output.
+  test::WriteFile(dir.File("arrays.md"), tiny);
+  const auto r = RunCliBoth(cwd, "arrays --experiment arrays.md --out .", nullptr);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "the study file")) << r.err;
+  EXPECT_EQ(test::ReadFile(dir.File("arrays.md")), tiny);
 }
 
 }  // namespace
