@@ -63,7 +63,7 @@ std::vector<ColumnSpec> ColumnsOf(const Recording& h) {
     for (std::size_t i = 0; i < 3; ++i)
       c.push_back({std::string(i == 0 ? "roll" : i == 1 ? "pitch" : "yaw"), &Recording::attitude, 3, i});
   for (std::size_t i = 0; i < 3 * static_cast<std::size_t>(h.sensors); ++i)
-    c.push_back({RequiredColumns()[i], &Recording::b_nT, 12, i});
+    c.push_back({SensorColumnName(static_cast<int>(i / 3), static_cast<int>(i % 3)), &Recording::b_nT, h.BWidth(), i});
   if (h.has_gref)
     for (std::size_t i = 0; i < 9; ++i) c.push_back({std::string("gref_") + kTensorSuffix[i], &Recording::gref, 9, i});
   if (h.has_gtrue)

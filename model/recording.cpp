@@ -25,6 +25,10 @@
 
 namespace gradcomp {
 
+std::string SensorColumnName(int sensor, int axis) {
+  return fmt::format("b{}{}", sensor + 1, "xyz"[axis]);
+}
+
 const std::array<std::string, 12>& RequiredColumns() {
   static const std::array<std::string, 12> cols = {"b1x", "b1y", "b1z", "b2x", "b2y", "b2z",
                                                    "b3x", "b3y", "b3z", "b4x", "b4y", "b4z"};
@@ -91,7 +95,7 @@ struct SlotColumns {
 };
 constexpr SlotColumns kSlotColumns[] = {
     {nullptr, nullptr, 0},                                      // kIgnore
-    {&Recording::b_nT, nullptr, 12},                            // kB
+    {&Recording::b_nT, nullptr, 12},                            // kB (four sensors; WidthOf)
     {&Recording::gref, &Recording::has_gref, 9},                // kGref
     {&Recording::gtrue, &Recording::has_gtrue, 9},              // kGtrue
     {&Recording::t_s, &Recording::has_t, 1},                    // kT
@@ -101,6 +105,8 @@ constexpr SlotColumns kSlotColumns[] = {
     {&Recording::f_sensors_nT, &Recording::has_f_sensors, 4},  // kFSensors
 };
 const SlotColumns& ColumnsOf(Slot s) { return kSlotColumns[static_cast<std::size_t>(s)]; }
+// Values per row of the slot in rec: the vector sensors' width grows past four sensors.
+std::size_t WidthOf(const Recording& rec, Slot s) { return s == Slot::kB ? rec.BWidth() : ColumnsOf(s).width; }
 // The slot's values vector when rec has it, else nullptr.
 std::vector<double>* HeldColumns(Recording& rec, Slot s) {
   const SlotColumns& c = ColumnsOf(s);
@@ -112,8 +118,8 @@ constexpr Slot kSlots[] = {Slot::kB, Slot::kGref, Slot::kGtrue, Slot::kT, Slot::
 // One data row's values by slot, as the text and the column parsers store them; absent
 // sensors stay NaN.
 struct RowValues {
-  double b[12], gr[9], gt[9], att[3], fi[4] = {0, 0, 0, 0}, t = 0.0, fs = 0.0, fr = 0.0;
-  RowValues() { std::fill(b, b + 12, std::numeric_limits<double>::quiet_NaN()); }
+  double b[3 * kMaxRecordingSensors], gr[9], gt[9], att[3], fi[4] = {0, 0, 0, 0}, t = 0.0, fs = 0.0, fr = 0.0;
+  RowValues() { std::fill(std::begin(b), std::end(b), std::numeric_limits<double>::quiet_NaN()); }
   // Field values limited to |x| <= kMaxAbsValue (not t or the attitude).
   static bool Bounded(Slot s) {
     return s == Slot::kB || s == Slot::kGref || s == Slot::kGtrue || s == Slot::kF || s == Slot::kFref ||
@@ -140,7 +146,7 @@ struct RowValues {
   // The row's values onto the columns rec has (rows and lines are the caller's).
   void AppendTo(Recording& rec) {
     for (Slot s : kSlots)
-      if (std::vector<double>* v = HeldColumns(rec, s)) v->insert(v->end(), Of(s), Of(s) + ColumnsOf(s).width);
+      if (std::vector<double>* v = HeldColumns(rec, s)) v->insert(v->end(), Of(s), Of(s) + WidthOf(rec, s));
   }
 };
 
@@ -148,7 +154,7 @@ struct RowValues {
 template <typename Reserve>
 void ReserveRows(Recording& rec, std::size_t rows, Reserve reserve) {
   for (Slot s : kSlots)
-    if (std::vector<double>* v = HeldColumns(rec, s)) reserve(*v, v->size() + ColumnsOf(s).width * rows);
+    if (std::vector<double>* v = HeldColumns(rec, s)) reserve(*v, v->size() + WidthOf(rec, s) * rows);
 }
 
 constexpr double kMaxAbsValue = 1e9;
@@ -376,24 +382,27 @@ CsvRecordingParser::CsvRecordingParser(std::string_view text, const std::string&
     return it == seen.end() ? -1 : static_cast<long>(it->second);
   };
   std::vector<std::string> missing;
-  const int min_sensors = std::clamp(opt.min_sensors, 1, 4);
-  int sensor_cols[4] = {0, 0, 0, 0};
-  for (std::size_t i = 0; i < 12; ++i) {
-    const long c = find(RequiredColumns()[i]);
+  const int min_sensors = std::clamp(opt.min_sensors, 1, kMaxRecordingSensors);
+  // The sensors a command reads: four, or its own count when larger (b5x... of a
+  // four-sensor command are unknown columns, ignored).
+  const int max_sensors = std::max(4, min_sensors);
+  int sensor_cols[kMaxRecordingSensors] = {};
+  for (int i = 0; i < 3 * max_sensors; ++i) {
+    const long c = find(SensorColumnName(i / 3, i % 3));
     if (c >= 0) {
       targets[static_cast<std::size_t>(c)] = {Slot::kB, static_cast<std::uint8_t>(i)};
       ++sensor_cols[i / 3];
     }
   }
   int last = -1;  // the last sensor with any column
-  for (int k = 0; k < 4; ++k)
+  for (int k = 0; k < max_sensors; ++k)
     if (sensor_cols[k] > 0) last = k;
   // Sensors 1..max(min_sensors, last + 1) must be complete: a command's own sensors,
   // and no sensor after a gap or half present.
   rec.sensors = std::max(min_sensors, last + 1);
   for (int k = 0; k < rec.sensors; ++k)
-    for (std::size_t i = 3 * static_cast<std::size_t>(k); i < 3 * static_cast<std::size_t>(k) + 3; ++i)
-      if (find(RequiredColumns()[i]) < 0) missing.push_back(RequiredColumns()[i]);
+    for (int axis = 0; axis < 3; ++axis)
+      if (find(SensorColumnName(k, axis)) < 0) missing.push_back(SensorColumnName(k, axis));
   if (!missing.empty()) {
     if (min_sensors == 4)
       throw InputError(fmt::format("{}: line {}: missing required column(s) {}; a recording needs "
@@ -577,12 +586,12 @@ bool CsvRecordingParser::ScatterColumns(const std::vector<const double*>& column
   const std::size_t r0 = rec.rows;
   for (Slot s : kSlots)
     if (std::vector<double>* v = HeldColumns(rec, s))  // absent sensors NaN
-      v->resize(v->size() + ColumnsOf(s).width * count, s == Slot::kB ? std::numeric_limits<double>::quiet_NaN() : 0.0);
+      v->resize(v->size() + WidthOf(rec, s) * count, s == Slot::kB ? std::numeric_limits<double>::quiet_NaN() : 0.0);
   for (std::size_t col = 0; col < ncol; ++col) {
     const Target tg = TargetOf(targets_[col]);
     std::vector<double>* dst = HeldColumns(rec, tg.slot);
     if (!dst) continue;
-    const std::size_t width = ColumnsOf(tg.slot).width;
+    const std::size_t width = WidthOf(rec, tg.slot);
     double* out = dst->data() + r0 * width + tg.index;
     const double* v = columns[col];
     for (std::size_t r = 0; r < count; ++r) out[r * width] = v[r];

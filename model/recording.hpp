@@ -16,14 +16,17 @@
 
 namespace gradcomp {
 
+// Most vector sensors a recording holds (the arrays of model/array_geometry.hpp).
+inline constexpr int kMaxRecordingSensors = 16;
+
 struct Recording {
   std::string source;  // file name, for messages
   std::size_t rows = 0;
   // b1x,b1y,b1z,...,bNz per row (nT): rows x BWidth(), row-major. Sensors beyond
   // `sensors` (only with ReadOptions::min_sensors < 4) are absent from the file and hold
-  // NaN. The files read hold at most four sensors; recordings of more (up to
-  // kMaxArraySensors, model/array_geometry.hpp) are built in memory by the array
-  // simulator (model/array_simulator.hpp).
+  // NaN. More than four sensors (up to kMaxRecordingSensors) are read when a command
+  // asks for them (ReadOptions::min_sensors) and made by the array simulator
+  // (model/array_simulator.hpp).
   std::vector<double> b_nT;
   int sensors = 4;  // vector sensors 1..sensors present
   // Values per row of b_nT: 12 (four sensors, NaN beyond `sensors`), or 3 N for N > 4.
@@ -94,8 +97,10 @@ struct ReadOptions {
   // Leave out data rows with a bad value or a wrong field count instead of refusing
   // the file; Recording::skipped_rows counts them, Recording::skipped names the first.
   bool skip_bad_rows = false;
-  // Fewest vector sensors a command needs (1..4): a one-sensor model (Tolles-Lawson)
-  // reads recordings with b1x,b1y,b1z only. Sensors present must be 1..k, complete.
+  // Fewest vector sensors a command needs (1..kMaxRecordingSensors): a one-sensor model
+  // (Tolles-Lawson) reads recordings with b1x,b1y,b1z only, an N-sensor array's b1x..bNz.
+  // Sensors present must be 1..k, complete; beyond max(4, min_sensors) they are unknown
+  // columns, ignored.
   int min_sensors = 4;
 };
 
@@ -213,6 +218,8 @@ double ArrayDistance(const std::array<Vec3, 4>& a, const std::array<Vec3, 4>& b)
 // An array for messages: "[[x, y, z], ...]".
 std::string FormatArray(const std::array<Vec3, 4>& positions_m);
 
+// "b1x" ... of sensor 0..kMaxRecordingSensors - 1 and axis 0..2.
+std::string SensorColumnName(int sensor, int axis);
 // Required column names in SPEC order.
 const std::array<std::string, 12>& RequiredColumns();
 

@@ -28,7 +28,7 @@ struct ArraysArgs {
   double sigma_nT = 1.0;
   long long samples = 40;
   std::uint64_t seed = 19;
-  std::string experiment, out;  // the arrays study
+  std::string experiment, out, recordings;  // the arrays study
 };
 
 int AxisIndex(const std::string& s, const std::string& where) {
@@ -98,7 +98,7 @@ void Print(const ArrayGeometry& g, const std::vector<Vec3>& b1, double sigma) {
 
 // --experiment FILE --out DIR: the study; the options of the single analysis do not apply.
 int RunStudy(const ArraysArgs& a, const CLI::App& sub) {
-  if (a.experiment.empty()) throw InputError("--out goes with --experiment FILE");
+  if (a.experiment.empty()) throw InputError("--out and --recordings go with --experiment FILE");
   if (a.out.empty()) throw InputError("--experiment: --out DIR is required (where the study's tables go)");
   for (const char* opt : {"--layout", "--array", "--baseline-m", "--sensors", "--centre", "--axis", "--sigma",
                           "--samples", "--seed"})
@@ -109,7 +109,7 @@ int RunStudy(const ArraysArgs& a, const CLI::App& sub) {
     RefuseOverwrite({"--out", (std::filesystem::path(a.out) / f).string()}, {{"the study file", a.experiment}});
   for (const std::string& w : cfg.warnings) fmt::print(stderr, "warning: {}\n", w);
   const ArrayStudyResult result =
-      RunArrayStudy(cfg, [](const std::string& line) { fmt::print(stderr, "{}\n", line); });
+      RunArrayStudy(cfg, [](const std::string& line) { fmt::print(stderr, "{}\n", line); }, a.recordings);
   WriteArrayStudy(cfg, result, a.out);
   fmt::print("{}\nWrote {}/summary.csv, geometries.csv and arrays.md\n", ArrayStudyTable(cfg, result), a.out);
   return 0;
@@ -139,9 +139,12 @@ Runner AddArrays(CLI::App& app) {
                   "Run an arrays study (experiments/arrays.toml): one vehicle and target seen by each [[geometry]], "
                   "the per-baseline coefficients calibrated per mode, noise level and estimator; needs --out");
   sub->add_option("--out", a->out, "--experiment: directory for summary.csv, geometries.csv and arrays.md");
+  sub->add_option("--recordings", a->recordings,
+                  "--experiment: also write each array's calibration recording per noise level there "
+                  "(GEOMETRY_NOISEnT.h5, b1x..bNz: N-sensor HDF5 recordings)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
-    if (!a->experiment.empty() || !a->out.empty()) return RunStudy(*a, *sub);
+    if (!a->experiment.empty() || !a->out.empty() || !a->recordings.empty()) return RunStudy(*a, *sub);
     if (!a->layout.empty() && !a->array.empty()) throw InputError("--layout and --array: give at most one");
     if (!(a->sigma_nT >= 0) || !std::isfinite(a->sigma_nT)) throw InputError("--sigma: expected a non-negative number of nT");
     if (a->samples < 4 || a->samples > 100000)

@@ -9,6 +9,7 @@
 #include "estimators/array_model.hpp"
 #include "estimators/registry.hpp"
 #include "model/atomic_file.hpp"
+#include "model/hdf5_recording.hpp"
 #include "model/rng.hpp"
 
 namespace gradcomp {
@@ -52,7 +53,8 @@ Eigen::VectorXd Achievable(const ModelProblem& p, const Eigen::VectorXd& theta_t
 
 }  // namespace
 
-ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<void(const std::string&)>& progress) {
+ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<void(const std::string&)>& progress,
+                               const std::string& recordings_dir) {
   ArrayStudyResult out;
   const EstimatorRegistry& registry = DefaultRegistry();
   for (std::size_t gi = 0; gi < cfg.geometries.size(); ++gi) {
@@ -78,6 +80,15 @@ ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<
       sc.sigma_nT = cfg.noise_nT[ni];
       const std::vector<ArraySample> samples = SimulateArray(sc, cfg.samples, DeriveSeed({cfg.seed, ni}));
       const Recording rec = ToArrayRecording(samples, geometry, fmt::format("{} array, {} nT", summary.name, sc.sigma_nT));
+      if (!recordings_dir.empty()) {
+        std::filesystem::create_directories(recordings_dir);
+        Recording file = rec;
+        file.comments = {fmt::format("# arrays study {}: {} array, {} sensors, noise {:g} nT, seed {}", cfg.name,
+                                     summary.name, summary.sensors, sc.sigma_nT, cfg.seed)};
+        WriteRecordingHdf5(
+            (std::filesystem::path(recordings_dir) / fmt::format("{}_{:g}nT.h5", summary.name, sc.sigma_nT)).string(),
+            file);
+      }
       std::vector<Vec3> b1(samples.size());
       for (std::size_t s = 0; s < samples.size(); ++s) b1[s] = samples[s].b_nT[0];
       for (Mode mode : cfg.modes) {

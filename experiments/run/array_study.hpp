@@ -54,8 +54,12 @@ struct ArrayStudyResult {
   std::vector<ArrayStudyRow> rows;  // geometry, noise, mode, estimator order
 };
 
-// progress (may be empty): one line per case as it finishes.
-ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<void(const std::string&)>& progress);
+// progress (may be empty): one line per case as it finishes. recordings_dir (may be
+// empty): each geometry's calibration recording at each noise level written there as
+// an N-sensor HDF5 recording, GEOMETRY_NOISEnT.h5 (t, attitude, b1x..bNz, gref_*,
+// gtrue_*), read back by ReadRecording with min_sensors = N.
+ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<void(const std::string&)>& progress,
+                               const std::string& recordings_dir = "");
 
 // The files WriteArrayStudy writes.
 inline constexpr const char* kArrayStudyFiles[] = {"summary.csv", "geometries.csv", "arrays.md"};

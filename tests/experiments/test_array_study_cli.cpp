@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "cli_support.hpp"
+#include "model/flight_import.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {
@@ -62,7 +63,15 @@ TEST(ArrayStudyCli, TinyStudyWritesItsTablesAndTheExactCasesAreExact) {
   const std::string cwd = dir.path().string();
   test::WriteFile(dir.File("tiny.toml"), kTinyStudy);
   std::string out;
-  ASSERT_EQ(RunCli(cwd, "arrays --experiment tiny.toml --out res", &out).status, 0) << out;
+  ASSERT_EQ(RunCli(cwd, "arrays --experiment tiny.toml --out res --recordings recs", &out).status, 0) << out;
+  // The calibration recordings, N-sensor files every reader takes with min_sensors = N.
+  ReadOptions two;
+  two.min_sensors = 2;
+  const Recording pair = ReadRecording(dir.File("recs/axial_0nT.h5"), two);
+  EXPECT_EQ(pair.sensors, 2);
+  EXPECT_EQ(pair.rows, 60u);
+  EXPECT_TRUE(pair.has_gref);
+  EXPECT_EQ(ReadRecording(dir.File("recs/trirectangular_0nT.h5")).sensors, 4);
   EXPECT_TRUE(Contains(out, "| trirectangular | 4 |")) << out;
   EXPECT_TRUE(Contains(out, "| axial | 2 | Gxx Gyx Gzx | Gxy Gxz | constraint | 0 of 12 |")) << out;
   for (const char* f : {"summary.csv", "geometries.csv", "arrays.md"})

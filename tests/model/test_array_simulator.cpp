@@ -5,8 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fmt/format.h>
 
 #include "model/array_simulator.hpp"
+#include "model/flight_import.hpp"
+#include "model/hdf5_recording.hpp"
 #include "model/rng.hpp"
 #include "test_support.hpp"
 
@@ -113,6 +116,45 @@ TEST(ArraySimulator, RecordingsHoldMoreThanFourSensors) {
   EXPECT_EQ(two.BWidth(), 12u);
   EXPECT_TRUE(std::isnan(two.B(2, 3)[0]));
   EXPECT_TRUE(two.B(2, 1).allFinite());
+}
+
+TEST(ArraySimulator, NSensorFilesAreReadWhenACommandAsksForTheirSensors) {
+  // CSV: b1x..b8z read with min_sensors = 8; a four-sensor read ignores b5x.. as unknown
+  // columns; a missing column of a needed sensor is named.
+  std::string header = "t";
+  for (int k = 0; k < 8; ++k)
+    for (int a = 0; a < 3; ++a) header += fmt::format(",{}", SensorColumnName(k, a));
+  std::string row1 = "0", row2 = "0.1";
+  for (int i = 0; i < 24; ++i) row1 += fmt::format(",{}", 100 + i), row2 += fmt::format(",{}", -i - 0.5);
+  const std::string text = header + "\n" + row1 + "\n" + row2 + "\n";
+  ReadOptions eight;
+  eight.min_sensors = 8;
+  const Recording r8 = ParseRecordingCsv(text, "cube.csv", eight);
+  EXPECT_EQ(r8.sensors, 8);
+  EXPECT_EQ(r8.B(0, 7), Vec3(121, 122, 123));
+  EXPECT_EQ(r8.B(1, 4), Vec3(-12.5, -13.5, -14.5));
+  const Recording r4 = ParseRecordingCsv(text, "cube.csv");
+  EXPECT_EQ(r4.sensors, 4);
+  EXPECT_EQ(r4.BWidth(), 12u);
+  EXPECT_EQ(r4.B(0, 3), Vec3(109, 110, 111));
+  std::string gap = text;
+  gap.replace(gap.find(",b7y"), 4, ",b7q");
+  const std::string msg = InputErrorMessage([&] { ParseRecordingCsv(gap, "cube.csv", eight); });
+  EXPECT_TRUE(Contains(msg, "missing column(s) b7y")) << msg;
+  EXPECT_TRUE(Contains(msg, "b1..b8")) << msg;
+
+  // HDF5: an N-sensor recording written and read back bit for bit (the direct reads too).
+  const ArrayGeometry g = test::PresetArray(ArrayLayout::kCube);
+  Recording rec = ToArrayRecording(SimulateArray(ScenarioOf(g, 0.5), 200, 6), g, "cube");
+  test::TempDir dir;
+  const std::string path = dir.File("cube.h5");
+  WriteRecordingHdf5(path, rec);
+  const Recording back = ReadRecording(path, eight);
+  ASSERT_EQ(back.rows, rec.rows);
+  EXPECT_EQ(back.sensors, 8);
+  EXPECT_EQ(back.b_nT, rec.b_nT);
+  EXPECT_EQ(back.gref, rec.gref);
+  EXPECT_EQ(back.gtrue, rec.gtrue);
 }
 
 TEST(ArraySimulator, SourcesTooCloseOrUnphysicalAreRefused) {
