@@ -1,17 +1,136 @@
 #include "estimators/array_model.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
 #include <fmt/format.h>
 
 #include "estimators/coefficients_model.hpp"
+#include "estimators/estimator.hpp"
 #include "model/compensation.hpp"
 
 namespace gradcomp {
 
+namespace {
+constexpr const char* kModelName = "array-coefficients";
+}  // namespace
+
+const SettingTable& ArrayCoefficientsModel::SettingsTable() {
+  static const SettingTable table = {
+      {"layout", SettingType::kChoice, "trirectangular", "trirectangular | cross | cube | axial | line",
+       "the array's layout preset (model/array_geometry.hpp)"},
+      {"baseline_m", SettingType::kNumber, "1", "(0, 100]", "edge, arm span or spacing of the preset (m)"},
+      {"centre", SettingType::kBool, "false", "", "cross: a fifth sensor at the centre (then sensor 1)"},
+      {"axis", SettingType::kChoice, "x", "x | y | z", "axial and line: the axis"},
+      {"sensors", SettingType::kInteger, "0 (the preset's; line: 3)", "[0, 16]", "line: the number of sensors"},
+      {"mode", SettingType::kChoice, "constraint", "constraint | reference",
+       "the residuals: symmetry, trace and the baselines' redundancy, or the reference tensor gref_*"},
+  };
+  return table;
+}
+
+std::vector<std::string> ArrayCoefficientsModel::SettingKeys() const {
+  std::vector<std::string> keys;
+  for (const SettingSpec& row : SettingsTable()) keys.push_back(row.name);
+  return keys;
+}
+
+std::shared_ptr<const CalibrationModel> ArrayCoefficientsModel::Configure(const Settings& settings) const {
+  const SettingTable& table = SettingsTable();
+  for (const auto& [key, value] : settings.values()) {
+    const SettingSpec* row = nullptr;
+    for (const SettingSpec& r : table)
+      if (r.name == key) row = &r;
+    if (!row)
+      throw InputError(fmt::format("model '{}': unknown setting '{}'; known settings: {}", kModelName, key,
+                                   fmt::join(SettingKeys(), ", ")));
+    const std::string err = CheckSettingValue(*row, value);
+    if (!err.empty()) throw InputError(fmt::format("model '{}': setting '{}': {}", kModelName, key, err));
+  }
+  // Every value checked against its row above: the conversions cannot fail.
+  const auto text = [&](const char* key, const char* fallback) {
+    const auto it = settings.values().find(key);
+    return it == settings.values().end() ? std::string(fallback) : it->second;
+  };
+  ArrayOptions o;
+  const std::string layout = text("layout", "trirectangular"), axis = text("axis", "x"), centre = text("centre", "false");
+  o.layout = ArrayLayoutFromString(layout);
+  o.baseline_m = std::stod(text("baseline_m", "1"));
+  o.centre = centre == "true" || centre == "1";
+  o.axis = axis == "x" ? 0 : axis == "y" ? 1 : 2;
+  o.sensors = std::stoi(text("sensors", "0"));
+  const Mode mode = ModeFromString(text("mode", "constraint"));
+  ArrayGeometry g;
+  try {
+    o.Validate();
+    g = ArrayGeometry::Build(o);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("model '{}': {}", kModelName, e.what()));
+  }
+  auto model = std::make_shared<ArrayCoefficientsModel>(std::move(g), mode);
+  model->setting_values_ = {{"layout", layout},
+                            {"baseline_m", fmt::format("{}", o.baseline_m)},
+                            {"centre", o.centre ? "true" : "false"},
+                            {"axis", axis},
+                            {"sensors", fmt::format("{}", o.sensors)},
+                            {"mode", ToString(mode)}};
+  return model;
+}
+
+void ArrayCoefficientsModel::CheckRecordingArray(const Recording& rec) const {
+  if (!rec.has_array || geometry_.sensors() != 4) return;
+  // The recording's '# array positions_m' (four sensors): the same baselines, or refused.
+  double worst = 0;
+  for (int i = 1; i < 4; ++i) {
+    const Vec3 r = rec.array_positions_m[static_cast<std::size_t>(i)] - rec.array_positions_m[0];
+    worst = std::max(worst, (r - geometry_.BaselineMatrix().row(i - 1).transpose()).norm());
+  }
+  if (worst > 1e-6)
+    throw InputError(fmt::format("{}: the recording's array ('# array positions_m' comment: {}) is not the model's {} "
+                                 "array (baselines differ by up to {:.3g} m); set layout and baseline_m to the "
+                                 "recording's array",
+                                 rec.source, FormatArray(rec.array_positions_m), geometry_.layout_name(), worst));
+}
+
+unsigned ArrayCoefficientsModel::RecordingColumns(Mode) const {
+  return mode_ == Mode::kReference ? kColumnsGref : 0u;
+}
+
+AppendedColumns ArrayCoefficientsModel::CompensationColumns(const Eigen::VectorXd& p, const Recording& rec) const {
+  const int n = geometry_.sensors();
+  if (rec.sensors != n)
+    throw InputError(fmt::format("{}: {} vector sensors, the coefficients' {} array has {}", rec.source, rec.sensors,
+                                 geometry_.layout_name(), n));
+  CheckRecordingArray(rec);
+  AppendedColumns out;
+  for (const char* s : kTensorSuffix) out.names.push_back(std::string("g") + s);
+  for (const char* s : kTensorSuffix) out.names.push_back(std::string("gm_") + s);
+  out.values.reserve(18 * rec.rows);
+  std::vector<Vec3> b(static_cast<std::size_t>(n));
+  for (std::size_t s = 0; s < rec.rows; ++s) {
+    for (int i = 0; i < n; ++i) b[static_cast<std::size_t>(i)] = rec.B(s, i);
+    const Eigen::VectorXd d = geometry_.Differences(b);
+    const Tensor9 g = Flatten(geometry_.FitTensorFromDifferences(d - ArrayInterference(n, p, b[0])));
+    const Tensor9 gm = Flatten(geometry_.FitTensorFromDifferences(d));
+    out.values.insert(out.values.end(), g.data(), g.data() + 9);
+    out.values.insert(out.values.end(), gm.data(), gm.data() + 9);
+  }
+  return out;
+}
+
+const CalibrationModel& ArrayCoefficients() {
+  static const std::shared_ptr<const CalibrationModel> m = [] {
+    ArrayCoefficientsModel base(ArrayGeometry::Build(ArrayOptions{}), Mode::kConstraint);
+    return base.Configure(Settings{});
+  }();
+  return *m;
+}
+
 ArrayCoefficientsModel::ArrayCoefficientsModel(ArrayGeometry geometry, Mode mode)
     : geometry_(std::move(geometry)), mode_(mode), map_(ArrayResidualMap(geometry_, mode)) {
   const int n = geometry_.sensors(), groups = 3 * (n - 1);
-  description_ = fmt::format("per-baseline coefficients k_i1, b_i1 of the {}-sensor {} array, {} mode ({} unknowns)",
+  description_ = fmt::format("an N-sensor array's per-baseline coefficients k_i1, b_i1, 12 (N - 1) (settings layout, "
+                             "baseline_m, centre, axis, sensors, mode); here the {}-sensor {} array, {} mode, {} "
+                             "unknowns",
                              n, geometry_.layout_name(), ToString(mode), ArrayUnknowns(n));
   const Bounds wide = Bounds::WideBox();  // the seed coefficients' default box, per kind
   parameters_.resize(static_cast<std::size_t>(ArrayUnknowns(n)));
@@ -37,6 +156,7 @@ AffineRows ArrayCoefficientsModel::BuildRows(const Recording& rec, std::size_t f
   if (rec.sensors != n)
     throw InputError(fmt::format("{}: {} vector sensors, the {} array has {}", rec.source, rec.sensors,
                                  geometry_.layout_name(), n));
+  CheckRecordingArray(rec);
   if (mode_ == Mode::kReference && !rec.has_gref)
     throw InputError(fmt::format("{}: the reference mode needs the reference tensor (gref_* columns)", rec.source));
   if (c == 0)
@@ -66,7 +186,15 @@ AffineRows ArrayCoefficientsModel::BuildRows(const Recording& rec, std::size_t f
     rows.y.segment(at, c) = whiten_ * d;
     rows.a.middleRows(at, c) = whiten_ * p;
   }
-  rows.note = fmt::format("{} samples x {} {} mode equations of the {} array", count, c, ToString(mode_),
+  // Condition number of the whitened design (scaled coordinates) over its nonzero
+  // singular values: the mode's unidentifiable directions are its rank, not its conditioning.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(rows.a.transpose() * rows.a, Eigen::EigenvaluesOnly);
+  const double top = es.eigenvalues().maxCoeff();
+  double low = top;
+  for (Eigen::Index i = 0; i < es.eigenvalues().size(); ++i)
+    if (es.eigenvalues()[i] > 1e-14 * top) low = std::min(low, es.eigenvalues()[i]);
+  rows.condition_number = top > 0 ? std::sqrt(top / low) : 0.0;
+  rows.note = fmt::format("{} samples x {} {} mode equations of the {} array, nonzero part", count, c, ToString(mode_),
                           geometry_.layout_name());
   return rows;
 }

@@ -16,16 +16,22 @@
 // AnalyzeArrayMode. The rows are affine (UsesGradiometer() false): every estimator runs
 // on their dense statistics, none knows the array.
 //
-// The model is built for one geometry and mode (the arrays study, experiments/run/
-// array_study.hpp, builds it per case); recordings must hold that geometry's N sensors
-// (model/array_simulator.hpp makes them). It is not among Models(): the commands read
-// four-sensor files.
+// The model is built for one geometry and mode: in code (the arrays study,
+// experiments/run/array_study.hpp, builds it per case) or by its settings (KEY=VALUE,
+// `calibrate --model array-coefficients --set layout=cube --set mode=reference`):
+// layout (a preset of model/array_geometry.hpp, default trirectangular), baseline_m (1),
+// centre (false), axis (x), sensors (0: the preset's), mode (constraint). Recordings
+// must hold that geometry's N sensors (b1x..bNz; the commands read them with
+// min_sensors = N). compensate appends the fitted symmetric traceless tensor of the
+// compensated differences (gxx..gzz, nT/m; zero where the geometry cannot see) and of
+// the measured ones (gm_xx..gm_zz).
 #pragma once
 
 #include <memory>
 
 #include "estimators/array_identifiability.hpp"
 #include "estimators/calibration_model.hpp"
+#include "estimators/setting_table.hpp"
 
 namespace gradcomp {
 
@@ -52,18 +58,33 @@ class ArrayCoefficientsModel final : public CalibrationModel {
   // four sensors: model/array_simulator.hpp's TrueArrayCoefficients for the others).
   Eigen::VectorXd TrueParameters(const Vehicle& v) const override;
 
+  std::vector<std::string> SettingKeys() const override;
+  std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const override;
+  std::vector<std::pair<std::string, std::string>> SettingValues() const override { return setting_values_; }
+  // gref_* in the reference mode it was built for.
+  unsigned RecordingColumns(Mode m) const override;
+  AppendedColumns CompensationColumns(const Eigen::VectorXd& p, const Recording& rec) const override;
+  // The settings and what they accept (`gradcomp models`, docs/models.md).
+  static const SettingTable& SettingsTable();
+
   const ArrayGeometry& geometry() const { return geometry_; }
   Mode mode() const { return mode_; }
   int EquationsPerSample() const { return static_cast<int>(map_.l.rows()); }
 
  private:
+  // InputError when the recording says (its array comment) it holds another array.
+  void CheckRecordingArray(const Recording& rec) const;
   ArrayGeometry geometry_;
   Mode mode_;
   ArrayModeMap map_;
   Eigen::MatrixXd whiten_;  // S L: the whitened residual functionals
   std::string name_ = "array-coefficients", description_;
   std::vector<ModelParameter> parameters_;
+  std::vector<std::pair<std::string, std::string>> setting_values_;
 };
+
+// The model with its default settings (the trirectangular array, constraint mode).
+const CalibrationModel& ArrayCoefficients();
 
 // The interference k_i1 B_1' + b_i1 of each difference (ArrayGeometry::Differences'
 // order) at coefficients theta (theta order, physical units): seed eq. 14 per baseline.

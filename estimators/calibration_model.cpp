@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "estimators/array_model.hpp"
 #include "estimators/coefficients_model.hpp"
 #include "estimators/eddy_model.hpp"
 #include "estimators/estimator.hpp"
@@ -71,6 +72,11 @@ Eigen::VectorXd CalibrationModel::ScalarInterference(const Eigen::VectorXd&, con
   throw std::logic_error("model " + Name() + " is no scalar-magnetometer model");
 }
 
+AppendedColumns CalibrationModel::CompensationColumns(const Eigen::VectorXd&, const Recording& rec) const {
+  throw InputError(fmt::format("{}: model '{}' is compensated from the gradiometer's tensor, not by columns of its own",
+                               rec.source, Name()));
+}
+
 void CalibrationModel::CoreResiduals(const ModelProblem& p, std::size_t s, const double* z, double* r,
                                      double* jac) const {
   if (!UsesGradiometer()) {
@@ -115,7 +121,7 @@ std::string CalibrationModel::DescribeDirection(const Eigen::VectorXd& x) const 
 const std::vector<const CalibrationModel*>& Models() {
   static const std::vector<const CalibrationModel*> models = {&CoefficientsModel(), &PhysicalModel(),
                                                               &EddyModel(), &TollesLawsonModel(),
-                                                              &SensorModel()};
+                                                              &SensorModel(), &ArrayCoefficients()};
   return models;
 }
 

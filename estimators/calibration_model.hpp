@@ -74,6 +74,13 @@ struct AffineRows {
   std::string note;     // what the rows are (e.g. "960 of 1000 rows after the filter's trim")
 };
 
+// What compensate appends for a model with its own data: column names and, per row of
+// the recording, their values (row-major, rows x names).
+struct AppendedColumns {
+  std::vector<std::string> names;
+  std::vector<double> values;
+};
+
 class CalibrationModel {
  public:
   virtual ~CalibrationModel() = default;
@@ -157,6 +164,11 @@ class CalibrationModel {
   // A model of a scalar magnetometer (UsesGradiometer() false): the interference (nT)
   // it models on every row of rec at parameters p (unfiltered). Default: logic_error.
   virtual Eigen::VectorXd ScalarInterference(const Eigen::VectorXd& p, const Recording& rec) const;
+  // What compensate appends for a model with its own data (UsesGradiometer() false) at
+  // parameters p, for every row of rec; InputError naming the recording when it lacks
+  // what the model compensates. Default: InputError (the gradiometer's models are
+  // compensated by seed eq. 18, Compensate above).
+  virtual AppendedColumns CompensationColumns(const Eigen::VectorXd& p, const Recording& rec) const;
   // The parameters of a simulated vehicle (the truth for tests and the harness).
   virtual Eigen::VectorXd TrueParameters(const Vehicle& v) const = 0;
   // The seed's words for one parameter direction (internal coordinates), for

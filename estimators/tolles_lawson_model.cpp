@@ -272,6 +272,22 @@ Eigen::VectorXd TollesLawsonModelImpl::ScalarInterference(const Eigen::VectorXd&
   return TlInterference(Design(rec, 0, rec.rows), p);
 }
 
+AppendedColumns TollesLawsonModelImpl::CompensationColumns(const Eigen::VectorXd& p, const Recording& rec) const {
+  if (!rec.has_f)
+    throw InputError(fmt::format("{}: model '{}' compensates the scalar magnetometer column f_nT, which the "
+                                 "recording lacks",
+                                 rec.source, Name()));
+  const Eigen::VectorXd tl = ScalarInterference(p, rec);
+  AppendedColumns out;
+  out.names = {"f_tl_nT", "f_c_nT"};
+  out.values.reserve(2 * rec.rows);
+  for (std::size_t s = 0; s < rec.rows; ++s) {
+    const double f_tl = tl[static_cast<Eigen::Index>(s)];
+    out.values.insert(out.values.end(), {f_tl, rec.f_nT[s] - f_tl});
+  }
+  return out;
+}
+
 const CalibrationModel& TollesLawsonModel() {
   static const TollesLawsonModelImpl m;
   return m;

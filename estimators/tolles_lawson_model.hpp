@@ -77,6 +77,9 @@ class TollesLawsonModelImpl final : public CalibrationModel {
   std::vector<std::pair<std::string, std::string>> SettingValues() const override;
   AffineRows BuildRows(const Recording& rec, std::size_t first, std::size_t count) const override;
   Eigen::VectorXd ScalarInterference(const Eigen::VectorXd& p, const Recording& rec) const override;
+  // f_tl_nT = ScalarInterference (the modelled interference) and f_c_nT = f_nT - f_tl_nT;
+  // InputError without f_nT.
+  AppendedColumns CompensationColumns(const Eigen::VectorXd& p, const Recording& rec) const override;
   // No gradiometer coefficients: zero.
   Theta ImpliedTheta(const Eigen::VectorXd&) const override { return Theta::Zero(); }
   // The vehicle's scalar-magnetometer interference (Vehicle::scalar) in this model's

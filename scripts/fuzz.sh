@@ -15,11 +15,12 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undef
        -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
 model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
        model/trajectory.cpp model/simulator.cpp model/recording.cpp model/csv_table.cpp model/atomic_file.cpp
-       model/tolles_lawson.cpp model/sensor_errors.cpp model/suggest.cpp model/plausibility.cpp)
+       model/tolles_lawson.cpp model/sensor_errors.cpp model/suggest.cpp model/plausibility.cpp model/array_geometry.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
         estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp
-        estimators/sensor_model.cpp estimators/prior.cpp)
+        estimators/sensor_model.cpp estimators/prior.cpp estimators/array_model.cpp estimators/array_identifiability.cpp
+        estimators/setting_table.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
 flight=(model/flight_import.cpp model/column_map.cpp model/hdf5_file.cpp model/hdf5_recording.cpp model/recording_stream.cpp model/mat_file.cpp model/xyz_file.cpp)
 read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5)"

@@ -179,6 +179,13 @@ Runner AddCalibrate(CLI::App& app) {
           throw InputError(fmt::format("calibrate: {} is required for model '{}' (it reads the gradiometer's "
                                        "four sensors); only models without a gradiometer (tolles-lawson) need none",
                                        flag, model.Name()));
+    } else if (const std::vector<std::string> keys = model.SettingKeys();
+               (!a->mode.empty() && std::find(keys.begin(), keys.end(), "mode") != keys.end()) ||
+               (!a->array.empty() && std::find(keys.begin(), keys.end(), "layout") != keys.end())) {
+      // A model that carries its array and mode in its settings (array-coefficients).
+      throw InputError(fmt::format("{}: model '{}' takes its array and mode as settings: --set layout=NAME (with "
+                                   "baseline_m, centre, axis, sensors) and --set mode=constraint|reference",
+                                   !a->mode.empty() ? "--mode" : "--array", model.Name()));
     } else if (!a->array.empty() || !a->mode.empty()) {
       fmt::print(stderr, "gradcomp: warning: model '{}' uses no array and no mode: {} ignored\n", model.Name(),
                  !a->array.empty() && !a->mode.empty() ? "--array and --mode" : !a->array.empty() ? "--array" : "--mode");

@@ -73,8 +73,10 @@ Runner AddCompensate(CLI::App& app) {
       }
     };
     if (!model.UsesGradiometer()) {
-      // A scalar magnetometer model (tolles-lawson): f_tl_nT = A coef on the unfiltered
-      // design of the whole recording, f_c_nT = f_nT - f_tl_nT.
+      // A model with its own data appends its own columns (CompensationColumns):
+      // tolles-lawson f_tl_nT = A coef on the unfiltered design of the whole recording and
+      // f_c_nT = f_nT - f_tl_nT; array-coefficients the fitted tensor of the compensated
+      // and of the measured differences.
       ReadOptions ro;
       ro.keep_lines = true;
       ro.min_sensors = model.SensorsNeeded();
@@ -83,20 +85,17 @@ Runner AddCompensate(CLI::App& app) {
       const Recording rec = ReadRecording(a->recording, ro, a->map);
       ReportSkippedRows(rec, a->recording);
       WarnFieldUnits(rec, 0, rec.rows, a->recording);
-      if (!rec.has_f)
-        throw InputError(fmt::format("{}: model '{}' compensates the scalar magnetometer column f_nT, which the "
-                                     "recording lacks",
-                                     a->recording, model.Name()));
-      const std::vector<std::string> added = {"f_tl_nT", "f_c_nT"};
-      refuse_duplicates(rec, added);
-      const Eigen::VectorXd tl = model.ScalarInterference(c.parameters, rec);
+      const AppendedColumns added = model.CompensationColumns(c.parameters, rec);
+      refuse_duplicates(rec, added.names);
       fmt::memory_buffer out;
       auto it = std::back_inserter(out);
       CopyComments(rec, out);
-      fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added, ","));
+      fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added.names, ","));
+      const std::size_t width = added.names.size();
       for (std::size_t s = 0; s < rec.rows; ++s) {
-        const double f_tl = tl[static_cast<Eigen::Index>(s)];
-        fmt::format_to(it, "{},{},{}\n", rec.lines[s], f_tl, rec.f_nT[s] - f_tl);
+        out.append(rec.lines[s]);
+        for (std::size_t k = 0; k < width; ++k) fmt::format_to(it, ",{}", added.values[width * s + k]);
+        out.push_back('\n');
       }
       WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
       fmt::print("wrote {}: {} compensated samples ({} coefficients, model {})\n", a->out, rec.rows,

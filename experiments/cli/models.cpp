@@ -19,7 +19,7 @@ Runner AddModels(CLI::App& app) {
         fmt::print("{:<13} {:>2} parameters, {}, modes {}: {}\n", m->Name(), m->Dimension(),
                    m->Affine() ? "affine" : "nonlinear", fmt::join(modes, " "), m->Description());
       else
-        fmt::print("{:<13} {:>2} parameters (default settings), {}, no array or mode: {}\n", m->Name(),
+        fmt::print("{:<13} {:>2} parameters (default settings), {}, no --array or --mode: {}\n", m->Name(),
                    m->Dimension(), m->Affine() ? "affine" : "nonlinear", m->Description());
       if (*verbose)
         for (const auto& p : m->Parameters())

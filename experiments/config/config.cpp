@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <charconv>
 
+#include "estimators/array_model.hpp"
 #include "estimators/estimator.hpp"
 #include "estimators/sensor_model.hpp"
 #include "experiments/config/toml_reader.hpp"
@@ -558,6 +559,10 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       cfg.calibration.model = cfg.calibration.configured_model.get();
     }
     const CalibrationModel& model = *cfg.calibration.model;
+    if (model.Name() == ArrayCoefficients().Name())
+      r.Fail("model", "a model of the simulated four-sensor vehicle; the per-baseline coefficients of an N-sensor "
+                      "array (model 'array-coefficients') run in the arrays study: gradcomp arrays --experiment "
+                      "STUDY.toml (experiments/arrays.toml)");
     if (!model.UsesGradiometer()) {
       // A scalar-magnetometer model brings its own rows: no modes (rows say reference:
       // it fits to the scalar magnetometer's reading).

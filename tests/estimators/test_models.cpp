@@ -44,7 +44,7 @@ RowMatrix NumericJacobian(const ModelProblem& p, std::size_t s, const Eigen::Vec
 }
 
 TEST(Models, RegistryListsTheFiveAndRejectsUnknownNames) {
-  ASSERT_EQ(Models().size(), 5u);
+  ASSERT_EQ(Models().size(), 6u);
   EXPECT_EQ(Models()[0]->Name(), "coefficients");
   EXPECT_EQ(&ModelByName("physical"), &PhysicalModel());
   EXPECT_EQ(ModelByName("eddy").Dimension(), 63);

@@ -3,6 +3,7 @@
 // study files refused with exit 2, naming file and key, and nothing written.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <sstream>
@@ -100,6 +101,78 @@ TEST(ArrayStudyCli, TinyStudyWritesItsTablesAndTheExactCasesAreExact) {
     }
   }
   EXPECT_TRUE(Contains(test::ReadFile(dir.File("res/geometries.csv")), "axial,2,1,Gxx Gyx Gzx,Gxy Gxz,Gyy - Gzz; Gyz + Gzy,"));
+}
+
+// The columns of a compensated CSV, by name.
+std::map<std::string, std::vector<double>> ReadColumns(const std::string& path) {
+  std::istringstream in(test::ReadFile(path));
+  std::string line;
+  do std::getline(in, line);
+  while (!line.empty() && line[0] == '#');
+  std::vector<std::string> names;
+  std::stringstream h(line);
+  for (std::string n; std::getline(h, n, ',');) names.push_back(n);
+  std::map<std::string, std::vector<double>> cols;
+  while (std::getline(in, line)) {
+    std::stringstream l(line);
+    std::size_t c = 0;
+    for (std::string v; std::getline(l, v, ',');) cols[names.at(c++)].push_back(std::stod(v));
+  }
+  return cols;
+}
+
+TEST(ArrayStudyCli, CalibrateAndCompensateAnEightSensorRecording) {
+  // The study's cube recording (0.1 nT) through calibrate and compensate with model
+  // array-coefficients: the compensated fitted tensor against the truth gtrue_* (the
+  // analytic tensor at the centroid), and the constraint mode's rank.
+  test::TempDir dir;
+  const std::string cwd = dir.path().string();
+  std::string study = kTinyStudy;
+  study.replace(study.find("noise_nT = [0.0]"), 16, "noise_nT = [0.1]");
+  study.replace(study.find("layout = \"trirectangular\""), 25, "layout = \"cube\"");
+  study += "[[target]]\nposition_m = [0.0, 0.0, 20.0]\nmoment_Am2 = [20000.0, 10000.0, 50000.0]\n";
+  test::WriteFile(dir.File("cube.toml"), study);
+  ASSERT_EQ(RunCli(cwd, "arrays --experiment cube.toml --out res --recordings recs").status, 0);
+  std::string out;
+  ASSERT_EQ(RunCli(cwd, "calibrate recs/cube_0.1nT.h5 --model array-coefficients --set layout=cube --set mode=reference "
+                        "--estimator lls --out ref.json", &out).status, 0) << out;
+  EXPECT_TRUE(Contains(out, "rank 84 of 84")) << out;
+  ASSERT_EQ(RunCli(cwd, "compensate recs/cube_0.1nT.h5 --coeffs ref.json --out comp.csv", &out).status, 0) << out;
+  const auto cols = ReadColumns(dir.File("comp.csv"));
+  ASSERT_EQ(cols.at("b8z").size(), 60u);
+  double after = 0, before = 0;
+  for (const char* c : {"xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"})
+    for (std::size_t r = 0; r < 60; ++r) {
+      const double truth = cols.at(std::string("gtrue_") + c)[r];
+      after += std::pow(cols.at(std::string("g") + c)[r] - truth, 2);
+      before += std::pow(cols.at(std::string("gm_") + c)[r] - truth, 2);
+    }
+  EXPECT_LT(std::sqrt(after / before), 0.02) << after << " " << before;
+  // Constraint mode: 16 equations per sample (12 redundancy, 4 symmetry and trace) x 4.
+  ASSERT_EQ(RunCli(cwd, "calibrate recs/cube_0.1nT.h5 --model array-coefficients --set layout=cube --estimator lls "
+                        "--out con.json", &out).status, 0) << out;
+  EXPECT_TRUE(Contains(out, "rank 64 of 84")) << out;
+  // A recording with fewer sensors than the model's array, or an unknown layout: refused.
+  auto r = RunCliBoth(cwd, "calibrate recs/axial_0.1nT.h5 --model array-coefficients --set layout=cube --estimator lls "
+                           "--out x.json", &out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "missing column(s) b3x")) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("x.json")));
+  r = RunCliBoth(cwd, "calibrate recs/cube_0.1nT.h5 --model array-coefficients --set layout=hexagon --estimator lls "
+                      "--out x.json", &out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "layout")) << r.err;
+  r = RunCliBoth(cwd, "calibrate recs/cube_0.1nT.h5 --model array-coefficients --set layout=cube --mode reference "
+                      "--estimator lls --out x.json", &out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "--set mode=constraint|reference")) << r.err;
+  // The harness simulates four-sensor vehicles: the model is refused there, pointing here.
+  std::string exp = test::ReadFile(std::string(GRADCOMP_SOURCE_DIR) + "/experiments/lv2013.toml");
+  exp.replace(exp.find("[calibration]\n"), 14, "[calibration]\nmodel = \"array-coefficients\"\n");
+  test::WriteFile(dir.File("exp.toml"), exp);
+  r = RunCliBoth(cwd, "run exp.toml --out run --dry-run", &out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "arrays study")) << r.err;
 }
 
 TEST(ArrayStudyCli, BadStudyFilesExit2NamingTheKeyAndWriteNothing) {
