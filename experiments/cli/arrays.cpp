@@ -2,7 +2,8 @@
 // array (--layout or --array FILE): the tensor components it measures, infers and cannot
 // see (model/array_geometry.hpp), the rank of the constraint and reference modes of the
 // per-baseline coefficients out of their 12 (N - 1) unknowns over a rich seeded
-// excitation (estimators/array_identifiability.hpp), and the fused tensor's noise.
+// excitation (estimators/array_identifiability.hpp), and the fused tensor's noise. With
+// --experiment STUDY.toml --out DIR: the arrays study (experiments/run/array_study.hpp).
 #include <cmath>
 #include <filesystem>
 #include <fmt/format.h>
@@ -122,7 +123,7 @@ Runner AddArrays(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "arrays", "What an array of 2 to 16 sensors sees: tensor components measured, inferred and unobservable, the "
                 "rank of each mode of the per-baseline coefficients, the fused tensor's noise (every layout preset, "
-                "or one array)");
+                "or one array); or, with --experiment, an arrays study calibrating each array");
   sub->add_option("--layout", a->layout, "One layout preset: trirectangular, cross, cube, axial or line");
   sub->add_option("--array", a->array,
                   "TOML file with an [array] table: positions_m = [[x, y, z], ...] (2 to 16 sensors, sensor 1 the "
