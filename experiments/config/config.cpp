@@ -332,7 +332,6 @@ TrajectoryConfig ParseTrajectory(TomlReader& r, unsigned swept_kinds) {
   return c;
 }
 
-
 EstimatorsConfig ParseEstimators(const toml::table& est, TomlReader& r) {
   EstimatorsConfig out;
   if (auto names = r.Strings("names")) out.names = *names;
