@@ -57,9 +57,7 @@ ModeSystem BuildSystem(const ArrayGeometry& geometry, Mode mode, const std::vect
   const int sensors = geometry.sensors();
   sys.groups = 3 * (sensors - 1);
   const int u = 4 * sys.groups, c = static_cast<int>(sys.map.l.rows());
-  Eigen::MatrixXd omega = Eigen::MatrixXd::Zero(sys.groups, sys.groups);
-  for (int r = 0; r < 3; ++r)
-    omega.block(r * (sensors - 1), r * (sensors - 1), sensors - 1, sensors - 1) = geometry.DifferenceNoise();
+  const Eigen::MatrixXd omega = geometry.StackedDifferenceNoise();
   sys.weight = c > 0 ? Eigen::MatrixXd((sys.map.l * omega * sys.map.l.transpose()).inverse()) : Eigen::MatrixXd(0, 0);
   sys.info = Eigen::MatrixXd::Zero(u, u);
   if (c == 0) return sys;

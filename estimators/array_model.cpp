@@ -56,7 +56,7 @@ std::shared_ptr<const CalibrationModel> ArrayCoefficientsModel::Configure(const 
   o.layout = ArrayLayoutFromString(layout);
   o.baseline_m = std::stod(text("baseline_m", "1"));
   o.centre = centre == "true" || centre == "1";
-  o.axis = axis == "x" ? 0 : axis == "y" ? 1 : 2;
+  o.axis = *ArrayAxisFromString(axis);
   o.sensors = std::stoi(text("sensors", "0"));
   const Mode mode = ModeFromString(text("mode", "constraint"));
   ArrayGeometry g;
@@ -127,7 +127,7 @@ const CalibrationModel& ArrayCoefficients() {
 
 ArrayCoefficientsModel::ArrayCoefficientsModel(ArrayGeometry geometry, Mode mode)
     : geometry_(std::move(geometry)), mode_(mode), map_(ArrayResidualMap(geometry_, mode)) {
-  const int n = geometry_.sensors(), groups = 3 * (n - 1);
+  const int n = geometry_.sensors();
   description_ = fmt::format("an N-sensor array's per-baseline coefficients k_i1, b_i1, 12 (N - 1) (settings layout, "
                              "baseline_m, centre, axis, sensors, mode); here the {}-sensor {} array, {} mode, {} "
                              "unknowns",
@@ -141,11 +141,9 @@ ArrayCoefficientsModel::ArrayCoefficientsModel(ArrayGeometry geometry, Mode mode
   }
   const int c = EquationsPerSample();
   if (c == 0) return;
-  Eigen::MatrixXd omega = Eigen::MatrixXd::Zero(groups, groups);
-  for (int r = 0; r < 3; ++r)
-    omega.block(r * (n - 1), r * (n - 1), n - 1, n - 1) = geometry_.DifferenceNoise();
   // S = (L Omega L^T)^(-1/2), positive definite since L has full row rank.
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(map_.l * omega * map_.l.transpose());
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(map_.l * geometry_.StackedDifferenceNoise() *
+                                                          map_.l.transpose());
   const Eigen::MatrixXd s =
       es.eigenvectors() * es.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
   whiten_ = s * map_.l;

@@ -115,6 +115,12 @@ ArrayLayout ArrayLayoutFromString(const std::string& name) {
   throw InputError(fmt::format("unknown array layout '{}'; expected one of {}", name, fmt::join(names, ", ")));
 }
 
+std::optional<int> ArrayAxisFromString(const std::string& name) {
+  for (int axis = 0; axis < 3; ++axis)
+    if (name.size() == 1 && name[0] == "xyz"[axis]) return axis;
+  return std::nullopt;
+}
+
 void ArrayOptions::Validate() const {
   const ArrayLayoutInfo& info = LayoutInfo(layout);
   if (!(max_condition >= 1.0) || !std::isfinite(max_condition))
@@ -391,6 +397,8 @@ Eigen::MatrixXd ArrayGeometry::DifferenceNoise() const {
   const int m = sensors() - 1;
   return Eigen::MatrixXd::Identity(m, m) + Eigen::MatrixXd::Ones(m, m);
 }
+
+Eigen::MatrixXd ArrayGeometry::StackedDifferenceNoise() const { return KronI3(DifferenceNoise()); }
 
 Eigen::Matrix<double, 9, 9> ArrayGeometry::DifferenceTensorCovariance() const {
   return KronI3(r_pinv_ * DifferenceNoise() * r_pinv_.transpose());

@@ -51,6 +51,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -85,6 +86,9 @@ const std::vector<ArrayLayoutInfo>& ArrayLayouts();
 const ArrayLayoutInfo& LayoutInfo(ArrayLayout layout);
 // SPEC name -> layout; throws InputError listing the names.
 ArrayLayout ArrayLayoutFromString(const std::string& name);
+// The axis of the axial and line presets by name: "x" 0, "y" 1, "z" 2; nullopt otherwise
+// (the caller says where it was given).
+std::optional<int> ArrayAxisFromString(const std::string& name);
 
 struct ArrayOptions {
   ArrayLayout layout = ArrayLayout::kTrirectangular;
@@ -158,6 +162,9 @@ class ArrayGeometry {
 
   // W = I + 1 1^T ((N - 1) square): covariance of one component's differences / sigma^2.
   Eigen::MatrixXd DifferenceNoise() const;
+  // Omega = I_3 kron W (3 (N - 1) square): covariance of all the stacked differences
+  // (Differences' order) / sigma^2.
+  Eigen::MatrixXd StackedDifferenceNoise() const;
   // Cov(vec G) / sigma^2 of DifferenceTensor: I_3 kron R^+ W R^+T (9 x 9).
   Eigen::Matrix<double, 9, 9> DifferenceTensorCovariance() const;
   // Cov(vec G) / sigma^2 of FitTensor, T F^+ T^T: the tensor's Cramer-Rao bound (9 x 9).

@@ -52,20 +52,13 @@ Recording Recording::Slice(std::size_t first, std::size_t count) const {
     o.assign(in.begin() + static_cast<std::ptrdiff_t>(first * width),
              in.begin() + static_cast<std::ptrdiff_t>((first + count) * width));
   };
-  copy(b_nT, out.b_nT, BWidth());
+  for (const RowVector& v : RowVectors(*this)) copy(this->*v.values, out.*v.values, v.width);
   out.has_gref = has_gref, out.has_gtrue = has_gtrue, out.has_t = has_t,
   out.has_attitude = has_attitude;
-  copy(gref, out.gref, 9);
-  copy(gtrue, out.gtrue, 9);
-  copy(t_s, out.t_s, 1);
-  copy(attitude, out.attitude, 3);
   out.sensors = sensors;
   out.has_f = has_f;
-  copy(f_nT, out.f_nT, 1);
   out.has_fref = has_fref;
-  copy(fref_nT, out.fref_nT, 1);
   out.has_f_sensors = has_f_sensors;
-  copy(f_sensors_nT, out.f_sensors_nT, 4);
   out.header_line = header_line;
   out.comments = comments;
   out.has_array = has_array;
@@ -304,6 +297,13 @@ void ReadComment(std::string_view line, std::size_t line_no, Recording& rec) {
   rec.has_array = true;
 }
 }  // namespace
+
+std::array<RowVector, 8> RowVectors(const Recording& rec) {
+  static_assert(std::size(kSlots) == 8);
+  std::array<RowVector, 8> out{};
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {ColumnsOf(kSlots[i]).values, WidthOf(rec, kSlots[i])};
+  return out;
+}
 
 void ReserveLarge(std::vector<double>& v, std::size_t n) {
   v.reserve(n);

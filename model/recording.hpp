@@ -76,6 +76,15 @@ struct Recording {
   static Mat3 TensorAt(const std::vector<double>& v, std::size_t s);
 };
 
+// The per-row value vectors of a recording (b_nT, gref, gtrue, t_s, attitude, f_nT,
+// fref_nT, f_sensors_nT) with their values per row in rec (b_nT: rec.BWidth()): one
+// table for the code that copies, clears or joins rows.
+struct RowVector {
+  std::vector<double> Recording::*values;
+  std::size_t width;
+};
+std::array<RowVector, 8> RowVectors(const Recording& rec);
+
 // The optional column groups of a recording, as a mask (ReadOptions::columns).
 enum ColumnGroup : unsigned {
   kColumnsTime = 1,      // t

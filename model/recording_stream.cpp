@@ -35,7 +35,7 @@ bool BlankLine(const char* p, const char* end) {
 // Empties a chunk's row vectors, keeping their capacity for the next chunk.
 void ClearRows(Recording& r) {
   r.rows = 0;
-  for (auto* v : {&r.b_nT, &r.f_nT, &r.fref_nT, &r.f_sensors_nT, &r.gref, &r.gtrue, &r.t_s, &r.attitude}) v->clear();
+  for (const RowVector& v : RowVectors(r)) (r.*v.values).clear();
   r.lines.clear();
   r.skipped_rows = 0;
   r.skipped.clear();
@@ -281,14 +281,7 @@ Recording ReadRecordingChunked(const std::string& path, const ReadOptions& opt) 
     v.reserve(total * width);
     for (const auto& p : parts) v.insert(v.end(), (p.*member).begin(), (p.*member).end());
   };
-  append(&Recording::b_nT, rec.BWidth());
-  append(&Recording::gref, 9);
-  append(&Recording::gtrue, 9);
-  append(&Recording::t_s, 1);
-  append(&Recording::attitude, 3);
-  append(&Recording::f_nT, 1);
-  append(&Recording::fref_nT, 1);
-  append(&Recording::f_sensors_nT, 4);
+  for (const RowVector& v : RowVectors(rec)) append(v.values, v.width);
   if (opt.keep_lines)
     for (auto& p : parts)
       for (auto& l : p.lines) rec.lines.push_back(std::move(l));

@@ -33,9 +33,7 @@ struct ArraysArgs {
 };
 
 int AxisIndex(const std::string& s, const std::string& where) {
-  if (s == "x") return 0;
-  if (s == "y") return 1;
-  if (s == "z") return 2;
+  if (const std::optional<int> axis = ArrayAxisFromString(s)) return *axis;
   throw InputError(fmt::format("{}: expected x, y or z, got '{}'", where, s));
 }
 

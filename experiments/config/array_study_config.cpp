@@ -10,13 +10,6 @@ namespace gradcomp {
 
 namespace {
 
-int AxisOf(const std::string& s, const TomlReader& r) {
-  if (s == "x") return 0;
-  if (s == "y") return 1;
-  if (s == "z") return 2;
-  r.Fail("axis", "\"x\", \"y\" or \"z\"");
-}
-
 // Count key of r within [lo, hi] (fallback when absent).
 std::size_t CountOf(TomlReader& r, const char* key, std::size_t fallback, long long lo, long long hi) {
   const auto v = r.Integer(key);
@@ -55,7 +48,11 @@ ArrayOptions ParseArrayOptions(TomlReader& r) {
       o.sensors = static_cast<int>(*n);
     }
     o.centre = r.Bool("centre").value_or(false);
-    if (auto ax = r.String("axis")) o.axis = AxisOf(*ax, r);
+    if (auto ax = r.String("axis")) {
+      const std::optional<int> axis = ArrayAxisFromString(*ax);
+      if (!axis) r.Fail("axis", "\"x\", \"y\" or \"z\"");
+      o.axis = *axis;
+    }
   }
   r.RejectUnknown();
   try {

@@ -1,12 +1,12 @@
 #include "experiments/run/array_study.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <filesystem>
 #include <fmt/format.h>
 #include <limits>
 
 #include "estimators/array_model.hpp"
+#include "estimators/model_uncertainty.hpp"
 #include "estimators/registry.hpp"
 #include "model/atomic_file.hpp"
 #include "model/hdf5_recording.hpp"
@@ -18,37 +18,47 @@ namespace {
 
 constexpr double kBoundSigma_nT = 1.0;  // the bound is reported per 1 nT of sensor noise
 
-
 struct Compensation {
   double differences_pct = 0, tensor_pct = 0;
 };
 
+// The validation samples' interference before compensation, d - d_clean, and its sums of
+// squares in the differences and in the fitted tensor: what every estimate is compared with.
+struct Validation {
+  std::vector<Eigen::VectorXd> interference;
+  std::vector<Vec3> b1_nT;
+  double differences2 = 0, tensor2 = 0;
+};
+
+Validation ValidationOf(const ArrayGeometry& g, const std::vector<ArraySample>& samples) {
+  Validation v;
+  for (const ArraySample& s : samples) {
+    v.interference.push_back(g.Differences(s.b_nT) - g.Differences(s.clean_nT));
+    v.b1_nT.push_back(s.b_nT[0]);
+    v.differences2 += v.interference.back().squaredNorm();
+    v.tensor2 += g.FitTensorFromDifferences(v.interference.back()).squaredNorm();
+  }
+  return v;
+}
+
 // The header's metrics of coefficients theta over the validation samples.
-Compensation CompensationOf(const ArrayGeometry& g, const std::vector<ArraySample>& validation,
-                            const Eigen::VectorXd& theta) {
-  double e2 = 0, e02 = 0, t2 = 0, t02 = 0;
-  for (const ArraySample& s : validation) {
-    const Eigen::VectorXd e0 = g.Differences(s.b_nT) - g.Differences(s.clean_nT);
-    const Eigen::VectorXd e = e0 - ArrayInterference(g.sensors(), theta, s.b_nT[0]);
-    e2 += e.squaredNorm(), e02 += e0.squaredNorm();
-    t2 += g.FitTensorFromDifferences(e).squaredNorm(), t02 += g.FitTensorFromDifferences(e0).squaredNorm();
+Compensation CompensationOf(const ArrayGeometry& g, const Validation& v, const Eigen::VectorXd& theta) {
+  double e2 = 0, t2 = 0;
+  for (std::size_t s = 0; s < v.interference.size(); ++s) {
+    const Eigen::VectorXd e = v.interference[s] - ArrayInterference(g.sensors(), theta, v.b1_nT[s]);
+    e2 += e.squaredNorm();
+    t2 += g.FitTensorFromDifferences(e).squaredNorm();
   }
   const auto pct = [](double left2, double before2) {
     return before2 > 0 ? 100.0 * (1.0 - std::sqrt(left2 / before2)) : std::numeric_limits<double>::quiet_NaN();
   };
-  return {pct(e2, e02), pct(t2, t02)};
+  return {pct(e2, v.differences2), pct(t2, v.tensor2)};
 }
 
-// theta_true projected onto the row space of the problem's design (scaled coordinates).
+// theta_true projected onto what the problem identifies (scaled coordinates).
 Eigen::VectorXd Achievable(const ModelProblem& p, const Eigen::VectorXd& theta_true) {
-  const Eigen::MatrixXd h = p.CoreHessian();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(h);
-  const double cut = 1e-12 * es.eigenvalues().cwiseAbs().maxCoeff();
-  Eigen::MatrixXd v = es.eigenvectors();
-  Eigen::VectorXd keep(h.rows());
-  for (Eigen::Index i = 0; i < h.rows(); ++i) keep[i] = es.eigenvalues()[i] > cut ? 1.0 : 0.0;
   const Eigen::VectorXd x = p.ToInternal(theta_true);
-  return p.FromInternal(v * keep.asDiagonal() * v.transpose() * x);
+  return p.FromInternal(AnalyzeModelIdentifiability(p, x).projector * x);
 }
 
 }  // namespace
@@ -74,8 +84,8 @@ ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<
     sc.targets = cfg.targets;
     sc.trajectory = cfg.trajectory;
     const Eigen::VectorXd theta_true = TrueArrayCoefficients(cfg.vehicle, sc.positions_m);
-    const std::vector<ArraySample> validation =
-        SimulateArray(sc, cfg.validation_samples, DeriveSeed({cfg.seed, 1000}));
+    const Validation validation =
+        ValidationOf(geometry, SimulateArray(sc, cfg.validation_samples, DeriveSeed({cfg.seed, 1000})));
     for (std::size_t ni = 0; ni < cfg.noise_nT.size(); ++ni) {
       sc.sigma_nT = cfg.noise_nT[ni];
       const std::vector<ArraySample> samples = SimulateArray(sc, cfg.samples, DeriveSeed({cfg.seed, ni}));

@@ -137,8 +137,7 @@ TEST(ArrayModel, ConstraintModeSeesExactlyWhatTheFittedTensorDiscards) {
                                  test::PresetArray(ArrayLayout::kCross, true), test::PresetArray(ArrayLayout::kCube)}) {
     const int n = g.sensors(), m = n - 1, groups = 3 * m;
     const Eigen::MatrixXd l = ArrayResidualMap(g, Mode::kConstraint).l;
-    Eigen::MatrixXd omega = Eigen::MatrixXd::Zero(groups, groups);
-    for (int r = 0; r < 3; ++r) omega.block(r * m, r * m, m, m) = g.DifferenceNoise();
+    const Eigen::MatrixXd omega = g.StackedDifferenceNoise();
     Rng rng(5);
     Eigen::VectorXd c(l.rows());
     for (Eigen::Index i = 0; i < c.size(); ++i) c[i] = rng.Normal() * 30.0;
