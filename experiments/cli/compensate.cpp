@@ -36,7 +36,8 @@ Runner AddCompensate(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "compensate",
       "Apply coefficients to a recording (seed eq. 18): adds gxx..gzz and gm_xx..gm_zz; for a tolles-lawson file "
-      "f_tl_nT (the modelled interference) and f_c_nT (f_nT compensated)");
+      "f_tl_nT (the modelled interference) and f_c_nT (f_nT compensated); for an array-coefficients file gxx..gzz "
+      "and gm_xx..gm_zz fitted to the N sensors' compensated and measured differences");
   sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
   sub->add_flag("--skip-bad-rows", a->skip_bad_rows,
                 std::string(kSkipBadRowsHelp) + "; the rows skipped are not written");
