@@ -47,6 +47,7 @@ class ArrayCoefficientsModel final : public CalibrationModel {
   int CoreDimension() const override { return static_cast<int>(parameters_.size()); }
   bool UsesGradiometer() const override { return false; }
   int SensorsNeeded() const override { return geometry_.sensors(); }
+  bool CarriesArray() const override { return true; }
   // Throws InputError: a recording of another sensor count, the reference mode without
   // gref_*, or a mode with no equations on this geometry (the axial pair's constraint
   // mode: a line's differences obey no symmetry or trace relation).

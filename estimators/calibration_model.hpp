@@ -107,6 +107,10 @@ class CalibrationModel {
   // from the recording (BuildRows) and needs only SensorsNeeded() vector sensors.
   virtual bool UsesGradiometer() const { return true; }
   virtual int SensorsNeeded() const { return 4; }
+  // The model carries its own array and mode in its settings (array-coefficients: a
+  // layout preset of N sensors), so the commands' --array and --mode are refused for it
+  // and the experiment harness (four sensors of the seed's vehicle) does not run it.
+  virtual bool CarriesArray() const { return false; }
   // The optional recording columns the model reads in mode m (a mask of
   // model/recording.hpp's ColumnGroup), so that a command ignores the others (a 'nan'
   // in a column nobody reads is no error). Default: gref_* in the reference mode, and

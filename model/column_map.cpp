@@ -1,6 +1,7 @@
 #include "model/column_map.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <fmt/format.h>
 #include <fstream>
@@ -34,9 +35,14 @@ const std::vector<Quantity>& Quantities() {
   static const std::vector<Quantity> q = [] {
     std::vector<Quantity> v = {{"t", Kind::kTime}, {"roll", Kind::kAngle}, {"pitch", Kind::kAngle},
                                {"yaw", Kind::kAngle}};
-    static const char* b[12] = {"b1x", "b1y", "b1z", "b2x", "b2y", "b2z",
-                                "b3x", "b3y", "b3z", "b4x", "b4y", "b4z"};
-    for (const char* n : b) v.push_back({n, Kind::kField});
+    // Names outlive the list: the quantities point into this static table.
+    static const std::vector<std::string> b = [] {
+      std::vector<std::string> names;
+      for (int k = 0; k < kMaxRecordingSensors; ++k)
+        for (int a = 0; a < 3; ++a) names.push_back(SensorColumnName(k, a));
+      return names;
+    }();
+    for (const std::string& n : b) v.push_back({n.c_str(), Kind::kField});
     v.push_back({"f_nT", Kind::kField});
     for (const char* n : {"f1_nT", "f2_nT", "f3_nT", "f4_nT"}) v.push_back({n, Kind::kField});
     return v;
@@ -142,7 +148,7 @@ ColumnMap ParseColumnMap(std::string_view text, const std::string& source) {
           throw InputError(fmt::format("{}: the time comes from [time] (column = \"...\" or fs_hz)",
                                        Where(source, qn, k2)));
         if (!FindQuantity(q))
-          throw InputError(fmt::format("{}: unknown gradcomp quantity '{}'; known: roll, pitch, yaw, b1x..b4z, f_nT",
+          throw InputError(fmt::format("{}: unknown gradcomp quantity '{}'; known: roll, pitch, yaw, b1x..b16z, f_nT, f1_nT..f4_nT",
                                        Where(source, qn, k2), q));
         m.columns.emplace_back(q, StringAt(qn, source, k2));
       }
@@ -156,8 +162,11 @@ ColumnMap ParseColumnMap(std::string_view text, const std::string& source) {
       for (const auto& [ak, an] : *t) {
         const std::string s(ak.str());
         const std::string k2 = "axes." + s;
-        if (s.size() != 2 || s[0] != 'b' || s[1] < '1' || s[1] > '4')
-          throw InputError(fmt::format("{}: expected a sensor b1..b4", Where(source, an, k2)));
+        int sensor = 0;
+        const auto [end, ec] = std::from_chars(s.data() + std::min<std::size_t>(1, s.size()), s.data() + s.size(), sensor);
+        if (s.size() < 2 || s[0] != 'b' || s[1] == '0' || ec != std::errc() || end != s.data() + s.size() ||
+            sensor < 1 || sensor > kMaxRecordingSensors)
+          throw InputError(fmt::format("{}: expected a sensor b1..b{}", Where(source, an, k2), kMaxRecordingSensors));
         const toml::array* arr = an.as_array();
         const toml::node& axes_node = an;  // clang before 16 cannot capture a structured binding
         auto bad = [&]() {
@@ -177,7 +186,7 @@ ColumnMap ParseColumnMap(std::string_view text, const std::string& source) {
           used[axis] = true;
           ax[i] = (v->at(0) == '-' ? -1 : 1) * (axis + 1);
         }
-        m.axes[static_cast<std::size_t>(s[1] - '1')] = ax;
+        m.axes[static_cast<std::size_t>(sensor - 1)] = ax;
       }
     } else {
       throw InputError(fmt::format("{}: unknown key; a mapping has field_unit, line_column, [time], [columns], "
@@ -261,7 +270,7 @@ ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, con
   }
   // Sensors: complete triplets, 1..k without holes.
   int sensors = 0;
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < kMaxRecordingSensors; ++k) {
     int have = 0;
     for (const char a : {'x', 'y', 'z'}) {
       const std::string n = fmt::format("b{}{}", k + 1, a);

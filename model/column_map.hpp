@@ -14,8 +14,16 @@
 #include <vector>
 
 #include "model/column_table.hpp"
+#include "model/recording.hpp"
 
 namespace gradcomp {
+
+// Every sensor's axes as the body's (+x, +y, +z).
+inline std::array<std::array<int, 3>, kMaxRecordingSensors> IdentityAxes() {
+  std::array<std::array<int, 3>, kMaxRecordingSensors> a{};
+  a.fill({1, 2, 3});
+  return a;
+}
 
 struct ColumnMap {
   std::string source;                       // file name or "built-in map 'sgl'", for messages
@@ -27,7 +35,7 @@ struct ColumnMap {
   std::string field_unit = "nT";
   std::vector<std::pair<std::string, std::string>> units;  // source column -> unit
   // axes[k][i]: body axis i of sensor k+1 = sign * sensor axis |v| - 1 (v = +-1..3).
-  std::array<std::array<int, 3>, 4> axes = {{{1, 2, 3}, {1, 2, 3}, {1, 2, 3}, {1, 2, 3}}};
+  std::array<std::array<int, 3>, kMaxRecordingSensors> axes = IdentityAxes();
   std::optional<std::string> line_column;
 };
 

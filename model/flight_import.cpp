@@ -84,7 +84,7 @@ Recording ToRecording(const ImportedTable& t, const std::string& source) {
   rec.source = source;
   rec.rows = t.rows;
   rec.sensors = t.sensors;
-  rec.b_nT.assign(12 * t.rows, std::numeric_limits<double>::quiet_NaN());
+  rec.b_nT.assign(rec.BWidth() * t.rows, std::numeric_limits<double>::quiet_NaN());
   const auto column = [&](const std::string& name) -> const std::vector<double>* {
     const auto it = std::find(t.names.begin(), t.names.end(), name);
     return it == t.names.end() ? nullptr : &t.columns[static_cast<std::size_t>(it - t.names.begin())];
@@ -100,7 +100,7 @@ Recording ToRecording(const ImportedTable& t, const std::string& source) {
       const std::vector<double>* v = column(name);
       if (!v) throw InputError(fmt::format("{}: sensor {} is incomplete: no {}", source, k + 1, name));
       finite(*v, name);
-      for (std::size_t r = 0; r < t.rows; ++r) rec.b_nT[12 * r + static_cast<std::size_t>(3 * k + a)] = (*v)[r];
+      for (std::size_t r = 0; r < t.rows; ++r) rec.b_nT[rec.BWidth() * r + static_cast<std::size_t>(3 * k + a)] = (*v)[r];
     }
   if (const std::vector<double>* v = column("t")) finite(*v, "t"), rec.t_s = *v, rec.has_t = true;
   if (const std::vector<double>* v = column("f_nT")) finite(*v, "f_nT"), rec.f_nT = *v, rec.has_f = true;

@@ -49,32 +49,6 @@ class H5Handle {
   herr_t (*close_)(hid_t) = nullptr;
 };
 
-// Where a column's values are in a Recording: member, row width, index in the row.
-struct ColumnSpec {
-  std::string name;
-  std::vector<double> Recording::*member;
-  std::size_t width, index;
-};
-
-std::vector<ColumnSpec> ColumnsOf(const Recording& h) {
-  std::vector<ColumnSpec> c;
-  if (h.has_t) c.push_back({"t", &Recording::t_s, 1, 0});
-  if (h.has_attitude)
-    for (std::size_t i = 0; i < 3; ++i)
-      c.push_back({std::string(i == 0 ? "roll" : i == 1 ? "pitch" : "yaw"), &Recording::attitude, 3, i});
-  for (std::size_t i = 0; i < 3 * static_cast<std::size_t>(h.sensors); ++i)
-    c.push_back({SensorColumnName(static_cast<int>(i / 3), static_cast<int>(i % 3)), &Recording::b_nT, h.BWidth(), i});
-  if (h.has_gref)
-    for (std::size_t i = 0; i < 9; ++i) c.push_back({std::string("gref_") + kTensorSuffix[i], &Recording::gref, 9, i});
-  if (h.has_gtrue)
-    for (std::size_t i = 0; i < 9; ++i) c.push_back({std::string("gtrue_") + kTensorSuffix[i], &Recording::gtrue, 9, i});
-  if (h.has_f) c.push_back({"f_nT", &Recording::f_nT, 1, 0});
-  if (h.has_fref) c.push_back({"fref_nT", &Recording::fref_nT, 1, 0});
-  if (h.has_f_sensors)
-    for (std::size_t i = 0; i < 4; ++i) c.push_back({fmt::format("f{}_nT", i + 1), &Recording::f_sensors_nT, 4, i});
-  return c;
-}
-
 void WriteStringAttribute(hid_t obj, const char* name, const std::string& value) {
   H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
   H5Tset_size(type.get(), std::max<std::size_t>(1, value.size()));
@@ -110,7 +84,7 @@ bool HasHdf5Signature(const std::string& path) {
 
 struct Hdf5RecordingWriter::Impl {
   std::string path, tmp;
-  std::vector<ColumnSpec> columns;
+  std::vector<RecordingColumn> columns;
   std::vector<H5Handle> datasets;
   H5Handle file, dcpl;
   std::size_t rows = 0;
@@ -181,7 +155,7 @@ Hdf5RecordingWriter::Hdf5RecordingWriter(const std::string& path, const Recordin
     if (attr.get() < 0 || H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, p) < 0)
       throw InputError(fmt::format("{}: cannot write the array attribute", path));
   }
-  m.columns = ColumnsOf(header);
+  m.columns = RecordingColumnsOf(header);
   const hsize_t chunk = std::max<std::size_t>(1, options.chunk_rows);
   m.dcpl = H5Handle(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
   H5Pset_chunk(m.dcpl.get(), 1, &chunk);
@@ -204,7 +178,7 @@ void Hdf5RecordingWriter::Append(const Recording& rows) {
   const hsize_t n = rows.rows, start = m.rows, total = m.rows + rows.rows;
   std::vector<double> buf(rows.rows);
   for (std::size_t k = 0; k < m.columns.size(); ++k) {
-    const ColumnSpec& c = m.columns[k];
+    const RecordingColumn& c = m.columns[k];
     const std::vector<double>& v = rows.*(c.member);
     if (v.size() < rows.rows * c.width)
       throw std::logic_error(fmt::format("Hdf5RecordingWriter: rows without column {}", c.name));

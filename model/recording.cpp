@@ -773,4 +773,40 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
   w.Commit();
 }
 
+std::vector<RecordingColumn> RecordingColumnsOf(const Recording& h) {
+  std::vector<RecordingColumn> c;
+  if (h.has_t) c.push_back({"t", &Recording::t_s, 1, 0});
+  if (h.has_attitude)
+    for (std::size_t i = 0; i < 3; ++i)
+      c.push_back({std::string(i == 0 ? "roll" : i == 1 ? "pitch" : "yaw"), &Recording::attitude, 3, i});
+  for (std::size_t i = 0; i < 3 * static_cast<std::size_t>(h.sensors); ++i)
+    c.push_back({SensorColumnName(static_cast<int>(i / 3), static_cast<int>(i % 3)), &Recording::b_nT, h.BWidth(), i});
+  if (h.has_gref)
+    for (std::size_t i = 0; i < 9; ++i) c.push_back({std::string("gref_") + kTensorSuffix[i], &Recording::gref, 9, i});
+  if (h.has_gtrue)
+    for (std::size_t i = 0; i < 9; ++i) c.push_back({std::string("gtrue_") + kTensorSuffix[i], &Recording::gtrue, 9, i});
+  if (h.has_f) c.push_back({"f_nT", &Recording::f_nT, 1, 0});
+  if (h.has_fref) c.push_back({"fref_nT", &Recording::fref_nT, 1, 0});
+  if (h.has_f_sensors)
+    for (std::size_t i = 0; i < 4; ++i) c.push_back({fmt::format("f{}_nT", i + 1), &Recording::f_sensors_nT, 4, i});
+  return c;
+}
+
+void WriteRecordingCsv(const std::string& path, const Recording& rec) {
+  const std::vector<RecordingColumn> cols = RecordingColumnsOf(rec);
+  fmt::memory_buffer out;
+  auto it = std::back_inserter(out);
+  for (const std::string& c : rec.comments) fmt::format_to(it, "{}\n", c);
+  for (std::size_t k = 0; k < cols.size(); ++k) fmt::format_to(it, "{}{}", k ? "," : "", cols[k].name);
+  out.push_back('\n');
+  for (std::size_t r = 0; r < rec.rows; ++r) {
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      const RecordingColumn& c = cols[k];
+      fmt::format_to(it, "{}{}", k ? "," : "", (rec.*(c.member))[r * c.width + c.index]);
+    }
+    out.push_back('\n');
+  }
+  WriteFileAtomically(path, std::string_view(out.data(), out.size()));
+}
+
 }  // namespace gradcomp

@@ -191,6 +191,20 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
 void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSample>& samples,
                        const std::string& comment = "", const std::array<Vec3, 4>* positions_m = nullptr);
 
+// The columns a recording's file holds, in file order (t, roll, pitch, yaw, b1x..bNz,
+// gref_*, gtrue_*, f_nT, fref_nT, f1_nT..f4_nT, those it has): one table for the writers.
+// Each column's values: rec.*member[row * width + index].
+struct RecordingColumn {
+  std::string name;
+  std::vector<double> Recording::*member;
+  std::size_t width, index;
+};
+std::vector<RecordingColumn> RecordingColumnsOf(const Recording& rec);
+
+// A recording as a CSV (its comments, then RecordingColumnsOf), numbers in shortest
+// round-trip form, written atomically: what ReadRecording reads back bit for bit.
+void WriteRecordingCsv(const std::string& path, const Recording& rec);
+
 // InputError naming `path` and the sample when a value is beyond what a recording
 // holds (not finite, or |x| > 1e9 in a field or tensor column): what the writers check.
 // `first`: the index of samples[0] in the recording (messages count samples from 1).

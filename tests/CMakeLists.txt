@@ -44,6 +44,7 @@ add_executable(gradcomp_experiments_tests
   experiments/test_scenario.cpp
   experiments/test_simulate_cli.cpp
   experiments/test_locate_cli.cpp
+  experiments/test_locate_array_cli.cpp
   experiments/test_import_cli.cpp
   experiments/test_tolles_lawson_cli.cpp
   experiments/test_compensate_cli.cpp

@@ -14,6 +14,7 @@ namespace gradcomp::cli {
 namespace {
 struct AnalyzeArgs {
   std::string recording, array, mode, model = "coefficients", map, prior;
+  std::vector<std::string> settings;
   bool json = false, skip_bad_rows = false;
   std::optional<double> sigma, rank_tol, intensity_nT;
   std::optional<long long> first, samples;
@@ -29,14 +30,19 @@ Runner AddAnalyze(CLI::App& app) {
   sub->add_flag("--skip-bad-rows", a->skip_bad_rows, kSkipBadRowsHelp);
   sub->add_option("--map", a->map,
                   "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
-  sub->add_option("--array", a->array, "TOML file with an [array] table")->required();
+  sub->add_option("--array", a->array,
+                  "TOML file with an [array] table (required for the gradiometer's models; array-coefficients takes "
+                  "its array as settings)");
   sub->add_option("--mode", a->mode,
-                  "constraint, reference, scalar or integrated (the last two: the sensors' own models)")
-      ->required();
+                  "constraint, reference, scalar or integrated (the last two: the sensors' own models); required "
+                  "as --array is");
   sub->add_option("--intensity-nT", a->intensity_nT,
                   "Scalar and integrated modes: the field's magnitude (nT) of a quiet area, for recordings without "
                   "f_nT or f1_nT..f4_nT");
   sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
+  sub->add_option("--set", a->settings,
+                  "KEY=VALUE, repeatable: a setting of the model (gradcomp models lists them), e.g. --set layout=cube "
+                  "--set mode=reference for array-coefficients");
   sub->add_flag("--json", a->json, "Print JSON instead of text");
   sub->add_option("--first", a->first, "First row analysed (0-based, default 0), as calibrate --first");
   sub->add_option("--samples", a->samples, "Number of rows analysed (default: all from --first), as calibrate");
@@ -47,30 +53,36 @@ Runner AddAnalyze(CLI::App& app) {
                   "estimate (MAP) and bound with its information added (sigma: --sigma, else the prior's)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
-    const Mode mode = ModeFromString(a->mode);
-    const CalibrationModel& base = ModelForMode(ModelByName(a->model), mode);
-    std::shared_ptr<const CalibrationModel> configured(std::shared_ptr<const CalibrationModel>(), &base);
+    const Mode mode = a->mode.empty() ? Mode::kReference : ModeFromString(a->mode);
+    const CalibrationModel& base = a->mode.empty() ? ModelByName(a->model) : ModelForMode(ModelByName(a->model), mode);
+    Settings settings = ParseSettings(a->settings);
     if (a->intensity_nT) {
       if (!SensorsMode(mode))
         throw InputError("--intensity-nT: only for the scalar and integrated modes (--mode scalar or integrated), "
                          "which need the field's magnitude");
-      Settings s;
-      s.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
-      configured = base.Configure(s);
+      settings.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
     }
+    const std::shared_ptr<const CalibrationModel> configured = base.Configure(settings);
     const CalibrationModel& model = *configured;
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
     const double tol = a->rank_tol.value_or(1e-7);
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
-    const Gradiometer grad = LoadArray(a->array);
+    CheckArrayAndModeFlags(model, a->array, a->mode, "analyze");
+    const bool gradiometer = model.UsesGradiometer();
+    const Gradiometer grad = gradiometer ? LoadArray(a->array) : Gradiometer::Trirectangular(1.0);
     std::optional<GaussianPrior> prior;
     std::optional<double> sigma = a->sigma;
     std::string sigma_source;
     if (!a->prior.empty()) {
+      if (!gradiometer)
+        throw InputError(fmt::format("--prior: model '{}' writes no uncertainty of its parameters, so it takes no "
+                                     "prior; a prior is for the gradiometer's models",
+                                     model.Name()));
       prior = LoadPrior(a->prior, model, "--array " + a->array, grad.positions_m());
       sigma = PriorSigma(*prior, a->sigma, &sigma_source);
     }
     ReadOptions read;
+    read.min_sensors = model.SensorsNeeded();
     // Besides the model's columns: gref_* and gtrue_* (the achievable compensation and
     // the model-error bias) and the attitude (its range is reported).
     read.columns = model.RecordingColumns(mode) | kColumnsGref | kColumnsGtrue | kColumnsAttitude;

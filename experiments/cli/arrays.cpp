@@ -19,6 +19,15 @@
 
 namespace gradcomp::cli {
 
+// An [array] table of N positions or a layout preset with its options.
+ArrayOptions ReadArrayFile(const std::string& path) {
+  const toml::table t = ParseTomlFile(path);
+  const toml::table* a = t["array"].as_table();
+  if (!a) throw InputError(fmt::format("{}: no [array] table; expected positions_m or layout", path));
+  TomlReader r(*a, path, "array");
+  return ParseArrayOptions(r);
+}
+
 namespace {
 
 struct ArraysArgs {
@@ -35,15 +44,6 @@ struct ArraysArgs {
 int AxisIndex(const std::string& s, const std::string& where) {
   if (const std::optional<int> axis = ArrayAxisFromString(s)) return *axis;
   throw InputError(fmt::format("{}: expected x, y or z, got '{}'", where, s));
-}
-
-// An [array] table of N positions or a layout preset with its options.
-ArrayOptions ReadArrayFile(const std::string& path) {
-  const toml::table t = ParseTomlFile(path);
-  const toml::table* a = t["array"].as_table();
-  if (!a) throw InputError(fmt::format("{}: no [array] table; expected positions_m or layout", path));
-  TomlReader r(*a, path, "array");
-  return ParseArrayOptions(r);
 }
 
 std::vector<ArrayOptions> DefaultPresets(double d) {

@@ -97,6 +97,25 @@ Settings ParseSettings(const std::vector<std::string>& kv) {
   return s;
 }
 
+void CheckArrayAndModeFlags(const CalibrationModel& model, const std::string& array, const std::string& mode,
+                            const char* command) {
+  if (model.UsesGradiometer()) {
+    for (const auto& [flag, value] : {std::pair<const char*, const std::string*>{"--array", &array},
+                                      std::pair<const char*, const std::string*>{"--mode", &mode}})
+      if (value->empty())
+        throw InputError(fmt::format("{}: {} is required for model '{}' (it reads the gradiometer's four sensors); "
+                                     "only models without a gradiometer (tolles-lawson, array-coefficients) need none",
+                                     command, flag, model.Name()));
+  } else if (model.CarriesArray() && (!array.empty() || !mode.empty())) {
+    throw InputError(fmt::format("{}: model '{}' takes its array and mode as settings: --set layout=NAME (with "
+                                 "baseline_m, centre, axis, sensors) and --set mode=constraint|reference",
+                                 !mode.empty() ? "--mode" : "--array", model.Name()));
+  } else if (!array.empty() || !mode.empty()) {
+    fmt::print(stderr, "gradcomp: warning: model '{}' uses no array and no mode: {} ignored\n", model.Name(),
+               !array.empty() && !mode.empty() ? "--array and --mode" : !array.empty() ? "--array" : "--mode");
+  }
+}
+
 Runner AddCalibrate(CLI::App& app) {
   auto a = std::make_shared<CalibrateArgs>();
   CLI::App* sub = app.add_subcommand("calibrate", "Estimate the compensation coefficients k, b from a recording");
@@ -172,24 +191,7 @@ Runner AddCalibrate(CLI::App& app) {
     const std::shared_ptr<const CalibrationModel> configured = base_model.Configure(model_settings);
     const CalibrationModel& model = *configured;
     const bool gradiometer = model.UsesGradiometer();
-    if (gradiometer) {
-      for (const auto& [flag, value] : {std::pair<const char*, const std::string*>{"--array", &a->array},
-                                        std::pair<const char*, const std::string*>{"--mode", &a->mode}})
-        if (value->empty())
-          throw InputError(fmt::format("calibrate: {} is required for model '{}' (it reads the gradiometer's "
-                                       "four sensors); only models without a gradiometer (tolles-lawson) need none",
-                                       flag, model.Name()));
-    } else if (const std::vector<std::string> keys = model.SettingKeys();
-               (!a->mode.empty() && std::find(keys.begin(), keys.end(), "mode") != keys.end()) ||
-               (!a->array.empty() && std::find(keys.begin(), keys.end(), "layout") != keys.end())) {
-      // A model that carries its array and mode in its settings (array-coefficients).
-      throw InputError(fmt::format("{}: model '{}' takes its array and mode as settings: --set layout=NAME (with "
-                                   "baseline_m, centre, axis, sensors) and --set mode=constraint|reference",
-                                   !a->mode.empty() ? "--mode" : "--array", model.Name()));
-    } else if (!a->array.empty() || !a->mode.empty()) {
-      fmt::print(stderr, "gradcomp: warning: model '{}' uses no array and no mode: {} ignored\n", model.Name(),
-                 !a->array.empty() && !a->mode.empty() ? "--array and --mode" : !a->array.empty() ? "--array" : "--mode");
-    }
+    CheckArrayAndModeFlags(model, a->array, a->mode, "calibrate");
     const Mode mode = gradiometer ? ModeFromString(a->mode) : Mode::kReference;
     if (model.Name() != "coefficients" && sub->count("--bounds") == 0) a->bounds = "none";
     if (model.Name() != "coefficients") model.BoundsPreset(a->bounds);  // InputError for an unsupported preset

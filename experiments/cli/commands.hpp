@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "estimators/estimator.hpp"
+#include "model/array_geometry.hpp"
 #include "model/common.hpp"
 #include "model/plausibility.hpp"
 #include "model/recording.hpp"
@@ -84,7 +85,19 @@ inline constexpr const char* kSkipBadRowsHelp =
     "columns this command reads, instead of refusing the file; says how many and which (--first/--samples count "
     "the rows kept)";
 
+// The [array] table of a TOML file as an N-sensor array: layout = NAME with its options,
+// or positions_m = [[x, y, z], ...] (array_study_config.hpp's ParseArrayOptions);
+// InputError naming file and key.
+ArrayOptions ReadArrayFile(const std::string& path);
+
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);
+
+// --array and --mode (empty: not given) against what a model reads: both required for a
+// gradiometer model, refused for a model that carries its array and mode in its
+// settings (CarriesArray), ignored with a warning for the others. InputError naming the
+// command or the flag.
+void CheckArrayAndModeFlags(const CalibrationModel& model, const std::string& array, const std::string& mode,
+                            const char* command);
 
 }  // namespace gradcomp::cli

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <optional>
 
+#include "estimators/array_model.hpp"
 #include "estimators/dipole_fit.hpp"
 #include "experiments/results/coefficients_io.hpp"
 #include "experiments/cli/commands.hpp"
@@ -105,6 +106,27 @@ Vec3 LoadBackgroundNed(const std::string& path) {
   return e.Ned_nT();
 }
 
+// Coefficients per baseline apply only to the baselines they were calibrated on: the
+// same number of sensors and each p_i - p_1 within a micrometre.
+void RefuseGeometryMismatch(const ArrayGeometry& a, const std::string& a_what, const ArrayGeometry& b,
+                            const std::string& b_what) {
+  const auto baselines = [](const ArrayGeometry& g) {
+    std::vector<std::string> out;
+    for (const Vec3& p : g.positions_m()) out.push_back(fmt::format("({})", fmt::join(p - g.positions_m()[0], ", ")));
+    return fmt::format("{}", fmt::join(out, " "));
+  };
+  bool same = a.sensors() == b.sensors();
+  for (int i = 1; same && i < a.sensors(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    same = ((a.positions_m()[k] - a.positions_m()[0]) - (b.positions_m()[k] - b.positions_m()[0])).norm() <= 1e-6;
+  }
+  if (!same)
+    throw InputError(fmt::format("array mismatch: {} is the {} array of {} sensors at {} m from sensor 1, {} the {} "
+                                 "array of {} at {} m; coefficients apply only to the array they were calibrated on",
+                                 a_what, a.layout_name(), a.sensors(), baselines(a), b_what, b.layout_name(),
+                                 b.sensors(), baselines(b)));
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
@@ -125,8 +147,13 @@ Runner AddLocate(CLI::App& app) {
                 std::string(kSkipBadRowsHelp) + "; the rows skipped are not written");
   sub->add_option("--map", a->map,
                   "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
-  sub->add_option("--array", a->array, "TOML file with an [array] table (an experiment file works)")->required();
-  sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate: locate from the compensated tensor");
+  sub->add_option("--array", a->array,
+                  "TOML file with an [array] table (an experiment file works); a layout preset (cube, cross, ...) or N "
+                  "positions reads N sensors (closed form only)")
+      ->required();
+  sub->add_option("--coeffs", a->coeffs,
+                  "Coefficients JSON from calibrate: locate from the compensated tensor (model array-coefficients: "
+                  "per baseline, for the array its settings describe)");
   sub->add_option("--window", a->window,
                   "1: closed form per sample (default); N > 1: fit position and moment over consecutive windows "
                   "of N samples");
@@ -163,17 +190,48 @@ Runner AddLocate(CLI::App& app) {
     else if (a->fit_data == "differences") fo.data = DipoleFitData::kDifferences;
     else throw InputError(fmt::format("--fit-data: expected fields or differences, got '{}'", a->fit_data));
     fo.Validate("--");
-    const Gradiometer grad = LoadArray(a->array);
+    // The array: four non-coplanar sensors (the seed's difference algorithm, eq. 4-5,
+    // compensated by eq. 18), or any other of model/array_geometry.hpp (a layout preset
+    // or N positions) and a four-sensor array with coefficients of model
+    // array-coefficients: the fitted symmetric traceless tensor, closed form per sample.
+    const ArrayGeometry geometry = ArrayGeometry::Build(ReadArrayFile(a->array));
     std::optional<CoefficientsFile> coeffs;
+    std::shared_ptr<const CalibrationModel> coeffs_model;
     if (!a->coeffs.empty()) {
       coeffs = ReadCoefficients(a->coeffs);
-      if (!ModelOf(*coeffs, a->coeffs)->UsesGradiometer())
+      coeffs_model = ModelOf(*coeffs, a->coeffs);
+      if (!coeffs_model->UsesGradiometer() && !coeffs_model->CarriesArray())
         throw InputError(fmt::format("{}: key \"model\": '{}' compensates a scalar magnetometer; locate needs "
                                      "coefficients of a gradiometer model",
                                      a->coeffs, coeffs->model));
+    }
+    const bool per_baseline = coeffs_model && coeffs_model->CarriesArray();
+    const bool seed_array = geometry.sensors() == 4 && geometry.dimension() == 3 && !per_baseline;
+    const Gradiometer grad = seed_array ? LoadArray(a->array) : Gradiometer::Trirectangular(1.0);
+    if (!seed_array) {
+      if (const std::vector<std::string> unseen = geometry.Observability().Components(ComponentStatus::kUnobservable);
+          !unseen.empty())
+        throw InputError(fmt::format("{}: the {} array cannot see {} of the tensor; locating needs all of it (an array "
+                                     "whose baselines span a plane or three dimensions)",
+                                     a->array, geometry.layout_name(), fmt::join(unseen, " ")));
+      if (a->window != 1)
+        throw InputError(fmt::format("--window {}: the window fit reads the four sensors of a three-dimensional array "
+                                     "compensated by the seed's coefficients; with the {} array of {} sensors ({}){} "
+                                     "use --window 1 (closed form per sample)",
+                                     a->window, geometry.layout_name(), geometry.sensors(), a->array,
+                                     per_baseline ? " and per-baseline coefficients" : ""));
+    }
+    if (per_baseline) {
+      RefuseGeometryMismatch(dynamic_cast<const ArrayCoefficientsModel&>(*coeffs_model).geometry(),
+                             a->coeffs + " (its model_settings)", geometry, a->array);
+    } else if (coeffs && !seed_array) {
+      throw InputError(fmt::format("{}: key \"model\": '{}' compensates four sensors; the {} array of {} needs "
+                                   "coefficients of model array-coefficients",
+                                   a->coeffs, coeffs->model, geometry.layout_name(), a->array));
+    } else if (coeffs) {
       for (int i = 0; i < 4; ++i)
-        if ((coeffs->positions_m[static_cast<std::size_t>(i)] - grad.positions_m()[static_cast<std::size_t>(i)]).norm() >
-            1e-9)
+        if ((coeffs->positions_m[static_cast<std::size_t>(i)] - grad.positions_m()[static_cast<std::size_t>(i)])
+                .norm() > 1e-9)
           throw InputError(fmt::format("{}: key \"positions_m\": sensor {} at ({}) differs from the array of {} ({})",
                                        a->coeffs, i + 1, fmt::join(coeffs->positions_m[static_cast<std::size_t>(i)], ", "),
                                        a->array, fmt::join(grad.positions_m()[static_cast<std::size_t>(i)], ", ")));
@@ -183,6 +241,7 @@ Runner AddLocate(CLI::App& app) {
 
     ReadOptions ro;
     ro.keep_lines = true;
+    ro.min_sensors = geometry.sensors();
     ro.skip_bad_rows = a->skip_bad_rows;
     const Recording rec = ReadRecording(a->recording, ro, a->map);
     ReportSkippedRows(rec, a->recording);
@@ -201,18 +260,35 @@ Runner AddLocate(CLI::App& app) {
     // Readings (compensated when --coeffs: seed eq. 17-18 applied to the differences),
     // tensors, centroid fields.
     const std::size_t n = rec.rows;
-    std::vector<std::array<Vec3, 4>> b(n);
+    std::vector<std::array<Vec3, 4>> b(seed_array ? n : 0);
     std::vector<Mat3> g(n), rot;
     std::vector<Vec3> centroid_field(n);
-    for (std::size_t s = 0; s < n; ++s) {
-      for (int i = 0; i < 4; ++i) b[s][static_cast<std::size_t>(i)] = rec.B(s, i);
-      if (coeffs) {
-        g[s] = Compensate(grad.DifferenceTensor(b[s]), coeffs->coefficients, b[s][0], grad.a());  // seed eq. 18
-        b[s] = CompensateReadings(b[s], coeffs->coefficients);
-      } else {
-        g[s] = grad.DifferenceTensor(b[s]);
+    if (seed_array) {
+      for (std::size_t s = 0; s < n; ++s) {
+        for (int i = 0; i < 4; ++i) b[s][static_cast<std::size_t>(i)] = rec.B(s, i);
+        if (coeffs) {
+          g[s] = Compensate(grad.DifferenceTensor(b[s]), coeffs->coefficients, b[s][0], grad.a());  // seed eq. 18
+          b[s] = CompensateReadings(b[s], coeffs->coefficients);
+        } else {
+          g[s] = grad.DifferenceTensor(b[s]);
+        }
+        centroid_field[s] = CentroidField(b[s]);
       }
-      centroid_field[s] = CentroidField(b[s]);
+    } else {
+      // N sensors: the differences (compensated per baseline, k_i1 B_1' + b_i1 removed)
+      // fitted by the symmetric traceless tensor, and the mean of the readings so
+      // corrected as the field at the centroid.
+      const int m = geometry.sensors() - 1;
+      std::vector<Vec3> bn(static_cast<std::size_t>(m + 1));
+      for (std::size_t s = 0; s < n; ++s) {
+        for (int i = 0; i <= m; ++i) bn[static_cast<std::size_t>(i)] = rec.B(s, i);
+        Eigen::VectorXd d = geometry.Differences(bn);
+        if (coeffs) d -= ArrayInterference(m + 1, coeffs->parameters, bn[0]);
+        g[s] = geometry.FitTensorFromDifferences(d);
+        Vec3 mean = Vec3::Zero();
+        for (int j = 0; j < 3; ++j) mean[j] = d.segment(m * j, m).sum();
+        centroid_field[s] = bn[0] + mean / (m + 1);
+      }
     }
     if (rec.has_attitude) {
       rot.resize(n);
@@ -222,7 +298,7 @@ Runner AddLocate(CLI::App& app) {
       }
     }
     const std::vector<Vec3> background = EstimateBodyBackground(centroid_field, rot, given_ned);
-    const Vec3 c = grad.Centroid_m();
+    const Vec3 c = seed_array ? grad.Centroid_m() : geometry.Centroid_m();
 
     // Per sample: position and moment in the body frame, status, and (window mode) the
     // fit's residual and position standard deviations.

@@ -4,8 +4,10 @@
 #include <optional>
 
 #include "experiments/cli/commands.hpp"
+#include "experiments/config/array_study_config.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/results/output_guard.hpp"
+#include "experiments/run/array_study.hpp"
 #include "experiments/run/memory_plan.hpp"
 #include "model/compensation.hpp"
 #include "model/hdf5_recording.hpp"
@@ -15,11 +17,93 @@ namespace gradcomp::cli {
 
 namespace {
 struct SimulateArgs {
-  std::string scenario, out, format;
+  std::string scenario, out, format, geometry;
   std::optional<long long> samples;
   std::optional<std::string> seed;
+  std::optional<double> noise_nT;
   int deflate = 0;
 };
+
+// An arrays study file (gradcomp arrays): one of its geometries at one noise level, the
+// recording the study calibrates on (the same rows, bit for bit, for a listed noise
+// level and the study's seed), N sensors.
+int SimulateArrayStudy(const SimulateArgs& args) {
+  const ArrayStudyConfig cfg = LoadArrayStudy(args.scenario);
+  for (const auto& w : cfg.warnings) fmt::print(stderr, "gradcomp: warning: {}\n", w);
+  std::vector<ArrayGeometry> geometries;
+  std::vector<std::string> names;
+  for (const ArrayOptions& o : cfg.geometries) {
+    geometries.push_back(ArrayGeometry::Build(o));
+    names.push_back(fmt::format("{} {}", names.size() + 1, geometries.back().layout_name()));
+  }
+  std::size_t gi = 0;
+  if (args.geometry.empty()) {
+    if (geometries.size() > 1)
+      throw InputError(fmt::format("{}: an arrays study of {} geometries: pick one with --geometry N or NAME ({})",
+                                   args.scenario, geometries.size(), fmt::join(names, ", ")));
+  } else {
+    std::size_t matches = 0;
+    for (std::size_t i = 0; i < geometries.size(); ++i)
+      if (args.geometry == std::to_string(i + 1) || args.geometry == geometries[i].layout_name()) gi = i, ++matches;
+    if (matches != 1)
+      throw InputError(fmt::format("--geometry {}: {} of the {} geometries of {}; expected a number or a name that "
+                                   "picks one ({})",
+                                   args.geometry, matches == 0 ? "none" : "more than one", geometries.size(),
+                                   args.scenario, fmt::join(names, ", ")));
+  }
+  // The noise: a level of the study (its stream) or any other (the next stream).
+  std::size_t ni = cfg.noise_nT.size();
+  double sigma_nT = 0;
+  if (args.noise_nT) {
+    sigma_nT = *args.noise_nT;
+    if (!(sigma_nT >= 0) || sigma_nT > 1e4)
+      throw InputError(fmt::format("--noise-nT: expected a number of nT from 0 to 1e4, got {}", sigma_nT));
+    for (std::size_t i = 0; i < cfg.noise_nT.size(); ++i)
+      if (cfg.noise_nT[i] == sigma_nT) ni = i;
+  } else if (cfg.noise_nT.size() == 1) {
+    ni = 0;
+    sigma_nT = cfg.noise_nT[0];
+  } else {
+    throw InputError(fmt::format("{}: noise_nT lists {} levels: pick one with --noise-nT (one of {})", args.scenario,
+                                 cfg.noise_nT.size(), fmt::join(cfg.noise_nT, ", ")));
+  }
+  std::size_t n = cfg.samples;
+  if (args.samples) {
+    // An array's samples are simulated whole (each carries every sensor's field).
+    if (*args.samples < 1 || *args.samples > 1000000)
+      throw InputError(fmt::format("--samples: an arrays study is simulated in memory: expected an integer from 1 to "
+                                   "1e6, got {}; simulate several files with other seeds",
+                                   *args.samples));
+    n = static_cast<std::size_t>(*args.samples);
+  }
+  if (args.deflate < 0 || args.deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
+  const std::uint64_t seed = args.seed ? ParseSeed(*args.seed, "--seed") : cfg.seed;
+  const RecordingFormat format = OutputRecordingFormat(args.format, args.out);
+  const ArrayGeometry& g = geometries[gi];
+  const Recording rec = ArrayStudyRecording(cfg, g, ni, sigma_nT, n, seed);
+  if (format == RecordingFormat::kHdf5) {
+    Hdf5WriteOptions ho;
+    ho.deflate_level = args.deflate;
+    WriteRecordingHdf5(args.out, rec, ho);
+  } else {
+    WriteRecordingCsv(args.out, rec);
+  }
+  fmt::print("wrote {}: {} samples of the {} array ({} sensors, b1x..b{}z), noise sigma {:g} nT, seed {}\n", args.out,
+             n, g.layout_name(), g.sensors(), g.sensors(), sigma_nT, seed);
+  // The model's settings that describe this geometry (a preset: the model takes no
+  // positions).
+  const ArrayOptions& o = cfg.geometries[gi];
+  if (o.layout != ArrayLayout::kPositions) {
+    std::string sets = fmt::format("--set layout={} --set baseline_m={:g}", LayoutInfo(o.layout).name, o.baseline_m);
+    if (o.centre) sets += " --set centre=true";
+    if (o.axis != 0) sets += fmt::format(" --set axis={}", "xyz"[o.axis]);
+    if (o.sensors != 0) sets += fmt::format(" --set sensors={}", o.sensors);
+    fmt::print("calibrate it with: gradcomp calibrate {} --model array-coefficients {} --set mode=constraint|reference "
+               "--estimator lls --out COEFFS.json\n",
+               args.out, sets);
+  }
+  return 0;
+}
 }  // namespace
 
 Runner AddSimulate(CLI::App& app) {
@@ -34,9 +118,20 @@ Runner AddSimulate(CLI::App& app) {
   sub->add_option("--samples", args->samples,
                   "Number of rows (default: calibration.samples + calibration.test_samples)");
   sub->add_option("--seed", args->seed, "Random seed, 0 to 2^64 - 1 (default: the file's seed)");
+  sub->add_option("--geometry", args->geometry,
+                  "An arrays study file (gradcomp arrays): which of its geometries, by number from 1 or by name "
+                  "(cube, cross+centre, ...); the N-sensor recording the study calibrates on");
+  sub->add_option("--noise-nT", args->noise_nT,
+                  "An arrays study file: the sensor noise sigma (nT; default: the study's noise_nT when it lists one "
+                  "level)");
   return [sub, args]() -> int {
     if (!sub->parsed()) return -1;
     RefuseOverwrite({"--out", args->out}, {{"the scenario", args->scenario}});
+    if (IsArrayStudyFile(args->scenario)) return SimulateArrayStudy(*args);
+    if (!args->geometry.empty() || args->noise_nT)
+      throw InputError(fmt::format("{}: {} is for an arrays study file (with [[geometry]] tables); an experiment "
+                                   "file simulates its own four-sensor array",
+                                   args->scenario, !args->geometry.empty() ? "--geometry" : "--noise-nT"));
     const ExperimentConfig cfg = LoadExperiment(args->scenario);
     for (const auto& w : cfg.warnings) fmt::print(stderr, "gradcomp: warning: {}\n", w);
     if (cfg.recording)

@@ -63,6 +63,8 @@ ArrayOptions ParseArrayOptions(TomlReader& r) {
   return o;
 }
 
+bool IsArrayStudyFile(const std::string& path) { return ParseTomlFile(path).contains("geometry"); }
+
 ArrayStudyConfig LoadArrayStudy(const std::string& path) {
   const toml::table t = ParseTomlFile(path);
   TomlReader top(t, path, "");

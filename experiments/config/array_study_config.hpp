@@ -50,5 +50,8 @@ struct ArrayStudyConfig {
 // one is refused with its condition number), every hull source clear of every array's
 // sensors; InputError naming file, line and key.
 ArrayStudyConfig LoadArrayStudy(const std::string& path);
+// The file is an arrays study (it has [[geometry]] tables), not an experiment file.
+// InputError for a file that is no TOML.
+bool IsArrayStudyFile(const std::string& path);
 
 }  // namespace gradcomp

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <charconv>
 
-#include "estimators/array_model.hpp"
 #include "estimators/estimator.hpp"
 #include "estimators/sensor_model.hpp"
 #include "experiments/config/toml_reader.hpp"
@@ -558,7 +557,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       cfg.calibration.model = cfg.calibration.configured_model.get();
     }
     const CalibrationModel& model = *cfg.calibration.model;
-    if (model.Name() == ArrayCoefficients().Name())
+    if (model.CarriesArray())
       r.Fail("model", "a model of the simulated four-sensor vehicle; the per-baseline coefficients of an N-sensor "
                       "array (model 'array-coefficients') run in the arrays study: gradcomp arrays --experiment "
                       "STUDY.toml (experiments/arrays.toml)");

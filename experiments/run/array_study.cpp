@@ -63,6 +63,27 @@ Eigen::VectorXd Achievable(const ModelProblem& p, const Eigen::VectorXd& theta_t
 
 }  // namespace
 
+ArrayScenario ArrayStudyScenario(const ArrayStudyConfig& cfg, const ArrayGeometry& geometry) {
+  ArrayScenario sc;
+  sc.positions_m = PlaceArray(geometry, cfg.array_centre_m);
+  sc.vehicle = cfg.vehicle;
+  sc.background = cfg.background;
+  sc.targets = cfg.targets;
+  sc.trajectory = cfg.trajectory;
+  return sc;
+}
+
+Recording ArrayStudyRecording(const ArrayStudyConfig& cfg, const ArrayGeometry& geometry, std::size_t noise_index,
+                              double sigma_nT, std::size_t rows, std::uint64_t seed) {
+  ArrayScenario sc = ArrayStudyScenario(cfg, geometry);
+  sc.sigma_nT = sigma_nT;
+  const std::vector<ArraySample> samples = SimulateArray(sc, rows, DeriveSeed({seed, noise_index}));
+  Recording rec = ToArrayRecording(samples, geometry, fmt::format("{} array, {} nT", geometry.layout_name(), sigma_nT));
+  rec.comments = {fmt::format("# arrays study {}: {} array, {} sensors, noise {:g} nT, seed {}", cfg.name,
+                              geometry.layout_name(), geometry.sensors(), sigma_nT, seed)};
+  return rec;
+}
+
 ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<void(const std::string&)>& progress,
                                const std::string& recordings_dir) {
   ArrayStudyResult out;
@@ -77,30 +98,21 @@ ArrayStudyResult RunArrayStudy(const ArrayStudyConfig& cfg, const std::function<
     summary.tensor_noise_nT_m = kBoundSigma_nT * std::sqrt(geometry.FitTensorCovariance().trace());
     out.geometries.push_back(summary);
 
-    ArrayScenario sc;
-    sc.positions_m = PlaceArray(geometry, cfg.array_centre_m);
-    sc.vehicle = cfg.vehicle;
-    sc.background = cfg.background;
-    sc.targets = cfg.targets;
-    sc.trajectory = cfg.trajectory;
+    ArrayScenario sc = ArrayStudyScenario(cfg, geometry);
     const Eigen::VectorXd theta_true = TrueArrayCoefficients(cfg.vehicle, sc.positions_m);
     const Validation validation =
         ValidationOf(geometry, SimulateArray(sc, cfg.validation_samples, DeriveSeed({cfg.seed, 1000})));
     for (std::size_t ni = 0; ni < cfg.noise_nT.size(); ++ni) {
       sc.sigma_nT = cfg.noise_nT[ni];
-      const std::vector<ArraySample> samples = SimulateArray(sc, cfg.samples, DeriveSeed({cfg.seed, ni}));
-      const Recording rec = ToArrayRecording(samples, geometry, fmt::format("{} array, {} nT", summary.name, sc.sigma_nT));
+      const Recording rec = ArrayStudyRecording(cfg, geometry, ni, cfg.noise_nT[ni], cfg.samples, cfg.seed);
       if (!recordings_dir.empty()) {
         std::filesystem::create_directories(recordings_dir);
-        Recording file = rec;
-        file.comments = {fmt::format("# arrays study {}: {} array, {} sensors, noise {:g} nT, seed {}", cfg.name,
-                                     summary.name, summary.sensors, sc.sigma_nT, cfg.seed)};
         WriteRecordingHdf5(
             (std::filesystem::path(recordings_dir) / fmt::format("{}_{:g}nT.h5", summary.name, sc.sigma_nT)).string(),
-            file);
+            rec);
       }
-      std::vector<Vec3> b1(samples.size());
-      for (std::size_t s = 0; s < samples.size(); ++s) b1[s] = samples[s].b_nT[0];
+      std::vector<Vec3> b1(rec.rows);
+      for (std::size_t s = 0; s < rec.rows; ++s) b1[s] = rec.B(s, 0);
       for (Mode mode : cfg.modes) {
         const ArrayModeAnalysis bound = AnalyzeArrayMode(geometry, mode, b1, kBoundSigma_nT);
         const ArrayCoefficientsModel model(geometry, mode);

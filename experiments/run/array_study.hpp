@@ -54,6 +54,16 @@ struct ArrayStudyResult {
   std::vector<ArrayStudyRow> rows;  // geometry, noise, mode, estimator order
 };
 
+// A geometry's scenario in the study: the array placed with its centroid at
+// array_centre_m, the study's hull, background, targets and trajectory (noise 0).
+ArrayScenario ArrayStudyScenario(const ArrayStudyConfig& cfg, const ArrayGeometry& geometry);
+// A geometry's calibration recording at sigma_nT as the study simulates it: `rows`
+// samples from the stream DeriveSeed({seed, noise_index}) (the study's for its
+// noise_nT[noise_index] and seed = cfg.seed), a comment saying so; t, attitude, b1x..bNz,
+// gref_*, gtrue_*.
+Recording ArrayStudyRecording(const ArrayStudyConfig& cfg, const ArrayGeometry& geometry, std::size_t noise_index,
+                              double sigma_nT, std::size_t rows, std::uint64_t seed);
+
 // progress (may be empty): one line per case as it finishes. recordings_dir (may be
 // empty): each geometry's calibration recording at each noise level written there as
 // an N-sensor HDF5 recording, GEOMETRY_NOISEnT.h5 (t, attitude, b1x..bNz, gref_*,

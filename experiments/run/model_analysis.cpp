@@ -25,6 +25,8 @@ ModelAnalysisReport AnalyzeModel(const CalibrationModel& model, const Recording&
   r.source = rec.source;
   r.model = model.Name();
   r.mode = mode;
+  r.uses_gradiometer = model.UsesGradiometer();
+  r.settings = model.SettingValues();
   r.samples = rec.rows;
   r.dimension = model.Dimension();
   for (const ModelParameter& q : model.Parameters()) r.parameter_names.push_back(q.name);
@@ -53,8 +55,15 @@ ModelAnalysisReport AnalyzeModel(const CalibrationModel& model, const Recording&
 std::string ToText(const ModelAnalysisReport& r) {
   std::string o;
   auto it = std::back_inserter(o);
-  fmt::format_to(it, "{}: {} samples, model {}, {} mode\n", r.source, r.samples, r.model, ToString(r.mode));
-  fmt::format_to(it, "estimate: {} (F = {:.6g} (nT/m)^2)\n", r.estimate_note, r.objective);
+  std::vector<std::string> settings;
+  for (const auto& [key, value] : r.settings) settings.push_back(key + "=" + value);
+  if (r.uses_gradiometer)
+    fmt::format_to(it, "{}: {} samples, model {}, {} mode\n", r.source, r.samples, r.model, ToString(r.mode));
+  else
+    fmt::format_to(it, "{}: {} samples, model {}{}\n", r.source, r.samples, r.model,
+                   settings.empty() ? std::string() : fmt::format(" ({})", fmt::join(settings, ", ")));
+  fmt::format_to(it, "estimate: {} (F = {:.6g} {})\n", r.estimate_note, r.objective,
+                 r.uses_gradiometer ? "(nT/m)^2" : "nT^2");
   fmt::format_to(it, "rank {} of {} (tolerance {:g} relative on singular values, Jacobian at the estimate)\n",
                  r.id.rank, r.dimension, r.id.rank_tol);
   if (!r.prior_source.empty())
@@ -82,7 +91,12 @@ std::string ToJson(const ModelAnalysisReport& r) {
   nlohmann::json j;
   j["source"] = r.source;
   j["model"] = r.model;
-  j["mode"] = ToString(r.mode);
+  if (r.uses_gradiometer) j["mode"] = ToString(r.mode);
+  if (!r.settings.empty()) {
+    nlohmann::json settings = nlohmann::json::object();
+    for (const auto& [key, value] : r.settings) settings[key] = value;
+    j["settings"] = settings;
+  }
   j["samples"] = r.samples;
   j["dimension"] = r.dimension;
   j["estimate"] = r.estimate_note;

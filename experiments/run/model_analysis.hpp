@@ -15,14 +15,16 @@ namespace gradcomp {
 
 struct ModelAnalysisReport {
   std::string source, model;
-  Mode mode = Mode::kConstraint;
+  Mode mode = Mode::kConstraint;  // of a gradiometer model; the others say theirs in settings
+  bool uses_gradiometer = true;
+  std::vector<std::pair<std::string, std::string>> settings;  // the model's (SettingValues)
   std::size_t samples = 0;
   int dimension = 0;
   std::vector<std::string> parameter_names;
   ModelIdentifiability id;     // at the estimate below
   Eigen::VectorXd estimate;    // the model's parameters (physical units) where J is taken
   std::string estimate_note;   // how the estimate was found (Gauss-Newton from zero)
-  double objective = 0;        // F at the estimate, (nT/m)^2
+  double objective = 0;        // F at the estimate: (nT/m)^2 for a gradiometer model, else nT^2
   double sigma_nT = 0;         // given, or estimated from the residuals
   std::string sigma_source;
   double crlb_rms_internal = 0;  // sqrt(trace) of the bound, the model's internal coordinates

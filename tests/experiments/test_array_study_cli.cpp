@@ -175,6 +175,61 @@ TEST(ArrayStudyCli, CalibrateAndCompensateAnEightSensorRecording) {
   EXPECT_TRUE(Contains(r.err, "arrays study")) << r.err;
 }
 
+TEST(ArrayStudyCli, SimulateWritesTheRecordingTheStudyCalibratesOn) {
+  test::TempDir dir;
+  const std::string cwd = dir.path().string();
+  test::WriteFile(dir.File("tiny.toml"), kTinyStudy);
+  ASSERT_EQ(RunCli(cwd, "arrays --experiment tiny.toml --out res --recordings recs").status, 0);
+  std::string out;
+  ASSERT_EQ(RunCli(cwd, "simulate tiny.toml --geometry axial --out axial.csv", &out).status, 0) << out;
+  EXPECT_TRUE(Contains(out, "60 samples of the axial array (2 sensors, b1x..b2z), noise sigma 0 nT, seed 3")) << out;
+  EXPECT_TRUE(Contains(out, "--set layout=axial --set baseline_m=1")) << out;
+  ASSERT_EQ(RunCli(cwd, "simulate tiny.toml --geometry 1 --samples 20 --out tri.h5", &out).status, 0) << out;
+  // The same rows as the study's own recordings, bit for bit, from the CSV and the HDF5.
+  ReadOptions two;
+  two.min_sensors = 2;
+  const Recording study_axial = ReadRecording(dir.File("recs/axial_0nT.h5"), two);
+  const Recording axial = ReadRecording(dir.File("axial.csv"), two);
+  EXPECT_EQ(axial.sensors, 2);
+  // Every reading (rows padded to four sensors with NaN: compared per sensor).
+  const auto same_readings = [](const Recording& a, const Recording& b, std::size_t rows) {
+    for (std::size_t s = 0; s < rows; ++s)
+      for (int i = 0; i < a.sensors; ++i)
+        if (a.B(s, i) != b.B(s, i)) return false;
+    return a.sensors == b.sensors;
+  };
+  ASSERT_EQ(axial.rows, study_axial.rows);
+  EXPECT_TRUE(same_readings(axial, study_axial, axial.rows));
+  EXPECT_EQ(axial.gref, study_axial.gref);
+  EXPECT_EQ(axial.gtrue, study_axial.gtrue);
+  EXPECT_EQ(axial.attitude, study_axial.attitude);
+  const Recording study_tri = ReadRecording(dir.File("recs/trirectangular_0nT.h5"));
+  const Recording tri = ReadRecording(dir.File("tri.h5"));
+  ASSERT_EQ(tri.rows, 20u);
+  EXPECT_TRUE(same_readings(tri, study_tri, 20));
+  // The reference mode is exact on it (no target, a uniform field): the calibration
+  // recovers all 12 coefficients of the pair.
+  ASSERT_EQ(RunCli(cwd, "calibrate axial.csv --model array-coefficients --set layout=axial --set mode=reference "
+                        "--estimator lls --out axial.json", &out).status, 0) << out;
+  EXPECT_TRUE(Contains(out, "rank 12 of 12")) << out;
+  // Which geometry and noise must be said when the study lists several; an experiment
+  // file takes neither option.
+  auto r = RunCliBoth(cwd, "simulate tiny.toml --out x.csv", &out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "pick one with --geometry N or NAME (1 trirectangular, 2 axial)")) << r.err;
+  r = RunCliBoth(cwd, "simulate tiny.toml --geometry cube --out x.csv", &out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "--geometry cube: none of the 2 geometries")) << r.err;
+  r = RunCliBoth(cwd, "simulate tiny.toml --geometry 2 --noise-nT -1 --out x.csv", &out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "--noise-nT")) << r.err;
+  r = RunCliBoth(cwd, "simulate " + std::string(GRADCOMP_SOURCE_DIR) + "/experiments/lv2013.toml --geometry 2 --out x.csv",
+                 &out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "--geometry is for an arrays study file")) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("x.csv")));
+}
+
 TEST(ArrayStudyCli, BadStudyFilesExit2NamingTheKeyAndWriteNothing) {
   test::TempDir dir;
   const std::string cwd = dir.path().string();

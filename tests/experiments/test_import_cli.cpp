@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fmt/format.h>
 #include <string>
 
 #include "cli_support.hpp"
+#include "model/flight_import.hpp"
 #include "model/mat_file.hpp"
 #include "model/recording.hpp"
 #include "model/tolles_lawson.hpp"
@@ -70,6 +72,46 @@ TEST(ImportCli, SglNeedsALineAndWritesAFourSensorRecording) {
   EXPECT_TRUE(rec.has_attitude && rec.has_t && rec.has_f);
   EXPECT_EQ(rec.f_nT[0], 53620.756);  // UNCOMPMAG1 of the first row
   EXPECT_EQ(rec.attitude[2], 130.74);  // AZIMUTH as yaw
+}
+
+TEST(ImportCli, EightSensorMappingWithUnitsAndAxes) {
+  // An eight-sensor file of foreign column names: sensor k's axes read k, 10 k, 100 k
+  // (nT), sensor 8 in uT and mounted turned: body x = -sensor y, body y = +sensor x.
+  TempDir dir;
+  std::string header = "TIME", row0 = "0", row1 = "0.1", map = "[time]\ncolumn = \"TIME\"\n[columns]\n";
+  for (int k = 1; k <= 8; ++k)
+    for (const char a : {'X', 'Y', 'Z'}) {
+      const double scale = a == 'X' ? 1 : a == 'Y' ? 10 : 100;
+      const double v = scale * k * (k == 8 ? 1e-3 : 1.0);
+      header += fmt::format(",S{}{}", k, a);
+      row0 += fmt::format(",{}", v);
+      row1 += fmt::format(",{}", 2 * v);
+      map += fmt::format("b{}{} = \"S{}{}\"\n", k, static_cast<char>(a - 'X' + 'x'), k, a);
+    }
+  map += "[units]\nS8X = \"uT\"\nS8Y = \"uT\"\nS8Z = \"uT\"\n[axes]\nb8 = [\"-y\", \"+x\", \"+z\"]\n";
+  test::WriteFile(dir.File("eight.csv"), header + "\n" + row0 + "\n" + row1 + "\n");
+  test::WriteFile(dir.File("eight.toml"), map);
+  std::string out;
+  auto r = RunCli(dir.path().string(), "import eight.csv --map eight.toml --out rec.csv", &out);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(Contains(out, "b8x,b8y,b8z")) << out;
+  ReadOptions eight;
+  eight.min_sensors = 8;
+  const Recording rec = ReadRecording(dir.File("rec.csv"), eight);
+  ASSERT_EQ(rec.sensors, 8);
+  ASSERT_EQ(rec.rows, 2u);
+  EXPECT_EQ(rec.B(1, 2), Vec3(6, 60, 600));
+  EXPECT_NEAR((rec.B(0, 7) - Vec3(-80, 8, 800)).norm(), 0.0, 1e-9);  // -sensor y, +sensor x, z
+  EXPECT_NEAR((rec.B(1, 7) - Vec3(-160, 16, 1600)).norm(), 0.0, 1e-9);
+  // The same through --map straight into a command's reader.
+  const Recording direct = ReadRecording(dir.File("eight.csv"), eight, dir.File("eight.toml"));
+  ASSERT_EQ(direct.sensors, 8);
+  EXPECT_NEAR((direct.B(1, 7) - Vec3(-160, 16, 1600)).norm(), 0.0, 1e-9);
+  // A sensor beyond the sixteenth is no quantity.
+  test::WriteFile(dir.File("bad.toml"), "[columns]\nb17x = \"S1X\"\n");
+  r = RunCli(dir.path().string(), "import eight.csv --map bad.toml --out bad.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "unknown gradcomp quantity 'b17x'")) << r.err;
 }
 
 TEST(ImportCli, PrintMapAndBadInput) {

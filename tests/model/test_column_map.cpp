@@ -1,6 +1,7 @@
 // Column mappings: the built-in ones on the shipped real files, units, axes, and every
 // refusal naming file, column and row.
 #include <gtest/gtest.h>
+#include <fmt/format.h>
 
 #include <cmath>
 #include <string>
@@ -113,8 +114,12 @@ TEST(ColumnMap, BadInputNamesFileColumnAndRow) {
   EXPECT_TRUE(Contains(m, "u.toml: units.\"X\": unknown unit 'mT' for b1x")) << m;
   m = InputErrorMessage([&] { ParseColumnMap("field_unit = \"gauss\"\n", "f.toml"); });
   EXPECT_TRUE(Contains(m, "f.toml:1: field_unit: unknown unit 'gauss'")) << m;
-  m = InputErrorMessage([&] { ParseColumnMap("[columns]\nb9x = \"X\"\n", "q.toml"); });
-  EXPECT_TRUE(Contains(m, "q.toml:2: columns.b9x: unknown gradcomp quantity")) << m;
+  m = InputErrorMessage([&] { ParseColumnMap("[columns]\nb17x = \"X\"\n", "q.toml"); });
+  EXPECT_TRUE(Contains(m, "q.toml:2: columns.b17x: unknown gradcomp quantity")) << m;
+  for (const char* sensor : {"b17", "b0", "b05", "b1a", "b"}) {
+    m = InputErrorMessage([&] { ParseColumnMap(fmt::format("[axes]\n{} = [\"+x\", \"+y\", \"+z\"]\n", sensor), "a.toml"); });
+    EXPECT_TRUE(Contains(m, "expected a sensor b1..b16")) << sensor << ": " << m;
+  }
   m = InputErrorMessage([&] { ParseColumnMap("[axes]\nb1 = [\"+x\", \"+x\", \"+z\"]\n", "a.toml"); });
   EXPECT_TRUE(Contains(m, "each axis once")) << m;
   m = InputErrorMessage([&] { ParseColumnMap("colums = 1\n", "k.toml"); });
