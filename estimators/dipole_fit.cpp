@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
+#include "model/array_geometry.hpp"
 #include "model/gradiometer.hpp"
 
 namespace gradcomp {
@@ -43,32 +45,44 @@ Eigen::Matrix<T, 3, 1> DipoleFieldT(const Eigen::Matrix<T, 3, 1>& q, const Eigen
   return T(kFieldScale) * (T(3.0) * mr * r / (r2 * r2 * rn) - m / (r2 * rn));
 }
 
+}  // namespace
+
+double DifferenceWhiteningDivisor(int sensors) {
+  return static_cast<double>(sensors - 1) / (1.0 - 1.0 / std::sqrt(static_cast<double>(sensors)));
+}
+
+namespace {
+
 // One sample's residuals (nT).
 struct SampleResidual {
-  std::array<Vec3, 4> x;   // sensor positions in the fit frame
+  std::vector<Vec3> x;     // sensor positions in the fit frame
   Mat3 frame_to_body;      // R_s^T
-  std::array<Vec3, 4> b;   // readings (body)
+  std::vector<Vec3> b;     // readings (body)
   Vec3 background;         // body
   DipoleFitData data;
+
+  int Count() const { return static_cast<int>(data == DipoleFitData::kFields ? 3 * b.size() : 3 * (b.size() - 1)); }
 
   template <typename T>
   bool operator()(const T* q_, const T* m_, T* res) const {
     const Eigen::Matrix<T, 3, 1> q(q_[0], q_[1], q_[2]), m(m_[0], m_[1], m_[2]);
-    std::array<Eigen::Matrix<T, 3, 1>, 4> e;
-    for (int i = 0; i < 4; ++i)
-      e[static_cast<std::size_t>(i)] = b[static_cast<std::size_t>(i)].cast<T>() -
-                                       frame_to_body.cast<T>() * DipoleFieldT(q, m, x[static_cast<std::size_t>(i)]);
+    const std::size_t n = b.size();
+    std::vector<Eigen::Matrix<T, 3, 1>> e(n);
+    for (std::size_t i = 0; i < n; ++i) e[i] = b[i].cast<T>() - frame_to_body.cast<T>() * DipoleFieldT(q, m, x[i]);
     if (data == DipoleFitData::kFields) {
-      for (int i = 0; i < 4; ++i)
-        for (int a = 0; a < 3; ++a) res[3 * i + a] = e[static_cast<std::size_t>(i)][a] - T(background[a]);
+      for (std::size_t i = 0; i < n; ++i)
+        for (int a = 0; a < 3; ++a) res[3 * i + static_cast<std::size_t>(a)] = e[i][a] - T(background[a]);
       return true;
     }
-    // Differences d_i = e_(i+1) - e_1 per axis, whitened by W = I - 1 1^T / 6, the
-    // symmetric inverse square root of I + 1 1^T.
+    // Differences d_i = e_(i+1) - e_1 per axis (N - 1 of them), whitened by
+    // W = I - 1 1^T / c (DifferenceWhiteningDivisor).
+    const std::size_t mm = n - 1;
+    const double c = DifferenceWhiteningDivisor(static_cast<int>(n));
+    std::vector<T> d(mm);
     for (int a = 0; a < 3; ++a) {
-      T d[3], sum = T(0.0);
-      for (int i = 0; i < 3; ++i) d[i] = e[static_cast<std::size_t>(i + 1)][a] - e[0][a], sum += d[i];
-      for (int i = 0; i < 3; ++i) res[3 * i + a] = d[i] - sum / T(6.0);
+      T sum = T(0.0);
+      for (std::size_t i = 0; i < mm; ++i) d[i] = e[i + 1][a] - e[0][a], sum += d[i];
+      for (std::size_t i = 0; i < mm; ++i) res[3 * i + static_cast<std::size_t>(a)] = d[i] - sum / T(c);
     }
     return true;
   }
@@ -79,12 +93,21 @@ struct SampleResidual {
 namespace {
 
 std::vector<SampleResidual> MakeResiduals(const std::vector<DipoleFitSample>& window,
-                                          const std::array<Vec3, 4>& positions_m, DipoleFitData data) {
-  const Vec3 centroid = 0.25 * (positions_m[0] + positions_m[1] + positions_m[2] + positions_m[3]);
+                                          const std::vector<Vec3>& positions_m, DipoleFitData data) {
+  const std::size_t n = positions_m.size();
+  if (n < 2) throw InputError(fmt::format("dipole fit: {} sensor position(s); a fit needs at least 2", n));
+  Vec3 sum = positions_m[0];
+  for (std::size_t i = 1; i < n; ++i) sum += positions_m[i];
+  const Vec3 centroid = (1.0 / static_cast<double>(n)) * sum;  // 0.25 (p1 + p2 + p3 + p4) for four
   std::vector<SampleResidual> out;
-  for (const auto& s : window) {
+  for (std::size_t k = 0; k < window.size(); ++k) {
+    const DipoleFitSample& s = window[k];
+    if (s.b_nT.size() != n)
+      throw InputError(fmt::format("dipole fit: sample {} of the window has {} readings for {} sensor positions", k + 1,
+                                   s.b_nT.size(), n));
     SampleResidual f;
-    for (std::size_t i = 0; i < 4; ++i) f.x[i] = s.origin_m + s.body_to_frame * (positions_m[i] - centroid);
+    f.x.resize(n);
+    for (std::size_t i = 0; i < n; ++i) f.x[i] = s.origin_m + s.body_to_frame * (positions_m[i] - centroid);
     f.frame_to_body = s.body_to_frame.transpose();
     f.b = s.b_nT;
     f.background = s.background_nT;
@@ -99,14 +122,14 @@ std::vector<SampleResidual> MakeResiduals(const std::vector<DipoleFitSample>& wi
 double BestMomentAt(const std::vector<SampleResidual>& fs, int per_sample, const Vec3& q, Vec3* m) {
   Eigen::MatrixXd a(per_sample * static_cast<Eigen::Index>(fs.size()), 3);
   Eigen::VectorXd y(a.rows());
-  double r0[12], rk[12];
+  std::vector<double> r0(static_cast<std::size_t>(per_sample)), rk(r0.size());
   const double zero[3] = {0, 0, 0};
   for (std::size_t s = 0; s < fs.size(); ++s) {
-    fs[s](q.data(), zero, r0);
+    fs[s](q.data(), zero, r0.data());
     for (int k = 0; k < 3; ++k) {
       double e[3] = {0, 0, 0};
       e[k] = 1.0;
-      fs[s](q.data(), e, rk);
+      fs[s](q.data(), e, rk.data());
       for (int i = 0; i < per_sample; ++i) a(per_sample * static_cast<Eigen::Index>(s) + i, k) = r0[i] - rk[i];
     }
     for (int i = 0; i < per_sample; ++i) y(per_sample * static_cast<Eigen::Index>(s) + i) = r0[i];
@@ -120,10 +143,16 @@ double BestMomentAt(const std::vector<SampleResidual>& fs, int per_sample, const
 
 DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std::array<Vec3, 4>& positions_m,
                           const Vec3& start_position_m, const Vec3& start_moment_Am2, const DipoleFitOptions& opt) {
+  return FitDipole(window, std::vector<Vec3>(positions_m.begin(), positions_m.end()), start_position_m,
+                   start_moment_Am2, opt);
+}
+
+DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std::vector<Vec3>& positions_m,
+                          const Vec3& start_position_m, const Vec3& start_moment_Am2, const DipoleFitOptions& opt) {
   opt.Validate();
   if (window.empty()) throw InputError("dipole fit: the window has no samples");
-  const int per_sample = opt.data == DipoleFitData::kFields ? 12 : 9;
   const std::vector<SampleResidual> fs = MakeResiduals(window, positions_m, opt.data);
+  const int per_sample = fs.front().Count();
 
   // Starts: the given one and, with grid_start, the best point of a coarse grid of
   // positions about the window (26 directions x 6 distances), each with its
@@ -158,9 +187,7 @@ DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std:
     ceres::Problem problem;
     for (const auto& f : fs) {
       ceres::CostFunction* cost =
-          opt.data == DipoleFitData::kFields
-              ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<SampleResidual, 12, 3, 3>(new SampleResidual(f)))
-              : static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<SampleResidual, 9, 3, 3>(new SampleResidual(f)));
+          new ceres::AutoDiffCostFunction<SampleResidual, ceres::DYNAMIC, 3, 3>(new SampleResidual(f), per_sample);
       problem.AddResidualBlock(cost, nullptr, q, m);
     }
     ceres::Solver::Options so;
@@ -215,10 +242,42 @@ DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std:
 
 bool ClosedFormStart(const std::vector<DipoleFitSample>& window, const std::array<Vec3, 4>& positions_m,
                      const LocateOptions& lo, Vec3* position_m, Vec3* moment_Am2) {
-  const Gradiometer grad = Gradiometer::FromPositions(positions_m);
+  return ClosedFormStart(window, std::vector<Vec3>(positions_m.begin(), positions_m.end()), lo, position_m,
+                         moment_Am2);
+}
+
+bool ClosedFormStart(const std::vector<DipoleFitSample>& window, const std::vector<Vec3>& positions_m,
+                     const LocateOptions& lo, Vec3* position_m, Vec3* moment_Am2) {
+  ArrayOptions o;
+  o.layout = ArrayLayout::kPositions;
+  o.positions_m = positions_m;
+  const ArrayGeometry geometry = ArrayGeometry::Build(o);
+  const bool seed = geometry.sensors() == 4 && geometry.dimension() == 3;
+  if (!seed)
+    if (const std::vector<std::string> unseen = geometry.Observability().Components(ComponentStatus::kUnobservable);
+        !unseen.empty())
+      throw InputError(fmt::format("dipole fit: the array cannot see {} of the tensor, which the closed-form start "
+                                   "needs",
+                                   fmt::join(unseen, " ")));
+  std::optional<Gradiometer> grad;
+  if (seed) grad = Gradiometer::FromPositions({positions_m[0], positions_m[1], positions_m[2], positions_m[3]});
   std::array<std::vector<double>, 6> comp;
   for (const auto& s : window) {
-    const PointFix fix = LocateEuler(grad.DifferenceTensor(s.b_nT), CentroidField(s.b_nT) - s.background_nT, lo);
+    if (s.b_nT.size() != positions_m.size())
+      throw InputError(fmt::format("dipole fit: {} readings for {} sensor positions", s.b_nT.size(), positions_m.size()));
+    Mat3 g;
+    Vec3 field;
+    if (seed) {
+      const std::array<Vec3, 4> b = {s.b_nT[0], s.b_nT[1], s.b_nT[2], s.b_nT[3]};
+      g = grad->DifferenceTensor(b);
+      field = CentroidField(b);
+    } else {
+      g = geometry.FitTensor(s.b_nT);
+      field = Vec3::Zero();
+      for (const Vec3& v : s.b_nT) field += v;
+      field /= static_cast<double>(s.b_nT.size());
+    }
+    const PointFix fix = LocateEuler(g, field - s.background_nT, lo);
     if (!IsLocated(fix.status)) continue;
     const Vec3 p = s.origin_m + s.body_to_frame * fix.position_m;
     const Vec3 mm = s.body_to_frame * fix.moment_Am2;

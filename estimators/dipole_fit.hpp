@@ -1,5 +1,6 @@
 // Multi-sample nonlinear least-squares fit of one dipole's position and moment to the
-// readings of the four sensors over a window of samples (Ceres, Levenberg-Marquardt),
+// readings of the N sensors (the seed's four, or any array of model/array_geometry.hpp)
+// over a window of samples (Ceres, Levenberg-Marquardt),
 // started from the closed form (model/localisation.hpp), with the covariance of the
 // estimate from the Gauss-Newton information J^T J at the solution.
 //
@@ -23,22 +24,26 @@
 namespace gradcomp {
 
 struct DipoleFitSample {
-  std::array<Vec3, 4> b_nT{};  // the four readings, body frame (compensated or not)
+  std::vector<Vec3> b_nT;  // the N readings, body frame (compensated or not)
   Vec3 background_nT = Vec3::Zero();  // body frame; used with DipoleFitData::kFields
   Mat3 body_to_frame = Mat3::Identity();
   Vec3 origin_m = Vec3::Zero();  // the array centroid in the fit frame
 };
 
 enum class DipoleFitData {
-  // 12 residuals per sample: B_i - (R_s^T B_dip(x_si) + background), each / sigma.
+  // 3 N residuals per sample: B_i - (R_s^T B_dip(x_si) + background), each / sigma.
   kFields,
-  // 9 per sample: the differences B_i - B_1 (i = 2..4), whitened for their shared B_1
-  // noise (covariance sigma^2 (I + 1 1^T) per axis). Needs no background and ignores
+  // 3 (N - 1) per sample: the differences B_i - B_1 (i = 2..N), whitened for their
+  // shared B_1 noise (covariance sigma^2 (I + 1 1^T) per axis). Needs no background and ignores
   // any field uniform over the array (sensor 1's own interference included), but a
   // single sample then does not determine all six unknowns: use a moving window.
   kDifferences,
 };
 const char* ToString(DipoleFitData d);
+// The differences' whitening W = I - 1 1^T / c, the symmetric inverse square root of
+// their covariance I + 1 1^T ((N - 1) x (N - 1)): c = (N - 1) / (1 - 1 / sqrt(N)), 6 for
+// the seed's four sensors.
+double DifferenceWhiteningDivisor(int sensors);
 
 struct DipoleFitOptions {
   DipoleFitData data = DipoleFitData::kFields;
@@ -70,6 +75,11 @@ struct DipoleFitResult {
 
 // The geometry a fit needs: the sensor positions in the body frame (their centroid is
 // the reference point).
+// InputError for a window without samples or a sample whose readings are not one per
+// position.
+DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std::vector<Vec3>& positions_m,
+                          const Vec3& start_position_m, const Vec3& start_moment_Am2,
+                          const DipoleFitOptions& opt = {});
 DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std::array<Vec3, 4>& positions_m,
                           const Vec3& start_position_m, const Vec3& start_moment_Am2,
                           const DipoleFitOptions& opt = {});
@@ -77,6 +87,11 @@ DipoleFitResult FitDipole(const std::vector<DipoleFitSample>& window, const std:
 // A start for FitDipole: the closed form at every sample (tensor from the difference
 // algorithm, field at the centroid minus background_nT), mapped into the fit frame, and
 // the component-wise median of the located ones. False when none is located.
+// Four sensors spanning three dimensions: the seed's difference algorithm; any other
+// array: its fitted symmetric traceless tensor and the mean reading (it must see the
+// whole tensor: InputError otherwise).
+bool ClosedFormStart(const std::vector<DipoleFitSample>& window, const std::vector<Vec3>& positions_m,
+                     const LocateOptions& lo, Vec3* position_m, Vec3* moment_Am2);
 bool ClosedFormStart(const std::vector<DipoleFitSample>& window, const std::array<Vec3, 4>& positions_m,
                      const LocateOptions& lo, Vec3* position_m, Vec3* moment_Am2);
 

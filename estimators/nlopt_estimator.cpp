@@ -28,7 +28,9 @@
 //   NLopt exposes no iteration count: summary.iterations reports evaluations, and a
 //   nonzero options.max_iterations acts as a further evaluation cap (status
 //   max_iterations when it is the binding one).
-// - Time: maxtime = options.time_budget_s (and a deadline check in the objective).
+// - Time: maxtime = options.time_budget_s (and a deadline check in the objective that
+//   forces a stop, except for GN_ORIG_DIRECT*, which a forced stop crashes: those stop
+//   at maxtime, checked between their iterations).
 // - Tolerances: ftol_rel = options.function_tolerance, xtol_rel =
 //   options.parameter_tolerance (also given to the local optimiser, below).
 // - Local optimiser of AUGLAG / MLSL variants: LD_LBFGS for the derivative-based and
@@ -90,6 +92,10 @@ struct AlgoTraits {
   bool uses_bounds = true;
   bool population = false;  // honours set_population
   bool needs_local = false; // AUGLAG / MLSL variants: a local optimiser is configured
+  // NLopt's translation of the original DIRECT (GN_ORIG_DIRECT*) reads arrays it has not
+  // filled when an evaluation forces a stop (a segmentation fault in direct_direct_,
+  // seen with a 20 ms budget): it is stopped by maxtime alone, between its iterations.
+  bool force_stop_safe = true;
   bool supported = true;
   std::string why_not;  // when !supported
   long long default_maxeval = 0;
@@ -174,6 +180,7 @@ std::vector<AlgoTraits> BuildTable() {
     // their (derivative-based) local optimiser.
     t.gradient = n.size() > 1 && n[1] == 'D';
     t.needs_local = Contains(n, "AUGLAG") || Contains(n, "MLSL");
+    t.force_stop_safe = !StartsWith(n, "GN_ORIG_DIRECT");
     if (n == "AUGLAG" || n == "AUGLAG_EQ" || n == "G_MLSL" || n == "G_MLSL_LDS") t.gradient = true;
     // Algorithms that draw from NLopt's generator (checked: the seed changes their
     // result). GN_DIRECT_L_RAND_NOSCAL is not among them: NLopt 2.7 runs it as
@@ -269,6 +276,7 @@ struct CallbackData {
   const double* lb = nullptr;
   const double* ub = nullptr;
   bool check_bounds = true;
+  bool may_force_stop = true;  // AlgoTraits::force_stop_safe
   long long evaluations = 0;
   bool non_finite = false;
   bool time_out = false;
@@ -293,7 +301,7 @@ double Callback(unsigned /*n*/, const double* x, double* grad, void* data) {
       std::copy(x, x + d->n, d->best_x.begin());
     }
   }
-  if (d->deadline->Passed()) {
+  if (d->may_force_stop && d->deadline->Passed()) {
     d->time_out = true;
     d->opt->force_stop();
   }
@@ -446,6 +454,7 @@ class NloptEstimator final : public Estimator {
       // it still shows in summary.solve_time_s, which Solve() measures).
       const Deadline deadline(o.time_budget_s);
       data.deadline = &deadline;
+      data.may_force_stop = t_->force_stop_safe;
       opt.set_maxtime(o.time_budget_s);
       nlopt::srand(static_cast<unsigned long>(o.seed));
       try {

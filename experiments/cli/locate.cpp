@@ -149,7 +149,7 @@ Runner AddLocate(CLI::App& app) {
                   "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--array", a->array,
                   "TOML file with an [array] table (an experiment file works); a layout preset (cube, cross, ...) or N "
-                  "positions reads N sensors (closed form only)")
+                  "positions reads N sensors")
       ->required();
   sub->add_option("--coeffs", a->coeffs,
                   "Coefficients JSON from calibrate: locate from the compensated tensor (model array-coefficients: "
@@ -162,7 +162,7 @@ Runner AddLocate(CLI::App& app) {
                   "recording's own mean field");
   sub->add_option("--sigma", a->sigma_nT, "Sensor noise (nT) for the fit's covariance; 0: from the residual");
   sub->add_option("--fit-data", a->fit_data,
-                  "What the fit matches: fields (the four readings minus the background; default) or differences "
+                  "What the fit matches: fields (the sensors' readings minus the background; default) or differences "
                   "(B_i - B_1: no background needed, blind to sensor 1's own interference; needs a moving window)");
   sub->add_option("--min-gradient", a->lo.min_gradient_nT_m,
                   "Largest eigenvalue magnitude of the symmetric traceless tensor (nT/m) below which a sample has no target in range (default 0)");
@@ -193,7 +193,8 @@ Runner AddLocate(CLI::App& app) {
     // The array: four non-coplanar sensors (the seed's difference algorithm, eq. 4-5,
     // compensated by eq. 18), or any other of model/array_geometry.hpp (a layout preset
     // or N positions) and a four-sensor array with coefficients of model
-    // array-coefficients: the fitted symmetric traceless tensor, closed form per sample.
+    // array-coefficients: the fitted symmetric traceless tensor, its N readings for the
+    // window fit.
     const ArrayGeometry geometry = ArrayGeometry::Build(ReadArrayFile(a->array));
     std::optional<CoefficientsFile> coeffs;
     std::shared_ptr<const CalibrationModel> coeffs_model;
@@ -214,12 +215,6 @@ Runner AddLocate(CLI::App& app) {
         throw InputError(fmt::format("{}: the {} array cannot see {} of the tensor; locating needs all of it (an array "
                                      "whose baselines span a plane or three dimensions)",
                                      a->array, geometry.layout_name(), fmt::join(unseen, " ")));
-      if (a->window != 1)
-        throw InputError(fmt::format("--window {}: the window fit reads the four sensors of a three-dimensional array "
-                                     "compensated by the seed's coefficients; with the {} array of {} sensors ({}){} "
-                                     "use --window 1 (closed form per sample)",
-                                     a->window, geometry.layout_name(), geometry.sensors(), a->array,
-                                     per_baseline ? " and per-baseline coefficients" : ""));
     }
     if (per_baseline) {
       RefuseGeometryMismatch(dynamic_cast<const ArrayCoefficientsModel&>(*coeffs_model).geometry(),
@@ -260,19 +255,22 @@ Runner AddLocate(CLI::App& app) {
     // Readings (compensated when --coeffs: seed eq. 17-18 applied to the differences),
     // tensors, centroid fields.
     const std::size_t n = rec.rows;
-    std::vector<std::array<Vec3, 4>> b(seed_array ? n : 0);
+    // The readings per sample (compensated with --coeffs), for the window fit.
+    std::vector<std::vector<Vec3>> b(n);
     std::vector<Mat3> g(n), rot;
     std::vector<Vec3> centroid_field(n);
     if (seed_array) {
       for (std::size_t s = 0; s < n; ++s) {
-        for (int i = 0; i < 4; ++i) b[s][static_cast<std::size_t>(i)] = rec.B(s, i);
+        std::array<Vec3, 4> four;
+        for (int i = 0; i < 4; ++i) four[static_cast<std::size_t>(i)] = rec.B(s, i);
         if (coeffs) {
-          g[s] = Compensate(grad.DifferenceTensor(b[s]), coeffs->coefficients, b[s][0], grad.a());  // seed eq. 18
-          b[s] = CompensateReadings(b[s], coeffs->coefficients);
+          g[s] = Compensate(grad.DifferenceTensor(four), coeffs->coefficients, four[0], grad.a());  // seed eq. 18
+          four = CompensateReadings(four, coeffs->coefficients);
         } else {
-          g[s] = grad.DifferenceTensor(b[s]);
+          g[s] = grad.DifferenceTensor(four);
         }
-        centroid_field[s] = CentroidField(b[s]);
+        centroid_field[s] = CentroidField(four);
+        b[s].assign(four.begin(), four.end());
       }
     } else {
       // N sensors: the differences (compensated per baseline, k_i1 B_1' + b_i1 removed)
@@ -288,6 +286,9 @@ Runner AddLocate(CLI::App& app) {
         Vec3 mean = Vec3::Zero();
         for (int j = 0; j < 3; ++j) mean[j] = d.segment(m * j, m).sum();
         centroid_field[s] = bn[0] + mean / (m + 1);
+        for (int i = 1; i <= m; ++i)
+          for (int j = 0; j < 3; ++j) bn[static_cast<std::size_t>(i)][j] = bn[0][j] + d[m * j + i - 1];
+        b[s] = bn;
       }
     }
     if (rec.has_attitude) {
@@ -299,6 +300,8 @@ Runner AddLocate(CLI::App& app) {
     }
     const std::vector<Vec3> background = EstimateBodyBackground(centroid_field, rot, given_ned);
     const Vec3 c = seed_array ? grad.Centroid_m() : geometry.Centroid_m();
+    const std::vector<Vec3> positions = seed_array ? std::vector<Vec3>(grad.positions_m().begin(), grad.positions_m().end())
+                                                   : geometry.positions_m();
 
     // Per sample: position and moment in the body frame, status, and (window mode) the
     // fit's residual and position standard deviations.
@@ -328,11 +331,11 @@ Runner AddLocate(CLI::App& app) {
           win.push_back(f);
         }
         Vec3 p0, m0;
-        if (!ClosedFormStart(win, grad.positions_m(), a->lo, &p0, &m0)) {
+        if (!ClosedFormStart(win, positions, a->lo, &p0, &m0)) {
           for (std::size_t s = first; s < last; ++s) status[s] = ToString(LocateStatus::kNoSignal);
           continue;
         }
-        const DipoleFitResult r = FitDipole(win, grad.positions_m(), p0, m0, fo);
+        const DipoleFitResult r = FitDipole(win, positions, p0, m0, fo);
         for (std::size_t s = first; s < last; ++s) {
           const DipoleFitSample& f = win[s - first];
           const Mat3 rt = f.body_to_frame.transpose();

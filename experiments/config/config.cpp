@@ -8,6 +8,7 @@
 
 #include "estimators/estimator.hpp"
 #include "estimators/sensor_model.hpp"
+#include "estimators/array_model.hpp"
 #include "experiments/config/toml_reader.hpp"
 #include "model/flight_import.hpp"
 #include "model/plausibility.hpp"
@@ -400,6 +401,33 @@ std::uint64_t ParseSeed(std::string_view text, const std::string& what) {
   return v;
 }
 
+// A model that carries its array (array-coefficients) runs on the simulated vehicle when
+// that array is the experiment's: four sensors, the same baselines p_i - p_1 (the
+// trials' mode list sets its mode). InputError naming the key otherwise.
+void CheckCarriedArray(TomlReader& r, const CalibrationModel& model, const std::array<Vec3, 4>& positions_m,
+                       const std::vector<TrialMode>& modes) {
+  const ArrayGeometry& g = dynamic_cast<const ArrayCoefficientsModel&>(model).geometry();
+  for (const TrialMode& m : modes)
+    if (m.prior || (m.mode != Mode::kConstraint && m.mode != Mode::kReference))
+      r.Fail("mode", fmt::format("\"constraint\" or \"reference\" for model '{}' (its per-baseline modes), not \"{}\"",
+                                 model.Name(), ToString(m)));
+  const std::string key = r.Has("model_settings") ? "model_settings" : "model";
+  if (r.Has("model_settings") && r.Table("model_settings")->contains("mode"))
+    r.Fail("model_settings", "no mode here: the trials' modes come from calibration.mode (constraint, reference)");
+  if (g.sensors() != 4)
+    r.Fail(key, fmt::format("model '{}' of the {} array of {} sensors; the experiment simulates the four-sensor "
+                            "vehicle of [vehicle] (arrays of N sensors: gradcomp arrays --experiment STUDY.toml, "
+                            "experiments/arrays.toml)",
+                            model.Name(), g.layout_name(), g.sensors()));
+  for (std::size_t i = 1; i < 4; ++i) {
+    const Vec3 want = positions_m[i] - positions_m[0], have = g.positions_m()[i] - g.positions_m()[0];
+    if ((want - have).norm() > 1e-9)
+      r.Fail(key, fmt::format("model '{}' of the {} array has sensor {} at ({}) m from sensor 1, the experiment's "
+                              "[array] at ({}); set its layout and baseline_m to the experiment's array",
+                              model.Name(), g.layout_name(), i + 1, fmt::join(have, ", "), fmt::join(want, ", ")));
+  }
+}
+
 Gradiometer ParseArray(const toml::table& t, const std::string& file, const std::string& prefix) {
   TomlReader r(t, file, prefix);
   return CheckedGradiometer(ArrayPositions(r), fmt::format("{}: [{}]", file, prefix));
@@ -557,11 +585,8 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       cfg.calibration.model = cfg.calibration.configured_model.get();
     }
     const CalibrationModel& model = *cfg.calibration.model;
-    if (model.CarriesArray())
-      r.Fail("model", "a model of the simulated four-sensor vehicle; the per-baseline coefficients of an N-sensor "
-                      "array (model 'array-coefficients') run in the arrays study: gradcomp arrays --experiment "
-                      "STUDY.toml (experiments/arrays.toml)");
-    if (!model.UsesGradiometer()) {
+    if (model.CarriesArray()) CheckCarriedArray(r, model, cfg.scenario.positions_m, cfg.calibration.modes);
+    if (!model.UsesGradiometer() && !model.CarriesArray()) {
       // A scalar-magnetometer model brings its own rows: no modes (rows say reference:
       // it fits to the scalar magnetometer's reading).
       if (r.Has("mode"))
@@ -590,7 +615,9 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   {
     // The data the model needs: a scalar magnetometer's f_nT for a model of one.
     const CalibrationModel& model = *cfg.calibration.model;
-    if (cfg.recording && model.UsesGradiometer())
+    // A model of the tensor (the gradiometer's, or one that carries its array).
+    const bool tensor_model = model.UsesGradiometer() || model.CarriesArray();
+    if (cfg.recording && tensor_model)
       throw InputError(fmt::format("{}: [recording] needs a model of a scalar magnetometer (calibration.model = "
                                    "\"tolles-lawson\"): a gradiometer model is scored against the simulator's "
                                    "truth, which a file does not hold; model '{}' given",
@@ -599,7 +626,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       throw InputError(fmt::format("{}: [recording]: {} has no scalar magnetometer column f_nT for model '{}' (map "
                                    "one with f_nT = \"SOURCE\" in the mapping)",
                                    file, cfg.recording->file, model.Name()));
-    if (!cfg.recording && !model.UsesGradiometer() && !cfg.scenario.vehicle.scalar)
+    if (!cfg.recording && !tensor_model && !cfg.scenario.vehicle.scalar)
       throw InputError(fmt::format("{}: calibration.model = \"{}\" fits a scalar magnetometer: add a "
                                    "[scalar_magnetometer] table so that the simulator writes f_nT, or read a "
                                    "file with [recording]",

@@ -26,7 +26,8 @@ double MedianWithFailures(std::vector<double> v) {
 DipoleFitSample FitSample(const SimulatedSample& smp, const Scenario& sc, const Gradiometer& grad,
                           const Coefficients* c) {
   DipoleFitSample f;
-  f.b_nT = c ? CompensateReadings(smp.b_nT, *c) : smp.b_nT;
+  const std::array<Vec3, 4> b = c ? CompensateReadings(smp.b_nT, *c) : smp.b_nT;
+  f.b_nT.assign(b.begin(), b.end());
   f.background_nT = smp.pose.body_to_ned.transpose() * sc.background.Ned_nT();
   f.body_to_frame = smp.pose.body_to_ned;
   f.origin_m = smp.pose.position_m + smp.pose.body_to_ned * grad.Centroid_m();
@@ -46,7 +47,8 @@ std::vector<double> Errors(const std::vector<SimulatedSample>& test, const Scena
     for (std::size_t s = first; s < last; ++s) win.push_back(FitSample(test[s], sc, grad, c));
     if (opt.window == 1) {
       const DipoleFitSample& f = win.front();
-      const PointFix fix = LocateEuler(grad.DifferenceTensor(f.b_nT), CentroidField(f.b_nT) - f.background_nT);
+      const std::array<Vec3, 4> b = {f.b_nT[0], f.b_nT[1], f.b_nT[2], f.b_nT[3]};
+      const PointFix fix = LocateEuler(grad.DifferenceTensor(b), CentroidField(b) - f.background_nT);
       err.push_back(IsLocated(fix.status)
                         ? (f.origin_m + f.body_to_frame * fix.position_m - target.position_m).norm()
                         : inf);

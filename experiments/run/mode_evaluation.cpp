@@ -131,7 +131,14 @@ std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& mod
   const CalibrationModel& m = ModelForMode(model, mode);
   // Not owned: the registry's models and the configured model outlive every trial.
   std::shared_ptr<const CalibrationModel> out(std::shared_ptr<const CalibrationModel>(), &m);
-  if (&m == &SensorModel() && !scenario.vehicle.scalar) {
+  if (m.CarriesArray()) {
+    // Its mode is a setting: the trial's.
+    Settings s;
+    for (const auto& [key, value] : m.SettingValues())
+      if (key != "mode") s.Set(key, value);
+    s.Set("mode", ToString(mode));
+    out = m.Configure(s);
+  } else if (&m == &SensorModel() && !scenario.vehicle.scalar) {
     // No scalar magnetometer: the simulated area's intensity, as in a quiet area.
     Settings s;
     s.Set("intensity_nT", fmt::format("{}", scenario.background.intensity_nT));
@@ -142,7 +149,7 @@ std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& mod
 
 std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data,
                                              const GaussianPrior* prior) {
-  if (!model.UsesGradiometer()) return EvaluateScalarModel(model, data);
+  if (!model.UsesGradiometer() && !model.CarriesArray()) return EvaluateScalarModel(model, data);
   if (model.Name() == CoefficientsModel().Name() && prior == nullptr)
     return std::make_unique<CoefficientsEvaluation>(mode, data);
   return std::make_unique<ModelEvaluation>(model, mode, data, prior);

@@ -49,7 +49,7 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   const std::vector<SimulatedSample> test_samples(
       simulated.begin() + static_cast<std::ptrdiff_t>(std::min(ncal, simulated.size())), simulated.end());
   const bool locate = cfg.localisation.enabled && !cfg.scenario.targets.empty() && ntest > 0 &&
-                      !cfg.recording && model.UsesGradiometer();
+                      !cfg.recording && (model.UsesGradiometer() || model.CarriesArray());
   LocalisationMetricOptions loc_opt;
   loc_opt.window = static_cast<std::size_t>(cfg.localisation.window);
   const double nan = std::numeric_limits<double>::quiet_NaN();

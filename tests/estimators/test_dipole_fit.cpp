@@ -8,6 +8,7 @@
 
 #include "estimators/dipole_fit.hpp"
 #include "model/dipole.hpp"
+#include "model/array_geometry.hpp"
 #include "model/gradiometer.hpp"
 #include "model/rng.hpp"
 #include "model/trajectory.hpp"
@@ -23,24 +24,31 @@ using test::RelErr;
 const Vec3 kEarthNed(24000.0, -2000.0, 43000.0);
 
 struct Window {
-  std::array<Vec3, 4> positions_m;
+  std::vector<Vec3> positions_m;
   std::vector<DipoleFitSample> samples;  // noise-free readings
 };
 
 // n samples of a vehicle wandering within spread_m of the origin with random attitudes,
 // a dipole d fixed in the world (NED); the fit frame is NED.
-Window MakeWindow(const Dipole& d, int n, double spread_m, double baseline_m, Rng& rng) {
+// The array: the trirectangular one of that baseline, or the given positions.
+Window MakeWindow(const Dipole& d, int n, double spread_m, double baseline_m, Rng& rng,
+                  std::vector<Vec3> positions_m = {}) {
   Window w;
-  w.positions_m = Gradiometer::Trirectangular(baseline_m).positions_m();
-  const Vec3 c = Gradiometer::Trirectangular(baseline_m).Centroid_m();
+  if (positions_m.empty()) {
+    const auto p = Gradiometer::Trirectangular(baseline_m).positions_m();
+    positions_m.assign(p.begin(), p.end());
+  }
+  w.positions_m = positions_m;
+  Vec3 c = Vec3::Zero();
+  for (const Vec3& p : positions_m) c += p / static_cast<double>(positions_m.size());
   for (int s = 0; s < n; ++s) {
     DipoleFitSample smp;
     smp.body_to_frame = RandomRotation(rng);
     smp.origin_m = RandomVec(rng, spread_m);
     const Mat3 rt = smp.body_to_frame.transpose();
-    for (int i = 0; i < 4; ++i) {
-      const Vec3 x = smp.origin_m + smp.body_to_frame * (w.positions_m[static_cast<std::size_t>(i)] - c);
-      smp.b_nT[static_cast<std::size_t>(i)] = rt * (DipoleField_nT(d, x) + kEarthNed);
+    for (const Vec3& p : positions_m) {
+      const Vec3 x = smp.origin_m + smp.body_to_frame * (p - c);
+      smp.b_nT.push_back(rt * (DipoleField_nT(d, x) + kEarthNed));
     }
     smp.background_nT = rt * kEarthNed;
     w.samples.push_back(smp);
@@ -67,6 +75,57 @@ TEST(DipoleFit, RecoversPositionAndMomentOnExactData) {
       EXPECT_LT(RelErr(r.moment_Am2, d.moment_Am2), 1e-6) << t << " " << ToString(data);
       EXPECT_LT(r.residual_rms_nT, 1e-6);
     }
+  }
+}
+
+TEST(DipoleFit, AnyArrayThatSeesTheTensorRecoversPositionAndMoment) {
+  // The planar cross (four, and five with its centre) and the cube: exact readings at
+  // their sensors, the fit of the fields and of the whitened differences exact too.
+  Rng rng(3002);
+  for (const auto& [layout, centre] : {std::pair{ArrayLayout::kCross, false}, std::pair{ArrayLayout::kCross, true},
+                                       std::pair{ArrayLayout::kCube, false}}) {
+    ArrayOptions o;
+    o.layout = layout;
+    o.baseline_m = 0.5;
+    o.centre = centre;
+    const ArrayGeometry g = ArrayGeometry::Build(o);
+    Dipole d;
+    d.position_m = rng.Uniform(6.0, 30.0) * RandomUnit(rng);
+    d.moment_Am2 = rng.Uniform(5e3, 5e4) * RandomUnit(rng);
+    const Window w = MakeWindow(d, 8, 2.0, 0.5, rng, g.positions_m());
+    Vec3 p0, m0;
+    ASSERT_TRUE(ClosedFormStart(w.samples, w.positions_m, {}, &p0, &m0)) << g.layout_name();
+    EXPECT_LT(RelErr(p0, d.position_m), 0.05) << g.layout_name();  // the start: the centroid's tensor to O(d/r)^2
+    for (DipoleFitData data : {DipoleFitData::kFields, DipoleFitData::kDifferences}) {
+      DipoleFitOptions fo;
+      fo.data = data;
+      const DipoleFitResult r = FitDipole(w.samples, w.positions_m, p0, m0, fo);
+      EXPECT_TRUE(r.converged) << r.message;
+      EXPECT_EQ(r.residuals, 8 * (data == DipoleFitData::kFields ? 3 * g.sensors() : 3 * (g.sensors() - 1)));
+      EXPECT_LT(RelErr(r.position_m, d.position_m), 1e-6) << g.layout_name() << " " << ToString(data);
+      EXPECT_LT(RelErr(r.moment_Am2, d.moment_Am2), 1e-6) << g.layout_name() << " " << ToString(data);
+    }
+  }
+  // The axial pair cannot see the whole tensor: no closed-form start.
+  ArrayOptions axial;
+  axial.layout = ArrayLayout::kAxial;
+  const ArrayGeometry pair = ArrayGeometry::Build(axial);
+  Dipole d{Vec3(3, 4, 12), Vec3(1e4, 0, 2e4)};
+  const Window w = MakeWindow(d, 4, 2.0, 1.0, rng, pair.positions_m());
+  Vec3 p0, m0;
+  EXPECT_THROW(ClosedFormStart(w.samples, w.positions_m, {}, &p0, &m0), InputError);
+}
+
+TEST(DipoleFit, DifferenceWhiteningInvertsTheirCovariance) {
+  // W = I - 1 1^T / c with c = DifferenceWhiteningDivisor(N): W (I + 1 1^T) W = I, so the
+  // N - 1 differences of independent unit-noise readings whiten to unit covariance.
+  EXPECT_EQ(DifferenceWhiteningDivisor(4), 6.0);  // the seed's four sensors: exactly 6
+  for (int n = 2; n <= 16; ++n) {
+    const int m = n - 1;
+    const Eigen::MatrixXd ones = Eigen::MatrixXd::Ones(m, m);
+    const Eigen::MatrixXd w = Eigen::MatrixXd::Identity(m, m) - ones / DifferenceWhiteningDivisor(n);
+    const Eigen::MatrixXd c = w * (Eigen::MatrixXd::Identity(m, m) + ones) * w;
+    EXPECT_LT((c - Eigen::MatrixXd::Identity(m, m)).norm(), 1e-12) << n;
   }
 }
 

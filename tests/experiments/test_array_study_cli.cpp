@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "cli_support.hpp"
+#include "model/csv_table.hpp"
 #include "model/flight_import.hpp"
 #include "test_support.hpp"
 
@@ -44,16 +45,14 @@ std::vector<std::map<std::string, std::string>> ReadRows(const std::string& path
   std::istringstream in(test::ReadFile(path));
   std::string line;
   std::getline(in, line);
-  std::vector<std::string> names;
-  std::stringstream h(line);
-  for (std::string n; std::getline(h, n, ',');) names.push_back(n);
+  // Quoted fields (a solver's message) may hold commas.
+  const std::vector<std::string> names = SplitCsvLine(line, ',', path, 1);
   std::vector<std::map<std::string, std::string>> rows;
   while (std::getline(in, line)) {
-    std::stringstream l(line);
+    const std::vector<std::string> fields = SplitCsvLine(line, ',', path, rows.size() + 2);
+    EXPECT_EQ(fields.size(), names.size()) << line;
     std::map<std::string, std::string> row;
-    std::size_t c = 0;
-    for (std::string v; std::getline(l, v, ',');) row[names.at(c++)] = v;
-    EXPECT_EQ(c, names.size()) << line;
+    for (std::size_t c = 0; c < fields.size() && c < names.size(); ++c) row[names[c]] = fields[c];
     rows.push_back(row);
   }
   return rows;
@@ -166,13 +165,73 @@ TEST(ArrayStudyCli, CalibrateAndCompensateAnEightSensorRecording) {
                       "--estimator lls --out x.json", &out);
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "--set mode=constraint|reference")) << r.err;
-  // The harness simulates four-sensor vehicles: the model is refused there, pointing here.
+}
+
+// The seed's experiment cut to one repetition, lls and ceres, no bounds, 1 nT of noise,
+// with model `model` (and its settings).
+std::string SeedExperimentWith(const std::string& model_lines) {
   std::string exp = test::ReadFile(std::string(GRADCOMP_SOURCE_DIR) + "/experiments/lv2013.toml");
-  exp.replace(exp.find("[calibration]\n"), 14, "[calibration]\nmodel = \"array-coefficients\"\n");
-  test::WriteFile(dir.File("exp.toml"), exp);
-  r = RunCliBoth(cwd, "run exp.toml --out run --dry-run", &out);
+  exp = exp.substr(0, exp.find("[estimators]")) + "[estimators]\nnames = [\"lls\", \"ceres\"]\n";
+  exp.replace(exp.find("repetitions = 20"), 16, "repetitions = 1");
+  exp.replace(exp.find("sigma_nT = 0.0"), 14, "sigma_nT = 1.0");
+  exp.replace(exp.find("bounds = \"paper\"\n"), 17, "bounds = \"none\"\n" + model_lines);
+  return exp;
+}
+
+TEST(ArrayStudyCli, HarnessRunsArrayCoefficientsOnTheSeedsVehicle) {
+  // On the seed's four-sensor array the per-baseline coefficients are the seed's 36 (the
+  // model's TrueParameters): the harness runs the model in each trial's mode, and what
+  // each mode identifies is what it identifies of the coefficients model (the same
+  // equations, whitened: the same row space), so rank and achievable compensation agree.
+  test::TempDir dir;
+  const std::string cwd = dir.path().string();
+  test::WriteFile(dir.File("arr.toml"),
+                  SeedExperimentWith("model = \"array-coefficients\"\n[calibration.model_settings]\n"
+                                     "layout = \"trirectangular\"\nbaseline_m = 1.0\n"));
+  test::WriteFile(dir.File("coef.toml"), SeedExperimentWith(""));
+  std::string out;
+  ASSERT_EQ(RunCli(cwd, "run arr.toml --out arr --quiet", &out).status, 0) << out;
+  ASSERT_EQ(RunCli(cwd, "run coef.toml --out coef --quiet", &out).status, 0) << out;
+  const auto arr = ReadRows(dir.File("arr/trials.csv")), coef = ReadRows(dir.File("coef/trials.csv"));
+  ASSERT_EQ(arr.size(), 4u);  // 2 modes x 2 estimators
+  ASSERT_EQ(coef.size(), arr.size());
+  for (std::size_t i = 0; i < arr.size(); ++i) {
+    const auto& a = arr[i];
+    const auto& c = coef[i];
+    ASSERT_EQ(a.at("mode"), c.at("mode"));
+    EXPECT_EQ(a.at("status"), "converged") << a.at("message");
+    EXPECT_EQ(a.at("rank"), a.at("mode") == "constraint" ? "16" : "36");
+    EXPECT_EQ(a.at("rank"), c.at("rank"));
+    EXPECT_NEAR(std::stod(a.at("achievable_comp_percent")), std::stod(c.at("achievable_comp_percent")), 1e-6);
+    // The same estimate as well: every residual has the regressors [B_1', 1] (seed eq.
+    // 14), I kron Phi, and least squares with the same regressors in every equation is
+    // the same under any weighting of the equations (Zellner 1962); in the constraint
+    // mode the weighting acts on L, whose row space it keeps.
+    EXPECT_NEAR(std::stod(a.at("comp_percent")), std::stod(c.at("comp_percent")), a.at("estimator") == "lls" ? 1e-8 : 1e-5)
+        << a.at("mode") << " " << a.at("estimator");
+    EXPECT_GT(std::stod(a.at("comp_percent")), a.at("mode") == "reference" ? 90.0 : 30.0);
+    EXPECT_TRUE(std::isfinite(std::stod(a.at("loc_after_m")))) << a.at("estimator");
+  }
+  // Refused, naming the key: another array, other baselines, a mode of no baseline.
+  for (const auto& [lines, says] : std::vector<std::pair<std::string, std::string>>{
+           {"model = \"array-coefficients\"\n[calibration.model_settings]\nlayout = \"cube\"\n",
+            "the experiment simulates the four-sensor vehicle"},
+           {"model = \"array-coefficients\"\n[calibration.model_settings]\nbaseline_m = 0.5\n",
+            "set its layout and baseline_m to the experiment's array"},
+           {"model = \"array-coefficients\"\n[calibration.model_settings]\nmode = \"reference\"\n",
+            "the trials' modes come from calibration.mode"}}) {
+    test::WriteFile(dir.File("bad.toml"), SeedExperimentWith(lines));
+    const auto r = RunCliBoth(cwd, "run bad.toml --out bad --dry-run", &out);
+    EXPECT_EQ(r.status, 2) << lines;
+    EXPECT_TRUE(Contains(r.err, says)) << r.err;
+  }
+  std::string scalar = SeedExperimentWith("model = \"array-coefficients\"\n");
+  const std::string modes = "mode = [\"constraint\", \"reference\"]";
+  scalar.replace(scalar.find(modes), modes.size(), "mode = [\"scalar\"]");
+  test::WriteFile(dir.File("bad.toml"), scalar);
+  const auto r = RunCliBoth(cwd, "run bad.toml --out bad --dry-run", &out);
   EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(Contains(r.err, "arrays study")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "\"constraint\" or \"reference\" for model 'array-coefficients'")) << r.err;
 }
 
 TEST(ArrayStudyCli, SimulateWritesTheRecordingTheStudyCalibratesOn) {

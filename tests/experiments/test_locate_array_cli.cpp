@@ -5,7 +5,10 @@
 // removes.
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -48,15 +51,15 @@ Eigen::VectorXd SomeBaselineCoefficients(int sensors, std::uint64_t seed) {
 
 // The readings of an array moving past kArrayTarget: sensor i at vehicle + p_i (body = NED),
 // plus, with theta, the interference of each difference (seed eq. 14 per baseline).
-// Columns roll, pitch, yaw (zero), b1x..bNz and true_target_* (the target from the
-// centroid).
+// Columns roll, pitch, yaw (zero), b1x..bNz, vehicle_* (the array origin, NED) and
+// true_target_* (the target from the centroid).
 void WriteArrayRecording(const std::string& path, const ArrayGeometry& g, const Eigen::VectorXd* theta) {
   const int n = g.sensors(), m = n - 1;
   std::ostringstream out;
   out.precision(17);
   out << "roll,pitch,yaw";
   for (int i = 1; i <= n; ++i) out << ",b" << i << "x,b" << i << "y,b" << i << "z";
-  out << ",true_target_x_m,true_target_y_m,true_target_z_m\n";
+  out << ",vehicle_n_m,vehicle_e_m,vehicle_d_m,true_target_x_m,true_target_y_m,true_target_z_m\n";
   for (int s = 0; s < 30; ++s) {
     const Vec3 vehicle(0.4 * s - 6.0, 0.1 * s, -0.05 * s);
     std::vector<Vec3> b(static_cast<std::size_t>(n));
@@ -72,7 +75,8 @@ void WriteArrayRecording(const std::string& path, const ArrayGeometry& g, const 
     out << "0,0,0";
     for (const Vec3& v : b) out << "," << v[0] << "," << v[1] << "," << v[2];
     const Vec3 t = kArrayTarget.position_m - vehicle - g.Centroid_m();
-    out << "," << t[0] << "," << t[1] << "," << t[2] << "\n";
+    out << "," << vehicle[0] << "," << vehicle[1] << "," << vehicle[2] << "," << t[0] << "," << t[1] << "," << t[2]
+        << "\n";
   }
   test::WriteFile(path, out.str());
 }
@@ -134,6 +138,21 @@ TEST(LocateArrayCli, SymmetricArraysLocateToSecondOrderInTheBaseline) {
     EXPECT_LT(median, r * std::pow(1.0 / r, 2)) << name;  // 0.09 m at 10.8 m
     EXPECT_GT(median, 1e-6) << name;                      // and not zero: the finite baseline
     for (const auto& s : CsvColumn(dir.File("loc.csv"), "locate_status")) EXPECT_EQ(s, "ok") << name;
+    // The fit over windows of 10 samples (world frame: the vehicle's positions): exact on
+    // noise-free readings, from the fields and from the differences alike.
+    for (const char* data : {"fields", "differences"}) {
+      ASSERT_EQ(RunCli(cwd, fmt::format("locate rec.csv --array array.toml --background array.toml --window 10 "
+                                        "--fit-data {} --out fit.csv",
+                                        data),
+                       &out)
+                    .status,
+                0)
+          << name << out;
+      const auto errors = CsvColumn(dir.File("fit.csv"), "target_error_m");
+      ASSERT_EQ(errors.size(), 30u);
+      for (const auto& e : errors) EXPECT_LT(std::stod(e), 1e-5) << name << " " << data;
+      EXPECT_EQ(CsvColumn(dir.File("fit.csv"), "window").back(), "3");
+    }
   }
 }
 
@@ -168,7 +187,7 @@ TEST(LocateArrayCli, ArrayCoefficientsRemoveKnownPerBaselineInterference) {
   EXPECT_GT(MedianValue(CsvColumn(dir.File("raw_loc.csv"), "target_error_m")), 10.0 * clean_m);
 
   // Refused, exit 2 and nothing written: coefficients of another array, an array that
-  // cannot see the whole tensor, the window fit on eight sensors.
+  // cannot see the whole tensor.
   test::WriteFile(dir.File("cross.toml"), ArrayAndBackgroundFile("cross"));
   auto r = RunCliBoth(cwd, "locate rec.csv --array cross.toml --coeffs truth.json --out x.csv", &out);
   EXPECT_EQ(r.status, 2);
@@ -177,9 +196,11 @@ TEST(LocateArrayCli, ArrayCoefficientsRemoveKnownPerBaselineInterference) {
   r = RunCliBoth(cwd, "locate rec.csv --array axial.toml --out x.csv", &out);
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "cannot see Gyy Gyz Gzy Gzz")) << r.err;
-  r = RunCliBoth(cwd, "locate rec.csv --array array.toml --window 5 --out x.csv", &out);
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(Contains(r.err, "--window 1")) << r.err;
+  // The window fit of the compensated readings: the clean recording's fit, exactly.
+  ASSERT_EQ(RunCli(cwd, "locate rec.csv" + common + " --coeffs truth.json --window 10 --out comp_fit.csv", &out).status,
+            0)
+      << out;
+  for (const auto& e : CsvColumn(dir.File("comp_fit.csv"), "target_error_m")) EXPECT_LT(std::stod(e), 1e-5);
   EXPECT_FALSE(std::filesystem::exists(dir.File("x.csv")));
 
   // analyze reads the eight sensors with the model's settings: the constraint mode's
