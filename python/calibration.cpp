@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include <Python.h>
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -36,14 +37,31 @@ CalibrationData Calibrate(const RecordingData& data, const py::object& array, co
                           std::optional<long long> max_iterations, std::optional<long long> max_evaluations,
                           std::optional<double> time_budget_s, std::optional<double> sigma) {
   // The order of the checks of experiments/cli/calibrate.cpp, so that the first error
-  // is the command line's.
-  const Mode mode = ModeFromString(mode_name);
-  const CalibrationModel& model = ModelByName(model_name);
+  // is the command line's. mode_name empty: not given (a model with rows of its own).
+  const CalibrationModel& named = ModelByName(model_name);
+  // settings: the model's own keys configure the model, the rest go to the estimator.
+  Settings model_settings, estimator_settings;
+  {
+    const std::vector<std::string> keys = named.SettingKeys();
+    for (const auto& [k, v] : settings)
+      (std::find(keys.begin(), keys.end(), k) != keys.end() ? model_settings : estimator_settings).Set(k, v);
+  }
+  const std::shared_ptr<const CalibrationModel> configured = named.Configure(model_settings);
+  const CalibrationModel& model = *configured;
+  const bool gradiometer = model.UsesGradiometer();
+  if (gradiometer && mode_name.empty())
+    throw InputError(fmt::format("mode=: required for model '{}' (it reads the gradiometer's four sensors)",
+                                 model.Name()));
+  if (model.CarriesArray() && (!mode_name.empty() || !array.is_none()))
+    throw InputError(fmt::format("{}: model '{}' takes its array and mode as settings: settings={{\"layout\": NAME "
+                                 "(with baseline_m, centre, axis, sensors), \"mode\": \"constraint\"|\"reference\"}}",
+                                 !mode_name.empty() ? "mode=" : "array=", model.Name()));
+  const Mode mode = mode_name.empty() ? Mode::kReference : ModeFromString(mode_name);
   const std::string bounds = bounds_arg.value_or("none");
   if (model.Name() != "coefficients") model.BoundsPreset(bounds);  // InputError for an unsupported preset
   const BoundsChoice bounds_choice = BoundsChoiceFromString(bounds);
   auto est = DefaultRegistry().Create(estimator);
-  const Gradiometer grad = ArrayArgument(array, data);
+  const Gradiometer grad = gradiometer ? ArrayArgument(array, data) : Gradiometer::Trirectangular(1.0);
   const Recording& rec = data.rec;
   if (first < 0 || static_cast<std::size_t>(first) >= rec.rows)
     throw InputError(fmt::format("first={}: expected a row index from 0 to {}", first, rec.rows - 1));
@@ -55,11 +73,16 @@ CalibrationData Calibrate(const RecordingData& data, const py::object& array, co
     throw InputError(fmt::format("{}: {} sample(s) given; {} mode needs at least {} samples (4 unknowns per "
                                  "coefficient group: phi = [B1', 1])",
                                  rec.source, count, ToString(mode), kMinSamples));
-  if (rec.sensors < 4)
-    throw InputError(fmt::format("{}: has {} vector sensor(s); calibrate needs all four", rec.source, rec.sensors));
+  if (rec.sensors < model.SensorsNeeded())
+    throw InputError(fmt::format("{}: has {} vector sensor(s); model '{}' reads {}{}", rec.source, rec.sensors,
+                                 model.Name(), model.SensorsNeeded(),
+                                 model.SensorsNeeded() > 4
+                                     ? fmt::format(" (read it with read_recording(path, min_sensors={}))",
+                                                   model.SensorsNeeded())
+                                     : std::string()));
   EstimatorOptions opt;
   opt.bounds = BoundsOf(bounds_choice);
-  for (const auto& [k, v] : settings) opt.settings.Set(k, v);
+  opt.settings = estimator_settings;
   if (const auto seed = SeedArgument(seed_arg, "seed")) opt.seed = *seed;
   if (max_iterations) opt.max_iterations = *max_iterations;
   if (max_evaluations) opt.max_evaluations = *max_evaluations;
@@ -70,9 +93,10 @@ CalibrationData Calibrate(const RecordingData& data, const py::object& array, co
   CalibrationData out;
   CoefficientsFile& c = out.file;
   for (const auto& p : model.Parameters()) out.parameter_names.push_back(p.name);
-  c.positions_m = grad.positions_m();
+  if (gradiometer) c.positions_m = grad.positions_m();
   c.model = model.Name();
-  c.mode = ToString(mode);
+  c.model_settings = model.SettingValues();
+  if (gradiometer) c.mode = ToString(mode);
   c.estimator = estimator;
   c.bounds = BoundsUsed(est->Info(), model.Name() == "coefficients" ? ToString(bounds_choice) : bounds);
   c.source = rec.source;
@@ -121,18 +145,30 @@ CalibrationData FromFile(const CoefficientsFile& f) {
   CalibrationData d;
   d.file = f;
   d.usable = true;  // calibrate writes usable estimates only
-  for (const auto& p : ModelByName(f.model).Parameters()) d.parameter_names.push_back(p.name);
+  const std::shared_ptr<const CalibrationModel> model = ModelOf(f);  // alive through the loop
+  for (const auto& p : model->Parameters()) d.parameter_names.push_back(p.name);
   return d;
 }
 
 // G^ and G_m of every row (experiments/cli/compensate.cpp, seed eq. 18), (rows, 3, 3) each.
 py::tuple Compensate(const RecordingData& data, const CalibrationData& cal) {
   const CoefficientsFile& c = cal.file;
-  Gradiometer grad = Gradiometer::FromPositions(c.positions_m);
   const Recording& rec = data.rec;
+  const std::shared_ptr<const CalibrationModel> configured = ModelOf(c);
+  if (configured->CarriesArray()) {
+    // The fitted tensor of the compensated and of the measured differences (the model's
+    // CompensationColumns: gxx..gzz, then gm_xx..gm_zz).
+    const AppendedColumns cols = configured->CompensationColumns(c.parameters, rec);
+    std::vector<double> g(9 * rec.rows), gm(9 * rec.rows);
+    for (std::size_t s = 0; s < rec.rows; ++s)
+      for (std::size_t k = 0; k < 9; ++k) g[9 * s + k] = cols.values[18 * s + k], gm[9 * s + k] = cols.values[18 * s + 9 + k];
+    const auto rows = static_cast<py::ssize_t>(rec.rows);
+    return py::make_tuple(Owned(std::move(g), {rows, 3, 3}), Owned(std::move(gm), {rows, 3, 3}));
+  }
+  Gradiometer grad = Gradiometer::FromPositions(c.positions_m);
   if (rec.sensors < 4)
     throw InputError(fmt::format("{}: has {} vector sensor(s); compensate needs all four", rec.source, rec.sensors));
-  const CalibrationModel& model = ModelByName(c.model);
+  const CalibrationModel& model = *configured;
   std::vector<double> g(9 * rec.rows), gm(9 * rec.rows);
   {
     py::gil_scoped_release unlocked;

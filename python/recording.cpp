@@ -8,6 +8,7 @@
 
 #include "experiments/config/config.hpp"
 #include "model/compensation.hpp"
+#include "model/flight_import.hpp"
 #include "python/bindings.hpp"
 
 namespace gradcomp::python {
@@ -232,7 +233,9 @@ void BindRecording(py::module_& m) {
       .def_property_readonly("b_nT",
                              [](py::object self) {
                                const auto& r = self.cast<const RecordingData&>().rec;
-                               return View(self, r.b_nT.data(), {static_cast<py::ssize_t>(r.rows), 4, 3});
+                               // (rows, max(4, N), 3): a four-sensor row holds NaN beyond its sensors.
+                               return View(self, r.b_nT.data(),
+                                           {static_cast<py::ssize_t>(r.rows), static_cast<py::ssize_t>(r.BWidth() / 3), 3});
                              })
       .def_property_readonly("gref",
                              [](py::object self) {
@@ -304,11 +307,12 @@ void BindRecording(py::module_& m) {
   m.def(
       "_read_recording",
       [](const std::string& path, int min_sensors) {
-        if (min_sensors < 1 || min_sensors > 4) throw InputError("min_sensors: expected 1 to 4");
+        if (min_sensors < 1 || min_sensors > kMaxRecordingSensors)
+          throw InputError(fmt::format("min_sensors: expected 1 to {}", kMaxRecordingSensors));
         auto d = std::make_shared<RecordingData>();
         ReadOptions ro;
         ro.min_sensors = min_sensors;
-        d->rec = ReadRecordingCsv(path, ro);
+        d->rec = ReadRecording(path, ro);
         if (d->rec.has_array) d->positions_m = d->rec.array_positions_m;  // its "# array positions_m" comment
         return d;
       },

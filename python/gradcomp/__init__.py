@@ -66,12 +66,13 @@ def _path(p: str | os.PathLike) -> str:
 
 
 def read_recording(path: str | os.PathLike, *, min_sensors: int = 4) -> Recording:
-    """Read a Recording CSV (docs/SPEC.md "Recording CSV"), as every command does.
+    """Read a recording (CSV or HDF5, docs/SPEC.md), as every command does.
 
     Args:
-        path: the CSV file.
-        min_sensors: fewest vector sensors required (1 to 4); sensors beyond those
-            present hold NaN in ``b_nT``.
+        path: the CSV or HDF5 file.
+        min_sensors: fewest vector sensors required (1 to 16); more than four reads
+            ``b1x`` ... ``bNz`` (an N-sensor array: ``b_nT`` is (rows, N, 3)); a
+            four-sensor row holds NaN beyond the sensors present.
 
     Returns:
         A :class:`Recording` whose columns are read-only numpy views (no copy).
@@ -155,7 +156,7 @@ def _setting_text(key: str, value: Any) -> str:
 
 
 def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike, *,
-              mode: str, estimator: str, array: Any = None, model: str = "coefficients",
+              estimator: str, mode: str | None = None, array: Any = None, model: str = "coefficients",
               bounds: str | None = None, settings: Mapping[str, Any] | None = None,
               first: int = 0, samples: int | None = None, seed: int | None = None,
               max_iterations: int | None = None, max_evaluations: int | None = None,
@@ -165,7 +166,10 @@ def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLi
     Args:
         data: a :class:`Recording`, a Recording CSV path, a dict of arrays for
             :func:`recording`, or the ``b_nT`` array alone.
-        mode: ``"constraint"`` (seed eq. 19-21) or ``"reference"`` (gref, or zero).
+        mode: ``"constraint"`` (seed eq. 19-21) or ``"reference"`` (gref, or zero);
+            required for the gradiometer's models, not given for models with rows
+            of their own (``tolles-lawson``; ``array-coefficients`` takes it as a
+            setting).
         estimator: an estimator name (:func:`estimators`).
         array: a TOML file with an [array] table, the (4, 3) sensor positions in m, or
             None for the array a simulated recording carries.
@@ -173,8 +177,10 @@ def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLi
         bounds: ``"none"`` (default), ``"paper"`` (the seed's box, coefficients model)
             or a model's preset; the file records the bounds used (``"none"`` for
             estimators that ignore bounds, ``"box"`` for those that need one).
-        settings: estimator settings, e.g. ``{"population": 40}`` (the command line's
-            ``--set KEY=VALUE``).
+        settings: the model's settings and the estimator's, e.g. ``{"population": 40}``
+            or ``{"layout": "cube", "mode": "reference"}`` for ``array-coefficients``
+            (the command line's ``--set KEY=VALUE``; the model's keys configure the
+            model, the rest go to the estimator).
         first, samples: the rows used, ``[first, first + samples)`` (default all).
         seed: seed of stochastic estimators (default 1).
         max_iterations, max_evaluations: limits (0: the estimator's default).
@@ -202,7 +208,7 @@ def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLi
         import warnings
         warnings.warn(f"{rec.source} has no gref_* columns: reference mode assumes a zero reference "
                       "tensor (a magnetically quiet area)", stacklevel=2)
-    cal = _gradcomp._calibrate(rec, array, mode, estimator, model, bounds, text, first, samples, seed,
+    cal = _gradcomp._calibrate(rec, array, mode or "", estimator, model, bounds, text, first, samples, seed,
                                max_iterations, max_evaluations, time_budget_s, sigma_nT)
     if not cal.usable:
         raise SolveError(f"estimator {estimator} failed: {cal.report}", cal)

@@ -153,7 +153,7 @@ def recording(b_nT: npt.ArrayLike, *, gref: npt.ArrayLike | None = None, gtrue: 
 def simulate(experiment: _Path | Mapping[str, Any], *, samples: int | None = None,
              seed: int | None = None) -> Recording:
     """Simulate an experiment (file or dict), as gradcomp simulate."""
-def calibrate(data: _Data, *, mode: str, estimator: str, array: _Path | npt.ArrayLike | None = None,
+def calibrate(data: _Data, *, estimator: str, mode: str | None = None, array: _Path | npt.ArrayLike | None = None,
               model: str = "coefficients", bounds: str | None = None,
               settings: Mapping[str, str | int | float | bool] | None = None, first: int = 0,
               samples: int | None = None, seed: int | None = None, max_iterations: int | None = None,

@@ -141,3 +141,66 @@ def test_lists_match_the_command_line(tiny):
     lines = [line for line in cli("models", cwd=tiny).stdout.splitlines() if line and not line.startswith(" ")]
     assert [m["name"] for m in gradcomp.models()] == [line.split()[0] for line in lines]
     assert [m["dimension"] for m in gradcomp.models()] == [int(line.split()[1]) for line in lines]
+
+
+# An arrays study of one cube (gradcomp arrays; experiments/arrays.toml) at 0.1 nT.
+CUBE_STUDY = """
+name = "cube"
+seed = 3
+samples = 60
+validation_samples = 20
+noise_nT = [0.1]
+[[geometry]]
+layout = "cube"
+[[source]]
+position_m = [-2.5, 0.2, 0.3]
+polarisability_m3 = 0.3
+moment_Am2 = [0.6, 0.2, -0.3]
+[[target]]
+position_m = [0.0, 0.0, 20.0]
+moment_Am2 = [20000.0, 10000.0, 50000.0]
+[trajectory]
+kind = "random_attitude"
+[estimators]
+names = ["lls"]
+"""
+
+
+def test_array_coefficients_of_eight_sensors_match_the_command_line(tmp_path):
+    (tmp_path / "s.toml").write_text(CUBE_STUDY)
+    cli("simulate", "s.toml", "--out", "cube.h5", cwd=tmp_path)
+    cli("calibrate", "cube.h5", "--model", "array-coefficients", "--set", "layout=cube", "--set", "mode=reference",
+        "--estimator", "lls", "--out", "c.json", cwd=tmp_path)
+    cli("compensate", "cube.h5", "--coeffs", "c.json", "--out", "comp.csv", cwd=tmp_path)
+    rec = gradcomp.read_recording(tmp_path / "cube.h5", min_sensors=8)
+    assert rec.sensors == 8 and rec.b_nT.shape == (60, 8, 3)
+    cal = gradcomp.calibrate(rec, model="array-coefficients", estimator="lls",
+                             settings={"layout": "cube", "mode": "reference"})
+    ref = json.loads((tmp_path / "c.json").read_text())
+    assert cal.rank == ref["rank"] == 84 and len(cal.parameter_names) == 84
+    assert cal.parameter_names == ref["parameter_names"]
+    assert close(cal.parameters, ref["parameter_values"])
+    # Saved and read back: the model's settings travel with the file.
+    cal.save(str(tmp_path / "py.json"))
+    back = gradcomp.read_coefficients(tmp_path / "py.json")
+    assert back.parameter_names == cal.parameter_names
+    # compensate: the command's gxx..gzz and gm_xx..gm_zz, and against the truth gtrue_*
+    # (the analytic tensor at the centroid) 2 % of the uncompensated error at most.
+    g, gm = gradcomp.compensate(rec, back)
+    with open(tmp_path / "comp.csv") as f:
+        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+    header, data = rows[0], np.array(rows[1:], dtype=float)
+    suffix = ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")
+    assert close(g.reshape(60, 9), data[:, [header.index("g" + s) for s in suffix]])
+    assert close(gm.reshape(60, 9), data[:, [header.index("gm_" + s) for s in suffix]])
+    truth = rec.gtrue
+    assert np.linalg.norm(g - truth) < 0.02 * np.linalg.norm(gm - truth)
+    # Its array and mode are settings; a four-sensor read of the file is too few.
+    with pytest.raises(gradcomp.InputError, match="takes its array and mode as settings"):
+        gradcomp.calibrate(rec, model="array-coefficients", mode="reference", estimator="lls",
+                           settings={"layout": "cube"})
+    with pytest.raises(gradcomp.InputError, match="min_sensors=8"):
+        gradcomp.calibrate(gradcomp.read_recording(tmp_path / "cube.h5"), model="array-coefficients",
+                           estimator="lls", settings={"layout": "cube"})
+    with pytest.raises(gradcomp.InputError, match="mode=: required"):
+        gradcomp.calibrate(rec, estimator="lls")
