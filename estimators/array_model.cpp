@@ -79,11 +79,8 @@ std::shared_ptr<const CalibrationModel> ArrayCoefficientsModel::Configure(const 
 void ArrayCoefficientsModel::CheckRecordingArray(const Recording& rec) const {
   if (!rec.has_array || geometry_.sensors() != 4) return;
   // The recording's '# array positions_m' (four sensors): the same baselines, or refused.
-  double worst = 0;
-  for (int i = 1; i < 4; ++i) {
-    const Vec3 r = rec.array_positions_m[static_cast<std::size_t>(i)] - rec.array_positions_m[0];
-    worst = std::max(worst, (r - geometry_.BaselineMatrix().row(i - 1).transpose()).norm());
-  }
+  const double worst =
+      geometry_.BaselineMismatch_m(std::vector<Vec3>(rec.array_positions_m.begin(), rec.array_positions_m.end()));
   if (worst > 1e-6)
     throw InputError(fmt::format("{}: the recording's array ('# array positions_m' comment: {}) is not the model's {} "
                                  "array (baselines differ by up to {:.3g} m); set layout and baseline_m to the "

@@ -64,6 +64,12 @@ std::shared_ptr<const CalibrationModel> CalibrationModel::Configure(const Settin
   return std::shared_ptr<const CalibrationModel>(std::shared_ptr<const CalibrationModel>(), this);
 }
 
+void CalibrationModel::SplitSettings(const Settings& all, Settings* model_settings, Settings* rest) const {
+  const std::vector<std::string> keys = SettingKeys();
+  for (const auto& [key, value] : all.values())
+    (std::find(keys.begin(), keys.end(), key) != keys.end() ? model_settings : rest)->Set(key, value);
+}
+
 AffineRows CalibrationModel::BuildRows(const Recording&, std::size_t, std::size_t) const {
   throw std::logic_error("model " + Name() + " reads the gradiometer and builds no rows of its own");
 }

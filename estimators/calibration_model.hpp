@@ -123,6 +123,9 @@ class CalibrationModel {
   // Throws InputError naming an unknown key or a bad value. Default: no settings.
   virtual std::vector<std::string> SettingKeys() const { return {}; }
   virtual std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const;
+  // `all` (a command's --set) split by key: the model's keys added to *model_settings,
+  // the others (the estimator's) to *rest.
+  void SplitSettings(const Settings& all, Settings* model_settings, Settings* rest) const;
   // The settings this model was configured with, canonical (every key, as text).
   virtual std::vector<std::pair<std::string, std::string>> SettingValues() const { return {}; }
   // Residuals affine in the parameters (Lift is the identity).

@@ -368,6 +368,14 @@ Vec3 ArrayGeometry::Centroid_m() const {
   return c / static_cast<double>(positions_m_.size());
 }
 
+double ArrayGeometry::BaselineMismatch_m(const std::vector<Vec3>& positions_m) const {
+  if (static_cast<int>(positions_m.size()) != sensors()) return std::numeric_limits<double>::infinity();
+  double worst = 0;
+  for (int i = 1; i < sensors(); ++i)
+    worst = std::max(worst, ((positions_m[static_cast<std::size_t>(i)] - positions_m[0]) - r_.row(i - 1).transpose()).norm());
+  return worst;
+}
+
 Eigen::VectorXd ArrayGeometry::Differences(const std::vector<Vec3>& b_nT) const {
   const int n = sensors();
   if (static_cast<int>(b_nT.size()) != n)

@@ -151,6 +151,10 @@ class ArrayGeometry {
   const Eigen::MatrixXd& Directions() const { return directions_; }
   const TensorObservability& Observability() const { return observability_; }
   Vec3 Centroid_m() const;
+  // How far other sensor positions are from this array's baselines: the largest
+  // |(q_i - q_1) - (p_i - p_1)| (m), infinity for another number of sensors. Coefficients
+  // per baseline apply to arrays within a tolerance of this.
+  double BaselineMismatch_m(const std::vector<Vec3>& positions_m) const;
 
   // Stacked differences d[(N - 1) j + i - 2] = B_i[j] - B_1[j] (nT); b_nT: N readings.
   Eigen::VectorXd Differences(const std::vector<Vec3>& b_nT) const;

@@ -5,7 +5,6 @@
 #include <pybind11/stl.h>
 
 #include <Python.h>
-#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -40,12 +39,9 @@ CalibrationData Calibrate(const RecordingData& data, const py::object& array, co
   // is the command line's. mode_name empty: not given (a model with rows of its own).
   const CalibrationModel& named = ModelByName(model_name);
   // settings: the model's own keys configure the model, the rest go to the estimator.
-  Settings model_settings, estimator_settings;
-  {
-    const std::vector<std::string> keys = named.SettingKeys();
-    for (const auto& [k, v] : settings)
-      (std::find(keys.begin(), keys.end(), k) != keys.end() ? model_settings : estimator_settings).Set(k, v);
-  }
+  Settings all, model_settings, estimator_settings;
+  for (const auto& [k, v] : settings) all.Set(k, v);
+  named.SplitSettings(all, &model_settings, &estimator_settings);
   const std::shared_ptr<const CalibrationModel> configured = named.Configure(model_settings);
   const CalibrationModel& model = *configured;
   const bool gradiometer = model.UsesGradiometer();

@@ -182,12 +182,7 @@ Runner AddCalibrate(CLI::App& app) {
                                      base_model.Name()));
       model_settings.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
     }
-    {
-      const Settings all = ParseSettings(a->settings);
-      const std::vector<std::string> keys = base_model.SettingKeys();
-      for (const auto& [key, value] : all.values())
-        (std::find(keys.begin(), keys.end(), key) != keys.end() ? model_settings : estimator_settings).Set(key, value);
-    }
+    base_model.SplitSettings(ParseSettings(a->settings), &model_settings, &estimator_settings);
     const std::shared_ptr<const CalibrationModel> configured = base_model.Configure(model_settings);
     const CalibrationModel& model = *configured;
     const bool gradiometer = model.UsesGradiometer();

@@ -115,12 +115,7 @@ void RefuseGeometryMismatch(const ArrayGeometry& a, const std::string& a_what, c
     for (const Vec3& p : g.positions_m()) out.push_back(fmt::format("({})", fmt::join(p - g.positions_m()[0], ", ")));
     return fmt::format("{}", fmt::join(out, " "));
   };
-  bool same = a.sensors() == b.sensors();
-  for (int i = 1; same && i < a.sensors(); ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    same = ((a.positions_m()[k] - a.positions_m()[0]) - (b.positions_m()[k] - b.positions_m()[0])).norm() <= 1e-6;
-  }
-  if (!same)
+  if (a.BaselineMismatch_m(b.positions_m()) > 1e-6)
     throw InputError(fmt::format("array mismatch: {} is the {} array of {} sensors at {} m from sensor 1, {} the {} "
                                  "array of {} at {} m; coefficients apply only to the array they were calibrated on",
                                  a_what, a.layout_name(), a.sensors(), baselines(a), b_what, b.layout_name(),

@@ -419,13 +419,14 @@ void CheckCarriedArray(TomlReader& r, const CalibrationModel& model, const std::
                             "vehicle of [vehicle] (arrays of N sensors: gradcomp arrays --experiment STUDY.toml, "
                             "experiments/arrays.toml)",
                             model.Name(), g.layout_name(), g.sensors()));
-  for (std::size_t i = 1; i < 4; ++i) {
-    const Vec3 want = positions_m[i] - positions_m[0], have = g.positions_m()[i] - g.positions_m()[0];
-    if ((want - have).norm() > 1e-9)
-      r.Fail(key, fmt::format("model '{}' of the {} array has sensor {} at ({}) m from sensor 1, the experiment's "
-                              "[array] at ({}); set its layout and baseline_m to the experiment's array",
-                              model.Name(), g.layout_name(), i + 1, fmt::join(have, ", "), fmt::join(want, ", ")));
-  }
+  if (const double worst = g.BaselineMismatch_m(std::vector<Vec3>(positions_m.begin(), positions_m.end()));
+      worst > 1e-9)
+    r.Fail(key, fmt::format("model '{}' of the {} array has its sensors at {} m, the experiment's [array] at {} m "
+                            "(baselines differ by up to {:.3g} m); set its layout and baseline_m to the experiment's "
+                            "array",
+                            model.Name(), g.layout_name(),
+                            FormatArray({g.positions_m()[0], g.positions_m()[1], g.positions_m()[2], g.positions_m()[3]}),
+                            FormatArray(positions_m), worst));
 }
 
 Gradiometer ParseArray(const toml::table& t, const std::string& file, const std::string& prefix) {
