@@ -8,7 +8,8 @@ add_library(gradcomp_experiments_config
   config/config.cpp
   config/sweep.cpp
   config/estimator_specs.cpp
-  config/array_study_config.cpp)
+  config/array_study_config.cpp
+  config/array_tables.cpp)
 target_link_libraries(gradcomp_experiments_config
   PUBLIC gradcomp_model gradcomp_estimators tomlplusplus::tomlplusplus fmt::fmt
   PRIVATE gradcomp_warnings)
@@ -37,6 +38,7 @@ add_library(gradcomp_experiments_run
   run/metrics.cpp
   run/analysis.cpp
   run/trial.cpp
+  run/hull_trial.cpp
   run/shard_plan.cpp
   run/runner.cpp
   run/localisation_metric.cpp

@@ -15,7 +15,8 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undef
        -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
 model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
        model/trajectory.cpp model/simulator.cpp model/recording.cpp model/csv_table.cpp model/atomic_file.cpp
-       model/tolles_lawson.cpp model/sensor_errors.cpp model/suggest.cpp model/plausibility.cpp model/array_geometry.cpp)
+       model/tolles_lawson.cpp model/sensor_errors.cpp model/suggest.cpp model/plausibility.cpp model/array_geometry.cpp
+       model/array_simulator.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
         estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp
@@ -64,6 +65,7 @@ link() {  # name, sources..., then -- libraries
 
 recording_srcs=(tests/fuzz/fuzz_recording.cpp "${model[@]}")
 experiment_srcs=(tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp experiments/config/toml_reader.cpp
+                 experiments/config/array_tables.cpp
                  experiments/config/trial_mode.cpp
                  experiments/config/sweep.cpp "${models[@]}" "${model[@]}" "${flight[@]}")
 # The calibration problem streams recordings (model/recording_stream.cpp, HDF5 too).

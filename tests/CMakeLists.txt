@@ -107,6 +107,7 @@ add_executable(gradcomp_harness_tests
   experiments/test_tolles_lawson_runs.cpp
   experiments/test_sensor_error_runs.cpp
   experiments/test_prior_runs.cpp
+  experiments/test_hull_runs.cpp
   experiments/test_scalar_mode_cli.cpp)
 target_link_libraries(gradcomp_harness_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings SQLite::SQLite3)

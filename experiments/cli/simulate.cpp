@@ -8,6 +8,7 @@
 #include "experiments/config/config.hpp"
 #include "experiments/results/output_guard.hpp"
 #include "experiments/run/array_study.hpp"
+#include "experiments/run/hull_trial.hpp"
 #include "experiments/run/memory_plan.hpp"
 #include "model/compensation.hpp"
 #include "model/hdf5_recording.hpp"
@@ -23,6 +24,43 @@ struct SimulateArgs {
   std::optional<double> noise_nT;
   int deflate = 0;
 };
+
+// --samples of an N-sensor array: its samples are simulated whole, in memory (each
+// carries every sensor's field).
+std::size_t ArraySampleCount(long long samples) {
+  if (samples < 1 || samples > 1000000)
+    throw InputError(fmt::format("--samples: an N-sensor array is simulated in memory: expected an integer from 1 to "
+                                 "1e6, got {}; simulate several files with other seeds",
+                                 samples));
+  return static_cast<std::size_t>(samples);
+}
+
+// Writes an N-sensor recording (CSV or HDF5 by --format/--out), says so, and prints the
+// model settings that describe its array (a preset: the model takes no positions).
+int WriteArrayRecording(const SimulateArgs& args, const Recording& rec, const ArrayGeometry& g, const ArrayOptions& o,
+                        double sigma_nT, std::uint64_t seed) {
+  if (args.deflate < 0 || args.deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
+  const RecordingFormat format = OutputRecordingFormat(args.format, args.out);
+  if (format == RecordingFormat::kHdf5) {
+    Hdf5WriteOptions ho;
+    ho.deflate_level = args.deflate;
+    WriteRecordingHdf5(args.out, rec, ho);
+  } else {
+    WriteRecordingCsv(args.out, rec);
+  }
+  fmt::print("wrote {}: {} samples of the {} array ({} sensors, b1x..b{}z), noise sigma {:g} nT, seed {}\n", args.out,
+             rec.rows, g.layout_name(), g.sensors(), g.sensors(), sigma_nT, seed);
+  if (o.layout != ArrayLayout::kPositions) {
+    std::string sets = fmt::format("--set layout={} --set baseline_m={:g}", LayoutInfo(o.layout).name, o.baseline_m);
+    if (o.centre) sets += " --set centre=true";
+    if (o.axis != 0) sets += fmt::format(" --set axis={}", "xyz"[o.axis]);
+    if (o.sensors != 0) sets += fmt::format(" --set sensors={}", o.sensors);
+    fmt::print("calibrate it with: gradcomp calibrate {} --model array-coefficients {} --set mode=constraint|reference "
+               "--estimator lls --out COEFFS.json\n",
+               args.out, sets);
+  }
+  return 0;
+}
 
 // An arrays study file (gradcomp arrays): one of its geometries at one noise level, the
 // recording the study calibrates on (the same rows, bit for bit, for a listed noise
@@ -68,41 +106,26 @@ int SimulateArrayStudy(const SimulateArgs& args) {
                                  cfg.noise_nT.size(), fmt::join(cfg.noise_nT, ", ")));
   }
   std::size_t n = cfg.samples;
-  if (args.samples) {
-    // An array's samples are simulated whole (each carries every sensor's field).
-    if (*args.samples < 1 || *args.samples > 1000000)
-      throw InputError(fmt::format("--samples: an arrays study is simulated in memory: expected an integer from 1 to "
-                                   "1e6, got {}; simulate several files with other seeds",
-                                   *args.samples));
-    n = static_cast<std::size_t>(*args.samples);
-  }
-  if (args.deflate < 0 || args.deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
+  if (args.samples) n = ArraySampleCount(*args.samples);
   const std::uint64_t seed = args.seed ? ParseSeed(*args.seed, "--seed") : cfg.seed;
-  const RecordingFormat format = OutputRecordingFormat(args.format, args.out);
   const ArrayGeometry& g = geometries[gi];
-  const Recording rec = ArrayStudyRecording(cfg, g, ni, sigma_nT, n, seed);
-  if (format == RecordingFormat::kHdf5) {
-    Hdf5WriteOptions ho;
-    ho.deflate_level = args.deflate;
-    WriteRecordingHdf5(args.out, rec, ho);
-  } else {
-    WriteRecordingCsv(args.out, rec);
-  }
-  fmt::print("wrote {}: {} samples of the {} array ({} sensors, b1x..b{}z), noise sigma {:g} nT, seed {}\n", args.out,
-             n, g.layout_name(), g.sensors(), g.sensors(), sigma_nT, seed);
-  // The model's settings that describe this geometry (a preset: the model takes no
-  // positions).
-  const ArrayOptions& o = cfg.geometries[gi];
-  if (o.layout != ArrayLayout::kPositions) {
-    std::string sets = fmt::format("--set layout={} --set baseline_m={:g}", LayoutInfo(o.layout).name, o.baseline_m);
-    if (o.centre) sets += " --set centre=true";
-    if (o.axis != 0) sets += fmt::format(" --set axis={}", "xyz"[o.axis]);
-    if (o.sensors != 0) sets += fmt::format(" --set sensors={}", o.sensors);
-    fmt::print("calibrate it with: gradcomp calibrate {} --model array-coefficients {} --set mode=constraint|reference "
-               "--estimator lls --out COEFFS.json\n",
-               args.out, sets);
-  }
-  return 0;
+  return WriteArrayRecording(args, ArrayStudyRecording(cfg, g, ni, sigma_nT, n, seed), g, cfg.geometries[gi], sigma_nT,
+                             seed);
+}
+
+// An experiment file with [[source]] tables: its hull array's samples from the seed (the
+// trial's stream only for a trial's seed: gradcomp run derives one per trial).
+int SimulateHullExperiment(const SimulateArgs& args, const ExperimentConfig& cfg) {
+  std::size_t n = cfg.TotalSamples();
+  if (args.samples) n = ArraySampleCount(*args.samples);
+  const std::uint64_t seed = args.seed ? ParseSeed(*args.seed, "--seed") : cfg.seed;
+  const HullArrayConfig& h = *cfg.hull;
+  Recording rec = ToArrayRecording(SimulateArray(HullScenario(cfg), n, seed), h.geometry, cfg.name);
+  rec.comments = {fmt::format("# gradcomp simulate {}: {} array, {} sensors on the hull of [[source]], noise {:g} nT, "
+                              "seed {}",
+                              cfg.name, h.geometry.layout_name(), h.geometry.sensors(), cfg.scenario.noise.sigma_nT,
+                              seed)};
+  return WriteArrayRecording(args, rec, h.geometry, h.options, cfg.scenario.noise.sigma_nT, seed);
 }
 }  // namespace
 
@@ -130,13 +153,14 @@ Runner AddSimulate(CLI::App& app) {
     if (IsArrayStudyFile(args->scenario)) return SimulateArrayStudy(*args);
     if (!args->geometry.empty() || args->noise_nT)
       throw InputError(fmt::format("{}: {} is for an arrays study file (with [[geometry]] tables); an experiment "
-                                   "file simulates its own four-sensor array",
+                                   "file simulates its own array",
                                    args->scenario, !args->geometry.empty() ? "--geometry" : "--noise-nT"));
     const ExperimentConfig cfg = LoadExperiment(args->scenario);
     for (const auto& w : cfg.warnings) fmt::print(stderr, "gradcomp: warning: {}\n", w);
     if (cfg.recording)
       throw InputError(fmt::format("{}: its data come from [recording] ({}): nothing to simulate", args->scenario,
                                    cfg.recording->file));
+    if (cfg.hull) return SimulateHullExperiment(*args, cfg);
     std::size_t n = cfg.TotalSamples();
     if (args->samples) {
       if (*args->samples < 1 || *args->samples > 100000000)

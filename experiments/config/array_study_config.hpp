@@ -16,17 +16,11 @@
 #include <string>
 #include <vector>
 
+#include "experiments/config/array_tables.hpp"
 #include "experiments/config/estimator_specs.hpp"
 #include "model/array_simulator.hpp"
 
 namespace gradcomp {
-
-class TomlReader;
-
-// An [array]-like table: layout = NAME with baseline_m, sensors, centre, axis, or
-// positions_m = [[x, y, z], ...] with dimension. Validated (ArrayOptions::Validate);
-// InputError names file, line and key.
-ArrayOptions ParseArrayOptions(TomlReader& r);
 
 struct ArrayStudyConfig {
   std::string file;

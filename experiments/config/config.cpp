@@ -9,6 +9,7 @@
 #include "estimators/estimator.hpp"
 #include "estimators/sensor_model.hpp"
 #include "estimators/array_model.hpp"
+#include "experiments/config/array_tables.hpp"
 #include "experiments/config/toml_reader.hpp"
 #include "model/flight_import.hpp"
 #include "model/plausibility.hpp"
@@ -49,7 +50,9 @@ std::array<Vec3, 4> ArrayPositions(TomlReader& r, std::vector<std::string>* warn
       if (q.cwiseAbs().maxCoeff() > 100) r.Fail("positions_m", "sensor positions within 100 m of the body origin");
   } else {
     const std::string layout = *r.String("layout");
-    if (layout != "trirectangular") r.Fail("layout", "\"trirectangular\"");
+    if (layout != "trirectangular")
+      r.Fail("layout", "\"trirectangular\" here (four sensors; in an experiment file any other layout rides a hull "
+                       "of [[source]] tables)");
     const auto d = r.Number("baseline_m");
     if (!d) throw InputError(fmt::format("{}: missing key {} (m)", r.file(), r.Path("baseline_m")));
     if (!(*d > 0) || *d > 100) r.Fail("baseline_m", "a positive number of metres, at most 100");
@@ -429,6 +432,60 @@ void CheckCarriedArray(TomlReader& r, const CalibrationModel& model, const std::
                             FormatArray(positions_m), worst));
 }
 
+namespace {
+
+// What a vehicle of [[source]] tables replaces or does not simulate.
+constexpr std::pair<const char*, const char*> kNotWithHull[] = {
+    {"vehicle", "the hull's sources are the vehicle; remove [vehicle]"},
+    {"recording", "the trials simulate the hull's array; remove one of them"},
+    {"sensors", "its arrays are simulated with ideal sensors"},
+    {"scalar_magnetometer", "its arrays are simulated without one"},
+    {"prior", "its modes (constraint, reference) take no prior"},
+};
+
+// [array] (a layout preset or N positions) placed at array_centre_m, and the hull's
+// sources clear of every sensor.
+HullArrayConfig ParseHullArray(TomlReader& r, TomlReader& top, const toml::array& sources) {
+  HullArrayConfig h;
+  h.options = ParseArrayOptions(r);
+  try {
+    h.geometry = ArrayGeometry::Build(h.options);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: [array]: {}", r.file(), e.what()));
+  }
+  if (auto c = top.Vector3("array_centre_m")) {
+    if (c->cwiseAbs().maxCoeff() > kMaxArrayExtent_m) top.Fail("array_centre_m", "coordinates within 100 m");
+    h.array_centre_m = *c;
+  }
+  h.positions_m = PlaceArray(h.geometry, h.array_centre_m);
+  h.vehicle = ParseHullSources(sources, r.file());
+  h.vehicle.Validate(fmt::format("{}: [[source]]", r.file()), h.positions_m);
+  return h;
+}
+
+// With [[source]] the model is array-coefficients of the experiment's [array], in each
+// trial's mode: calibration.model may name it, nothing else, and it takes no settings.
+void CheckHullModel(TomlReader& r, const CalibrationModel& model, const std::vector<TrialMode>& modes) {
+  if (r.Has("model") && model.Name() != ArrayCoefficients().Name())
+    r.Fail("model", fmt::format("\"{}\" with [[source]] (the per-baseline coefficients of its [array]), not \"{}\"",
+                                ArrayCoefficients().Name(), model.Name()));
+  if (r.Has("model_settings"))
+    r.Fail("model_settings", "no settings with [[source]]: the array is the experiment's [array], the mode each "
+                             "trial's calibration.mode");
+  for (const TrialMode& m : modes)
+    if (m.prior || (m.mode != Mode::kConstraint && m.mode != Mode::kReference))
+      r.Fail("mode", fmt::format("\"constraint\" or \"reference\" with [[source]] (the per-baseline modes), not \"{}\"",
+                                 ToString(m)));
+}
+
+void UseHullModel(ExperimentConfig& cfg) {
+  cfg.calibration.configured_model = std::make_shared<ArrayCoefficientsModel>(cfg.hull->geometry, Mode::kConstraint);
+  cfg.calibration.model = cfg.calibration.configured_model.get();
+  cfg.calibration.bounds = BoundsChoice::kNone;
+}
+
+}  // namespace
+
 Gradiometer ParseArray(const toml::table& t, const std::string& file, const std::string& prefix) {
   TomlReader r(t, file, prefix);
   return CheckedGradiometer(ArrayPositions(r), fmt::format("{}: [{}]", file, prefix));
@@ -480,9 +537,17 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
                                      file, t, cfg.recording->file));
   }
 
+  const toml::array* sources = top.Array("source");
+  if (sources)
+    for (const auto& [t, why] : kNotWithHull)
+      if (table.contains(t)) throw InputError(fmt::format("{}: [{}] does not apply with [[source]]: {}", file, t, why));
   const toml::table* array = top.Table("array");
   if (!array && !cfg.recording) throw InputError(fmt::format("{}: missing required table [array]", file));
-  if (array) {
+  if (array && sources) {
+    TomlReader r(*array, file, "array");
+    cfg.hull = ParseHullArray(r, top, *sources);
+    cfg.scenario.positions_m = Gradiometer::Trirectangular(1.0).positions_m();  // unused: cfg.hull has the array
+  } else if (array) {
     TomlReader r(*array, file, "array");
     cfg.scenario.positions_m = ArrayPositions(r, &cfg.warnings);
     CheckedGradiometer(cfg.scenario.positions_m, fmt::format("{}: [array]", file));
@@ -491,7 +556,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   }
 
   const toml::table* vehicle = top.Table("vehicle");
-  if (!vehicle && !cfg.recording) throw InputError(fmt::format("{}: missing required table [vehicle]", file));
+  if (!vehicle && !cfg.recording && !cfg.hull) throw InputError(fmt::format("{}: missing required table [vehicle]", file));
   if (vehicle) {
     TomlReader r(*vehicle, file, "vehicle");
     cfg.scenario.vehicle = ParseVehicle(r, cfg.warnings);
@@ -532,6 +597,8 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     if (!(cfg.scenario.noise.sigma_nT >= 0) || cfg.scenario.noise.sigma_nT > 1e6)
       r.Fail("sigma_nT", "a non-negative number of nT, at most 1e6");
     CheckValue(r, "sigma_nT", Quantity::kSensorNoise_nT, cfg.scenario.noise.sigma_nT, cfg.warnings);
+    if (cfg.hull && r.Has("bias_nT"))
+      r.Fail("bias_nT", "no biases with [[source]] (its arrays are simulated with white noise sigma_nT only)");
     if (auto b = r.Vectors3("bias_nT", 4)) {
       std::array<Vec3, 4> bias;
       for (int i = 0; i < 4; ++i) bias[i] = (*b)[i];
@@ -585,8 +652,13 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       }
       cfg.calibration.model = cfg.calibration.configured_model.get();
     }
+    if (cfg.hull) {
+      CheckHullModel(r, *cfg.calibration.model, cfg.calibration.modes);
+      UseHullModel(cfg);
+    }
     const CalibrationModel& model = *cfg.calibration.model;
-    if (model.CarriesArray()) CheckCarriedArray(r, model, cfg.scenario.positions_m, cfg.calibration.modes);
+    if (model.CarriesArray() && !cfg.hull)
+      CheckCarriedArray(r, model, cfg.scenario.positions_m, cfg.calibration.modes);
     if (!model.UsesGradiometer() && !model.CarriesArray()) {
       // A scalar-magnetometer model brings its own rows: no modes (rows say reference:
       // it fits to the scalar magnetometer's reading).
@@ -613,6 +685,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
         r.Fail("mode", fmt::format("a mode model '{}' supports, not \"{}\"", model.Name(), ToString(m)));
     r.RejectUnknown();
   }
+  if (cfg.hull && !top.Has("calibration")) UseHullModel(cfg);
   {
     // The data the model needs: a scalar magnetometer's f_nT for a model of one.
     const CalibrationModel& model = *cfg.calibration.model;
@@ -668,6 +741,9 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     TomlReader r(*loc, file, "localisation");
     cfg.localisation.enabled = r.Bool("enabled").value_or(true);
     cfg.localisation.window = PositiveCount(r, "window", cfg.localisation.window, 1);
+    if (cfg.hull && cfg.localisation.window < 2)
+      r.Fail("window", "at least 2 with [[source]] (the fit over a window; 1, the closed form, needs the seed's "
+                       "four-sensor tensor)");
     if (auto d = r.Number("target_distance_m")) {
       if (!(*d > 0) || *d > 1e6) r.Fail("target_distance_m", "a distance above 0 and at most 1e6 m");
       if (cfg.scenario.targets.empty()) r.Fail("target_distance_m", "a [[target]] to place (there is none)");

@@ -15,6 +15,7 @@
 #include "estimators/calibration_model.hpp"
 #include "estimators/problem.hpp"
 #include "experiments/config/trial_mode.hpp"
+#include "model/array_simulator.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
 #include "model/simulator.hpp"
@@ -73,6 +74,19 @@ struct PriorConfig {
   std::array<Vec3, 4> hard_iron_drift_nT = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 };
 
+// [[source]] (issue 19): the vehicle as point sources in its hull, which can carry any
+// array of [array] (a layout preset or N positions, placed with its centroid at
+// array_centre_m in the body frame). The trials simulate that array
+// (model/array_simulator.hpp) and calibrate its per-baseline coefficients (model
+// array-coefficients of that geometry, in each trial's mode; run/hull_trial.hpp).
+struct HullArrayConfig {
+  ArrayOptions options;           // [array] as read
+  ArrayGeometry geometry;         // as declared (its baselines)
+  std::vector<Vec3> positions_m;  // placed in the body frame, sensor 1 first
+  Vec3 array_centre_m = Vec3::Zero();
+  HullVehicle vehicle;
+};
+
 struct EstimatorsConfig {
   std::vector<std::string> names;
   // Per-estimator option tables, [estimators.NAME], kept for the estimator layer.
@@ -91,6 +105,7 @@ struct ExperimentConfig {
   std::optional<PriorConfig> prior;  // with a "+prior" mode only
   EstimatorsConfig estimators;
   std::optional<RecordingSourceConfig> recording;
+  std::optional<HullArrayConfig> hull;  // with [[source]] tables: scenario's array and vehicle unused
   toml::table sweep;  // the raw [sweep] table (dotted key -> array of scalars)
   toml::table raw;    // the whole file as read (sweep values not applied)
   // Physical values outside their plausible range (model/plausibility.hpp): file, line,

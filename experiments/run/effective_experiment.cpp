@@ -71,13 +71,28 @@ json Trajectory(const TrajectoryConfig& t) {
 json ScenarioJson(const ExperimentConfig& cfg) {
   const gradcomp::Scenario& sc = cfg.scenario;
   json j;
-  j["array"] = {{"positions_m", Each(sc.positions_m, Vector)}};
-  json v;
-  v["K"] = Each(sc.vehicle.K, Matrix);
-  v["Bh_nT"] = Each(sc.vehicle.Bh_nT, Vector);
-  v["E_s"] = Each(sc.vehicle.E_s, Matrix);
-  v["induced_driver"] = sc.induced_driver == InducedDriver::kReferenceTotal ? "reference_total" : "earth";
-  j["vehicle"] = v;
+  if (cfg.hull) {
+    // The hull's array, placed, and its sources (config.hpp HullArrayConfig).
+    const HullArrayConfig& h = *cfg.hull;
+    j["array"] = {{"layout", h.geometry.layout_name()},
+                  {"sensors", h.geometry.sensors()},
+                  {"dimension", h.geometry.dimension()},
+                  {"array_centre_m", Vector(h.array_centre_m)},
+                  {"positions_m", Each(h.positions_m, Vector)}};
+    j["vehicle"] = {{"sources", Each(h.vehicle.sources, [](const HullSource& q) {
+                       return json{{"position_m", Vector(q.position_m)},
+                                   {"polarisability_m3", q.polarisability_m3},
+                                   {"moment_Am2", Vector(q.moment_Am2)}};
+                     })}};
+  } else {
+    j["array"] = {{"positions_m", Each(sc.positions_m, Vector)}};
+    json v;
+    v["K"] = Each(sc.vehicle.K, Matrix);
+    v["Bh_nT"] = Each(sc.vehicle.Bh_nT, Vector);
+    v["E_s"] = Each(sc.vehicle.E_s, Matrix);
+    v["induced_driver"] = sc.induced_driver == InducedDriver::kReferenceTotal ? "reference_total" : "earth";
+    j["vehicle"] = v;
+  }
   j["background"] = {{"intensity_nT", sc.background.intensity_nT},
                      {"inclination_deg", sc.background.inclination_deg},
                      {"declination_deg", sc.background.declination_deg}};

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "model/array_geometry.hpp"
 #include "model/gradiometer.hpp"
 #include "model/localisation.hpp"
 
@@ -15,11 +16,42 @@ void LocalisationMetricOptions::Validate() const {
 
 namespace {
 
+// The closed form needs the whole tensor: every component measured or inferred.
+bool SeesWholeTensor(const std::vector<Vec3>& positions_m) {
+  ArrayOptions o;
+  o.layout = ArrayLayout::kPositions;
+  o.positions_m = positions_m;
+  return ArrayGeometry::Build(o).Observability().unobservable_combinations.empty();
+}
+
 double MedianWithFailures(std::vector<double> v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The error (m) of the fit over each window of opt.window consecutive samples, +inf where
+// not located. Started from the closed form where the array sees the whole tensor, else
+// (and where it locates nothing) below the window (the fit's grid start then searches).
+std::vector<double> WindowErrors(const std::vector<DipoleFitSample>& samples, const std::vector<Vec3>& positions_m,
+                                 const Dipole& target, const LocalisationMetricOptions& opt) {
+  const bool closed_form = SeesWholeTensor(positions_m);
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> err;
+  for (std::size_t first = 0; first < samples.size(); first += opt.window) {
+    const std::size_t last = std::min(samples.size(), first + opt.window);
+    const std::vector<DipoleFitSample> win(samples.begin() + static_cast<std::ptrdiff_t>(first),
+                                           samples.begin() + static_cast<std::ptrdiff_t>(last));
+    Vec3 p0, m0;
+    if (!closed_form || !ClosedFormStart(win, positions_m, {}, &p0, &m0))
+      p0 = win.front().origin_m + Vec3(0, 0, 10), m0.setZero();
+    DipoleFitOptions fo;
+    fo.data = opt.data;
+    const DipoleFitResult r = FitDipole(win, positions_m, p0, m0, fo);
+    err.push_back(r.converged && r.position_m.allFinite() ? (r.position_m - target.position_m).norm() : inf);
+  }
+  return err;
 }
 
 // One test sample as the fit sees it, in the world frame of the simulated poses.
@@ -38,28 +70,17 @@ DipoleFitSample FitSample(const SimulatedSample& smp, const Scenario& sc, const 
 std::vector<double> Errors(const std::vector<SimulatedSample>& test, const Scenario& sc, const Coefficients* c,
                            const LocalisationMetricOptions& opt) {
   const Gradiometer grad = Gradiometer::FromPositions(sc.positions_m);
-  const Dipole& target = sc.targets.front();
+  std::vector<DipoleFitSample> fit;
+  for (const SimulatedSample& smp : test) fit.push_back(FitSample(smp, sc, grad, c));
+  if (opt.window > 1)
+    return WindowErrors(fit, std::vector<Vec3>(sc.positions_m.begin(), sc.positions_m.end()), sc.targets.front(), opt);
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> err;
-  for (std::size_t first = 0; first < test.size(); first += opt.window) {
-    const std::size_t last = std::min(test.size(), first + opt.window);
-    std::vector<DipoleFitSample> win;
-    for (std::size_t s = first; s < last; ++s) win.push_back(FitSample(test[s], sc, grad, c));
-    if (opt.window == 1) {
-      const DipoleFitSample& f = win.front();
-      const std::array<Vec3, 4> b = {f.b_nT[0], f.b_nT[1], f.b_nT[2], f.b_nT[3]};
-      const PointFix fix = LocateEuler(grad.DifferenceTensor(b), CentroidField(b) - f.background_nT);
-      err.push_back(IsLocated(fix.status)
-                        ? (f.origin_m + f.body_to_frame * fix.position_m - target.position_m).norm()
-                        : inf);
-      continue;
-    }
-    Vec3 p0, m0;
-    if (!ClosedFormStart(win, sc.positions_m, {}, &p0, &m0)) p0 = win.front().origin_m + Vec3(0, 0, 10), m0.setZero();
-    DipoleFitOptions fo;
-    fo.data = opt.data;
-    const DipoleFitResult r = FitDipole(win, sc.positions_m, p0, m0, fo);
-    err.push_back(r.converged && r.position_m.allFinite() ? (r.position_m - target.position_m).norm() : inf);
+  for (const DipoleFitSample& f : fit) {
+    const std::array<Vec3, 4> b = {f.b_nT[0], f.b_nT[1], f.b_nT[2], f.b_nT[3]};
+    const PointFix fix = LocateEuler(grad.DifferenceTensor(b), CentroidField(b) - f.background_nT);
+    err.push_back(IsLocated(fix.status) ? (f.origin_m + f.body_to_frame * fix.position_m - sc.targets.front().position_m).norm()
+                                        : inf);
   }
   return err;
 }
@@ -87,22 +108,45 @@ LocalisationError MedianLocalisationError(const std::vector<SimulatedSample>& te
 double LocalisationCrlb(const std::vector<SimulatedSample>& test, const Scenario& sc,
                         const LocalisationMetricOptions& opt) {
   opt.Validate();
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  if (sc.targets.empty() || test.empty() || opt.window == 1) return nan;
-  if (sc.noise.sigma_nT == 0) return 0.0;
+  if (sc.targets.empty() || test.empty() || opt.window == 1) return std::numeric_limits<double>::quiet_NaN();
   const Coefficients truth = TrueCoefficients(sc.vehicle);
   const Gradiometer grad = Gradiometer::FromPositions(sc.positions_m);
-  const Dipole& target = sc.targets.front();
+  std::vector<DipoleFitSample> fit;
+  for (const SimulatedSample& smp : test) fit.push_back(FitSample(smp, sc, grad, &truth));
+  return WindowLocalisationCrlb(fit, std::vector<Vec3>(sc.positions_m.begin(), sc.positions_m.end()),
+                                sc.targets.front(), sc.noise.sigma_nT, opt);
+}
+
+LocalisationError WindowLocalisationError(const std::vector<DipoleFitSample>& samples,
+                                          const std::vector<Vec3>& positions_m, const Dipole& target,
+                                          const LocalisationMetricOptions& opt) {
+  opt.Validate();
+  if (opt.window < 2) throw InputError("localisation window: the window fit needs at least 2 samples");
+  LocalisationError e;
+  if (samples.empty()) return e;
+  const std::vector<double> err = WindowErrors(samples, positions_m, target, opt);
+  e.windows = err.size();
+  e.median_m = MedianWithFailures(err);
+  e.located = LocatedFraction(err);
+  return e;
+}
+
+double WindowLocalisationCrlb(const std::vector<DipoleFitSample>& samples, const std::vector<Vec3>& positions_m,
+                              const Dipole& target, double sigma_nT, const LocalisationMetricOptions& opt) {
+  opt.Validate();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (samples.empty() || opt.window == 1) return nan;
+  if (sigma_nT == 0) return 0.0;
   DipoleFitOptions fo;
   fo.data = opt.data;
-  fo.sigma_nT = sc.noise.sigma_nT;
+  fo.sigma_nT = sigma_nT;
   fo.grid_start = false;  // started at the truth
   std::vector<double> bound;
-  for (std::size_t first = 0; first < test.size(); first += opt.window) {
-    const std::size_t last = std::min(test.size(), first + opt.window);
-    std::vector<DipoleFitSample> win;
-    for (std::size_t s = first; s < last; ++s) win.push_back(FitSample(test[s], sc, grad, &truth));
-    const DipoleFitResult r = FitDipole(win, sc.positions_m, target.position_m, target.moment_Am2, fo);
+  for (std::size_t first = 0; first < samples.size(); first += opt.window) {
+    const std::size_t last = std::min(samples.size(), first + opt.window);
+    const std::vector<DipoleFitSample> win(samples.begin() + static_cast<std::ptrdiff_t>(first),
+                                           samples.begin() + static_cast<std::ptrdiff_t>(last));
+    const DipoleFitResult r = FitDipole(win, positions_m, target.position_m, target.moment_Am2, fo);
     if (r.converged) bound.push_back(std::sqrt(r.covariance.topLeftCorner<3, 3>().trace()));
   }
   return bound.empty() ? nan : MedianWithFailures(bound);

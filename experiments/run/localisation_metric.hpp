@@ -53,6 +53,16 @@ LocalisationError MedianLocalisationError(const std::vector<SimulatedSample>& te
 double LocalisationCrlb(const std::vector<SimulatedSample>& test, const Scenario& sc,
                         const LocalisationMetricOptions& opt = {});
 
+// The same for any array (issue 19): fits over consecutive windows of opt.window >= 2
+// samples, each sample as the fit sees it (readings compensated or not, its pose), of
+// sensors at positions_m (body frame). The bound: the samples compensated with the true
+// coefficients, white noise sigma_nT per axis.
+LocalisationError WindowLocalisationError(const std::vector<DipoleFitSample>& samples,
+                                          const std::vector<Vec3>& positions_m, const Dipole& target,
+                                          const LocalisationMetricOptions& opt);
+double WindowLocalisationCrlb(const std::vector<DipoleFitSample>& samples, const std::vector<Vec3>& positions_m,
+                              const Dipole& target, double sigma_nT, const LocalisationMetricOptions& opt);
+
 // Before (uncompensated) and after (compensated with c), together.
 LocalisationMetrics EvaluateLocalisation(const std::vector<SimulatedSample>& test, const Scenario& sc,
                                          const Coefficients& c, const LocalisationMetricOptions& opt = {});

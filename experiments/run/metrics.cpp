@@ -22,21 +22,35 @@ CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiomete
 
 CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiometer& grad,
                                          const CompensationOfRow& compensate, std::size_t keep_each) {
+  return CompensationMetricsOf(
+      test.rows,
+      [&](std::size_t s) {
+        std::array<Vec3, 4> b;
+        for (int i = 0; i < 4; ++i) b[i] = test.B(s, i);
+        SampleTensors t;
+        t.measured = grad.DifferenceTensor(b);
+        t.compensated = compensate(s, t.measured, b[0]);
+        t.reference = test.has_gref ? test.Gref(s) : Mat3::Zero();
+        if (test.has_gtrue) t.truth = test.Gtrue(s);
+        return t;
+      },
+      keep_each);
+}
+
+CompensationMetrics CompensationMetricsOf(std::size_t n, const std::function<SampleTensors(std::size_t)>& tensors,
+                                          std::size_t keep_each) {
   CompensationMetrics m;
-  const std::size_t n = test.rows;
   std::vector<double> before(n), after(n), before_f(n), after_f(n);
   double after_true = 0;
+  bool has_truth = n > 0;
   for (std::size_t s = 0; s < n; ++s) {
-    std::array<Vec3, 4> b;
-    for (int i = 0; i < 4; ++i) b[i] = test.B(s, i);
-    const Mat3 gm = grad.DifferenceTensor(b);
-    const Mat3 g_hat = compensate(s, gm, b[0]);
-    const Mat3 ref = test.has_gref ? test.Gref(s) : Mat3::Zero();
-    before[s] = SpectralNorm(gm - ref);
-    after[s] = SpectralNorm(g_hat - ref);
-    before_f[s] = (gm - ref).norm();  // Frobenius
-    after_f[s] = (g_hat - ref).norm();
-    if (test.has_gtrue) after_true += SpectralNorm(g_hat - test.Gtrue(s));
+    const SampleTensors t = tensors(s);
+    before[s] = SpectralNorm(t.measured - t.reference);
+    after[s] = SpectralNorm(t.compensated - t.reference);
+    before_f[s] = (t.measured - t.reference).norm();  // Frobenius
+    after_f[s] = (t.compensated - t.reference).norm();
+    if (t.truth) after_true += SpectralNorm(t.compensated - *t.truth);
+    else has_truth = false;
   }
   const double nan = std::numeric_limits<double>::quiet_NaN();
   m.comp_percent = CompPercent(before, after);
@@ -45,7 +59,7 @@ CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiomete
   for (std::size_t s = 0; s < n; ++s) sb += before[s], sa += after[s];
   m.before_nT_m = n ? sb / static_cast<double>(n) : nan;
   m.after_nT_m = n ? sa / static_cast<double>(n) : nan;
-  m.after_true_nT_m = (n && test.has_gtrue) ? after_true / static_cast<double>(n) : nan;
+  m.after_true_nT_m = has_truth ? after_true / static_cast<double>(n) : nan;
   const std::size_t keep = std::min(keep_each, n);
   m.before_each.assign(before.begin(), before.begin() + static_cast<std::ptrdiff_t>(keep));
   m.after_each.assign(after.begin(), after.begin() + static_cast<std::ptrdiff_t>(keep));

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "estimators/problem.hpp"
@@ -35,6 +36,15 @@ CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiomete
 using CompensationOfRow = std::function<Mat3(std::size_t s, const Mat3& gm, const Vec3& b1_nT)>;
 CompensationMetrics EvaluateCompensation(const Recording& test, const Gradiometer& grad,
                                          const CompensationOfRow& compensate, std::size_t keep_each = 0);
+
+// The metrics from each of n test samples' tensors: measured (G_m), compensated (G^),
+// reference (what G_m would be without interference) and, when known, the true tensor.
+struct SampleTensors {
+  Mat3 measured, compensated, reference;
+  std::optional<Mat3> truth;
+};
+CompensationMetrics CompensationMetricsOf(std::size_t n, const std::function<SampleTensors(std::size_t s)>& tensors,
+                                          std::size_t keep_each = 0);
 
 // |x^ - x| / |x| in the internal scaling of problem.hpp (k in 1e-3, b in 10 nT).
 double ThetaError(const Theta& estimate, const Theta& truth);

@@ -20,17 +20,6 @@ namespace {
 
 double Efficiency(double crlb, double err) { return err > 0 && crlb > 0 ? crlb * crlb / (err * err) : kNaN; }
 
-void SetCompensation(const CompensationMetrics& m, TrialRow& row, std::vector<double>& before,
-                     std::vector<double>& after) {
-  row.comp_percent = m.comp_percent;
-  row.comp_frobenius_percent = m.comp_frobenius_percent;
-  row.before_nT_m = m.before_nT_m;
-  row.after_nT_m = m.after_nT_m;
-  row.after_true_nT_m = m.after_true_nT_m;
-  before = m.before_each;
-  after = m.after_each;
-}
-
 // The seed's coefficients: closed forms on the 4x4 Gram and 9x9 Q (uncertainty.hpp).
 class CoefficientsEvaluation final : public ModeEvaluation {
  public:
@@ -100,11 +89,7 @@ class ModelEvaluation final : public ModeEvaluation {
   void Metrics(const EstimatorSummary& sum, std::size_t keep, TrialRow& row, std::vector<double>& before,
                std::vector<double>& after) const override {
     SetCompensation(Compensation(sum.parameters, keep), row, before, after);
-    const Eigen::VectorXd e = problem_.ToInternal(sum.parameters) - x_true_;
-    const double n = x_true_.norm(), np = (id_.projector * x_true_).norm();
-    row.theta_err = n > 0 ? e.norm() / n : e.norm();
-    row.theta_err_identifiable = np > 0 ? (id_.projector * e).norm() / np : (id_.projector * e).norm();
-    row.efficiency = Efficiency(crlb_theta, row.theta_err_identifiable);
+    SetParameterErrors(problem_.ToInternal(sum.parameters), x_true_, id_.projector, crlb_theta, row);
   }
 
  private:
@@ -125,6 +110,26 @@ class ModelEvaluation final : public ModeEvaluation {
 };
 
 }  // namespace
+
+void SetCompensation(const CompensationMetrics& m, TrialRow& row, std::vector<double>& before,
+                     std::vector<double>& after) {
+  row.comp_percent = m.comp_percent;
+  row.comp_frobenius_percent = m.comp_frobenius_percent;
+  row.before_nT_m = m.before_nT_m;
+  row.after_nT_m = m.after_nT_m;
+  row.after_true_nT_m = m.after_true_nT_m;
+  before = m.before_each;
+  after = m.after_each;
+}
+
+void SetParameterErrors(const Eigen::VectorXd& x, const Eigen::VectorXd& x_true, const Eigen::MatrixXd& projector,
+                        double crlb_theta, TrialRow& row) {
+  const Eigen::VectorXd e = x - x_true;
+  const double n = x_true.norm(), np = (projector * x_true).norm();
+  row.theta_err = n > 0 ? e.norm() / n : e.norm();
+  row.theta_err_identifiable = np > 0 ? (projector * e).norm() / np : (projector * e).norm();
+  row.efficiency = Efficiency(crlb_theta, row.theta_err_identifiable);
+}
 
 std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& model, Mode mode,
                                                     const Scenario& scenario) {

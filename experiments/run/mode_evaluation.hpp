@@ -13,6 +13,7 @@
 #include "estimators/estimator.hpp"
 #include "estimators/prior.hpp"
 #include "experiments/results/columns.hpp"
+#include "experiments/run/metrics.hpp"
 #include "model/compensation.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
@@ -45,6 +46,14 @@ class ModeEvaluation {
   virtual void Metrics(const EstimatorSummary& sum, std::size_t keep, TrialRow& row, std::vector<double>& before,
                        std::vector<double>& after) const = 0;
 };
+
+// The compensation columns of a row and the per-sample norms (metrics.hpp).
+void SetCompensation(const CompensationMetrics& m, TrialRow& row, std::vector<double>& before,
+                     std::vector<double>& after);
+// theta_err, theta_err_identifiable (on the range of `projector`) and efficiency of an
+// estimate x against x_true, both in a model's internal coordinates.
+void SetParameterErrors(const Eigen::VectorXd& x, const Eigen::VectorXd& x_true, const Eigen::MatrixXd& projector,
+                        double crlb_theta, TrialRow& row);
 
 // The model a trial's mode calibrates (estimators/sensor_model.hpp's ModelForMode): in
 // the scalar mode the sensors' own models, reading the simulated scalar magnetometer's

@@ -10,6 +10,7 @@
 #include "estimators/registry.hpp"
 #include "estimators/uncertainty.hpp"
 #include "experiments/run/analysis.hpp"
+#include "experiments/run/hull_trial.hpp"
 #include "experiments/run/localisation_metric.hpp"
 #include "experiments/run/mode_evaluation.hpp"
 #include "experiments/run/metrics.hpp"
@@ -38,23 +39,29 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   const std::uint64_t seed = TrialSeed(cfg.seed, static_cast<long long>(pt.index), rep);
   const std::size_t ncal = static_cast<std::size_t>(cfg.calibration.samples);
   const std::size_t ntest = static_cast<std::size_t>(cfg.calibration.test_samples);
-  // The data: the simulator's, or the same rows of a file in every trial ([recording]).
+  // The data: the simulator's (the seed's vehicle, or the hull's array of [[source]]),
+  // or the same rows of a file in every trial ([recording]).
+  const std::unique_ptr<HullTrial> hull = cfg.hull ? std::make_unique<HullTrial>(cfg, seed) : nullptr;
+  const bool seed_vehicle = !cfg.recording && !hull;
   const std::vector<SimulatedSample> simulated =
-      cfg.recording ? std::vector<SimulatedSample>{} : Simulate(cfg.scenario, ncal + ntest, seed);
-  const Recording simulated_rec = cfg.recording ? Recording{} : ToRecording(simulated, cfg.name);
-  const Recording& all = cfg.recording ? *cfg.recording->data : simulated_rec;
+      seed_vehicle ? Simulate(cfg.scenario, ncal + ntest, seed) : std::vector<SimulatedSample>{};
+  const Recording simulated_rec = seed_vehicle ? ToRecording(simulated, cfg.name) : Recording{};
+  const Recording& all = cfg.recording ? *cfg.recording->data : hull ? hull->recording() : simulated_rec;
   const Recording test = all.Slice(ncal, ntest);
   const CalibrationModel& model = *cfg.calibration.model;
   // The localisation metric: the uncompensated error and the bound once per trial.
   const std::vector<SimulatedSample> test_samples(
       simulated.begin() + static_cast<std::ptrdiff_t>(std::min(ncal, simulated.size())), simulated.end());
-  const bool locate = cfg.localisation.enabled && !cfg.scenario.targets.empty() && ntest > 0 &&
-                      !cfg.recording && (model.UsesGradiometer() || model.CarriesArray());
+  const bool locate = hull ? hull->Locates()
+                           : cfg.localisation.enabled && !cfg.scenario.targets.empty() && ntest > 0 &&
+                                 seed_vehicle && (model.UsesGradiometer() || model.CarriesArray());
   LocalisationMetricOptions loc_opt;
   loc_opt.window = static_cast<std::size_t>(cfg.localisation.window);
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const double loc_before = locate ? MedianLocalisationError(test_samples, cfg.scenario, nullptr, loc_opt).median_m : nan;
-  const double loc_crlb = locate ? LocalisationCrlb(test_samples, cfg.scenario, loc_opt) : nan;
+  const double loc_before = !locate ? nan
+                            : hull  ? hull->LocalisationBefore_m()
+                                    : MedianLocalisationError(test_samples, cfg.scenario, nullptr, loc_opt).median_m;
+  const double loc_crlb = !locate ? nan : hull ? hull->LocalisationCrlb_m() : LocalisationCrlb(test_samples, cfg.scenario, loc_opt);
   const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
   const EstimatorRegistry& reg = DefaultRegistry();
   const ModeData data{all, test, grad, cfg.scenario.vehicle, ncal, cfg.scenario.noise.sigma_nT,
@@ -64,20 +71,28 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   for (std::size_t mi = 0; mi < cfg.calibration.modes.size(); ++mi) {
     const TrialMode trial_mode = cfg.calibration.modes[mi];
     const Mode mode = trial_mode.mode;
-    const std::shared_ptr<const CalibrationModel> mode_model = ModelForMode(model, mode, cfg.scenario);
-    // A "+prior" mode: the quiet-area calibration first; when it fails, so does every
-    // estimator's row of the mode, saying why.
-    std::optional<GaussianPrior> prior;
-    std::string prior_failure;
-    if (trial_mode.prior) {
-      try {
-        prior = QuietAreaPrior(cfg, mode, seed);
-      } catch (const std::runtime_error& e) {
-        prior_failure = e.what();
+    // When the mode cannot be evaluated (a "+prior" mode whose quiet-area calibration
+    // failed, a mode without equations on the hull's array), every estimator's row of
+    // the mode fails, saying why.
+    std::string failure;
+    // The mode's model outlives its evaluation, which refers to it.
+    std::shared_ptr<const CalibrationModel> mode_model;
+    std::unique_ptr<ModeEvaluation> eval;
+    if (hull) {
+      eval = hull->Evaluate(mode, &failure);
+    } else {
+      mode_model = ModelForMode(model, mode, cfg.scenario);
+      // A "+prior" mode: the quiet-area calibration first.
+      std::optional<GaussianPrior> prior;
+      if (trial_mode.prior) {
+        try {
+          prior = QuietAreaPrior(cfg, mode, seed);
+        } catch (const std::runtime_error& e) {
+          failure = e.what();
+        }
       }
+      if (failure.empty()) eval = EvaluateMode(*mode_model, mode, data, prior ? &*prior : nullptr);
     }
-    const std::unique_ptr<ModeEvaluation> eval =
-        prior_failure.empty() ? EvaluateMode(*mode_model, mode, data, prior ? &*prior : nullptr) : nullptr;
     for (std::size_t ei = 0; ei < specs.size(); ++ei) {
       const EstimatorSpec& spec = specs[ei];
       EstimatorOptions opt = spec.options;
@@ -105,7 +120,7 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       EstimatorSummary sum;
       if (!eval) {
         sum.status = SolveStatus::kFailed;
-        sum.message = prior_failure;
+        sum.message = failure;
       } else {
         try {
           sum = eval->Solve(*reg.Create(spec.name), opt);
@@ -124,9 +139,12 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
       if (sum.IsUsable()) {
         std::vector<double> before, after;
         eval->Metrics(sum, per_sample_count, row, before, after);
-        // Localisation from the readings compensated with the k, b the estimate implies.
+        // Localisation from the readings compensated with the k, b the estimate implies
+        // (the hull's: its per-baseline coefficients).
         const Coefficients estimate = Coefficients::FromTheta(sum.theta);
-        if (locate) row.loc_after_m = MedianLocalisationError(test_samples, cfg.scenario, &estimate, loc_opt).median_m;
+        if (locate)
+          row.loc_after_m = hull ? hull->LocalisationAfter_m(sum.parameters)
+                                 : MedianLocalisationError(test_samples, cfg.scenario, &estimate, loc_opt).median_m;
         for (std::size_t s = 0; s < before.size(); ++s)
           out.per_sample.push_back(
               {row.mode_order, row.estimator_order, row.mode, row.estimator, static_cast<int>(s), before[s], after[s]});
