@@ -77,10 +77,15 @@ std::shared_ptr<const CalibrationModel> ArrayCoefficientsModel::Configure(const 
 }
 
 void ArrayCoefficientsModel::CheckRecordingArray(const Recording& rec) const {
-  if (!rec.has_array || geometry_.sensors() != 4) return;
-  // The recording's '# array positions_m' (four sensors): the same baselines, or refused.
-  const double worst =
-      geometry_.BaselineMismatch_m(std::vector<Vec3>(rec.array_positions_m.begin(), rec.array_positions_m.end()));
+  if (!rec.has_array) return;
+  // The recording's '# array positions_m': the same baselines (and so as many sensors),
+  // or refused.
+  if (static_cast<int>(rec.array_positions_m.size()) != geometry_.sensors())
+    throw InputError(fmt::format("{}: the recording's array ('# array positions_m' comment) has {} sensors, the "
+                                 "model's {} array {}; set layout (and sensors) to the recording's array",
+                                 rec.source, rec.array_positions_m.size(), geometry_.layout_name(),
+                                 geometry_.sensors()));
+  const double worst = geometry_.BaselineMismatch_m(rec.array_positions_m);
   if (worst > 1e-6)
     throw InputError(fmt::format("{}: the recording's array ('# array positions_m' comment: {}) is not the model's {} "
                                  "array (baselines differ by up to {:.3g} m); set layout and baseline_m to the "

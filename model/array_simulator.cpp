@@ -126,6 +126,7 @@ Recording ToArrayRecording(const std::vector<ArraySample>& samples, const ArrayG
     rec.attitude.insert(rec.attitude.end(),
                         {smp.pose.attitude.roll_deg, smp.pose.attitude.pitch_deg, smp.pose.attitude.yaw_deg});
   }
+  SetRecordingArray(rec, geometry.positions_m());
   return rec;
 }
 

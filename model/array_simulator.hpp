@@ -81,7 +81,9 @@ std::vector<ArraySample> SimulateArray(const ArrayScenario& sc, std::size_t n, s
 
 // The samples as a recording of N sensors (t, attitude, b1x..bNz; gref_* the
 // generalised difference algorithm of `geometry` on the clean fields, seed eq. 5;
-// gtrue_*). geometry.sensors() must equal the samples' sensor count.
+// gtrue_*), its array recorded as declared (SetRecordingArray of the geometry's
+// positions: a placed array has the same baselines, which are what every model uses).
+// geometry.sensors() must equal the samples' sensor count.
 Recording ToArrayRecording(const std::vector<ArraySample>& samples, const ArrayGeometry& geometry,
                            const std::string& source);
 

@@ -145,14 +145,13 @@ Hdf5RecordingWriter::Hdf5RecordingWriter(const std::string& path, const Recordin
   for (const auto& c : header.comments) comments += (comments.empty() ? "" : "\n") + c;
   WriteStringAttribute(m.file.get(), "comments", comments);
   if (header.has_array) {
-    double p[12];
-    for (int i = 0; i < 4; ++i)
-      for (int k = 0; k < 3; ++k) p[3 * i + k] = header.array_positions_m[static_cast<std::size_t>(i)][k];
-    const hsize_t dims[2] = {4, 3};
+    std::vector<double> p;
+    for (const Vec3& q : header.array_positions_m) p.insert(p.end(), {q[0], q[1], q[2]});
+    const hsize_t dims[2] = {header.array_positions_m.size(), 3};
     H5Handle space(H5Screate_simple(2, dims, nullptr), H5Sclose);
     H5Handle attr(H5Acreate2(m.file.get(), "array_positions_m", H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
                   H5Aclose);
-    if (attr.get() < 0 || H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, p) < 0)
+    if (attr.get() < 0 || H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, p.data()) < 0)
       throw InputError(fmt::format("{}: cannot write the array attribute", path));
   }
   m.columns = RecordingColumnsOf(header);
@@ -211,11 +210,7 @@ Recording SimulatedRecordingHeader(const std::string& path, bool scalar, const s
   Recording header = ToRecording(std::vector<SimulatedSample>(), path);
   header.has_f = header.has_fref = scalar;
   if (!comment.empty()) header.comments.push_back("# " + comment);
-  if (positions_m) {
-    header.comments.push_back("# " + ArrayComment(*positions_m));
-    header.has_array = true;
-    header.array_positions_m = *positions_m;
-  }
+  if (positions_m) SetRecordingArray(header, std::vector<Vec3>(positions_m->begin(), positions_m->end()));
   return header;
 }
 

@@ -256,6 +256,7 @@ std::string NormalizeDialect(std::string_view text, const std::string& source) {
   return out;
 }
 constexpr std::string_view kArrayKey = "array positions_m";
+constexpr std::size_t kMinArrayComment = 2;  // sensors an array comment gives at least
 
 Target TargetOf(std::uint16_t code) { return {static_cast<Slot>(code >> 8), static_cast<std::uint8_t>(code & 0xFF)}; }
 std::uint16_t CodeOf(Target t) { return static_cast<std::uint16_t>((static_cast<unsigned>(t.slot) << 8) | t.index); }
@@ -272,7 +273,7 @@ void ReadComment(std::string_view line, std::size_t line_no, Recording& rec) {
   c = Trim(c);
   const auto bad = [&](const char* what) {
     throw InputError(fmt::format("{}: line {}: comment '{}': {}; expected \"# {} = [[x, y, z], [x, y, z], "
-                                 "[x, y, z], [x, y, z]]\" (the four sensors' positions in m)",
+                                 "...]\" (the sensors' positions in m, sensor 1 first)",
                                  rec.source, line_no, Trim(line), what, kArrayKey));
   };
   if (c.empty() || c.front() != '=') bad("no '='");
@@ -291,9 +292,13 @@ void ReadComment(std::string_view line, std::size_t line_no, Recording& rec) {
     v.push_back(x);
     p = res.ptr;
   }
-  if (v.size() != 12) bad(fmt::format("{} numbers instead of 12", v.size()).c_str());
+  if (v.size() % 3 != 0 || v.size() < 3 * kMinArrayComment || v.size() > 3 * static_cast<std::size_t>(kMaxRecordingSensors))
+    bad(fmt::format("{} numbers instead of 3 per sensor for {} to {} sensors", v.size(), kMinArrayComment,
+                    kMaxRecordingSensors)
+            .c_str());
   if (rec.has_array) bad("the array is given twice");
-  for (int i = 0; i < 4; ++i) rec.array_positions_m[i] = Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+  rec.array_positions_m.clear();
+  for (std::size_t i = 0; i < v.size() / 3; ++i) rec.array_positions_m.emplace_back(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
   rec.has_array = true;
 }
 }  // namespace
@@ -317,13 +322,35 @@ void ReserveLarge(std::vector<double>& v, std::size_t n) {
 }
 
 std::string FormatArray(const std::array<Vec3, 4>& positions_m) {
+  return FormatArray(std::vector<Vec3>(positions_m.begin(), positions_m.end()));
+}
+
+std::string FormatArray(const std::vector<Vec3>& positions_m) {
   std::vector<std::string> s;
   for (const auto& p : positions_m) s.push_back(fmt::format("[{}, {}, {}]", p[0], p[1], p[2]));
   return fmt::format("[{}]", fmt::join(s, ", "));
 }
 
 std::string ArrayComment(const std::array<Vec3, 4>& positions_m) {
+  return ArrayComment(std::vector<Vec3>(positions_m.begin(), positions_m.end()));
+}
+
+std::string ArrayComment(const std::vector<Vec3>& positions_m) {
   return fmt::format("{} = {}", kArrayKey, FormatArray(positions_m));
+}
+
+void SetRecordingArray(Recording& rec, const std::vector<Vec3>& positions_m) {
+  const std::string prefix = fmt::format("# {} ", kArrayKey);
+  std::erase_if(rec.comments, [&](const std::string& c) { return c.rfind(prefix, 0) == 0; });
+  rec.comments.push_back("# " + ArrayComment(positions_m));
+  rec.has_array = true;
+  rec.array_positions_m = positions_m;
+}
+
+std::optional<std::array<Vec3, 4>> FourSensorArray(const Recording& rec) {
+  if (!rec.has_array || rec.array_positions_m.size() != 4) return std::nullopt;
+  return std::array<Vec3, 4>{rec.array_positions_m[0], rec.array_positions_m[1], rec.array_positions_m[2],
+                             rec.array_positions_m[3]};
 }
 
 double ArrayDistance(const std::array<Vec3, 4>& a, const std::array<Vec3, 4>& b) {

@@ -1,6 +1,7 @@
 // Recording CSV (SPEC): the one reader every command uses, and the writer of simulate.
 #pragma once
 
+#include <optional>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -52,9 +53,10 @@ struct Recording {
   // The '#' comment lines before the header, as written (without line ending).
   std::vector<std::string> comments;
   // The array the recording was made with, when a comment line says so
-  // ("# array positions_m = [[x, y, z], ...]", four sensors in m; simulate writes it).
+  // ("# array positions_m = [[x, y, z], ...]", 2 to 16 sensors in m, sensor 1 first;
+  // simulate and the arrays study write it).
   bool has_array = false;
-  std::array<Vec3, 4> array_positions_m{};
+  std::vector<Vec3> array_positions_m;
   // Only with ReadOptions::skip_bad_rows: the data rows left out for a bad value or a
   // wrong field count, and the messages of the first kSkippedListed of them (the
   // message a read without skipping would have thrown: file, line, column).
@@ -236,10 +238,18 @@ class SimulatedCsvWriter {
 // "array positions_m = [[x, y, z], [x, y, z], [x, y, z], [x, y, z]]" in shortest
 // round-trip form.
 std::string ArrayComment(const std::array<Vec3, 4>& positions_m);
+std::string ArrayComment(const std::vector<Vec3>& positions_m);
+// Records an array of N positions in rec: has_array, array_positions_m and its comment
+// line (replacing an earlier one), so that both writers carry it.
+void SetRecordingArray(Recording& rec, const std::vector<Vec3>& positions_m);
+// The recording's array when its comment gives exactly four positions (what the seed's
+// four-sensor checks compare with); nullopt otherwise.
+std::optional<std::array<Vec3, 4>> FourSensorArray(const Recording& rec);
 // Largest distance (m) between corresponding sensors of two arrays.
 double ArrayDistance(const std::array<Vec3, 4>& a, const std::array<Vec3, 4>& b);
 // An array for messages: "[[x, y, z], ...]".
 std::string FormatArray(const std::array<Vec3, 4>& positions_m);
+std::string FormatArray(const std::vector<Vec3>& positions_m);
 
 // "b1x" ... of sensor 0..kMaxRecordingSensors - 1 and axis 0..2.
 std::string SensorColumnName(int sensor, int axis);

@@ -313,7 +313,7 @@ void BindRecording(py::module_& m) {
         ReadOptions ro;
         ro.min_sensors = min_sensors;
         d->rec = ReadRecording(path, ro);
-        if (d->rec.has_array) d->positions_m = d->rec.array_positions_m;  // its "# array positions_m" comment
+        d->positions_m = FourSensorArray(d->rec);  // its "# array positions_m" comment
         return d;
       },
       py::arg("path"), py::arg("min_sensors") = 4);

@@ -69,6 +69,18 @@ void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b) {
 }
 
 
+void RefuseRecordedArrayMismatch(const Recording& header, const std::string& recording, const NamedArray& other) {
+  if (!header.has_array) return;
+  const std::string what = "the recording " + recording + " ('# array positions_m' comment)";
+  const std::optional<std::array<Vec3, 4>> four = FourSensorArray(header);
+  if (!four)
+    throw InputError(fmt::format("array mismatch: {} has {} sensors at {} m, {} the four at {} m; the seed's models "
+                                 "read four sensors (an array of N: --model array-coefficients)",
+                                 what, header.array_positions_m.size(), FormatArray(header.array_positions_m),
+                                 other.what, FormatArray(other.positions_m)));
+  RefuseArrayMismatch(other, {what, *four});
+}
+
 void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording) {
   for (const auto& w : FieldLevelWarnings(levels, recording)) fmt::print(stderr, "gradcomp: warning: {}\n", w);
 }
@@ -224,10 +236,7 @@ Runner AddCalibrate(CLI::App& app) {
       whole.emplace(ReadRecording(a->recording, read, a->map));
     if (whole) ReportSkippedRows(*whole, a->recording);
     const Recording& header = streaming ? stream->header() : *whole;
-    if (gradiometer && header.has_array)
-      RefuseArrayMismatch({"--array " + a->array, grad.positions_m()},
-                          {"the recording " + a->recording + " ('# array positions_m' comment)",
-                           header.array_positions_m});
+    if (gradiometer) RefuseRecordedArrayMismatch(header, a->recording, {"--array " + a->array, grad.positions_m()});
     std::optional<ProblemStatistics> streamed;
     std::size_t rows = streaming ? 0 : whole->rows;
     if (streaming) {

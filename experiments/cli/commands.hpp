@@ -58,6 +58,9 @@ struct NamedArray {
   std::array<Vec3, 4> positions_m;
 };
 void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b);
+// The same against a recording's '# array positions_m' comment (when it has one), which
+// must give the four sensors of `other` (the seed's models read four).
+void RefuseRecordedArrayMismatch(const Recording& header, const std::string& recording, const NamedArray& other);
 
 // --prior FILE (calibrate, analyze): an earlier calibration's coefficients file as a
 // Gaussian prior for `model` (estimators/prior.hpp; coefficients_io.hpp: PriorOf).

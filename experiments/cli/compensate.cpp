@@ -135,10 +135,7 @@ Runner AddCompensate(CLI::App& app) {
     const Recording& header = streaming ? stream->header() : *whole;
     const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
     if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);
-    if (header.has_array)
-      RefuseArrayMismatch({"the recording " + a->recording + " ('# array positions_m' comment)",
-                           header.array_positions_m},
-                          coeffs_array);
+    RefuseRecordedArrayMismatch(header, a->recording, coeffs_array);
     refuse_duplicates(header, added);
     // Models with eddy terms need dB1'/dt from the recording's t (bad input without).
     const std::vector<Vec3> rate = model.NeedsRate() ? ReferenceRate(*whole) : std::vector<Vec3>();

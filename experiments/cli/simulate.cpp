@@ -121,10 +121,11 @@ int SimulateHullExperiment(const SimulateArgs& args, const ExperimentConfig& cfg
   const std::uint64_t seed = args.seed ? ParseSeed(*args.seed, "--seed") : cfg.seed;
   const HullArrayConfig& h = *cfg.hull;
   Recording rec = ToArrayRecording(SimulateArray(HullScenario(cfg), n, seed), h.geometry, cfg.name);
-  rec.comments = {fmt::format("# gradcomp simulate {}: {} array, {} sensors on the hull of [[source]], noise {:g} nT, "
-                              "seed {}",
-                              cfg.name, h.geometry.layout_name(), h.geometry.sensors(), cfg.scenario.noise.sigma_nT,
-                              seed)};
+  rec.comments.insert(rec.comments.begin(),
+                      fmt::format("# gradcomp simulate {}: {} array, {} sensors on the hull of [[source]], noise {:g} "
+                                  "nT, seed {}",
+                                  cfg.name, h.geometry.layout_name(), h.geometry.sensors(),
+                                  cfg.scenario.noise.sigma_nT, seed));
   return WriteArrayRecording(args, rec, h.geometry, h.options, cfg.scenario.noise.sigma_nT, seed);
 }
 }  // namespace

@@ -428,7 +428,7 @@ void CheckCarriedArray(TomlReader& r, const CalibrationModel& model, const std::
                             "(baselines differ by up to {:.3g} m); set its layout and baseline_m to the experiment's "
                             "array",
                             model.Name(), g.layout_name(),
-                            FormatArray({g.positions_m()[0], g.positions_m()[1], g.positions_m()[2], g.positions_m()[3]}),
+                            FormatArray(g.positions_m()),
                             FormatArray(positions_m), worst));
 }
 

@@ -79,8 +79,9 @@ Recording ArrayStudyRecording(const ArrayStudyConfig& cfg, const ArrayGeometry& 
   sc.sigma_nT = sigma_nT;
   const std::vector<ArraySample> samples = SimulateArray(sc, rows, DeriveSeed({seed, noise_index}));
   Recording rec = ToArrayRecording(samples, geometry, fmt::format("{} array, {} nT", geometry.layout_name(), sigma_nT));
-  rec.comments = {fmt::format("# arrays study {}: {} array, {} sensors, noise {:g} nT, seed {}", cfg.name,
-                              geometry.layout_name(), geometry.sensors(), sigma_nT, seed)};
+  rec.comments.insert(rec.comments.begin(),
+                      fmt::format("# arrays study {}: {} array, {} sensors, noise {:g} nT, seed {}", cfg.name,
+                                  geometry.layout_name(), geometry.sensors(), sigma_nT, seed));
   return rec;
 }
 

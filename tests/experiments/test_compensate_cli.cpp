@@ -49,7 +49,7 @@ TEST_F(CompensateCli, RecordingKnowsItsArray) {
   const ExperimentConfig cfg = LoadExperiment(test::kSourceDir + "/experiments/lv2013.toml");
   const Recording rec = ReadRecordingCsv(dir.File("rec.csv"));
   ASSERT_TRUE(rec.has_array);
-  EXPECT_EQ(ArrayDistance(rec.array_positions_m, cfg.scenario.positions_m), 0.0);
+  EXPECT_EQ(ArrayDistance(*FourSensorArray(rec), cfg.scenario.positions_m), 0.0);
   ASSERT_EQ(rec.comments.size(), 2u);
   EXPECT_TRUE(Contains(rec.comments[1], "# array positions_m = [[0, 0, 0], [1, 0, 0]"));
 }
@@ -116,14 +116,20 @@ TEST_F(CompensateCli, ArrayMismatchIsRefusedNamingBoth) {
   EXPECT_TRUE(Contains(r.err, "array mismatch: --array wide.toml")) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.File("comp.csv")));
   EXPECT_FALSE(std::filesystem::exists(dir.File("d.json")));
-  // A malformed array comment is bad input naming the line.
+  // An array comment of another number of sensors is an array mismatch; a malformed one
+  // is bad input naming the line.
   text = test::ReadFile(dir.File("rec.csv"));
   text.replace(text.find(from), from.size(), "[1, 0, 0]]");
   test::WriteFile(dir.File("short.csv"), text);
   r = RunCli(Cwd(), "compensate short.csv --coeffs c.json --out comp.csv");
   EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "('# array positions_m' comment) has 2 sensors")) << r.err;
+  text.replace(text.find("[1, 0, 0]]"), 10, "[1, 0]]");
+  test::WriteFile(dir.File("short.csv"), text);
+  r = RunCli(Cwd(), "compensate short.csv --coeffs c.json --out comp.csv");
+  EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_TRUE(Contains(r.err, "short.csv: line 2")) << r.err;
-  EXPECT_TRUE(Contains(r.err, "6 numbers instead of 12")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "5 numbers instead of 3 per sensor")) << r.err;
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -235,6 +236,16 @@ TEST(HullRuns, RunSweepsTheLayoutsAndSimulateWritesTheArray) {
       &out);
   ASSERT_EQ(cal.status, 0) << cal.err;
   EXPECT_TRUE(Contains(out + cal.err, "rank 84 of 84")) << out << cal.err;
+  // The recording says which array it holds: another baseline or another array is refused.
+  for (const auto& [sets, says] :
+       {std::pair<std::string, std::string>{"--set layout=cube --set baseline_m=2", "is not the model's cube array"},
+        {"--set layout=cross", "has 8 sensors, the model's cross array 4"}}) {
+    const test::CliResult bad = test::RunCliBoth(
+        cwd, "calibrate cube.csv --model array-coefficients " + sets + " --estimator lls --out bad.json", &out);
+    EXPECT_EQ(bad.status, 2) << sets;
+    EXPECT_TRUE(Contains(bad.err, says)) << bad.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.File("bad.json")));
 }
 
 }  // namespace

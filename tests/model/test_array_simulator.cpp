@@ -4,6 +4,7 @@
 // one seed, recordings of more than four sensors, and sources too close refused.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 
@@ -155,6 +156,23 @@ TEST(ArraySimulator, NSensorFilesAreReadWhenACommandAsksForTheirSensors) {
   EXPECT_EQ(back.b_nT, rec.b_nT);
   EXPECT_EQ(back.gref, rec.gref);
   EXPECT_EQ(back.gtrue, rec.gtrue);
+  // Its array (the eight corners) travels in the '# array positions_m' comment, through
+  // the HDF5 and the CSV writer alike, once.
+  ASSERT_TRUE(back.has_array);
+  EXPECT_EQ(back.array_positions_m, g.positions_m());
+  const std::string csv = dir.File("cube.csv");
+  WriteRecordingCsv(csv, rec);
+  const Recording from_csv = ReadRecording(csv, eight);
+  EXPECT_EQ(from_csv.array_positions_m, g.positions_m());
+  EXPECT_EQ(std::count_if(from_csv.comments.begin(), from_csv.comments.end(),
+                          [](const std::string& c) { return Contains(c, "array positions_m"); }),
+            1);
+  EXPECT_FALSE(FourSensorArray(from_csv).has_value());  // not the seed's four
+  // A comment of a whole number of sensors (2 to 16) or none.
+  const std::string bad = "# array positions_m = [[0, 0, 0], [1, 0, 0], [0, 1]]\nt,b1x,b1y,b1z\n0,1,2,3\n";
+  EXPECT_TRUE(Contains(InputErrorMessage([&] { ParseRecordingCsv(bad, "bad.csv"); }), "3 per sensor"));
+  const std::string one = "# array positions_m = [[0, 0, 0]]\nt,b1x,b1y,b1z\n0,1,2,3\n";
+  EXPECT_TRUE(Contains(InputErrorMessage([&] { ParseRecordingCsv(one, "one.csv"); }), "2 to 16 sensors"));
 }
 
 TEST(ArraySimulator, SourcesTooCloseOrUnphysicalAreRefused) {

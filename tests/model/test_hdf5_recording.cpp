@@ -60,7 +60,7 @@ void ExpectSameRecording(const Recording& a, const Recording& b) {
   EXPECT_EQ(a.has_f, b.has_f);
   EXPECT_EQ(a.comments, b.comments);
   EXPECT_EQ(a.has_array, b.has_array);
-  for (int i = 0; i < 4; ++i) EXPECT_EQ(a.array_positions_m[i], b.array_positions_m[i]);
+  EXPECT_EQ(a.array_positions_m, b.array_positions_m);
 }
 
 TEST(Hdf5Recording, RoundTripEqualsTheCsvBitForBit) {
