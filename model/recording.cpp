@@ -10,6 +10,7 @@
 #include <fmt/compile.h>
 #include <fmt/format.h>
 #include <fstream>
+#include <future>
 #include <iterator>
 #include <limits>
 #include <stdexcept>
@@ -745,23 +746,31 @@ SimulatedCsvWriter::SimulatedCsvWriter(const std::string& path, bool scalar, con
 void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std::size_t first) {
   CheckRecordable(path_, samples, first);
   // Pieces of kRowsPerPiece rows formatted on every thread at once, written in order:
-  // the same bytes as one thread's.
+  // the same bytes as one thread's. Two sets of pieces: a group is formatted while the
+  // group before it is written.
   constexpr std::size_t kRowsPerPiece = 4096;
   const auto threads = static_cast<std::size_t>(std::max(1, DefaultThreads()));
-  if (pieces_.size() < threads) pieces_.resize(threads);
+  if (pieces_.size() < 2 * threads) pieces_.resize(2 * threads);
   if (buf_.size() > 0) {  // the header, before the first rows
     file_.Write(std::string_view(buf_.data(), buf_.size()));
     buf_.clear();
   }
-  for (std::size_t begin = 0; begin < samples.size(); begin += threads * kRowsPerPiece) {
+  std::future<void> writing;  // the group before (a std::async future: waited for when destroyed)
+  std::size_t set = 0;
+  for (std::size_t begin = 0; begin < samples.size(); begin += threads * kRowsPerPiece, set ^= 1) {
     const std::size_t n = std::min(threads, (samples.size() - begin + kRowsPerPiece - 1) / kRowsPerPiece);
+    fmt::memory_buffer* group = &pieces_[set * threads];
     RunOnThreads(n, [&](std::size_t i) {
       const std::size_t from = begin + i * kRowsPerPiece;
-      pieces_[i].clear();
-      FormatRows(samples, from, std::min(samples.size(), from + kRowsPerPiece), pieces_[i]);
+      group[i].clear();
+      FormatRows(samples, from, std::min(samples.size(), from + kRowsPerPiece), group[i]);
     });
-    for (std::size_t i = 0; i < n; ++i) file_.Write(std::string_view(pieces_[i].data(), pieces_[i].size()));
+    if (writing.valid()) writing.get();  // the other set is free again (its error, if any, thrown here)
+    writing = std::async(std::launch::async, [this, group, n] {
+      for (std::size_t i = 0; i < n; ++i) file_.Write(std::string_view(group[i].data(), group[i].size()));
+    });
   }
+  if (writing.valid()) writing.get();
 }
 
 void SimulatedCsvWriter::FormatRows(const std::vector<SimulatedSample>& samples, std::size_t from, std::size_t to,

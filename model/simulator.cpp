@@ -107,7 +107,7 @@ class Simulator {
 }  // namespace
 
 void SimulateChunked(const Scenario& sc, std::size_t n, std::uint64_t seed, std::size_t chunk_rows,
-                     const std::function<void(std::size_t, const std::vector<SimulatedSample>&)>& consume) {
+                     const std::function<void(std::size_t, std::vector<SimulatedSample>&)>& consume) {
   chunk_rows = std::max<std::size_t>(1, chunk_rows);
   if (sc.vehicle.scalar) {
     // The scalar magnetometer's eddy terms differentiate the whole series: simulated whole.

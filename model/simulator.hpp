@@ -53,8 +53,10 @@ std::vector<SimulatedSample> Simulate(const Scenario& sc, std::size_t n, std::ui
 // The same samples handed to consume(first, samples) in order, chunk_rows at a time
 // (the last chunk shorter), the chunk's vector reused: memory of one chunk, not of n
 // samples (except with a scalar magnetometer, whose eddy terms need the whole series).
+// consume may take the samples (swap them out for another vector, whose contents are
+// then overwritten by the next chunk) instead of copying them.
 void SimulateChunked(const Scenario& sc, std::size_t n, std::uint64_t seed, std::size_t chunk_rows,
-                     const std::function<void(std::size_t first, const std::vector<SimulatedSample>& samples)>& consume);
+                     const std::function<void(std::size_t first, std::vector<SimulatedSample>& samples)>& consume);
 
 // The true fields at the four sensors (body frame) for one pose.
 std::array<Vec3, 4> TrueSensorFields(const Scenario& sc, const Pose& pose);

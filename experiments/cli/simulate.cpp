@@ -230,9 +230,9 @@ Runner AddSimulate(CLI::App& app) {
         residual_truth += SpectralNorm(s.gref - s.gtrue);
       }
     };
-    SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, const std::vector<SimulatedSample>& part) {
+    SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, std::vector<SimulatedSample>& part) {
       if (writing.valid()) writing.get();  // the chunk before, written (its error, if any, thrown here)
-      pending = part;
+      pending.swap(part);  // taken, not copied: the simulator refills the written chunk's vector
       pending_first = first;
       writing = std::async(std::launch::async, [&] { write_chunk(pending_first, pending); });
     });

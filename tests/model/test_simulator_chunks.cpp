@@ -79,11 +79,23 @@ TEST(SimulatorChunks, ChunkedSamplesAreTheWholeSimulationForAnyChunkSize) {
       SCOPED_TRACE(std::string(ToString(kind)) + " chunk " + std::to_string(chunk));
       std::size_t next = 0;
       bool same = true;
-      SimulateChunked(sc, whole.size(), 9, chunk, [&](std::size_t first, const std::vector<SimulatedSample>& part) {
+      SimulateChunked(sc, whole.size(), 9, chunk, [&](std::size_t first, std::vector<SimulatedSample>& part) {
         EXPECT_EQ(first, next);
         EXPECT_EQ(part.size(), std::min(chunk, whole.size() - first));
         for (std::size_t i = 0; i < part.size(); ++i) same = same && SameSample(part[i], whole[first + i]);
         next = first + part.size();
+      });
+      EXPECT_EQ(next, whole.size());
+      EXPECT_TRUE(same);
+      // A consumer that takes each chunk (swapping in a vector of other contents and
+      // size, as simulate does) gets the same samples.
+      std::vector<SimulatedSample> taken(3);
+      next = 0;
+      SimulateChunked(sc, whole.size(), 9, chunk, [&](std::size_t first, std::vector<SimulatedSample>& part) {
+        taken.swap(part);
+        EXPECT_EQ(taken.size(), std::min(chunk, whole.size() - first));
+        for (std::size_t i = 0; i < taken.size(); ++i) same = same && SameSample(taken[i], whole[first + i]);
+        next = first + taken.size();
       });
       EXPECT_EQ(next, whole.size());
       EXPECT_TRUE(same);
