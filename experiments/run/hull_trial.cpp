@@ -41,10 +41,8 @@ class HullEvaluation final : public ModeEvaluation {
         problem_(model_, trial.recording(), 0, trial.calibration_rows()),
         x_true_(problem_.ToInternal(trial.theta_true())), id_(AnalyzeModelIdentifiability(problem_, x_true_)) {
     rank = id_.rank;
+    crlb_theta = RelativeModelCrlb(problem_, x_true_, id_, trial.sigma_nT());
     const double truth_id_norm = (id_.projector * x_true_).norm();
-    crlb_theta = truth_id_norm > 0
-                     ? std::sqrt(ModelCramerRaoBound(problem_, x_true_, trial.sigma_nT()).mse_internal) / truth_id_norm
-                     : kNaN;
     achievable_comp_percent = Compensation(problem_.FromInternal(id_.projector * x_true_), 0).comp_percent;
     // The model error's bias: the minimum-norm estimate from the same rows without noise
     // (y = A x + e: the reference tensor's and the fitted tensor's finite-baseline error

@@ -24,6 +24,15 @@ bool SeesWholeTensor(const std::vector<Vec3>& positions_m) {
   return ArrayGeometry::Build(o).Observability().unobservable_combinations.empty();
 }
 
+// The samples in consecutive windows of `window` (the last one shorter).
+std::vector<std::vector<DipoleFitSample>> Windows(const std::vector<DipoleFitSample>& samples, std::size_t window) {
+  std::vector<std::vector<DipoleFitSample>> out;
+  for (std::size_t first = 0; first < samples.size(); first += window)
+    out.emplace_back(samples.begin() + static_cast<std::ptrdiff_t>(first),
+                     samples.begin() + static_cast<std::ptrdiff_t>(std::min(samples.size(), first + window)));
+  return out;
+}
+
 double MedianWithFailures(std::vector<double> v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::sort(v.begin(), v.end());
@@ -39,10 +48,7 @@ std::vector<double> WindowErrors(const std::vector<DipoleFitSample>& samples, co
   const bool closed_form = SeesWholeTensor(positions_m);
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> err;
-  for (std::size_t first = 0; first < samples.size(); first += opt.window) {
-    const std::size_t last = std::min(samples.size(), first + opt.window);
-    const std::vector<DipoleFitSample> win(samples.begin() + static_cast<std::ptrdiff_t>(first),
-                                           samples.begin() + static_cast<std::ptrdiff_t>(last));
+  for (const std::vector<DipoleFitSample>& win : Windows(samples, opt.window)) {
     Vec3 p0, m0;
     if (!closed_form || !ClosedFormStart(win, positions_m, {}, &p0, &m0))
       p0 = win.front().origin_m + Vec3(0, 0, 10), m0.setZero();
@@ -142,10 +148,7 @@ double WindowLocalisationCrlb(const std::vector<DipoleFitSample>& samples, const
   fo.sigma_nT = sigma_nT;
   fo.grid_start = false;  // started at the truth
   std::vector<double> bound;
-  for (std::size_t first = 0; first < samples.size(); first += opt.window) {
-    const std::size_t last = std::min(samples.size(), first + opt.window);
-    const std::vector<DipoleFitSample> win(samples.begin() + static_cast<std::ptrdiff_t>(first),
-                                           samples.begin() + static_cast<std::ptrdiff_t>(last));
+  for (const std::vector<DipoleFitSample>& win : Windows(samples, opt.window)) {
     const DipoleFitResult r = FitDipole(win, positions_m, target.position_m, target.moment_Am2, fo);
     if (r.converged) bound.push_back(std::sqrt(r.covariance.topLeftCorner<3, 3>().trace()));
   }

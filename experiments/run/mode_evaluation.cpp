@@ -73,10 +73,7 @@ class ModelEvaluation final : public ModeEvaluation {
     id_ = AnalyzeModelIdentifiability(problem_, x_true_);
     if (model.NeedsRate()) rate_ = ReferenceRate(d.test);
     rank = id_.rank;
-    const double truth_id_norm = (id_.projector * x_true_).norm();
-    crlb_theta = truth_id_norm > 0
-                     ? std::sqrt(ModelCramerRaoBound(problem_, x_true_, d.sigma_nT).mse_internal) / truth_id_norm
-                     : kNaN;
+    crlb_theta = RelativeModelCrlb(problem_, x_true_, id_, d.sigma_nT);
     // The truth projected on the identifiable subspace: what the mode allows, for an
     // affine model. A nonlinear model's projection in its coordinates means nothing
     // of the kind (NaN).
@@ -120,6 +117,12 @@ void SetCompensation(const CompensationMetrics& m, TrialRow& row, std::vector<do
   row.after_true_nT_m = m.after_true_nT_m;
   before = m.before_each;
   after = m.after_each;
+}
+
+double RelativeModelCrlb(const ModelProblem& p, const Eigen::VectorXd& x_true, const ModelIdentifiability& id,
+                         double sigma_nT) {
+  const double truth_id_norm = (id.projector * x_true).norm();
+  return truth_id_norm > 0 ? std::sqrt(ModelCramerRaoBound(p, x_true, sigma_nT).mse_internal) / truth_id_norm : kNaN;
 }
 
 void SetParameterErrors(const Eigen::VectorXd& x, const Eigen::VectorXd& x_true, const Eigen::MatrixXd& projector,

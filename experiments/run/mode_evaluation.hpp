@@ -11,6 +11,7 @@
 
 #include "estimators/calibration_model.hpp"
 #include "estimators/estimator.hpp"
+#include "estimators/model_uncertainty.hpp"
 #include "estimators/prior.hpp"
 #include "experiments/results/columns.hpp"
 #include "experiments/run/metrics.hpp"
@@ -54,6 +55,12 @@ void SetCompensation(const CompensationMetrics& m, TrialRow& row, std::vector<do
 // estimate x against x_true, both in a model's internal coordinates.
 void SetParameterErrors(const Eigen::VectorXd& x, const Eigen::VectorXd& x_true, const Eigen::MatrixXd& projector,
                         double crlb_theta, TrialRow& row);
+
+// The bound on the identifiable part of the truth, relative as theta_err_identifiable:
+// sqrt(trace of the model's Cramer-Rao bound at x_true) / |P x_true| (NaN when the truth
+// has no identifiable part). P: id.projector.
+double RelativeModelCrlb(const ModelProblem& p, const Eigen::VectorXd& x_true, const ModelIdentifiability& id,
+                         double sigma_nT);
 
 // The model a trial's mode calibrates (estimators/sensor_model.hpp's ModelForMode): in
 // the scalar mode the sensors' own models, reading the simulated scalar magnetometer's
