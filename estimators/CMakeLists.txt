@@ -1,6 +1,7 @@
 # estimators: the calibration problem and every estimator behind one interface.
 add_library(gradcomp_estimators
   problem.cpp
+  statistics_kernel.cpp
   calibration_model.cpp
   coefficients_model.cpp
   physical_model.cpp

@@ -1,4 +1,5 @@
 #include "estimators/problem.hpp"
+#include "estimators/statistics_kernel.hpp"
 
 #include <algorithm>
 #include <fmt/format.h>
@@ -162,34 +163,38 @@ ProblemStatistics AccumulateBlock(const Recording& rec, const Mat3& a, bool use_
   // One O(m) pass. y depends on the mode only through a fixed linear functional of
   // G_m - G_ref, so accumulate Y_full = sum phi~ vec(G_m - G_ref)^T (4 x 9) and
   // S = sum vec vec^T (9 x 9) and map them at the end.
+  // The products of z = [phi~; vec(G_m - G_ref)] (statistics_kernel.hpp): Phi, Y_full
+  // and S are the upper triangle of sum z z^T, each entry the plain sum of single
+  // products in sample order.
   ProblemStatistics st;
   st.samples = count;
-  Eigen::Matrix4d phi = Eigen::Matrix4d::Zero();
-  Eigen::Matrix<double, 4, 9> yfull = Eigen::Matrix<double, 4, 9>::Zero();
-  Eigen::Matrix<double, 9, 9> s_gg = Eigen::Matrix<double, 9, 9>::Zero();
+  ProductSums sums;
+  ProductGroup group;
+  std::size_t in_group = 0;
+  const double* gref = use_gref ? rec.gref.data() : nullptr;
   for (std::size_t s = first; s < first + count; ++s) {
     const double* b = rec.Row(s);
+    // G_m = [B21 B31 B41] a (seed eq. 5) by Eigen's product, as ever (its order of
+    // the three terms is its own: the same product keeps the same bits), then
+    // G_m - G_ref, in Flatten's order (row r, column c at 3 r + c).
     Mat3 delta;
     for (int i = 0; i < 3; ++i)
       for (int c = 0; c < 3; ++c) delta(c, i) = b[3 * (i + 1) + c] - b[c];
-    Mat3 g = delta * a;
-    if (use_gref) g -= rec.Gref(s);
-    const Tensor9 v = Flatten(g);
-    const Eigen::Vector4d f(b[0] * kScaleK, b[1] * kScaleK, b[2] * kScaleK, kScaleB_nT);
-    // The outer products f f^T and v v^T are symmetric: their upper triangles only
-    // (each entry the same single product added in the same order, so the same bits
-    // as the full products), mirrored below.
-    for (int j = 0; j < 4; ++j)
-      for (int i = 0; i <= j; ++i) phi(i, j) += f[i] * f[j];
-    yfull.noalias() += f * v.transpose();
-    for (int j = 0; j < 9; ++j)
-      for (int i = 0; i <= j; ++i) s_gg(i, j) += v[i] * v[j];
+    const Mat3 g = delta * a;
+    double* z = group.z[in_group];
+    z[0] = b[0] * kScaleK, z[1] = b[1] * kScaleK, z[2] = b[2] * kScaleK, z[3] = kScaleB_nT;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) z[4 + 3 * r + c] = gref ? g(r, c) - gref[9 * s + 3 * r + c] : g(r, c);
+    if (++in_group == ProductGroup::kSamples) AddProducts(sums, group, in_group), in_group = 0;
   }
-  for (int j = 0; j < 4; ++j)
-    for (int i = j + 1; i < 4; ++i) phi(i, j) = phi(j, i);
-  for (int j = 0; j < 9; ++j)
-    for (int i = j + 1; i < 9; ++i) s_gg(i, j) = s_gg(j, i);
-  st.phi = phi, st.yfull = yfull, st.s_gg = s_gg;
+  if (in_group > 0) AddProducts(sums, group, in_group);
+  for (int i = 0; i < kProductWidth; ++i)
+    for (int j = i; j < kProductWidth; ++j) {
+      const double v = sums.sum[i][j];
+      if (j < 4) st.phi(i, j) = st.phi(j, i) = v;
+      else if (i < 4) st.yfull(i, j - 4) = v;
+      else st.s_gg(i - 4, j - 4) = st.s_gg(j - 4, i - 4) = v;
+    }
   return st;
 }
 

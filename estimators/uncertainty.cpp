@@ -129,11 +129,23 @@ CramerRao CramerRaoBound(const CalibrationProblem& p, double sigma_nT, double ra
 Vector36 ModelErrorBias(const CalibrationProblem& p, const std::vector<Mat3>& g_ext, double rank_tol) {
   if (g_ext.size() != p.samples())
     throw std::invalid_argument(fmt::format("ModelErrorBias: {} tensors for {} samples", g_ext.size(), p.samples()));
+  Eigen::Matrix<double, 4, 9> phi_gext = Eigen::Matrix<double, 4, 9>::Zero();
+  for (std::size_t s = 0; s < p.samples(); ++s) phi_gext.noalias() += p.Phi(s) * Flatten(g_ext[s]).transpose();
+  return ModelErrorBias(p, phi_gext, rank_tol);
+}
+
+Vector36 ModelErrorBias(const CalibrationProblem& p, const Eigen::Matrix<double, 4, 9>& phi_gext, double rank_tol) {
   if (p.mode() == Mode::kReference) return Vector36::Zero();
   const int n = p.residuals_per_sample();
-  Eigen::MatrixXd ye = Eigen::MatrixXd::Zero(4, n);
-  for (std::size_t s = 0; s < p.samples(); ++s)
-    ye.noalias() += p.Phi(s) * ModeFunctional(p.mode(), g_ext[s]).head(n).transpose();
+  // The mode's functional L as a matrix (column i: L of the i-th unit tensor), so
+  // Y_e = sum phi~ (L vec G_ext)^T = phi_gext L^T.
+  Eigen::Matrix<double, 9, 9> l;
+  for (int i = 0; i < 9; ++i) {
+    Tensor9 e = Tensor9::Zero();
+    e[i] = 1.0;
+    l.col(i) = ModeFunctional(p.mode(), Unflatten(e));
+  }
+  const Eigen::MatrixXd ye = phi_gext * l.topRows(n).transpose();
   const Eigen::Matrix<double, 4, 9> rhs = ye * p.C().topRows(n);
   return SolveKroneckerMinNorm(p.Gram(), rhs, p.Q(), rank_tol).x;
 }
@@ -185,6 +197,14 @@ double PredictedCompensationMse(const CalibrationProblem& p, const CramerRao& cr
     for (int q = 0; q < 4; ++q) dm(g, 4 * g + q) = phi[q];
   const Eigen::Matrix<double, 9, kNumTheta> j = pm * dm;
   return (j * crlb.covariance_internal * j.transpose()).trace();
+}
+
+double PredictedCompensationMseSum(const CalibrationProblem& p, const CramerRao& crlb, const Eigen::Matrix4d& gram) {
+  const Eigen::Matrix<double, 9, 9> pm = ResidualMap(Mode::kReference, p.gradiometer().a());
+  Eigen::Matrix<double, 9, 9> m;
+  for (int g = 0; g < 9; ++g)
+    for (int h = 0; h < 9; ++h) m(g, h) = gram.cwiseProduct(crlb.covariance_internal.block<4, 4>(4 * g, 4 * h)).sum();
+  return (pm.transpose() * pm * m).trace();
 }
 
 void RegisterGls(EstimatorRegistry& r) {

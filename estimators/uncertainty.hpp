@@ -63,6 +63,11 @@ CramerRao CramerRaoBound(const CalibrationProblem& p, double sigma_nT, double ra
 // the bound: E |P (x^ - x)|^2 = trace(CRLB) + |bias|^2. g_ext: one tensor per sample of p
 // (nT/m). Zero in reference mode.
 Vector36 ModelErrorBias(const CalibrationProblem& p, const std::vector<Mat3>& g_ext, double rank_tol = 1e-7);
+// The same from the sum phi_gext = sum phi~_s vec(G_ext,s)^T (4 x 9, vec as Flatten) over
+// the samples of p: Y_e = phi_gext L^T, as the statistics map Y_full (problem.hpp), so a
+// recording read chunk by chunk needs only that sum.
+Vector36 ModelErrorBias(const CalibrationProblem& p, const Eigen::Matrix<double, 4, 9>& phi_gext,
+                        double rank_tol = 1e-7);
 
 // Generalised least squares with the covariance above (minimum norm when
 // rank-deficient). Equal to lls up to rounding; see the header comment.
@@ -74,5 +79,9 @@ double EstimateSigma(const CalibrationProblem& p, const Theta& theta, int rank);
 // Predicted mean squared Frobenius residual |G^ - G_ref|_F^2 on a sample with phi~ =
 // phi, from estimation noise only (the bound propagated through eq. 17), in (nT/m)^2.
 double PredictedCompensationMse(const CalibrationProblem& p, const CramerRao& crlb, const Eigen::Vector4d& phi);
+// Its sum over samples whose phi~ have the Gram matrix gram = sum phi~ phi~^T (p.Gram()
+// for the samples of p): the mean squared residual is quadratic in phi~, so the sum is
+// tr(P^T P M), M(g, h) = sum_{q,r} gram(q, r) CRLB(4 g + q, 4 h + r).
+double PredictedCompensationMseSum(const CalibrationProblem& p, const CramerRao& crlb, const Eigen::Matrix4d& gram);
 
 }  // namespace gradcomp

@@ -99,31 +99,4 @@ TensorInvariants ComputeInvariants(const Mat3& g) {
 
 Vec3 CentroidField(const std::array<Vec3, 4>& b) { return 0.25 * (b[0] + b[1] + b[2] + b[3]); }
 
-std::vector<Vec3> EstimateBodyBackground(const std::vector<Vec3>& fields, const std::vector<Mat3>& body_to_ned,
-                                         const std::optional<Vec3>& given_ned) {
-  const std::size_t n = fields.size();
-  if (!body_to_ned.empty() && body_to_ned.size() != n)
-    throw InputError(fmt::format("background: {} fields but {} attitudes", n, body_to_ned.size()));
-  std::vector<Vec3> out(n);
-  if (given_ned) {
-    if (body_to_ned.empty())
-      throw InputError("a given background (NED) needs the attitude of every sample (roll, pitch, yaw) "
-                       "to be rotated into the body frame");
-    for (std::size_t s = 0; s < n; ++s) out[s] = body_to_ned[s].transpose() * *given_ned;
-    return out;
-  }
-  if (n == 0) return out;
-  Vec3 mean = Vec3::Zero();
-  if (body_to_ned.empty()) {
-    for (const auto& f : fields) mean += f;
-    mean /= static_cast<double>(n);
-    std::fill(out.begin(), out.end(), mean);
-  } else {
-    for (std::size_t s = 0; s < n; ++s) mean += body_to_ned[s] * fields[s];
-    mean /= static_cast<double>(n);
-    for (std::size_t s = 0; s < n; ++s) out[s] = body_to_ned[s].transpose() * mean;
-  }
-  return out;
-}
-
 }  // namespace gradcomp

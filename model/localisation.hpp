@@ -87,21 +87,25 @@ TensorInvariants ComputeInvariants(const Mat3& g_nT_m);
 // the first-order terms cancel about the centroid).
 Vec3 CentroidField(const std::array<Vec3, 4>& b_nT);
 
-// The background (earth) field at each sample, in the body frame, to subtract from the
-// centroid field before LocateEuler.
-//   given_ned:   a known background (the [background] table) in NED; needs the attitude
-//                (body_to_ned, one per sample): b_s = R_s^T B_ned. Assumes the vehicle's
-//                own field at the array is negligible or compensated.
+// The background (earth) field at a sample, in the body frame, to subtract from the
+// centroid field before LocateEuler:
+//   given:       a known background (the [background] table) in NED; needs the attitude
+//                (body_to_ned): b_s = R_s^T B_ned. Assumes the vehicle's own field at
+//                the array is negligible or compensated.
 //   otherwise:   the recording's own mean. With attitudes, the mean of R_s B_s in NED,
 //                rotated back (assumes a constant earth field and that the target's
 //                field, averaged over the recording, is small against it: the target
 //                is in view in a small part of the recording). Without attitudes, the
 //                mean of B_s in the body frame (assumes, besides, a constant attitude;
 //                it then also removes any constant vehicle field at the array).
-// Throws InputError when given_ned is set and body_to_ned is empty, or when the sizes
-// disagree.
-std::vector<Vec3> EstimateBodyBackground(const std::vector<Vec3>& centroid_fields_body,
-                                         const std::vector<Mat3>& body_to_ned,
-                                         const std::optional<Vec3>& given_ned);
+// The mean is the sum of BackgroundTerm over the samples (summed chunk by chunk for a
+// recording of any length) over their number; BodyBackground turns it, or the given
+// field, into the sample's body frame. body_to_ned: nullptr for a sample without attitude.
+inline Vec3 BackgroundTerm(const Vec3& centroid_field_body_nT, const Mat3* body_to_ned) {
+  return body_to_ned ? Vec3(*body_to_ned * centroid_field_body_nT) : centroid_field_body_nT;
+}
+inline Vec3 BodyBackground(const Vec3& background_nT, const Mat3* body_to_ned) {
+  return body_to_ned ? Vec3(body_to_ned->transpose() * background_nT) : background_nT;
+}
 
 }  // namespace gradcomp

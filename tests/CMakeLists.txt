@@ -71,6 +71,7 @@ gtest_discover_tests(gradcomp_experiments_tests DISCOVERY_TIMEOUT 30 PROPERTIES 
 add_executable(gradcomp_estimators_tests
   estimators/test_problem.cpp
   estimators/test_streaming_statistics.cpp
+  estimators/test_statistics_kernel.cpp
   estimators/test_lls.cpp
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp

@@ -6,6 +6,7 @@
 #include "experiments/run/model_analysis.hpp"
 #include "estimators/prior.hpp"
 #include "model/flight_import.hpp"
+#include "model/recording_stream.hpp"
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/config.hpp"
 
@@ -87,6 +88,33 @@ Runner AddAnalyze(CLI::App& app) {
     // the model-error bias) and the attitude (its range is reported).
     read.columns = model.RecordingColumns(mode) | kColumnsGref | kColumnsGtrue | kColumnsAttitude;
     read.skip_bad_rows = a->skip_bad_rows;
+    // The coefficients model needs only sums over the rows: the recording is then read
+    // chunk by chunk on every core, twice with gref_* (the achievable compensation
+    // applies the fit of the first pass); every other path reads it whole.
+    const bool coefficients = model.Name() == CoefficientsModel().Name() && !prior;
+    if (coefficients && a->map.empty() && !a->skip_bad_rows && IsStreamableRecording(a->recording)) {
+      std::optional<RecordingStream> opened(std::in_place, a->recording, read);
+      const Recording header = opened->header();
+      const std::size_t lo = static_cast<std::size_t>(std::max(0LL, a->first.value_or(0)));
+      const std::size_t hi = a->samples && *a->samples > 0 ? lo + static_cast<std::size_t>(*a->samples) : lo;
+      const RowPass pass = [&](const std::function<void(std::size_t, const Recording&)>& consume) {
+        if (!opened) opened.emplace(a->recording, read);
+        StreamOptions so;
+        so.chunk_rows = kStatisticsBlockRows;
+        so.align_row = lo;
+        const std::size_t n =
+            opened->ForEachChunk(so, [&](std::size_t, std::size_t row0, const Recording& rows) { consume(row0, rows); });
+        opened.reset();
+        return n;
+      };
+      std::size_t rows = 0;
+      const AnalysisSums sums = SumForAnalysis(pass, grad, mode, header.has_gref, header.has_attitude, lo, hi - lo, &rows);
+      const auto [first, count] = SelectRows(rows, a->first, a->samples);
+      WarnFieldUnits(FieldLevelsOf(sums.stats), a->recording);
+      const AnalysisReport r = AnalyzeSums(sums, header.source, pass, static_cast<std::size_t>(first), grad, a->sigma, tol);
+      fmt::print("{}", a->json ? ToJson(r) : ToText(r));
+      return 0;
+    }
     const Recording all = ReadRecording(a->recording, read, a->map);
     ReportSkippedRows(all, a->recording);
     // The same rows calibrate --first/--samples would calibrate on.
@@ -95,7 +123,7 @@ Runner AddAnalyze(CLI::App& app) {
     WarnFieldUnits(rec, 0, rec.rows, a->recording);
     // With a prior every model, the coefficients too, goes through the model analysis
     // (the information of its Jacobian plus the prior's).
-    if (model.Name() != CoefficientsModel().Name() || prior) {
+    if (!coefficients) {
       ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, sigma, tol, prior ? &*prior : nullptr);
       if (prior) r.sigma_source = sigma_source;
       fmt::print("{}", a->json ? ToJson(r) : ToText(r));

@@ -85,8 +85,27 @@ void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recor
   for (const auto& w : FieldLevelWarnings(levels, recording)) fmt::print(stderr, "gradcomp: warning: {}\n", w);
 }
 
+RecordingFieldLevels FieldLevelsOf(const ProblemStatistics& st) {
+  // The RMS of |B_1| from the statistics: Phi's top-left block sums B_1 B_1^T kScaleK^2.
+  RecordingFieldLevels levels;
+  levels.f_rms_nT = std::nan("");
+  if (st.samples > 0)
+    levels.sensor1_rms_nT = std::sqrt(st.phi.topLeftCorner<3, 3>().trace() / static_cast<double>(st.samples)) / kScaleK;
+  return levels;
+}
+
 void WarnFieldUnits(const Recording& rec, std::size_t first, std::size_t count, const std::string& recording) {
   WarnFieldUnits(FieldLevels(rec, first, count), recording);
+}
+
+OpenedRecording::OpenedRecording(const std::string& path, const ReadOptions& ro, const std::string& map,
+                                 bool streaming) {
+  if (streaming) {
+    stream.emplace(path, ro);
+  } else {
+    whole.emplace(ReadRecording(path, ro, map));
+    ReportSkippedRows(*whole, path);
+  }
 }
 
 void ReportSkippedRows(const Recording& rec, const std::string& recording) {
@@ -228,14 +247,10 @@ Runner AddCalibrate(CLI::App& app) {
     const bool streaming = model.Name() == "coefficients" && (a->estimator == "lls" || a->estimator == "gls") &&
                            estimator_settings.values().count("ridge") == 0 && a->map.empty() && a->prior.empty() &&
                            !a->skip_bad_rows && IsStreamableRecording(a->recording);
-    std::optional<RecordingStream> stream;
-    std::optional<Recording> whole;
-    if (streaming)
-      stream.emplace(a->recording, read);
-    else
-      whole.emplace(ReadRecording(a->recording, read, a->map));
-    if (whole) ReportSkippedRows(*whole, a->recording);
-    const Recording& header = streaming ? stream->header() : *whole;
+    OpenedRecording opened(a->recording, read, a->map, streaming);
+    std::optional<RecordingStream>& stream = opened.stream;
+    std::optional<Recording>& whole = opened.whole;
+    const Recording& header = opened.header();
     if (gradiometer) RefuseRecordedArrayMismatch(header, a->recording, {"--array " + a->array, grad.positions_m()});
     std::optional<ProblemStatistics> streamed;
     std::size_t rows = streaming ? 0 : whole->rows;
@@ -253,13 +268,7 @@ Runner AddCalibrate(CLI::App& app) {
                                    "coefficient group: phi = [B1', 1])",
                                    a->recording, count, ToString(mode), kMinSamples));
     if (streaming) {
-      // The RMS of |B_1| from the statistics: Phi's top-left block sums B_1 B_1^T kScaleK^2.
-      RecordingFieldLevels levels;
-      levels.f_rms_nT = std::nan("");
-      if (streamed->samples > 0)
-        levels.sensor1_rms_nT =
-            std::sqrt(streamed->phi.topLeftCorner<3, 3>().trace() / static_cast<double>(streamed->samples)) / kScaleK;
-      WarnFieldUnits(levels, a->recording);
+      WarnFieldUnits(FieldLevelsOf(*streamed), a->recording);
     } else {
       WarnFieldUnits(*whole, static_cast<std::size_t>(first), static_cast<std::size_t>(count), a->recording);
     }

@@ -15,6 +15,7 @@
 #include "model/common.hpp"
 #include "model/plausibility.hpp"
 #include "model/recording.hpp"
+#include "model/recording_stream.hpp"
 
 namespace gradcomp::cli {
 
@@ -78,6 +79,18 @@ double PriorSigma(const GaussianPrior& prior, std::optional<double> sigma, std::
 // in µT, gauss or pT read as nT.
 void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording);
 void WarnFieldUnits(const Recording& rec, std::size_t first, std::size_t count, const std::string& recording);
+// The levels of rows summed in sufficient statistics (sensor 1 only; f_rms_nT NaN).
+RecordingFieldLevels FieldLevelsOf(const ProblemStatistics& st);
+
+// A recording a command reads: chunk by chunk (RecordingStream; its ForEachChunk may be
+// called once) or whole (through a --map; the bad rows --skip-bad-rows left out are
+// reported on stderr).
+struct OpenedRecording {
+  OpenedRecording(const std::string& path, const ReadOptions& ro, const std::string& map, bool streaming);
+  std::optional<RecordingStream> stream;
+  std::optional<Recording> whole;
+  const Recording& header() const { return stream ? stream->header() : *whole; }
+};
 
 // Says on stderr how many bad rows --skip-bad-rows left out of a recording, and the
 // messages of the first of them (nothing when none was).

@@ -10,6 +10,7 @@
 #include "experiments/results/coefficients_io.hpp"
 #include "experiments/results/output_guard.hpp"
 #include "experiments/cli/commands.hpp"
+#include "experiments/cli/ordered_parts.hpp"
 #include "model/atomic_file.hpp"
 #include "experiments/config/config.hpp"
 #include "model/gradiometer.hpp"
@@ -125,14 +126,10 @@ Runner AddCompensate(CLI::App& app) {
     // (Skipping bad rows reads whole: the rows kept are counted once the file is read.)
     const bool streaming =
         a->map.empty() && !model.NeedsRate() && !a->skip_bad_rows && IsStreamableRecording(a->recording);
-    std::optional<RecordingStream> stream;
-    std::optional<Recording> whole;
-    if (streaming)
-      stream.emplace(a->recording, ro);
-    else
-      whole.emplace(ReadRecording(a->recording, ro, a->map));
-    if (whole) ReportSkippedRows(*whole, a->recording);
-    const Recording& header = streaming ? stream->header() : *whole;
+    OpenedRecording opened(a->recording, ro, a->map, streaming);
+    std::optional<RecordingStream>& stream = opened.stream;
+    std::optional<Recording>& whole = opened.whole;
+    const Recording& header = opened.header();
     const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
     if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);
     RefuseRecordedArrayMismatch(header, a->recording, coeffs_array);
@@ -192,25 +189,12 @@ Runner AddCompensate(CLI::App& app) {
       b1_squares_nT2 += part.b1_squares_nT2;
     };
     if (streaming) {
-      std::mutex mu;
-      std::map<std::size_t, std::unique_ptr<Part>> ready;  // chunks done but not yet written
-      std::vector<std::unique_ptr<Part>> pool;  // written parts, their buffers reused
-      std::size_t next = 0;
+      OrderedParts<Part> parts(emit);
       rows = stream->ForEachChunk({}, [&](std::size_t chunk, std::size_t row0, const Recording& part_rows) {
-        std::unique_ptr<Part> part;
-        {
-          const std::lock_guard<std::mutex> lock(mu);
-          if (!pool.empty()) part = std::move(pool.back()), pool.pop_back();
-        }
-        if (!part) part = std::make_unique<Part>();
-        part->text.clear(), part->before.clear(), part->after.clear();
+        std::unique_ptr<Part> part = parts.Take();
+        part->text.clear(), part->before.clear(), part->after.clear(), part->b1_squares_nT2 = 0;
         compensate_rows(part_rows, row0, *part);
-        const std::lock_guard<std::mutex> lock(mu);
-        ready.emplace(chunk, std::move(part));
-        for (auto i = ready.begin(); i != ready.end() && i->first == next; i = ready.erase(i), ++next) {
-          emit(*i->second);
-          pool.push_back(std::move(i->second));
-        }
+        parts.Done(chunk, std::move(part));
       });
     } else {
       Part part;

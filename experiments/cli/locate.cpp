@@ -6,12 +6,16 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <functional>
+#include <map>
+#include <mutex>
 #include <optional>
 
 #include "estimators/array_model.hpp"
 #include "estimators/dipole_fit.hpp"
 #include "experiments/results/coefficients_io.hpp"
 #include "experiments/cli/commands.hpp"
+#include "experiments/cli/ordered_parts.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/config/toml_reader.hpp"
 #include "model/atomic_file.hpp"
@@ -21,6 +25,7 @@
 #include "model/localisation.hpp"
 #include "model/flight_import.hpp"
 #include "model/recording.hpp"
+#include "model/recording_stream.hpp"
 
 namespace gradcomp::cli {
 
@@ -54,31 +59,37 @@ std::vector<std::string> SplitHeader(const std::string& h) {
   return names;
 }
 
-// The values of a group of three columns (all or none), rows x 3; empty when absent.
-std::vector<Vec3> ReadGroup(const Recording& rec, const std::vector<std::string>& header,
-                            const std::vector<std::string>& group, const std::string& what) {
-  std::vector<long> idx;
+// Whether a recording has a group of three columns (all or none: InputError naming the
+// missing ones).
+bool HasGroup(const Recording& rec, const std::vector<std::string>& header, const std::vector<std::string>& group,
+              const std::string& what) {
   std::vector<std::string> absent;
-  for (const auto& g : group) {
-    const auto it = std::find(header.begin(), header.end(), g);
-    if (it == header.end()) absent.push_back(g);
-    else idx.push_back(it - header.begin());
-  }
-  if (absent.size() == group.size()) return {};
+  for (const auto& g : group)
+    if (std::find(header.begin(), header.end(), g) == header.end()) absent.push_back(g);
+  if (absent.size() == group.size()) return false;
   if (!absent.empty())
     throw InputError(fmt::format("{}: incomplete {} columns: missing {}", rec.source, what, fmt::join(absent, ", ")));
+  return true;
+}
+
+// The values of a group of three columns that HasGroup found, rows x 3, from the text of
+// each row (rec's rows are data rows row0, row0 + 1, ... of the recording).
+std::vector<Vec3> ReadGroup(const Recording& rec, std::size_t row0, const std::vector<std::string>& header,
+                            const std::vector<std::string>& group) {
+  std::vector<std::size_t> idx;
+  for (const auto& g : group) idx.push_back(static_cast<std::size_t>(std::find(header.begin(), header.end(), g) - header.begin()));
   std::vector<Vec3> out(rec.rows);
   for (std::size_t s = 0; s < rec.rows; ++s) {
     const std::vector<std::string> f = SplitHeader(rec.lines[s]);
     for (int a = 0; a < 3; ++a) {
-      const std::size_t c = static_cast<std::size_t>(idx[static_cast<std::size_t>(a)]);
+      const std::size_t c = idx[static_cast<std::size_t>(a)];
       std::string_view v = c < f.size() ? std::string_view(f[c]) : std::string_view();
       if (!v.empty() && v.front() == '+') v.remove_prefix(1);
       double x = 0;
       const auto res = std::from_chars(v.data(), v.data() + v.size(), x);
       if (v.empty() || res.ec != std::errc() || res.ptr != v.data() + v.size() || !std::isfinite(x))
         throw InputError(fmt::format("{}: data row {}, column {}: expected a finite number, got '{}'", rec.source,
-                                     s + 1, group[static_cast<std::size_t>(a)], c < f.size() ? f[c] : ""));
+                                     row0 + s + 1, group[static_cast<std::size_t>(a)], c < f.size() ? f[c] : ""));
       out[s][a] = x;
     }
   }
@@ -233,124 +244,127 @@ Runner AddLocate(CLI::App& app) {
     ro.keep_lines = true;
     ro.min_sensors = geometry.sensors();
     ro.skip_bad_rows = a->skip_bad_rows;
-    const Recording rec = ReadRecording(a->recording, ro, a->map);
-    ReportSkippedRows(rec, a->recording);
-    WarnFieldUnits(rec, 0, rec.rows, a->recording);
-    const std::vector<std::string> header = SplitHeader(rec.header_line);
-    const std::vector<Vec3> vehicle = ReadGroup(rec, header, kVehicleColumns, "vehicle position");
-    const std::vector<Vec3> truth = ReadGroup(rec, header, kTruthColumns, "true target position");
-    if (given_ned && !rec.has_attitude)
+    const std::size_t w = static_cast<std::size_t>(a->window);
+    // Chunks of whole windows (windows start at row 0), about kDefaultChunkRows rows.
+    const std::size_t chunk_rows = w * std::max<std::size_t>(1, (kDefaultChunkRows + w - 1) / w);
+    // A recording under gradcomp's names is read chunk by chunk on every core, twice
+    // when the background is the recording's own mean (its first pass sums it); a flight
+    // file through --map, and --skip-bad-rows, read it whole (then in the same chunks).
+    const bool streaming = a->map.empty() && !a->skip_bad_rows && IsStreamableRecording(a->recording);
+    OpenedRecording recording(a->recording, ro, a->map, streaming);
+    std::optional<RecordingStream>& opened = recording.stream;
+    const std::optional<Recording>& whole = recording.whole;
+    // (A copy of the stream's header: the stream of each pass is a new one.)
+    const Recording header = streaming ? recording.header() : Recording();
+    const Recording& head = streaming ? header : *whole;
+    using ChunkConsumer = std::function<void(std::size_t chunk, std::size_t row0, const Recording& rows)>;
+    const auto pass = [&](const ChunkConsumer& consume) -> std::size_t {
+      if (!streaming) {
+        const std::size_t n = whole->rows;
+        for (std::size_t k = 0; k * chunk_rows < n; ++k)
+          consume(k, k * chunk_rows, whole->Slice(k * chunk_rows, std::min(chunk_rows, n - k * chunk_rows)));
+        return n;
+      }
+      if (!opened) opened.emplace(a->recording, ro);
+      StreamOptions so;
+      so.chunk_rows = chunk_rows;
+      const std::size_t n = opened->ForEachChunk(so, consume);
+      opened.reset();
+      return n;
+    };
+    const std::vector<std::string> names = SplitHeader(head.header_line);
+    const bool has_vehicle = HasGroup(head, names, kVehicleColumns, "vehicle position");
+    const bool has_truth = HasGroup(head, names, kTruthColumns, "true target position");
+    if (given_ned && !head.has_attitude)
       throw InputError(fmt::format("{}: --background needs the attitude columns roll, pitch, yaw to rotate the "
                                    "earth field into the body frame; missing roll, pitch, yaw",
-                                   rec.source));
+                                   head.source));
     for (const char* added : {"target_x_m", "locate_status"})
-      if (std::find(header.begin(), header.end(), added) != header.end())
-        throw InputError(fmt::format("{}: already has a column '{}', which locate writes", rec.source, added));
+      if (std::find(names.begin(), names.end(), added) != names.end())
+        throw InputError(fmt::format("{}: already has a column '{}', which locate writes", head.source, added));
 
-    // Readings (compensated when --coeffs: seed eq. 17-18 applied to the differences),
-    // tensors, centroid fields.
-    const std::size_t n = rec.rows;
-    // The readings per sample (compensated with --coeffs), for the window fit.
-    std::vector<std::vector<Vec3>> b(n);
-    std::vector<Mat3> g(n), rot;
-    std::vector<Vec3> centroid_field(n);
-    if (seed_array) {
-      for (std::size_t s = 0; s < n; ++s) {
-        std::array<Vec3, 4> four;
-        for (int i = 0; i < 4; ++i) four[static_cast<std::size_t>(i)] = rec.B(s, i);
-        if (coeffs) {
-          g[s] = Compensate(grad.DifferenceTensor(four), coeffs->coefficients, four[0], grad.a());  // seed eq. 18
-          four = CompensateReadings(four, coeffs->coefficients);
-        } else {
-          g[s] = grad.DifferenceTensor(four);
+    // Per row of a chunk: readings (compensated when --coeffs: seed eq. 17-18 applied
+    // to the differences), tensor, field at the centroid, attitude.
+    struct ChunkInputs {
+      std::vector<std::vector<Vec3>> b;  // the readings, for the window fit
+      std::vector<Mat3> g, rot;
+      std::vector<Vec3> centroid_field, vehicle, truth;
+    };
+    const auto prepare = [&](const Recording& rec, std::size_t row0) {
+      const std::size_t n = rec.rows;
+      ChunkInputs in;
+      in.b.resize(n), in.g.resize(n), in.centroid_field.resize(n);
+      if (has_vehicle) in.vehicle = ReadGroup(rec, row0, names, kVehicleColumns);
+      if (has_truth) in.truth = ReadGroup(rec, row0, names, kTruthColumns);
+      if (seed_array) {
+        for (std::size_t s = 0; s < n; ++s) {
+          std::array<Vec3, 4> four;
+          for (int i = 0; i < 4; ++i) four[static_cast<std::size_t>(i)] = rec.B(s, i);
+          if (coeffs) {
+            in.g[s] = Compensate(grad.DifferenceTensor(four), coeffs->coefficients, four[0], grad.a());  // seed eq. 18
+            four = CompensateReadings(four, coeffs->coefficients);
+          } else {
+            in.g[s] = grad.DifferenceTensor(four);
+          }
+          in.centroid_field[s] = CentroidField(four);
+          in.b[s].assign(four.begin(), four.end());
         }
-        centroid_field[s] = CentroidField(four);
-        b[s].assign(four.begin(), four.end());
+      } else {
+        // N sensors: the differences (compensated per baseline, k_i1 B_1' + b_i1 removed)
+        // fitted by the symmetric traceless tensor, and the mean of the readings so
+        // corrected as the field at the centroid.
+        const int m = geometry.sensors() - 1;
+        std::vector<Vec3> bn(static_cast<std::size_t>(m + 1));
+        for (std::size_t s = 0; s < n; ++s) {
+          for (int i = 0; i <= m; ++i) bn[static_cast<std::size_t>(i)] = rec.B(s, i);
+          Eigen::VectorXd d = geometry.Differences(bn);
+          if (coeffs) d -= ArrayInterference(m + 1, coeffs->parameters, bn[0]);
+          in.g[s] = geometry.FitTensorFromDifferences(d);
+          Vec3 mean = Vec3::Zero();
+          for (int j = 0; j < 3; ++j) mean[j] = d.segment(m * j, m).sum();
+          in.centroid_field[s] = bn[0] + mean / (m + 1);
+          for (int i = 1; i <= m; ++i)
+            for (int j = 0; j < 3; ++j) bn[static_cast<std::size_t>(i)][j] = bn[0][j] + d[m * j + i - 1];
+          in.b[s] = bn;
+        }
       }
-    } else {
-      // N sensors: the differences (compensated per baseline, k_i1 B_1' + b_i1 removed)
-      // fitted by the symmetric traceless tensor, and the mean of the readings so
-      // corrected as the field at the centroid.
-      const int m = geometry.sensors() - 1;
-      std::vector<Vec3> bn(static_cast<std::size_t>(m + 1));
-      for (std::size_t s = 0; s < n; ++s) {
-        for (int i = 0; i <= m; ++i) bn[static_cast<std::size_t>(i)] = rec.B(s, i);
-        Eigen::VectorXd d = geometry.Differences(bn);
-        if (coeffs) d -= ArrayInterference(m + 1, coeffs->parameters, bn[0]);
-        g[s] = geometry.FitTensorFromDifferences(d);
-        Vec3 mean = Vec3::Zero();
-        for (int j = 0; j < 3; ++j) mean[j] = d.segment(m * j, m).sum();
-        centroid_field[s] = bn[0] + mean / (m + 1);
-        for (int i = 1; i <= m; ++i)
-          for (int j = 0; j < 3; ++j) bn[static_cast<std::size_t>(i)][j] = bn[0][j] + d[m * j + i - 1];
-        b[s] = bn;
+      if (rec.has_attitude) {
+        in.rot.resize(n);
+        for (std::size_t s = 0; s < n; ++s) {
+          const double* at = rec.attitude.data() + 3 * s;
+          in.rot[s] = BodyToNed(Attitude{at[0], at[1], at[2]});
+        }
       }
+      return in;
+    };
+
+    // The background (model/localisation.hpp, BodyBackground): given, or the
+    // recording's mean field at the centroid (NED with attitudes, else body), summed
+    // per chunk and added in chunk order.
+    std::optional<Vec3> mean_field;
+    if (!given_ned) {
+      std::mutex mu;
+      std::map<std::size_t, Vec3> sums;
+      const std::size_t n = pass([&](std::size_t chunk, std::size_t row0, const Recording& rows) {
+        const ChunkInputs in = prepare(rows, row0);
+        Vec3 sum = Vec3::Zero();
+        for (std::size_t s = 0; s < rows.rows; ++s)
+          sum += BackgroundTerm(in.centroid_field[s], in.rot.empty() ? nullptr : &in.rot[s]);
+        const std::lock_guard<std::mutex> lock(mu);
+        sums.emplace(chunk, sum);
+      });
+      Vec3 total = Vec3::Zero();
+      for (const auto& [chunk, v] : sums) total += v;
+      mean_field = total / static_cast<double>(n);
     }
-    if (rec.has_attitude) {
-      rot.resize(n);
-      for (std::size_t s = 0; s < n; ++s) {
-        const double* at = rec.attitude.data() + 3 * s;
-        rot[s] = BodyToNed(Attitude{at[0], at[1], at[2]});
-      }
-    }
-    const std::vector<Vec3> background = EstimateBodyBackground(centroid_field, rot, given_ned);
     const Vec3 c = seed_array ? grad.Centroid_m() : geometry.Centroid_m();
     const std::vector<Vec3> positions = seed_array ? std::vector<Vec3>(grad.positions_m().begin(), grad.positions_m().end())
                                                    : geometry.positions_m();
 
-    // Per sample: position and moment in the body frame, status, and (window mode) the
-    // fit's residual and position standard deviations.
-    const Vec3 nan3 = Vec3::Constant(std::nan(""));
-    std::vector<Vec3> pos(n, nan3), mom(n, nan3), sd(n, nan3);
-    std::vector<std::string> status(n);
-    std::vector<double> cond(n, std::nan("")), resid(n, std::nan(""));
-    const std::size_t w = static_cast<std::size_t>(a->window);
-    if (w == 1) {
-      for (std::size_t s = 0; s < n; ++s) {
-        const PointFix fix = LocateEuler(g[s], centroid_field[s] - background[s], a->lo);
-        pos[s] = fix.position_m, mom[s] = fix.moment_Am2, status[s] = ToString(fix.status);
-        cond[s] = fix.condition, resid[s] = fix.euler_residual;
-      }
-    } else {
-      for (std::size_t first = 0; first < n; first += w) {
-        const std::size_t last = std::min(n, first + w);
-        std::vector<DipoleFitSample> win;
-        for (std::size_t s = first; s < last; ++s) {
-          DipoleFitSample f;
-          f.b_nT = b[s];
-          f.background_nT = background[s];
-          if (!rot.empty()) {
-            f.body_to_frame = rot[s];
-            f.origin_m = (vehicle.empty() ? Vec3::Zero() : vehicle[s]) + rot[s] * c;
-          }
-          win.push_back(f);
-        }
-        Vec3 p0, m0;
-        if (!ClosedFormStart(win, positions, a->lo, &p0, &m0)) {
-          for (std::size_t s = first; s < last; ++s) status[s] = ToString(LocateStatus::kNoSignal);
-          continue;
-        }
-        const DipoleFitResult r = FitDipole(win, positions, p0, m0, fo);
-        for (std::size_t s = first; s < last; ++s) {
-          const DipoleFitSample& f = win[s - first];
-          const Mat3 rt = f.body_to_frame.transpose();
-          pos[s] = rt * (r.position_m - f.origin_m);
-          mom[s] = rt * r.moment_Am2;
-          const Mat3 cov = rt * r.covariance.topLeftCorner<3, 3>() * f.body_to_frame;
-          sd[s] = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
-          resid[s] = r.residual_rms_nT;
-          status[s] = r.converged ? (pos[s].norm() <= a->lo.max_range_m ? "ok" : ToString(LocateStatus::kOutOfRange))
-                                  : "not_converged";
-          if (status[s] != "ok") pos[s] = mom[s] = nan3;
-        }
-      }
-    }
-
-    // Output.
-    const bool world = rec.has_attitude && !vehicle.empty();
-    const bool has_truth = !truth.empty();
+    // Output columns.
+    const bool world = head.has_attitude && has_vehicle;
     std::vector<std::string> cols = {"row"};
-    if (rec.has_t) cols.push_back("t");
+    if (head.has_t) cols.push_back("t");
     for (const char* k : {"target_x_m", "target_y_m", "target_z_m", "target_mx_Am2", "target_my_Am2",
                           "target_mz_Am2", "locate_status"})
       cols.emplace_back(k);
@@ -368,41 +382,129 @@ Runner AddLocate(CLI::App& app) {
       cols.emplace_back(k);
     for (const char* s : kTensorSuffix) cols.push_back(std::string(coeffs ? "g" : "gm_") + s);
 
-    fmt::memory_buffer out;
-    auto it = std::back_inserter(out);
-    fmt::format_to(it, "# gradcomp locate {} ({}, {}, background: {})\n", rec.source,
-                   coeffs ? "compensated tensor" : "uncompensated tensor",
-                   w == 1 ? std::string("closed form per sample") : fmt::format("fit over windows of {}", w),
-                   given_ned ? "given" : (rec.has_attitude ? "recording mean (world frame)" : "recording mean (body frame)"));
-    fmt::format_to(it, "{}\n", fmt::join(cols, ","));
-    std::size_t located = 0;
-    std::vector<double> errors;
-    for (std::size_t s = 0; s < n; ++s) {
-      fmt::format_to(it, "{}", s + 1);
-      if (rec.has_t) fmt::format_to(it, ",{}", rec.t_s[s]);
-      fmt::format_to(it, ",{},{},{},{},{},{},{}", pos[s][0], pos[s][1], pos[s][2], mom[s][0], mom[s][1], mom[s][2],
-                     status[s]);
-      const bool ok = pos[s].allFinite();
-      located += ok ? 1 : 0;
-      if (world) {
-        const Vec3 p = vehicle[s] + rot[s] * (c + pos[s]);
-        fmt::format_to(it, ",{},{},{}", p[0], p[1], p[2]);
+    // One chunk's output lines, the position errors of its located rows and the sum of
+    // |B_1|^2 (the field level's warning).
+    struct Part {
+      fmt::memory_buffer text;
+      std::size_t located = 0;
+      std::vector<double> errors;
+      double b1_squares_nT2 = 0;
+    };
+    const auto locate_rows = [&](const Recording& rec, std::size_t row0, Part& part) {
+      const ChunkInputs in = prepare(rec, row0);
+      const std::size_t n = rec.rows;
+      std::vector<Vec3> background(n);
+      for (std::size_t s = 0; s < n; ++s) {
+        background[s] = BodyBackground(given_ned ? *given_ned : *mean_field, in.rot.empty() ? nullptr : &in.rot[s]);
+        part.b1_squares_nT2 += rec.B(s, 0).squaredNorm();
       }
-      if (has_truth) {
-        const double e = (pos[s] - truth[s]).norm();
-        if (ok) errors.push_back(e);
-        fmt::format_to(it, ",{}", e);
+      // Per row: position and moment in the body frame, status, and (window mode) the
+      // fit's residual and position standard deviations.
+      const Vec3 nan3 = Vec3::Constant(std::nan(""));
+      std::vector<Vec3> pos(n, nan3), mom(n, nan3), sd(n, nan3);
+      std::vector<std::string> status(n);
+      std::vector<double> cond(n, std::nan("")), resid(n, std::nan(""));
+      if (w == 1) {
+        for (std::size_t s = 0; s < n; ++s) {
+          const PointFix fix = LocateEuler(in.g[s], in.centroid_field[s] - background[s], a->lo);
+          pos[s] = fix.position_m, mom[s] = fix.moment_Am2, status[s] = ToString(fix.status);
+          cond[s] = fix.condition, resid[s] = fix.euler_residual;
+        }
+      } else {
+        for (std::size_t first = 0; first < n; first += w) {
+          const std::size_t last = std::min(n, first + w);
+          std::vector<DipoleFitSample> win;
+          for (std::size_t s = first; s < last; ++s) {
+            DipoleFitSample f;
+            f.b_nT = in.b[s];
+            f.background_nT = background[s];
+            if (!in.rot.empty()) {
+              f.body_to_frame = in.rot[s];
+              f.origin_m = (in.vehicle.empty() ? Vec3::Zero() : in.vehicle[s]) + in.rot[s] * c;
+            }
+            win.push_back(f);
+          }
+          Vec3 p0, m0;
+          if (!ClosedFormStart(win, positions, a->lo, &p0, &m0)) {
+            for (std::size_t s = first; s < last; ++s) status[s] = ToString(LocateStatus::kNoSignal);
+            continue;
+          }
+          const DipoleFitResult r = FitDipole(win, positions, p0, m0, fo);
+          for (std::size_t s = first; s < last; ++s) {
+            const DipoleFitSample& f = win[s - first];
+            const Mat3 rt = f.body_to_frame.transpose();
+            pos[s] = rt * (r.position_m - f.origin_m);
+            mom[s] = rt * r.moment_Am2;
+            const Mat3 cov = rt * r.covariance.topLeftCorner<3, 3>() * f.body_to_frame;
+            sd[s] = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+            resid[s] = r.residual_rms_nT;
+            status[s] = r.converged ? (pos[s].norm() <= a->lo.max_range_m ? "ok" : ToString(LocateStatus::kOutOfRange))
+                                    : "not_converged";
+            if (status[s] != "ok") pos[s] = mom[s] = nan3;
+          }
+        }
       }
-      if (w == 1) fmt::format_to(it, ",{},{}", cond[s], resid[s]);
-      else fmt::format_to(it, ",{},{},{},{},{}", s / w + 1, resid[s], sd[s][0], sd[s][1], sd[s][2]);
-      const TensorInvariants inv = ComputeInvariants(g[s]);
-      fmt::format_to(it, ",{},{},{},{},{},{}", inv.eigenvalues_nT_m[0], inv.eigenvalues_nT_m[1],
-                     inv.eigenvalues_nT_m[2], inv.i1, inv.i2, inv.nss_nT_m);
-      for (int r = 0; r < 3; ++r)
-        for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", g[s](r, col));
-      fmt::format_to(it, "\n");
+      auto it = fmt::appender(part.text);
+      for (std::size_t s = 0; s < n; ++s) {
+        const std::size_t row = row0 + s;
+        fmt::format_to(it, "{}", row + 1);
+        if (rec.has_t) fmt::format_to(it, ",{}", rec.t_s[s]);
+        fmt::format_to(it, ",{},{},{},{},{},{},{}", pos[s][0], pos[s][1], pos[s][2], mom[s][0], mom[s][1], mom[s][2],
+                       status[s]);
+        const bool ok = pos[s].allFinite();
+        part.located += ok ? 1 : 0;
+        if (world) {
+          const Vec3 p = in.vehicle[s] + in.rot[s] * (c + pos[s]);
+          fmt::format_to(it, ",{},{},{}", p[0], p[1], p[2]);
+        }
+        if (has_truth) {
+          const double e = (pos[s] - in.truth[s]).norm();
+          if (ok) part.errors.push_back(e);
+          fmt::format_to(it, ",{}", e);
+        }
+        if (w == 1) fmt::format_to(it, ",{},{}", cond[s], resid[s]);
+        else fmt::format_to(it, ",{},{},{},{},{}", row / w + 1, resid[s], sd[s][0], sd[s][1], sd[s][2]);
+        const TensorInvariants inv = ComputeInvariants(in.g[s]);
+        fmt::format_to(it, ",{},{},{},{},{},{}", inv.eigenvalues_nT_m[0], inv.eigenvalues_nT_m[1],
+                       inv.eigenvalues_nT_m[2], inv.i1, inv.i2, inv.nss_nT_m);
+        for (int r = 0; r < 3; ++r)
+          for (int col = 0; col < 3; ++col) fmt::format_to(it, ",{}", in.g[s](r, col));
+        fmt::format_to(it, "\n");
+      }
+    };
+
+    // Written in row order as the chunks are done; committed after the last row, so a
+    // bad row anywhere leaves no output.
+    AtomicOutputFile file(a->out);
+    {
+      fmt::memory_buffer top;
+      fmt::format_to(fmt::appender(top), "# gradcomp locate {} ({}, {}, background: {})\n", head.source,
+                     coeffs ? "compensated tensor" : "uncompensated tensor",
+                     w == 1 ? std::string("closed form per sample") : fmt::format("fit over windows of {}", w),
+                     given_ned ? "given" : (head.has_attitude ? "recording mean (world frame)" : "recording mean (body frame)"));
+      fmt::format_to(fmt::appender(top), "{}\n", fmt::join(cols, ","));
+      file.Write(std::string_view(top.data(), top.size()));
     }
-    WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
+    std::size_t located = 0;
+    std::vector<double> errors;  // of the located rows, for the median: 8 bytes each
+    double b1_squares_nT2 = 0;
+    OrderedParts<Part> parts([&](const Part& part) {
+      file.Write(std::string_view(part.text.data(), part.text.size()));
+      located += part.located;
+      errors.insert(errors.end(), part.errors.begin(), part.errors.end());
+      b1_squares_nT2 += part.b1_squares_nT2;
+    });
+    const std::size_t n = pass([&](std::size_t chunk, std::size_t row0, const Recording& rows) {
+      std::unique_ptr<Part> part = parts.Take();
+      part->text.clear(), part->errors.clear(), part->located = 0, part->b1_squares_nT2 = 0;
+      locate_rows(rows, row0, *part);
+      parts.Done(chunk, std::move(part));
+    });
+    RecordingFieldLevels levels;
+    levels.sensor1_rms_nT = n > 0 ? std::sqrt(b1_squares_nT2 / static_cast<double>(n)) : 0.0;
+    levels.f_rms_nT = std::nan("");
+    WarnFieldUnits(levels, a->recording);
+    file.Commit();
     fmt::print("wrote {}: {} samples, {} located ({})\n", a->out, n, located,
                coeffs ? "compensated tensor" : "uncompensated tensor");
     if (has_truth) fmt::print("median position error {:.4g} m over the located samples\n", Median(errors));

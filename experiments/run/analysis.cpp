@@ -2,6 +2,9 @@
 
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
+#include <limits>
+#include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 
 #include "experiments/run/metrics.hpp"
@@ -13,46 +16,146 @@ double AchievableCompPercent(const Recording& rec, const Gradiometer& grad, cons
   return EvaluateCompensation(rec, grad, Coefficients::FromTheta(ProjectTheta(id, truth))).comp_percent;
 }
 
-AnalysisReport Analyze(const Recording& rec, const Gradiometer& grad, Mode mode, std::optional<double> sigma_nT,
-                       double rank_tol) {
-  if (rec.rows < 4)
-    throw InputError(fmt::format("{}: {} sample(s); analysis needs at least 4", rec.source, rec.rows));
-  AnalysisReport r;
-  r.source = rec.source;
-  r.mode = mode;
-  r.samples = rec.rows;
-  const CalibrationProblem p(rec, grad, mode);
-  r.id = AnalyzeIdentifiability(p, rank_tol);
+namespace {
 
-  // Attitude excitation: how B1' turns in the body frame.
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  std::vector<Vec3> dirs(rec.rows);
-  for (std::size_t s = 0; s < rec.rows; ++s) {
-    const Vec3 b = rec.B(s, 0);
-    dirs[s] = b.norm() > 0 ? Vec3(b / b.norm()) : Vec3::Zero();
-    mean += dirs[s];
+// Calls block(index, begin, count) for the parts of rows [row0, row0 + n) of a piece
+// that lie in [first, end), split at the blocks of kStatisticsBlockRows from first;
+// begin counts from the piece's first row.
+template <class F>
+void ForEachBlock(std::size_t first, std::size_t end, std::size_t row0, std::size_t n, F&& block) {
+  const std::size_t b = std::max(first, row0), e = std::min(end, row0 + n);
+  for (std::size_t at = b; at < e;) {
+    const std::size_t index = (at - first) / kStatisticsBlockRows;
+    const std::size_t stop = std::min(e, first + (index + 1) * kStatisticsBlockRows);
+    block(index, at - row0, stop - at);
+    at = stop;
   }
-  mean /= static_cast<double>(rec.rows);
-  Mat3 cov = Mat3::Zero();
-  for (const auto& d : dirs) cov += (d - mean) * (d - mean).transpose();
-  cov /= static_cast<double>(rec.rows);
-  Eigen::SelfAdjointEigenSolver<Mat3> es(cov);
-  r.direction_spread = es.eigenvalues().reverse();
-  r.has_attitude = rec.has_attitude;
-  if (rec.has_attitude) {
-    for (int c = 0; c < 3; ++c) {
-      double lo = 1e300, hi = -1e300;
-      for (std::size_t s = 0; s < rec.rows; ++s) lo = std::min(lo, rec.attitude[3 * s + c]), hi = std::max(hi, rec.attitude[3 * s + c]);
-      r.attitude_range_deg[c] = hi - lo;
+}
+
+// Results per block, added in block order at the end.
+template <class T>
+class BlockParts {
+ public:
+  void Put(std::size_t index, T part) {
+    const std::lock_guard<std::mutex> lock(mu_);
+    parts_.emplace(index, std::move(part));
+  }
+  template <class F>
+  void InOrder(F&& f) const {
+    for (const auto& [index, part] : parts_) f(part);
+  }
+
+ private:
+  std::mutex mu_;
+  std::map<std::size_t, T> parts_;
+};
+
+AnalysisSums SumBlock(const Recording& rows, const Mat3& a, Mode mode, bool has_gref, bool has_attitude,
+                      std::size_t begin, std::size_t count) {
+  AnalysisSums s;
+  s.mode = mode, s.has_gref = has_gref, s.has_attitude = has_attitude;
+  s.stats = AccumulateBlock(rows, a, mode == Mode::kReference && has_gref, begin, count);
+  if (has_gref && mode != Mode::kReference) {
+    s.reference = AccumulateBlock(rows, a, true, begin, count);
+    for (std::size_t r = begin; r < begin + count; ++r) {
+      const double* b = rows.Row(r);
+      const Eigen::Vector4d f(b[0] * kScaleK, b[1] * kScaleK, b[2] * kScaleK, kScaleB_nT);  // phi~ (problem.hpp)
+      s.phi_gref.noalias() += f * Flatten(rows.Gref(r)).transpose();
     }
   }
+  // Attitude excitation: how B1' turns in the body frame (the mean first, then the
+  // spread about it).
+  std::vector<Vec3> dirs(count);
+  for (std::size_t r = 0; r < count; ++r) {
+    const Vec3 b = rows.B(begin + r, 0);
+    dirs[r] = b.norm() > 0 ? Vec3(b / b.norm()) : Vec3::Zero();
+    s.direction_mean += dirs[r];
+  }
+  if (count > 0) s.direction_mean /= static_cast<double>(count);
+  for (const Vec3& d : dirs) s.direction_m2 += (d - s.direction_mean) * (d - s.direction_mean).transpose();
+  if (has_attitude)
+    for (std::size_t r = begin; r < begin + count; ++r)
+      for (int c = 0; c < 3; ++c) {
+        s.attitude_lo[c] = std::min(s.attitude_lo[c], rows.attitude[3 * r + c]);
+        s.attitude_hi[c] = std::max(s.attitude_hi[c], rows.attitude[3 * r + c]);
+      }
+  return s;
+}
+
+}  // namespace
+
+void AnalysisSums::Add(const AnalysisSums& next) {
+  const auto na = static_cast<double>(samples()), nb = static_cast<double>(next.samples());
+  if (nb > 0) {  // the spreads of two sets combined about their joint mean (Chan et al.)
+    const Eigen::Vector3d delta = next.direction_mean - direction_mean;
+    direction_m2 += next.direction_m2 + delta * delta.transpose() * (na * nb / (na + nb));
+    direction_mean += delta * (nb / (na + nb));
+  }
+  stats.Add(next.stats);
+  reference.Add(next.reference);
+  phi_gref += next.phi_gref;
+  attitude_lo = attitude_lo.cwiseMin(next.attitude_lo);
+  attitude_hi = attitude_hi.cwiseMax(next.attitude_hi);
+}
+
+RowPass InMemoryPass(const Recording& rec) {
+  return [&rec](const std::function<void(std::size_t, const Recording&)>& consume) {
+    consume(0, rec);
+    return rec.rows;
+  };
+}
+
+AnalysisSums SumForAnalysis(const RowPass& pass, const Gradiometer& grad, Mode mode, bool has_gref,
+                            bool has_attitude, std::size_t first, std::size_t count, std::size_t* rows) {
+  const std::size_t end = count > 0 ? first + count : std::numeric_limits<std::size_t>::max();
+  BlockParts<AnalysisSums> parts;
+  const std::size_t n = pass([&](std::size_t row0, const Recording& piece) {
+    ForEachBlock(first, end, row0, piece.rows, [&](std::size_t index, std::size_t begin, std::size_t m) {
+      parts.Put(index, SumBlock(piece, grad.a(), mode, has_gref, has_attitude, begin, m));
+    });
+  });
+  if (rows) *rows = n;
+  AnalysisSums total;
+  total.mode = mode, total.has_gref = has_gref, total.has_attitude = has_attitude;
+  parts.InOrder([&](const AnalysisSums& s) { total.Add(s); });
+  return total;
+}
+
+AnalysisReport AnalyzeSums(const AnalysisSums& sums, const std::string& source, const RowPass& pass,
+                           std::size_t first, const Gradiometer& grad, std::optional<double> sigma_nT,
+                           double rank_tol) {
+  const std::size_t n = sums.samples();
+  if (n < 4) throw InputError(fmt::format("{}: {} sample(s); analysis needs at least 4", source, n));
+  AnalysisReport r;
+  r.source = source;
+  r.mode = sums.mode;
+  r.samples = n;
+  const CalibrationProblem p(sums.stats, grad, sums.mode, sums.has_gref);
+  r.id = AnalyzeIdentifiability(p, rank_tol);
+
+  Eigen::SelfAdjointEigenSolver<Mat3> es(sums.direction_m2 / static_cast<double>(n));
+  r.direction_spread = es.eigenvalues().reverse();
+  r.has_attitude = sums.has_attitude;
+  if (sums.has_attitude) r.attitude_range_deg = sums.attitude_hi - sums.attitude_lo;
 
   // Achievable compensation: the reference fit on this recording (the truth, when it
-  // is noise-free and excited) projected on what this mode identifies.
-  if (rec.has_gref) {
-    const CalibrationProblem ref(rec, grad, Mode::kReference);
+  // is noise-free and excited) projected on what this mode identifies, applied to the
+  // same rows in a second pass (comp_percent: sums of spectral norms, block by block).
+  if (sums.has_gref) {
+    const CalibrationProblem ref =
+        sums.mode == Mode::kReference ? p : CalibrationProblem(sums.reference, grad, Mode::kReference, true);
     const Theta best = CalibrationProblem::FromInternal(SolveLeastSquaresMinNorm(ref, rank_tol).x);
-    r.achievable_comp_percent = AchievableCompPercent(rec, grad, r.id, best);
+    const Coefficients c = Coefficients::FromTheta(ProjectTheta(r.id, best));
+    BlockParts<std::pair<double, double>> parts;  // sum of |G_m - G_ref|_2, of |G^ - G_ref|_2
+    pass([&](std::size_t row0, const Recording& piece) {
+      ForEachBlock(first, first + n, row0, piece.rows, [&](std::size_t index, std::size_t begin, std::size_t m) {
+        const CompensationMetrics cm = EvaluateCompensation(piece.Slice(begin, m), grad, c);
+        parts.Put(index, {cm.before_nT_m * static_cast<double>(m), cm.after_nT_m * static_cast<double>(m)});
+      });
+    });
+    double before = 0, after = 0;
+    parts.InOrder([&](const std::pair<double, double>& s) { before += s.first, after += s.second; });
+    r.achievable_comp_percent = before > 0 ? 100.0 * (1.0 - after / before) : std::numeric_limits<double>::quiet_NaN();
   }
 
   const LlsSolution fit = SolveLeastSquaresMinNorm(p, rank_tol);
@@ -65,15 +168,16 @@ AnalysisReport Analyze(const Recording& rec, const Gradiometer& grad, Mode mode,
   }
   const CramerRao crlb = CramerRaoBound(p, std::isfinite(r.sigma_nT) ? r.sigma_nT : 0.0, rank_tol);
   r.crlb_rms_internal = std::sqrt(crlb.mse_internal);
-  if (rec.has_gref) {
-    std::vector<Mat3> g_ext(rec.rows);
-    for (std::size_t s = 0; s < rec.rows; ++s) g_ext[s] = rec.Gref(s);
-    r.model_error_bias_internal = ModelErrorBias(p, g_ext, rank_tol).norm();
-  }
-  double mse = 0;
-  for (std::size_t s = 0; s < p.samples(); ++s) mse += PredictedCompensationMse(p, crlb, p.Phi(s));
-  r.predicted_residual_rms_nT_m = std::sqrt(mse / static_cast<double>(p.samples()));
+  if (sums.has_gref) r.model_error_bias_internal = ModelErrorBias(p, sums.phi_gref, rank_tol).norm();
+  r.predicted_residual_rms_nT_m = std::sqrt(PredictedCompensationMseSum(p, crlb, p.Gram()) / static_cast<double>(n));
   return r;
+}
+
+AnalysisReport Analyze(const Recording& rec, const Gradiometer& grad, Mode mode, std::optional<double> sigma_nT,
+                       double rank_tol) {
+  const RowPass pass = InMemoryPass(rec);
+  const AnalysisSums sums = SumForAnalysis(pass, grad, mode, rec.has_gref, rec.has_attitude, 0, 0);
+  return AnalyzeSums(sums, rec.source, pass, 0, grad, sigma_nT, rank_tol);
 }
 
 std::string ToText(const AnalysisReport& r) {

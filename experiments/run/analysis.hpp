@@ -1,6 +1,7 @@
 // What a recording lets a calibration mode identify, and how well (gradcomp analyze).
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -28,7 +29,47 @@ struct AnalysisReport {
   double predicted_residual_rms_nT_m = 0;         // RMS |delta D|_F over the recording from the bound
 };
 
-// Throws InputError for too few samples.
+// The sums over rows an analysis needs (the coefficients model): the mode's sufficient
+// statistics, the reference mode's (with gref_*, for the achievable compensation), the
+// model error's sum, the spread of B1's direction and the attitude's range. Summed per
+// block of kStatisticsBlockRows rows from the first row analysed and added in block order,
+// so a recording read whole and one read chunk by chunk on any thread count give the same
+// bits.
+struct AnalysisSums {
+  Mode mode = Mode::kConstraint;
+  bool has_gref = false, has_attitude = false;
+  ProblemStatistics stats;                  // the mode's (gref_* subtracted in reference mode)
+  ProblemStatistics reference;              // reference mode with gref_* (has_gref, constraint mode)
+  Eigen::Matrix<double, 4, 9> phi_gref = Eigen::Matrix<double, 4, 9>::Zero();  // sum phi~ vec(gref)^T
+  Eigen::Vector3d direction_mean = Eigen::Vector3d::Zero();  // of B1'/|B1'|
+  Mat3 direction_m2 = Mat3::Zero();                          // sum (d - mean)(d - mean)^T
+  Eigen::Vector3d attitude_lo = Eigen::Vector3d::Constant(1e300), attitude_hi = Eigen::Vector3d::Constant(-1e300);
+  std::size_t samples() const { return stats.samples; }
+  void Add(const AnalysisSums& next);  // this, then the next block in order
+};
+
+// The rows of a recording, chunk by chunk: calls consume(first_row, rows) for pieces of
+// rows that together cover the recording once, each piece's rows counted from first_row,
+// possibly on several threads at once; returns the recording's number of rows. A piece
+// boundary must fall on every block boundary first + k kStatisticsBlockRows of the rows
+// analysed (RecordingStream with chunk_rows = kStatisticsBlockRows, align_row = first).
+using RowPass = std::function<std::size_t(const std::function<void(std::size_t first_row, const Recording& rows)>&)>;
+// The whole of rec as one piece.
+RowPass InMemoryPass(const Recording& rec);
+
+// Rows [first, first + count) (count 0: to the last row) of one pass; *rows gets the
+// recording's row count (nothing is summed beyond it).
+AnalysisSums SumForAnalysis(const RowPass& pass, const Gradiometer& grad, Mode mode, bool has_gref,
+                            bool has_attitude, std::size_t first, std::size_t count, std::size_t* rows = nullptr);
+
+// The report from the sums; pass gives the rows again for the achievable compensation
+// (when the recording has gref_*): a second pass over the same rows. Throws InputError
+// for fewer than 4 samples.
+AnalysisReport AnalyzeSums(const AnalysisSums& sums, const std::string& source, const RowPass& pass,
+                           std::size_t first, const Gradiometer& grad, std::optional<double> sigma_nT,
+                           double rank_tol = 1e-7);
+
+// The whole of rec, in memory. Throws InputError for too few samples.
 AnalysisReport Analyze(const Recording& rec, const Gradiometer& grad, Mode mode, std::optional<double> sigma_nT,
                        double rank_tol = 1e-7);
 std::string ToText(const AnalysisReport& r);

@@ -173,5 +173,82 @@ TEST(Analyze, RowSelectionIsCalibratesOwn) {
   EXPECT_TRUE(test::Contains(past.err, "--first")) << past.err;
 }
 
+// Sums over blocks, joined in order, against the same quantities computed over all rows
+// at once: the spread of B1's direction (two passes: mean, then the scatter about it),
+// the attitude's range, the model error's sum and the predicted compensation error of
+// every sample. 150 000 rows: three blocks, the last one short.
+TEST(Analyze, BlockSumsEqualTheWholeRecordingsFigures) {
+  Scenario sc;
+  sc.positions_m = Gradiometer::Trirectangular(1.0).positions_m();
+  sc.vehicle = Lv2013Vehicle();
+  sc.background = EarthField{50000, 60, -5};
+  sc.targets.push_back(Dipole{Vec3(0, 0, 30), Vec3(2e4, 1e4, 5e4)});
+  sc.trajectory.kind = TrajectoryKind::kRandomAttitude;
+  const Recording rec = ToRecording(Simulate(sc, 150000, 3), "rec");
+  ASSERT_TRUE(rec.has_attitude && rec.has_gref);
+  const Gradiometer grad = Gradiometer::Trirectangular(1.0);
+  const std::size_t first = 7;
+  std::size_t rows = 0;
+  const AnalysisSums sums =
+      SumForAnalysis(InMemoryPass(rec), grad, Mode::kConstraint, true, true, first, 0, &rows);
+  EXPECT_EQ(rows, rec.rows);
+  const std::size_t n = rec.rows - first;
+  ASSERT_EQ(sums.samples(), n);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero(), lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (std::size_t s = first; s < rec.rows; ++s) mean += rec.B(s, 0).normalized();
+  mean /= static_cast<double>(n);
+  Mat3 m2 = Mat3::Zero();
+  for (std::size_t s = first; s < rec.rows; ++s) {
+    const Vec3 d = rec.B(s, 0).normalized();
+    m2 += (d - mean) * (d - mean).transpose();
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], rec.attitude[3 * s + c]), hi[c] = std::max(hi[c], rec.attitude[3 * s + c]);
+  }
+  EXPECT_LT((sums.direction_mean - mean).norm(), 1e-12);
+  EXPECT_LT((sums.direction_m2 - m2).norm(), 1e-9 * m2.norm());
+  EXPECT_EQ(sums.attitude_lo, lo);
+  EXPECT_EQ(sums.attitude_hi, hi);
+  const CalibrationProblem p(rec, grad, Mode::kConstraint, first, n);
+  std::vector<Mat3> g_ext;
+  for (std::size_t s = first; s < rec.rows; ++s) g_ext.push_back(rec.Gref(s));
+  const double bias = ModelErrorBias(p, g_ext).norm();
+  EXPECT_GT(bias, 0);
+  EXPECT_NEAR(ModelErrorBias(p, sums.phi_gref).norm(), bias, 1e-9 * bias);
+  const CramerRao crlb = CramerRaoBound(p, 1.0);
+  double mse = 0;
+  for (std::size_t s = 0; s < n; ++s) mse += PredictedCompensationMse(p, crlb, p.Phi(s));
+  EXPECT_NEAR(PredictedCompensationMseSum(p, crlb, p.Gram()), mse, 1e-9 * mse);
+  // The reference mode's statistics beside the constraint mode's: those the reference fit needs.
+  const CalibrationProblem ref(rec, grad, Mode::kReference, first, n);
+  EXPECT_EQ(CalibrationProblem(sums.reference, grad, Mode::kReference, true).SyyMat(), ref.SyyMat());
+}
+
+// The command reads a recording chunk by chunk (CSV or HDF5) and gives, to the last bit,
+// the report of the recording read whole (--skip-bad-rows reads it whole), with --first
+// not on a chunk boundary and more rows than one chunk.
+TEST(Analyze, CommandStreamsTheRecordingWithTheSameReport) {
+  test::TempDir dir;
+  const std::string lv = test::Quote(test::kSourceDir + "/experiments/lv2013.toml");
+  ASSERT_EQ(test::RunCli(dir.path().string(), "simulate " + lv + " --samples 70000 --out rec.csv").status, 0);
+  ASSERT_EQ(test::RunCli(dir.path().string(), "simulate " + lv + " --samples 70000 --format hdf5 --out rec.h5").status,
+            0);
+  for (const char* mode : {"constraint", "reference"}) {
+    const std::string args = std::string(" --array ") + lv + " --mode " + mode + " --first 1001 --json";
+    std::string streamed, whole, hdf5;
+    ASSERT_EQ(test::RunCli(dir.path().string(), "analyze rec.csv" + args, &streamed).status, 0);
+    ASSERT_EQ(test::RunCli(dir.path().string(), "analyze rec.csv --skip-bad-rows" + args, &whole).status, 0);
+    ASSERT_EQ(test::RunCli(dir.path().string(), "analyze rec.h5" + args, &hdf5).status, 0);
+    auto j = nlohmann::json::parse(streamed);
+    EXPECT_EQ(j["samples"], 70000 - 1001);
+    EXPECT_TRUE(j["achievable_comp_percent"].is_number());
+    EXPECT_EQ(j, nlohmann::json::parse(whole)) << mode;
+    auto h = nlohmann::json::parse(hdf5);
+    h["source"] = j["source"];
+    EXPECT_EQ(j, h) << mode;
+  }
+  // Rows past the end: exit 2 naming the option, after the stream's first pass.
+  const auto bad = test::RunCli(dir.path().string(), "analyze rec.h5 --array " + lv + " --mode constraint --first 70000");
+  EXPECT_EQ(bad.status, 2);
+}
+
 }  // namespace
 }  // namespace gradcomp

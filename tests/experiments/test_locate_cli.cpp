@@ -246,5 +246,52 @@ TEST(LocateCli, BadInputExitsTwoNamingWhatIsMissing) {
   for (const auto& x : cols["target_x_m"]) EXPECT_EQ(x, "nan");
 }
 
+// A recording longer than one chunk (65536 rows) is read chunk by chunk: the rows keep
+// their numbers and their truth columns across the chunk boundary, the output equals
+// that of the recording read whole (--skip-bad-rows reads it whole) byte for byte, and a
+// bad row in the last chunk leaves no output.
+TEST(LocateCli, StreamsARecordingOfManyChunks) {
+  TempDir dir;
+  const std::string cwd = dir.path().string();
+  test::WriteFile(dir.File("array.toml"), kFiles);
+  const std::size_t n = 70000;
+  WriteRecordingWithTruth(dir.File("rec.csv"), Simulate(MakeScenario(false), n, 17), true, true);
+  auto r = RunCli(cwd, "locate rec.csv --array array.toml --background array.toml --out streamed.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = RunCli(cwd, "locate rec.csv --array array.toml --background array.toml --skip-bad-rows --out whole.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(test::ReadFile(dir.File("streamed.csv")), test::ReadFile(dir.File("whole.csv")));
+  auto cols = ReadColumns(dir.File("streamed.csv"));
+  ASSERT_EQ(cols["row"].size(), n);
+  for (std::size_t s = 0; s < n; s += 997) EXPECT_EQ(cols["row"][s], std::to_string(s + 1));
+  EXPECT_EQ(cols["row"][65536], "65537");
+  // Interference-free, the background given: the closed form's error is of order d/r in
+  // the first chunk and the second alike, and each row's world-frame position (from its
+  // vehicle columns) is as far from the target as its body-frame one from its truth
+  // columns: both read with their own row.
+  const auto median_error = [&](std::size_t from, std::size_t to) {
+    return MedianOf(std::vector<std::string>(cols["target_error_m"].begin() + static_cast<std::ptrdiff_t>(from),
+                                             cols["target_error_m"].begin() + static_cast<std::ptrdiff_t>(to)));
+  };
+  EXPECT_LT(median_error(0, 65536), 2.0 * kBaseline);
+  EXPECT_LT(median_error(65536, n), 2.0 * kBaseline);
+  for (std::size_t s = 65000; s < n; s += 13) {
+    const Vec3 w(std::stod(cols["target_n_m"][s]), std::stod(cols["target_e_m"][s]), std::stod(cols["target_d_m"][s]));
+    EXPECT_NEAR((w - kTarget.position_m).norm(), std::stod(cols["target_error_m"][s]), 1e-6) << s;
+  }
+
+  // A bad value in the last chunk: exit 2 naming its line, and no output.
+  std::string text = test::ReadFile(dir.File("rec.csv"));
+  const std::size_t last = text.rfind('\n', text.size() - 2);
+  const std::size_t comma = text.find(',', last + 1);
+  text.replace(comma + 1, text.find(',', comma + 1) - comma - 1, "x");
+  test::WriteFile(dir.File("bad.csv"), text);
+  const std::size_t lines = static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+  r = RunCli(cwd, "locate bad.csv --array array.toml --out bad-out.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "line " + std::to_string(lines))) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("bad-out.csv")));
+}
+
 }  // namespace
 }  // namespace gradcomp

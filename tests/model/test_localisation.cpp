@@ -134,15 +134,19 @@ TEST(Localisation, BackgroundFromTheRecordingOrGiven) {
     r.push_back(q);
     f.push_back(q.transpose() * ned);
   }
-  const auto given = EstimateBodyBackground(f, r, ned);
-  const auto mean_world = EstimateBodyBackground(f, r, std::nullopt);
+  // The mean of R_s B_s over the samples, rotated back, is each sample's own field when
+  // the field is one constant NED vector; so is the given NED field.
+  Vec3 mean_ned = Vec3::Zero();
+  for (std::size_t i = 0; i < f.size(); ++i) mean_ned += BackgroundTerm(f[i], &r[i]);
+  mean_ned /= static_cast<double>(f.size());
+  EXPECT_LT(RelErr(mean_ned, ned), 1e-12);
   for (std::size_t i = 0; i < f.size(); ++i) {
-    EXPECT_LT(RelErr(given[i], f[i]), 1e-12);
-    EXPECT_LT(RelErr(mean_world[i], f[i]), 1e-12);
+    EXPECT_LT(RelErr(BodyBackground(ned, &r[i]), f[i]), 1e-12);
+    EXPECT_LT(RelErr(BodyBackground(mean_ned, &r[i]), f[i]), 1e-12);
   }
-  const auto body = EstimateBodyBackground({Vec3(1, 2, 3), Vec3(3, 4, 5)}, {}, std::nullopt);
-  EXPECT_LT(RelErr(body[0], Vec3(2, 3, 4)), 1e-15);
-  EXPECT_THROW(EstimateBodyBackground(f, {}, ned), InputError);
+  // Without attitude: the body-frame mean.
+  const Vec3 body = (BackgroundTerm(Vec3(1, 2, 3), nullptr) + BackgroundTerm(Vec3(3, 4, 5), nullptr)) / 2.0;
+  EXPECT_LT(RelErr(BodyBackground(body, nullptr), Vec3(2, 3, 4)), 1e-15);
 }
 
 TEST(Localisation, CompensatedReadingsGiveTheCompensatedTensorAndTheTrueDifferences) {

@@ -1,0 +1,83 @@
+// The inner loop of the sufficient statistics against its definition: each entry of the
+// triangle is the plain sum, in sample order, of single products z_i z_j. Both variants
+// (the portable one and, where the processor has it, the AVX one) must give it to the
+// last bit, over groups of every size and sums that do not start from zero.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "estimators/problem.hpp"
+#include "estimators/statistics_kernel.hpp"
+#include "model/gradiometer.hpp"
+#include "model/rng.hpp"
+#include "fixtures.hpp"
+#include "test_support.hpp"
+
+namespace gradcomp {
+namespace {
+
+using Variant = void (*)(ProductSums&, const ProductGroup&, std::size_t);
+
+void ExpectPlainSums(Variant add, const char* name) {
+  Rng rng(77);
+  // Values of very different sizes, so that any other order of the additions would
+  // round differently somewhere.
+  std::vector<std::array<double, kProductWidth>> samples(1000);
+  for (auto& z : samples)
+    for (int i = 0; i < kProductWidth; ++i) z[static_cast<std::size_t>(i)] = rng.Normal() * std::pow(10.0, rng.Uniform(-3, 5));
+  double plain[kProductWidth][kProductWidth] = {};
+  ProductSums sums;
+  std::size_t s = 0;
+  for (std::size_t size = 1; s < samples.size(); size = size % ProductGroup::kSamples + 1) {
+    ProductGroup group;
+    const std::size_t n = std::min(size, samples.size() - s);
+    for (std::size_t k = 0; k < n; ++k, ++s) {
+      for (int i = 0; i < kProductWidth; ++i) group.z[k][i] = samples[s][static_cast<std::size_t>(i)];
+      for (int i = 0; i < kProductWidth; ++i)
+        for (int j = i; j < kProductWidth; ++j)
+          plain[i][j] += samples[s][static_cast<std::size_t>(i)] * samples[s][static_cast<std::size_t>(j)];
+    }
+    add(sums, group, n);
+  }
+  for (int i = 0; i < kProductWidth; ++i)
+    for (int j = i; j < kProductWidth; ++j) EXPECT_EQ(sums.sum[i][j], plain[i][j]) << name << " (" << i << ", " << j << ")";
+}
+
+TEST(StatisticsKernel, EachVariantIsThePlainSumInSampleOrder) {
+  ExpectPlainSums(&AddProductsPortable, "portable");
+  ExpectPlainSums(&AddProducts, "dispatched");
+  if (HasAvx()) ExpectPlainSums(&AddProductsAvx, "avx");
+  else GTEST_SKIP() << "no AVX on this processor: its variant is not run";
+}
+
+// The block sums against the difference tensor of the model (seed eq. 5) and its
+// products, summed sample by sample: the same figures to rounding.
+TEST(StatisticsKernel, BlockStatisticsAreTheSumsOfTheSamplesProducts) {
+  const Recording rec = test::MakeDataset(300, 5).rec;
+  ASSERT_TRUE(rec.has_gref);
+  const Gradiometer grad = Gradiometer::Trirectangular(1.0);
+  for (bool use_gref : {false, true}) {
+    const ProblemStatistics st = AccumulateBlock(rec, grad.a(), use_gref, 3, 290);
+    EXPECT_EQ(st.samples, 290u);
+    Eigen::Matrix4d phi = Eigen::Matrix4d::Zero();
+    Eigen::Matrix<double, 4, 9> y = Eigen::Matrix<double, 4, 9>::Zero();
+    Eigen::Matrix<double, 9, 9> s_gg = Eigen::Matrix<double, 9, 9>::Zero();
+    for (std::size_t s = 3; s < 293; ++s) {
+      std::array<Vec3, 4> b;
+      for (int i = 0; i < 4; ++i) b[static_cast<std::size_t>(i)] = rec.B(s, i);
+      const Mat3 g = grad.DifferenceTensor(b) - (use_gref ? rec.Gref(s) : Mat3::Zero());
+      const Tensor9 v = Flatten(g);
+      const Eigen::Vector4d f(b[0][0] * kScaleK, b[0][1] * kScaleK, b[0][2] * kScaleK, kScaleB_nT);
+      phi += f * f.transpose(), y += f * v.transpose(), s_gg += v * v.transpose();
+    }
+    EXPECT_LT((st.phi - phi).norm(), 1e-13 * phi.norm());
+    EXPECT_LT((st.yfull - y).norm(), 1e-12 * y.norm());
+    EXPECT_LT((st.s_gg - s_gg).norm(), 1e-12 * s_gg.norm());
+    EXPECT_EQ(st.phi, st.phi.transpose());
+    EXPECT_EQ(st.s_gg, st.s_gg.transpose());
+  }
+}
+
+}  // namespace
+}  // namespace gradcomp
