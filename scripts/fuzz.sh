@@ -19,7 +19,7 @@ model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle
        model/array_simulator.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
-        estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp
+        estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp estimators/statistics_kernel.cpp
         estimators/sensor_model.cpp estimators/prior.cpp estimators/array_model.cpp estimators/array_identifiability.cpp
         estimators/setting_table.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
