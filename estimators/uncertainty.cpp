@@ -126,12 +126,25 @@ CramerRao CramerRaoBound(const CalibrationProblem& p, double sigma_nT, double ra
   return c;
 }
 
+namespace {
+
+// pinv(A) e = Phi^+ (Y_e C) Q^+ from Y_e = sum phi~_s e_s^T (4 x n).
+Vector36 BiasOf(const CalibrationProblem& p, const Eigen::MatrixXd& ye, double rank_tol) {
+  const Eigen::Matrix<double, 4, 9> rhs = ye * p.C().topRows(p.residuals_per_sample());
+  return SolveKroneckerMinNorm(p.Gram(), rhs, p.Q(), rank_tol).x;
+}
+
+}  // namespace
+
 Vector36 ModelErrorBias(const CalibrationProblem& p, const std::vector<Mat3>& g_ext, double rank_tol) {
   if (g_ext.size() != p.samples())
     throw std::invalid_argument(fmt::format("ModelErrorBias: {} tensors for {} samples", g_ext.size(), p.samples()));
-  Eigen::Matrix<double, 4, 9> phi_gext = Eigen::Matrix<double, 4, 9>::Zero();
-  for (std::size_t s = 0; s < p.samples(); ++s) phi_gext.noalias() += p.Phi(s) * Flatten(g_ext[s]).transpose();
-  return ModelErrorBias(p, phi_gext, rank_tol);
+  if (p.mode() == Mode::kReference) return Vector36::Zero();
+  const int n = p.residuals_per_sample();
+  Eigen::MatrixXd ye = Eigen::MatrixXd::Zero(4, n);
+  for (std::size_t s = 0; s < p.samples(); ++s)
+    ye.noalias() += p.Phi(s) * ModeFunctional(p.mode(), g_ext[s]).head(n).transpose();
+  return BiasOf(p, ye, rank_tol);
 }
 
 Vector36 ModelErrorBias(const CalibrationProblem& p, const Eigen::Matrix<double, 4, 9>& phi_gext, double rank_tol) {
@@ -145,9 +158,7 @@ Vector36 ModelErrorBias(const CalibrationProblem& p, const Eigen::Matrix<double,
     e[i] = 1.0;
     l.col(i) = ModeFunctional(p.mode(), Unflatten(e));
   }
-  const Eigen::MatrixXd ye = phi_gext * l.topRows(n).transpose();
-  const Eigen::Matrix<double, 4, 9> rhs = ye * p.C().topRows(n);
-  return SolveKroneckerMinNorm(p.Gram(), rhs, p.Q(), rank_tol).x;
+  return BiasOf(p, phi_gext * l.topRows(n).transpose(), rank_tol);
 }
 
 LlsSolution SolveGeneralisedLeastSquares(const CalibrationProblem& p, double rank_tol) {
