@@ -22,6 +22,7 @@ add_library(gradcomp_model
   csv_table.cpp
   column_map.cpp
   flight_import.cpp
+  import_stream.cpp
   sensor_errors.cpp
   plausibility.cpp)
 target_include_directories(gradcomp_model PUBLIC ${PROJECT_SOURCE_DIR})

@@ -233,7 +233,8 @@ ColumnMap IdentityMap(const ColumnTable& table) {
   return m;
 }
 
-ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, const ImportOptions& opt) {
+ColumnPlan PlanColumnMap(const ColumnTable& table, const ColumnMap& map, const ImportOptions& opt,
+                         const std::vector<std::size_t>& lengths) {
   const std::string& file = table.source;
   auto describe_missing = [&](const std::string& col) {
     const auto o = table.others.find(col);
@@ -244,12 +245,12 @@ ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, con
     if (table.names.size() > 12) some += ", ...";
     return fmt::format("the file has no column '{}' (it has {})", col, some);
   };
-  auto column = [&](const std::string& col, const std::string& quantity) -> const std::vector<double>& {
+  auto column = [&](const std::string& col, const std::string& quantity) -> std::size_t {
     const auto c = table.Find(col);
     if (!c)
       throw InputError(fmt::format("{}: mapping {} names column '{}' for {}, but {}", file, map.source, col, quantity,
                                    describe_missing(col)));
-    return table.columns[*c];
+    return *c;
   };
   auto unit_of = [&](const std::string& col, Kind kind) {
     for (const auto& [c, u] : map.units)
@@ -257,17 +258,15 @@ ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, con
     return kind == Kind::kField ? *UnitFactor(map.field_unit, kind) : 1.0;
   };
 
+  ColumnPlan plan;
   // Which quantities, in recording order.
-  struct Use {
-    std::string quantity, col;
-    Kind kind;
-  };
-  std::vector<Use> uses;
+  std::vector<Kind> kinds;
   for (const auto& q : Quantities()) {
     if (std::string(q.name) == "t") continue;
     for (const auto& [qq, col] : map.columns)
-      if (qq == q.name) uses.push_back({qq, col, q.kind});
+      if (qq == q.name) plan.uses.push_back({qq, col, 0, 1.0}), kinds.push_back(q.kind);
   }
+  auto& uses = plan.uses;
   // Sensors: complete triplets, 1..k without holes.
   int sensors = 0;
   for (int k = 0; k < kMaxRecordingSensors; ++k) {
@@ -290,28 +289,87 @@ ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, con
   if (sensors == 0)
     throw InputError(fmt::format("{}: mapping {} names no vector sensor; a recording needs at least b1x, b1y, b1z",
                                  file, map.source));
+  plan.sensors = sensors;
 
-  // Lengths, and the rows kept.
+  // Lengths (when the reader knows them: binary formats; text columns are of one length).
   std::size_t n = 0;
   std::string first_col;
-  auto check_len = [&](const std::string& col, const std::vector<double>& v) {
+  auto check_len = [&](const std::string& col, std::size_t c) {
+    if (c >= lengths.size()) return;
+    const std::size_t len = lengths[c];
     if (first_col.empty()) {
-      n = v.size();
+      n = len;
       first_col = col;
-    } else if (v.size() != n) {
+    } else if (len != n) {
       throw InputError(fmt::format("{}: column '{}' has {} rows but '{}' has {}; a mapping takes columns of one "
                                    "length",
-                                   file, col, v.size(), first_col, n));
+                                   file, col, len, first_col, n));
     }
   };
-  for (const auto& u : uses) check_len(u.col, column(u.col, u.quantity));
-  if (map.time_column) check_len(*map.time_column, column(*map.time_column, "t"));
-  std::vector<std::size_t> rows;
+  for (std::size_t j = 0; j < uses.size(); ++j) {
+    uses[j].index = column(uses[j].col, uses[j].quantity);
+    uses[j].factor = unit_of(uses[j].col, kinds[j]);
+    check_len(uses[j].col, uses[j].index);
+  }
+  if (map.time_column) {
+    plan.time_index = column(*map.time_column, "t");
+    plan.time_factor = unit_of(*map.time_column, Kind::kTime);
+    check_len(*map.time_column, *plan.time_index);
+  }
   if (opt.line) {
     if (!map.line_column)
       throw InputError(fmt::format("--line: mapping {} names no line_column", map.source));
-    const auto& lc = column(*map.line_column, "line selection");
-    check_len(*map.line_column, lc);
+    plan.line_index = column(*map.line_column, "line selection");
+    check_len(*map.line_column, *plan.line_index);
+  }
+  plan.rows = n;
+  // The sample rate (t = row / fs); its errors come after the line selection's.
+  if (!map.time_column && (map.fs_scalar || map.fs_hz)) {
+    double fs = 0;
+    if (map.fs_scalar) {
+      const auto it = table.scalars.find(*map.fs_scalar);
+      if (it == table.scalars.end())
+        plan.fs_error = fmt::format("{}: mapping {} takes the sample rate from scalar '{}', which the file lacks",
+                                    file, map.source, *map.fs_scalar);
+      else
+        fs = it->second;
+    } else {
+      fs = *map.fs_hz;
+    }
+    if (plan.fs_error.empty() && (!(fs > 0) || !std::isfinite(fs)))
+      plan.fs_error = fmt::format("{}: sample rate {} Hz: expected a positive number", file, fs);
+    plan.fs_hz = fs;
+  }
+  plan.has_t = map.time_column || map.fs_scalar || map.fs_hz;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(sensors); ++k)
+    for (std::size_t a = 0; a < 3; ++a) {
+      const std::string nm = fmt::format("b{}{}", k + 1, "xyz"[a]);
+      for (std::size_t j = 0; j < uses.size(); ++j)
+        if (uses[j].quantity == nm) plan.sensor_use[k][a] = j;
+    }
+  if (plan.has_t) plan.names.push_back("t");
+  for (const auto& u : uses) plan.names.push_back(u.quantity);
+  // Attitude is a group: all three or none (as the recording reader wants).
+  const int att = int(std::count(plan.names.begin(), plan.names.end(), "roll")) +
+                  int(std::count(plan.names.begin(), plan.names.end(), "pitch")) +
+                  int(std::count(plan.names.begin(), plan.names.end(), "yaw"));
+  if (att != 0 && att != 3)
+    plan.attitude_error = fmt::format("{}: attitude is incomplete: a mapping names roll, pitch and yaw or none of "
+                                      "them",
+                                      map.source);
+  return plan;
+}
+
+ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, const ImportOptions& opt) {
+  const std::string& file = table.source;
+  std::vector<std::size_t> lengths;
+  for (const auto& c : table.columns) lengths.push_back(c.size());
+  const ColumnPlan plan = PlanColumnMap(table, map, opt, lengths);
+  const std::size_t n = plan.rows;
+  const auto& uses = plan.uses;
+  std::vector<std::size_t> rows;
+  if (opt.line) {
+    const auto& lc = table.columns[*plan.line_index];
     for (std::size_t r = 0; r < n; ++r)
       if (lc[r] == *opt.line) rows.push_back(r);
     if (rows.empty()) {
@@ -327,37 +385,23 @@ ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, con
 
   ImportedTable out;
   out.rows = rows.size();
-  out.sensors = sensors;
+  out.sensors = plan.sensors;
   // Time.
   std::vector<double> t(rows.size());
-  bool have_t = true;
-  if (map.time_column) {
-    const auto& tc = column(*map.time_column, "t");
-    const double f = unit_of(*map.time_column, Kind::kTime);
+  if (plan.time_index) {
+    const auto& tc = table.columns[*plan.time_index];
+    const double f = plan.time_factor;
     for (std::size_t i = 0; i < rows.size(); ++i) {
       t[i] = tc[rows[i]] * f;
       if (!std::isfinite(t[i]))
         throw InputError(fmt::format("{}: {}, column {} (t): missing value", file, table.WhereRow(rows[i]),
                                      *map.time_column));
     }
-  } else if (map.fs_scalar || map.fs_hz) {
-    double fs = 0;
-    if (map.fs_scalar) {
-      const auto it = table.scalars.find(*map.fs_scalar);
-      if (it == table.scalars.end())
-        throw InputError(fmt::format("{}: mapping {} takes the sample rate from scalar '{}', which the file lacks",
-                                     file, map.source, *map.fs_scalar));
-      fs = it->second;
-    } else {
-      fs = *map.fs_hz;
-    }
-    if (!(fs > 0) || !std::isfinite(fs))
-      throw InputError(fmt::format("{}: sample rate {} Hz: expected a positive number", file, fs));
-    for (std::size_t i = 0; i < rows.size(); ++i) t[i] = static_cast<double>(i) / fs;
-  } else {
-    have_t = false;
+  } else if (plan.has_t) {
+    if (!plan.fs_error.empty()) throw InputError(plan.fs_error);
+    for (std::size_t i = 0; i < rows.size(); ++i) t[i] = static_cast<double>(i) / plan.fs_hz;
   }
-  if (have_t && rows.size() > 1) {
+  if (plan.has_t && rows.size() > 1) {
     std::vector<double> dt(rows.size() - 1);
     for (std::size_t i = 0; i + 1 < rows.size(); ++i) {
       dt[i] = t[i + 1] - t[i];
@@ -369,23 +413,17 @@ ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, con
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
     const double med = sorted[sorted.size() / 2];
     for (std::size_t i = 0; i < dt.size(); ++i)
-      if (dt[i] > 1.5 * med)
-        throw InputError(fmt::format("{}: {}: gap in t: {} s after {} s, where samples are {} s apart{}", file,
-                                     table.WhereRow(rows[i + 1]), t[i + 1], t[i], med,
-                                     map.line_column ? fmt::format("; the file holds several flight lines ({}): "
-                                                                   "import one with --line",
-                                                                   *map.line_column)
-                                                     : std::string("; split the file at the gap")));
+      if (dt[i] > 1.5 * med) throw InputError(GapMessage(file, table.WhereRow(rows[i + 1]), t[i + 1], t[i], med, map));
   }
-  if (have_t) {
+  if (plan.has_t) {
     out.names.push_back("t");
     out.columns.push_back(std::move(t));
   }
   // Values, converted; sensor axes permuted.
   std::vector<std::vector<double>> vals;
   for (const auto& u : uses) {
-    const auto& src = column(u.col, u.quantity);
-    const double f = unit_of(u.col, u.kind);
+    const auto& src = table.columns[u.index];
+    const double f = u.factor;
     std::vector<double> v(rows.size());
     for (std::size_t i = 0; i < rows.size(); ++i) {
       v[i] = src[rows[i]] * f;
@@ -395,13 +433,8 @@ ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, con
     }
     vals.push_back(std::move(v));
   }
-  for (std::size_t k = 0; k < static_cast<std::size_t>(sensors); ++k) {
-    std::array<std::size_t, 3> idx{};
-    for (std::size_t a = 0; a < 3; ++a) {
-      const std::string nm = fmt::format("b{}{}", k + 1, "xyz"[a]);
-      for (std::size_t j = 0; j < uses.size(); ++j)
-        if (uses[j].quantity == nm) idx[a] = j;
-    }
+  for (std::size_t k = 0; k < static_cast<std::size_t>(plan.sensors); ++k) {
+    const auto& idx = plan.sensor_use[k];
     const auto& ax = map.axes[k];
     if (ax == std::array<int, 3>{1, 2, 3}) continue;
     std::array<std::vector<double>, 3> sensor = {vals[idx[0]], vals[idx[1]], vals[idx[2]]};
@@ -416,14 +449,17 @@ ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, con
     out.names.push_back(uses[j].quantity);
     out.columns.push_back(std::move(vals[j]));
   }
-  // Attitude is a group: all three or none (as the recording reader wants).
-  const int att = int(std::count(out.names.begin(), out.names.end(), "roll")) +
-                  int(std::count(out.names.begin(), out.names.end(), "pitch")) +
-                  int(std::count(out.names.begin(), out.names.end(), "yaw"));
-  if (att != 0 && att != 3)
-    throw InputError(fmt::format("{}: attitude is incomplete: a mapping names roll, pitch and yaw or none of them",
-                                 map.source));
+  if (!plan.attitude_error.empty()) throw InputError(plan.attitude_error);
   return out;
+}
+
+std::string GapMessage(const std::string& file, const std::string& where, double t, double t_before, double median,
+                       const ColumnMap& map) {
+  return fmt::format("{}: {}: gap in t: {} s after {} s, where samples are {} s apart{}", file, where, t, t_before,
+                     median,
+                     map.line_column ? fmt::format("; the file holds several flight lines ({}): import one with --line",
+                                                   *map.line_column)
+                                     : std::string("; split the file at the gap"));
 }
 
 }  // namespace gradcomp

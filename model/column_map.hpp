@@ -72,4 +72,36 @@ struct ImportedTable {
 // increase or jumps (a gap of more than 1.5 median steps), a line that is not there.
 ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, const ImportOptions& opt = {});
 
+// What a mapping takes from a file, checked against the file's names (and the column
+// lengths, when known): the part of ApplyColumnMap that needs no row, shared with the
+// chunked import (model/import_stream.hpp). Throws ApplyColumnMap's InputErrors for the
+// mapping and the names; the sample rate's and the attitude's errors are kept for
+// after the row checks, where ApplyColumnMap reports them.
+struct ColumnPlan {
+  struct Use {
+    std::string quantity, col;  // gradcomp quantity, source column
+    std::size_t index = 0;      // the source column's index in the table
+    double factor = 1.0;        // to nT or deg
+  };
+  std::vector<Use> uses;  // recording order, t excluded
+  int sensors = 0;
+  std::size_t rows = 0;  // the used columns' common length (0 when no length is known)
+  bool has_t = false;    // a time column or a sample rate
+  std::optional<std::size_t> time_index;  // the time column
+  double time_factor = 1.0;
+  double fs_hz = 0;         // t = kept row / fs when there is no time column
+  std::string fs_error;     // why the sample rate cannot be used (empty: it can)
+  std::optional<std::size_t> line_index;  // the line column, with --line
+  // sensor_use[k][a]: the use holding body axis a of sensor k+1.
+  std::array<std::array<std::size_t, 3>, kMaxRecordingSensors> sensor_use{};
+  std::vector<std::string> names;  // the output columns: t (when has_t), then the uses
+  std::string attitude_error;      // roll, pitch, yaw named in part (empty: fine)
+};
+// lengths[c]: rows of table column c; empty when the columns are of one length (text).
+ColumnPlan PlanColumnMap(const ColumnTable& table, const ColumnMap& map, const ImportOptions& opt,
+                         const std::vector<std::size_t>& lengths);
+// The message for a gap in t at `where` ("line 12", "row 7").
+std::string GapMessage(const std::string& file, const std::string& where, double t, double t_before, double median,
+                       const ColumnMap& map);
+
 }  // namespace gradcomp

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <memory>
+#include <algorithm>
 
 #include "model/common.hpp"
 
@@ -145,80 +147,157 @@ CsvDialect DetectCsvDialect(std::string_view header, std::string_view first_data
   return d;
 }
 
-ColumnTable ParseCsvTable(std::string_view text, const std::string& source, const CsvDialect& requested) {
-  if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);
-  std::vector<std::pair<std::size_t, std::string_view>> lines;
-  std::size_t pos = 0, no = 0;
-  while (pos < text.size()) {
-    std::size_t nl = text.find('\n', pos);
-    if (nl == std::string_view::npos) nl = text.size();
-    std::string_view l = text.substr(pos, nl - pos);
-    pos = nl + 1;
-    ++no;
-    if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
-    if (Trim(l).empty()) continue;
-    if (lines.empty() && Trim(l).front() == '#') continue;
-    lines.emplace_back(no, l);
-  }
-  if (lines.empty()) throw InputError(fmt::format("{}: empty file: expected a header row of column names", source));
-  const CsvDialect d = DetectCsvDialect(lines[0].second, lines.size() > 1 ? lines[1].second : std::string_view(),
-                                        source, lines[0].first, requested);
-  ColumnTable t;
-  t.source = source;
-  t.names = SplitCsvLine(lines[0].second, d.separator, source, lines[0].first);
-  bool trailing_empty = false;
-  if (t.names.size() > 1 && t.names.back().empty()) {  // what spreadsheets write
-    t.names.pop_back();
-    trailing_empty = true;
-  }
-  for (std::size_t c = 0; c < t.names.size(); ++c) {
-    if (t.names[c].empty())
-      throw InputError(fmt::format("{}: line {}, column {}: empty column name in the header", source,
-                                   lines[0].first, c + 1));
-    for (std::size_t k = 0; k < c; ++k)
-      if (t.names[k] == t.names[c])
-        throw InputError(fmt::format("{}: line {}: column name '{}' appears twice (columns {} and {})", source,
-                                     lines[0].first, t.names[c], k + 1, c + 1));
-  }
-  t.columns.assign(t.names.size(), {});
-  for (std::size_t li = 1; li < lines.size(); ++li) {
-    const auto [line_no, l] = lines[li];
-    auto f = SplitCsvLine(l, d.separator, source, line_no);
-    if (trailing_empty && f.size() == t.names.size() + 1 && f.back().empty()) f.pop_back();
-    if (f.size() != t.names.size())
-      throw InputError(fmt::format("{}: line {}: {} fields, expected {} as in the header (separator {})", source,
-                                   line_no, f.size(), t.names.size(), SeparatorName(d.separator)));
-    for (std::size_t c = 0; c < f.size(); ++c) {
-      std::string s = f[c];
-      double v = std::numeric_limits<double>::quiet_NaN();
-      if (!(s.empty() || s == "nan" || s == "NaN" || s == "NAN" || s == "NA")) {
-        if (d.decimal == ',')
-          for (char& ch : s)
-            if (ch == ',') ch = '.';
-        const char* b = s.data();
-        if (*b == '+') ++b;
-        const auto res = std::from_chars(b, s.data() + s.size(), v);
-        if (res.ec != std::errc() || res.ptr != s.data() + s.size() || !std::isfinite(v))
-          throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'{}", source, line_no,
-                                       c + 1, t.names[c], f[c],
-                                       d.decimal == '.' && f[c].find(',') != std::string::npos
-                                           ? " (a decimal comma? read with --decimal ',')"
-                                           : ""));
-      }
-      t.columns[c].push_back(v);
+// One line at a time, from a string or a file: the file is never held whole.
+struct CsvTableReader::Lines {
+  std::string_view text;  // text mode
+  std::size_t pos = 0;
+  std::ifstream in;       // file mode
+  bool file = false;
+  std::string buf;
+  std::size_t no = 0;
+  bool first = true;
+  // The next line without its '\n' (and one trailing '\r'); false at the end.
+  bool Next(std::string_view& line) {
+    if (file) {
+      if (!std::getline(in, buf)) return false;
+      line = buf;
+    } else {
+      if (pos >= text.size()) return false;
+      std::size_t nl = text.find('\n', pos);
+      if (nl == std::string_view::npos) nl = text.size();
+      line = text.substr(pos, nl - pos);
+      pos = nl + 1;
     }
-    t.line_of_row.push_back(line_no);
+    ++no;
+    if (first) {  // a UTF-8 byte-order mark before the first line
+      first = false;
+      if (line.size() >= 3 && std::memcmp(line.data(), "\xEF\xBB\xBF", 3) == 0) line.remove_prefix(3);
+    }
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    return true;
   }
-  if (t.line_of_row.empty())
-    throw InputError(fmt::format("{}: no data rows after the header (line {})", source, lines[0].first));
+  // The next line that is not blank (data lines and the header).
+  bool NextNonBlank(std::string_view& line) {
+    while (Next(line))
+      if (!Trim(line).empty()) return true;
+    return false;
+  }
+};
+
+CsvTableReader::CsvTableReader(std::string_view text, const std::string& source, const CsvDialect& requested)
+    : lines_(std::make_unique<Lines>()) {
+  lines_->text = text;
+  Begin(source, requested);
+}
+
+CsvTableReader::CsvTableReader(const std::string& path, const CsvDialect& requested)
+    : lines_(std::make_unique<Lines>()) {
+  lines_->in.open(path, std::ios::binary);
+  if (!lines_->in) throw InputError(fmt::format("{}: cannot open", path));
+  lines_->file = true;
+  Begin(path, requested);
+}
+
+CsvTableReader::~CsvTableReader() = default;
+
+void CsvTableReader::Begin(const std::string& source, const CsvDialect& requested) {
+  source_ = source;
+  std::string_view l;
+  bool found = false;
+  while (lines_->NextNonBlank(l))
+    if (Trim(l).front() != '#') {  // '#' comment lines before the header
+      found = true;
+      break;
+    }
+  if (!found) throw InputError(fmt::format("{}: empty file: expected a header row of column names", source));
+  const std::string header(l);
+  header_line_ = lines_->no;
+  // The first data line decides the decimal mark; it is kept to be read as data.
+  has_pending_ = lines_->NextNonBlank(l);
+  if (has_pending_) pending_ = std::string(l), pending_no_ = lines_->no;
+  dialect_ = DetectCsvDialect(header, has_pending_ ? std::string_view(pending_) : std::string_view(), source,
+                              header_line_, requested);
+  names_ = SplitCsvLine(header, dialect_.separator, source, header_line_);
+  if (names_.size() > 1 && names_.back().empty()) {  // what spreadsheets write
+    names_.pop_back();
+    trailing_empty_ = true;
+  }
+  for (std::size_t c = 0; c < names_.size(); ++c) {
+    if (names_[c].empty())
+      throw InputError(fmt::format("{}: line {}, column {}: empty column name in the header", source, header_line_,
+                                   c + 1));
+    for (std::size_t k = 0; k < c; ++k)
+      if (names_[k] == names_[c])
+        throw InputError(fmt::format("{}: line {}: column name '{}' appears twice (columns {} and {})", source,
+                                     header_line_, names_[c], k + 1, c + 1));
+  }
+}
+
+void CsvTableReader::ParseRow(std::size_t line_no, std::string_view l, ColumnTable& t) const {
+  const CsvDialect& d = dialect_;
+  const std::string& source = source_;
+  auto f = SplitCsvLine(l, d.separator, source, line_no);
+  if (trailing_empty_ && f.size() == names_.size() + 1 && f.back().empty()) f.pop_back();
+  if (f.size() != names_.size())
+    throw InputError(fmt::format("{}: line {}: {} fields, expected {} as in the header (separator {})", source,
+                                 line_no, f.size(), names_.size(), SeparatorName(d.separator)));
+  for (std::size_t c = 0; c < f.size(); ++c) {
+    std::string s = f[c];
+    double v = std::numeric_limits<double>::quiet_NaN();
+    if (!(s.empty() || s == "nan" || s == "NaN" || s == "NAN" || s == "NA")) {
+      if (d.decimal == ',')
+        for (char& ch : s)
+          if (ch == ',') ch = '.';
+      const char* b = s.data();
+      if (*b == '+') ++b;
+      const auto res = std::from_chars(b, s.data() + s.size(), v);
+      if (res.ec != std::errc() || res.ptr != s.data() + s.size() || !std::isfinite(v))
+        throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'{}", source, line_no,
+                                     c + 1, names_[c], f[c],
+                                     d.decimal == '.' && f[c].find(',') != std::string::npos
+                                         ? " (a decimal comma? read with --decimal ',')"
+                                         : ""));
+    }
+    t.columns[c].push_back(v);
+  }
+  t.line_of_row.push_back(line_no);
+}
+
+bool CsvTableReader::Next(ColumnTable& chunk, std::size_t max_rows) {
+  chunk.source = source_;
+  chunk.names = names_;
+  chunk.columns.assign(names_.size(), {});
+  chunk.line_of_row.clear();
+  if (has_pending_) {
+    has_pending_ = false;
+    ParseRow(pending_no_, pending_, chunk);
+    pending_.clear();
+    pending_.shrink_to_fit();
+  }
+  std::string_view l;
+  while (chunk.line_of_row.size() < std::max<std::size_t>(1, max_rows) && lines_->NextNonBlank(l))
+    ParseRow(lines_->no, l, chunk);
+  rows_ += chunk.line_of_row.size();
+  if (chunk.line_of_row.empty()) {
+    if (rows_ == 0)
+      throw InputError(fmt::format("{}: no data rows after the header (line {})", source_, header_line_));
+    return false;
+  }
+  return true;
+}
+
+ColumnTable ParseCsvTable(std::string_view text, const std::string& source, const CsvDialect& requested) {
+  CsvTableReader reader(text, source, requested);
+  ColumnTable t;
+  reader.Next(t, std::numeric_limits<std::size_t>::max());
   return t;
 }
 
 ColumnTable ReadCsvTable(const std::string& path, const CsvDialect& dialect) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open", path));
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return ParseCsvTable(text, path, dialect);
+  CsvTableReader reader(path, dialect);
+  ColumnTable t;
+  reader.Next(t, std::numeric_limits<std::size_t>::max());
+  return t;
 }
 
 }  // namespace gradcomp

@@ -6,8 +6,11 @@
 // that reads the file.
 #pragma once
 
+#include <cstddef>
+#include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "model/column_table.hpp"
 
@@ -35,5 +38,39 @@ std::vector<std::string> SplitCsvLine(std::string_view line, char separator, con
 // header, an empty or duplicated header name, or no data.
 ColumnTable ReadCsvTable(const std::string& path, const CsvDialect& dialect = {});
 ColumnTable ParseCsvTable(std::string_view text, const std::string& source, const CsvDialect& dialect = {});
+
+// The same table read a chunk of rows at a time (gradcomp import): the constructor
+// reads the header (and the first data line, for the dialect) and throws as
+// ParseCsvTable does; Next parses the following rows with the same checks and
+// messages (exact line numbers), so that the file is never held whole.
+class CsvTableReader {
+ public:
+  CsvTableReader(const std::string& path, const CsvDialect& dialect = {});
+  // `text` must outlive the reader.
+  CsvTableReader(std::string_view text, const std::string& source, const CsvDialect& dialect = {});
+  ~CsvTableReader();
+  CsvTableReader(const CsvTableReader&) = delete;
+  CsvTableReader& operator=(const CsvTableReader&) = delete;
+
+  const std::vector<std::string>& names() const { return names_; }
+  // Replaces chunk's rows (names, columns, line_of_row) with the next 1..max_rows data
+  // rows; false when none is left. InputError for a bad row, or when the file has no
+  // data row at all.
+  bool Next(ColumnTable& chunk, std::size_t max_rows);
+
+ private:
+  struct Lines;
+  void Begin(const std::string& source, const CsvDialect& requested);
+  void ParseRow(std::size_t line_no, std::string_view line, ColumnTable& t) const;
+  std::unique_ptr<Lines> lines_;
+  std::string source_;
+  CsvDialect dialect_;
+  std::vector<std::string> names_;
+  bool trailing_empty_ = false;
+  std::size_t header_line_ = 0, rows_ = 0;
+  std::string pending_;
+  std::size_t pending_no_ = 0;
+  bool has_pending_ = false;
+};
 
 }  // namespace gradcomp

@@ -28,6 +28,11 @@ class Handle {
 struct VisitState {
   ColumnTable* table;
   std::string error;
+  // Header only (the chunked reader): columns are listed with their length, not
+  // read, and matrices are listed in `others`, not read.
+  bool header_only = false;
+  std::vector<std::size_t>* lengths = nullptr;
+  std::vector<Hdf5FlightReader::Layout>* layouts = nullptr;
 };
 
 void ReadDataset(hid_t file, const std::string& name, VisitState& st) {
@@ -53,6 +58,18 @@ void ReadDataset(hid_t file, const std::string& name, VisitState& st) {
     st.table->others[name] = shape + " non-numeric dataset";
     return;
   }
+  const bool is_vector = rank == 1 || (rank == 2 && (dims[0] == 1 || dims[1] == 1));
+  if (st.header_only && n != 1) {
+    if (is_vector) {
+      st.table->names.push_back(name);
+      st.lengths->push_back(static_cast<std::size_t>(n));
+      // Which dimension runs along the rows: a 1 x N dataset's second.
+      st.layouts->push_back({rank == 2 && dims[0] == 1 && dims[1] != 1 ? 1 : 0});
+    } else {
+      st.table->others[name] = shape + " matrix";
+    }
+    return;
+  }
   std::vector<double> v(static_cast<std::size_t>(n));
   if (n > 0 && H5Dread(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0) {
     st.error = fmt::format("dataset '{}': cannot be read as numbers", name);
@@ -62,8 +79,7 @@ void ReadDataset(hid_t file, const std::string& name, VisitState& st) {
     st.table->scalars[name] = v[0];
     return;
   }
-  const bool vector = rank == 1 || (rank == 2 && (dims[0] == 1 || dims[1] == 1));
-  if (!vector) {
+  if (!is_vector) {
     st.table->others[name] = shape + " matrix";
     if (rank == 2) {  // HDF5 is row-major: transpose into column-major
       ColumnTable::Matrix m;
@@ -92,26 +108,64 @@ herr_t Visit(hid_t obj, const char* name, const ObjectInfo* info, void* data) {
   return st.error.empty() ? 0 : 1;
 }
 
-}  // namespace
-
-ColumnTable ReadHdf5File(const std::string& path) {
+hid_t OpenFlightFile(const std::string& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are ours to report
   if (H5Fis_hdf5(path.c_str()) <= 0)
     throw InputError(fmt::format("{}: not an HDF5 file (or cannot be opened)", path));
-  Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
-  if (file.get() < 0) throw InputError(fmt::format("{}: cannot open as an HDF5 file", path));
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) throw InputError(fmt::format("{}: cannot open as an HDF5 file", path));
+  return file;
+}
+
+void VisitFile(hid_t file, const std::string& path, VisitState& st) {
+#if H5_VERSION_GE(1, 12, 0)
+  H5Ovisit3(file, H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
+#else
+  H5Ovisit2(file, H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
+#endif
+  if (!st.error.empty()) throw InputError(fmt::format("{}: {}", path, st.error));
+  if (st.table->names.empty() && st.table->scalars.empty())
+    throw InputError(fmt::format("{}: no numeric datasets in this HDF5 file", path));
+}
+
+}  // namespace
+
+ColumnTable ReadHdf5File(const std::string& path) {
+  Handle file(OpenFlightFile(path), H5Fclose);
   ColumnTable t;
   t.source = path;
   VisitState st{&t, {}};
-#if H5_VERSION_GE(1, 12, 0)
-  H5Ovisit3(file.get(), H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
-#else
-  H5Ovisit2(file.get(), H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
-#endif
-  if (!st.error.empty()) throw InputError(fmt::format("{}: {}", path, st.error));
-  if (t.names.empty() && t.scalars.empty())
-    throw InputError(fmt::format("{}: no numeric datasets in this HDF5 file", path));
+  VisitFile(file.get(), path, st);
   return t;
+}
+
+Hdf5FlightReader::Hdf5FlightReader(const std::string& path) : file_(OpenFlightFile(path)) {
+  header_.source = path;
+  VisitState st{&header_, {}, true, &lengths_, &layouts_};
+  try {
+    VisitFile(file_, path, st);
+  } catch (...) {
+    H5Fclose(file_);
+    throw;
+  }
+}
+
+Hdf5FlightReader::~Hdf5FlightReader() { H5Fclose(file_); }
+
+void Hdf5FlightReader::Read(std::size_t c, std::size_t first, std::size_t count, double* out) const {
+  const std::string& name = header_.names[c];
+  const Layout& lay = layouts_[c];
+  Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
+  Handle space(ds.get() >= 0 ? H5Dget_space(ds.get()) : -1, H5Sclose);
+  hsize_t start[2] = {0, 0}, n[2] = {1, 1};
+  start[lay.row_dim] = first;
+  n[lay.row_dim] = count;
+  const hsize_t m = count;
+  Handle mem(H5Screate_simple(1, &m, nullptr), H5Sclose);
+  if (count > 0 &&
+      (space.get() < 0 || H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, n, nullptr) < 0 ||
+       H5Dread(ds.get(), H5T_NATIVE_DOUBLE, mem.get(), space.get(), H5P_DEFAULT, out) < 0))
+    throw InputError(fmt::format("{}: dataset '{}': cannot be read as numbers", header_.source, name));
 }
 
 }  // namespace gradcomp

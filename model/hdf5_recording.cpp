@@ -88,6 +88,8 @@ struct Hdf5RecordingWriter::Impl {
   std::vector<H5Handle> datasets;
   H5Handle file, dcpl;
   std::size_t rows = 0;
+  std::vector<std::size_t> named;  // datasets of AppendNamedRows
+  std::size_t named_rows = 0;
   bool committed = false;
   H5Handle Create(const std::string& name) {
     const hsize_t zero = 0, unlimited = H5S_UNLIMITED;
@@ -119,6 +121,26 @@ void Hdf5RecordingWriter::AppendNamed(const std::vector<std::string>& names,
       throw InputError(fmt::format("{}: cannot write dataset {} (disk full?)", m.path, names[k]));
     m.datasets.push_back(std::move(ds));
   }
+}
+
+void Hdf5RecordingWriter::AppendNamedRows(const std::vector<std::string>& names,
+                                          const std::vector<std::vector<double>>& columns) {
+  Impl& m = *impl_;
+  // The first call creates the datasets, in the order named (as AppendNamed does).
+  if (m.named.empty())
+    for (const std::string& name : names) {
+      m.named.push_back(m.datasets.size());
+      m.datasets.push_back(m.Create(name));
+    }
+  if (names.size() != m.named.size() || columns.size() != names.size())
+    throw std::logic_error("Hdf5RecordingWriter::AppendNamedRows: other columns than the first call's");
+  const std::size_t n = columns.empty() ? 0 : columns[0].size();
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    if (columns[k].size() != n) throw std::logic_error("Hdf5RecordingWriter::AppendNamedRows: columns of different lengths");
+    if (n > 0 && !AppendValues(m.datasets[m.named[k]].get(), m.named_rows, n, columns[k].data()))
+      throw InputError(fmt::format("{}: cannot write dataset {} (disk full?)", m.path, names[k]));
+  }
+  m.named_rows += n;
 }
 
 Hdf5RecordingWriter::Hdf5RecordingWriter(const std::string& path, const Recording& header,

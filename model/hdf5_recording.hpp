@@ -41,6 +41,10 @@ class Hdf5RecordingWriter {
   void Append(const Recording& rows);
   // Whole named columns besides the header's (each name once, before Commit).
   void AppendNamed(const std::vector<std::string>& names, const std::vector<std::vector<double>>& columns);
+  // Named columns besides the header's, a group of rows at a time: the first call
+  // creates them (the datasets AppendNamed would), each later call (the same names)
+  // appends its rows (columns of one length).
+  void AppendNamedRows(const std::vector<std::string>& names, const std::vector<std::vector<double>>& columns);
   void Commit();
 
  private:

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <memory>
+#include <algorithm>
 
 #include "model/common.hpp"
 
@@ -33,65 +35,97 @@ std::vector<std::string_view> Tokens(std::string_view s) {
 
 }  // namespace
 
-ColumnTable ParseXyz(std::string_view text, const std::string& source) {
-  ColumnTable t;
-  t.source = source;
-  std::string header;        // last comment line with names
-  std::size_t header_line = 0;
-  std::vector<std::size_t> ends;  // column c spans [ends[c-1], ends[c])
-  bool in_data = false;
-  std::size_t line_no = 0, pos = 0;
-  while (pos < text.size()) {
-    std::size_t nl = text.find('\n', pos);
-    if (nl == std::string_view::npos) nl = text.size();
-    std::string_view line = text.substr(pos, nl - pos);
-    pos = nl + 1;
-    ++line_no;
+// One line at a time, from a string or a file: the file is never held whole.
+struct XyzFileReader::Lines {
+  std::string_view text;
+  std::size_t pos = 0;
+  std::ifstream in;
+  bool file = false;
+  std::string buf;
+  std::size_t no = 0;
+  bool Next(std::string_view& line) {
+    if (file) {
+      if (!std::getline(in, buf)) return false;
+      line = buf;
+    } else {
+      if (pos >= text.size()) return false;
+      std::size_t nl = text.find('\n', pos);
+      if (nl == std::string_view::npos) nl = text.size();
+      line = text.substr(pos, nl - pos);
+      pos = nl + 1;
+    }
+    ++no;
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    return true;
+  }
+};
+
+XyzFileReader::XyzFileReader(std::string_view text, const std::string& source) : lines_(std::make_unique<Lines>()) {
+  lines_->text = text;
+  source_ = source;
+}
+
+XyzFileReader::XyzFileReader(const std::string& path) : lines_(std::make_unique<Lines>()) {
+  lines_->in.open(path, std::ios::binary);
+  if (!lines_->in) throw InputError(fmt::format("{}: cannot open", path));
+  lines_->file = true;
+  source_ = path;
+}
+
+XyzFileReader::~XyzFileReader() = default;
+
+bool XyzFileReader::Next(ColumnTable& t, std::size_t max_rows) {
+  const std::string& source = source_;
+  t.source = source;
+  t.columns.assign(names_.size(), {});
+  t.line_of_row.clear();
+  std::string_view line;
+  while (t.line_of_row.size() < std::max<std::size_t>(1, max_rows) && lines_->Next(line)) {
+    const std::size_t line_no = lines_->no;
     const std::string_view trimmed = TrimWs(line);
     if (trimmed.empty()) continue;
     if (trimmed.front() == '/') {
-      if (in_data) continue;  // comments between data lines
+      if (in_data_) continue;  // comments between data lines
       const auto toks = Tokens(line.substr(line.find('/') + 1));
       if (!toks.empty()) {
-        header = std::string(line);
-        header_line = line_no;
+        header_ = std::string(line);
+        header_line_ = line_no;
       }
       continue;
     }
     if (trimmed.substr(0, 5) == "Line " || trimmed.substr(0, 4) == "Tie ") continue;
-    if (!in_data) {
-      if (header.empty())
+    if (!in_data_) {
+      if (header_.empty())
         throw InputError(fmt::format("{}: line {}: data before a header; an XYZ file names its columns in a "
                                      "'/' comment line above the data",
                                      source, line_no));
-      in_data = true;
-      header[header.find('/')] = ' ';
-      for (std::size_t i = 0; i < header.size();) {
-        while (i < header.size() && (header[i] == ' ' || header[i] == '\t')) ++i;
+      in_data_ = true;
+      header_[header_.find('/')] = ' ';
+      for (std::size_t i = 0; i < header_.size();) {
+        while (i < header_.size() && (header_[i] == ' ' || header_[i] == '\t')) ++i;
         const std::size_t b = i;
-        while (i < header.size() && header[i] != ' ' && header[i] != '\t') ++i;
+        while (i < header_.size() && header_[i] != ' ' && header_[i] != '\t') ++i;
         if (i > b) {
-          const std::string name = header.substr(b, i - b);
-          if (t.Find(name))
-            throw InputError(fmt::format("{}: line {}: column name '{}' appears twice", source, header_line, name));
-          t.names.push_back(name);
-          ends.push_back(i);
+          const std::string name = header_.substr(b, i - b);
+          if (std::find(names_.begin(), names_.end(), name) != names_.end())
+            throw InputError(fmt::format("{}: line {}: column name '{}' appears twice", source, header_line_, name));
+          names_.push_back(name);
+          ends_.push_back(i);
         }
       }
-      t.columns.assign(t.names.size(), {});
+      t.columns.assign(names_.size(), {});
     }
-    const std::size_t nc = t.names.size();
+    const std::size_t nc = names_.size();
     std::vector<std::string_view> fields = Tokens(line);
     if (fields.size() != nc) {
-      if (line.size() > ends.back() && !TrimWs(line.substr(ends.back())).empty())
+      if (line.size() > ends_.back() && !TrimWs(line.substr(ends_.back())).empty())
         throw InputError(fmt::format("{}: line {}: {} fields, and text beyond the last column ({}) of the header "
                                      "on line {}; expected {} columns",
-                                     source, line_no, fields.size(), t.names.back(), header_line, nc));
+                                     source, line_no, fields.size(), names_.back(), header_line_, nc));
       fields.clear();
       for (std::size_t c = 0; c < nc; ++c) {
-        const std::size_t b = c == 0 ? 0 : ends[c - 1];
-        fields.push_back(b < line.size() ? TrimWs(line.substr(b, ends[c] - b)) : std::string_view());
+        const std::size_t b = c == 0 ? 0 : ends_[c - 1];
+        fields.push_back(b < line.size() ? TrimWs(line.substr(b, ends_[c] - b)) : std::string_view());
       }
     }
     for (std::size_t c = 0; c < nc; ++c) {
@@ -103,24 +137,34 @@ ColumnTable ParseXyz(std::string_view text, const std::string& source) {
         const auto res = std::from_chars(b, f.data() + f.size(), v);
         if (res.ec != std::errc() || res.ptr != f.data() + f.size() || !std::isfinite(v))
           throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, '*' or nothing, got '{}'",
-                                       source, line_no, c + 1, t.names[c], f));
+                                       source, line_no, c + 1, names_[c], f));
       }
       t.columns[c].push_back(v);
     }
     t.line_of_row.push_back(line_no);
   }
-  if (header.empty())
+  t.names = names_;
+  rows_ += t.line_of_row.size();
+  if (!t.line_of_row.empty()) return true;
+  if (header_.empty())
     throw InputError(fmt::format("{}: no header: expected a '/' comment line naming the columns", source));
-  if (t.line_of_row.empty())
-    throw InputError(fmt::format("{}: no data lines after the header (line {})", source, header_line));
+  if (rows_ == 0)
+    throw InputError(fmt::format("{}: no data lines after the header (line {})", source, header_line_));
+  return false;
+}
+
+ColumnTable ParseXyz(std::string_view text, const std::string& source) {
+  XyzFileReader reader(text, source);
+  ColumnTable t;
+  reader.Next(t, std::numeric_limits<std::size_t>::max());
   return t;
 }
 
 ColumnTable ReadXyzFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open", path));
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return ParseXyz(text, path);
+  XyzFileReader reader(path);
+  ColumnTable t;
+  reader.Next(t, std::numeric_limits<std::size_t>::max());
+  return t;
 }
 
 }  // namespace gradcomp

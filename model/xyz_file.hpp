@@ -3,8 +3,11 @@
 // numbers in fixed-width, right-aligned columns; '*' or an empty field is missing.
 #pragma once
 
+#include <cstddef>
+#include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "model/column_table.hpp"
 
@@ -19,5 +22,33 @@ namespace gradcomp {
 // header or no data.
 ColumnTable ReadXyzFile(const std::string& path);
 ColumnTable ParseXyz(std::string_view text, const std::string& source);
+
+// The same file read a chunk of rows at a time (gradcomp import), with the same checks
+// and messages (exact line numbers): the file is never held whole. The names are
+// known once the first chunk is read (the header is the last comment line before
+// the data).
+class XyzFileReader {
+ public:
+  explicit XyzFileReader(const std::string& path);
+  // `text` must outlive the reader.
+  XyzFileReader(std::string_view text, const std::string& source);
+  ~XyzFileReader();
+  XyzFileReader(const XyzFileReader&) = delete;
+  XyzFileReader& operator=(const XyzFileReader&) = delete;
+
+  // Replaces chunk's rows (names, columns, line_of_row) with the next 1..max_rows data
+  // rows; false when none is left. InputError for a bad line, no header or no data.
+  bool Next(ColumnTable& chunk, std::size_t max_rows);
+  const std::vector<std::string>& names() const { return names_; }
+
+ private:
+  struct Lines;
+  std::unique_ptr<Lines> lines_;
+  std::string source_, header_;
+  std::size_t header_line_ = 0, rows_ = 0;
+  std::vector<std::string> names_;
+  std::vector<std::size_t> ends_;
+  bool in_data_ = false;
+};
 
 }  // namespace gradcomp

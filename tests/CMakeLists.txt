@@ -25,6 +25,7 @@ add_executable(gradcomp_model_tests
   model/test_xyz_file.cpp
   model/test_csv_table.cpp
   model/test_column_map.cpp
+  model/test_import_stream.cpp
   model/test_scalar_magnetometer.cpp
   model/test_read_recording.cpp
   model/test_sensor_errors.cpp

@@ -5,10 +5,10 @@
 #include <optional>
 
 #include "experiments/cli/commands.hpp"
-#include "model/hdf5_recording.hpp"
 #include "model/column_map.hpp"
 #include "model/common.hpp"
 #include "model/flight_import.hpp"
+#include "model/import_stream.hpp"
 
 namespace gradcomp::cli {
 
@@ -63,28 +63,32 @@ Runner AddImport(CLI::App& app) {
     if (dialect.decimal == ';' || dialect.decimal == '\t') throw InputError("--decimal: expected '.' or ','");
     std::optional<FlightFormat> format;
     if (!a->format.empty()) format = FlightFormatFromString(a->format);
-    const ColumnTable table = ReadFlightFile(a->file, format, dialect);
+    // A chunk of rows at a time (model/import_stream.hpp): the file's header now, its
+    // rows as they are mapped and written.
+    FlightChunkReader reader(a->file, format, dialect);
+    const ColumnTable& table = reader.header();
     ColumnMap map;
-    if (a->map.empty()) {
-      map = IdentityMap(table);
-      if (!table.Find("b1x"))
-        throw InputError(fmt::format("{}: the file has no column b1x; name a mapping with --map {} or --map "
-                                     "MAP.toml (gradcomp import --print-map NAME shows one to copy)",
-                                     a->file, fmt::join(BuiltinMapNames(), "|")));
-    } else {
-      map = LoadColumnMap(a->map);
+    try {
+      if (a->map.empty()) {
+        map = IdentityMap(table);
+        if (!table.Find("b1x"))
+          throw InputError(fmt::format("{}: the file has no column b1x; name a mapping with --map {} or --map "
+                                       "MAP.toml (gradcomp import --print-map NAME shows one to copy)",
+                                       a->file, fmt::join(BuiltinMapNames(), "|")));
+      } else {
+        map = LoadColumnMap(a->map);
+      }
+    } catch (const InputError&) {
+      reader.Drain();  // an error in the file comes first, as when it was read whole
+      throw;
     }
     ImportOptions opt;
     opt.line = a->line;
-    const ImportedTable t = ApplyColumnMap(table, map, opt);
     const std::string how = a->map.empty() ? "its own column names" : "mapping " + a->map;
     const std::string comment = fmt::format("imported by gradcomp import from {} with {}{}", a->file, how,
                                             a->line ? fmt::format(", line {}", *a->line) : std::string());
     // A .h5 / .hdf5 --out is written as an HDF5 recording (one dataset per column).
-    if (OutputRecordingFormat("", a->out) == RecordingFormat::kHdf5)
-      WriteHdf5Columns(a->out, t.names, t.columns, {"# " + comment});
-    else
-      WriteImportedCsv(a->out, t, comment);
+    const ImportSummary t = ImportFlightChunks(reader, map, opt, a->out, comment);
     fmt::print("wrote {}: {} rows, columns {} (from {}, {})\n", a->out, t.rows, fmt::join(t.names, ","), a->file,
                how);
     return 0;

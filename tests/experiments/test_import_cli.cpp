@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <string>
+#include <vector>
 
 #include "cli_support.hpp"
 #include "model/flight_import.hpp"
@@ -131,6 +132,47 @@ TEST(ImportCli, PrintMapAndBadInput) {
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "--separator")) << r.err;
   EXPECT_EQ(dir.Entries(), (std::vector<std::string>{"semi.csv"}));  // no output written
+}
+
+TEST(ImportCli, FileOfMoreRowsThanAChunkStreamsAndALateBadRowLeavesNothing) {
+  // 70000 rows: more than one chunk of 65536. t = i / 100, b1 = (i, -i, 2 i).
+  TempDir dir;
+  const std::size_t n = 70000;
+  std::string text = "t,b1x,b1y,b1z\n";
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = double(i);
+    text += fmt::format("{},{},{},{}\n", x / 100, x, -x, 2 * x);
+  }
+  test::WriteFile(dir.File("in.csv"), text);
+  auto r = RunCli(dir.path().string(), "import in.csv --out rec.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  ReadOptions o;
+  o.min_sensors = 1;
+  const Recording rec = ReadRecordingCsv(dir.File("rec.csv"), o);
+  ASSERT_EQ(rec.rows, n);
+  for (std::size_t i = 0; i < n; i += 997) {
+    const double x = double(i);
+    EXPECT_EQ(rec.t_s[i], x / 100);
+    EXPECT_EQ(rec.B(i, 0), Vec3(x, -x, 2 * x));
+  }
+  EXPECT_EQ(rec.B(n - 1, 0), Vec3(double(n - 1), -double(n - 1), 2 * double(n - 1)));
+  // Row 69000 (line 69002, in the second chunk) unreadable: exit 2, nothing written.
+  const std::string row = fmt::format("\n{},{},", 690.0, 69000.0);
+  text.replace(text.find(row) + row.size(), 1, "?");
+  test::WriteFile(dir.File("bad.csv"), text);
+  r = RunCli(dir.path().string(), "import bad.csv --out bad.csv.out.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "bad.csv: line 69002, column 3 (b1y): expected a number, got '?69000'")) << r.err;
+  r = RunCli(dir.path().string(), "import bad.csv --out bad.h5");
+  EXPECT_EQ(r.status, 2);
+  // The same file under other names: the bad row is still reported first, as when
+  // the file was read whole before the names were looked at.
+  text.replace(0, text.find('\n'), "t,X,Y,Z");
+  test::WriteFile(dir.File("named.csv"), text);
+  r = RunCli(dir.path().string(), "import named.csv --out named.out.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "named.csv: line 69002, column 3 (Y): expected a number")) << r.err;
+  EXPECT_EQ(dir.Entries(), (std::vector<std::string>{"bad.csv", "in.csv", "named.csv", "rec.csv"}));
 }
 
 }  // namespace
