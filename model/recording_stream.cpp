@@ -41,19 +41,51 @@ void ClearRows(Recording& r) {
   r.skipped.clear();
 }
 
+// Bytes a read of a mapped file's rows takes at a time (RecordingStream::Impl::map):
+// small enough to stay in the caches between the read and the parse.
+constexpr std::size_t kReadBlock = std::size_t(1) << 20;
+
+// Exactly n bytes of the file at offset into p; InputError when they cannot be read (a
+// file that shrank while read, as a mapping would fail on).
+void ReadAt(int fd, const std::string& path, std::size_t offset, char* p, std::size_t n) {
+  for (std::size_t got = 0; got < n;) {
+    const ssize_t r = ::pread(fd, p + got, n - got, static_cast<off_t>(offset + got));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0)
+      throw InputError(fmt::format("{}: cannot read: {}", path,
+                                   r < 0 ? std::strerror(errno) : "the file became shorter while it was read"));
+    got += static_cast<std::size_t>(r);
+  }
+}
+
+// The '\n' in text: one memchr a line (std::count's vector loop widens every byte to a
+// 64-bit count, several times slower for lines of hundreds of bytes).
+std::size_t LineEnds(std::string_view text) {
+  std::size_t n = 0;
+  for (const char *p = text.data(), *end = p + text.size();; ++p, ++n) {
+    p = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+    if (!p) return n;
+  }
+}
+
 // One chunk of the text: whole lines [begin, end) of the data, its first row and the
 // line number before its first line.
 struct Piece {
   std::size_t begin = 0, end = 0, first_row = 0, line_before = 0, chunk = 0;
-  std::size_t rows = 0;  // the data rows among its lines (CSV)
+  std::size_t rows = 0;   // the data rows among its lines (CSV)
+  std::size_t lines = 0;  // its lines, blank ones too (CSV)
 };
 
 }  // namespace
 
 struct RecordingStream::Impl {
   std::string path;
+  // A regular file is mapped for its comments and header only (their few pages): its
+  // rows are read with pread() through small buffers used again and again, as a first
+  // touch of each mapped page costs a page fault, several times what copying it costs.
   void* map = nullptr;
   std::size_t map_size = 0;
+  int fd = -1;  // the mapped file, open for those reads
   std::string owned;  // the whole text when not mapped, or the normalised dialect
   std::optional<CsvRecordingParser> parser;
   std::optional<Hdf5RecordingFile> h5;  // an HDF5 recording: parser reads its header_text
@@ -62,6 +94,7 @@ struct RecordingStream::Impl {
   bool used = false;
   ~Impl() {
     if (map) ::munmap(map, map_size);
+    if (fd >= 0) ::close(fd);
   }
 };
 
@@ -97,10 +130,10 @@ RecordingStream::RecordingStream(const std::string& path, const ReadOptions& opt
     if (p != MAP_FAILED) {
       m.map = p;
       m.map_size = static_cast<std::size_t>(st.st_size);
-      ::madvise(p, m.map_size, MADV_SEQUENTIAL);
+      m.fd = fd;
     }
   }
-  ::close(fd);
+  if (m.fd < 0) ::close(fd);
   std::string_view text;
   if (m.map) {
     text = std::string_view(static_cast<const char*>(m.map), m.map_size);
@@ -112,7 +145,10 @@ RecordingStream::RecordingStream(const std::string& path, const ReadOptions& opt
   if (!normalized.empty()) {
     m.owned = std::move(normalized);
     text = m.owned;
-    if (m.map) ::munmap(m.map, m.map_size), m.map = nullptr;
+    if (m.map) {
+      ::munmap(m.map, m.map_size), m.map = nullptr;
+      ::close(m.fd), m.fd = -1;
+    }
   }
   m.parser.emplace(text, path, opt);
 }
@@ -206,7 +242,17 @@ std::size_t RecordingStream::ForEachChunk(
     if (total == 0) throw InputError(fmt::format("{}: no rows (its datasets are empty)", m.path));
     return total;
   }
-  std::size_t pos = 0, row = 0, line = parser.header_line_no(), chunk = 0, released = 0;
+  std::size_t pos = 0, row = 0, line = parser.header_line_no(), chunk = 0;
+  // A mapped file's data is read with pread() (Impl::map): by the scan through its own
+  // buffer, and by each parsing thread through its own, whole lines at a time. Text in
+  // memory (a pipe, a dialect rewritten) is its own buffer.
+  const bool from_file = m.map != nullptr && !data.empty();
+  const std::size_t data_offset = from_file ? static_cast<std::size_t>(base - static_cast<const char*>(m.map)) : 0;
+  const std::size_t block = from_file ? std::min(kReadBlock, data.size()) : 0;
+  std::vector<char> scan_buffer(block);
+  std::vector<std::vector<char>> read_buffers(from_file ? threads : 0, std::vector<char>(block));
+  const char* scan_at = from_file ? scan_buffer.data() : base;  // the data from scan_from on
+  std::size_t scan_from = 0, scan_size = from_file ? 0 : data.size();
   // The next group of up to `threads` chunks: a scan for line ends, which runs beside
   // the parsing of the group before.
   const auto scan_group = [&] {
@@ -217,21 +263,66 @@ std::size_t RecordingStream::ForEachChunk(
       pc.begin = pos, pc.first_row = row, pc.line_before = line, pc.chunk = chunk;
       std::size_t got = 0;
       while (got < want && pos < data.size()) {
-        const char* start = base + pos;
-        const void* nl = std::memchr(start, '\n', data.size() - pos);
-        const std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - start) : data.size() - pos;
-        if (!BlankLine(start, start + len)) ++got;
-        pos += std::min(len + 1, data.size() - pos);
+        // One line, in the pieces of it the buffer holds in turn (its blanks across them).
+        bool blank = true;
+        while (true) {
+          if (pos == scan_from + scan_size) {  // (only from the file)
+            scan_from = pos, scan_size = std::min(block, data.size() - pos);
+            ReadAt(m.fd, m.path, data_offset + pos, scan_buffer.data(), scan_size);
+          }
+          const char* start = scan_at + (pos - scan_from);
+          const std::size_t left = scan_size - (pos - scan_from);
+          const void* nl = std::memchr(start, '\n', left);
+          const std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - start) : left;
+          blank = blank && BlankLine(start, start + len);
+          pos += len;
+          if (nl) {
+            ++pos;
+            break;
+          }
+          if (pos == data.size()) break;  // the last line, without a line end
+        }
+        if (!blank) ++got;
         ++line;
       }
       if (got == 0) break;  // blank lines at the end
       pc.end = pos;
       pc.rows = got;
+      pc.lines = line - pc.line_before;
       row += got;
       ++chunk;
       pieces.push_back(pc);
     }
     return pieces;
+  };
+  // A chunk's lines from the file into out: the buffer's whole lines parsed at a time,
+  // the part of a line at its end carried over to the next read (the buffer doubled for
+  // a line longer than it).
+  const auto parse_from_file = [&](const Piece& pc, std::vector<char>& buffer, Recording& out) {
+    std::size_t at = pc.begin, carry = 0, line_before = pc.line_before;
+    while (at < pc.end) {
+      if (carry == buffer.size()) buffer.resize(2 * buffer.size());
+      const std::size_t n = std::min(buffer.size() - carry, pc.end - at);
+      ReadAt(m.fd, m.path, data_offset + at, buffer.data() + carry, n);
+      at += n;
+      const std::size_t have = carry + n;
+      std::size_t cut = have;  // the chunk's end is a line's
+      if (at < pc.end) {
+        const void* nl = ::memrchr(buffer.data(), '\n', have);
+        cut = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - buffer.data()) + 1 : 0;
+      }
+      if (cut > 0) {
+        const std::string_view lines(buffer.data(), cut);
+        // The chunk's rows not yet parsed: the reserve made once for the whole chunk.
+        const std::size_t done = out.rows + out.skipped_rows;
+        parser.ParseRows(lines, line_before, out, pc.rows - std::min(pc.rows, done));
+        // Without blank lines in the chunk every line was a row, kept or skipped: the
+        // lines need no count.
+        line_before += pc.lines == pc.rows ? out.rows + out.skipped_rows - done : LineEnds(lines);
+        std::memmove(buffer.data(), buffer.data() + cut, have - cut);
+      }
+      carry = have - cut;
+    }
   };
   std::vector<Piece> group = scan_group();
   while (!group.empty()) {
@@ -245,16 +336,12 @@ std::size_t RecordingStream::ForEachChunk(
       Recording& out = buffers[i];
       ClearRows(out);
       const Piece& pc = group[i];
-      parser.ParseRows(data.substr(pc.begin, pc.end - pc.begin), pc.line_before, out, pc.rows);
+      if (from_file)
+        parse_from_file(pc, read_buffers[i], out);
+      else
+        parser.ParseRows(data.substr(pc.begin, pc.end - pc.begin), pc.line_before, out, pc.rows);
       consume(pc.chunk, pc.first_row, out);
     });
-    if (m.map) {  // release the pages parsed so far: the resident memory stays a few chunks
-      const auto offset = static_cast<std::size_t>(base - static_cast<const char*>(m.map)) + group.back().end;
-      const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
-      const std::size_t done = offset / page * page;
-      if (done > released) ::madvise(static_cast<char*>(m.map) + released, done - released, MADV_DONTNEED);
-      released = std::max(released, done);
-    }
     group = std::move(next);
   }
   if (row == 0)

@@ -29,9 +29,10 @@ struct StreamOptions {
 class RecordingStream {
  public:
   // Opens the recording and reads its comments and header (InputError as
-  // ReadRecordingCsv). A regular file is mapped and its pages released behind the
-  // reader; a spreadsheet dialect is first rewritten in memory (NormalizeRecordingDialect),
-  // as is any file that cannot be mapped (a pipe): those are held whole.
+  // ReadRecordingCsv). A regular file's rows are read with pread() through a few
+  // buffers of 1 MiB, used again and again (its comments and header through a mapping);
+  // a spreadsheet dialect is first rewritten in memory (NormalizeRecordingDialect), as is
+  // any file that cannot be mapped (a pipe): those are held whole.
   RecordingStream(const std::string& path, const ReadOptions& opt = {});
   ~RecordingStream();
   RecordingStream(const RecordingStream&) = delete;

@@ -169,6 +169,82 @@ TEST(RecordingStream, FirstBadRowInFileOrderWinsAcrossThreads) {
   }
 }
 
+// A file of several of the reader's reads (a regular file is read 1 MiB at a time):
+// CRLF line ends, rows with up to 3999 trailing blanks, blank lines of up to 5000 spaces,
+// a line longer than a read (an unknown column's value) and no line end after the last
+// row, so that the reads end inside lines of every kind; the rows, lines and line numbers
+// of the whole-file reader.
+std::string LongLinesText(std::size_t rows, std::size_t bad_row, bool blank_lines = true) {
+  Rng rng(9);
+  std::string t = "# a comment\r\nt,note";
+  for (const auto& c : RequiredColumns()) t += "," + c;
+  t += "\r\n";
+  for (std::size_t r = 0; r < rows; ++r) {
+    t += fmt::format("{},{}", static_cast<double>(r) * 0.01, r == rows / 2 ? std::string(3 << 19, 'x') : "n");
+    for (int c = 0; c < 12; ++c) t += r == bad_row && c == 11 ? ",x1" : fmt::format(",{:.17g}", rng.Uniform(-5e4, 5e4));
+    t += std::string(r * 7919 % 4000, ' ');  // trailing blanks, most of the text: reads end inside them
+    if (r + 1 == rows) break;
+    t += "\r\n";
+    if (blank_lines && r % 13 == 5) t += std::string(r % 5000, ' ') + "\r\n";
+  }
+  return t;
+}
+
+TEST(RecordingStream, LinesAcrossTheReadsOfTheFileAreReadWhole) {
+  TempDir dir;
+  const std::size_t rows = 1500;
+  const std::string text = LongLinesText(rows, rows);
+  ASSERT_GT(text.size(), std::size_t{3} << 20);
+  const std::string path = Write(dir, "long.csv", text);
+  ReadOptions keep;
+  keep.keep_lines = true;
+  const Recording whole = ReadRecordingCsv(path, keep);
+  ASSERT_EQ(whole.rows, rows);
+  const Recording chunked = ReadRecordingChunked(path, keep);
+  EXPECT_EQ(chunked.rows, rows);
+  EXPECT_TRUE(SameBitsStream(chunked.b_nT, whole.b_nT));
+  EXPECT_TRUE(SameBitsStream(chunked.t_s, whole.t_s));
+  EXPECT_TRUE(chunked.lines == whole.lines);
+  for (const std::size_t chunk : {std::size_t{400}, std::size_t{1499}})
+    for (const int threads : {1, 3}) {
+      SCOPED_TRACE(fmt::format("chunk {} threads {}", chunk, threads));
+      const Collected c = Stream(path, chunk, 0, threads);
+      EXPECT_EQ(c.rows, rows);
+      EXPECT_TRUE(SameBitsStream(c.b_nT, whole.b_nT));
+      EXPECT_TRUE(SameBitsStream(c.t_s, whole.t_s));
+    }
+  // A bad value in the last row: its line, counted here, named by both readers (with
+  // blank lines and without: the reader counts the lines of chunks without blank ones
+  // by their rows).
+  for (const bool blank_lines : {true, false}) {
+    const std::string bad = LongLinesText(rows, rows - 1, blank_lines);
+    const std::string bad_path = Write(dir, "bad_long.csv", bad);
+    std::size_t line_no = 1;
+    const std::size_t last_line_end = bad.rfind('\n');
+    for (std::size_t i = 0; i < last_line_end; ++i) line_no += bad[i] == '\n';
+    ++line_no;
+    const std::string expected = fmt::format("line {}, column 14 (b4z): expected a number, got 'x1 ", line_no);
+    try {
+      (void)ReadRecordingCsv(bad_path);
+      ADD_FAILURE() << "whole reader accepted a bad row";
+    } catch (const InputError& e) {
+      EXPECT_TRUE(Contains(e.what(), expected)) << e.what();
+    }
+    for (const std::size_t chunk : {std::size_t{400}, rows})
+      for (const int threads : {1, 2}) {
+        RecordingStream stream(bad_path);
+        StreamOptions so;
+        so.chunk_rows = chunk, so.threads = threads;
+        try {
+          stream.ForEachChunk(so, [](std::size_t, std::size_t, const Recording&) {});
+          ADD_FAILURE() << "stream accepted a bad row";
+        } catch (const InputError& e) {
+          EXPECT_TRUE(Contains(e.what(), expected)) << e.what();
+        }
+      }
+  }
+}
+
 TEST(RecordingStream, NoDataRowsIsAnInputError) {
   TempDir dir;
   const std::string path = Write(dir, "empty.csv", "b1x,b1y,b1z,b2x,b2y,b2z,b3x,b3y,b3z,b4x,b4y,b4z\n\n \n");
