@@ -14,6 +14,7 @@
 #include "model/atomic_file.hpp"
 #include "experiments/config/config.hpp"
 #include "model/gradiometer.hpp"
+#include "model/hdf5_recording.hpp"
 #include "model/flight_import.hpp"
 #include "model/recording.hpp"
 #include "model/recording_stream.hpp"
@@ -45,7 +46,7 @@ Runner AddCompensate(CLI::App& app) {
   sub->add_option("--map", a->map,
                   "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
   sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate")->required();
-  sub->add_option("--out", a->out, "Compensated CSV to write")->required();
+  sub->add_option("--out", a->out, "Compensated CSV to write, or an HDF5 recording for a .h5/.hdf5 name")->required();
   sub->add_option("--array", a->array,
                   "TOML file with the recording's [array] table: refused unless it is the coefficients' array "
                   "(the recording's '# array positions_m' comment, which simulate writes, is checked too)");
@@ -75,6 +76,10 @@ Runner AddCompensate(CLI::App& app) {
       }
     };
     if (!model.UsesGradiometer()) {
+      if (OutputRecordingFormat("", a->out) == RecordingFormat::kHdf5)
+        throw InputError(fmt::format("--out {}: model '{}' writes a CSV (every input line and its columns); an HDF5 "
+                                     "output is for the gradiometer's models",
+                                     a->out, model.Name()));
       // A model with its own data appends its own columns (CompensationColumns):
       // tolles-lawson f_tl_nT = A coef on the unfiltered design of the whole recording and
       // f_c_nT = f_nT - f_tl_nT; array-coefficients the fitted tensor of the compensated
@@ -112,11 +117,14 @@ Runner AddCompensate(CLI::App& app) {
     } catch (const InputError& e) {
       throw InputError(fmt::format("{}: key \"positions_m\": {}", a->coeffs, e.what()));
     }
+    // A .h5/.hdf5 --out is an HDF5 recording: the input's columns under gradcomp's names
+    // as read, then the 18 tensor columns; a CSV keeps every input line as written.
+    const bool hdf5_out = OutputRecordingFormat("", a->out) == RecordingFormat::kHdf5;
     ReadOptions ro;
-    ro.keep_lines = true;
-    // The before/after figures' gref_* and what the model reads (t for eddy terms); every
-    // input column is kept as written.
-    ro.columns = kColumnsGref | model.RecordingColumns(Mode::kReference);
+    ro.keep_lines = !hdf5_out;
+    // The before/after figures' gref_* and what the model reads (t for eddy terms); for
+    // HDF5 every group, carried to the output.
+    ro.columns = hdf5_out ? kAllColumnGroups : kColumnsGref | model.RecordingColumns(Mode::kReference);
     ro.skip_bad_rows = a->skip_bad_rows;
     std::vector<std::string> added;
     for (const char* s : kTensorSuffix) added.push_back(std::string("g") + s);
@@ -140,11 +148,18 @@ Runner AddCompensate(CLI::App& app) {
     // One chunk's output lines, and its ||G_m - G_ref||_2, ||G^ - G_ref||_2 per row.
     struct Part {
       fmt::memory_buffer text;
+      Recording rows;                            // HDF5: the chunk's rows as read
+      std::vector<std::vector<double>> tensors;  // HDF5: gxx ... gm_zz, a column each
       std::vector<double> before, after;
       double b1_squares_nT2 = 0;  // sum of |B_1|^2, for the recording's field level
     };
     const auto compensate_rows = [&](const Recording& rec, std::size_t row0, Part& part) {
       auto it = fmt::appender(part.text);
+      if (hdf5_out) {
+        part.rows = rec;
+        part.tensors.assign(18, {});
+        for (auto& col : part.tensors) col.reserve(rec.rows);
+      }
       std::size_t bytes = 0;  // the lines and 18 numbers of at most 24 characters each
       for (const std::string& line : rec.lines) bytes += line.size() + 18 * 25 + 1;
       part.text.reserve(bytes);
@@ -161,6 +176,13 @@ Runner AddCompensate(CLI::App& app) {
           part.before.push_back(SpectralNorm(gm - rec.Gref(s)));
           part.after.push_back(SpectralNorm(g - rec.Gref(s)));
         }
+        if (hdf5_out) {
+          for (int k = 0; k < 9; ++k) {
+            part.tensors[static_cast<std::size_t>(k)].push_back(g(k / 3, k % 3));
+            part.tensors[static_cast<std::size_t>(9 + k)].push_back(gm(k / 3, k % 3));
+          }
+          continue;
+        }
         const std::string& line = rec.lines[s];
         part.text.append(line.data(), line.data() + line.size());
         for (int r = 0; r < 3; ++r)
@@ -172,18 +194,27 @@ Runner AddCompensate(CLI::App& app) {
     };
     // Written as it comes, in file order; committed only after the last row, so a bad
     // row anywhere leaves no output.
-    AtomicOutputFile file(a->out);
-    {
+    std::optional<AtomicOutputFile> file;
+    std::optional<Hdf5RecordingWriter> h5;
+    if (hdf5_out) {
+      h5.emplace(a->out, header);
+    } else {
+      file.emplace(a->out);
       fmt::memory_buffer head;
       CopyComments(header, head);
       fmt::format_to(fmt::appender(head), "{},{}\n", header.header_line, fmt::join(added, ","));
-      file.Write(std::string_view(head.data(), head.size()));
+      file->Write(std::string_view(head.data(), head.size()));
     }
     double before = 0, after = 0;  // sums of ||G_m - G_ref||_2 and ||G^ - G_ref||_2 (nT/m), in row order
     double b1_squares_nT2 = 0;
     std::size_t rows = 0;
     const auto emit = [&](const Part& part) {
-      file.Write(std::string_view(part.text.data(), part.text.size()));
+      if (h5) {
+        h5->Append(part.rows);
+        h5->AppendNamedRows(added, part.tensors);
+      } else {
+        file->Write(std::string_view(part.text.data(), part.text.size()));
+      }
       for (double v : part.before) before += v;
       for (double v : part.after) after += v;
       b1_squares_nT2 += part.b1_squares_nT2;
@@ -202,7 +233,8 @@ Runner AddCompensate(CLI::App& app) {
       emit(part);
       rows = whole->rows;
     }
-    file.Commit();
+    if (h5) h5->Commit();
+    else file->Commit();
     RecordingFieldLevels levels;
     levels.sensor1_rms_nT = rows > 0 ? std::sqrt(b1_squares_nT2 / static_cast<double>(rows)) : 0.0;
     levels.f_rms_nT = std::nan("");

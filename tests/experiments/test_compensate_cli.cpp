@@ -6,12 +6,14 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 
 #include "cli_support.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/results/coefficients_io.hpp"
+#include "model/hdf5_recording.hpp"
 #include "model/recording.hpp"
 #include "test_support.hpp"
 
@@ -130,6 +132,66 @@ TEST_F(CompensateCli, ArrayMismatchIsRefusedNamingBoth) {
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_TRUE(Contains(r.err, "short.csv: line 2")) << r.err;
   EXPECT_TRUE(Contains(r.err, "5 numbers instead of 3 per sensor")) << r.err;
+}
+
+// An HDF5 --out: the input's columns as read, then the 18 tensor columns with the
+// values the CSV output prints (shortest round trip: the same doubles), and the
+// reference-mode compensation of a noise-free recording is its gref_* (the truth of the
+// simulation) to rounding; a model with its own columns refuses it.
+TEST_F(CompensateCli, Hdf5OutputHoldsTheRecordingAndTheTensors) {
+  ASSERT_EQ(RunCli(Cwd(), "calibrate rec.csv --array " + kLv + " --mode reference --estimator lls --out c.json").status,
+            0);
+  ASSERT_EQ(RunCli(Cwd(), "compensate rec.csv --coeffs c.json --out comp.csv").status, 0);
+  std::string out;
+  ASSERT_EQ(RunCli(Cwd(), "compensate rec.csv --coeffs c.json --out comp.h5", &out).status, 0);
+  EXPECT_TRUE(Contains(out, "wrote comp.h5")) << out;
+  const Recording in = ReadRecordingCsv(dir.File("rec.csv"));
+  const Recording csv = ReadRecordingCsv(dir.File("comp.csv"), [] {
+    ReadOptions o;
+    o.keep_lines = true;
+    return o;
+  }());
+  const Hdf5RecordingFile h5(dir.File("comp.h5"));
+  ASSERT_EQ(h5.rows(), in.rows);
+  const std::vector<std::string>& names = h5.names();
+  ASSERT_GE(names.size(), 18u);
+  EXPECT_EQ(names[names.size() - 18], "gxx");
+  EXPECT_EQ(names.back(), "gm_zz");
+  const auto column = [&](const std::string& name) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    EXPECT_NE(it, names.end()) << name;
+    std::vector<double> v(h5.rows());
+    if (it != names.end()) h5.Read(static_cast<std::size_t>(it - names.begin()), 0, v.size(), v.data());
+    return v;
+  };
+  const std::vector<double> b2y = column("b2y");
+  for (std::size_t s = 0; s < in.rows; ++s) EXPECT_EQ(b2y[s], in.B(s, 1)[1]);
+  // The CSV's added fields: the last 18 of each line.
+  const std::vector<std::string> header = [&] {
+    std::vector<std::string> f;
+    std::stringstream ss(csv.header_line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    return f;
+  }();
+  const std::size_t gxx_at = header.size() - 18;
+  ASSERT_EQ(header[gxx_at], "gxx");
+  for (std::size_t k = 0; k < 18; ++k) {
+    const std::vector<double> v = column(header[gxx_at + k]);
+    for (std::size_t s = 0; s < csv.rows; ++s) {
+      std::vector<std::string> f;
+      std::stringstream ss(csv.lines[s]);
+      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+      ASSERT_EQ(f.size(), header.size());
+      EXPECT_EQ(v[s], std::stod(f[gxx_at + k])) << header[gxx_at + k] << " row " << s;
+    }
+  }
+  const std::vector<double> gxy = column("gxy"), gref_xy = column("gref_xy");
+  for (std::size_t s = 0; s < in.rows; ++s) EXPECT_NEAR(gxy[s], gref_xy[s], 1e-6) << s;
+  ASSERT_EQ(RunCli(Cwd(), "calibrate rec.csv --model array-coefficients --estimator lls --out ac.json").status, 0);
+  const auto ac = RunCli(Cwd(), "compensate rec.csv --coeffs ac.json --out ac.h5");
+  EXPECT_EQ(ac.status, 2);
+  EXPECT_TRUE(Contains(ac.err, "HDF5 output is for the gradiometer's models")) << ac.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("ac.h5")));
 }
 
 }  // namespace
