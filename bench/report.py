@@ -139,6 +139,7 @@ def report(ctx, runs, bigo, rms, e2e, machine):
         ("`gradcomp calibrate --estimator lls --mode reference` from HDF5", "calibrate_hdf5_reference_s",
          "hdf5_bytes", 0.15),
         ("`gradcomp compensate` (CSV in, CSV out)", "compensate_s", "bytes", 1.0),
+        ("`gradcomp compensate` (HDF5 in, HDF5 out)", "compensate_hdf5_s", "hdf5_bytes", 1.0),
         ("`gradcomp simulate` to CSV", "simulate_s", "bytes", 2.0),
     )
     for label, key, size_key, goal in e2e_targets if e2e else ():
@@ -205,6 +206,10 @@ def report(ctx, runs, bigo, rms, e2e, machine):
             t = e2e["compensate_s"]
             w(f"| gradcomp compensate, {rows} rows, process end to end | {t:.2f} s | "
               f"{fmt_rate(e2e.get('bytes', 0) / t, 'B/s')} | {fmt_rate(rows / t, '/s')} |")
+        if e2e.get("compensate_hdf5_s"):
+            t = sorted(e2e["compensate_hdf5_s"])[len(e2e["compensate_hdf5_s"]) // 2]
+            w(f"| gradcomp compensate, HDF5 in and out, {rows} rows, process end to end | {t:.2f} s | "
+              f"{fmt_rate(e2e.get('hdf5_bytes', 0) / t, 'B/s')} | {fmt_rate(rows / t, '/s')} |")
         if e2e.get("simulate_hdf5_s"):
             t = e2e["simulate_hdf5_s"]
             w(f"| gradcomp simulate --format hdf5, {rows} rows | {t:.2f} s | "

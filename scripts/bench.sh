@@ -3,7 +3,8 @@
 # and writes results/bench/:
 #   bench.json    Google Benchmark's JSON output
 #   e2e.json      `gradcomp simulate`, `calibrate` (from CSV and from HDF5) and
-#                 `compensate` end to end on a 10^6-row recording, with peak memory
+#                 `compensate` (CSV, and HDF5 in and out) end to end on a 10^6-row
+#                 recording, with peak memory
 #   machine.json  where it ran
 #   bench.md      the Markdown table (also copied into bench/README.md and docs/benchmarks.md)
 # Options: BENCH_FILTER=REGEX runs only matching benchmarks; BENCH_E2E_ROWS=N changes
@@ -69,24 +70,35 @@ if [[ "${BENCH_SKIP_E2E:-0}" != "1" ]]; then
   rm -f "$tmp/comp.csv"
   read -r comp_s comp_rss < <(run_timed "$gradcomp" compensate "$tmp/rec.csv" --coeffs "$tmp/coefficients.json" \
     --out "$tmp/comp.csv")
+  # compensate with HDF5 in and out: no text to parse or to format (the coefficients of
+  # the last calibration, from the HDF5 recording).
+  comp_h5=() comp_h5_rss=()
+  for _ in 1 2 3; do
+    rm -f "$tmp/comp.h5"
+    read -r s m < <(run_timed "$gradcomp" compensate "$tmp/rec.h5" --coeffs "$tmp/coefficients.json" --out "$tmp/comp.h5")
+    comp_h5+=("$s"); comp_h5_rss+=("$m")
+  done
+  rm -f "$tmp/comp.h5" "$tmp/comp.csv"
   echo "bench.sh: simulate $rows rows: CSV ${sim_s} s (${sim_rss} KiB), HDF5 ${sim_h5_s} s (${sim_h5_rss} KiB)"
   echo "bench.sh: calibrate $rows rows (lls, reference) from CSV: ${ref[*]} s (${ref_rss[*]} KiB); constraint: ${con[*]} s"
   echo "bench.sh: calibrate $rows rows (lls, reference) from HDF5: ${h5[*]} s (${h5_rss[*]} KiB)"
-  echo "bench.sh: compensate $rows rows: ${comp_s} s (${comp_rss} KiB)"
+  echo "bench.sh: compensate $rows rows: ${comp_s} s (${comp_rss} KiB); HDF5 in and out: ${comp_h5[*]} s (${comp_h5_rss[*]} KiB)"
   python3 - "$e2e_json" "$rows" "$bytes" "$sim_s" "${ref[*]}" "${con[*]}" "$h5_bytes" "${h5[*]}" "$sim_h5_s" \
-    "$comp_s" "${ref_rss[*]}" "${h5_rss[*]}" "$comp_rss" "$sim_rss" "${startup[*]}" <<'EOF'
+    "$comp_s" "${ref_rss[*]}" "${h5_rss[*]}" "$comp_rss" "$sim_rss" "${startup[*]}" "${comp_h5[*]}" \
+    "${comp_h5_rss[*]}" <<'EOF'
 import json, sys
 (path, rows, size, sim, ref, con, h5_size, h5, sim_h5, comp, ref_rss, h5_rss, comp_rss, sim_rss,
- startup) = sys.argv[1:]
+ startup, comp_h5, comp_h5_rss) = sys.argv[1:]
 floats = lambda s: [float(x) for x in s.split()]
 json.dump({"rows": int(rows), "bytes": int(size), "simulate_s": float(sim),
            "calibrate_reference_s": floats(ref),
            "calibrate_constraint_s": floats(con),
            "hdf5_bytes": int(h5_size), "simulate_hdf5_s": float(sim_h5),
            "calibrate_hdf5_reference_s": floats(h5),
-           "compensate_s": float(comp), "startup_s": floats(startup),
+           "compensate_s": float(comp), "compensate_hdf5_s": floats(comp_h5), "startup_s": floats(startup),
            "peak_rss_kib": {"calibrate_csv": max(floats(ref_rss)), "calibrate_hdf5": max(floats(h5_rss)),
-                            "compensate": float(comp_rss), "simulate": float(sim_rss)},
+                            "compensate": float(comp_rss), "compensate_hdf5": max(floats(comp_h5_rss)),
+                            "simulate": float(sim_rss)},
            "page_cache": "warm (the file was just written)"}, open(path, "w"), indent=1)
 EOF
 else
