@@ -1,4 +1,5 @@
 #include "model/csv_table.hpp"
+#include "model/line_reader.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -147,35 +148,9 @@ CsvDialect DetectCsvDialect(std::string_view header, std::string_view first_data
   return d;
 }
 
-// One line at a time, from a string or a file: the file is never held whole.
-struct CsvTableReader::Lines {
-  std::string_view text;  // text mode
-  std::size_t pos = 0;
-  std::ifstream in;       // file mode
-  bool file = false;
-  std::string buf;
-  std::size_t no = 0;
-  bool first = true;
-  // The next line without its '\n' (and one trailing '\r'); false at the end.
-  bool Next(std::string_view& line) {
-    if (file) {
-      if (!std::getline(in, buf)) return false;
-      line = buf;
-    } else {
-      if (pos >= text.size()) return false;
-      std::size_t nl = text.find('\n', pos);
-      if (nl == std::string_view::npos) nl = text.size();
-      line = text.substr(pos, nl - pos);
-      pos = nl + 1;
-    }
-    ++no;
-    if (first) {  // a UTF-8 byte-order mark before the first line
-      first = false;
-      if (line.size() >= 3 && std::memcmp(line.data(), "\xEF\xBB\xBF", 3) == 0) line.remove_prefix(3);
-    }
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    return true;
-  }
+// The lines of the table (model/line_reader.hpp), a byte-order mark dropped.
+struct CsvTableReader::Lines : LineReader {
+  using LineReader::LineReader;
   // The next line that is not blank (data lines and the header).
   bool NextNonBlank(std::string_view& line) {
     while (Next(line))
@@ -185,16 +160,12 @@ struct CsvTableReader::Lines {
 };
 
 CsvTableReader::CsvTableReader(std::string_view text, const std::string& source, const CsvDialect& requested)
-    : lines_(std::make_unique<Lines>()) {
-  lines_->text = text;
+    : lines_(std::make_unique<Lines>(text, true)) {
   Begin(source, requested);
 }
 
 CsvTableReader::CsvTableReader(const std::string& path, const CsvDialect& requested)
-    : lines_(std::make_unique<Lines>()) {
-  lines_->in.open(path, std::ios::binary);
-  if (!lines_->in) throw InputError(fmt::format("{}: cannot open", path));
-  lines_->file = true;
+    : lines_(std::make_unique<Lines>(path, true)) {
   Begin(path, requested);
 }
 
@@ -211,10 +182,10 @@ void CsvTableReader::Begin(const std::string& source, const CsvDialect& requeste
     }
   if (!found) throw InputError(fmt::format("{}: empty file: expected a header row of column names", source));
   const std::string header(l);
-  header_line_ = lines_->no;
+  header_line_ = lines_->line_no();
   // The first data line decides the decimal mark; it is kept to be read as data.
   has_pending_ = lines_->NextNonBlank(l);
-  if (has_pending_) pending_ = std::string(l), pending_no_ = lines_->no;
+  if (has_pending_) pending_ = std::string(l), pending_no_ = lines_->line_no();
   dialect_ = DetectCsvDialect(header, has_pending_ ? std::string_view(pending_) : std::string_view(), source,
                               header_line_, requested);
   names_ = SplitCsvLine(header, dialect_.separator, source, header_line_);
@@ -276,7 +247,7 @@ bool CsvTableReader::Next(ColumnTable& chunk, std::size_t max_rows) {
   }
   std::string_view l;
   while (chunk.line_of_row.size() < std::max<std::size_t>(1, max_rows) && lines_->NextNonBlank(l))
-    ParseRow(lines_->no, l, chunk);
+    ParseRow(lines_->line_no(), l, chunk);
   rows_ += chunk.line_of_row.size();
   if (chunk.line_of_row.empty()) {
     if (rows_ == 0)

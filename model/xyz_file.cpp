@@ -1,4 +1,5 @@
 #include "model/xyz_file.hpp"
+#include "model/line_reader.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -35,40 +36,16 @@ std::vector<std::string_view> Tokens(std::string_view s) {
 
 }  // namespace
 
-// One line at a time, from a string or a file: the file is never held whole.
-struct XyzFileReader::Lines {
-  std::string_view text;
-  std::size_t pos = 0;
-  std::ifstream in;
-  bool file = false;
-  std::string buf;
-  std::size_t no = 0;
-  bool Next(std::string_view& line) {
-    if (file) {
-      if (!std::getline(in, buf)) return false;
-      line = buf;
-    } else {
-      if (pos >= text.size()) return false;
-      std::size_t nl = text.find('\n', pos);
-      if (nl == std::string_view::npos) nl = text.size();
-      line = text.substr(pos, nl - pos);
-      pos = nl + 1;
-    }
-    ++no;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    return true;
-  }
+// The lines of the file (model/line_reader.hpp).
+struct XyzFileReader::Lines : LineReader {
+  using LineReader::LineReader;
 };
 
-XyzFileReader::XyzFileReader(std::string_view text, const std::string& source) : lines_(std::make_unique<Lines>()) {
-  lines_->text = text;
+XyzFileReader::XyzFileReader(std::string_view text, const std::string& source) : lines_(std::make_unique<Lines>(text, false)) {
   source_ = source;
 }
 
-XyzFileReader::XyzFileReader(const std::string& path) : lines_(std::make_unique<Lines>()) {
-  lines_->in.open(path, std::ios::binary);
-  if (!lines_->in) throw InputError(fmt::format("{}: cannot open", path));
-  lines_->file = true;
+XyzFileReader::XyzFileReader(const std::string& path) : lines_(std::make_unique<Lines>(path, false)) {
   source_ = path;
 }
 
@@ -81,7 +58,7 @@ bool XyzFileReader::Next(ColumnTable& t, std::size_t max_rows) {
   t.line_of_row.clear();
   std::string_view line;
   while (t.line_of_row.size() < std::max<std::size_t>(1, max_rows) && lines_->Next(line)) {
-    const std::size_t line_no = lines_->no;
+    const std::size_t line_no = lines_->line_no();
     const std::string_view trimmed = TrimWs(line);
     if (trimmed.empty()) continue;
     if (trimmed.front() == '/') {

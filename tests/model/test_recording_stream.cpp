@@ -83,6 +83,20 @@ bool SameBitsStream(const std::vector<double>& a, const std::vector<double>& b) 
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
 }
 
+// Streaming the file in chunks of `chunk` rows on `threads` threads throws an InputError
+// whose message contains `expected`.
+void ExpectStreamRefuses(const std::string& path, std::size_t chunk, int threads, const std::string& expected) {
+  RecordingStream stream(path);
+  StreamOptions so;
+  so.chunk_rows = chunk, so.threads = threads;
+  try {
+    stream.ForEachChunk(so, [](std::size_t, std::size_t, const Recording&) {});
+    ADD_FAILURE() << "stream accepted a bad row";
+  } catch (const InputError& e) {
+    EXPECT_TRUE(Contains(e.what(), expected)) << e.what();
+  }
+}
+
 TEST(RecordingStream, RowsEqualTheWholeFileReaderForAnyChunkSizeAndThreadCount) {
   TempDir dir;
   const std::string path = Write(dir, "rec.csv", RecordingText(200, 5));
@@ -141,15 +155,7 @@ TEST(RecordingStream, BadRowInTheLastChunkNamesItsLineOnAnyThreadCount) {
   }
   for (const int threads : {1, 2})
     for (const std::size_t chunk : {std::size_t{7}, std::size_t{30}}) {
-      RecordingStream stream(path);
-      StreamOptions so;
-      so.chunk_rows = chunk, so.threads = threads;
-      try {
-        stream.ForEachChunk(so, [](std::size_t, std::size_t, const Recording&) {});
-        ADD_FAILURE() << "stream accepted a bad row";
-      } catch (const InputError& e) {
-        EXPECT_TRUE(Contains(e.what(), expected)) << e.what();
-      }
+      ExpectStreamRefuses(path, chunk, threads, expected);
     }
 }
 
@@ -232,15 +238,7 @@ TEST(RecordingStream, LinesAcrossTheReadsOfTheFileAreReadWhole) {
     }
     for (const std::size_t chunk : {std::size_t{400}, rows})
       for (const int threads : {1, 2}) {
-        RecordingStream stream(bad_path);
-        StreamOptions so;
-        so.chunk_rows = chunk, so.threads = threads;
-        try {
-          stream.ForEachChunk(so, [](std::size_t, std::size_t, const Recording&) {});
-          ADD_FAILURE() << "stream accepted a bad row";
-        } catch (const InputError& e) {
-          EXPECT_TRUE(Contains(e.what(), expected)) << e.what();
-        }
+        ExpectStreamRefuses(bad_path, chunk, threads, expected);
       }
   }
 }
