@@ -1,7 +1,9 @@
 #include "estimators/problem.hpp"
 #include "estimators/statistics_kernel.hpp"
+#include "model/parallel.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <fmt/format.h>
 #include <limits>
 #include <map>
@@ -170,27 +172,15 @@ ProblemStatistics AccumulateBlock(const Recording& rec, const Mat3& a, bool use_
   st.samples = count;
   ProductSums sums;
   ProductGroup group;
-  std::size_t in_group = 0;
-  const double* gref = use_gref ? rec.gref.data() : nullptr;
-  for (std::size_t s = first; s < first + count; ++s) {
-    const double* b = rec.Row(s);
-    // G_m = [B21 B31 B41] a (seed eq. 5) by Eigen's product, as ever (its order of
-    // the three terms is its own: the same product keeps the same bits), then
-    // G_m - G_ref, in Flatten's order (row r, column c at 3 r + c).
-    Mat3 delta;
-    for (int i = 0; i < 3; ++i)
-      for (int c = 0; c < 3; ++c) delta(c, i) = b[3 * (i + 1) + c] - b[c];
-    const Mat3 g = delta * a;
-    double* z = group.z[in_group];
-    z[0] = b[0] * kScaleK, z[1] = b[1] * kScaleK, z[2] = b[2] * kScaleK, z[3] = kScaleB_nT;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) z[4 + 3 * r + c] = gref ? g(r, c) - gref[9 * s + 3 * r + c] : g(r, c);
-    if (++in_group == ProductGroup::kSamples) AddProducts(sums, group, in_group), in_group = 0;
+  const std::size_t stride = rec.BWidth();
+  for (std::size_t s = first; s < first + count; s += ProductGroup::kSamples) {
+    const std::size_t n = std::min(ProductGroup::kSamples, first + count - s);
+    FillGroup(group, rec.Row(s), stride, use_gref ? rec.gref.data() + 9 * s : nullptr, n, a, kScaleK, kScaleB_nT);
+    AddProducts(sums, group, n);
   }
-  if (in_group > 0) AddProducts(sums, group, in_group);
   for (int i = 0; i < kProductWidth; ++i)
     for (int j = i; j < kProductWidth; ++j) {
-      const double v = sums.sum[i][j];
+      const double v = sums.At(i, j);
       if (j < 4) st.phi(i, j) = st.phi(j, i) = v;
       else if (i < 4) st.yfull(i, j - 4) = v;
       else st.s_gg(i - 4, j - 4) = st.s_gg(j - 4, i - 4) = v;
@@ -210,12 +200,22 @@ CalibrationProblem::CalibrationProblem(const ProblemStatistics& stats, const Gra
 }
 
 ProblemStatistics AccumulateStatistics(const Recording& rec, const Mat3& a, bool use_gref, std::size_t first,
-                                       std::size_t count, std::size_t block_rows) {
-  // Blocks summed on their own, added in order (kStatisticsBlockRows).
+                                       std::size_t count, std::size_t block_rows, int threads) {
+  // Blocks summed on their own (each thread takes the next block not yet taken), added
+  // in block order (kStatisticsBlockRows): the same bits on any number of threads.
   block_rows = std::max<std::size_t>(1, block_rows);
+  const std::size_t blocks = (count + block_rows - 1) / block_rows;
+  std::vector<ProblemStatistics> sums(blocks);
+  std::atomic<std::size_t> next{0};
+  RunOnThreads(std::min(blocks, static_cast<std::size_t>(threads > 0 ? threads : DefaultThreads())),
+               [&](std::size_t) {
+                 for (std::size_t k; (k = next.fetch_add(1)) < blocks;) {
+                   const std::size_t b = k * block_rows;
+                   sums[k] = AccumulateBlock(rec, a, use_gref, first + b, std::min(block_rows, count - b));
+                 }
+               });
   ProblemStatistics total;
-  for (std::size_t b = 0; b < count; b += block_rows)
-    total.Add(AccumulateBlock(rec, a, use_gref, first + b, std::min(block_rows, count - b)));
+  for (const ProblemStatistics& st : sums) total.Add(st);
   return total;
 }
 

@@ -89,9 +89,12 @@ ProblemStatistics AccumulateBlock(const Recording& rec, const Mat3& a, bool use_
                                   std::size_t count);
 
 // Samples [first, first + count) in blocks of block_rows (the last shorter), each
-// block by AccumulateBlock, added in block order: what CalibrationProblem sums.
+// block by AccumulateBlock, added in block order: what CalibrationProblem sums. The
+// blocks are spread over `threads` threads (0: all; never more than the blocks), and
+// the result is the same to the last bit on any number.
 ProblemStatistics AccumulateStatistics(const Recording& rec, const Mat3& a, bool use_gref, std::size_t first,
-                                       std::size_t count, std::size_t block_rows = kStatisticsBlockRows);
+                                       std::size_t count, std::size_t block_rows = kStatisticsBlockRows,
+                                       int threads = 0);
 
 // Rows [first, first + count) (count 0: to the last row) of a recording read chunk by
 // chunk (chunks of block_rows aligned to `first`, on `threads` threads, 0: all):

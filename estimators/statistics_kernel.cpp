@@ -3,76 +3,155 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <immintrin.h>
 #include <utility>
 
 namespace gradcomp {
 
 namespace {
 
-// Four doubles as one value (GCC vector extension): on an AVX target one 256-bit
-// operation, otherwise two SSE2 ones; lane-wise IEEE multiplications and additions
-// either way, never fused.
+// Doubles as one value (GCC vector extension): four, one 256-bit operation, on an AVX
+// target; two, one SSE2 operation, otherwise. Lane-wise IEEE multiplications and
+// additions either way, never fused.
 typedef double V4 __attribute__((vector_size(32), aligned(32)));
-
-// The vectors of the triangle: row i, columns 4 v ... 4 v + 3 for v >= i / 4 (37 of
-// them; a vector's columns below i or beyond 12 are computed and not used).
-struct TriangleVector {
-  int row, column;
+template <bool kAvx>
+struct Lanes {
+  typedef double type __attribute__((vector_size(kAvx ? 32 : 16), aligned(kAvx ? 32 : 16)));
 };
+
+// The vectors of four entries, each acc += z[broadcast] * z[column .. column + 3] into
+// `to`: for the columns below 12, row i's vectors at columns 4 v, v = i / 4 .. 2 (24);
+// for column 12, the vectors of entries 4 g .. 4 g + 3 times z_12, g = 0 .. 3 (4; the
+// last holds z_12 z_12 and three padding lanes). 28 vectors for the 91 sums.
+enum class Part { kSum, kLast };
+struct TriangleVector {
+  int broadcast, column;
+  Part part;
+  int row;  // the row of `sum` (Part::kSum)
+  double* To(ProductSums& s) const { return part == Part::kSum ? &s.sum[row][column] : &s.last[column]; }
+};
+constexpr int kLastColumn = kProductWidth - 1;
 constexpr auto kRowVectors = [] {
-  std::array<TriangleVector, 37> t{};
+  std::array<TriangleVector, 28> t{};
   int n = 0;
-  for (int i = 0; i < kProductWidth; ++i)
-    for (int v = i / 4; v < kProductStride / 4; ++v) t[static_cast<std::size_t>(n++)] = {i, 4 * v};
+  for (int i = 0; i < kLastColumn; ++i)
+    for (int v = i / 4; v < kLastColumn / 4; ++v) t[static_cast<std::size_t>(n++)] = {i, 4 * v, Part::kSum, i};
+  for (int g = 0; g < kProductStride / 4; ++g) t[static_cast<std::size_t>(n++)] = {kLastColumn, 4 * g, Part::kLast, 0};
   return t;
 }();
-constexpr int kSlice = 8;  // vectors accumulated together: independent additions in flight
+// Vectors accumulated together (independent additions in flight), as many as the
+// sixteen registers hold beside the operands: 10 of four doubles (one AVX register
+// each; 4, 7, 9, 12 and 14 measured slower), 4 on SSE2 (two registers each).
+template <bool kAvx>
+constexpr int kSlice = kAvx ? 10 : 4;
 
 // (Everything below is inlined into each variant, so that it is compiled for its target.)
 // Vectors [kSlice S, kSlice S + kSlice) of the triangle, accumulated over the group in
 // registers, sample after sample: each vector's sum in sample order, several sums
-// interleaved so that the additions' latency overlaps.
-template <int S>
+// interleaved so that the additions' latency overlaps. Without AVX each vector of
+// four is two of two.
+template <bool kAvx, int S>
 [[gnu::always_inline]] inline void AddSlice(ProductSums& sums, const ProductGroup& group, std::size_t count) {
-  constexpr int kFirst = kSlice * S;
-  constexpr int kCount = std::min<int>(kSlice, static_cast<int>(kRowVectors.size()) - kFirst);
-  V4 acc[kCount];
-  for (int q = 0; q < kCount; ++q) {
-    const TriangleVector& rv = kRowVectors[static_cast<std::size_t>(kFirst + q)];
-    std::memcpy(&acc[q], &sums.sum[rv.row][rv.column], sizeof(V4));
-  }
+  using V = typename Lanes<kAvx>::type;
+  constexpr int kWidth = sizeof(V) / sizeof(double), kParts = 4 / kWidth;
+  constexpr int kFirst = kSlice<kAvx> * S;
+  constexpr int kCount = std::min<int>(kSlice<kAvx>, static_cast<int>(kRowVectors.size()) - kFirst);
+  V acc[kCount * kParts];
+  for (int q = 0; q < kCount; ++q)
+    std::memcpy(&acc[kParts * q], kRowVectors[static_cast<std::size_t>(kFirst + q)].To(sums), sizeof(V4));
   for (std::size_t k = 0; k < count; ++k) {
     const double* z = group.z[k];
     for (int q = 0; q < kCount; ++q) {
       const TriangleVector& rv = kRowVectors[static_cast<std::size_t>(kFirst + q)];
-      const double zi = z[rv.row];
-      const V4 b = {zi, zi, zi, zi};
-      V4 zj;
-      std::memcpy(&zj, z + rv.column, sizeof(V4));
-      acc[q] = acc[q] + b * zj;
+      const double zi = z[rv.broadcast];
+      V b;
+      if constexpr (kAvx) b = V{zi, zi, zi, zi};
+      else b = V{zi, zi};
+      for (int part = 0; part < kParts; ++part) {
+        V zj;
+        std::memcpy(&zj, z + rv.column + kWidth * part, sizeof(V));
+        acc[kParts * q + part] = acc[kParts * q + part] + b * zj;
+      }
     }
   }
-  for (int q = 0; q < kCount; ++q) {
-    const TriangleVector& rv = kRowVectors[static_cast<std::size_t>(kFirst + q)];
-    std::memcpy(&sums.sum[rv.row][rv.column], &acc[q], sizeof(V4));
-  }
+  for (int q = 0; q < kCount; ++q)
+    std::memcpy(kRowVectors[static_cast<std::size_t>(kFirst + q)].To(sums), &acc[kParts * q], sizeof(V4));
 }
 
-template <int... S>
+template <bool kAvx, int... S>
 [[gnu::always_inline]] inline void AddRows(ProductSums& sums, const ProductGroup& group, std::size_t count,
                                            std::integer_sequence<int, S...>) {
-  (AddSlice<S>(sums, group, count), ...);
+  (AddSlice<kAvx, S>(sums, group, count), ...);
 }
-constexpr int kSlices = (static_cast<int>(kRowVectors.size()) + kSlice - 1) / kSlice;
+template <bool kAvx>
+constexpr int kSlices = (static_cast<int>(kRowVectors.size()) + kSlice<kAvx> - 1) / kSlice<kAvx>;
 
 }  // namespace
 
+void FillGroupPortable(ProductGroup& group, const double* b, std::size_t stride, const double* gref,
+                       std::size_t count, const Mat3& a, double scale_k, double scale_b) {
+  for (std::size_t k = 0; k < count; ++k, b += stride) {
+    // G_m = [B21 B31 B41] a (seed eq. 5) by Eigen's product (the definition of the
+    // order), then G_m - G_ref in Flatten's order (row r, column c at 3 r + c).
+    Mat3 delta;
+    for (int i = 0; i < 3; ++i)
+      for (int c = 0; c < 3; ++c) delta(c, i) = b[3 * (i + 1) + c] - b[c];
+    const Mat3 g = delta * a;
+    double* z = group.z[k];
+    z[0] = b[0] * scale_k, z[1] = b[1] * scale_k, z[2] = b[2] * scale_k, z[3] = scale_b;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) z[4 + 3 * r + c] = gref ? g(r, c) - gref[9 * k + 3 * r + c] : g(r, c);
+  }
+}
+
+// Row r of G_m as one vector over its columns (lane 3: zero times the deltas): the
+// products delta(r, k) a(k, .) added in the order FillGroup states.
+__attribute__((target("avx"))) void FillGroupAvx(ProductGroup& group, const double* b, std::size_t stride,
+                                                 const double* gref, std::size_t count, const Mat3& a,
+                                                 double scale_k, double scale_b) {
+  __m256d arow[3];
+  for (int k = 0; k < 3; ++k) arow[k] = _mm256_setr_pd(a(k, 0), a(k, 1), a(k, 2), 0.0);
+  const __m256d scale = _mm256_setr_pd(scale_k, scale_k, scale_k, 0.0);
+  const __m256d last = _mm256_setr_pd(0.0, 0.0, 0.0, scale_b);
+  const __m256i three = _mm256_setr_epi64x(-1, -1, -1, 0);  // the first three lanes
+  for (std::size_t k = 0; k < count; ++k, b += stride) {
+    double* z = group.z[k];
+    // z[0 .. 3] = [B_1 scale_k; scale_b] (b[3] is read only to be replaced).
+    _mm256_store_pd(z, _mm256_blend_pd(_mm256_mul_pd(_mm256_loadu_pd(b), scale), last, 0b1000));
+    // delta(r, k) in every lane, as the difference of the broadcast readings (the same
+    // subtraction in each lane, so the same bits as the scalar one).
+    __m256d row[3];
+    for (int r = 0; r < 3; ++r) {
+      const __m256d b1 = _mm256_broadcast_sd(b + r);
+      const __m256d p0 = _mm256_mul_pd(_mm256_sub_pd(_mm256_broadcast_sd(b + 3 + r), b1), arow[0]);
+      const __m256d p1 = _mm256_mul_pd(_mm256_sub_pd(_mm256_broadcast_sd(b + 6 + r), b1), arow[1]);
+      const __m256d p2 = _mm256_mul_pd(_mm256_sub_pd(_mm256_broadcast_sd(b + 9 + r), b1), arow[2]);
+      row[r] = r < 2 ? _mm256_add_pd(_mm256_add_pd(p0, p1), p2) : _mm256_add_pd(p0, _mm256_add_pd(p1, p2));
+      // G_ref's row r: four values from gref[9 k + 3 r], the fourth (in the next sample
+      // or, for row 2 of the last sample, beyond the array: masked) not used.
+      if (gref) {
+        const double* g = gref + 9 * k + 3 * r;
+        row[r] = _mm256_sub_pd(row[r], r < 2 || k + 1 < count ? _mm256_loadu_pd(g) : _mm256_maskload_pd(g, three));
+      }
+    }
+    // Rows at z[4 + 3 r ..]: each store's fourth lane is overwritten by the next row's
+    // first (row 2's lands in z[13], padding).
+    for (int r = 0; r < 3; ++r) _mm256_storeu_pd(z + 4 + 3 * r, row[r]);
+  }
+}
+
+void FillGroup(ProductGroup& group, const double* b, std::size_t stride, const double* gref, std::size_t count,
+               const Mat3& a, double scale_k, double scale_b) {
+  if (HasAvx()) FillGroupAvx(group, b, stride, gref, count, a, scale_k, scale_b);
+  else FillGroupPortable(group, b, stride, gref, count, a, scale_k, scale_b);
+}
+
 void AddProductsPortable(ProductSums& sums, const ProductGroup& group, std::size_t count) {
-  AddRows(sums, group, count, std::make_integer_sequence<int, kSlices>());
+  AddRows<false>(sums, group, count, std::make_integer_sequence<int, kSlices<false>>());
 }
 
 __attribute__((target("avx"))) void AddProductsAvx(ProductSums& sums, const ProductGroup& group, std::size_t count) {
-  AddRows(sums, group, count, std::make_integer_sequence<int, kSlices>());
+  AddRows<true>(sums, group, count, std::make_integer_sequence<int, kSlices<true>>());
 }
 
 bool HasAvx() {

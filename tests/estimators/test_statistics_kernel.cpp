@@ -41,7 +41,7 @@ void ExpectPlainSums(Variant add, const char* name) {
     add(sums, group, n);
   }
   for (int i = 0; i < kProductWidth; ++i)
-    for (int j = i; j < kProductWidth; ++j) EXPECT_EQ(sums.sum[i][j], plain[i][j]) << name << " (" << i << ", " << j << ")";
+    for (int j = i; j < kProductWidth; ++j) EXPECT_EQ(sums.At(i, j), plain[i][j]) << name << " (" << i << ", " << j << ")";
 }
 
 TEST(StatisticsKernel, EachVariantIsThePlainSumInSampleOrder) {
@@ -49,6 +49,50 @@ TEST(StatisticsKernel, EachVariantIsThePlainSumInSampleOrder) {
   ExpectPlainSums(&AddProducts, "dispatched");
   if (HasAvx()) ExpectPlainSums(&AddProductsAvx, "avx");
   else GTEST_SKIP() << "no AVX on this processor: its variant is not run";
+}
+
+using Fill = void (*)(ProductGroup&, const double*, std::size_t, const double*, std::size_t, const Mat3&, double,
+                     double);
+
+// z of random readings against the definition: B_1 scaled, the constant, and G_m - G_ref
+// with G_m's entries summed in the order the header states.
+void ExpectDefinedZ(Fill fill, const char* name) {
+  Rng rng(91);
+  const auto value = [&rng] { return rng.Normal() * std::pow(10.0, rng.Uniform(-3, 5)); };
+  for (const std::size_t stride : {std::size_t{12}, std::size_t{15}})
+    for (const bool with_gref : {false, true}) {
+      SCOPED_TRACE(fmt::format("{} stride {} gref {}", name, stride, with_gref));
+      Mat3 a;
+      for (int i = 0; i < 9; ++i) a(i / 3, i % 3) = value();
+      std::vector<double> b(stride * ProductGroup::kSamples), gref(9 * ProductGroup::kSamples);
+      for (double& v : b) v = value();
+      for (double& v : gref) v = value();
+      ProductGroup group;
+      fill(group, b.data(), stride, with_gref ? gref.data() : nullptr, ProductGroup::kSamples, a, 1e-3, 10.0);
+      for (std::size_t k = 0; k < ProductGroup::kSamples; ++k) {
+        const double* bk = b.data() + stride * k;
+        for (int c = 0; c < 3; ++c) EXPECT_EQ(group.z[k][c], bk[c] * 1e-3);
+        EXPECT_EQ(group.z[k][3], 10.0);
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) {
+            double p[3];
+            for (int i = 0; i < 3; ++i) p[i] = (bk[3 * (i + 1) + r] - bk[r]) * a(i, c);
+            const double g = r < 2 ? (p[0] + p[1]) + p[2] : p[0] + (p[1] + p[2]);
+            EXPECT_EQ(group.z[k][4 + 3 * r + c], with_gref ? g - gref[9 * k + 3 * static_cast<std::size_t>(r) + static_cast<std::size_t>(c)] : g)
+                << "sample " << k << " (" << r << ", " << c << ")";
+          }
+      }
+    }
+}
+
+TEST(StatisticsKernel, PortableAndDispatchedFillsGiveTheDefinedZ) {
+  ExpectDefinedZ(&FillGroupPortable, "portable");
+  ExpectDefinedZ(&FillGroup, "dispatched");
+}
+
+TEST(StatisticsKernel, AvxFillGivesTheDefinedZ) {
+  if (!HasAvx()) GTEST_SKIP() << "no AVX on this processor: its variant is not run";
+  ExpectDefinedZ(&FillGroupAvx, "avx");
 }
 
 // The block sums against the difference tensor of the model (seed eq. 5) and its

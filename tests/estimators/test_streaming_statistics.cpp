@@ -79,6 +79,20 @@ TEST(StreamingStatistics, ChunkedEqualsWholeFileToTheLastBitOnAnyThreadCount) {
           }
 }
 
+TEST(StreamingStatistics, InMemoryBlocksOnAnyThreadCountAreTheBlockSumsInOrder) {
+  // The definition: blocks of 7 rows from row 5, each summed from zero, added in order.
+  const Files& f = RecordingFiles();
+  const Recording whole = ReadRecordingCsv(f.csv);
+  for (const bool gref : {false, true}) {
+    ProblemStatistics in_order;
+    for (std::size_t b = 5; b < 300; b += 7) in_order.Add(AccumulateBlock(whole, f.grad.a(), gref, b, std::min<std::size_t>(7, 300 - b)));
+    for (const int threads : {1, 2, 3, 0}) {
+      SCOPED_TRACE(fmt::format("gref {} threads {}", gref, threads));
+      EXPECT_TRUE(SameBitsStatistics(AccumulateStatistics(whole, f.grad.a(), gref, 5, 295, 7, threads), in_order));
+    }
+  }
+}
+
 TEST(StreamingStatistics, ProblemFromStreamMatchesProblemFromRecording) {
   const Files& f = RecordingFiles();
   const Recording whole = ReadRecordingCsv(f.csv);
