@@ -2,8 +2,11 @@
 //   DataPath/read_only_pass/b/rows:R        sum of every double of the b1x..b4z buffer
 //                                           (96 bytes per sample): the bandwidth reference
 //   DataPath/read_only_pass/b_gref/rows:R   the same over b and gref (168 bytes per sample)
-//   DataPath/lls/constraint/rows:R          CalibrationProblem (the O(m) pass) + lls, on
-//                                           the same in-memory buffer (reads b: 96 B/sample)
+//   DataPath/read_only_pass_all_cores/...   the same two passes, the buffers split over
+//                                           every core
+//   DataPath/lls/constraint/rows:R          CalibrationProblem (the O(m) pass, its blocks
+//                                           on every core) + lls, on the same in-memory
+//                                           buffer (reads b: 96 B/sample)
 //   DataPath/lls/reference/rows:R           the same in reference mode (reads b and gref)
 //   DataPath/csv_parse/rows:N               ParseRecordingCsv on text in memory
 //   DataPath/csv_read/rows:N                ReadRecordingCsv of a file (page cache warm)
@@ -21,11 +24,13 @@
 #include <fmt/format.h>
 #include <fstream>
 #include <iterator>
+#include <vector>
 #include <unistd.h>
 
 #include "bench/bench_common.hpp"
 #include "estimators/registry.hpp"
 #include "model/hdf5_recording.hpp"
+#include "model/parallel.hpp"
 #include "model/recording_stream.hpp"
 
 namespace gradcomp::bench {
@@ -48,13 +53,19 @@ double SumAll(const double* p, std::size_t n) {
   return s;
 }
 
-void BM_ReadOnlyPass(benchmark::State& state, bool with_gref) {
+// The pass on `threads` threads, each over its own contiguous share of the buffers.
+void BM_ReadOnlyPass(benchmark::State& state, bool with_gref, int threads) {
   const auto rows = static_cast<std::size_t>(state.range(0));
   const Recording& rec = RepeatedRecording(rows);
+  const auto n = static_cast<std::size_t>(threads);
+  std::vector<double> part(n);
+  const auto share = [n](const std::vector<double>& v, std::size_t t) {
+    const std::size_t b = v.size() * t / n, e = v.size() * (t + 1) / n;
+    return SumAll(v.data() + b, e - b);
+  };
   for (auto _ : state) {
-    double s = SumAll(rec.b_nT.data(), rec.b_nT.size());
-    if (with_gref) s += SumAll(rec.gref.data(), rec.gref.size());
-    benchmark::DoNotOptimize(s);
+    RunOnThreads(n, [&](std::size_t t) { part[t] = share(rec.b_nT, t) + (with_gref ? share(rec.gref, t) : 0.0); });
+    benchmark::DoNotOptimize(part.data());
   }
   const std::size_t doubles_per_row = with_gref ? 21 : 12;
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * rows));
@@ -192,11 +203,14 @@ void RegisterDataPathBenchmarks() {
   // Interleaved so that each ratio is taken between neighbouring measurements.
   for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
     const bool gref = mode == Mode::kReference;
-    const std::string pass = fmt::format("DataPath/read_only_pass/{}", gref ? "b_gref" : "b");
-    ApplyRunSettings(benchmark::RegisterBenchmark(pass.c_str(), [gref](benchmark::State& st) {
-                       BM_ReadOnlyPass(st, gref);
-                     })->ArgName("rows")->Arg(rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
-                     0.5);
+    for (const int threads : {1, DefaultThreads()}) {
+      const std::string pass =
+          fmt::format("DataPath/read_only_pass{}/{}", threads == 1 ? "" : "_all_cores", gref ? "b_gref" : "b");
+      ApplyRunSettings(benchmark::RegisterBenchmark(pass.c_str(), [gref, threads](benchmark::State& st) {
+                         BM_ReadOnlyPass(st, gref, threads);
+                       })->ArgName("rows")->Arg(rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
+                       0.5);
+    }
     const std::string lls = fmt::format("DataPath/lls/{}", ToString(mode));
     ApplyRunSettings(benchmark::RegisterBenchmark(lls.c_str(), [mode](benchmark::State& st) {
                        BM_LlsInMemory(st, mode);

@@ -114,12 +114,18 @@ def report(ctx, runs, bigo, rms, e2e, machine):
     for mode, pass_name, per_row in (("constraint", "b", 96), ("reference", "b_gref", 168)):
         lls = next((v for k, v in runs.items() if k.startswith(f"DataPath/lls/{mode}/")), None)
         ref = next((v for k, v in runs.items() if k.startswith(f"DataPath/read_only_pass/{pass_name}/")), None)
+        ref_all = next((v for k, v in runs.items()
+                        if k.startswith(f"DataPath/read_only_pass_all_cores/{pass_name}/")), None)
         if lls and ref:
             ratio = lls["items_per_second"] / ref["items_per_second"]
+            also = ""
+            if ref_all:
+                also = (f"; against the pass on every core ({fmt_rate(ref_all['bytes_per_second'], 'B/s')}) "
+                        f"{lls['items_per_second'] / ref_all['items_per_second']:.2f}")
             w(f"| lls at m = {lls['run_name'].split('rows:')[1].split('/')[0]} in memory, {mode} "
-              f"({per_row} B/sample): throughput / read-only pass | {ratio:.2f} "
-              f"({fmt_rate(lls['bytes_per_second'], 'B/s')} vs {fmt_rate(ref['bytes_per_second'], 'B/s')}) "
-              f"| ≥ 0.50 | {verdict(ratio >= 0.5)} |")
+              f"({per_row} B/sample), statistics on every core: throughput / read-only pass on one core | "
+              f"{ratio:.2f} ({fmt_rate(lls['bytes_per_second'], 'B/s')} vs {fmt_rate(ref['bytes_per_second'], 'B/s')}"
+              f"{also}) | ≥ 0.50 | {verdict(ratio >= 0.5)} |")
     comp = get("Kernel/compensate_readings")
     comp_f = get("Kernel/compensate")
     if comp:

@@ -3,6 +3,7 @@
 #include "model/parallel.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -10,9 +11,9 @@
 #include <fmt/compile.h>
 #include <fmt/format.h>
 #include <fstream>
-#include <future>
 #include <iterator>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -725,11 +726,6 @@ void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>
   }
 }
 
-namespace {
-// x as "{}" formats it (shortest round-trip form), without parsing a format string.
-inline void AppendNumber(fmt::memory_buffer& out, double x) { fmt::format_to(fmt::appender(out), FMT_COMPILE("{}"), x); }
-}  // namespace
-
 SimulatedCsvWriter::SimulatedCsvWriter(const std::string& path, bool scalar, const std::string& comment,
                                        const std::array<Vec3, 4>* positions_m)
     : path_(path), scalar_(scalar), file_(path) {
@@ -745,52 +741,67 @@ SimulatedCsvWriter::SimulatedCsvWriter(const std::string& path, bool scalar, con
 
 void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std::size_t first) {
   CheckRecordable(path_, samples, first);
-  // Pieces of kRowsPerPiece rows formatted on every thread at once, written in order:
-  // the same bytes as one thread's. Two sets of pieces: a group is formatted while the
-  // group before it is written.
+  // Pieces of kRowsPerPiece rows, each formatted by whichever thread takes it next and
+  // written, in order, by whichever thread finds the next one ready: the same bytes as
+  // one thread's, and no thread waits for another's piece before the last.
   constexpr std::size_t kRowsPerPiece = 4096;
-  const auto threads = static_cast<std::size_t>(std::max(1, DefaultThreads()));
-  if (pieces_.size() < 2 * threads) pieces_.resize(2 * threads);
+  const std::size_t pieces = (samples.size() + kRowsPerPiece - 1) / kRowsPerPiece;
+  if (pieces_.size() < pieces) pieces_.resize(pieces);
   if (buf_.size() > 0) {  // the header, before the first rows
     file_.Write(std::string_view(buf_.data(), buf_.size()));
     buf_.clear();
   }
-  std::future<void> writing;  // the group before (a std::async future: waited for when destroyed)
-  std::size_t set = 0;
-  for (std::size_t begin = 0; begin < samples.size(); begin += threads * kRowsPerPiece, set ^= 1) {
-    const std::size_t n = std::min(threads, (samples.size() - begin + kRowsPerPiece - 1) / kRowsPerPiece);
-    fmt::memory_buffer* group = &pieces_[set * threads];
-    RunOnThreads(n, [&](std::size_t i) {
-      const std::size_t from = begin + i * kRowsPerPiece;
-      group[i].clear();
-      FormatRows(samples, from, std::min(samples.size(), from + kRowsPerPiece), group[i]);
-    });
-    if (writing.valid()) writing.get();  // the other set is free again (its error, if any, thrown here)
-    writing = std::async(std::launch::async, [this, group, n] {
-      for (std::size_t i = 0; i < n; ++i) file_.Write(std::string_view(group[i].data(), group[i].size()));
-    });
-  }
-  if (writing.valid()) writing.get();
+  const auto write = [this](std::size_t i) { file_.Write(std::string_view(pieces_[i].data(), pieces_[i].size())); };
+  std::atomic<std::size_t> next{0};
+  std::mutex mu;  // guards ready, written and writing
+  std::vector<char> ready(pieces, 0);
+  std::size_t written = 0;
+  bool writing = false;
+  RunOnThreads(static_cast<std::size_t>(std::max(1, DefaultThreads())), [&](std::size_t) {
+    for (std::size_t i; (i = next.fetch_add(1)) < pieces;) {
+      pieces_[i].clear();
+      FormatRows(samples, i * kRowsPerPiece, std::min(samples.size(), (i + 1) * kRowsPerPiece), pieces_[i]);
+      std::unique_lock<std::mutex> lock(mu);
+      ready[i] = 1;
+      if (writing) continue;  // the thread writing sees it ready when it gets there
+      writing = true;
+      while (written < pieces && ready[written]) {
+        const std::size_t w = written;
+        lock.unlock();
+        write(w);
+        lock.lock();
+        ++written;
+      }
+      writing = false;
+    }
+  });
+  for (; written < pieces; ++written) write(written);
 }
 
 void SimulatedCsvWriter::FormatRows(const std::vector<SimulatedSample>& samples, std::size_t from, std::size_t to,
                                     fmt::memory_buffer& out) const {
+  // Each row straight into the buffer's reserved room: at most 36 numbers of at most
+  // 24 characters each (as "{}" formats them, the shortest round-trip form, without
+  // parsing a format string), their separators and the line end.
+  constexpr std::size_t kRowRoom = 36 * 25 + 1;
   for (std::size_t row = from; row < to; ++row) {
     const SimulatedSample& smp = samples[row];
-    AppendNumber(out, smp.pose.t_s);
-    for (double v : {smp.pose.attitude.roll_deg, smp.pose.attitude.pitch_deg, smp.pose.attitude.yaw_deg})
-      out.push_back(','), AppendNumber(out, v);
+    const std::size_t at = out.size();
+    out.resize(at + kRowRoom);
+    char* p = out.data() + at;
+    const auto number = [&p](double v) { p = fmt::format_to(p, FMT_COMPILE("{}"), v); };
+    const auto next = [&p, &number](double v) { *p++ = ',', number(v); };
+    number(smp.pose.t_s);
+    next(smp.pose.attitude.roll_deg), next(smp.pose.attitude.pitch_deg), next(smp.pose.attitude.yaw_deg);
     for (const auto& b : smp.b_nT)
-      for (int c = 0; c < 3; ++c) out.push_back(','), AppendNumber(out, b[c]);
+      for (int c = 0; c < 3; ++c) next(b[c]);
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) out.push_back(','), AppendNumber(out, smp.gref(r, c));
+      for (int c = 0; c < 3; ++c) next(smp.gref(r, c));
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) out.push_back(','), AppendNumber(out, smp.gtrue(r, c));
-    if (scalar_) {
-      out.push_back(','), AppendNumber(out, smp.f_nT);
-      out.push_back(','), AppendNumber(out, smp.fref_nT);
-    }
-    out.push_back('\n');
+      for (int c = 0; c < 3; ++c) next(smp.gtrue(r, c));
+    if (scalar_) next(smp.f_nT), next(smp.fref_nT);
+    *p++ = '\n';
+    out.resize(static_cast<std::size_t>(p - out.data()));
   }
 }
 

@@ -231,7 +231,7 @@ class SimulatedCsvWriter {
   bool scalar_;
   AtomicOutputFile file_;
   fmt::memory_buffer buf_;  // the header, until rows are written after it
-  std::vector<fmt::memory_buffer> pieces_;  // one per thread
+  std::vector<fmt::memory_buffer> pieces_;  // one per piece of a chunk (Append)
 };
 
 // The comment text (without "# ") that records an array in a recording:

@@ -182,7 +182,7 @@ Runner AddSimulate(CLI::App& app) {
       // Said before anything is simulated: the file's size, and the memory the samples
       // take (refused beyond the machine's): two chunks at a time (one written while the
       // next is simulated), or the whole series with a scalar magnetometer (its eddy
-      // terms need it).
+      // terms need it);
       const double columns = 4 + 12 + 9 + 9 + (scalar ? 2 : 0);
       const double rows = static_cast<double>(n);
       const bool as_csv = format == RecordingFormat::kCsv;
@@ -190,7 +190,10 @@ Runner AddSimulate(CLI::App& app) {
       // separator; HDF5: 8 bytes each, before compression.
       const double file_bytes = rows * columns * (as_csv ? 25.0 : 8.0);
       const double held_rows = scalar ? rows : std::min(rows, 2.0 * static_cast<double>(ho.chunk_rows));
-      const double memory_bytes = held_rows * (static_cast<double>(sizeof(SimulatedSample)) + 8.0 * columns);
+      // and, for CSV, one chunk's text (formatted in pieces, written in order).
+      const double text_bytes = as_csv ? std::min(rows, static_cast<double>(ho.chunk_rows)) * (columns * 25.0 + 1.0) : 0.0;
+      const double memory_bytes =
+          held_rows * (static_cast<double>(sizeof(SimulatedSample)) + 8.0 * columns) + text_bytes;
       std::string source;
       const double limit = MachineMemoryBytes(&source);
       if (limit > 0 && memory_bytes > limit)
@@ -211,8 +214,8 @@ Runner AddSimulate(CLI::App& app) {
     // Summary: how strong the interference is against the target signal.
     const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
     double interference = 0, signal = 0, residual_truth = 0;
-    // Each chunk is written and summed on a thread of its own while the next one is
-    // simulated; chunks are handled one after the other, in order (the same file and
+    // Each chunk is written on threads of its own while this one sums it and simulates
+    // the next; chunks are handled one after the other, in order (the same file and
     // sums as one thread's).
     std::vector<SimulatedSample> pending;
     std::size_t pending_first = 0;
@@ -224,17 +227,17 @@ Runner AddSimulate(CLI::App& app) {
       } else {
         csv->Append(part, first);
       }
-      for (const auto& s : part) {
-        interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
-        signal += SpectralNorm(s.gref);
-        residual_truth += SpectralNorm(s.gref - s.gtrue);
-      }
     };
     SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, std::vector<SimulatedSample>& part) {
       if (writing.valid()) writing.get();  // the chunk before, written (its error, if any, thrown here)
       pending.swap(part);  // taken, not copied: the simulator refills the written chunk's vector
       pending_first = first;
       writing = std::async(std::launch::async, [&] { write_chunk(pending_first, pending); });
+      for (const auto& s : pending) {  // read beside the writer, which only reads it too
+        interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
+        signal += SpectralNorm(s.gref);
+        residual_truth += SpectralNorm(s.gref - s.gtrue);
+      }
     });
     if (writing.valid()) writing.get();
     if (h5) h5->Commit();
