@@ -84,6 +84,11 @@ std::string ReadWholeFile(const std::string& path) {
   return text;
 }
 
+bool IsRegularFile(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
 void WriteFileAtomically(const std::string& path, std::string_view content) {
   AtomicOutputFile f(path);
   f.Write(content);

@@ -34,4 +34,10 @@ void WriteFileAtomically(const std::string& path, std::string_view content);
 // cannot be opened or read.
 std::string ReadWholeFile(const std::string& path);
 
+// True when path names a regular file (after symbolic links), whose first bytes can be
+// looked at and read again; false for a pipe, a terminal, /dev/stdin fed by a pipe, or
+// a path that does not exist. What guesses a format from the first bytes asks this
+// first: from a pipe, the bytes it looked at would be lost to the reader after it.
+bool IsRegularFile(const std::string& path);
+
 }  // namespace gradcomp

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <unistd.h>
 
 #include "model/atomic_file.hpp"
 #include "model/common.hpp"
@@ -38,6 +39,11 @@ FlightFormat DetectFlightFormat(const std::string& path) {
   if (ext == "h5" || ext == "hdf5" || ext == "he5") return FlightFormat::kHdf5;
   if (ext == "xyz") return FlightFormat::kXyz;
   if (ext == "csv" || ext == "tsv" || ext == "txt") return FlightFormat::kCsv;
+  if (!IsRegularFile(path) && ::access(path.c_str(), R_OK) == 0)
+    throw InputError(fmt::format("{}: not a regular file (a pipe?), so its format cannot be told from its first "
+                                 "bytes without taking them from the reader: import it with --format csv|xyz, "
+                                 "or give a file (MATLAB and HDF5 files are read from files only)",
+                                 path));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open", path));
   char head[128] = {};

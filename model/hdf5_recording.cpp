@@ -13,6 +13,7 @@
 #include <hdf5.h>
 #include <stdexcept>
 
+#include "model/atomic_file.hpp"
 #include "model/common.hpp"
 
 #include <fcntl.h>
@@ -77,6 +78,8 @@ RecordingFormat OutputRecordingFormat(const std::string& format, const std::stri
 }
 
 bool HasHdf5Signature(const std::string& path) {
+  // Not looked at in a pipe (the bytes would be lost): the HDF5 library reads files only.
+  if (!IsRegularFile(path)) return false;
   std::ifstream in(path, std::ios::binary);
   char head[8] = {};
   return in.read(head, 8) && std::memcmp(head, "\x89HDF\r\n\x1a\n", 8) == 0;

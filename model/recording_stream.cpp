@@ -388,6 +388,9 @@ bool IsHdf5Recording(const std::string& path) {
 }
 
 bool IsStreamableRecording(const std::string& path) {
+  // A pipe is read whole either way (it cannot be mapped), and only once: the commands
+  // that stream in two passes could not read it again.
+  if (!IsRegularFile(path)) return false;
   if (HasHdf5Signature(path)) return IsHdf5Recording(path);
   try {
     return DetectFlightFormat(path) == FlightFormat::kCsv;

@@ -69,6 +69,7 @@ bool IsHdf5Recording(const std::string& path);
 
 // True for what RecordingStream reads as ReadRecording would without a mapping: an HDF5
 // recording, or a file ReadRecording takes for a recording CSV (not a flight file).
+// False for what is not a regular file (a pipe): the commands read it whole, once.
 bool IsStreamableRecording(const std::string& path);
 
 }  // namespace gradcomp

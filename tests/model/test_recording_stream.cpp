@@ -2,6 +2,7 @@
 // whole-file reader, for any chunk size and thread count.
 #include <gtest/gtest.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <fmt/format.h>
@@ -9,6 +10,11 @@
 #include <string>
 #include <vector>
 
+#include <sys/stat.h>
+
+#include "model/atomic_file.hpp"
+#include "model/flight_import.hpp"
+#include "model/hdf5_recording.hpp"
 #include "model/recording.hpp"
 #include "model/recording_stream.hpp"
 #include "model/rng.hpp"
@@ -248,6 +254,30 @@ TEST(RecordingStream, NoDataRowsIsAnInputError) {
   const std::string path = Write(dir, "empty.csv", "b1x,b1y,b1z,b2x,b2y,b2z,b3x,b3y,b3z,b4x,b4y,b4z\n\n \n");
   RecordingStream stream(path);
   EXPECT_THROW(stream.ForEachChunk({}, [](std::size_t, std::size_t, const Recording&) {}), InputError);
+}
+
+// A pipe is not looked into: its first bytes, once read, are gone for the reader after
+// (a look at its format took a whole header). Nothing here opens the pipe: an open for
+// reading would wait for a writer that never comes.
+TEST(RecordingStream, APipeIsNotLookedIntoAndIsReadWhole) {
+  TempDir dir;
+  const std::string file = Write(dir, "r.csv", RecordingText(5, 3));
+  const std::string fifo = dir.File("pipe");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0) << std::strerror(errno);
+  EXPECT_TRUE(IsRegularFile(file));
+  EXPECT_FALSE(IsRegularFile(fifo));
+  EXPECT_FALSE(IsRegularFile(dir.File("missing.csv")));
+  EXPECT_FALSE(IsRegularFile(dir.path().string()));
+  EXPECT_FALSE(HasHdf5Signature(fifo));
+  EXPECT_TRUE(IsStreamableRecording(file));
+  EXPECT_FALSE(IsStreamableRecording(fifo));  // read whole, once
+  try {
+    (void)DetectFlightFormat(fifo);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_TRUE(Contains(e.what(), fifo + ": not a regular file")) << e.what();
+    EXPECT_TRUE(Contains(e.what(), "--format csv|xyz")) << e.what();
+  }
 }
 
 }  // namespace
