@@ -113,7 +113,6 @@ __attribute__((target("avx"))) void FillGroupAvx(ProductGroup& group, const doub
   for (int k = 0; k < 3; ++k) arow[k] = _mm256_setr_pd(a(k, 0), a(k, 1), a(k, 2), 0.0);
   const __m256d scale = _mm256_setr_pd(scale_k, scale_k, scale_k, 0.0);
   const __m256d last = _mm256_setr_pd(0.0, 0.0, 0.0, scale_b);
-  const __m256i three = _mm256_setr_epi64x(-1, -1, -1, 0);  // the first three lanes
   for (std::size_t k = 0; k < count; ++k, b += stride) {
     double* z = group.z[k];
     // z[0 .. 3] = [B_1 scale_k; scale_b] (b[3] is read only to be replaced).
@@ -127,11 +126,13 @@ __attribute__((target("avx"))) void FillGroupAvx(ProductGroup& group, const doub
       const __m256d p1 = _mm256_mul_pd(_mm256_sub_pd(_mm256_broadcast_sd(b + 6 + r), b1), arow[1]);
       const __m256d p2 = _mm256_mul_pd(_mm256_sub_pd(_mm256_broadcast_sd(b + 9 + r), b1), arow[2]);
       row[r] = r < 2 ? _mm256_add_pd(_mm256_add_pd(p0, p1), p2) : _mm256_add_pd(p0, _mm256_add_pd(p1, p2));
-      // G_ref's row r: four values from gref[9 k + 3 r], the fourth (in the next sample
-      // or, for row 2 of the last sample, beyond the array: masked) not used.
+      // G_ref's row r: four values from gref[9 k + 3 r], the fourth (in the next sample)
+      // not used; for row 2 of the last sample, whose fourth would lie beyond the array,
+      // the three alone.
       if (gref) {
         const double* g = gref + 9 * k + 3 * r;
-        row[r] = _mm256_sub_pd(row[r], r < 2 || k + 1 < count ? _mm256_loadu_pd(g) : _mm256_maskload_pd(g, three));
+        const __m256d ref = r < 2 || k + 1 < count ? _mm256_loadu_pd(g) : _mm256_setr_pd(g[0], g[1], g[2], 0.0);
+        row[r] = _mm256_sub_pd(row[r], ref);
       }
     }
     // Rows at z[4 + 3 r ..]: each store's fourth lane is overwritten by the next row's

@@ -241,7 +241,7 @@ Runner AddLocate(CLI::App& app) {
     if (!a->background.empty()) given_ned = LoadBackgroundNed(a->background);
 
     ReadOptions ro;
-    ro.keep_lines = true;
+    ro.keep_lines = true;  // the header's names; the rows' text only when needed (below)
     ro.min_sensors = geometry.sensors();
     ro.skip_bad_rows = a->skip_bad_rows;
     const std::size_t w = static_cast<std::size_t>(a->window);
@@ -275,6 +275,12 @@ Runner AddLocate(CLI::App& app) {
     const std::vector<std::string> names = SplitHeader(head.header_line);
     const bool has_vehicle = HasGroup(head, names, kVehicleColumns, "vehicle position");
     const bool has_truth = HasGroup(head, names, kTruthColumns, "true target position");
+    // The rows' text is read only for those columns (ReadGroup): without them a stream
+    // opens again without it (an HDF5 recording's text would be made from its values).
+    if (streaming && !has_vehicle && !has_truth) {
+      ro.keep_lines = false;
+      opened.reset();
+    }
     if (given_ned && !head.has_attitude)
       throw InputError(fmt::format("{}: --background needs the attitude columns roll, pitch, yaw to rotate the "
                                    "earth field into the body frame; missing roll, pitch, yaw",

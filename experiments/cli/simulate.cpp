@@ -182,7 +182,8 @@ Runner AddSimulate(CLI::App& app) {
       // Said before anything is simulated: the file's size, and the memory the samples
       // take (refused beyond the machine's): two chunks at a time (one written while the
       // next is simulated), or the whole series with a scalar magnetometer (its eddy
-      // terms need it);
+      // terms need it), and for CSV one chunk's text (formatted in pieces, written in
+      // order).
       const double columns = 4 + 12 + 9 + 9 + (scalar ? 2 : 0);
       const double rows = static_cast<double>(n);
       const bool as_csv = format == RecordingFormat::kCsv;
@@ -190,7 +191,6 @@ Runner AddSimulate(CLI::App& app) {
       // separator; HDF5: 8 bytes each, before compression.
       const double file_bytes = rows * columns * (as_csv ? 25.0 : 8.0);
       const double held_rows = scalar ? rows : std::min(rows, 2.0 * static_cast<double>(ho.chunk_rows));
-      // and, for CSV, one chunk's text (formatted in pieces, written in order).
       const double text_bytes = as_csv ? std::min(rows, static_cast<double>(ho.chunk_rows)) * (columns * 25.0 + 1.0) : 0.0;
       const double memory_bytes =
           held_rows * (static_cast<double>(sizeof(SimulatedSample)) + 8.0 * columns) + text_bytes;
