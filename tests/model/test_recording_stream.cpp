@@ -257,9 +257,10 @@ TEST(RecordingStream, NoDataRowsIsAnInputError) {
 }
 
 // A pipe is not looked into: its first bytes, once read, are gone for the reader after
-// (a look at its format took a whole header). Nothing here opens the pipe: an open for
-// reading would wait for a writer that never comes.
-TEST(RecordingStream, APipeIsNotLookedIntoAndIsReadWhole) {
+// (a look at its format took a whole header); the commands read it whole, once
+// (tests/python/test_pipes.py runs them through pipes). Nothing here opens the pipe:
+// an open for reading would wait for a writer that never comes.
+TEST(RecordingStream, APipeIsNotLookedIntoNorStreamed) {
   TempDir dir;
   const std::string file = Write(dir, "r.csv", RecordingText(5, 3));
   const std::string fifo = dir.File("pipe");

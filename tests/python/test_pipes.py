@@ -18,6 +18,11 @@ def run(args, stdin_path=None):
     return r.stdout.decode()
 
 
+def data_lines(path):
+    """A CSV's lines without its comments (which name the input)."""
+    return [line for line in open(path) if not line.startswith("#")]
+
+
 def numbers(x):
     """The numbers of a JSON value, flattened in order."""
     if isinstance(x, dict):
@@ -57,9 +62,8 @@ def test_compensate_analyze_and_locate_from_a_pipe(tiny):
     assert from_pipe.replace("/dev/stdin", "rec.csv") == from_file
     run(["locate", "rec.csv", "--array", "e.toml", "--out", "file_loc.csv"])
     run(["locate", "/dev/stdin", "--array", "e.toml", "--out", "pipe_loc.csv"], stdin_path="rec.csv")
-    strip = lambda p: [line for line in open(p) if not line.startswith("#")]
-    assert strip("pipe_loc.csv") == strip("file_loc.csv")
-    assert len(strip("pipe_loc.csv")) == 51  # the header and the 50 rows
+    assert data_lines("pipe_loc.csv") == data_lines("file_loc.csv")
+    assert len(data_lines("pipe_loc.csv")) == 51  # the header and the 50 rows
 
 
 def test_import_from_a_pipe_needs_its_format_named(tiny):
@@ -69,5 +73,4 @@ def test_import_from_a_pipe_needs_its_format_named(tiny):
     assert "not a regular file" in r.stderr.decode() and "--format csv" in r.stderr.decode()
     run(["import", "/dev/stdin", "--format", "csv", "--out", "x.csv"], stdin_path="rec.csv")
     run(["import", "rec.csv", "--out", "y.csv"])
-    strip = lambda p: [line for line in open(p) if not line.startswith("#")]
-    assert strip("x.csv") == strip("y.csv")
+    assert data_lines("x.csv") == data_lines("y.csv")
