@@ -25,18 +25,17 @@ struct Lanes {
 // last holds z_12 z_12 and three padding lanes). 28 vectors for the 91 sums.
 enum class Part { kSum, kLast };
 struct TriangleVector {
-  int broadcast, column;
+  int broadcast, column;  // in `sum` (Part::kSum), broadcast is also the row
   Part part;
-  int row;  // the row of `sum` (Part::kSum)
-  double* To(ProductSums& s) const { return part == Part::kSum ? &s.sum[row][column] : &s.last[column]; }
+  double* To(ProductSums& s) const { return part == Part::kSum ? &s.sum[broadcast][column] : &s.last[column]; }
 };
 constexpr int kLastColumn = kProductWidth - 1;
 constexpr auto kRowVectors = [] {
   std::array<TriangleVector, 28> t{};
   int n = 0;
   for (int i = 0; i < kLastColumn; ++i)
-    for (int v = i / 4; v < kLastColumn / 4; ++v) t[static_cast<std::size_t>(n++)] = {i, 4 * v, Part::kSum, i};
-  for (int g = 0; g < kProductStride / 4; ++g) t[static_cast<std::size_t>(n++)] = {kLastColumn, 4 * g, Part::kLast, 0};
+    for (int v = i / 4; v < kLastColumn / 4; ++v) t[static_cast<std::size_t>(n++)] = {i, 4 * v, Part::kSum};
+  for (int g = 0; g < kProductStride / 4; ++g) t[static_cast<std::size_t>(n++)] = {kLastColumn, 4 * g, Part::kLast};
   return t;
 }();
 // Vectors accumulated together (independent additions in flight), as many as the

@@ -75,8 +75,11 @@ Runner AddCompensate(CLI::App& app) {
         start = comma + 1;
       }
     };
+    // A .h5/.hdf5 --out is an HDF5 recording: the input's columns under gradcomp's names
+    // as read, then the 18 tensor columns; a CSV keeps every input line as written.
+    const bool hdf5_out = OutputRecordingFormat("", a->out) == RecordingFormat::kHdf5;
     if (!model.UsesGradiometer()) {
-      if (OutputRecordingFormat("", a->out) == RecordingFormat::kHdf5)
+      if (hdf5_out)
         throw InputError(fmt::format("--out {}: model '{}' writes a CSV (every input line and its columns); an HDF5 "
                                      "output is for the gradiometer's models",
                                      a->out, model.Name()));
@@ -117,9 +120,6 @@ Runner AddCompensate(CLI::App& app) {
     } catch (const InputError& e) {
       throw InputError(fmt::format("{}: key \"positions_m\": {}", a->coeffs, e.what()));
     }
-    // A .h5/.hdf5 --out is an HDF5 recording: the input's columns under gradcomp's names
-    // as read, then the 18 tensor columns; a CSV keeps every input line as written.
-    const bool hdf5_out = OutputRecordingFormat("", a->out) == RecordingFormat::kHdf5;
     ReadOptions ro;
     ro.keep_lines = !hdf5_out;
     // The before/after figures' gref_* and what the model reads (t for eddy terms); for

@@ -167,20 +167,19 @@ TEST_F(CompensateCli, Hdf5OutputHoldsTheRecordingAndTheTensors) {
   const std::vector<double> b2y = column("b2y");
   for (std::size_t s = 0; s < in.rows; ++s) EXPECT_EQ(b2y[s], in.B(s, 1)[1]);
   // The CSV's added fields: the last 18 of each line.
-  const std::vector<std::string> header = [&] {
+  const auto fields = [](const std::string& line) {
     std::vector<std::string> f;
-    std::stringstream ss(csv.header_line);
+    std::stringstream ss(line);
     for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
     return f;
-  }();
+  };
+  const std::vector<std::string> header = fields(csv.header_line);
   const std::size_t gxx_at = header.size() - 18;
   ASSERT_EQ(header[gxx_at], "gxx");
   for (std::size_t k = 0; k < 18; ++k) {
     const std::vector<double> v = column(header[gxx_at + k]);
     for (std::size_t s = 0; s < csv.rows; ++s) {
-      std::vector<std::string> f;
-      std::stringstream ss(csv.lines[s]);
-      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+      const std::vector<std::string> f = fields(csv.lines[s]);
       ASSERT_EQ(f.size(), header.size());
       EXPECT_EQ(v[s], std::stod(f[gxx_at + k])) << header[gxx_at + k] << " row " << s;
     }
