@@ -29,6 +29,9 @@ add_library(gradcomp_estimators
 target_link_libraries(gradcomp_estimators
   PUBLIC gradcomp_model
   PRIVATE gradcomp_warnings Ceres::ceres NLopt::nlopt PkgConfig::IPOPT ${CMAKE_DL_LIBS})
+# The statistics kernel's sums are single products and additions, never fused: its
+# AVX-512 variant is compiled for a target that has fused multiply-adds.
+set_source_files_properties(statistics_kernel.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # The pagmo2 side of `cmaes`: a module of its own, loaded at the estimator's first solve
 # (cmaes_pagmo.hpp), so that libpagmo's static initialisation (about 60 ms) is not

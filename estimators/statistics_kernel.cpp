@@ -85,6 +85,49 @@ template <bool kAvx, int... S>
 template <bool kAvx>
 constexpr int kSlices = (static_cast<int>(kRowVectors.size()) + kSlice<kAvx> - 1) / kSlice<kAvx>;
 
+// With AVX-512 the triangle takes 18 vectors of eight, few enough that all their sums
+// stay in registers for the whole group (32 registers): rows 0 .. 3 at columns 0 and 8,
+// rows 4 .. 7 at column 4, rows 8 .. 11 at column 8, and column 12 at entries 0 and 8.
+// Each multiplies a broadcast entry by z[column .. column + 7]; a vector at column 8 of
+// `sum` writes back its first four lanes only (columns 8 .. 11: the other four are the
+// products of entries 12 .. 15, not part of the triangle).
+struct WideVector {
+  int broadcast, column;
+  Part part;
+  int lanes;  // written back: 8, or 4 at column 8 of `sum`
+};
+constexpr auto kWideVectors = [] {
+  std::array<WideVector, 18> t{};
+  int n = 0;
+  for (int i = 0; i < kLastColumn; ++i) {
+    if (i < 4) t[static_cast<std::size_t>(n++)] = {i, 0, Part::kSum, 8};
+    if (i < 4 || i >= 8) t[static_cast<std::size_t>(n++)] = {i, 8, Part::kSum, 4};
+    else t[static_cast<std::size_t>(n++)] = {i, 4, Part::kSum, 8};
+  }
+  t[static_cast<std::size_t>(n++)] = {kLastColumn, 0, Part::kLast, 8};
+  t[static_cast<std::size_t>(n++)] = {kLastColumn, 8, Part::kLast, 8};
+  return t;
+}();
+constexpr double* WideTo(const WideVector& v, ProductSums& s) {
+  return v.part == Part::kSum ? &s.sum[v.broadcast][v.column] : &s.last[v.column];
+}
+
+template <std::size_t... V>
+__attribute__((target("avx512f"), always_inline)) inline void AddWide(ProductSums& sums, const ProductGroup& group,
+                                                                     std::size_t count, std::index_sequence<V...>) {
+  __m512d acc[sizeof...(V)];
+  constexpr auto mask = [](const WideVector& v) { return static_cast<__mmask8>(v.lanes == 8 ? 0xff : 0x0f); };
+  ((acc[V] = _mm512_maskz_loadu_pd(mask(kWideVectors[V]), WideTo(kWideVectors[V], sums))), ...);
+  for (std::size_t k = 0; k < count; ++k) {
+    const double* z = group.z[k];
+    const __m512d columns[3] = {_mm512_loadu_pd(z), _mm512_loadu_pd(z + 4), _mm512_loadu_pd(z + 8)};
+    ((acc[V] = _mm512_add_pd(acc[V], _mm512_mul_pd(_mm512_set1_pd(z[kWideVectors[V].broadcast]),
+                                                   columns[kWideVectors[V].column / 4]))),
+     ...);
+  }
+  (_mm512_mask_storeu_pd(WideTo(kWideVectors[V], sums), mask(kWideVectors[V]), acc[V]), ...);
+}
+
 }  // namespace
 
 void FillGroupPortable(ProductGroup& group, const double* b, std::size_t stride, const double* gref,
@@ -154,13 +197,24 @@ __attribute__((target("avx"))) void AddProductsAvx(ProductSums& sums, const Prod
   AddRows<true>(sums, group, count, std::make_integer_sequence<int, kSlices<true>>());
 }
 
+__attribute__((target("avx512f"))) void AddProductsAvx512(ProductSums& sums, const ProductGroup& group,
+                                                           std::size_t count) {
+  AddWide(sums, group, count, std::make_index_sequence<kWideVectors.size()>());
+}
+
+bool HasAvx512() {
+  static const bool avx512 = __builtin_cpu_supports("avx512f");
+  return avx512;
+}
+
 bool HasAvx() {
   static const bool avx = __builtin_cpu_supports("avx");
   return avx;
 }
 
 void AddProducts(ProductSums& sums, const ProductGroup& group, std::size_t count) {
-  if (HasAvx()) AddProductsAvx(sums, group, count);
+  if (HasAvx512()) AddProductsAvx512(sums, group, count);
+  else if (HasAvx()) AddProductsAvx(sums, group, count);
   else AddProductsPortable(sums, group, count);
 }
 

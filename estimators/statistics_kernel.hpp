@@ -4,8 +4,9 @@
 //
 // Every sum is the one plain sum of single products in sample order, so the result is
 // the same to the last bit however it is vectorised: the vectors run across entries of
-// the triangle, never across samples, and no product is fused with its addition. On a
-// processor with AVX the loop runs four entries at a time, else two (SSE2).
+// the triangle, never across samples, and no product is fused with its addition (the
+// file is compiled without contraction). On a processor with AVX-512 the loop runs eight
+// entries at a time, with AVX four, else two (SSE2).
 #pragma once
 
 #include <cstddef>
@@ -45,14 +46,16 @@ void FillGroup(ProductGroup& group, const double* b, std::size_t stride, const d
 // sums += the products of samples 0 .. count - 1 of group (count <= kSamples), in order.
 void AddProducts(ProductSums& sums, const ProductGroup& group, std::size_t count);
 
-// The two variants behind each, for the tests that they agree with the definitions:
-// the Avx ones need a processor with AVX (HasAvx()).
+// The variants behind each, for the tests that they agree with the definitions: the
+// Avx ones need a processor with AVX (HasAvx()), the Avx512 one AVX-512F (HasAvx512()).
 void FillGroupPortable(ProductGroup& group, const double* b, std::size_t stride, const double* gref,
                        std::size_t count, const Mat3& a, double scale_k, double scale_b);
 void FillGroupAvx(ProductGroup& group, const double* b, std::size_t stride, const double* gref, std::size_t count,
                   const Mat3& a, double scale_k, double scale_b);
 void AddProductsPortable(ProductSums& sums, const ProductGroup& group, std::size_t count);
 void AddProductsAvx(ProductSums& sums, const ProductGroup& group, std::size_t count);
+void AddProductsAvx512(ProductSums& sums, const ProductGroup& group, std::size_t count);
 bool HasAvx();
+bool HasAvx512();
 
 }  // namespace gradcomp

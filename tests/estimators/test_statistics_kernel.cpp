@@ -1,6 +1,6 @@
 // The inner loop of the sufficient statistics against its definition: each entry of the
-// triangle is the plain sum, in sample order, of single products z_i z_j. Both variants
-// (the portable one and, where the processor has it, the AVX one) must give it to the
+// triangle is the plain sum, in sample order, of single products z_i z_j. Every variant
+// (the portable one and, where the processor has them, the AVX and AVX-512 ones) must give it to the
 // last bit, over groups of every size and sums that do not start from zero.
 #include <gtest/gtest.h>
 
@@ -49,6 +49,11 @@ TEST(StatisticsKernel, EachVariantIsThePlainSumInSampleOrder) {
   ExpectPlainSums(&AddProducts, "dispatched");
   if (HasAvx()) ExpectPlainSums(&AddProductsAvx, "avx");
   else GTEST_SKIP() << "no AVX on this processor: its variant is not run";
+}
+
+TEST(StatisticsKernel, TheAvx512VariantIsThePlainSumInSampleOrder) {
+  if (!HasAvx512()) GTEST_SKIP() << "no AVX-512 on this processor: its variant is not run";
+  ExpectPlainSums(&AddProductsAvx512, "avx512");
 }
 
 using Fill = void (*)(ProductGroup&, const double*, std::size_t, const double*, std::size_t, const Mat3&, double,
