@@ -127,8 +127,10 @@ json.dump({
     "kernel": platform.release(),
     "compiler": cxx[0] if cxx else "?",
     "build": "CMake preset release (-O3 -DNDEBUG, no -march)",
+    # (The run's own outputs under results/bench, written above, are not changes.)
     "commit": run("git", "rev-parse", "--short=12", "HEAD").strip() +
-              (" (with uncommitted changes)" if run("git", "status", "--porcelain").strip() else ""),
+              (" (with uncommitted changes)"
+               if run("git", "status", "--porcelain", "--", ".", ":(exclude)results/bench").strip() else ""),
     "suite_seconds": float(sys.argv[2]),
 }, open(sys.argv[1], "w"), indent=1)
 EOF
