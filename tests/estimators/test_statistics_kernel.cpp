@@ -1,7 +1,7 @@
 // The inner loop of the sufficient statistics against its definition: each entry of the
 // triangle is the plain sum, in sample order, of single products z_i z_j. Every variant
-// (the portable one and, where the processor has them, the AVX and AVX-512 ones) must give it to the
-// last bit, over groups of every size and sums that do not start from zero.
+// (the portable one and, where the processor has them, the AVX and AVX-512 ones) must
+// give it to the last bit, over groups of every size and sums that do not start from zero.
 #include <gtest/gtest.h>
 
 #include <cmath>
