@@ -13,7 +13,6 @@ namespace {
 // Doubles as one value (GCC vector extension): four, one 256-bit operation, on an AVX
 // target; two, one SSE2 operation, otherwise. Lane-wise IEEE multiplications and
 // additions either way, never fused.
-typedef double V4 __attribute__((vector_size(32), aligned(32)));
 template <bool kAvx>
 struct Lanes {
   typedef double type __attribute__((vector_size(kAvx ? 32 : 16), aligned(kAvx ? 32 : 16)));
@@ -57,7 +56,7 @@ template <bool kAvx, int S>
   constexpr int kCount = std::min<int>(kSlice<kAvx>, static_cast<int>(kRowVectors.size()) - kFirst);
   V acc[kCount * kParts];
   for (int q = 0; q < kCount; ++q)
-    std::memcpy(&acc[kParts * q], kRowVectors[static_cast<std::size_t>(kFirst + q)].To(sums), sizeof(V4));
+    std::memcpy(&acc[kParts * q], kRowVectors[static_cast<std::size_t>(kFirst + q)].To(sums), 4 * sizeof(double));
   for (std::size_t k = 0; k < count; ++k) {
     const double* z = group.z[k];
     for (int q = 0; q < kCount; ++q) {
@@ -74,7 +73,7 @@ template <bool kAvx, int S>
     }
   }
   for (int q = 0; q < kCount; ++q)
-    std::memcpy(kRowVectors[static_cast<std::size_t>(kFirst + q)].To(sums), &acc[kParts * q], sizeof(V4));
+    std::memcpy(kRowVectors[static_cast<std::size_t>(kFirst + q)].To(sums), &acc[kParts * q], 4 * sizeof(double));
 }
 
 template <bool kAvx, int... S>
@@ -91,33 +90,28 @@ constexpr int kSlices = (static_cast<int>(kRowVectors.size()) + kSlice<kAvx> - 1
 // Each multiplies a broadcast entry by z[column .. column + 7]; a vector at column 8 of
 // `sum` writes back its first four lanes only (columns 8 .. 11: the other four are the
 // products of entries 12 .. 15, not part of the triangle).
-struct WideVector {
-  int broadcast, column;
-  Part part;
+struct WideVector : TriangleVector {
   int lanes;  // written back: 8, or 4 at column 8 of `sum`
 };
 constexpr auto kWideVectors = [] {
   std::array<WideVector, 18> t{};
   int n = 0;
   for (int i = 0; i < kLastColumn; ++i) {
-    if (i < 4) t[static_cast<std::size_t>(n++)] = {i, 0, Part::kSum, 8};
-    if (i < 4 || i >= 8) t[static_cast<std::size_t>(n++)] = {i, 8, Part::kSum, 4};
-    else t[static_cast<std::size_t>(n++)] = {i, 4, Part::kSum, 8};
+    if (i < 4) t[static_cast<std::size_t>(n++)] = {{i, 0, Part::kSum}, 8};
+    if (i < 4 || i >= 8) t[static_cast<std::size_t>(n++)] = {{i, 8, Part::kSum}, 4};
+    else t[static_cast<std::size_t>(n++)] = {{i, 4, Part::kSum}, 8};
   }
-  t[static_cast<std::size_t>(n++)] = {kLastColumn, 0, Part::kLast, 8};
-  t[static_cast<std::size_t>(n++)] = {kLastColumn, 8, Part::kLast, 8};
+  t[static_cast<std::size_t>(n++)] = {{kLastColumn, 0, Part::kLast}, 8};
+  t[static_cast<std::size_t>(n++)] = {{kLastColumn, 8, Part::kLast}, 8};
   return t;
 }();
-constexpr double* WideTo(const WideVector& v, ProductSums& s) {
-  return v.part == Part::kSum ? &s.sum[v.broadcast][v.column] : &s.last[v.column];
-}
 
 template <std::size_t... V>
 __attribute__((target("avx512f"), always_inline)) inline void AddWide(ProductSums& sums, const ProductGroup& group,
                                                                      std::size_t count, std::index_sequence<V...>) {
   __m512d acc[sizeof...(V)];
   constexpr auto mask = [](const WideVector& v) { return static_cast<__mmask8>(v.lanes == 8 ? 0xff : 0x0f); };
-  ((acc[V] = _mm512_maskz_loadu_pd(mask(kWideVectors[V]), WideTo(kWideVectors[V], sums))), ...);
+  ((acc[V] = _mm512_maskz_loadu_pd(mask(kWideVectors[V]), kWideVectors[V].To(sums))), ...);
   for (std::size_t k = 0; k < count; ++k) {
     const double* z = group.z[k];
     const __m512d columns[3] = {_mm512_loadu_pd(z), _mm512_loadu_pd(z + 4), _mm512_loadu_pd(z + 8)};
@@ -125,7 +119,7 @@ __attribute__((target("avx512f"), always_inline)) inline void AddWide(ProductSum
                                                    columns[kWideVectors[V].column / 4]))),
      ...);
   }
-  (_mm512_mask_storeu_pd(WideTo(kWideVectors[V], sums), mask(kWideVectors[V]), acc[V]), ...);
+  (_mm512_mask_storeu_pd(kWideVectors[V].To(sums), mask(kWideVectors[V]), acc[V]), ...);
 }
 
 }  // namespace

@@ -743,7 +743,9 @@ void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std
   CheckRecordable(path_, samples, first);
   // Pieces of kRowsPerPiece rows, each formatted by whichever thread takes it next and
   // written, in order, by whichever thread finds the next one ready: the same bytes as
-  // one thread's, and no thread waits for another's piece before the last.
+  // one thread's, and no thread waits for another's piece before the last. A writer
+  // stops only at a piece not yet ready, whose thread then writes on: when the threads
+  // are done, every piece is written.
   constexpr std::size_t kRowsPerPiece = 4096;
   const std::size_t pieces = (samples.size() + kRowsPerPiece - 1) / kRowsPerPiece;
   if (pieces_.size() < pieces) pieces_.resize(pieces);
@@ -751,7 +753,6 @@ void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std
     file_.Write(std::string_view(buf_.data(), buf_.size()));
     buf_.clear();
   }
-  const auto write = [this](std::size_t i) { file_.Write(std::string_view(pieces_[i].data(), pieces_[i].size())); };
   std::atomic<std::size_t> next{0};
   std::mutex mu;  // guards ready, written and writing
   std::vector<char> ready(pieces, 0);
@@ -768,14 +769,13 @@ void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std
       while (written < pieces && ready[written]) {
         const std::size_t w = written;
         lock.unlock();
-        write(w);
+        file_.Write(std::string_view(pieces_[w].data(), pieces_[w].size()));
         lock.lock();
         ++written;
       }
       writing = false;
     }
   });
-  for (; written < pieces; ++written) write(written);
 }
 
 void SimulatedCsvWriter::FormatRows(const std::vector<SimulatedSample>& samples, std::size_t from, std::size_t to,
