@@ -128,7 +128,7 @@ void BM_ModelObjective(benchmark::State& state, const CalibrationModel& model, M
   const Recording& rec = m <= BlockRecording().rows ? BlockRecording() : RepeatedRecording(m);
   const ModelProblem p(model, rec, BenchGradiometer(), mode, 0, m);
   Eigen::VectorXd x = Eigen::VectorXd::Constant(p.dimension(), 0.3);
-  if (model.Name() == "coefficients") x = SolveLeastSquaresMinNorm(p.linear()).x;
+  if (model.ParametersAreTheta()) x = SolveLeastSquaresMinNorm(p.linear()).x;
   Eigen::VectorXd g(p.dimension());
   double acc = 0;
   for (auto _ : state) {

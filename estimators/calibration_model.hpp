@@ -132,6 +132,10 @@ class CalibrationModel {
   virtual bool Affine() const = 0;
   // The model needs dB1'/dt from the recording's t column.
   virtual bool NeedsRate() const { return false; }
+  // The parameters are the seed's 36 coefficients theta themselves (an affine core of
+  // the coefficients): CalibrationProblem's specialised forms, its closed-form rank and
+  // uncertainty, the seed's bounds (BoundsChoice) and seed eq. 18 apply to them.
+  bool ParametersAreTheta() const { return CoreIsCoefficients() && Affine(); }
   // Names of the --bounds presets the model accepts besides "none".
   virtual std::vector<std::string> BoundsPresets() const { return {}; }
   // A named preset in physical units; throws InputError for an unknown name.

@@ -111,6 +111,9 @@ struct EstimatorInfo {
   double objective_ratio = 1.0;  // kGlobalWithinBudget: the excess ratio it reaches
   SettingTable settings;         // what --set accepts: checked and documented from here
   std::string backend;           // the library that solves: a key of BackendVersions(), or "gradcomp"
+  // Solves the seed's coefficients from their sufficient statistics alone (lls, gls):
+  // a recording can then be summed chunk by chunk and never held whole.
+  bool statistics_only = false;
 };
 
 // The bounds an estimator actually applies when asked for `requested` ("paper", "none"

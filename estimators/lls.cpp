@@ -163,7 +163,7 @@ LlsSolution SolveLeastSquaresMinNorm(const CalibrationProblem& p, double rank_to
 void RegisterLls(EstimatorRegistry& r) {
   const EstimatorInfo info{"lls", "linear least squares, minimum-norm when rank-deficient (4x4 Gram, O(m))",
                            /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false, Accuracy::kExact,
-                           /*objective_ratio=*/1.0, ClosedFormSettingTable(), "eigen"};
+                           /*objective_ratio=*/1.0, ClosedFormSettingTable(), "eigen", /*statistics_only=*/true};
   r.Add(info, [info](const std::string&) {
     return std::make_unique<ClosedFormEstimator>(info, &SolveLeastSquaresMinNorm);
   });

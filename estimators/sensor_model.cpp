@@ -458,7 +458,7 @@ const CalibrationModel& SensorModel() {
 }
 
 const CalibrationModel& ModelForMode(const CalibrationModel& model, Mode mode) {
-  if (SensorsMode(mode) && model.Name() == CoefficientsModel().Name()) return SensorModel();
+  if (SensorsMode(mode) && model.ParametersAreTheta()) return SensorModel();
   return model;
 }
 

@@ -223,7 +223,7 @@ void RegisterGls(EstimatorRegistry& r) {
                            "generalised least squares with the difference-algorithm noise covariance "
                            "(equals lls here: same regressors in every equation)",
                            /*uses_bounds=*/false, /*needs_box=*/false, /*stochastic=*/false, Accuracy::kExact,
-                           /*objective_ratio=*/1.0, ClosedFormSettingTable(), "eigen"};
+                           /*objective_ratio=*/1.0, ClosedFormSettingTable(), "eigen", /*statistics_only=*/true};
   r.Add(info, [info](const std::string&) {
     return std::make_unique<ClosedFormEstimator>(info, &SolveGeneralisedLeastSquares);
   });

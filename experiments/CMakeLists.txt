@@ -1,5 +1,5 @@
-# experiments: scenarios, sweeps, metrics, results and the gradcomp command, in four
-# libraries that depend only downwards: config <- results <- run <- cli.
+# experiments: scenarios, sweeps, metrics, results and the gradcomp command, in five
+# libraries that depend only downwards: config <- results <- usecase <- run <- cli.
 
 # config: TOML reading, the typed experiment, sweep expansion, estimator specs.
 add_library(gradcomp_experiments_config
@@ -33,6 +33,17 @@ target_link_libraries(gradcomp_experiments_results
 target_compile_definitions(gradcomp_experiments_results PRIVATE GRADCOMP_VERSION="${PROJECT_VERSION}"
   GRADCOMP_GIT_COMMIT="${GRADCOMP_GIT_COMMIT}")
 
+# usecase: what a front end asks for (calibrate, compensate) and the one flow that does
+# it, under the command line and the Python module.
+add_library(gradcomp_experiments_usecase
+  usecase/request.cpp
+  usecase/prior_input.cpp
+  usecase/calibrate.cpp
+  usecase/compensate.cpp)
+target_link_libraries(gradcomp_experiments_usecase
+  PUBLIC gradcomp_experiments_results
+  PRIVATE gradcomp_warnings)
+
 # run: one trial and its metrics, the shard plan, the runner (pool, progress, signals).
 add_library(gradcomp_experiments_run
   run/metrics.cpp
@@ -50,7 +61,7 @@ add_library(gradcomp_experiments_run
   run/model_analysis.cpp
   run/array_study.cpp)
 target_link_libraries(gradcomp_experiments_run
-  PUBLIC gradcomp_experiments_results Threads::Threads
+  PUBLIC gradcomp_experiments_usecase Threads::Threads
   PRIVATE gradcomp_warnings)
 
 # cli: one file per subcommand.
@@ -65,8 +76,7 @@ add_library(gradcomp_experiments_cli
   cli/report.cpp
   cli/locate.cpp
   cli/import.cpp
-  cli/calibrate_model.cpp
-  cli/prior_option.cpp
+  cli/console.cpp
   cli/models.cpp
   cli/arrays.cpp
   cli/estimators.cpp

@@ -142,8 +142,15 @@ Recording ToRecording(const ImportedTable& t, const std::string& source) {
 }
 
 Recording ReadMappedRecording(const std::string& path, const std::string& map) {
-  const ColumnTable table = ReadFlightFile(path);
-  return ToRecording(ApplyColumnMap(table, map.empty() ? IdentityMap(table) : LoadColumnMap(map)), path);
+  ColumnTable table = ReadFlightFile(path);
+  table.source = path;
+  return MappedRecording(table, map);
+}
+
+Recording MappedRecording(const ColumnTable& table, const std::string& map, std::optional<double> line) {
+  ImportOptions opt;
+  opt.line = line;
+  return ToRecording(ApplyColumnMap(table, map.empty() ? IdentityMap(table) : LoadColumnMap(map), opt), table.source);
 }
 
 Recording ReadRecording(const std::string& path, const ReadOptions& opt, const std::string& map) {

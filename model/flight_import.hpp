@@ -36,6 +36,10 @@ Recording ToRecording(const ImportedTable& t, const std::string& source);
 // Any flight-data file through a mapping (a built-in name or a mapping file; empty:
 // the identity mapping), as a recording in memory: what `gradcomp import` would write.
 Recording ReadMappedRecording(const std::string& path, const std::string& map);
+// The same for a table already in memory (a Python DataFrame, a file read by
+// ReadFlightFile), keeping only the rows of flight line `line` when given (the
+// mapping's line_column). InputError naming `table.source` for what the mapping lacks.
+Recording MappedRecording(const ColumnTable& table, const std::string& map, std::optional<double> line = std::nullopt);
 
 // The recording every command takes: a recording CSV without a mapping is read by
 // ReadRecordingCsv (every dialect, exact line numbers); any other file (MATLAB, HDF5,

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "experiments/results/coefficients_io.hpp"
+#include "experiments/usecase/request.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
 
@@ -27,15 +28,6 @@ struct RecordingData {
   std::optional<Coefficients> truth;
 };
 using RecordingPtr = std::shared_ptr<RecordingData>;
-
-// A calibration: what `gradcomp calibrate` writes (the coefficients file) and whether
-// the estimate is usable (EstimatorSummary::IsUsable), with the estimator's report.
-struct CalibrationData {
-  CoefficientsFile file;
-  bool usable = true;
-  std::string brief;                         // EstimatorSummary::BriefReport()
-  std::vector<std::string> parameter_names;  // the model's, in its order
-};
 
 // A read-only numpy view of `data` (C order) that keeps `owner` alive: no copy.
 py::array View(py::handle owner, const double* data, const std::vector<py::ssize_t>& shape);
@@ -53,8 +45,11 @@ py::array Matrix(const M& m) {
 
 // The `array=` argument of calibrate and analyze: a TOML file with an [array] table
 // (str or os.PathLike), a (4, 3) array of sensor positions in metres, or None for the
-// array a simulated recording was made with. Throws InputError otherwise.
+// array a simulated recording was made with (or its file's '# array positions_m'
+// comment). Throws InputError otherwise, and for None without such an array.
 Gradiometer ArrayArgument(const py::object& array, const RecordingData& data);
+// The same as the use cases take it: None without an array is "not given".
+ArrayInput ArrayInputOf(const py::object& array, const RecordingData& data);
 
 // A seed argument: None, or an integer from 0 to 2^64 - 1 (the harness's trial seeds
 // use the full range). Throws InputError naming `what` otherwise.

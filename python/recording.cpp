@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
 
 #include "experiments/config/config.hpp"
@@ -72,6 +73,82 @@ std::vector<double> Column(const py::handle& obj, const char* name, const std::v
                                    i / static_cast<std::size_t>(width), i % static_cast<std::size_t>(width), out[i],
                                    bounded ? " of at most 1e9 in magnitude" : ""));
   return out;
+}
+
+// The number of vector sensors of a b_nT array: (rows, N, 3) or (rows, 3 N), N from 1
+// to kMaxRecordingSensors. InputError naming b_nT otherwise (Column checks the rest).
+int SensorCount(const py::handle& obj) {
+  if (!py::isinstance<py::array>(obj))
+    throw InputError(fmt::format("b_nT: expected a numpy array of shape (rows, N, 3) or (rows, 3 N) (nT), got {}",
+                                 py::str(py::type::of(obj).attr("__name__")).cast<std::string>()));
+  const auto a = py::reinterpret_borrow<py::array>(obj);
+  const bool three = a.ndim() == 3 && a.shape(2) == 3;
+  const bool two = a.ndim() == 2 && a.shape(1) % 3 == 0;
+  const py::ssize_t n = three ? a.shape(1) : two ? a.shape(1) / 3 : 0;
+  if (n < 1 || n > kMaxRecordingSensors)
+    throw InputError(fmt::format("b_nT: expected shape (rows, N, 3) or (rows, 3 N) for N = 1 to {} vector sensors "
+                                 "(nT), got shape {}",
+                                 kMaxRecordingSensors, ShapeText(a)));
+  return static_cast<int>(n);
+}
+
+// A table of named columns from Python (a DataFrame's): each a float64 array of one
+// row count. Under gradcomp's own names and no mapping it is read as a recording CSV
+// would be (every column group, the same checks); with a mapping, as import maps a
+// flight-data file.
+RecordingPtr FromColumns(const std::vector<std::string>& names, const std::vector<py::array_t<double>>& columns,
+                         const std::string& map, std::optional<double> line, const std::string& source) {
+  auto d = std::make_shared<RecordingData>();
+  const std::size_t rows = columns.empty() ? 0 : static_cast<std::size_t>(columns[0].size());
+  if (map.empty() && !line) {
+    // The recording CSV's text in shortest round-trip form: the reader's checks and
+    // column groups, bit for bit the values given.
+    int sensors = 0;
+    while (std::find(names.begin(), names.end(), fmt::format("b{}x", sensors + 1)) != names.end()) ++sensors;
+    fmt::memory_buffer text;
+    fmt::format_to(fmt::appender(text), "{}\n", fmt::join(names, ","));
+    std::vector<const double*> col;
+    for (const auto& c : columns) col.push_back(c.data());
+    for (std::size_t r = 0; r < rows; ++r) {
+      for (std::size_t c = 0; c < col.size(); ++c) {
+        if (c > 0) text.push_back(',');
+        fmt::format_to(fmt::appender(text), "{}", col[c][r]);
+      }
+      text.push_back('\n');
+    }
+    ReadOptions ro;
+    ro.min_sensors = std::clamp(sensors, 1, kMaxRecordingSensors);
+    d->rec = ParseRecordingCsv(std::string_view(text.data(), text.size()), source, ro);
+  } else {
+    ColumnTable table;
+    table.source = source;
+    table.names = names;
+    for (const auto& c : columns) table.columns.emplace_back(c.data(), c.data() + c.size());
+    d->rec = MappedRecording(table, map, line);
+  }
+  d->positions_m = FourSensorArray(d->rec);
+  return d;
+}
+
+// A flight-data file through a mapping, as `gradcomp import` reads it (--map, --line,
+// --format), in memory.
+RecordingPtr ImportFile(const std::string& path, const std::string& map, std::optional<double> line,
+                        const std::string& format) {
+  std::optional<FlightFormat> f;
+  if (!format.empty()) f = FlightFormatFromString(format);
+  auto d = std::make_shared<RecordingData>();
+  {
+    py::gil_scoped_release unlocked;
+    ColumnTable table = ReadFlightFile(path, f);
+    table.source = path;
+    if (map.empty() && !table.Find("b1x"))
+      throw InputError(fmt::format("{}: the file has no column b1x; name a mapping with map=\"{}\" or a mapping "
+                                   "TOML file",
+                                   path, fmt::join(BuiltinMapNames(), "\"|\"")));
+    d->rec = MappedRecording(table, map, line);
+  }
+  d->positions_m = FourSensorArray(d->rec);
+  return d;
 }
 
 // The seed's geometry as sensor positions (4, 3) in metres.
@@ -157,8 +234,15 @@ RecordingPtr FromArrays(const py::object& b_nT, const py::object& gref, const py
   Recording& r = d->rec;
   r.source = source;
   py::ssize_t rows = -1;
-  r.b_nT = Column(b_nT, "b_nT", {4, 3}, "nT", rows);
+  // (rows, N, 3) or (rows, 3 N) for N vector sensors, 1 to 16; stored 3 max(4, N) wide,
+  // NaN beyond the sensors present (the layout of model/recording.hpp).
+  const int sensors = SensorCount(b_nT);
+  const std::vector<double> b = Column(b_nT, "b_nT", {sensors, 3}, "nT", rows);
   r.rows = static_cast<std::size_t>(rows);
+  r.sensors = sensors;
+  r.b_nT.assign(r.rows * r.BWidth(), std::nan(""));
+  for (std::size_t s = 0; s < r.rows; ++s)
+    std::copy_n(b.data() + 3 * static_cast<std::size_t>(sensors) * s, 3 * sensors, r.b_nT.data() + r.BWidth() * s);
   if (!gref.is_none()) {
     r.gref = Column(gref, "gref", {3, 3}, "nT/m", rows);
     r.has_gref = true;
@@ -219,6 +303,18 @@ Gradiometer ArrayArgument(const py::object& array, const RecordingData& data) {
   if (py::isinstance<py::str>(array) || py::hasattr(array, "__fspath__"))
     return LoadArray(py::str(py::module_::import("os").attr("fspath")(array)).cast<std::string>());
   return Gradiometer::FromPositions(Positions(array, "array"));
+}
+
+ArrayInput ArrayInputOf(const py::object& array, const RecordingData& data) {
+  ArrayInput in;
+  if (array.is_none()) {
+    in.positions_m = data.positions_m;
+  } else if (py::isinstance<py::str>(array) || py::hasattr(array, "__fspath__")) {
+    in.path = py::str(py::module_::import("os").attr("fspath")(array)).cast<std::string>();
+  } else {
+    in.positions_m = Positions(array, "array");
+  }
+  return in;
 }
 
 void BindRecording(py::module_& m) {
@@ -294,6 +390,19 @@ void BindRecording(py::module_& m) {
              return out;
            },
            py::arg("first"), py::arg("count"))
+      .def("__getitem__",
+           [](const RecordingData& d, const py::slice& slice) {
+             // Python's slicing: rec[10:20], rec[-50:], rec[:100]; a step of 1 only.
+             py::ssize_t start = 0, stop = 0, step = 0, length = 0;
+             if (!slice.compute(static_cast<py::ssize_t>(d.rec.rows), &start, &stop, &step, &length))
+               throw py::error_already_set();
+             if (step != 1) throw InputError(fmt::format("recording[::{}]: expected a step of 1 (rows in order)", step));
+             if (length < 1) throw InputError(fmt::format("recording[{}:{}]: no rows (of {})", start, stop, d.rec.rows));
+             auto out = std::make_shared<RecordingData>(d);
+             out->rec = d.rec.Slice(static_cast<std::size_t>(start), static_cast<std::size_t>(length));
+             return out;
+           },
+           py::arg("rows"))
       .def("__repr__", [](const RecordingData& d) {
         std::vector<std::string> cols = {"b_nT"};
         if (d.rec.has_gref) cols.push_back("gref");
@@ -301,7 +410,8 @@ void BindRecording(py::module_& m) {
         if (d.rec.has_t) cols.push_back("t_s");
         if (d.rec.has_attitude) cols.push_back("attitude_deg");
         if (d.rec.has_f) cols.push_back("f_nT");
-        return fmt::format("<gradcomp.Recording '{}': {} rows, {}>", d.rec.source, d.rec.rows, fmt::join(cols, ", "));
+        return fmt::format("<gradcomp.Recording '{}': {} rows, {} vector sensor(s), {}>", d.rec.source, d.rec.rows,
+                           d.rec.sensors, fmt::join(cols, ", "));
       });
 
   m.def(
@@ -319,6 +429,9 @@ void BindRecording(py::module_& m) {
       py::arg("path"), py::arg("min_sensors") = 4);
   m.def("_from_arrays", &FromArrays, py::arg("b_nT"), py::arg("gref"), py::arg("gtrue"), py::arg("t_s"),
         py::arg("attitude_deg"), py::arg("f_nT"), py::arg("positions_m"), py::arg("source"));
+  m.def("_from_columns", &FromColumns, py::arg("names"), py::arg("columns"), py::arg("map"), py::arg("line"),
+        py::arg("source"));
+  m.def("_import_file", &ImportFile, py::arg("path"), py::arg("map"), py::arg("line"), py::arg("format"));
   m.def("_simulate", &SimulateRecording, py::arg("experiment"), py::arg("samples"), py::arg("seed"));
 }
 

@@ -8,6 +8,7 @@
 #include "model/flight_import.hpp"
 #include "model/recording_stream.hpp"
 #include "experiments/cli/commands.hpp"
+#include "experiments/usecase/prior_input.hpp"
 #include "experiments/config/config.hpp"
 
 namespace gradcomp::cli {
@@ -54,21 +55,15 @@ Runner AddAnalyze(CLI::App& app) {
                   "estimate (MAP) and bound with its information added (sigma: --sigma, else the prior's)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
-    const Mode mode = a->mode.empty() ? Mode::kReference : ModeFromString(a->mode);
-    const CalibrationModel& base = a->mode.empty() ? ModelByName(a->model) : ModelForMode(ModelByName(a->model), mode);
-    Settings settings = ParseSettings(a->settings);
-    if (a->intensity_nT) {
-      if (!SensorsMode(mode))
-        throw InputError("--intensity-nT: only for the scalar and integrated modes (--mode scalar or integrated), "
-                         "which need the field's magnitude");
-      settings.Set("intensity_nT", fmt::format("{}", *a->intensity_nT));
-    }
-    const std::shared_ptr<const CalibrationModel> configured = base.Configure(settings);
-    const CalibrationModel& model = *configured;
+    const OptionNames names = OptionNames::CommandLine();
+    const ResolvedModel resolved = ResolveModel(a->model, a->mode, ParseSettings(a->settings), a->intensity_nT,
+                                                !a->array.empty(), names, "analyze", Console(),
+                                                /*with_estimator=*/false);
+    const CalibrationModel& model = *resolved.model;
+    const Mode mode = resolved.mode;
     if (a->sigma && !(*a->sigma >= 0)) throw InputError("--sigma: expected a non-negative number of nT");
     const double tol = a->rank_tol.value_or(1e-7);
     if (!(tol > 0 && tol < 1)) throw InputError("--rank-tol: expected a number in (0, 1)");
-    CheckArrayAndModeFlags(model, a->array, a->mode, "analyze");
     const bool gradiometer = model.UsesGradiometer();
     const Gradiometer grad = gradiometer ? LoadArray(a->array) : Gradiometer::Trirectangular(1.0);
     std::optional<GaussianPrior> prior;
@@ -79,8 +74,8 @@ Runner AddAnalyze(CLI::App& app) {
         throw InputError(fmt::format("--prior: model '{}' writes no uncertainty of its parameters, so it takes no "
                                      "prior; a prior is for the gradiometer's models",
                                      model.Name()));
-      prior = LoadPrior(a->prior, model, "--array " + a->array, grad.positions_m());
-      sigma = PriorSigma(*prior, a->sigma, &sigma_source);
+      prior = LoadPrior(a->prior, model, "--array " + a->array, grad.positions_m(), names);
+      sigma = PriorSigma(*prior, a->sigma, &sigma_source, names);
     }
     ReadOptions read;
     read.min_sensors = model.SensorsNeeded();
@@ -91,7 +86,7 @@ Runner AddAnalyze(CLI::App& app) {
     // The coefficients model needs only sums over the rows: the recording is then read
     // chunk by chunk on every core, twice with gref_* (the achievable compensation
     // applies the fit of the first pass); every other path reads it whole.
-    const bool coefficients = model.Name() == CoefficientsModel().Name() && !prior;
+    const bool coefficients = model.ParametersAreTheta() && !prior;
     if (coefficients && a->map.empty() && !a->skip_bad_rows && IsStreamableRecording(a->recording)) {
       std::optional<RecordingStream> opened(std::in_place, a->recording, read);
       const Recording header = opened->header();
@@ -109,18 +104,18 @@ Runner AddAnalyze(CLI::App& app) {
       };
       std::size_t rows = 0;
       const AnalysisSums sums = SumForAnalysis(pass, grad, mode, header.has_gref, header.has_attitude, lo, hi - lo, &rows);
-      const auto [first, count] = SelectRows(rows, a->first, a->samples);
-      WarnFieldUnits(FieldLevelsOf(sums.stats), a->recording);
+      const auto [first, count] = SelectRows(rows, a->first, a->samples, names);
+      WarnFieldUnits(FieldLevelsOf(sums.stats), a->recording, Console());
       const AnalysisReport r = AnalyzeSums(sums, header.source, pass, static_cast<std::size_t>(first), grad, a->sigma, tol);
       fmt::print("{}", a->json ? ToJson(r) : ToText(r));
       return 0;
     }
     const Recording all = ReadRecording(a->recording, read, a->map);
-    ReportSkippedRows(all, a->recording);
+    ReportSkippedRows(all, a->recording, Console());
     // The same rows calibrate --first/--samples would calibrate on.
-    const auto [first, count] = SelectRows(all.rows, a->first, a->samples);
+    const auto [first, count] = SelectRows(all.rows, a->first, a->samples, names);
     const Recording rec = all.Slice(static_cast<std::size_t>(first), static_cast<std::size_t>(count));
-    WarnFieldUnits(rec, 0, rec.rows, a->recording);
+    WarnFieldUnits(FieldLevels(rec, 0, rec.rows), a->recording, Console());
     // With a prior every model, the coefficients too, goes through the model analysis
     // (the information of its Jacobian plus the prior's).
     if (!coefficients) {

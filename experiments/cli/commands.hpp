@@ -16,6 +16,7 @@
 #include "model/plausibility.hpp"
 #include "model/recording.hpp"
 #include "model/recording_stream.hpp"
+#include "experiments/usecase/request.hpp"
 
 namespace gradcomp::cli {
 
@@ -45,56 +46,19 @@ Runner AddRerun(CLI::App& app);
 // where to find the valid ones.
 std::string ExplainParseError(const CLI::App& app, int argc, const char* const* argv, const CLI::ParseError& e);
 
-// The rows --first/--samples choose of a recording of `rows` rows: [first, first +
-// count), default all; InputError naming the option when they are out of range.
-struct RowRange {
-  long long first = 0, count = 0;
+// Warnings on stderr after "gradcomp: warning: ", notes on stdout, as they come: how
+// every command reports what a use case says (experiments/usecase/request.hpp).
+class ConsoleReporter final : public Reporter {
+ public:
+  void Warn(const std::string& message) override;
+  void Note(const std::string& message) override;
 };
-RowRange SelectRows(std::size_t rows, std::optional<long long> first, std::optional<long long> samples);
+Reporter& Console();
 
-// Refuses (InputError naming both and the largest sensor offset) two arrays that
-// differ by more than 1 um in any sensor position: coefficients belong to one array.
-struct NamedArray {
-  std::string what;  // e.g. "--coeffs c.json", "the recording r.csv ('# array positions_m' comment)"
-  std::array<Vec3, 4> positions_m;
-};
-void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b);
-// The same against a recording's '# array positions_m' comment (when it has one), which
-// must give the four sensors of `other` (the seed's models read four).
-void RefuseRecordedArrayMismatch(const Recording& header, const std::string& recording, const NamedArray& other);
-
-// --prior FILE (calibrate, analyze): an earlier calibration's coefficients file as a
-// Gaussian prior for `model` (estimators/prior.hpp; coefficients_io.hpp: PriorOf).
-// For a gradiometer model its positions_m must be those of `array_positions_m`
-// (named by array_flag, e.g. "--array a.toml"). InputError naming the file and key.
-GaussianPrior LoadPrior(const std::string& path, const CalibrationModel& model, const std::string& array_flag,
-                        const std::array<Vec3, 4>& array_positions_m);
-// The data's noise sigma (nT) that weighs a prior: --sigma when given, else the prior
-// calibration's own (its uncertainty.sigma_nT: the same sensors). InputError when that
-// is not positive. *source receives where it came from.
-double PriorSigma(const GaussianPrior& prior, std::optional<double> sigma, std::string* source);
-
-// Prints a warning (stderr) for each field level of rows [first, first + count) of a
-// recording that is nowhere near the Earth's field (model/plausibility.hpp): numbers
-// in µT, gauss or pT read as nT.
-void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording);
-void WarnFieldUnits(const Recording& rec, std::size_t first, std::size_t count, const std::string& recording);
-// The levels of rows summed in sufficient statistics (sensor 1 only; f_rms_nT NaN).
-RecordingFieldLevels FieldLevelsOf(const ProblemStatistics& st);
-
-// A recording a command reads: chunk by chunk (RecordingStream; its ForEachChunk may be
-// called once) or whole (through a --map; the bad rows --skip-bad-rows left out are
-// reported on stderr).
-struct OpenedRecording {
-  OpenedRecording(const std::string& path, const ReadOptions& ro, const std::string& map, bool streaming);
-  std::optional<RecordingStream> stream;
-  std::optional<Recording> whole;
-  const Recording& header() const { return stream ? stream->header() : *whole; }
-};
-
-// Says on stderr how many bad rows --skip-bad-rows left out of a recording, and the
-// messages of the first of them (nothing when none was).
-void ReportSkippedRows(const Recording& rec, const std::string& recording);
+// The option group of every command that reads a recording: the positional recording,
+// --map (a flight-data file's column mapping) and --skip-bad-rows.
+// skip_help_tail: what the command adds to --skip-bad-rows's help.
+void AddRecordingOptions(CLI::App& sub, RecordingInput& recording, const std::string& skip_help_tail = "");
 // The help text of --skip-bad-rows, the same on every command.
 inline constexpr const char* kSkipBadRowsHelp =
     "Leave out data rows with a bad value (not a number, nan, out of range) or a wrong number of fields in the "
@@ -108,12 +72,5 @@ ArrayOptions ReadArrayFile(const std::string& path);
 
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);
-
-// --array and --mode (empty: not given) against what a model reads: both required for a
-// gradiometer model, refused for a model that carries its array and mode in its
-// settings (CarriesArray), ignored with a warning for the others. InputError naming the
-// command or the flag.
-void CheckArrayAndModeFlags(const CalibrationModel& model, const std::string& array, const std::string& mode,
-                            const char* command);
 
 }  // namespace gradcomp::cli

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "experiments/results/coefficients_io.hpp"
+#include "experiments/usecase/compensate.hpp"
 #include "experiments/results/output_guard.hpp"
 #include "experiments/cli/commands.hpp"
 #include "experiments/cli/ordered_parts.hpp"
@@ -23,13 +24,47 @@ namespace gradcomp::cli {
 
 namespace {
 struct CompensateArgs {
-  std::string recording, coeffs, out, array, map;
-  bool skip_bad_rows = false;
+  RecordingInput recording;
+  std::string coeffs, out, array;
 };
 
 // The recording's '#' comment lines, kept at the top of the output as they were.
 void CopyComments(const Recording& rec, fmt::memory_buffer& out) {
   for (const auto& c : rec.comments) fmt::format_to(std::back_inserter(out), "{}\n", c);
+}
+
+// A model with rows of its own appends its columns (CompensationColumns) to every line
+// of the whole recording: tolles-lawson f_tl_nT and f_c_nT; array-coefficients the
+// fitted tensor of the compensated and of the measured differences.
+int CompensateWhole(const CompensateArgs& a, const Compensator& cal) {
+  const CalibrationModel& model = cal.model();
+  if (OutputRecordingFormat("", a.out) == RecordingFormat::kHdf5)
+    throw InputError(fmt::format("--out {}: model '{}' writes a CSV (every input line and its columns); an HDF5 "
+                                 "output is for the gradiometer's models",
+                                 a.out, model.Name()));
+  ReadOptions ro = cal.Reading();
+  ro.keep_lines = true;
+  ro.skip_bad_rows = a.recording.skip_bad_rows;
+  const OpenedRecording opened(a.recording, ro, false, Console());
+  const Recording& rec = *opened.whole;
+  WarnFieldUnits(FieldLevels(rec, 0, rec.rows), a.recording.path, Console());
+  const AppendedColumns added = Compensate(cal, rec);
+  cal.CheckRecording(rec, a.recording.path, added.names);
+  fmt::memory_buffer out;
+  auto it = std::back_inserter(out);
+  CopyComments(rec, out);
+  fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added.names, ","));
+  const std::size_t width = added.names.size();
+  for (std::size_t s = 0; s < rec.rows; ++s) {
+    out.append(rec.lines[s]);
+    for (std::size_t k = 0; k < width; ++k) fmt::format_to(it, ",{}", added.values[width * s + k]);
+    out.push_back('\n');
+  }
+  WriteFileAtomically(a.out, std::string_view(out.data(), out.size()));
+  fmt::print("wrote {}: {} compensated samples ({} coefficients, model {})\n", a.out, rec.rows,
+             cal.file().estimator.empty() ? "unnamed" : cal.file().estimator, model.Name());
+  if (!a.array.empty()) Console().Warn(fmt::format("model '{}' uses no array: --array ignored", model.Name()));
+  return 0;
 }
 }  // namespace
 
@@ -40,11 +75,7 @@ Runner AddCompensate(CLI::App& app) {
       "Apply coefficients to a recording (seed eq. 18): adds gxx..gzz and gm_xx..gm_zz; for a tolles-lawson file "
       "f_tl_nT (the modelled interference) and f_c_nT (f_nT compensated); for an array-coefficients file gxx..gzz "
       "and gm_xx..gm_zz fitted to the N sensors' compensated and measured differences");
-  sub->add_option("recording", a->recording, "Recording (CSV or HDF5)")->required();
-  sub->add_flag("--skip-bad-rows", a->skip_bad_rows,
-                std::string(kSkipBadRowsHelp) + "; the rows skipped are not written");
-  sub->add_option("--map", a->map,
-                  "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
+  AddRecordingOptions(*sub, a->recording, "; the rows skipped are not written");
   sub->add_option("--coeffs", a->coeffs, "Coefficients JSON from calibrate")->required();
   sub->add_option("--out", a->out, "Compensated CSV to write, or an HDF5 recording for a .h5/.hdf5 name")->required();
   sub->add_option("--array", a->array,
@@ -52,99 +83,37 @@ Runner AddCompensate(CLI::App& app) {
                   "(the recording's '# array positions_m' comment, which simulate writes, is checked too)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
-    std::vector<NamedPath> inputs = {{"the recording", a->recording}, {"--coeffs", a->coeffs}};
+    std::vector<NamedPath> inputs = {{"the recording", a->recording.path}, {"--coeffs", a->coeffs}};
+    if (!a->recording.map.empty()) inputs.push_back({"--map", a->recording.map});
     if (!a->array.empty()) inputs.push_back({"--array", a->array});
     RefuseOverwrite({"--out", a->out}, inputs);
-    const CoefficientsFile c = ReadCoefficients(a->coeffs);
-    const std::shared_ptr<const CalibrationModel> configured = ModelOf(c, a->coeffs);
-    const CalibrationModel& model = *configured;
-    // Refuse to write a file with duplicated column names.
-    auto refuse_duplicates = [&](const Recording& rec, const std::vector<std::string>& added) {
-      std::size_t start = 0;
-      const std::string& h = rec.header_line;
-      while (start <= h.size()) {
-        const std::size_t comma = std::min(h.find(',', start), h.size());
-        std::string name = h.substr(start, comma - start);
-        while (!name.empty() && (name.front() == ' ' || name.front() == '\t')) name.erase(0, 1);
-        while (!name.empty() && (name.back() == ' ' || name.back() == '\t')) name.pop_back();
-        for (const auto& n : added)
-          if (n == name)
-            throw InputError(fmt::format("{}: already has a column '{}', which compensate writes; "
-                                         "remove or rename it",
-                                         a->recording, name));
-        start = comma + 1;
-      }
-    };
+    const Compensator cal(ReadCoefficients(a->coeffs), a->coeffs);
+    const CalibrationModel& model = cal.model();
+    if (!cal.PerRow()) return CompensateWhole(*a, cal);
+    const CoefficientsFile& c = cal.file();
     // A .h5/.hdf5 --out is an HDF5 recording: the input's columns under gradcomp's names
     // as read, then the 18 tensor columns; a CSV keeps every input line as written.
     const bool hdf5_out = OutputRecordingFormat("", a->out) == RecordingFormat::kHdf5;
-    if (!model.UsesGradiometer()) {
-      if (hdf5_out)
-        throw InputError(fmt::format("--out {}: model '{}' writes a CSV (every input line and its columns); an HDF5 "
-                                     "output is for the gradiometer's models",
-                                     a->out, model.Name()));
-      // A model with its own data appends its own columns (CompensationColumns):
-      // tolles-lawson f_tl_nT = A coef on the unfiltered design of the whole recording and
-      // f_c_nT = f_nT - f_tl_nT; array-coefficients the fitted tensor of the compensated
-      // and of the measured differences.
-      ReadOptions ro;
-      ro.keep_lines = true;
-      ro.min_sensors = model.SensorsNeeded();
-      ro.columns = model.RecordingColumns(Mode::kReference);
-      ro.skip_bad_rows = a->skip_bad_rows;
-      const Recording rec = ReadRecording(a->recording, ro, a->map);
-      ReportSkippedRows(rec, a->recording);
-      WarnFieldUnits(rec, 0, rec.rows, a->recording);
-      const AppendedColumns added = model.CompensationColumns(c.parameters, rec);
-      refuse_duplicates(rec, added.names);
-      fmt::memory_buffer out;
-      auto it = std::back_inserter(out);
-      CopyComments(rec, out);
-      fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added.names, ","));
-      const std::size_t width = added.names.size();
-      for (std::size_t s = 0; s < rec.rows; ++s) {
-        out.append(rec.lines[s]);
-        for (std::size_t k = 0; k < width; ++k) fmt::format_to(it, ",{}", added.values[width * s + k]);
-        out.push_back('\n');
-      }
-      WriteFileAtomically(a->out, std::string_view(out.data(), out.size()));
-      fmt::print("wrote {}: {} compensated samples ({} coefficients, model {})\n", a->out, rec.rows,
-                 c.estimator.empty() ? "unnamed" : c.estimator, model.Name());
-      if (!a->array.empty())
-        fmt::print(stderr, "gradcomp: warning: model '{}' uses no array: --array ignored\n", model.Name());
-      return 0;
-    }
-    Gradiometer grad = Gradiometer::Trirectangular(1.0);
-    try {
-      grad = Gradiometer::FromPositions(c.positions_m);
-    } catch (const InputError& e) {
-      throw InputError(fmt::format("{}: key \"positions_m\": {}", a->coeffs, e.what()));
-    }
-    ReadOptions ro;
+    ReadOptions ro = cal.Reading();
     ro.keep_lines = !hdf5_out;
-    // The before/after figures' gref_* and what the model reads (t for eddy terms); for
-    // HDF5 every group, carried to the output.
-    ro.columns = hdf5_out ? kAllColumnGroups : kColumnsGref | model.RecordingColumns(Mode::kReference);
-    ro.skip_bad_rows = a->skip_bad_rows;
-    std::vector<std::string> added;
-    for (const char* s : kTensorSuffix) added.push_back(std::string("g") + s);
-    for (const char* s : kTensorSuffix) added.push_back(std::string("gm_") + s);
+    // For HDF5 every group, carried to the output.
+    if (hdf5_out) ro.columns = kAllColumnGroups;
+    ro.skip_bad_rows = a->recording.skip_bad_rows;
+    const std::vector<std::string>& added = Compensator::TensorColumns();
     // Recordings under gradcomp's names stream chunk by chunk (memory of a few chunks),
     // unless the model's eddy terms need dB1'/dt over the whole series of t.
     // (Skipping bad rows reads whole: the rows kept are counted once the file is read.)
-    const bool streaming =
-        a->map.empty() && !model.NeedsRate() && !a->skip_bad_rows && IsStreamableRecording(a->recording);
-    OpenedRecording opened(a->recording, ro, a->map, streaming);
+    const bool streaming = a->recording.map.empty() && !model.NeedsRate() && !a->recording.skip_bad_rows &&
+                           IsStreamableRecording(a->recording.path);
+    OpenedRecording opened(a->recording, ro, streaming, Console());
     std::optional<RecordingStream>& stream = opened.stream;
-    std::optional<Recording>& whole = opened.whole;
+    const Recording* whole = opened.whole;
     const Recording& header = opened.header();
-    const NamedArray coeffs_array{"--coeffs " + a->coeffs, c.positions_m};
-    if (!a->array.empty()) RefuseArrayMismatch({"--array " + a->array, LoadArray(a->array).positions_m()}, coeffs_array);
-    RefuseRecordedArrayMismatch(header, a->recording, coeffs_array);
-    refuse_duplicates(header, added);
+    std::optional<NamedArray> array;
+    if (!a->array.empty()) array = NamedArray{"--array " + a->array, LoadArray(a->array).positions_m()};
+    cal.CheckRecording(header, a->recording.path, added, array);
     // Models with eddy terms need dB1'/dt from the recording's t (bad input without).
     const std::vector<Vec3> rate = model.NeedsRate() ? ReferenceRate(*whole) : std::vector<Vec3>();
-    const bool seed_model = c.model == "coefficients";
     // One chunk's output lines, and its ||G_m - G_ref||_2, ||G^ - G_ref||_2 per row.
     struct Part {
       fmt::memory_buffer text;
@@ -165,13 +134,9 @@ Runner AddCompensate(CLI::App& app) {
       part.text.reserve(bytes);
       part.before.reserve(rec.rows), part.after.reserve(rec.rows);
       for (std::size_t s = 0; s < rec.rows; ++s) {
-        std::array<Vec3, 4> b;
-        for (int i = 0; i < 4; ++i) b[i] = rec.B(s, i);
-        part.b1_squares_nT2 += b[0].squaredNorm();
-        const Mat3 gm = grad.DifferenceTensor(b);
-        const Mat3 g = seed_model ? Compensate(gm, c.coefficients, b[0], grad.a())  // seed eq. 18
-                                  : model.Compensate(c.parameters, gm, b[0],
-                                                     rate.empty() ? Vec3::Zero() : rate[row0 + s], grad.a());
+        part.b1_squares_nT2 += rec.B(s, 0).squaredNorm();
+        Mat3 g, gm;
+        cal.CompensateRow(rec, s, rate.empty() ? Vec3::Zero() : rate[row0 + s], &g, &gm);
         if (rec.has_gref) {
           part.before.push_back(SpectralNorm(gm - rec.Gref(s)));
           part.after.push_back(SpectralNorm(g - rec.Gref(s)));
@@ -238,7 +203,7 @@ Runner AddCompensate(CLI::App& app) {
     RecordingFieldLevels levels;
     levels.sensor1_rms_nT = rows > 0 ? std::sqrt(b1_squares_nT2 / static_cast<double>(rows)) : 0.0;
     levels.f_rms_nT = std::nan("");
-    WarnFieldUnits(levels, a->recording);
+    WarnFieldUnits(levels, a->recording.path, Console());
     fmt::print("wrote {}: {} compensated samples ({} coefficients, {} mode)\n", a->out, rows,
                c.estimator.empty() ? "unnamed" : c.estimator, c.mode.empty() ? "unknown" : c.mode);
     if (header.has_gref) {
@@ -246,10 +211,10 @@ Runner AddCompensate(CLI::App& app) {
       fmt::print("against gref_*: mean ||G_m - G_ref||_2 {:.4g} nT/m before, mean ||G^ - G_ref||_2 {:.4g} nT/m after\n",
                  before / m, after / m);
       if (after > before)
-        fmt::print(stderr,
-                   "gradcomp: warning: compensation made {} worse against its gref_* columns ({:.4g} nT/m after, "
-                   "{:.4g} before): the coefficients may belong to another vehicle, array or recording\n",
-                   a->recording, after / m, before / m);
+        Console().Warn(fmt::format("compensation made {} worse against its gref_* columns ({:.4g} nT/m after, "
+                                   "{:.4g} before): the coefficients may belong to another vehicle, array or "
+                                   "recording",
+                                   a->recording.path, after / m, before / m));
     }
     return 0;
   };

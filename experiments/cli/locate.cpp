@@ -251,9 +251,11 @@ Runner AddLocate(CLI::App& app) {
     // when the background is the recording's own mean (its first pass sums it); a flight
     // file through --map, and --skip-bad-rows, read it whole (then in the same chunks).
     const bool streaming = a->map.empty() && !a->skip_bad_rows && IsStreamableRecording(a->recording);
-    OpenedRecording recording(a->recording, ro, a->map, streaming);
+    RecordingInput input;
+    input.path = a->recording, input.map = a->map, input.skip_bad_rows = a->skip_bad_rows;
+    OpenedRecording recording(input, ro, streaming, Console());
     std::optional<RecordingStream>& opened = recording.stream;
-    const std::optional<Recording>& whole = recording.whole;
+    const Recording* whole = recording.whole;
     // (A copy of the stream's header: the stream of each pass is a new one.)
     const Recording header = streaming ? recording.header() : Recording();
     const Recording& head = streaming ? header : *whole;
@@ -509,7 +511,7 @@ Runner AddLocate(CLI::App& app) {
     RecordingFieldLevels levels;
     levels.sensor1_rms_nT = n > 0 ? std::sqrt(b1_squares_nT2 / static_cast<double>(n)) : 0.0;
     levels.f_rms_nT = std::nan("");
-    WarnFieldUnits(levels, a->recording);
+    WarnFieldUnits(levels, a->recording, Console());
     file.Commit();
     fmt::print("wrote {}: {} samples, {} located ({})\n", a->out, n, located,
                coeffs ? "compensated tensor" : "uncompensated tensor");

@@ -466,7 +466,7 @@ HullArrayConfig ParseHullArray(TomlReader& r, TomlReader& top, const toml::array
 // With [[source]] the model is array-coefficients of the experiment's [array], in each
 // trial's mode: calibration.model may name it, nothing else, and it takes no settings.
 void CheckHullModel(TomlReader& r, const CalibrationModel& model, const std::vector<TrialMode>& modes) {
-  if (r.Has("model") && model.Name() != ArrayCoefficients().Name())
+  if (r.Has("model") && !model.CarriesArray())
     r.Fail("model", fmt::format("\"{}\" with [[source]] (the per-baseline coefficients of its [array]), not \"{}\"",
                                 ArrayCoefficients().Name(), model.Name()));
   if (r.Has("model_settings"))
@@ -671,7 +671,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
       for (const char* key : {"samples", "test_samples"})
         if (r.Has(key))
           r.Fail(key, "no such key with [recording]: its train_fraction splits the file's rows");
-    const bool coefficients = model.Name() == CoefficientsModel().Name();
+    const bool coefficients = model.ParametersAreTheta();
     if (!coefficients) cfg.calibration.bounds = BoundsChoice::kNone;  // the seed's box is for the 36 k, b
     if (auto b = r.String("bounds")) {
       if (*b != "paper" && *b != "none") r.Fail("bounds", "\"paper\" or \"none\"");

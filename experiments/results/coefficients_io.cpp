@@ -341,7 +341,7 @@ GaussianPrior PriorOf(const CoefficientsFile& c, const CalibrationModel& model, 
   p.sigma_nT = c.sigma_nT;
   if (!c.uncertainty_error.empty())
     throw InputError(fmt::format("{} (a prior needs the earlier calibration's covariance)", c.uncertainty_error));
-  if (model.Name() == "coefficients") {
+  if (model.ParametersAreTheta()) {
     if (!c.has_uncertainty)
       throw InputError(fmt::format("{}: key \"uncertainty\" (with \"theta_covariance\") missing: a prior needs the "
                                    "earlier calibration's covariance, which calibrate writes when the noise sigma "

@@ -158,7 +158,7 @@ std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& mod
 std::unique_ptr<ModeEvaluation> EvaluateMode(const CalibrationModel& model, Mode mode, const ModeData& data,
                                              const GaussianPrior* prior) {
   if (!model.UsesGradiometer() && !model.CarriesArray()) return EvaluateScalarModel(model, data);
-  if (model.Name() == CoefficientsModel().Name() && prior == nullptr)
+  if (model.ParametersAreTheta() && prior == nullptr)
     return std::make_unique<CoefficientsEvaluation>(mode, data);
   return std::make_unique<ModelEvaluation>(model, mode, data, prior);
 }

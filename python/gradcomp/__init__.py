@@ -1,9 +1,11 @@
 """gradcomp from Python: calibrate and compensate the vehicle's magnetic interference on a
-four-sensor gradient-tensor gradiometer (Lv et al. 2013 model, many estimators).
+gradient-tensor gradiometer (Lv et al. 2013 model, many estimators), an array of vector
+magnetometers or a scalar magnetometer (Tolles-Lawson).
 
-The functions wrap the same C++ library as the ``gradcomp`` command and give the same
-numbers on the same files; bad input raises :class:`InputError` (a ``ValueError``) with
-the message the command line prints after ``gradcomp: error:``.
+The functions call the same C++ use cases as the ``gradcomp`` command (calibrate,
+compensate) and give the same numbers on the same data; bad input raises
+:class:`InputError` (a ``ValueError``) with the command line's message, the options
+spelled as here (``first=`` for ``--first``).
 
     >>> import gradcomp
     >>> rec = gradcomp.simulate("experiments/lv2013.toml", samples=150)
@@ -30,10 +32,14 @@ from . import _gradcomp
 from ._gradcomp import Calibration, InputError, Recording, __version__
 
 __all__ = [
-    "Calibration", "Compensation", "InputError", "Recording", "Run", "SolveError", "__version__",
-    "analyze", "calibrate", "compensate", "estimators", "models", "plan", "read_coefficients",
-    "read_recording", "read_results", "recording", "run", "simulate",
+    "Calibration", "Compensation", "InputError", "Recording", "Run", "ScalarCompensation", "SolveError",
+    "__version__", "analyze", "calibrate", "compensate", "estimators", "import_file", "models", "plan",
+    "read_coefficients", "read_recording", "read_results", "recording", "run", "simulate",
 ]
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
 
 InputError.__doc__ = """Bad input (a file, key, value or argument): the message names what and where.
 
@@ -53,12 +59,30 @@ class SolveError(RuntimeError):
 
 
 class Compensation(NamedTuple):
-    """What :func:`compensate` returns: arrays of shape (rows, 3, 3) in nT/m."""
+    """What :func:`compensate` returns for a model of the gradiometer (and for
+    ``array-coefficients``): arrays of shape (rows, 3, 3) in nT/m."""
 
     g: np.ndarray
     """The compensated tensor G^ = G_m - D of every row (seed eq. 18)."""
     gm: np.ndarray
     """The measured tensor G_m of every row (difference algorithm, seed eq. 5)."""
+
+
+class ScalarCompensation(NamedTuple):
+    """What :func:`compensate` returns for a scalar magnetometer's model
+    (``tolles-lawson``): arrays of shape (rows,) in nT, the command's columns."""
+
+    f_tl_nT: np.ndarray
+    """The modelled interference of every row (unfiltered design times the coefficients)."""
+    f_c_nT: np.ndarray
+    """The compensated scalar field f_nT - f_tl_nT."""
+
+
+def _warn(messages: list[str], stacklevel: int = 3) -> None:
+    if messages:
+        import warnings
+        for m in messages:
+            warnings.warn(m, stacklevel=stacklevel)
 
 
 def _path(p: str | os.PathLike) -> str:
@@ -84,14 +108,37 @@ def read_recording(path: str | os.PathLike, *, min_sensors: int = 4) -> Recordin
     return _gradcomp._read_recording(_path(path), min_sensors)
 
 
+def _is_dataframe(obj: Any) -> bool:
+    return hasattr(obj, "columns") and hasattr(obj, "to_numpy") and hasattr(obj, "dtypes")
+
+
+def _columns(frame: Any) -> tuple[list[str], list[np.ndarray]]:
+    names, columns = [], []
+    for name in frame.columns:
+        col = frame[name]
+        try:
+            values = np.ascontiguousarray(col.to_numpy(dtype=np.float64))
+        except (TypeError, ValueError):
+            raise InputError(f"DataFrame column '{name}': expected numbers, got dtype {col.dtype} "
+                             "(drop or convert the column)") from None
+        names.append(str(name))
+        columns.append(values)
+    return names, columns
+
+
 def recording(b_nT: Any, *, gref: Any = None, gtrue: Any = None, t_s: Any = None,
               attitude_deg: Any = None, f_nT: Any = None, positions_m: Any = None,
+              map: str | os.PathLike | None = None, line: float | None = None,
               source: str = "arrays") -> Recording:
-    """A recording from numpy arrays (copied once into the C++ recording).
+    """A recording from numpy arrays, or from a pandas DataFrame (copied once into the
+    C++ recording).
 
     Args:
-        b_nT: readings of the four vector sensors, nT: float64 of shape (rows, 4, 3)
-            (sensor, axis) or (rows, 12) (b1x, b1y, b1z, ..., b4z).
+        b_nT: readings of N vector sensors (1 to 16), nT: float64 of shape (rows, N, 3)
+            (sensor, axis) or (rows, 3 N) (b1x, b1y, b1z, b2x, ...); (rows, 3) is one
+            sensor (Tolles-Lawson's vector reference). Or a DataFrame: its columns under
+            a recording file's names (b1x, ..., gref_xx, ..., t, f_nT, ...), read as
+            that file would be; or under a flight-data file's names with ``map``.
         gref: reference tensors, nT/m: (rows, 3, 3) or (rows, 9) row-major (xx, xy,
             ..., zz); reference mode uses them (zero when absent).
         gtrue: true tensors at the array centre (rows, 3, 3), optional.
@@ -100,14 +147,52 @@ def recording(b_nT: Any, *, gref: Any = None, gtrue: Any = None, t_s: Any = None
         f_nT: scalar magnetometer (rows,), nT.
         positions_m: the (4, 3) sensor positions in metres, so that calibrate and
             analyze need no ``array=``.
+        map: with a DataFrame, a column mapping (a built-in name such as
+            ``"magnav-tl"`` or a mapping TOML file), as ``gradcomp import --map``.
+        line: with a DataFrame and a mapping, only the rows of this flight line.
         source: the name used in messages.
 
     Raises:
         InputError: an array of the wrong dtype (float64 only, nothing is converted
             silently), shape or row count, or a value that is not finite or exceeds
-            1e9 in magnitude (the CSV reader's limit): the message names the array.
+            1e9 in magnitude (the CSV reader's limit): the message names the array;
+            for a DataFrame the reader's or the mapping's message.
     """
+    if _is_dataframe(b_nT):
+        others = {"gref": gref, "gtrue": gtrue, "t_s": t_s, "attitude_deg": attitude_deg, "f_nT": f_nT,
+                  "positions_m": positions_m}
+        given = [k for k, v in others.items() if v is not None]
+        if given:
+            raise InputError(f"recording(DataFrame): {', '.join(given)}= given beside a DataFrame; put them in "
+                             "its columns")
+        if line is not None and map is None:
+            raise InputError("line=: selects a flight line through a mapping's line_column; give map= too")
+        names, columns = _columns(b_nT)
+        return _gradcomp._from_columns(names, columns, _path(map) if map is not None else "",
+                                       None if line is None else float(line), source)
+    if map is not None or line is not None:
+        raise InputError("map= and line= are for a DataFrame (or import_file); arrays are under gradcomp's names")
     return _gradcomp._from_arrays(b_nT, gref, gtrue, t_s, attitude_deg, f_nT, positions_m, source)
+
+
+def import_file(path: str | os.PathLike, *, map: str | os.PathLike | None = None, line: float | None = None,
+                format: str | None = None) -> Recording:
+    """Read a flight-data file (MATLAB .mat, HDF5, SGL .xyz, CSV) through a column
+    mapping, as ``gradcomp import`` does, into a recording in memory.
+
+    Args:
+        path: the flight-data file.
+        map: a built-in mapping (``"magnav-tl"``, ``"sgl"``) or a mapping TOML file;
+            default: the file already uses gradcomp's column names.
+        line: only the rows of this flight line (the mapping's ``line_column``).
+        format: ``"mat"``, ``"hdf5"``, ``"xyz"`` or ``"csv"`` (default: from the name
+            or the first bytes).
+
+    Raises:
+        InputError: the file, the mapping or a column is wrong (file and key named).
+    """
+    return _gradcomp._import_file(_path(path), _path(map) if map is not None else "",
+                                  None if line is None else float(line), format or "")
 
 
 def simulate(experiment: str | os.PathLike | Mapping[str, Any], *, samples: int | None = None,
@@ -140,7 +225,7 @@ def _as_recording(data: Any) -> Recording:
         return read_recording(data)
     if isinstance(data, Mapping):
         return recording(**data)
-    return recording(data)
+    return recording(data)  # an array or a DataFrame
 
 
 def _setting_text(key: str, value: Any) -> str:
@@ -158,15 +243,19 @@ def _setting_text(key: str, value: Any) -> str:
 def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike, *,
               estimator: str, mode: str | None = None, array: Any = None, model: str = "coefficients",
               bounds: str | None = None, settings: Mapping[str, Any] | None = None,
-              first: int = 0, samples: int | None = None, seed: int | None = None,
+              first: int | None = None, samples: int | None = None, seed: int | None = None,
               max_iterations: int | None = None, max_evaluations: int | None = None,
-              time_budget_s: float | None = None, sigma_nT: float | None = None) -> Calibration:
+              time_budget_s: float | None = None, sigma_nT: float | None = None,
+              function_tolerance: float | None = None, parameter_tolerance: float | None = None,
+              intensity_nT: float | None = None, prior: str | os.PathLike | None = None
+              ) -> Calibration:
     """Estimate the compensation coefficients, as ``gradcomp calibrate`` does.
 
     Args:
         data: a :class:`Recording`, a Recording CSV path, a dict of arrays for
-            :func:`recording`, or the ``b_nT`` array alone.
-        mode: ``"constraint"`` (seed eq. 19-21) or ``"reference"`` (gref, or zero);
+            :func:`recording`, the ``b_nT`` array alone or a DataFrame.
+        mode: ``"constraint"`` (seed eq. 19-21), ``"reference"`` (gref, or zero),
+            ``"scalar"`` or ``"integrated"`` (the sensors' own models);
             required for the gradiometer's models, not given for models with rows
             of their own (``tolles-lawson``; ``array-coefficients`` takes it as a
             setting).
@@ -186,13 +275,23 @@ def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLi
         max_iterations, max_evaluations: limits (0: the estimator's default).
         time_budget_s: time budget of the solve (default 60 s).
         sigma_nT: sensor noise for the covariance (default: estimated from the
-            residuals; coefficients model only).
+            residuals; with ``prior``: the prior's).
+        function_tolerance, parameter_tolerance: what stops a local solve (defaults
+            1e-14 and 1e-12).
+        intensity_nT: the scalar and integrated modes: the field's magnitude of a
+            quiet area, for recordings without f_nT.
+        prior: the coefficients file of an earlier calibration (``Calibration.save``
+            writes one) of the same model and array, with its uncertainty: the
+            maximum a-posteriori estimate combining it with these rows.
 
     Returns:
-        A :class:`Calibration`: ``k`` (3, 9) and ``b`` (3, 3, nT), ``status``,
+        A :class:`Calibration`: the model's ``parameters`` with their
+        ``parameter_names`` and ``covariance``, ``k`` (3, 9) and ``b`` (3, 3, nT) for
+        the gradiometer's models (None for ``tolles-lawson``), ``status``,
         ``objective``, ``iterations``, ``evaluations``, ``solve_time_s``, ``rank``,
-        ``covariance`` (36, 36, SPEC theta order) and what the coefficients file holds
-        (``save(path)`` writes that file).
+        ``summary`` (the line ``gradcomp calibrate`` prints) and what the
+        coefficients file holds (``save(path)`` writes that file). Warnings the
+        command prints on stderr are issued as Python warnings.
 
     Raises:
         InputError: bad input, with the command line's message.
@@ -204,14 +303,18 @@ def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLi
     """
     rec = _as_recording(data)
     text = {str(k): _setting_text(str(k), v) for k, v in (settings or {}).items()}
-    if mode == "reference" and rec.gref is None:
-        import warnings
-        warnings.warn(f"{rec.source} has no gref_* columns: reference mode assumes a zero reference "
-                      "tensor (a magnetically quiet area)", stacklevel=2)
-    cal = _gradcomp._calibrate(rec, array, mode or "", estimator, model, bounds, text, first, samples, seed,
-                               max_iterations, max_evaluations, time_budget_s, sigma_nT)
+    prior_path = ""
+    if isinstance(prior, Calibration):
+        raise InputError("prior=: give the file of the earlier calibration (Calibration.save(path) writes it), "
+                         "which the coefficients file names as the prior")
+    if prior is not None:
+        prior_path = _path(prior)
+    cal, said = _gradcomp._calibrate(rec, array, mode or "", estimator, model, bounds, text, first, samples, seed,
+                                     max_iterations, max_evaluations, time_budget_s, sigma_nT,
+                                     function_tolerance, parameter_tolerance, intensity_nT, prior_path)
+    _warn(said)
     if not cal.usable:
-        raise SolveError(f"estimator {estimator} failed: {cal.report}", cal)
+        raise SolveError(cal.report, cal)
     return cal
 
 
@@ -225,22 +328,29 @@ def read_coefficients(path: str | os.PathLike) -> Calibration:
 
 
 def compensate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike,
-               coefficients: Calibration | str | os.PathLike) -> Compensation:
-    """Apply coefficients to every row (seed eq. 18), as ``gradcomp compensate`` does.
+               coefficients: Calibration | str | os.PathLike) -> Compensation | ScalarCompensation:
+    """Apply a calibration to every row, as ``gradcomp compensate`` does, for every model.
 
     Args:
         data: the recording (as for :func:`calibrate`).
-        coefficients: a :class:`Calibration` or a coefficients JSON file; its array
-            (``positions_m``) gives the difference algorithm.
+        coefficients: a :class:`Calibration` or a coefficients JSON file; for the
+            gradiometer's models its array (``positions_m``) gives the difference
+            algorithm.
 
     Returns:
-        :class:`Compensation` ``(g, gm)``: the compensated and the measured tensors,
-        (rows, 3, 3) in nT/m (the command's gxx..gzz and gm_xx..gm_zz columns).
+        The columns the command appends: :class:`Compensation` ``(g, gm)`` for the
+        gradiometer's models and ``array-coefficients``, the compensated and the
+        measured tensors (rows, 3, 3) in nT/m (gxx..gzz and gm_xx..gm_zz);
+        :class:`ScalarCompensation` ``(f_tl_nT, f_c_nT)`` for ``tolles-lawson``.
     """
     if not isinstance(coefficients, Calibration):
         coefficients = read_coefficients(coefficients)
-    g, gm = _gradcomp._compensate(_as_recording(data), coefficients)
-    return Compensation(g, gm)
+    names, values = _gradcomp._compensate(_as_recording(data), coefficients)
+    if list(names) == list(ScalarCompensation._fields):
+        return ScalarCompensation(*(np.ascontiguousarray(values[:, j]) for j in range(len(names))))
+    rows = values.shape[0]
+    return Compensation(np.ascontiguousarray(values[:, :9]).reshape(rows, 3, 3),
+                        np.ascontiguousarray(values[:, 9:18]).reshape(rows, 3, 3))
 
 
 def analyze(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike, *, mode: str,

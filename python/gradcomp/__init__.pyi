@@ -31,10 +31,10 @@ class Recording:
         """Number of samples."""
     @property
     def sensors(self) -> int:
-        """Vector sensors present (1..4)."""
+        """Vector sensors present (1..16)."""
     @property
     def b_nT(self) -> npt.NDArray[np.float64]:
-        """Readings (rows, 4, 3), nT: sensor, axis."""
+        """Readings (rows, max(4, sensors), 3), nT: sensor, axis (NaN beyond the sensors present)."""
     @property
     def gref(self) -> npt.NDArray[np.float64] | None:
         """Reference tensors (rows, 3, 3), nT/m, or None."""
@@ -61,28 +61,46 @@ class Recording:
         """The simulated vehicle's b (3, 3), nT (seed eq. 14), or None."""
     def slice(self, first: int, count: int) -> Recording:
         """Rows [first, first + count) as a new recording (copied)."""
+    def __getitem__(self, rows: slice) -> Recording:
+        """rec[a:b] (negative indices as in Python, step 1): rows a..b-1 as a new recording (copied)."""
     def __len__(self) -> int: ...
 
 class Calibration:
     """A calibration: what ``gradcomp calibrate`` writes to its coefficients JSON."""
     @property
-    def k(self) -> npt.NDArray[np.float64]:
-        """k = [k21 k31 k41] (3, 9), dimensionless (seed eq. 16)."""
-    @property
-    def b(self) -> npt.NDArray[np.float64]:
-        """b = [b21 b31 b41] (3, 3), nT; column j is b_(j+2)1 (seed eq. 16)."""
-    @property
-    def theta(self) -> npt.NDArray[np.float64]:
-        """The 36 coefficients in SPEC order: k row-major, then b row-major."""
-    @property
     def parameters(self) -> npt.NDArray[np.float64]:
         """The model's parameters in its order and units (theta for coefficients)."""
     @property
-    def parameter_names(self) -> list[str]: ...
+    def parameter_names(self) -> list[str]:
+        """The model's names of the parameters, in their order."""
+    @property
+    def named_parameters(self) -> dict[str, float]:
+        """{name: value} of the parameters."""
+    @property
+    def k(self) -> npt.NDArray[np.float64] | None:
+        """k = [k21 k31 k41] (3, 9), dimensionless (seed eq. 16) the parameters imply; None without a gradiometer."""
+    @property
+    def b(self) -> npt.NDArray[np.float64] | None:
+        """b = [b21 b31 b41] (3, 3), nT; column j is b_(j+2)1 (seed eq. 16); None without a gradiometer."""
+    @property
+    def theta(self) -> npt.NDArray[np.float64] | None:
+        """The 36 coefficients in SPEC order: k row-major, then b row-major; None without a gradiometer."""
     @property
     def model(self) -> str: ...
     @property
-    def mode(self) -> str: ...
+    def model_settings(self) -> dict[str, str]:
+        """The model's settings (canonical text), e.g. tolles-lawson's terms."""
+    @property
+    def mode(self) -> str | None:
+        """The mode, None for a model without one (tolles-lawson)."""
+    @property
+    def condition_number(self) -> float | None:
+        """The condition number of a model's own design (tolles-lawson), else None."""
+    @property
+    def first(self) -> int: ...
+    @property
+    def summary(self) -> str:
+        """The line gradcomp calibrate prints after the solve."""
     @property
     def estimator(self) -> str: ...
     @property
@@ -108,7 +126,7 @@ class Calibration:
     def solve_time_s(self) -> float: ...
     @property
     def rank(self) -> int:
-        """Identifiable parameters (of 36 for the coefficients model)."""
+        """Identifiable parameters (of len(parameters))."""
     @property
     def usable(self) -> bool: ...
     @property
@@ -119,10 +137,10 @@ class Calibration:
         """The noise sigma of the covariance (given or estimated), or None."""
     @property
     def covariance(self) -> npt.NDArray[np.float64] | None:
-        """Cramer-Rao covariance (36, 36) of theta's identifiable part, or None."""
+        """Cramer-Rao covariance of the parameters (their order; theta's identifiable part for coefficients), or None."""
     @property
-    def positions_m(self) -> npt.NDArray[np.float64]:
-        """The array (4, 3), m."""
+    def positions_m(self) -> npt.NDArray[np.float64] | None:
+        """The array (4, 3), m; None without a gradiometer."""
     def to_json(self) -> str:
         """The coefficients JSON text (docs/SPEC.md)."""
     def save(self, path: str) -> None:
@@ -131,6 +149,10 @@ class Calibration:
 class Compensation(NamedTuple):
     g: npt.NDArray[np.float64]
     gm: npt.NDArray[np.float64]
+
+class ScalarCompensation(NamedTuple):
+    f_tl_nT: npt.NDArray[np.float64]
+    f_c_nT: npt.NDArray[np.float64]
 
 class Run:
     dir: Path
@@ -145,25 +167,30 @@ class Run:
 
 def read_recording(path: _Path, *, min_sensors: int = 4) -> Recording:
     """Read a Recording CSV."""
-def recording(b_nT: npt.ArrayLike, *, gref: npt.ArrayLike | None = None, gtrue: npt.ArrayLike | None = None,
+def recording(b_nT: npt.ArrayLike | Any, *, gref: npt.ArrayLike | None = None, gtrue: npt.ArrayLike | None = None,
               t_s: npt.ArrayLike | None = None, attitude_deg: npt.ArrayLike | None = None,
               f_nT: npt.ArrayLike | None = None, positions_m: npt.ArrayLike | None = None,
-              source: str = "arrays") -> Recording:
-    """A recording from float64 arrays (b_nT (rows, 4, 3) or (rows, 12), ...)."""
+              map: _Path | None = None, line: float | None = None, source: str = "arrays") -> Recording:
+    """A recording from float64 arrays (b_nT (rows, N, 3) or (rows, 3 N), ...) or a DataFrame (with map=)."""
+def import_file(path: _Path, *, map: _Path | None = None, line: float | None = None,
+                format: str | None = None) -> Recording:
+    """A flight-data file through a column mapping, as gradcomp import."""
 def simulate(experiment: _Path | Mapping[str, Any], *, samples: int | None = None,
              seed: int | None = None) -> Recording:
     """Simulate an experiment (file or dict), as gradcomp simulate."""
 def calibrate(data: _Data, *, estimator: str, mode: str | None = None, array: _Path | npt.ArrayLike | None = None,
               model: str = "coefficients", bounds: str | None = None,
-              settings: Mapping[str, str | int | float | bool] | None = None, first: int = 0,
+              settings: Mapping[str, str | int | float | bool] | None = None, first: int | None = None,
               samples: int | None = None, seed: int | None = None, max_iterations: int | None = None,
               max_evaluations: int | None = None, time_budget_s: float | None = None,
-              sigma_nT: float | None = None) -> Calibration:
+              sigma_nT: float | None = None, function_tolerance: float | None = None,
+              parameter_tolerance: float | None = None, intensity_nT: float | None = None,
+              prior: _Path | None = None) -> Calibration:
     """Estimate the coefficients, as gradcomp calibrate."""
 def read_coefficients(path: _Path) -> Calibration:
     """Read a coefficients JSON."""
-def compensate(data: _Data, coefficients: Calibration | _Path) -> Compensation:
-    """Apply coefficients (seed eq. 18): (g, gm), (rows, 3, 3) each."""
+def compensate(data: _Data, coefficients: Calibration | _Path) -> Compensation | ScalarCompensation:
+    """Apply a calibration of any model: (g, gm), (rows, 3, 3) each, or (f_tl_nT, f_c_nT) for tolles-lawson."""
 def analyze(data: _Data, *, mode: str, array: _Path | npt.ArrayLike | None = None,
             sigma_nT: float | None = None, rank_tol: float | None = None) -> dict[str, Any]:
     """gradcomp analyze --json as a dict."""

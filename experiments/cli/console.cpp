@@ -1,0 +1,30 @@
+// What every command shares: how a use case's warnings and notes reach the console, and
+// the recording's option group.
+#include <fmt/format.h>
+
+#include <cstdio>
+
+#include "experiments/cli/commands.hpp"
+
+namespace gradcomp::cli {
+
+void ConsoleReporter::Warn(const std::string& message) { fmt::print(stderr, "gradcomp: warning: {}\n", message); }
+
+void ConsoleReporter::Note(const std::string& message) {
+  fmt::print("{}\n", message);
+  std::fflush(stdout);  // a note comes before a solve that may take its whole budget
+}
+
+Reporter& Console() {
+  static ConsoleReporter console;
+  return console;
+}
+
+void AddRecordingOptions(CLI::App& sub, RecordingInput& recording, const std::string& skip_help_tail) {
+  sub.add_option("recording", recording.path, "Recording (CSV or HDF5, or a flight-data file with --map)")->required();
+  sub.add_option("--map", recording.map,
+                 "Column mapping of a flight-data file (a built-in name or a mapping TOML file; see import)");
+  sub.add_flag("--skip-bad-rows", recording.skip_bad_rows, std::string(kSkipBadRowsHelp) + skip_help_tail);
+}
+
+}  // namespace gradcomp::cli

@@ -1,0 +1,54 @@
+// The compensation use case: one calibration applied to a recording, under `gradcomp
+// compensate` and the Python module's compensate. A gradiometer model compensates
+// every row on its own (seed eq. 18; the command streams them chunk by chunk); a model
+// with rows of its own (tolles-lawson, array-coefficients) compensates the whole
+// recording at once (its filter or its fit spans the rows). Both append named columns.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "experiments/results/coefficients_io.hpp"
+#include "experiments/usecase/request.hpp"
+
+namespace gradcomp {
+
+class Compensator {
+ public:
+  // `source` names the file in messages and `option` how the front end passed it
+  // ("--coeffs"). InputError naming it and the key for an unknown model, a bad setting
+  // or (gradiometer models) a bad array.
+  Compensator(CoefficientsFile file, std::string source, std::string option = "--coeffs");
+
+  const CoefficientsFile& file() const { return file_; }
+  const CalibrationModel& model() const { return *model_; }
+  // Seed eq. 18 row by row (CompensateRow); false: the whole recording at once.
+  bool PerRow() const { return model_->UsesGradiometer(); }
+  // Per-row models: the columns CompensateRow fills, gxx..gzz then gm_xx..gm_zz.
+  // Others: the model's (known once a recording is compensated; see Compensate).
+  static const std::vector<std::string>& TensorColumns();
+  // What a recording must hold for the model (sensors, optional column groups).
+  ReadOptions Reading() const;
+  // Refuses (InputError) a recording whose '# array positions_m' comment, or the array
+  // a caller names (`array`, when given), is not the calibration's; and a recording
+  // that already has a column the compensation appends (`names`).
+  void CheckRecording(const Recording& header, const std::string& recording, const std::vector<std::string>& names,
+                      const std::optional<NamedArray>& array = std::nullopt) const;
+  // Seed eq. 18 on row s of rec: *gm the measured tensor (difference algorithm), *g the
+  // compensated one. rate: dB1'/dt of the row (NeedsRate models; zero otherwise).
+  void CompensateRow(const Recording& rec, std::size_t s, const Vec3& rate, Mat3* g, Mat3* gm) const;
+
+ private:
+  CoefficientsFile file_;
+  std::string source_, option_;
+  std::shared_ptr<const CalibrationModel> model_;
+  Gradiometer grad_ = Gradiometer::Trirectangular(1.0);
+};
+
+// Every row of a recording in memory compensated: the appended columns' names and
+// values (row-major). Per-row models: TensorColumns() (with dB1'/dt from the
+// recording's t when the model needs it); the others: the model's CompensationColumns.
+AppendedColumns Compensate(const Compensator& calibration, const Recording& rec);
+
+}  // namespace gradcomp

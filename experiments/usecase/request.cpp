@@ -1,0 +1,155 @@
+#include "experiments/usecase/request.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "estimators/sensor_model.hpp"
+#include "experiments/config/config.hpp"
+#include "model/array_geometry.hpp"
+#include "model/flight_import.hpp"
+
+namespace gradcomp {
+
+OptionNames OptionNames::CommandLine() {
+  return {"--array", "--mode", "--first", "--samples", "--sigma", "--prior", "--intensity-nT", "--set", "--bounds",
+          "--estimator"};
+}
+
+OptionNames OptionNames::Python() {
+  return {"array=", "mode=", "first=", "samples=", "sigma_nT", "prior=", "intensity_nT=", "settings=", "bounds=",
+          "estimator="};
+}
+
+std::string ArrayInput::What(const OptionNames& names) const {
+  if (!path.empty()) return names.array.back() == '=' ? names.array + path : names.array + " " + path;
+  return names.array;
+}
+
+Gradiometer ArrayInput::Load() const {
+  if (!path.empty()) return LoadArray(path);
+  if (positions_m) return Gradiometer::FromPositions(*positions_m);
+  throw std::logic_error("ArrayInput::Load: no array given");
+}
+
+OpenedRecording::OpenedRecording(const RecordingInput& in, const ReadOptions& ro, bool streaming,
+                                 Reporter& reporter) {
+  if (in.in_memory) {
+    whole = in.in_memory;
+  } else if (streaming) {
+    stream.emplace(in.path, ro);
+  } else {
+    read_.emplace(ReadRecording(in.path, ro, in.map));
+    whole = &*read_;
+    ReportSkippedRows(*whole, in.path, reporter);
+  }
+}
+
+void ReportSkippedRows(const Recording& rec, const std::string& recording, Reporter& reporter) {
+  if (rec.skipped_rows == 0) return;
+  const std::size_t more = rec.skipped_rows - rec.skipped.size();
+  std::string text = fmt::format("{}: {} bad row(s) skipped (--skip-bad-rows), {} kept:", recording,
+                                 rec.skipped_rows, rec.rows);
+  for (const auto& m : rec.skipped) text += fmt::format("\n  {}", m);
+  if (more > 0) text += fmt::format("\n  ... and {} more", more);
+  reporter.Warn(text);
+}
+
+void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording, Reporter& reporter) {
+  for (const auto& w : FieldLevelWarnings(levels, recording)) reporter.Warn(w);
+}
+
+RecordingFieldLevels FieldLevelsOf(const ProblemStatistics& st) {
+  // Phi's top-left block sums B_1 B_1^T kScaleK^2.
+  RecordingFieldLevels levels;
+  levels.f_rms_nT = std::nan("");
+  if (st.samples > 0)
+    levels.sensor1_rms_nT = std::sqrt(st.phi.topLeftCorner<3, 3>().trace() / static_cast<double>(st.samples)) / kScaleK;
+  return levels;
+}
+
+RowRange SelectRows(std::size_t rows, std::optional<long long> first_arg, std::optional<long long> samples,
+                    const OptionNames& names) {
+  const auto spelled = [](const std::string& option, long long v) {
+    return option.back() == '=' ? fmt::format("{}{}", option, v) : fmt::format("{} {}", option, v);
+  };
+  const long long first = first_arg.value_or(0);
+  if (first < 0 || static_cast<std::size_t>(first) >= rows)
+    throw InputError(fmt::format("{}: expected a row index from 0 to {}", spelled(names.first, first), rows - 1));
+  const long long available = static_cast<long long>(rows) - first;
+  const long long count = samples.value_or(available);
+  if (count < 1 || count > available)
+    throw InputError(fmt::format("{}: expected 1 to {} rows", spelled(names.samples, count), available));
+  return {first, count};
+}
+
+void RefuseArrayMismatch(const NamedArray& a, const NamedArray& b) {
+  constexpr double kTolerance_m = 1e-6;
+  const double d = ArrayDistance(a.positions_m, b.positions_m);
+  if (d > kTolerance_m)
+    throw InputError(fmt::format("array mismatch: {} has sensors at {} m, {} at {} m (a sensor {:.6g} m apart); "
+                                 "coefficients apply only to the array they were calibrated on",
+                                 a.what, FormatArray(a.positions_m), b.what, FormatArray(b.positions_m), d));
+}
+
+void RefuseRecordedArrayMismatch(const Recording& header, const std::string& recording, const NamedArray& other) {
+  if (!header.has_array) return;
+  const std::string what = "the recording " + recording + " ('# array positions_m' comment)";
+  const std::optional<std::array<Vec3, 4>> four = FourSensorArray(header);
+  if (!four)
+    throw InputError(fmt::format("array mismatch: {} has {} sensors at {} m, {} the four at {} m; the seed's models "
+                                 "read four sensors (an array of N: --model array-coefficients)",
+                                 what, header.array_positions_m.size(), FormatArray(header.array_positions_m),
+                                 other.what, FormatArray(other.positions_m)));
+  RefuseArrayMismatch(other, {what, *four});
+}
+
+ResolvedModel ResolveModel(const std::string& name, const std::string& mode_text, const Settings& settings,
+                           std::optional<double> intensity_nT, bool array_given, const OptionNames& names,
+                           const char* command, Reporter& reporter, bool with_estimator) {
+  // The scalar and integrated modes calibrate the sensors' own models (ModelForMode).
+  const CalibrationModel& base =
+      mode_text.empty() ? ModelByName(name) : ModelForMode(ModelByName(name), ModeFromString(mode_text));
+  // The model's own keys configure the model, the rest go to the estimator.
+  Settings model_settings;
+  ResolvedModel out;
+  if (intensity_nT) {
+    const std::vector<std::string> keys = base.SettingKeys();
+    if (std::find(keys.begin(), keys.end(), "intensity_nT") == keys.end())
+      throw InputError(fmt::format("{}: model '{}' takes no field magnitude (only the scalar and integrated modes, "
+                                   "{} scalar or integrated, with their model 'sensors' do)",
+                                   names.intensity, base.Name(), names.mode));
+    model_settings.Set("intensity_nT", fmt::format("{}", *intensity_nT));
+  }
+  if (with_estimator) {
+    base.SplitSettings(settings, &model_settings, &out.estimator_settings);
+  } else {
+    for (const auto& [key, value] : settings.values()) model_settings.Set(key, value);
+  }
+  out.model = base.Configure(model_settings);
+  const CalibrationModel& model = *out.model;
+  const bool mode_given = !mode_text.empty();
+  if (model.UsesGradiometer()) {
+    for (const auto& [flag, given] : {std::pair<const std::string*, bool>{&names.array, array_given},
+                                      std::pair<const std::string*, bool>{&names.mode, mode_given}})
+      if (!given)
+        throw InputError(fmt::format("{}: {} is required for model '{}' (it reads the gradiometer's four sensors); "
+                                     "only models without a gradiometer (tolles-lawson, array-coefficients) need none",
+                                     command, *flag, model.Name()));
+  } else if (model.CarriesArray() && (array_given || mode_given)) {
+    throw InputError(fmt::format("{}: model '{}' takes its array and mode as settings: {} layout=NAME (with "
+                                 "baseline_m, centre, axis, sensors) and {} mode=constraint|reference",
+                                 mode_given ? names.mode : names.array, model.Name(), names.settings,
+                                 names.settings));
+  } else if (array_given || mode_given) {
+    reporter.Warn(fmt::format("model '{}' uses no array and no mode: {} ignored", model.Name(),
+                              array_given && mode_given ? names.array + " and " + names.mode
+                              : array_given             ? names.array
+                                                        : names.mode));
+  }
+  out.mode = model.UsesGradiometer() ? ModeFromString(mode_text) : Mode::kReference;
+  return out;
+}
+
+}  // namespace gradcomp
