@@ -145,8 +145,10 @@ py::list ModelList() {
     d["dimension"] = m->Dimension();
     d["affine"] = m->Affine();
     py::list modes;
+    // The modes a command's mode= takes: none for a model without a gradiometer (the
+    // array-coefficients model takes its mode as a setting).
     for (Mode mode : {Mode::kConstraint, Mode::kReference, Mode::kScalar, Mode::kIntegrated})
-      if (m->Supports(mode)) modes.append(ToString(mode));
+      if (m->UsesGradiometer() && m->Supports(mode)) modes.append(ToString(mode));
     d["modes"] = modes;
     py::list params;
     for (const auto& p : m->Parameters()) {

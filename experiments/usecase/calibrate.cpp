@@ -238,8 +238,11 @@ Calibration Calibrate(const CalibrationRequest& q, Reporter& reporter) {
   OpenedRecording opened(q.recording, read, streaming, reporter);
   const Recording& header = opened.header();
   if (q.recording.in_memory && header.sensors < model.SensorsNeeded())
-    throw InputError(fmt::format("{}: has {} vector sensor(s); model '{}' reads {}", recording, header.sensors,
-                                 model.Name(), model.SensorsNeeded()));
+    throw InputError(fmt::format("{}: has {} vector sensor(s); model '{}' reads {}{}", recording, header.sensors,
+                                 model.Name(), model.SensorsNeeded(),
+                                 model.SensorsNeeded() > 4 && !n.more_sensors.empty()
+                                     ? " (" + fmt::format(fmt::runtime(n.more_sensors), model.SensorsNeeded()) + ")"
+                                     : std::string()));
   if (gradiometer) RefuseRecordedArrayMismatch(header, recording, {q.array.What(n), grad.positions_m()});
   std::optional<ProblemStatistics> streamed;
   std::size_t rows = streaming ? 0 : opened.whole->rows;

@@ -14,12 +14,15 @@ namespace gradcomp {
 
 OptionNames OptionNames::CommandLine() {
   return {"--array", "--mode", "--first", "--samples", "--sigma", "--prior", "--intensity-nT", "--set", "--bounds",
-          "--estimator"};
+          "--estimator", "a TOML file with an [array] table (an experiment file works)", ""};
 }
 
 OptionNames OptionNames::Python() {
   return {"array=", "mode=", "first=", "samples=", "sigma_nT", "prior=", "intensity_nT=", "settings=", "bounds=",
-          "estimator="};
+          "estimator=",
+          "a TOML file with an [array] table or the (4, 3) sensor positions in m (a simulated recording, or a file "
+          "with an '# array positions_m' comment, brings its own)",
+          "read_recording(path, min_sensors={})"};
 }
 
 std::string ArrayInput::What(const OptionNames& names) const {
@@ -131,12 +134,14 @@ ResolvedModel ResolveModel(const std::string& name, const std::string& mode_text
   const CalibrationModel& model = *out.model;
   const bool mode_given = !mode_text.empty();
   if (model.UsesGradiometer()) {
-    for (const auto& [flag, given] : {std::pair<const std::string*, bool>{&names.array, array_given},
-                                      std::pair<const std::string*, bool>{&names.mode, mode_given}})
-      if (!given)
-        throw InputError(fmt::format("{}: {} is required for model '{}' (it reads the gradiometer's four sensors); "
-                                     "only models without a gradiometer (tolles-lawson, array-coefficients) need none",
-                                     command, *flag, model.Name()));
+    if (!mode_given)
+      throw InputError(fmt::format("{}: {} is required for model '{}' (it reads the gradiometer's four sensors); "
+                                   "only models without a gradiometer (tolles-lawson, array-coefficients) need none",
+                                   command, names.mode, model.Name()));
+    if (!array_given)
+      throw InputError(fmt::format("{}: {} is required for model '{}' (it reads the gradiometer's four sensors: {}); "
+                                   "only models without a gradiometer (tolles-lawson, array-coefficients) need none",
+                                   command, names.array, model.Name(), names.array_forms));
   } else if (model.CarriesArray() && (array_given || mode_given)) {
     throw InputError(fmt::format("{}: model '{}' takes its array and mode as settings: {} layout=NAME (with "
                                  "baseline_m, centre, axis, sensors) and {} mode=constraint|reference",

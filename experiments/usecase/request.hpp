@@ -22,6 +22,8 @@ namespace gradcomp {
 // "--first", Python's "first=". One table, so that a message is written once.
 struct OptionNames {
   std::string array, mode, first, samples, sigma, prior, intensity, settings, bounds, estimator;
+  std::string array_forms;     // what an array may be given as
+  std::string more_sensors;    // how to read more sensors of a file ({} the count); empty: automatic
   static OptionNames CommandLine();
   static OptionNames Python();
 };

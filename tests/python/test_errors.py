@@ -74,15 +74,30 @@ def b(rows=10):
 
 
 def test_b_of_the_wrong_shape_is_refused():
-    m = message(lambda: gradcomp.recording(np.zeros((10, 3))))
-    assert m == "b_nT: expected shape (rows, 4, 3) or (rows, 12) (nT), got shape (10, 3)"
+    m = message(lambda: gradcomp.recording(np.zeros((10, 4))))
+    assert m == "b_nT: expected shape (rows, N, 3) or (rows, 3 N) for N = 1 to 16 vector sensors (nT), got shape (10, 4)"
     m = message(lambda: gradcomp.recording(np.zeros((10, 3, 4))))
     assert "got shape (10, 3, 4)" in m
     m = message(lambda: gradcomp.recording(np.zeros(12)))
     assert "got shape (12,)" in m
+    m = message(lambda: gradcomp.recording(np.zeros((10, 17, 3))))
+    assert "got shape (10, 17, 3)" in m
     # (rows, 12) is the CSV's column order and the same recording.
     x = b()
     assert np.array_equal(gradcomp.recording(x.reshape(10, 12)).b_nT, gradcomp.recording(x).b_nT)
+
+
+def test_any_number_of_sensors_makes_a_recording():
+    # One sensor, (rows, 3): b1x, b1y, b1z; the others NaN in the (rows, 4, 3) layout.
+    one = np.arange(30, dtype=float).reshape(10, 3) + 40000.0
+    rec = gradcomp.recording(one)
+    assert rec.sensors == 1 and rec.b_nT.shape == (10, 4, 3)
+    assert np.array_equal(rec.b_nT[:, 0, :], one) and np.isnan(rec.b_nT[:, 1:, :]).all()
+    # Six sensors in either layout.
+    six = np.arange(180, dtype=float).reshape(10, 6, 3)
+    r6 = gradcomp.recording(six)
+    assert r6.sensors == 6 and np.array_equal(r6.b_nT, six)
+    assert np.array_equal(gradcomp.recording(six.reshape(10, 18)).b_nT, six)
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.int64, np.complex128, ">f8"])
@@ -93,7 +108,7 @@ def test_b_of_the_wrong_dtype_is_refused(dtype):
 
 def test_not_an_array_is_refused():
     m = message(lambda: gradcomp.recording([[0.0] * 12] * 5))
-    assert m == "b_nT: expected a numpy array of shape (rows, 4, 3) or (rows, 12) (nT), got list"
+    assert m == "b_nT: expected a numpy array of shape (rows, N, 3) or (rows, 3 N) (nT), got list"
 
 
 def test_other_columns_are_checked_too():

@@ -68,7 +68,8 @@ def cube_case(d, mode, model):
 # model -> (recording recipe, the modes to run: the model's own, or its settings' for a
 # model that carries its array and mode).
 CASES = {
-    "coefficients": (seed_case, ["constraint", "reference", "scalar", "integrated"]),
+    "coefficients": (seed_case, ["constraint", "reference"]),
+    "sensors": (seed_case, ["scalar", "integrated"]),
     "physical": (seed_case, ["constraint", "reference"]),
     "eddy": (seed_case, ["constraint", "reference"]),
     "tolles-lawson": (magnav_case, [None]),
@@ -81,8 +82,7 @@ def test_every_registered_model_has_a_case():
     assert registered == set(CASES), "add a recording for the new model to CASES"
     for m in gradcomp.models():
         for mode in m["modes"]:
-            if mode not in ("scalar", "integrated"):  # the sensors' model, reached through coefficients
-                assert mode in CASES[m["name"]][1], (m["name"], mode)
+            assert mode in CASES[m["name"]][1], (m["name"], mode)
 
 
 def close(a, b, rel=1e-12):
@@ -99,6 +99,10 @@ def same_json(mine, theirs, path=""):
         assert mine.keys() == theirs.keys(), (path, set(mine) ^ set(theirs))
         for k in theirs:
             same_json(mine[k], theirs[k], f"{path}.{k}")
+    elif isinstance(theirs, list) and theirs and isinstance(theirs[0], (dict, list)):
+        assert len(mine) == len(theirs), path
+        for i, (a, b) in enumerate(zip(mine, theirs)):
+            same_json(a, b, f"{path}[{i}]")
     elif isinstance(theirs, list) and theirs and not isinstance(theirs[0], str):
         assert close(mine, theirs), path
     elif isinstance(theirs, float):
