@@ -39,9 +39,10 @@ add_library(gradcomp_experiments_usecase
   usecase/request.cpp
   usecase/prior_input.cpp
   usecase/calibrate.cpp
-  usecase/compensate.cpp)
+  usecase/compensate.cpp
+  usecase/compensate_file.cpp)
 target_link_libraries(gradcomp_experiments_usecase
-  PUBLIC gradcomp_experiments_results
+  PUBLIC gradcomp_experiments_results Threads::Threads
   PRIVATE gradcomp_warnings)
 
 # run: one trial and its metrics, the shard plan, the runner (pool, progress, signals).

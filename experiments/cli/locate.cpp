@@ -15,7 +15,7 @@
 #include "estimators/dipole_fit.hpp"
 #include "experiments/results/coefficients_io.hpp"
 #include "experiments/cli/commands.hpp"
-#include "experiments/cli/ordered_parts.hpp"
+#include "experiments/usecase/ordered_parts.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/config/toml_reader.hpp"
 #include "model/atomic_file.hpp"

@@ -119,7 +119,6 @@ Calibration SolveGradiometerModel(const Plan& p, const Recording& rec, const Gra
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, x);
   CoefficientsFile& c = out.file;
   c.model = p.model.Name();
-  c.model_settings = p.model.SettingValues();
   c.parameters = sum.parameters;
   RecordSolve(p.q, p.est, p.bounds, sum, first, count, id.rank, c);
   c.positions_m = grad.positions_m();

@@ -51,4 +51,25 @@ class Compensator {
 // recording's t when the model needs it); the others: the model's CompensationColumns.
 AppendedColumns Compensate(const Compensator& calibration, const Recording& rec);
 
+// A recording file compensated into a new file (`gradcomp compensate`): every input
+// line and the appended columns (CSV), or for a per-row model and a .h5/.hdf5 `out` an
+// HDF5 recording of the input's columns and the 18 tensor columns. Per-row models
+// stream a recording under gradcomp's names chunk by chunk on every core (a few chunks
+// in memory), written in file order and committed after the last row: a bad row
+// anywhere leaves no output. InputError for bad input, nothing written.
+struct CompensationRequest {
+  RecordingInput recording;
+  std::string coefficients;  // the coefficients file
+  std::string array;         // an array file that must be the calibration's; empty: none
+  std::string out;
+};
+struct CompensationReport {
+  std::size_t rows = 0;
+  bool has_gref = false;
+  // Means over the rows of ||G_m - G_ref||_2 and ||G^ - G_ref||_2 (nT/m), with gref_*.
+  double before_nT_m = 0, after_nT_m = 0;
+  std::vector<std::string> lines;  // what the command prints
+};
+CompensationReport CompensateFile(const CompensationRequest& request, Reporter& reporter);
+
 }  // namespace gradcomp

@@ -134,14 +134,14 @@ ResolvedModel ResolveModel(const std::string& name, const std::string& mode_text
   const CalibrationModel& model = *out.model;
   const bool mode_given = !mode_text.empty();
   if (model.UsesGradiometer()) {
-    if (!mode_given)
-      throw InputError(fmt::format("{}: {} is required for model '{}' (it reads the gradiometer's four sensors); "
-                                   "only models without a gradiometer (tolles-lawson, array-coefficients) need none",
-                                   command, names.mode, model.Name()));
     if (!array_given)
       throw InputError(fmt::format("{}: {} is required for model '{}' (it reads the gradiometer's four sensors: {}); "
                                    "only models without a gradiometer (tolles-lawson, array-coefficients) need none",
                                    command, names.array, model.Name(), names.array_forms));
+    if (!mode_given)
+      throw InputError(fmt::format("{}: {} is required for model '{}' (it reads the gradiometer's four sensors); "
+                                   "only models without a gradiometer (tolles-lawson, array-coefficients) need none",
+                                   command, names.mode, model.Name()));
   } else if (model.CarriesArray() && (array_given || mode_given)) {
     throw InputError(fmt::format("{}: model '{}' takes its array and mode as settings: {} layout=NAME (with "
                                  "baseline_m, centre, axis, sensors) and {} mode=constraint|reference",

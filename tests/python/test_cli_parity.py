@@ -202,5 +202,5 @@ def test_array_coefficients_of_eight_sensors_match_the_command_line(tmp_path):
     with pytest.raises(gradcomp.InputError, match="min_sensors=8"):
         gradcomp.calibrate(gradcomp.read_recording(tmp_path / "cube.h5"), model="array-coefficients",
                            estimator="lls", settings={"layout": "cube"})
-    with pytest.raises(gradcomp.InputError, match="mode= is required for model"):
+    with pytest.raises(gradcomp.InputError, match="array= is required for model"):
         gradcomp.calibrate(rec, estimator="lls")

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import gradcomp
-from conftest import BUILD, SOURCE
+from conftest import BUILD, SOURCE, cli
 
 STUB = Path(gradcomp.__file__).with_name("__init__.pyi")
 
@@ -53,6 +53,30 @@ def readme_python_block():
     blocks = re.findall(r"```python\n(.*?)```", section, re.S)
     assert blocks, "docs/guide.md 'From Python' has no python block"
     return blocks[0]
+
+
+def python_blocks(path, heading):
+    text = (SOURCE / path).read_text()
+    section = text[text.index(heading):]
+    section = section[:section.index("\n## ", 4)]
+    blocks = re.findall(r"```python\n(.*?)```", section, re.S)
+    assert blocks, f"{path} '{heading}' has no python block"
+    return blocks[0]
+
+
+def test_the_readme_tolles_lawson_example_prints_what_it_says(tmp_path):
+    (tmp_path / "tests").symlink_to(SOURCE / "tests")
+    env = {**os.environ, "PYTHONPATH": str(Path(gradcomp.__file__).resolve().parents[1])}
+    r = subprocess.run([sys.executable, "-c", python_blocks("README.md", "## From Python")], cwd=tmp_path,
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    # What the README says it prints, and what the command prints for the same file.
+    assert "960 rows fitted, rank 18 of 18, F = 1.79652 nT^2 (rms 0.04326 nT), condition number 5875" in r.stdout
+    assert "identical coefficients: True" in r.stdout
+    line = cli("calibrate", SOURCE / "tests/data/magnav/test_data_TL.mat", "--map", "magnav-tl", "--model",
+               "tolles-lawson", "--estimator", "lls", "--set", "ridge=1e-3", "--out", "c.json",
+               cwd=tmp_path).stdout.splitlines()[-1]
+    assert line.split(", 1 iterations")[0] in r.stdout
 
 
 def test_the_readme_example_runs(tmp_path):

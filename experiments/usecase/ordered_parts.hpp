@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-namespace gradcomp::cli {
+namespace gradcomp {
 
 template <class Part>
 class OrderedParts {
@@ -51,4 +51,4 @@ class OrderedParts {
   std::size_t next_ = 0;
 };
 
-}  // namespace gradcomp::cli
+}  // namespace gradcomp
