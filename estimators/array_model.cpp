@@ -14,7 +14,7 @@ namespace {
 constexpr const char* kModelName = "array-coefficients";
 }  // namespace
 
-const SettingTable& ArrayCoefficientsModel::SettingsTable() {
+const SettingTable& ArrayCoefficientsModel::SettingsTable() const {
   static const SettingTable table = {
       {"layout", SettingType::kChoice, "trirectangular", "trirectangular | cross | cube | axial | line",
        "the array's layout preset (model/array_geometry.hpp)"},
@@ -28,25 +28,8 @@ const SettingTable& ArrayCoefficientsModel::SettingsTable() {
   return table;
 }
 
-std::vector<std::string> ArrayCoefficientsModel::SettingKeys() const {
-  std::vector<std::string> keys;
-  for (const SettingSpec& row : SettingsTable()) keys.push_back(row.name);
-  return keys;
-}
-
-std::shared_ptr<const CalibrationModel> ArrayCoefficientsModel::Configure(const Settings& settings) const {
-  const SettingTable& table = SettingsTable();
-  for (const auto& [key, value] : settings.values()) {
-    const SettingSpec* row = nullptr;
-    for (const SettingSpec& r : table)
-      if (r.name == key) row = &r;
-    if (!row)
-      throw InputError(fmt::format("model '{}': unknown setting '{}'; known settings: {}", kModelName, key,
-                                   fmt::join(SettingKeys(), ", ")));
-    const std::string err = CheckSettingValue(*row, value);
-    if (!err.empty()) throw InputError(fmt::format("model '{}': setting '{}': {}", kModelName, key, err));
-  }
-  // Every value checked against its row above: the conversions cannot fail.
+std::shared_ptr<const CalibrationModel> ArrayCoefficientsModel::Configured(const Settings& settings) const {
+  // Every value checked against its row (Configure): the conversions cannot fail.
   const auto text = [&](const char* key, const char* fallback) {
     const auto it = settings.values().find(key);
     return it == settings.values().end() ? std::string(fallback) : it->second;
@@ -74,6 +57,11 @@ std::shared_ptr<const CalibrationModel> ArrayCoefficientsModel::Configure(const 
                             {"sensors", fmt::format("{}", o.sensors)},
                             {"mode", ToString(mode)}};
   return model;
+}
+
+std::shared_ptr<const CalibrationModel> ArrayCoefficientsModel::Default() {
+  const ArrayCoefficientsModel base(ArrayGeometry::Build(ArrayOptions{}), Mode::kConstraint);
+  return base.Configured(Settings{});
 }
 
 void ArrayCoefficientsModel::CheckRecordingArray(const Recording& rec) const {
@@ -120,10 +108,7 @@ AppendedColumns ArrayCoefficientsModel::CompensationColumns(const Eigen::VectorX
 }
 
 const CalibrationModel& ArrayCoefficients() {
-  static const std::shared_ptr<const CalibrationModel> m = [] {
-    ArrayCoefficientsModel base(ArrayGeometry::Build(ArrayOptions{}), Mode::kConstraint);
-    return base.Configure(Settings{});
-  }();
+  static const std::shared_ptr<const CalibrationModel> m = ArrayCoefficientsModel::Default();
   return *m;
 }
 

@@ -39,6 +39,8 @@ class ArrayCoefficientsModel final : public CalibrationModel {
  public:
   // Throws InputError for a mode other than constraint or reference.
   ArrayCoefficientsModel(ArrayGeometry geometry, Mode mode);
+  // Every setting at its default (the registry's instance, whose settings it records).
+  static std::shared_ptr<const CalibrationModel> Default();
   const std::string& Name() const override { return name_; }
   const std::string& Description() const override { return description_; }
   const std::vector<ModelParameter>& Parameters() const override { return parameters_; }
@@ -59,14 +61,17 @@ class ArrayCoefficientsModel final : public CalibrationModel {
   // four sensors: model/array_simulator.hpp's TrueArrayCoefficients for the others).
   Eigen::VectorXd TrueParameters(const Vehicle& v) const override;
 
-  std::vector<std::string> SettingKeys() const override;
-  std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const override;
+  // The settings and what they accept (`gradcomp models`, docs/models.md).
+  const SettingTable& SettingsTable() const override;
   std::vector<std::pair<std::string, std::string>> SettingValues() const override { return setting_values_; }
   // gref_* in the reference mode it was built for.
   unsigned RecordingColumns(Mode m) const override;
   AppendedColumns CompensationColumns(const Eigen::VectorXd& p, const Recording& rec) const override;
-  // The settings and what they accept (`gradcomp models`, docs/models.md).
-  static const SettingTable& SettingsTable();
+
+ protected:
+  std::shared_ptr<const CalibrationModel> Configured(const Settings& settings) const override;
+
+ public:
 
   const ArrayGeometry& geometry() const { return geometry_; }
   Mode mode() const { return mode_; }

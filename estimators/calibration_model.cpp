@@ -1,5 +1,7 @@
 #include "estimators/calibration_model.hpp"
 
+#include "model/suggest.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
@@ -57,11 +59,38 @@ ParameterBounds CalibrationModel::ToInternal(const ParameterBounds& b) const {
   return ParameterBounds{ToInternal(b.lower), ToInternal(b.upper)};
 }
 
+const SettingTable& CalibrationModel::SettingsTable() const {
+  static const SettingTable none;
+  return none;
+}
+
+std::vector<std::string> CalibrationModel::SettingKeys() const {
+  std::vector<std::string> keys;
+  for (const SettingSpec& row : SettingsTable()) keys.push_back(row.name);
+  return keys;
+}
+
 std::shared_ptr<const CalibrationModel> CalibrationModel::Configure(const Settings& settings) const {
-  for (const auto& [key, value] : settings.values())
-    throw InputError(fmt::format("model '{}' has no settings; got '{}={}'", Name(), key, value));
   // Not owned: the registry's models live for the whole program.
-  return std::shared_ptr<const CalibrationModel>(std::shared_ptr<const CalibrationModel>(), this);
+  if (settings.empty()) return std::shared_ptr<const CalibrationModel>(std::shared_ptr<const CalibrationModel>(), this);
+  const SettingTable& table = SettingsTable();
+  const std::vector<std::string> keys = SettingKeys();
+  for (const auto& [key, value] : settings.values()) {
+    if (table.empty())
+      throw InputError(fmt::format("model '{}' has no settings; got '{}={}'", Name(), key, value));
+    const auto row = std::find_if(table.begin(), table.end(), [&](const SettingSpec& r) { return r.name == key; });
+    if (row == table.end())
+      throw InputError(fmt::format("model '{}': unknown setting '{}'{}; known settings: {} (`gradcomp models` lists "
+                                   "them)",
+                                   Name(), key, DidYouMean(key, keys), fmt::join(keys, ", ")));
+    const std::string err = CheckSettingValue(*row, value);
+    if (!err.empty()) throw InputError(fmt::format("model '{}': setting '{}': {}", Name(), key, err));
+  }
+  return Configured(settings);
+}
+
+std::shared_ptr<const CalibrationModel> CalibrationModel::Configured(const Settings&) const {
+  throw std::logic_error("model " + Name() + " has a settings table but does not read it (Configured)");
 }
 
 void CalibrationModel::SplitSettings(const Settings& all, Settings* model_settings, Settings* rest) const {

@@ -37,6 +37,7 @@
 
 #include "estimators/prior.hpp"
 #include "estimators/problem.hpp"
+#include "estimators/setting_table.hpp"
 #include "model/vehicle.hpp"
 
 namespace gradcomp {
@@ -117,12 +118,17 @@ class CalibrationModel {
   // t when the model NeedsRate().
   virtual unsigned RecordingColumns(Mode m) const;
 
-  // Model settings (KEY=VALUE, e.g. terms=permanent,induced): the keys the model knows
-  // and the model configured by them (its parameters may depend on them). The result
-  // may be this model itself (no settings given); it is kept alive by the pointer.
-  // Throws InputError naming an unknown key or a bad value. Default: no settings.
-  virtual std::vector<std::string> SettingKeys() const { return {}; }
-  virtual std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const;
+  // Model settings (KEY=VALUE, e.g. terms=permanent,induced): one row per key, which
+  // both checks a value before the model reads it and documents it (`gradcomp models`,
+  // docs/models.md), as the estimators' tables do. Default: no settings.
+  virtual const SettingTable& SettingsTable() const;
+  std::vector<std::string> SettingKeys() const;  // the table's names, in its order
+  // The model configured by `settings` (its parameters may depend on them): every key
+  // checked against SettingsTable() (an unknown key with the nearest known one, the
+  // type and the range), then read by the model (Configured). The result may be this
+  // model itself (no settings given); it is kept alive by the pointer. Throws
+  // InputError naming the model and the key.
+  std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const;
   // `all` (a command's --set) split by key: the model's keys added to *model_settings,
   // the others (the estimator's) to *rest.
   void SplitSettings(const Settings& all, Settings* model_settings, Settings* rest) const;
@@ -180,6 +186,14 @@ class CalibrationModel {
   // what the model compensates. Default: InputError (the gradiometer's models are
   // compensated by seed eq. 18, Compensate above).
   virtual AppendedColumns CompensationColumns(const Eigen::VectorXd& p, const Recording& rec) const;
+
+ protected:
+  // The model configured by settings already checked against SettingsTable() (at least
+  // one given): what the model makes of them, including the checks that span keys.
+  // Default (no settings): never called.
+  virtual std::shared_ptr<const CalibrationModel> Configured(const Settings& settings) const;
+
+ public:
   // The parameters of a simulated vehicle (the truth for tests and the harness).
   virtual Eigen::VectorXd TrueParameters(const Vehicle& v) const = 0;
   // The seed's words for one parameter direction (internal coordinates), for

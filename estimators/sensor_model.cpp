@@ -67,17 +67,18 @@ SensorModelImpl::SensorModelImpl(double intensity_nT) : intensity_nT_(intensity_
   }
 }
 
-std::shared_ptr<const CalibrationModel> SensorModelImpl::Configure(const Settings& settings) const {
-  if (settings.empty()) return std::shared_ptr<const CalibrationModel>(std::shared_ptr<const CalibrationModel>(), this);
-  double f = 0;
-  for (const auto& [key, value] : settings.values()) {
-    if (key != "intensity_nT")
-      throw InputError(fmt::format("model 'sensors': unknown setting '{}'; known: intensity_nT", key));
-    char* end = nullptr;
-    f = std::strtod(value.c_str(), &end);
-    if (value.empty() || end != value.c_str() + value.size())
-      throw InputError(fmt::format("model 'sensors': intensity_nT must be a number of nT, got '{}'", value));
-  }
+const SettingTable& SensorModelImpl::SettingsTable() const {
+  static const SettingTable table = {
+      {"intensity_nT", SettingType::kNumber, "f1_nT..f4_nT, else f_nT (the recording's)", "",
+       "the field's magnitude (nT) of a quiet area, 1000 to 100000 (the Earth's is 22000 to 67000), for recordings "
+       "without f_nT or f1_nT..f4_nT (calibrate --intensity-nT)"},
+  };
+  return table;
+}
+
+std::shared_ptr<const CalibrationModel> SensorModelImpl::Configured(const Settings& settings) const {
+  // The table checked a number; its range is the field's, said in the model's words.
+  const double f = std::stod(settings.values().at("intensity_nT"));
   if (!(f >= 1000 && f <= 100000))
     throw InputError(fmt::format("model 'sensors': intensity_nT must be the field's magnitude in nT, between 1000 "
                                  "and 100000 (the Earth's is 22000 to 67000); got {}",

@@ -96,8 +96,7 @@ class SensorModelImpl final : public CalibrationModel {
   bool Affine() const override { return false; }
   bool CoreIsCoefficients() const override { return false; }
   int CoreDimension() const override { return 88; }
-  std::vector<std::string> SettingKeys() const override { return {"intensity_nT"}; }
-  std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const override;
+  const SettingTable& SettingsTable() const override;
   std::vector<std::pair<std::string, std::string>> SettingValues() const override;
   void CheckData(const Recording& rec, std::size_t first, std::size_t count) const override;
   // The field's magnitude: per sensor (f1_nT..f4_nT) or one for all (f_nT).
@@ -126,6 +125,9 @@ class SensorModelImpl final : public CalibrationModel {
   std::string name_ = "sensors", description_;
   double intensity_nT_ = 0;
   std::vector<ModelParameter> parameters_;
+
+ protected:
+  std::shared_ptr<const CalibrationModel> Configured(const Settings& settings) const override;
 };
 
 // The model with its default settings (the registry's entry).

@@ -64,9 +64,18 @@ std::string Join(const std::vector<TlTerm>& terms) {
 
 }  // namespace
 
-const std::vector<std::string>& TlModelSettings::Keys() {
-  static const std::vector<std::string> keys = {"terms", "bt_scale_nT", "band_hz", "filter_order", "trim"};
-  return keys;
+const SettingTable& TlModelSettings::Table() {
+  static const SettingTable table = {
+      {"terms", SettingType::kName, "permanent,induced,eddy", "",
+       "the terms of the design, comma-separated: permanent (3), induced (6; or induced5, induced3), eddy (9; or "
+       "eddy8, eddy3), fdm (the cosines' derivatives, 3), bias (1)"},
+      {"bt_scale_nT", SettingType::kNumber, "50000", "> 0", "the field scale of the induced and eddy terms (nT)"},
+      {"band_hz", SettingType::kName, "0.1,0.9", "",
+       "the band-pass filter of design and target, LOW,HIGH in Hz (0 <= LOW < HIGH), or none"},
+      {"filter_order", SettingType::kInteger, "4", "[1, 20]", "the Butterworth filter's order"},
+      {"trim", SettingType::kInteger, "20", ">= 0", "rows left out at either end after filtering"},
+  };
+  return table;
 }
 
 TlModelSettings TlModelSettings::Read(const Settings& s) {
@@ -96,8 +105,7 @@ TlModelSettings TlModelSettings::Read(const Settings& s) {
     } else if (key == "trim") {
       t.trim = static_cast<int>(std::clamp<long long>(ParseInteger(key, value), -1, 1000000000));
     } else {
-      throw InputError(fmt::format("model '{}': unknown setting '{}'; known settings: {}", kModel, key,
-                                   fmt::join(Keys(), ", ")));
+      throw std::logic_error("TlModelSettings::Read: a key the table does not know: " + key);
     }
   }
   std::string err;
@@ -130,7 +138,7 @@ TollesLawsonModelImpl::TollesLawsonModelImpl(TlModelSettings settings) : setting
   description_ = fmt::format(
       "Tolles-Lawson: a scalar magnetometer's interference (f_nT) from sensor 1's direction cosines, MagNav.jl's "
       "terms (now {}), band-pass filtered design; affine; no array or mode; settings {}",
-      Join(settings_.terms), fmt::join(TlModelSettings::Keys(), ", "));
+      Join(settings_.terms), fmt::join(SettingKeys(), ", "));
   const std::vector<std::string> names = TlColumnNames(settings_.terms);
   std::size_t k = 0;
   for (TlTerm t : settings_.terms) {
@@ -140,8 +148,7 @@ TollesLawsonModelImpl::TollesLawsonModelImpl(TlModelSettings settings) : setting
   }
 }
 
-std::shared_ptr<const CalibrationModel> TollesLawsonModelImpl::Configure(const Settings& settings) const {
-  if (settings.empty()) return std::shared_ptr<const CalibrationModel>(std::shared_ptr<const CalibrationModel>(), this);
+std::shared_ptr<const CalibrationModel> TollesLawsonModelImpl::Configured(const Settings& settings) const {
   return std::make_shared<TollesLawsonModelImpl>(TlModelSettings::Read(settings));
 }
 

@@ -51,11 +51,12 @@ struct TlModelSettings {
   int filter_order = 4;
   int trim = 20;
 
-  // The keys, in the order SettingValues() lists them.
-  static const std::vector<std::string>& Keys();
-  // Throws InputError naming the model and the key: unknown key, unparsable or
-  // out-of-range value (the band against the recording's Nyquist frequency is checked
-  // when the rows are built).
+  // The settings and what they accept, in the order SettingValues() lists them.
+  static const SettingTable& Table();
+  // Values already checked against Table() (CalibrationModel::Configure) read into
+  // their types. Throws InputError naming the model and the key for what the table
+  // cannot say: a term name, the band's form, LOW < HIGH (the band against the
+  // recording's Nyquist frequency is checked when the rows are built).
   static TlModelSettings Read(const Settings& s);
   bool IsValid(std::string* error) const;
 };
@@ -72,8 +73,7 @@ class TollesLawsonModelImpl final : public CalibrationModel {
   bool UsesGradiometer() const override { return false; }
   int SensorsNeeded() const override { return 1; }
   unsigned RecordingColumns(Mode) const override { return kColumnsTime | kColumnsF; }  // the filter's rate, f
-  std::vector<std::string> SettingKeys() const override { return TlModelSettings::Keys(); }
-  std::shared_ptr<const CalibrationModel> Configure(const Settings& settings) const override;
+  const SettingTable& SettingsTable() const override { return TlModelSettings::Table(); }
   std::vector<std::pair<std::string, std::string>> SettingValues() const override;
   AffineRows BuildRows(const Recording& rec, std::size_t first, std::size_t count) const override;
   Eigen::VectorXd ScalarInterference(const Eigen::VectorXd& p, const Recording& rec) const override;
@@ -99,6 +99,9 @@ class TollesLawsonModelImpl final : public CalibrationModel {
   std::string name_ = "tolles-lawson", description_;
   TlModelSettings settings_;
   std::vector<ModelParameter> parameters_;
+
+ protected:
+  std::shared_ptr<const CalibrationModel> Configured(const Settings& settings) const override;
 };
 
 // The model with its default settings (the registry's entry).
