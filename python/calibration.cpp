@@ -161,6 +161,17 @@ py::list ModelList() {
       params.append(q);
     }
     d["parameters"] = params;
+    py::list table;
+    for (const SettingSpec& spec : m->SettingsTable()) {
+      py::dict q;
+      q["name"] = spec.name;
+      q["type"] = ToString(spec.type);
+      q["default"] = spec.default_text;
+      q["range"] = RangeText(spec);
+      q["description"] = spec.description;
+      table.append(q);
+    }
+    d["settings"] = table;
     out.append(d);
   }
   return out;

@@ -168,6 +168,13 @@ add_test(NAME estimators_doc
           estimators_doc $<TARGET_FILE:gradcomp> ${PROJECT_SOURCE_DIR}/docs/estimators.md)
 set_tests_properties(estimators_doc PROPERTIES LABELS docs TIMEOUT 60)
 
+# docs/models.md's reference block (between <!-- models:begin --> and <!-- models:end -->)
+# is generated from the model registry (`gradcomp models --markdown`).
+add_test(NAME models_doc
+  COMMAND bash -c "sed -n '/^<!-- models:begin -->$/,/^<!-- models:end -->$/p' \"$2\" | sed '1d;$d' | diff -u - <(\"$1\" models --markdown) || { echo 'docs/models.md differs from the registry: replace its block between the models markers with gradcomp models --markdown' >&2; exit 1; }"
+          models_doc $<TARGET_FILE:gradcomp> ${PROJECT_SOURCE_DIR}/docs/models.md)
+set_tests_properties(models_doc PROPERTIES LABELS docs TIMEOUT 60)
+
 # scripts/slurm/submit.sh on a real single-node Slurm cluster (munged, slurmctld,
 # slurmd on loopback, started and stopped by the test; issue #9). Needs root: it
 # installs slurm-wlm and munge when missing. Fails, never skips, when the cluster

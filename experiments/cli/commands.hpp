@@ -70,6 +70,11 @@ inline constexpr const char* kSkipBadRowsHelp =
 // InputError naming file and key.
 ArrayOptions ReadArrayFile(const std::string& path);
 
+// Markdown of a settings table (an estimator's or a model's: docs/estimators.md,
+// docs/models.md), and a table cell with its '|' escaped.
+std::string MarkdownSettingTable(const SettingTable& table);
+std::string Cell(const std::string& s);
+
 // KEY=VALUE items of --set into estimator settings.
 Settings ParseSettings(const std::vector<std::string>& kv);
 

@@ -111,14 +111,6 @@ int Detail(const std::string& name) {
   return 0;
 }
 
-std::string Cell(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '|') out += '\\';
-    out += c;
-  }
-  return out;
-}
 
 std::string Anchor(const std::string& name) {
   std::string out;
@@ -177,15 +169,29 @@ int Markdown() {
       fmt::print("\nNo settings of its own.\n");
       continue;
     }
-    fmt::print("\n| setting | type | default | range | description |\n|---|---|---|---|---|\n");
-    for (const auto& s : e.settings)
-      fmt::print("| `{}` | {} | {} | {} | {} |\n", s.name, ToString(s.type), Cell(s.default_text),
-                 Cell(RangeText(s)), Cell(s.description));
+    fmt::print("\n{}", MarkdownSettingTable(e.settings));
   }
   return 0;
 }
 
 }  // namespace
+
+std::string Cell(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '|') out += '\\';
+    out += c;
+  }
+  return out;
+}
+
+std::string MarkdownSettingTable(const SettingTable& table) {
+  std::string out = "| setting | type | default | range | description |\n|---|---|---|---|---|\n";
+  for (const auto& s : table)
+    out += fmt::format("| `{}` | {} | {} | {} | {} |\n", s.name, ToString(s.type), Cell(s.default_text),
+                       Cell(RangeText(s)), Cell(s.description));
+  return out;
+}
 
 Runner AddEstimators(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(

@@ -373,7 +373,9 @@ def estimators() -> list[dict]:
 
 def models() -> list[dict]:
     """The calibration models (``gradcomp models --parameters``): name, description,
-    dimension, affine, modes and parameters (name, unit, scale, box_lower, box_upper)."""
+    dimension, affine, modes (those ``mode=`` takes; none for a model without a
+    gradiometer), parameters (name, unit, scale, box_lower, box_upper) and settings
+    (name, type, default, range, description: what ``settings=`` takes)."""
     return _gradcomp._models()
 
 

@@ -1,9 +1,10 @@
-// Conformance of every registered estimator on the models other than the coefficients
-// (test_conformance.cpp covers the coefficients), both modes, noise-free, against
-// independent truth per accuracy class (EstimatorInfo::accuracy):
-// - eddy (affine; data without eddy currents, so e = 0 is the truth): exact-class
-//   estimators recover the identifiable projection of the true parameters to 1e-6
-//   relative, local ones to 1e-4;
+// Conformance of every registered estimator on the registered models other than the
+// coefficients (test_conformance.cpp covers the coefficients), both modes, noise-free,
+// against independent truth per accuracy class (EstimatorInfo::accuracy):
+// - eddy (affine; data without eddy currents, so e = 0 is the truth) and
+//   array-coefficients (affine; its default trirectangular array is the data's, so
+//   the seed vehicle's coefficients are the truth): exact-class estimators recover the
+//   identifiable projection of the true parameters to 1e-6 relative, local ones to 1e-4;
 // - physical (nonlinear): exact and local estimators end at a stationary point (the
 //   projected gradient reduced by 1e-4 from the start: first-order optimality, the
 //   promise of a local method; the physical optimum itself needs K_1 ~ 0.5, far from
@@ -18,6 +19,9 @@
 //   1e-6 relative, local ones to 1e-4; every estimator stays finite, inside the
 //   model's default box, with the objective it reports equal to F at its parameters.
 #include <gtest/gtest.h>
+
+#include <memory>
+#include <set>
 
 #include "estimators/eddy_model.hpp"
 #include "estimators/model_uncertainty.hpp"
@@ -41,8 +45,11 @@ const test::Dataset& ConformanceData() {
 
 struct ModelCase {
   std::string estimator;
-  const CalibrationModel* model;
+  const CalibrationModel* model;  // the registry's
   Mode mode;
+  // A model that carries its array and mode: configured for `mode` (else null).
+  std::shared_ptr<const CalibrationModel> configured;
+  const CalibrationModel& Model() const { return configured ? *configured : *model; }
 };
 
 class ModelConformance : public ::testing::TestWithParam<ModelCase> {};
@@ -61,13 +68,19 @@ double ProjectedGradient(const ModelProblem& p, const Eigen::VectorXd& x, const 
 TEST_P(ModelConformance, MeetsItsAccuracyClass) {
   const ModelCase& c = GetParam();
   const auto& d = ConformanceData();
-  const ModelProblem p(*c.model, d.rec, d.grad, c.mode);
+  const CalibrationModel& model = c.Model();
+  // The gradiometer's models read the array and mode; array-coefficients builds its own
+  // rows of the same four sensors (its default trirectangular array is the data's).
+  const std::unique_ptr<const ModelProblem> problem =
+      model.UsesGradiometer() ? std::make_unique<const ModelProblem>(model, d.rec, d.grad, c.mode)
+                              : std::make_unique<const ModelProblem>(model, d.rec);
+  const ModelProblem& p = *problem;
   const auto est = DefaultRegistry().Create(c.estimator);
   const Accuracy cls = est->Info().accuracy;
   EstimatorOptions o;
   o.seed = 3;
   o.bounds = Bounds::None();
-  o.parameter_bounds = c.model->DefaultBox();  // contains the truth
+  o.parameter_bounds = model.DefaultBox();  // contains the truth
   if (cls == Accuracy::kGlobalWithinBudget) o.max_evaluations = 20000;
   o.time_budget_s = cls == Accuracy::kExact || cls == Accuracy::kLocalOptimum ? 20.0 : 1.0;
   // Best effort promises nothing but a usable result: 1500 evaluations, with the wall
@@ -77,7 +90,7 @@ TEST_P(ModelConformance, MeetsItsAccuracyClass) {
     o.max_evaluations = 1500;
     o.time_budget_s = 60.0;
   }
-  const Eigen::VectorXd truth = c.model->TrueParameters(d.scenario.vehicle);
+  const Eigen::VectorXd truth = model.TrueParameters(d.scenario.vehicle);
   ASSERT_TRUE(o.parameter_bounds->Contains(truth));
   const EstimatorSummary s = est->Solve(p, o);
   SCOPED_TRACE(s.BriefReport());
@@ -98,7 +111,7 @@ TEST_P(ModelConformance, MeetsItsAccuracyClass) {
   // point need not beat x = 0, which it never evaluates).
   if (!exact && !local) return;
   EXPECT_LE(s.objective, p.ZeroObjective() * (1 + 1e-12));
-  if (c.model->Affine()) {
+  if (model.Affine()) {
     const Eigen::VectorXd xt = p.ToInternal(truth);
     const ModelIdentifiability id = AnalyzeModelIdentifiability(p, xt);
     const double rel = (id.projector * (x - xt)).norm() / (id.projector * xt).norm();
@@ -109,20 +122,50 @@ TEST_P(ModelConformance, MeetsItsAccuracyClass) {
     // its default 40 000 evaluations (F ~ 180 (nT/m)^2 where the gradient-based ones
     // reach one).
     if (s.status == SolveStatus::kMaxEvaluations)
-      GTEST_SKIP() << c.estimator << " on " << c.model->Name() << ": evaluation budget exhausted before a stationary "
+      GTEST_SKIP() << c.estimator << " on " << model.Name() << ": evaluation budget exhausted before a stationary "
                    << "point (" << s.BriefReport() << ")";
-    const ParameterBounds ib = c.model->ToInternal(*o.parameter_bounds);
+    const ParameterBounds ib = model.ToInternal(*o.parameter_bounds);
     const Eigen::VectorXd x0 = Eigen::VectorXd::Zero(p.dimension());
     EXPECT_LE(ProjectedGradient(p, x, ib), 1e-4 * ProjectedGradient(p, x0, ib));
   }
 }
 
+// The registry's models in the seed's two modes, but those with a suite of their own:
+// the coefficients (test_conformance.cpp) and tolles-lawson (below, its own rows of a
+// scalar magnetometer); the sensors' model reads the field's magnitude in modes of its
+// own (test_sensor_model.cpp).
+bool OwnSuite(const CalibrationModel& m) {
+  return m.ParametersAreTheta() || (!m.UsesGradiometer() && !m.CarriesArray()) ||
+         (!m.Supports(Mode::kConstraint) && !m.Supports(Mode::kReference) && !m.CarriesArray());
+}
+
 std::vector<ModelCase> Cases() {
   std::vector<ModelCase> out;
   for (const auto& info : DefaultRegistry().List())
-    for (const CalibrationModel* m : {&PhysicalModel(), &EddyModel()})
-      for (Mode mode : {Mode::kConstraint, Mode::kReference}) out.push_back({info.name, m, mode});
+    for (const CalibrationModel* m : Models()) {
+      if (OwnSuite(*m)) continue;
+      for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
+        if (m->CarriesArray()) {
+          Settings s;
+          s.Set("mode", ToString(mode));
+          out.push_back({info.name, m, mode, m->Configure(s)});
+        } else if (m->Supports(mode)) {
+          out.push_back({info.name, m, mode, nullptr});
+        }
+      }
+    }
   return out;
+}
+
+// Every registered model is run by a conformance suite: a model added to the registry
+// reaches this one with no further line, or is one of those named here with a suite of
+// its own.
+TEST(ModelConformance, EveryRegisteredModelIsRun) {
+  std::set<std::string> run, own;
+  for (const ModelCase& c : Cases()) run.insert(c.model->Name());
+  for (const CalibrationModel* m : Models()) (OwnSuite(*m) ? own : run).insert(m->Name());
+  EXPECT_EQ(own, (std::set<std::string>{"coefficients", "sensors", "tolles-lawson"}));
+  EXPECT_EQ(run, (std::set<std::string>{"array-coefficients", "eddy", "physical"}));
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryEstimatorModelMode, ModelConformance, ::testing::ValuesIn(Cases()), [](const auto& tp) {

@@ -155,3 +155,20 @@ def test_calibrate_and_compensate_agree_through_both_front_ends(tmp_path, model,
         ours = np.hstack([comp.g.reshape(-1, 9), comp.gm.reshape(-1, 9)])
     assert np.array_equal(ours, appended(tmp_path / "comp.csv", names))
 
+
+
+def test_models_list_the_settings_the_command_documents(tmp_path):
+    # Python's models() and `gradcomp models` read one table per model.
+    text = cli("models", cwd=tmp_path).stdout
+    for m in gradcomp.models():
+        for s in m["settings"]:
+            assert f"--set {s['name']}=  {s['type']} (default {s['default']}; {s['range']})" in text, s
+    tl = next(m for m in gradcomp.models() if m["name"] == "tolles-lawson")
+    assert [s["name"] for s in tl["settings"]] == ["terms", "bt_scale_nT", "band_hz", "filter_order", "trim"]
+    # Each setting is checked against its row before the model reads it.
+    rec = gradcomp.import_file(MAGNAV, map="magnav-tl")
+    with pytest.raises(gradcomp.InputError, match=r"setting 'filter_order': expected an integer in \[1, 20\]"):
+        gradcomp.calibrate(rec, model="tolles-lawson", estimator="lls", settings={"filter_order": 0})
+    # A key of neither the model nor the estimator: both lists are named.
+    with pytest.raises(gradcomp.InputError, match="unknown setting 'trimm'.*model 'tolles-lawson' settings: terms"):
+        gradcomp.calibrate(rec, model="tolles-lawson", estimator="lls", settings={"trimm": 3})
