@@ -1,5 +1,5 @@
 # experiments: scenarios, sweeps, metrics, results and the gradcomp command, in five
-# libraries that depend only downwards: config <- results <- usecase <- run <- cli.
+# libraries that depend only downwards: config <- results <- run <- usecase <- cli.
 
 # config: TOML reading, the typed experiment, sweep expansion, estimator specs.
 add_library(gradcomp_experiments_config
@@ -33,18 +33,6 @@ target_link_libraries(gradcomp_experiments_results
 target_compile_definitions(gradcomp_experiments_results PRIVATE GRADCOMP_VERSION="${PROJECT_VERSION}"
   GRADCOMP_GIT_COMMIT="${GRADCOMP_GIT_COMMIT}")
 
-# usecase: what a front end asks for (calibrate, compensate) and the one flow that does
-# it, under the command line and the Python module.
-add_library(gradcomp_experiments_usecase
-  usecase/request.cpp
-  usecase/prior_input.cpp
-  usecase/calibrate.cpp
-  usecase/compensate.cpp
-  usecase/compensate_file.cpp)
-target_link_libraries(gradcomp_experiments_usecase
-  PUBLIC gradcomp_experiments_results Threads::Threads
-  PRIVATE gradcomp_warnings)
-
 # run: one trial and its metrics, the shard plan, the runner (pool, progress, signals).
 add_library(gradcomp_experiments_run
   run/metrics.cpp
@@ -62,7 +50,20 @@ add_library(gradcomp_experiments_run
   run/model_analysis.cpp
   run/array_study.cpp)
 target_link_libraries(gradcomp_experiments_run
-  PUBLIC gradcomp_experiments_usecase Threads::Threads
+  PUBLIC gradcomp_experiments_results Threads::Threads
+  PRIVATE gradcomp_warnings)
+
+# usecase: what a front end asks for (calibrate, compensate, analyze) and the one flow
+# that does it, under the command line and the Python module.
+add_library(gradcomp_experiments_usecase
+  usecase/request.cpp
+  usecase/prior_input.cpp
+  usecase/calibrate.cpp
+  usecase/compensate.cpp
+  usecase/compensate_file.cpp
+  usecase/analyze.cpp)
+target_link_libraries(gradcomp_experiments_usecase
+  PUBLIC gradcomp_experiments_run Threads::Threads
   PRIVATE gradcomp_warnings)
 
 # cli: one file per subcommand.
@@ -84,7 +85,7 @@ add_library(gradcomp_experiments_cli
   cli/rerun.cpp
   cli/parse_errors.cpp)
 target_link_libraries(gradcomp_experiments_cli
-  PUBLIC gradcomp_experiments_run CLI11::CLI11
+  PUBLIC gradcomp_experiments_usecase CLI11::CLI11
   PRIVATE gradcomp_warnings)
 # One file per subcommand, each parsing CLI11, fmt and the project's headers: compiled
 # in batches of 8 (a unity build), which parses them once per batch. File-local

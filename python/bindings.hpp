@@ -43,12 +43,10 @@ py::array Matrix(const M& m) {
   return Owned(std::move(v), {static_cast<py::ssize_t>(m.rows()), static_cast<py::ssize_t>(m.cols())});
 }
 
-// The `array=` argument of calibrate and analyze: a TOML file with an [array] table
-// (str or os.PathLike), a (4, 3) array of sensor positions in metres, or None for the
-// array a simulated recording was made with (or its file's '# array positions_m'
-// comment). Throws InputError otherwise, and for None without such an array.
-Gradiometer ArrayArgument(const py::object& array, const RecordingData& data);
-// The same as the use cases take it: None without an array is "not given".
+// The `array=` argument of calibrate and analyze as the use cases take it: a TOML file
+// with an [array] table (str or os.PathLike), a (4, 3) array of sensor positions in
+// metres, or None for the array a simulated recording was made with (or its file's
+// '# array positions_m' comment; without one, not given). InputError for a bad array.
 ArrayInput ArrayInputOf(const py::object& array, const RecordingData& data);
 
 // A seed argument: None, or an integer from 0 to 2^64 - 1 (the harness's trial seeds

@@ -16,6 +16,7 @@
 #include "estimators/uncertainty.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/run/analysis.hpp"
+#include "experiments/usecase/analyze.hpp"
 #include "experiments/usecase/calibrate.hpp"
 #include "experiments/usecase/compensate.hpp"
 #include "python/bindings.hpp"
@@ -106,20 +107,31 @@ py::array Vector(const Eigen::VectorXd& v) {
   return Owned(std::vector<double>(v.data(), v.data() + v.size()), {static_cast<py::ssize_t>(v.size())});
 }
 
-std::string AnalyzeJson(const RecordingData& data, const py::object& array, const std::string& mode_name,
-                        std::optional<double> sigma, std::optional<double> rank_tol) {
-  // experiments/cli/analyze.cpp
-  const Mode mode = ModeFromString(mode_name);
-  if (sigma && !(*sigma >= 0)) throw InputError("sigma_nT: expected a non-negative number of nT");
-  const double tol = rank_tol.value_or(1e-7);
-  if (!(tol > 0 && tol < 1)) throw InputError("rank_tol: expected a number in (0, 1)");
-  const Gradiometer grad = ArrayArgument(array, data);
-  std::string json;
+// analyze: the use case (experiments/usecase/analyze.hpp); its JSON and warnings.
+py::tuple AnalyzeBinding(const RecordingData& data, const py::object& array, const std::string& mode,
+                         const std::string& model, const std::map<std::string, std::string>& settings,
+                         std::optional<long long> first, std::optional<long long> samples, std::optional<double> sigma,
+                         std::optional<double> rank_tol, std::optional<double> intensity_nT,
+                         const std::string& prior) {
+  AnalysisRequest q;
+  q.names = OptionNames::Python();
+  q.recording.in_memory = &data.rec;
+  q.model = model;
+  for (const auto& [k, v] : settings) q.settings.Set(k, v);
+  q.intensity_nT = intensity_nT;
+  q.mode = mode;
+  q.array = ArrayInputOf(array, data);
+  q.first = first, q.samples = samples;
+  q.sigma_nT = sigma, q.rank_tol = rank_tol;
+  q.prior = prior;
+  CollectingReporter said;
+  Analysis a;
   {
     py::gil_scoped_release unlocked;
-    json = ToJson(Analyze(data.rec, grad, mode, sigma, tol));
+    a = Analyze(q, said);
   }
-  return json;
+  CheckSignals();
+  return py::make_tuple(a.json, Warnings(said));
 }
 
 py::list EstimatorList() {
@@ -276,8 +288,9 @@ void BindCalibration(py::module_& m) {
   m.def("_read_coefficients", [](const std::string& path) { return FromFile(ReadCoefficients(path)); },
         py::arg("path"));
   m.def("_compensate", &CompensateBinding, py::arg("recording"), py::arg("calibration"));
-  m.def("_analyze", &AnalyzeJson, py::arg("recording"), py::arg("array"), py::arg("mode"), py::arg("sigma_nT"),
-        py::arg("rank_tol"));
+  m.def("_analyze", &AnalyzeBinding, py::arg("recording"), py::arg("array"), py::arg("mode"), py::arg("model"),
+        py::arg("settings"), py::arg("first"), py::arg("samples"), py::arg("sigma_nT"), py::arg("rank_tol"),
+        py::arg("intensity_nT"), py::arg("prior"));
   m.def("_estimators", &EstimatorList);
   m.def("_models", &ModelList);
 }

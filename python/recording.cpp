@@ -292,19 +292,6 @@ RecordingPtr SimulateRecording(const py::object& experiment, std::optional<long 
 
 }  // namespace
 
-Gradiometer ArrayArgument(const py::object& array, const RecordingData& data) {
-  if (array.is_none()) {
-    if (!data.positions_m)
-      throw InputError(fmt::format("{}: array=: the recording holds no array (only simulated ones and files with an \"# array positions_m\" comment do); give a TOML "
-                                   "file with an [array] table or the (4, 3) sensor positions in m",
-                                   data.rec.source));
-    return Gradiometer::FromPositions(*data.positions_m);
-  }
-  if (py::isinstance<py::str>(array) || py::hasattr(array, "__fspath__"))
-    return LoadArray(py::str(py::module_::import("os").attr("fspath")(array)).cast<std::string>());
-  return Gradiometer::FromPositions(Positions(array, "array"));
-}
-
 ArrayInput ArrayInputOf(const py::object& array, const RecordingData& data) {
   ArrayInput in;
   if (array.is_none()) {

@@ -14,7 +14,7 @@ namespace gradcomp {
 
 OptionNames OptionNames::CommandLine() {
   return {"--array", "--mode", "--first", "--samples", "--sigma", "--prior", "--intensity-nT", "--set", "--bounds",
-          "--estimator", "a TOML file with an [array] table (an experiment file works)", ""};
+          "--estimator", "a TOML file with an [array] table (an experiment file works)", "", "--rank-tol"};
 }
 
 OptionNames OptionNames::Python() {
@@ -22,7 +22,7 @@ OptionNames OptionNames::Python() {
           "estimator=",
           "a TOML file with an [array] table or the (4, 3) sensor positions in m (a simulated recording, or a file "
           "with an '# array positions_m' comment, brings its own)",
-          "read_recording(path, min_sensors={})"};
+          "read_recording(path, min_sensors={})", "rank_tol"};
 }
 
 std::string ArrayInput::What(const OptionNames& names) const {

@@ -24,6 +24,7 @@ struct OptionNames {
   std::string array, mode, first, samples, sigma, prior, intensity, settings, bounds, estimator;
   std::string array_forms;     // what an array may be given as
   std::string more_sensors;    // how to read more sensors of a file ({} the count); empty: automatic
+  std::string rank_tol;
   static OptionNames CommandLine();
   static OptionNames Python();
 };

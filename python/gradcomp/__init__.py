@@ -353,16 +353,24 @@ def compensate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathL
                         np.ascontiguousarray(values[:, 9:18]).reshape(rows, 3, 3))
 
 
-def analyze(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike, *, mode: str,
-            array: Any = None, sigma_nT: float | None = None, rank_tol: float | None = None) -> dict:
-    """What a recording lets a mode identify, as ``gradcomp analyze --json`` prints it.
+def analyze(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike, *, mode: str | None = None,
+            array: Any = None, model: str = "coefficients", settings: Mapping[str, Any] | None = None,
+            first: int | None = None, samples: int | None = None, sigma_nT: float | None = None,
+            rank_tol: float | None = None, intensity_nT: float | None = None,
+            prior: str | os.PathLike | None = None) -> dict:
+    """What a recording lets a model identify, as ``gradcomp analyze --json`` prints it
+    (the same use case: the model, mode, array, rows and prior as for :func:`calibrate`).
 
     Returns:
         The JSON object as a dict: rank, singular values, unobservable directions,
         excitation, achievable compensation (with gref), the Cramer-Rao bound.
     """
     import json
-    return json.loads(_gradcomp._analyze(_as_recording(data), array, mode, sigma_nT, rank_tol))
+    text = {str(k): _setting_text(str(k), v) for k, v in (settings or {}).items()}
+    out, said = _gradcomp._analyze(_as_recording(data), array, mode or "", model, text, first, samples, sigma_nT,
+                                   rank_tol, intensity_nT, _path(prior) if prior is not None else "")
+    _warn(said)
+    return json.loads(out)
 
 
 def estimators() -> list[dict]:

@@ -191,8 +191,11 @@ def read_coefficients(path: _Path) -> Calibration:
     """Read a coefficients JSON."""
 def compensate(data: _Data, coefficients: Calibration | _Path) -> Compensation | ScalarCompensation:
     """Apply a calibration of any model: (g, gm), (rows, 3, 3) each, or (f_tl_nT, f_c_nT) for tolles-lawson."""
-def analyze(data: _Data, *, mode: str, array: _Path | npt.ArrayLike | None = None,
-            sigma_nT: float | None = None, rank_tol: float | None = None) -> dict[str, Any]:
+def analyze(data: _Data, *, mode: str | None = None, array: _Path | npt.ArrayLike | None = None,
+            model: str = "coefficients", settings: Mapping[str, str | int | float | bool] | None = None,
+            first: int | None = None, samples: int | None = None, sigma_nT: float | None = None,
+            rank_tol: float | None = None, intensity_nT: float | None = None,
+            prior: _Path | None = None) -> dict[str, Any]:
     """gradcomp analyze --json as a dict."""
 def estimators() -> list[dict[str, Any]]:
     """The estimators."""

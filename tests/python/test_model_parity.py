@@ -1,6 +1,6 @@
 """Every registered model, in every mode it supports, through both front ends on the
-same recording: ``gradcomp calibrate`` and ``compensate`` on files, the module's
-calibrate and compensate in memory. Both call one use case, so the coefficients file and
+same recording: ``gradcomp calibrate``, ``compensate`` and ``analyze`` on files, the
+module's calibrate, compensate and analyze in memory. Both call one use case, so the coefficients file and
 the compensated columns agree to the bit (floats to 1e-12 of their scale: the file's
 shortest round-trip text is the double itself, so equality is what is checked).
 
@@ -154,6 +154,12 @@ def test_calibrate_and_compensate_agree_through_both_front_ends(tmp_path, model,
         names = ["g" + s for s in suffix] + ["gm_" + s for s in suffix]
         ours = np.hstack([comp.g.reshape(-1, 9), comp.gm.reshape(-1, 9)])
     assert np.array_equal(ours, appended(tmp_path / "comp.csv", names))
+    # analyze: the same report, to the last digit of its JSON.
+    theirs = json.loads(cli("analyze", *args, "--json", cwd=tmp_path).stdout)
+    mine = gradcomp.analyze(rec, **kw)
+    for doc in (mine, theirs):
+        doc.pop("source", None)  # the file's name as typed, the recording's as read
+    same_json(mine, theirs)
 
 
 
