@@ -53,7 +53,7 @@ target_link_libraries(gradcomp_experiments_run
   PUBLIC gradcomp_experiments_results Threads::Threads
   PRIVATE gradcomp_warnings)
 
-# usecase: what a front end asks for (calibrate, compensate, analyze) and the one flow
+# usecase: what a front end asks for (calibrate, compensate, analyze, locate) and the one flow
 # that does it, under the command line and the Python module.
 add_library(gradcomp_experiments_usecase
   usecase/request.cpp
@@ -61,7 +61,8 @@ add_library(gradcomp_experiments_usecase
   usecase/calibrate.cpp
   usecase/compensate.cpp
   usecase/compensate_file.cpp
-  usecase/analyze.cpp)
+  usecase/analyze.cpp
+  usecase/locate.cpp)
 target_link_libraries(gradcomp_experiments_usecase
   PUBLIC gradcomp_experiments_run Threads::Threads
   PRIVATE gradcomp_warnings)

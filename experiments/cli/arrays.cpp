@@ -19,15 +19,6 @@
 
 namespace gradcomp::cli {
 
-// An [array] table of N positions or a layout preset with its options.
-ArrayOptions ReadArrayFile(const std::string& path) {
-  const toml::table t = ParseTomlFile(path);
-  const toml::table* a = t["array"].as_table();
-  if (!a) throw InputError(fmt::format("{}: no [array] table; expected positions_m or layout", path));
-  TomlReader r(*a, path, "array");
-  return ParseArrayOptions(r);
-}
-
 namespace {
 
 struct ArraysArgs {

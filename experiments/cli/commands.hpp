@@ -65,11 +65,6 @@ inline constexpr const char* kSkipBadRowsHelp =
     "columns this command reads, instead of refusing the file; says how many and which (--first/--samples count "
     "the rows kept)";
 
-// The [array] table of a TOML file as an N-sensor array: layout = NAME with its options,
-// or positions_m = [[x, y, z], ...] (array_study_config.hpp's ParseArrayOptions);
-// InputError naming file and key.
-ArrayOptions ReadArrayFile(const std::string& path);
-
 // Markdown of a settings table (an estimator's or a model's: docs/estimators.md,
 // docs/models.md), and a table cell with its '|' escaped.
 std::string MarkdownSettingTable(const SettingTable& table);

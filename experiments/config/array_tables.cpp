@@ -6,6 +6,14 @@
 
 namespace gradcomp {
 
+ArrayOptions ReadArrayFile(const std::string& path) {
+  const toml::table t = ParseTomlFile(path);
+  const toml::table* a = t["array"].as_table();
+  if (!a) throw InputError(fmt::format("{}: no [array] table; expected positions_m or layout", path));
+  TomlReader r(*a, path, "array");
+  return ParseArrayOptions(r);
+}
+
 ArrayOptions ParseArrayOptions(TomlReader& r) {
   ArrayOptions o;
   const bool has_positions = r.Has("positions_m"), has_layout = r.Has("layout");

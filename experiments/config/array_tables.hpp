@@ -16,6 +16,9 @@ class TomlReader;
 // positions_m = [[x, y, z], ...] with dimension. Validated (ArrayOptions::Validate);
 // InputError names file, line and key.
 ArrayOptions ParseArrayOptions(TomlReader& r);
+// The [array] table of a TOML file (an experiment file works) as an N-sensor array;
+// InputError naming file and key.
+ArrayOptions ReadArrayFile(const std::string& path);
 
 // The [[source]] tables: the hull's point sources (model/array_simulator.hpp), each
 // position_m with polarisability_m3 (induced, chi V) and/or moment_Am2 (permanent).

@@ -195,46 +195,45 @@ Calibration SolveOwnRowsModel(const Plan& p, const Recording& rec, std::size_t f
   return out;
 }
 
-}  // namespace
+// The prior of a request: checked (model, array, its uncertainty) before the recording
+// is read; its sigma and where that came from.
+struct PriorInput {
+  std::optional<GaussianPrior> prior;
+  double sigma_nT = std::nan("");
+  std::string sigma_source;
+};
 
-Calibration Calibrate(const CalibrationRequest& q, Reporter& reporter) {
+PriorInput ReadPrior(const CalibrationRequest& q, const CalibrationModel& model, const Gradiometer& grad) {
+  PriorInput p;
+  if (q.prior.empty()) return p;
+  const OptionNames& n = q.names;
+  if (!model.UsesGradiometer())
+    throw InputError(fmt::format("{}: model '{}' writes no uncertainty of its parameters, so it takes no prior; a "
+                                 "prior is for the gradiometer's models",
+                                 n.prior.back() == '=' ? n.prior.substr(0, n.prior.size() - 1) : n.prior,
+                                 model.Name()));
+  p.prior = LoadPrior(q.prior, model, q.array.What(n), grad.positions_m(), n);
+  p.sigma_nT = PriorSigma(*p.prior, q.sigma_nT, &p.sigma_source, n);
+  return p;
+}
+
+// The rows a calibration reads: the recording (whole, or its sufficient statistics
+// summed chunk by chunk) and the rows chosen of it.
+struct Rows {
+  std::optional<OpenedRecording> opened;
+  std::optional<ProblemStatistics> streamed;  // the streamed path's statistics
+  std::size_t first = 0, count = 0;
+};
+
+void ReadRows(const CalibrationRequest& q, const CalibrationModel& model, Mode mode, const Gradiometer& grad,
+              bool streaming, Reporter& reporter, Rows& rows) {
   const OptionNames& n = q.names;
   const std::string recording = q.recording.Name();
-  const ResolvedModel resolved =
-      ResolveModel(q.model, q.mode, q.settings, q.intensity_nT, q.array.Given(), n, "calibrate", reporter);
-  const CalibrationModel& model = *resolved.model;
-  const bool gradiometer = model.UsesGradiometer();
-  const bool theta = model.ParametersAreTheta();
-  const Mode mode = resolved.mode;
-  const std::string bounds = q.bounds.empty() ? "none" : q.bounds;
-  if (!theta) model.BoundsPreset(bounds);  // InputError for a preset the model lacks
-  const BoundsChoice bounds_choice = BoundsChoiceFromString(bounds);
-  auto est = DefaultRegistry().Create(q.estimator);
-  const Gradiometer grad = gradiometer ? q.array.Load() : Gradiometer::Trirectangular(1.0);
-  // The prior: checked (model, array, its uncertainty) before the recording is read.
-  std::optional<GaussianPrior> prior;
-  std::string prior_sigma_source;
-  double prior_sigma_nT = std::nan("");
-  if (!q.prior.empty()) {
-    if (!gradiometer)
-      throw InputError(fmt::format("{}: model '{}' writes no uncertainty of its parameters, so it takes no prior; a "
-                                   "prior is for the gradiometer's models",
-                                   n.prior.back() == '=' ? n.prior.substr(0, n.prior.size() - 1) : n.prior,
-                                   model.Name()));
-    prior = LoadPrior(q.prior, model, q.array.What(n), grad.positions_m(), n);
-    prior_sigma_nT = PriorSigma(*prior, q.sigma_nT, &prior_sigma_source, n);
-  }
   ReadOptions read;
   read.min_sensors = model.SensorsNeeded();
   read.columns = model.RecordingColumns(mode);  // the columns it does not read are ignored
   read.skip_bad_rows = q.recording.skip_bad_rows;
-  // Estimators that need only the seed's sufficient statistics read a recording file
-  // chunk by chunk on every core (memory independent of its length); every other path
-  // reads it whole.
-  const bool streaming = theta && est->Info().statistics_only && !resolved.estimator_settings.values().count("ridge") &&
-                         !q.recording.in_memory && q.recording.map.empty() && !prior && !q.recording.skip_bad_rows &&
-                         IsStreamableRecording(q.recording.path);
-  OpenedRecording opened(q.recording, read, streaming, reporter);
+  const OpenedRecording& opened = rows.opened.emplace(q.recording, read, streaming, reporter);
   const Recording& header = opened.header();
   if (q.recording.in_memory && header.sensors < model.SensorsNeeded())
     throw InputError(fmt::format("{}: has {} vector sensor(s); model '{}' reads {}{}", recording, header.sensors,
@@ -242,31 +241,37 @@ Calibration Calibrate(const CalibrationRequest& q, Reporter& reporter) {
                                  model.SensorsNeeded() > 4 && !n.more_sensors.empty()
                                      ? " (" + fmt::format(fmt::runtime(n.more_sensors), model.SensorsNeeded()) + ")"
                                      : std::string()));
-  if (gradiometer) RefuseRecordedArrayMismatch(header, recording, {q.array.What(n), grad.positions_m()});
-  std::optional<ProblemStatistics> streamed;
-  std::size_t rows = streaming ? 0 : opened.whole->rows;
+  if (model.UsesGradiometer()) RefuseRecordedArrayMismatch(header, recording, {q.array.What(n), grad.positions_m()});
+  std::size_t total = streaming ? 0 : opened.whole->rows;
   if (streaming) {
     // Chunks aligned to the first row, summed per chunk and added in chunk order: the
     // statistics of CalibrationProblem(rec, ...) to the last bit, on any thread count.
     const std::size_t lo = static_cast<std::size_t>(std::max(0LL, q.first.value_or(0)));
     const std::size_t hi = q.samples && *q.samples > 0 ? lo + static_cast<std::size_t>(*q.samples) : lo;
     const bool use_gref = mode == Mode::kReference && header.has_gref;
-    streamed = StreamStatistics(*opened.stream, grad.a(), use_gref, lo, hi - lo, 0, kStatisticsBlockRows, &rows);
+    rows.streamed = StreamStatistics(*rows.opened->stream, grad.a(), use_gref, lo, hi - lo, 0, kStatisticsBlockRows,
+                                     &total);
   }
-  const auto [first_ll, count_ll] = SelectRows(rows, q.first, q.samples, n);
-  const auto first = static_cast<std::size_t>(first_ll), count = static_cast<std::size_t>(count_ll);
-  if (gradiometer && count_ll < kMinSamples)
+  const auto [first, count] = SelectRows(total, q.first, q.samples, n);
+  rows.first = static_cast<std::size_t>(first), rows.count = static_cast<std::size_t>(count);
+  if (model.UsesGradiometer() && count < kMinSamples)
     throw InputError(fmt::format("{}: {} sample(s) given; {} mode needs at least {} samples (4 unknowns per "
                                  "coefficient group: phi = [B1', 1])",
                                  recording, count, ToString(mode), kMinSamples));
-  WarnFieldUnits(streaming ? FieldLevelsOf(*streamed) : FieldLevels(*opened.whole, first, count), recording, reporter);
-  if (gradiometer && mode == Mode::kReference && !header.has_gref)
+  WarnFieldUnits(streaming ? FieldLevelsOf(*rows.streamed) : FieldLevels(*opened.whole, rows.first, rows.count),
+                 recording, reporter);
+  if (model.UsesGradiometer() && mode == Mode::kReference && !header.has_gref)
     reporter.Warn(fmt::format("{} has no gref_* columns: reference mode assumes a zero reference tensor (a "
                               "magnetically quiet area)",
                               recording));
+}
+
+// The estimator's options, every setting typed and checked before solving.
+EstimatorOptions CheckedOptions(const CalibrationRequest& q, const CalibrationModel& model, const Estimator& est,
+                                BoundsChoice bounds, const Settings& estimator_settings) {
   EstimatorOptions opt;
-  opt.bounds = BoundsOf(bounds_choice);
-  opt.settings = resolved.estimator_settings;
+  opt.bounds = BoundsOf(bounds);
+  opt.settings = estimator_settings;
   if (q.seed) opt.seed = *q.seed;
   if (q.max_iterations) opt.max_iterations = *q.max_iterations;
   if (q.max_evaluations) opt.max_evaluations = *q.max_evaluations;
@@ -274,28 +279,56 @@ Calibration Calibrate(const CalibrationRequest& q, Reporter& reporter) {
   if (q.function_tolerance) opt.function_tolerance = *q.function_tolerance;
   if (q.parameter_tolerance) opt.parameter_tolerance = *q.parameter_tolerance;
   try {
-    est->CheckOptions(opt);  // every setting typed and checked before solving
+    est.CheckOptions(opt);
   } catch (const InputError& e) {
     const std::vector<std::string> keys = model.SettingKeys();
     if (keys.empty()) throw;
     throw InputError(fmt::format("{} (model '{}' settings: {})", e.what(), model.Name(), fmt::join(keys, ", ")));
   }
+  return opt;
+}
+
+}  // namespace
+
+Calibration Calibrate(const CalibrationRequest& q, Reporter& reporter) {
+  const ResolvedModel resolved =
+      ResolveModel(q.model, q.mode, q.settings, q.intensity_nT, q.array.Given(), q.names, "calibrate", reporter);
+  const CalibrationModel& model = *resolved.model;
+  const bool gradiometer = model.UsesGradiometer(), theta = model.ParametersAreTheta();
+  const Mode mode = resolved.mode;
+  const std::string bounds = q.bounds.empty() ? "none" : q.bounds;
+  if (!theta) model.BoundsPreset(bounds);  // InputError for a preset the model lacks
+  const BoundsChoice bounds_choice = BoundsChoiceFromString(bounds);
+  auto est = DefaultRegistry().Create(q.estimator);
+  const Gradiometer grad = gradiometer ? q.array.Load() : Gradiometer::Trirectangular(1.0);
+  const PriorInput prior = ReadPrior(q, model, grad);
+  // Estimators that need only the seed's sufficient statistics read a recording file
+  // chunk by chunk on every core (memory independent of its length); every other path
+  // reads it whole.
+  const bool streaming = theta && est->Info().statistics_only && !resolved.estimator_settings.values().count("ridge") &&
+                         !q.recording.in_memory && q.recording.map.empty() && !prior.prior &&
+                         !q.recording.skip_bad_rows && IsStreamableRecording(q.recording.path);
+  Rows rows;
+  ReadRows(q, model, mode, grad, streaming, reporter, rows);
+  const EstimatorOptions opt = CheckedOptions(q, model, *est, bounds_choice, resolved.estimator_settings);
   if (q.sigma_nT && !(*q.sigma_nT >= 0))
-    throw InputError(fmt::format("{}: expected a non-negative number of nT", n.sigma));
+    throw InputError(fmt::format("{}: expected a non-negative number of nT", q.names.sigma));
   if (!gradiometer && q.sigma_nT)
-    reporter.Warn(fmt::format("model '{}' writes no coefficient uncertainty: {} ignored", model.Name(), n.sigma));
-  const Plan plan{q, model, mode, *est, opt, bounds, prior ? &*prior : nullptr, prior_sigma_nT, prior_sigma_source,
-                  reporter};
+    reporter.Warn(fmt::format("model '{}' writes no coefficient uncertainty: {} ignored", model.Name(), q.names.sigma));
+  const Plan plan{q,      model, mode, *est, opt, bounds, prior.prior ? &*prior.prior : nullptr, prior.sigma_nT,
+                  prior.sigma_source, reporter};
+  const Recording* whole = rows.opened->whole;
   Calibration out;
   if (!gradiometer) {
-    out = SolveOwnRowsModel(plan, *opened.whole, first, count);
+    out = SolveOwnRowsModel(plan, *whole, rows.first, rows.count);
   } else if (!theta) {
-    out = SolveGradiometerModel(plan, *opened.whole, grad, first, count);
+    out = SolveGradiometerModel(plan, *whole, grad, rows.first, rows.count);
   } else {
-    const CalibrationProblem problem = streaming ? CalibrationProblem(*streamed, grad, mode, header.has_gref)
-                                                 : CalibrationProblem(*opened.whole, grad, mode, first, count);
+    const CalibrationProblem problem =
+        streaming ? CalibrationProblem(*rows.streamed, grad, mode, rows.opened->header().has_gref)
+                  : CalibrationProblem(*whole, grad, mode, rows.first, rows.count);
     out = SolveTheta(plan, problem, grad);
-    out.file.first = first_ll;
+    out.file.first = static_cast<long long>(rows.first);
   }
   for (const auto& p : model.Parameters()) out.parameter_names.push_back(p.name);
   return out;

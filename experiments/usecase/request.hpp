@@ -74,6 +74,8 @@ struct ArrayInput {
 class OpenedRecording {
  public:
   OpenedRecording(const RecordingInput& in, const ReadOptions& ro, bool streaming, Reporter& reporter);
+  OpenedRecording(const OpenedRecording&) = delete;  // `whole` may point into it
+  OpenedRecording& operator=(const OpenedRecording&) = delete;
   std::optional<RecordingStream> stream;
   const Recording* whole = nullptr;
   const Recording& header() const { return stream ? stream->header() : *whole; }
