@@ -54,6 +54,93 @@ long long Index(std::string_view s, const std::string& trial) {
 
 // The columns a rerun must reproduce: every trials.csv column but the solve time.
 bool Compared(const ResultColumn& c) { return c.in_csv && std::string_view(c.name) != "solve_s"; }
+// The resolved experiment of a run directory's manifest.
+ExperimentConfig ManifestExperiment(const std::string& manifest_path) {
+  nlohmann::json manifest;
+  try {
+    manifest = nlohmann::json::parse(ReadWholeFile(manifest_path));
+  } catch (const nlohmann::json::exception&) {
+    throw InputError(fmt::format("{}: not valid JSON: expected a run directory's manifest", manifest_path));
+  }
+  if (!manifest.contains("resolved_experiment") || !manifest["resolved_experiment"].is_string() ||
+      manifest["resolved_experiment"].get<std::string>().empty())
+    throw InputError(fmt::format("{}: key \"resolved_experiment\": expected the experiment's TOML text",
+                                 manifest_path));
+  toml::table table;
+  try {
+    table = toml::parse(manifest["resolved_experiment"].get<std::string>());
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}: key \"resolved_experiment\": not valid TOML: {}", manifest_path,
+                                 e.description()));
+  }
+  return ParseExperiment(table, manifest_path + " (resolved_experiment)");
+}
+
+// The rows in trials.csv's columns (the sweep keys are the point's; not repeated).
+std::string TrialCsv(const TrialOutput& out) {
+  std::string csv;
+  bool first = true;
+  for (const auto& c : TrialColumns())
+    if (c.in_csv) csv += fmt::format("{}{}", first ? "" : ",", c.name), first = false;
+  csv += "\n";
+  for (const auto& r : out.rows) {
+    first = true;
+    for (const auto& c : TrialColumns())
+      if (c.in_csv) csv += fmt::format("{}{}", first ? "" : ",", Field(ColumnText(c, r))), first = false;
+    csv += "\n";
+  }
+  return csv;
+}
+
+// The directory's rows of one trial, by (mode, estimator), and its columns by name.
+struct StoredRows {
+  std::map<std::string, std::size_t> col;
+  std::map<std::pair<std::string, std::string>, std::vector<std::string>> rows;
+};
+
+StoredRows ReadStoredRows(const std::string& trials_path, long long point, long long rep) {
+  const std::string text = ReadWholeFile(trials_path);
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  const std::vector<std::string> header = SplitCsvLine(line, ',', trials_path, 1);
+  StoredRows out;
+  for (std::size_t i = 0; i < header.size(); ++i) out.col[header[i]] = i;
+  for (const char* need : {"point", "repetition", "mode", "estimator"})
+    if (!out.col.count(need))
+      throw InputError(fmt::format("{}: line 1: no column '{}': expected a run's trials.csv", trials_path, need));
+  for (std::size_t no = 2; std::getline(in, line); ++no) {
+    if (line.empty()) continue;
+    std::vector<std::string> f = SplitCsvLine(line, ',', trials_path, no);
+    if (f.size() != header.size())
+      throw InputError(fmt::format("{}: line {}: {} fields, the header has {}", trials_path, no, f.size(),
+                                   header.size()));
+    if (f[out.col["point"]] == std::to_string(point) && f[out.col["repetition"]] == std::to_string(rep))
+      out.rows[{f[out.col["mode"]], f[out.col["estimator"]]}] = std::move(f);
+  }
+  return out;
+}
+
+// What differs between the rerun's rows and the stored ones (solve_s aside).
+std::vector<std::string> Differences(const TrialOutput& out, StoredRows& stored) {
+  std::vector<std::string> differences;
+  for (const auto& r : out.rows) {
+    const auto it = stored.rows.find({ToString(r.mode), r.estimator});
+    if (it == stored.rows.end()) {
+      differences.push_back(fmt::format("{} {}: no row in trials.csv", ToString(r.mode), r.estimator));
+      continue;
+    }
+    for (const auto& c : TrialColumns()) {
+      if (!Compared(c) || !stored.col.count(c.name)) continue;
+      const std::string now = Field(ColumnText(c, r)), then = Field(it->second[stored.col[c.name]]);
+      if (now != then)
+        differences.push_back(fmt::format("{} {}: {} = {} now, {} in trials.csv", ToString(r.mode), r.estimator,
+                                          c.name, now, then));
+    }
+  }
+  return differences;
+}
+
 }  // namespace
 
 Runner AddRerun(CLI::App& app) {
@@ -75,88 +162,24 @@ Runner AddRerun(CLI::App& app) {
     const std::string manifest_path = (std::filesystem::path(a->dir) / "manifest.json").string();
     const std::string trials_path = (std::filesystem::path(a->dir) / "trials.csv").string();
     if (!a->out.empty()) RefuseOverwrite({"--out", a->out}, {{"the manifest", manifest_path}, {"trials.csv", trials_path}});
-    nlohmann::json manifest;
-    try {
-      manifest = nlohmann::json::parse(ReadWholeFile(manifest_path));
-    } catch (const nlohmann::json::exception&) {
-      throw InputError(fmt::format("{}: not valid JSON: expected a run directory's manifest", manifest_path));
-    }
-    if (!manifest.contains("resolved_experiment") || !manifest["resolved_experiment"].is_string() ||
-        manifest["resolved_experiment"].get<std::string>().empty())
-      throw InputError(fmt::format("{}: key \"resolved_experiment\": expected the experiment's TOML text",
-                                   manifest_path));
-    toml::table table;
-    try {
-      table = toml::parse(manifest["resolved_experiment"].get<std::string>());
-    } catch (const toml::parse_error& e) {
-      throw InputError(fmt::format("{}: key \"resolved_experiment\": not valid TOML: {}", manifest_path,
-                                   e.description()));
-    }
-    const ExperimentConfig cfg = ParseExperiment(table, manifest_path + " (resolved_experiment)");
+    const ExperimentConfig cfg = ManifestExperiment(manifest_path);
     const std::vector<SweepPoint> points = ExpandSweep(cfg);
     if (point >= static_cast<long long>(points.size()) || rep >= cfg.repetitions)
       throw InputError(fmt::format("--trial {}: the run has points 0 to {} and repetitions 0 to {}", a->trial,
                                    points.size() - 1, cfg.repetitions - 1));
     const SweepPoint& pt = points[static_cast<std::size_t>(point)];
     const TrialOutput out = RunTrial(pt, rep, BuildEstimatorSpecs(pt.config), 0);
-
-    // The rows in trials.csv's columns (the sweep keys are the point's; not repeated).
-    std::string csv;
-    bool first = true;
-    for (const auto& c : TrialColumns())
-      if (c.in_csv) csv += fmt::format("{}{}", first ? "" : ",", c.name), first = false;
-    csv += "\n";
-    for (const auto& r : out.rows) {
-      first = true;
-      for (const auto& c : TrialColumns())
-        if (c.in_csv) csv += fmt::format("{}{}", first ? "" : ",", Field(ColumnText(c, r))), first = false;
-      csv += "\n";
-    }
+    const std::string csv = TrialCsv(out);
     if (a->out.empty()) fmt::print("{}", csv);
     else WriteFileAtomically(a->out, csv);
-
-    // The directory's rows of this trial, by (mode, estimator).
-    const std::string text = ReadWholeFile(trials_path);
-    std::istringstream in(text);
-    std::string line;
-    std::getline(in, line);
-    const std::vector<std::string> header = SplitCsvLine(line, ',', trials_path, 1);
-    std::map<std::string, std::size_t> col;
-    for (std::size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
-    for (const char* need : {"point", "repetition", "mode", "estimator"})
-      if (!col.count(need))
-        throw InputError(fmt::format("{}: line 1: no column '{}': expected a run's trials.csv", trials_path, need));
-    std::map<std::pair<std::string, std::string>, std::vector<std::string>> stored;
-    for (std::size_t no = 2; std::getline(in, line); ++no) {
-      if (line.empty()) continue;
-      std::vector<std::string> f = SplitCsvLine(line, ',', trials_path, no);
-      if (f.size() != header.size())
-        throw InputError(fmt::format("{}: line {}: {} fields, the header has {}", trials_path, no, f.size(),
-                                     header.size()));
-      if (f[col["point"]] == std::to_string(point) && f[col["repetition"]] == std::to_string(rep))
-        stored[{f[col["mode"]], f[col["estimator"]]}] = std::move(f);
-    }
-    if (stored.empty()) {
+    StoredRows stored = ReadStoredRows(trials_path, point, rep);
+    if (stored.rows.empty()) {
       fmt::print(stderr, "gradcomp rerun: {} holds no rows of trial {} (not run yet, or another shard's): nothing "
                          "to compare\n",
                  trials_path, a->trial);
       return 0;
     }
-    std::vector<std::string> differences;
-    for (const auto& r : out.rows) {
-      const auto it = stored.find({ToString(r.mode), r.estimator});
-      if (it == stored.end()) {
-        differences.push_back(fmt::format("{} {}: no row in trials.csv", ToString(r.mode), r.estimator));
-        continue;
-      }
-      for (const auto& c : TrialColumns()) {
-        if (!Compared(c) || !col.count(c.name)) continue;
-        const std::string now = Field(ColumnText(c, r)), then = Field(it->second[col[c.name]]);
-        if (now != then)
-          differences.push_back(fmt::format("{} {}: {} = {} now, {} in trials.csv", ToString(r.mode), r.estimator,
-                                            c.name, now, then));
-      }
-    }
+    const std::vector<std::string> differences = Differences(out, stored);
     if (!differences.empty()) {
       fmt::print(stderr, "gradcomp rerun: trial {} differs from {}:\n  {}\n", a->trial, trials_path,
                  fmt::join(differences, "\n  "));

@@ -128,6 +128,83 @@ int SimulateHullExperiment(const SimulateArgs& args, const ExperimentConfig& cfg
                                   cfg.scenario.noise.sigma_nT, seed));
   return WriteArrayRecording(args, rec, h.geometry, h.options, cfg.scenario.noise.sigma_nT, seed);
 }
+// Said before anything is simulated: the file's size, and the memory the samples take
+// (refused beyond the machine's): two chunks at a time (one written while the next is
+// simulated), or the whole series with a scalar magnetometer (its eddy terms need it),
+// and for CSV one chunk's text (formatted in pieces, written in order).
+void CheckSimulationMemory(std::size_t n, bool scalar, RecordingFormat format, const Hdf5WriteOptions& ho) {
+  const double columns = 4 + 12 + 9 + 9 + (scalar ? 2 : 0);
+  const double rows = static_cast<double>(n);
+  const bool as_csv = format == RecordingFormat::kCsv;
+  // CSV: a number in shortest round-trip form takes at most 24 characters and a
+  // separator; HDF5: 8 bytes each, before compression.
+  const double file_bytes = rows * columns * (as_csv ? 25.0 : 8.0);
+  const double held_rows = scalar ? rows : std::min(rows, 2.0 * static_cast<double>(ho.chunk_rows));
+  const double text_bytes = as_csv ? std::min(rows, static_cast<double>(ho.chunk_rows)) * (columns * 25.0 + 1.0) : 0.0;
+  const double memory_bytes = held_rows * (static_cast<double>(sizeof(SimulatedSample)) + 8.0 * columns) + text_bytes;
+  std::string source;
+  const double limit = MachineMemoryBytes(&source);
+  if (limit > 0 && memory_bytes > limit)
+    throw InputError(fmt::format("simulate: {} rows need about {} of memory (the whole series: the scalar "
+                                 "magnetometer's eddy terms need it), more than this machine's {} ({}); simulate "
+                                 "fewer rows (--samples) or several files with other seeds",
+                                 n, BytesText(memory_bytes), BytesText(limit), source));
+  if (n >= 1000000)
+    fmt::print(stderr, "gradcomp simulate: {} rows x {} columns: the file will be {} {}, about {} of memory\n", n,
+               columns, as_csv || ho.deflate_level > 0 ? "at most" : "about", BytesText(file_bytes),
+               BytesText(memory_bytes));
+}
+
+// How strong the interference is against the target signal: sums over the rows of
+// ||G_m - G_ref||_2, ||G_ref||_2 and ||G_ref - G_true||_2 (nT/m).
+struct SimulationSums {
+  double interference = 0, signal = 0, residual_truth = 0;
+};
+
+// The experiment's n rows simulated chunk by chunk into the file (memory one chunk's):
+// each chunk is written on a thread of its own while this one sums it and simulates the
+// next; chunks are handled one after the other, in order (the same file and sums as one
+// thread's).
+SimulationSums SimulateInto(const SimulateArgs& args, const ExperimentConfig& cfg, std::size_t n, std::uint64_t seed,
+                            RecordingFormat format, const Hdf5WriteOptions& ho) {
+  const std::string comment = fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n);
+  const bool scalar = cfg.scenario.vehicle.scalar.has_value();
+  std::optional<SimulatedCsvWriter> csv;
+  std::optional<Hdf5RecordingWriter> h5;
+  if (format == RecordingFormat::kHdf5)
+    h5.emplace(args.out, SimulatedRecordingHeader(args.out, scalar, comment, &cfg.scenario.positions_m), ho);
+  else
+    csv.emplace(args.out, scalar, comment, &cfg.scenario.positions_m);
+  const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
+  SimulationSums sums;
+  std::vector<SimulatedSample> pending;
+  std::size_t pending_first = 0;
+  std::future<void> writing;
+  const auto write_chunk = [&](std::size_t first, const std::vector<SimulatedSample>& part) {
+    if (h5) {
+      CheckRecordable(args.out, part, first);
+      h5->Append(ToRecording(part, args.out));
+    } else {
+      csv->Append(part, first);
+    }
+  };
+  SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, std::vector<SimulatedSample>& part) {
+    if (writing.valid()) writing.get();  // the chunk before, written (its error, if any, thrown here)
+    pending.swap(part);  // taken, not copied: the simulator refills the written chunk's vector
+    pending_first = first;
+    writing = std::async(std::launch::async, [&] { write_chunk(pending_first, pending); });
+    for (const auto& s : pending) {  // read beside the writer, which only reads it too
+      sums.interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
+      sums.signal += SpectralNorm(s.gref);
+      sums.residual_truth += SpectralNorm(s.gref - s.gtrue);
+    }
+  });
+  if (writing.valid()) writing.get();
+  if (h5) h5->Commit();
+  else csv->Commit();
+  return sums;
+}
+
 }  // namespace
 
 Runner AddSimulate(CLI::App& app) {
@@ -171,77 +248,10 @@ Runner AddSimulate(CLI::App& app) {
     const std::uint64_t seed = args->seed ? ParseSeed(*args->seed, "--seed") : cfg.seed;
     const RecordingFormat format = OutputRecordingFormat(args->format, args->out);
     if (args->deflate < 0 || args->deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
-    const std::string comment = fmt::format("gradcomp simulate {} (seed {}, {} samples)", cfg.name, seed, n);
-    const bool scalar = cfg.scenario.vehicle.scalar.has_value();
-    // Chunk by chunk: each chunk written and summed, so memory stays one chunk's.
-    std::optional<SimulatedCsvWriter> csv;
-    std::optional<Hdf5RecordingWriter> h5;
     Hdf5WriteOptions ho;
     ho.deflate_level = args->deflate;
-    {
-      // Said before anything is simulated: the file's size, and the memory the samples
-      // take (refused beyond the machine's): two chunks at a time (one written while the
-      // next is simulated), or the whole series with a scalar magnetometer (its eddy
-      // terms need it), and for CSV one chunk's text (formatted in pieces, written in
-      // order).
-      const double columns = 4 + 12 + 9 + 9 + (scalar ? 2 : 0);
-      const double rows = static_cast<double>(n);
-      const bool as_csv = format == RecordingFormat::kCsv;
-      // CSV: a number in shortest round-trip form takes at most 24 characters and a
-      // separator; HDF5: 8 bytes each, before compression.
-      const double file_bytes = rows * columns * (as_csv ? 25.0 : 8.0);
-      const double held_rows = scalar ? rows : std::min(rows, 2.0 * static_cast<double>(ho.chunk_rows));
-      const double text_bytes = as_csv ? std::min(rows, static_cast<double>(ho.chunk_rows)) * (columns * 25.0 + 1.0) : 0.0;
-      const double memory_bytes =
-          held_rows * (static_cast<double>(sizeof(SimulatedSample)) + 8.0 * columns) + text_bytes;
-      std::string source;
-      const double limit = MachineMemoryBytes(&source);
-      if (limit > 0 && memory_bytes > limit)
-        throw InputError(fmt::format("simulate: {} rows need about {} of memory (the whole series: the scalar "
-                                     "magnetometer's eddy terms need it), more than this machine's {} ({}); simulate "
-                                     "fewer rows (--samples) or several files with other seeds",
-                                     n, BytesText(memory_bytes), BytesText(limit), source));
-      if (n >= 1000000)
-        fmt::print(stderr, "gradcomp simulate: {} rows x {} columns: the file will be {} {}, about {} of memory\n", n,
-                   columns, as_csv || args->deflate > 0 ? "at most" : "about", BytesText(file_bytes),
-                   BytesText(memory_bytes));
-    }
-    if (format == RecordingFormat::kHdf5)
-      h5.emplace(args->out, SimulatedRecordingHeader(args->out, scalar, comment, &cfg.scenario.positions_m), ho);
-    else
-      csv.emplace(args->out, scalar, comment, &cfg.scenario.positions_m);
-
-    // Summary: how strong the interference is against the target signal.
-    const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
-    double interference = 0, signal = 0, residual_truth = 0;
-    // Each chunk is written on threads of its own while this one sums it and simulates
-    // the next; chunks are handled one after the other, in order (the same file and
-    // sums as one thread's).
-    std::vector<SimulatedSample> pending;
-    std::size_t pending_first = 0;
-    std::future<void> writing;
-    const auto write_chunk = [&](std::size_t first, const std::vector<SimulatedSample>& part) {
-      if (h5) {
-        CheckRecordable(args->out, part, first);
-        h5->Append(ToRecording(part, args->out));
-      } else {
-        csv->Append(part, first);
-      }
-    };
-    SimulateChunked(cfg.scenario, n, seed, ho.chunk_rows, [&](std::size_t first, std::vector<SimulatedSample>& part) {
-      if (writing.valid()) writing.get();  // the chunk before, written (its error, if any, thrown here)
-      pending.swap(part);  // taken, not copied: the simulator refills the written chunk's vector
-      pending_first = first;
-      writing = std::async(std::launch::async, [&] { write_chunk(pending_first, pending); });
-      for (const auto& s : pending) {  // read beside the writer, which only reads it too
-        interference += SpectralNorm(grad.DifferenceTensor(s.b_nT) - s.gref);
-        signal += SpectralNorm(s.gref);
-        residual_truth += SpectralNorm(s.gref - s.gtrue);
-      }
-    });
-    if (writing.valid()) writing.get();
-    if (h5) h5->Commit();
-    else csv->Commit();
+    CheckSimulationMemory(n, cfg.scenario.vehicle.scalar.has_value(), format, ho);
+    const SimulationSums sums = SimulateInto(*args, cfg, n, seed, format, ho);
     const double m = static_cast<double>(n);
     const Coefficients truth = TrueCoefficients(cfg.scenario.vehicle);
     if (args->samples)
@@ -251,9 +261,9 @@ Runner AddSimulate(CLI::App& app) {
                  cfg.calibration.samples, cfg.calibration.test_samples, seed);
     fmt::print("trajectory {}, {} target(s), noise sigma {} nT\n", ToString(cfg.scenario.trajectory.kind),
                cfg.scenario.targets.size(), cfg.scenario.noise.sigma_nT);
-    fmt::print("mean ||G_m - G_ref||_2 (interference) {:.3f} nT/m\n", interference / m);
-    fmt::print("mean ||G_ref||_2 (target signal)      {:.3f} nT/m\n", signal / m);
-    fmt::print("mean ||G_ref - G_true||_2 (finite baseline) {:.3f} nT/m\n", residual_truth / m);
+    fmt::print("mean ||G_m - G_ref||_2 (interference) {:.3f} nT/m\n", sums.interference / m);
+    fmt::print("mean ||G_ref||_2 (target signal)      {:.3f} nT/m\n", sums.signal / m);
+    fmt::print("mean ||G_ref - G_true||_2 (finite baseline) {:.3f} nT/m\n", sums.residual_truth / m);
     fmt::print("true coefficients: |k|max {:.3g}, |b|max {:.3g} nT\n", truth.k.cwiseAbs().maxCoeff(),
                truth.b_nT.cwiseAbs().maxCoeff());
     return 0;
