@@ -37,6 +37,31 @@ py::list Warnings(const CollectingReporter& r) {
   return out;
 }
 
+// The arguments calibrate and analyze share, as Python passes them.
+struct ModelArguments {
+  const py::object& array;
+  const std::string& mode;
+  const std::string& model;
+  const std::map<std::string, std::string>& settings;
+  std::optional<long long> first, samples;
+  std::optional<double> sigma, intensity_nT;
+  const std::string& prior;
+};
+
+// A use case's shared part of the request from Python's arguments, with Python's names.
+void FillModelRequest(ModelRequest& q, const RecordingData& data, const ModelArguments& a) {
+  q.names = OptionNames::Python();
+  q.recording.in_memory = &data.rec;
+  q.model = a.model;
+  for (const auto& [k, v] : a.settings) q.settings.Set(k, v);
+  q.intensity_nT = a.intensity_nT;
+  q.mode = a.mode;
+  q.array = ArrayInputOf(a.array, data);
+  q.first = a.first, q.samples = a.samples;
+  q.sigma_nT = a.sigma;
+  q.prior = a.prior;
+}
+
 // calibrate: the use case (experiments/usecase/calibrate.hpp) with Python's spelling of
 // the options; returns the calibration and the warnings it gave.
 py::tuple CalibrateBinding(const RecordingData& data, const py::object& array, const std::string& mode,
@@ -49,25 +74,15 @@ py::tuple CalibrateBinding(const RecordingData& data, const py::object& array, c
                            std::optional<double> parameter_tolerance, std::optional<double> intensity_nT,
                            const std::string& prior) {
   CalibrationRequest q;
-  q.names = OptionNames::Python();
-  q.recording.in_memory = &data.rec;
-  q.model = model;
-  for (const auto& [k, v] : settings) q.settings.Set(k, v);
-  q.intensity_nT = intensity_nT;
-  q.mode = mode;
-  q.array = ArrayInputOf(array, data);
+  FillModelRequest(q, data, {array, mode, model, settings, first, samples, sigma, intensity_nT, prior});
   q.estimator = estimator;
   q.bounds = bounds.value_or("");
   q.seed = SeedArgument(seed, "seed");
   q.max_iterations = max_iterations;
   q.max_evaluations = max_evaluations;
-  q.first = first;
-  q.samples = samples;
   q.time_budget_s = time_budget_s;
   q.function_tolerance = function_tolerance;
   q.parameter_tolerance = parameter_tolerance;
-  q.sigma_nT = sigma;
-  q.prior = prior;
   CollectingReporter said;
   Calibration c;
   {
@@ -114,16 +129,8 @@ py::tuple AnalyzeBinding(const RecordingData& data, const py::object& array, con
                          std::optional<double> rank_tol, std::optional<double> intensity_nT,
                          const std::string& prior) {
   AnalysisRequest q;
-  q.names = OptionNames::Python();
-  q.recording.in_memory = &data.rec;
-  q.model = model;
-  for (const auto& [k, v] : settings) q.settings.Set(k, v);
-  q.intensity_nT = intensity_nT;
-  q.mode = mode;
-  q.array = ArrayInputOf(array, data);
-  q.first = first, q.samples = samples;
-  q.sigma_nT = sigma, q.rank_tol = rank_tol;
-  q.prior = prior;
+  FillModelRequest(q, data, {array, mode, model, settings, first, samples, sigma, intensity_nT, prior});
+  q.rank_tol = rank_tol;
   CollectingReporter said;
   Analysis a;
   {

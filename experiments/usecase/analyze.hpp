@@ -11,17 +11,8 @@
 
 namespace gradcomp {
 
-struct AnalysisRequest {
-  RecordingInput recording;
-  std::string model = "coefficients";
-  Settings settings;  // the model's (a command without an estimator)
-  std::optional<double> intensity_nT;
-  std::string mode;  // empty: not given
-  ArrayInput array;
-  std::optional<long long> first, samples;
-  std::optional<double> sigma_nT, rank_tol;
-  std::string prior;  // a coefficients file; empty: none
-  OptionNames names = OptionNames::CommandLine();
+struct AnalysisRequest : ModelRequest {
+  std::optional<double> rank_tol;  // relative singular-value tolerance of the rank (default 1e-7)
 };
 
 struct Analysis {

@@ -99,6 +99,17 @@ Calibration SolveTheta(const Plan& p, const CalibrationProblem& problem, const G
   return out;
 }
 
+// The estimator on a model's problem, in the model's box of the requested bounds; whether
+// its estimate is usable (and why not) goes to `out`.
+EstimatorSummary SolveModel(const Plan& p, const ModelProblem& problem, Calibration& out) {
+  EstimatorOptions opt = p.opt;
+  opt.parameter_bounds = p.model.BoundsPreset(p.bounds);
+  const EstimatorSummary sum = p.est.Solve(problem, opt);
+  out.usable = IsUsable(sum.status);
+  if (!out.usable) out.failure = Failure(p.q, sum);
+  return sum;
+}
+
 // Any other model of the gradiometer: the model's problem, the estimator through the
 // model interface, the rank of the model's parameters at the estimate and their
 // uncertainty (the Cramer-Rao bound at the estimate; with a prior the posterior's).
@@ -106,15 +117,9 @@ Calibration SolveGradiometerModel(const Plan& p, const Recording& rec, const Gra
                                   std::size_t count) {
   ModelProblem problem(p.model, rec, grad, p.mode, first, count);
   if (p.prior) AttachPrior(problem, *p.prior, p.prior_sigma_nT);
-  EstimatorOptions opt = p.opt;
-  opt.parameter_bounds = p.model.BoundsPreset(p.bounds);
-  const EstimatorSummary sum = p.est.Solve(problem, opt);
   Calibration out;
-  out.usable = IsUsable(sum.status);
-  if (!out.usable) {
-    out.failure = Failure(p.q, sum);
-    return out;
-  }
+  const EstimatorSummary sum = SolveModel(p, problem, out);
+  if (!out.usable) return out;
   const Eigen::VectorXd x = problem.ToInternal(sum.parameters);
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, x);
   CoefficientsFile& c = out.file;
@@ -167,15 +172,9 @@ Calibration SolveOwnRowsModel(const Plan& p, const Recording& rec, std::size_t f
   p.reporter.Note(fmt::format("{} {}: condition number of the design {:.4g} ({})", p.q.estimator, p.model.Name(),
                               rows.condition_number, rows.note));
   if (!rows.warning.empty()) p.reporter.Warn(fmt::format("{}: {}", p.q.recording.Name(), rows.warning));
-  EstimatorOptions opt = p.opt;
-  opt.parameter_bounds = p.model.BoundsPreset(p.bounds);
-  const EstimatorSummary sum = p.est.Solve(problem, opt);
   Calibration out;
-  out.usable = IsUsable(sum.status);
-  if (!out.usable) {
-    out.failure = Failure(p.q, sum);
-    return out;
-  }
+  const EstimatorSummary sum = SolveModel(p, problem, out);
+  if (!out.usable) return out;
   const ModelIdentifiability id = AnalyzeModelIdentifiability(problem, problem.ToInternal(sum.parameters));
   CoefficientsFile& c = out.file;
   c.model = p.model.Name();

@@ -16,20 +16,12 @@
 
 namespace gradcomp {
 
-struct CalibrationRequest {
-  RecordingInput recording;
-  std::string model = "coefficients";
-  Settings settings;  // the model's keys and the estimator's, mixed (--set)
-  std::optional<double> intensity_nT;
-  std::string mode;  // empty: not given (a model without a gradiometer)
-  ArrayInput array;
+struct CalibrationRequest : ModelRequest {
   std::string estimator;
   std::string bounds;  // empty: not given ("none")
   std::optional<std::uint64_t> seed;
-  std::optional<long long> max_iterations, max_evaluations, first, samples;
-  std::optional<double> time_budget_s, function_tolerance, parameter_tolerance, sigma_nT;
-  std::string prior;  // a coefficients file of an earlier calibration; empty: none
-  OptionNames names = OptionNames::CommandLine();
+  std::optional<long long> max_iterations, max_evaluations;
+  std::optional<double> time_budget_s, function_tolerance, parameter_tolerance;
 };
 
 struct Calibration {

@@ -68,6 +68,22 @@ struct ArrayInput {
   Gradiometer Load() const;  // InputError naming the file and key
 };
 
+// What the use cases on a model's rows (calibrate, analyze) take alike: the rows, the
+// model and its settings, the mode, the array, a prior and sigma, and how the front end
+// names them.
+struct ModelRequest {
+  RecordingInput recording;
+  std::string model = "coefficients";
+  Settings settings;  // the model's keys (and, for calibrate, the estimator's), mixed
+  std::optional<double> intensity_nT;
+  std::string mode;  // empty: not given (a model without a gradiometer)
+  ArrayInput array;
+  std::optional<long long> first, samples;
+  std::optional<double> sigma_nT;
+  std::string prior;  // a coefficients file of an earlier calibration; empty: none
+  OptionNames names = OptionNames::CommandLine();
+};
+
 // A recording a use case reads: chunk by chunk (RecordingStream; its ForEachChunk may
 // be called once) or whole (a --map, bad rows skipped, or rows in memory: then `whole`
 // points at them). The bad rows skip_bad_rows left out are reported to `reporter`.

@@ -44,6 +44,29 @@ names = ["lls", "ceres"]
 """
 
 
+# An arrays study of one cube (gradcomp arrays; experiments/arrays.toml) at 0.1 nT.
+CUBE_STUDY = """
+name = "cube"
+seed = 3
+samples = 60
+validation_samples = 20
+noise_nT = [0.1]
+[[geometry]]
+layout = "cube"
+[[source]]
+position_m = [-2.5, 0.2, 0.3]
+polarisability_m3 = 0.3
+moment_Am2 = [0.6, 0.2, -0.3]
+[[target]]
+position_m = [0.0, 0.0, 20.0]
+moment_Am2 = [20000.0, 10000.0, 50000.0]
+[trajectory]
+kind = "random_attitude"
+[estimators]
+names = ["lls"]
+"""
+
+
 def cli(*args, cwd, check=True):
     """Runs the gradcomp binary; returns the CompletedProcess (text)."""
     r = subprocess.run([EXE, *map(str, args)], cwd=cwd, capture_output=True, text=True)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import gradcomp
-from conftest import cli
+from conftest import CUBE_STUDY, cli
 
 
 def close(a, b, rel=1e-12):
@@ -143,27 +143,6 @@ def test_lists_match_the_command_line(tiny):
     assert [m["dimension"] for m in gradcomp.models()] == [int(line.split()[1]) for line in lines]
 
 
-# An arrays study of one cube (gradcomp arrays; experiments/arrays.toml) at 0.1 nT.
-CUBE_STUDY = """
-name = "cube"
-seed = 3
-samples = 60
-validation_samples = 20
-noise_nT = [0.1]
-[[geometry]]
-layout = "cube"
-[[source]]
-position_m = [-2.5, 0.2, 0.3]
-polarisability_m3 = 0.3
-moment_Am2 = [0.6, 0.2, -0.3]
-[[target]]
-position_m = [0.0, 0.0, 20.0]
-moment_Am2 = [20000.0, 10000.0, 50000.0]
-[trajectory]
-kind = "random_attitude"
-[estimators]
-names = ["lls"]
-"""
 
 
 def test_array_coefficients_of_eight_sensors_match_the_command_line(tmp_path):

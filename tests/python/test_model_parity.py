@@ -12,31 +12,9 @@ import numpy as np
 import pytest
 
 import gradcomp
-from conftest import SOURCE, TINY, cli
+from conftest import CUBE_STUDY, SOURCE, TINY, cli
 
 MAGNAV = SOURCE / "tests/data/magnav/test_data_TL.mat"
-
-# An eight-sensor cube (gradcomp arrays' study format) for array-coefficients.
-CUBE = """
-name = "cube"
-seed = 3
-samples = 60
-validation_samples = 20
-noise_nT = [0.1]
-[[geometry]]
-layout = "cube"
-[[source]]
-position_m = [-2.5, 0.2, 0.3]
-polarisability_m3 = 0.3
-moment_Am2 = [0.6, 0.2, -0.3]
-[[target]]
-position_m = [0.0, 0.0, 20.0]
-moment_Am2 = [20000.0, 10000.0, 50000.0]
-[trajectory]
-kind = "random_attitude"
-[estimators]
-names = ["lls"]
-"""
 
 
 def seed_case(d, mode, model):
@@ -58,7 +36,7 @@ def magnav_case(d, mode, model):
 
 
 def cube_case(d, mode, model):
-    (d / "s.toml").write_text(CUBE)
+    (d / "s.toml").write_text(CUBE_STUDY)
     cli("simulate", "s.toml", "--out", "cube.h5", cwd=d)
     args = ["cube.h5", "--model", model, "--set", "layout=cube", "--set", f"mode={mode}"]
     kw = dict(model=model, settings={"layout": "cube", "mode": mode})
