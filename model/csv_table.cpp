@@ -17,11 +17,7 @@ namespace gradcomp {
 
 namespace {
 
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
-  return s;
-}
+std::string_view Trim(std::string_view s) { return TrimBlanks(s); }
 
 const char* SeparatorName(char c) { return c == ',' ? "','" : c == ';' ? "';'" : "tab"; }
 const char* SeparatorOption(char c) { return c == ',' ? "--separator ','" : c == ';' ? "--separator ';'" : "--separator tab"; }

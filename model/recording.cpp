@@ -19,6 +19,7 @@
 
 #include "model/atomic_file.hpp"
 #include "model/csv_table.hpp"
+#include "model/line_reader.hpp"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -160,52 +161,19 @@ void SkipRow(Recording& rec, const char* message) {
   ++rec.skipped_rows;
 }
 
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
-  return s;
-}
+std::string_view Trim(std::string_view s) { return TrimBlanks(s); }
 
 bool IsBlank(std::string_view s) { return Trim(s).empty(); }
-
-class LineReader {
- public:
-  explicit LineReader(std::string_view text) : text_(text) {
-    if (text_.size() >= 3 && std::memcmp(text_.data(), "\xEF\xBB\xBF", 3) == 0) text_.remove_prefix(3);
-  }
-  // A range of whole lines inside a file, whose first line is line_no_before + 1.
-  LineReader(std::string_view lines, std::size_t line_no_before) : text_(lines), line_no_(line_no_before) {}
-  // The text after the line last returned.
-  std::string_view rest() const { return pos_ >= text_.size() ? std::string_view() : text_.substr(pos_); }
-  bool Next(std::string_view* line) {
-    if (pos_ >= text_.size()) return false;
-    const char* start = text_.data() + pos_;
-    const void* nl = std::memchr(start, '\n', text_.size() - pos_);
-    std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - start)
-                         : text_.size() - pos_;
-    pos_ += len + 1;
-    if (len > 0 && start[len - 1] == '\r') --len;
-    *line = std::string_view(start, len);
-    ++line_no_;
-    return true;
-  }
-  std::size_t line_no() const { return line_no_; }
-
- private:
-  std::string_view text_;
-  std::size_t pos_ = 0, line_no_ = 0;
-};
-
 
 // Spreadsheet dialects (';' or tab separators, quoted fields, an empty trailing column,
 // decimal commas): rewritten line by line into the plain dialect, so that line numbers
 // in messages stay those of the file. Empty when the text is already plain.
 std::string NormalizeDialect(std::string_view text, const std::string& source) {
-  LineReader reader(text);
+  LineReader reader(text, /*strip_bom=*/true);
   std::string_view line;
   std::size_t header_no = 0;
   std::string_view header, first_data;
-  while (reader.Next(&line)) {
+  while (reader.Next(line)) {
     if (IsBlank(line) || (header_no == 0 && Trim(line).front() == '#')) continue;
     if (header_no == 0) {
       header = line;
@@ -230,9 +198,9 @@ std::string NormalizeDialect(std::string_view text, const std::string& source) {
   const bool trailing = names.size() > 1 && names.back().empty();
   std::string out;
   out.reserve(text.size());
-  LineReader again(text);
+  LineReader again(text, /*strip_bom=*/true);
   bool seen_header = false;
-  while (again.Next(&line)) {
+  while (again.Next(line)) {
     const std::size_t no = again.line_no();
     if (IsBlank(line) || (!seen_header && Trim(line).front() == '#')) {
       out.append(line).push_back('\n');
@@ -369,10 +337,10 @@ CsvRecordingParser::CsvRecordingParser(std::string_view text, const std::string&
     : opt_(opt) {
   Recording& rec = header_;
   rec.source = source;
-  LineReader reader(text);
+  LineReader reader(text, /*strip_bom=*/true);
   std::string_view line;
   bool have_header = false;
-  while (reader.Next(&line)) {
+  while (reader.Next(line)) {
     if (IsBlank(line)) continue;
     if (Trim(line).front() == '#') {
       ReadComment(line, reader.line_no(), rec);
@@ -496,7 +464,7 @@ void CsvRecordingParser::ParseRows(std::string_view text, std::size_t line_no_be
   if (opt.keep_lines) rec.lines.reserve(rec.lines.size() + estimate);
   const std::size_t ncol = names.size();
   RowValues row;
-  while (reader.Next(&line)) {
+  while (reader.Next(line)) {
     if (IsBlank(line)) continue;
     try {
       std::size_t col = 0;

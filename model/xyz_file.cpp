@@ -16,9 +16,10 @@ namespace gradcomp {
 
 namespace {
 
+// Blanks and a trailing carriage return.
 std::string_view TrimWs(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  s = TrimBlanks(s);
+  while (!s.empty() && s.back() == '\r') s = TrimBlanks(s.substr(0, s.size() - 1));
   return s;
 }
 
