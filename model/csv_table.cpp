@@ -267,4 +267,9 @@ ColumnTable ReadCsvTable(const std::string& path, const CsvDialect& dialect) {
   return t;
 }
 
+std::unique_ptr<FlightSource> OpenCsvSource(const std::string& path, const CsvDialect& dialect, std::size_t chunk_rows) {
+  return std::make_unique<TextFlightSource<CsvTableReader>>(std::make_unique<CsvTableReader>(path, dialect),
+                                                            chunk_rows);
+}
+
 }  // namespace gradcomp

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "model/column_table.hpp"
+#include "model/flight_source.hpp"
 
 namespace gradcomp {
 
@@ -37,6 +38,8 @@ std::vector<std::string> SplitCsvLine(std::string_view line, char separator, con
 // and column for text that is not a number, a row with more or fewer fields than the
 // header, an empty or duplicated header name, or no data.
 ColumnTable ReadCsvTable(const std::string& path, const CsvDialect& dialect = {});
+// The file a chunk of rows at a time (flight_source.hpp).
+std::unique_ptr<FlightSource> OpenCsvSource(const std::string& path, const CsvDialect& dialect, std::size_t chunk_rows);
 ColumnTable ParseCsvTable(std::string_view text, const std::string& source, const CsvDialect& dialect = {});
 
 // The same table read a chunk of rows at a time (gradcomp import): the constructor

@@ -21,12 +21,52 @@
 
 namespace gradcomp {
 
+namespace {
+
+bool MatSignature(std::string_view head) { return head.substr(0, 6) == "MATLAB"; }
+bool Hdf5Signature(std::string_view head) { return head.substr(0, 8) == std::string_view("\x89HDF\r\n\x1a\n", 8); }
+// An SGL XYZ file starts with a '/' comment line.
+bool XyzSignature(std::string_view head) {
+  const std::size_t i = head.find_first_not_of(" \t\r\n");
+  return i != std::string_view::npos && head[i] == '/';
+}
+ColumnTable ReadMat(const std::string& path, const CsvDialect&) { return ReadMatFile(path); }
+ColumnTable ReadHdf5(const std::string& path, const CsvDialect&) { return ReadHdf5File(path); }
+ColumnTable ReadXyz(const std::string& path, const CsvDialect&) { return ReadXyzFile(path); }
+
+std::vector<std::string> Names(bool (*keep)(const FlightFormatInfo&)) {
+  std::vector<std::string> out;
+  for (const auto& f : FlightFormats())
+    if (keep(f)) out.push_back(f.names.front());
+  return out;
+}
+
+}  // namespace
+
+const std::vector<FlightFormatInfo>& FlightFormats() {
+  static const std::vector<FlightFormatInfo> formats = {
+      {FlightFormat::kCsv, {"csv"}, "CSV", {"csv", "tsv", "txt"}, nullptr, true, &ReadCsvTable, &OpenCsvSource},
+      {FlightFormat::kXyz, {"xyz"}, "SGL XYZ", {"xyz"}, &XyzSignature, true, &ReadXyz, &OpenXyzSource},
+      {FlightFormat::kMat, {"mat"}, "MATLAB", {"mat"}, &MatSignature, false, &ReadMat, &OpenMatSource},
+      {FlightFormat::kHdf5, {"hdf5", "h5"}, "HDF5", {"h5", "hdf5", "he5"}, &Hdf5Signature, false, &ReadHdf5,
+       &OpenHdf5Source},
+  };
+  return formats;
+}
+
+const FlightFormatInfo& FormatInfo(FlightFormat format) {
+  for (const auto& f : FlightFormats())
+    if (f.format == format) return f;
+  throw std::logic_error("FormatInfo: a format without a row in FlightFormats");
+}
+
 FlightFormat FlightFormatFromString(const std::string& s) {
-  if (s == "mat") return FlightFormat::kMat;
-  if (s == "hdf5" || s == "h5") return FlightFormat::kHdf5;
-  if (s == "xyz") return FlightFormat::kXyz;
-  if (s == "csv") return FlightFormat::kCsv;
-  throw InputError(fmt::format("--format '{}': expected mat, hdf5, xyz or csv", s));
+  for (const auto& f : FlightFormats())
+    if (std::find(f.names.begin(), f.names.end(), s) != f.names.end()) return f.format;
+  std::vector<std::string> names = Names([](const FlightFormatInfo&) { return true; });
+  const std::string last = names.back();
+  names.pop_back();
+  throw InputError(fmt::format("--format '{}': expected {} or {}", s, fmt::join(names, ", "), last));
 }
 
 FlightFormat DetectFlightFormat(const std::string& path) {
@@ -35,40 +75,32 @@ FlightFormat DetectFlightFormat(const std::string& path) {
   const auto slash = path.find_last_of('/');
   if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) ext = path.substr(dot + 1);
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (ext == "mat") return FlightFormat::kMat;
-  if (ext == "h5" || ext == "hdf5" || ext == "he5") return FlightFormat::kHdf5;
-  if (ext == "xyz") return FlightFormat::kXyz;
-  if (ext == "csv" || ext == "tsv" || ext == "txt") return FlightFormat::kCsv;
-  if (!IsRegularFile(path) && ::access(path.c_str(), R_OK) == 0)
+  for (const auto& f : FlightFormats())
+    if (std::find(f.extensions.begin(), f.extensions.end(), ext) != f.extensions.end()) return f.format;
+  if (!IsRegularFile(path) && ::access(path.c_str(), R_OK) == 0) {
+    std::vector<std::string> files_only;
+    for (const auto& f : FlightFormats())
+      if (!f.from_pipe) files_only.push_back(f.label);
     throw InputError(fmt::format("{}: not a regular file (a pipe?), so its format cannot be told from its first "
-                                 "bytes without taking them from the reader: import it with --format csv|xyz, "
-                                 "or give a file (MATLAB and HDF5 files are read from files only)",
-                                 path));
+                                 "bytes without taking them from the reader: import it with --format {}, or give a "
+                                 "file ({} files are read from files only)",
+                                 path, fmt::join(Names([](const FlightFormatInfo& f) { return f.from_pipe; }), "|"),
+                                 fmt::join(files_only, " and ")));
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open", path));
   char head[128] = {};
   in.read(head, sizeof head);
-  const std::size_t got = static_cast<std::size_t>(in.gcount());
-  if (got >= 6 && std::memcmp(head, "MATLAB", 6) == 0) return FlightFormat::kMat;
-  if (got >= 8 && std::memcmp(head, "\x89HDF\r\n\x1a\n", 8) == 0) return FlightFormat::kHdf5;
-  for (std::size_t i = 0; i < got; ++i) {
-    if (head[i] == ' ' || head[i] == '\t' || head[i] == '\r' || head[i] == '\n') continue;
-    if (head[i] == '/') return FlightFormat::kXyz;
-    break;
-  }
+  const std::string_view got(head, static_cast<std::size_t>(in.gcount()));
+  for (const auto& f : FlightFormats())
+    if (f.signature && f.signature(got)) return f.format;
   throw InputError(fmt::format("{}: cannot tell the format from the name or the first bytes; say which with "
-                               "--format mat|hdf5|xyz|csv",
-                               path));
+                               "--format {}",
+                               path, fmt::join(Names([](const FlightFormatInfo&) { return true; }), "|")));
 }
 
 ColumnTable ReadFlightFile(const std::string& path, std::optional<FlightFormat> format, const CsvDialect& dialect) {
-  switch (format ? *format : DetectFlightFormat(path)) {
-    case FlightFormat::kMat: return ReadMatFile(path);
-    case FlightFormat::kHdf5: return ReadHdf5File(path);
-    case FlightFormat::kXyz: return ReadXyzFile(path);
-    case FlightFormat::kCsv: return ReadCsvTable(path, dialect);
-  }
-  throw InputError("unknown flight-data format");
+  return FormatInfo(format ? *format : DetectFlightFormat(path)).read(path, dialect);
 }
 
 void WriteImportedCsv(const std::string& path, const ImportedTable& t, const std::string& comment) {

@@ -2,11 +2,15 @@
 // gradcomp recording CSV (gradcomp import).
 #pragma once
 
+#include <memory>
 #include <optional>
+#include <string_view>
+#include <vector>
 #include <string>
 
 #include "model/column_map.hpp"
 #include "model/column_table.hpp"
+#include "model/flight_source.hpp"
 #include "model/csv_table.hpp"
 #include "model/recording.hpp"
 
@@ -14,11 +18,27 @@ namespace gradcomp {
 
 enum class FlightFormat { kMat, kHdf5, kXyz, kCsv };
 
-// From the extension (.mat, .h5/.hdf5/.he5, .xyz, .csv/.txt/.tsv), else from the
-// first bytes (MATLAB header, HDF5 signature, '/' comment line); InputError when it
+// The formats, one row each: what names and extensions say it, how its first bytes
+// tell it, whether a pipe can hold it, and its readers (the whole file, or a chunk at
+// a time: flight_source.hpp). A format is its reader file and a row here.
+struct FlightFormatInfo {
+  FlightFormat format;
+  std::vector<std::string> names;       // what --format takes; the first is its name
+  std::string label;                    // for messages ("MATLAB")
+  std::vector<std::string> extensions;  // lower case, without the dot
+  bool (*signature)(std::string_view head);  // the first bytes say it is this format; nullptr: never
+  bool from_pipe;                            // text: readable from a stream, without looking first
+  ColumnTable (*read)(const std::string& path, const CsvDialect& dialect);
+  std::unique_ptr<FlightSource> (*open)(const std::string& path, const CsvDialect& dialect, std::size_t chunk_rows);
+};
+const std::vector<FlightFormatInfo>& FlightFormats();
+const FlightFormatInfo& FormatInfo(FlightFormat format);
+
+// From the extension, else from the first bytes (FlightFormats); InputError when it
 // cannot tell.
 FlightFormat DetectFlightFormat(const std::string& path);
-// "mat", "hdf5", "xyz", "csv" -> format; InputError otherwise.
+// A format's name ("mat", "hdf5", "xyz", "csv"; FlightFormats) -> format; InputError
+// otherwise.
 FlightFormat FlightFormatFromString(const std::string& s);
 
 ColumnTable ReadFlightFile(const std::string& path, std::optional<FlightFormat> format = std::nullopt,

@@ -168,4 +168,12 @@ void Hdf5FlightReader::Read(std::size_t c, std::size_t first, std::size_t count,
     throw InputError(fmt::format("{}: dataset '{}': cannot be read as numbers", header_.source, name));
 }
 
+std::unique_ptr<FlightSource> OpenHdf5Source(const std::string& path, const CsvDialect&, std::size_t chunk_rows) {
+  auto reader = std::make_shared<const Hdf5FlightReader>(path);
+  return std::make_unique<ColumnFlightSource>(
+      reader->header(), reader->lengths(),
+      [reader](std::size_t c, std::size_t first, std::size_t count, double* out) { reader->Read(c, first, count, out); },
+      chunk_rows);
+}
+
 }  // namespace gradcomp

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "model/column_table.hpp"
+#include "model/flight_source.hpp"
 
 namespace gradcomp {
 
@@ -16,6 +17,8 @@ namespace gradcomp {
 // "/" ("group/name"). Numeric matrices are kept in `matrices`; they and non-numeric
 // datasets are listed in `others`. Throws InputError when the file cannot be read.
 ColumnTable ReadHdf5File(const std::string& path);
+// The file a chunk of rows of the selected datasets at a time (flight_source.hpp).
+std::unique_ptr<FlightSource> OpenHdf5Source(const std::string& path, const CsvDialect& dialect, std::size_t chunk_rows);
 
 // The same file read a chunk of rows at a time (gradcomp import): the constructor lists
 // the datasets as ReadHdf5File does (columns by name, scalars read, matrices only

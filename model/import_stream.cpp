@@ -15,129 +15,19 @@
 
 #include "model/atomic_file.hpp"
 #include "model/common.hpp"
-#include "model/hdf5_file.hpp"
 #include "model/hdf5_recording.hpp"
-#include "model/mat_file.hpp"
-#include "model/xyz_file.hpp"
 
 namespace gradcomp {
 
-struct FlightChunkReader::Impl {
-  std::unique_ptr<CsvTableReader> csv;
-  std::unique_ptr<XyzFileReader> xyz;
-  std::unique_ptr<Hdf5FlightReader> h5;
-  // A MATLAB file, read whole by matio (a v5 file's compressed variables cannot be
-  // read in part, and matio reads a v7.3 variable whole too).
-  ColumnTable whole;
-  // Text: the first chunk, read to learn the header; then the rows handed out so far.
-  ColumnTable first;
-  bool has_first = false;
-  std::size_t text_rows = 0;
-  // Binary: the columns and rows to read, and the next row.
-  std::vector<std::size_t> selected;
-  std::size_t rows = 0, next = 0;
-};
-
 FlightChunkReader::FlightChunkReader(const std::string& path, std::optional<FlightFormat> format,
                                      const CsvDialect& dialect, std::size_t chunk_rows)
-    : impl_(std::make_unique<Impl>()),
-      path_(path),
+    : path_(path),
       format_(format ? *format : DetectFlightFormat(path)),
       dialect_(dialect),
-      chunk_rows_(std::max<std::size_t>(1, chunk_rows)) {
-  Impl& m = *impl_;
-  switch (format_) {
-    case FlightFormat::kCsv:
-    case FlightFormat::kXyz:
-      if (format_ == FlightFormat::kCsv) {
-        m.csv = std::make_unique<CsvTableReader>(path, dialect);
-        m.csv->Next(m.first, chunk_rows_);  // throws when there is no data row
-      } else {
-        m.xyz = std::make_unique<XyzFileReader>(path);
-        m.xyz->Next(m.first, chunk_rows_);
-      }
-      m.has_first = true;
-      header_.source = m.first.source;
-      header_.row_word = m.first.row_word;
-      header_.names = m.first.names;
-      break;
-    case FlightFormat::kHdf5:
-      m.h5 = std::make_unique<Hdf5FlightReader>(path);
-      header_ = m.h5->header();
-      lengths_ = m.h5->lengths();
-      break;
-    case FlightFormat::kMat:
-      m.whole = ReadMatFile(path);
-      header_.source = m.whole.source;
-      header_.row_word = m.whole.row_word;
-      header_.names = m.whole.names;
-      header_.scalars = m.whole.scalars;
-      header_.others = m.whole.others;
-      for (const auto& c : m.whole.columns) lengths_.push_back(c.size());
-      m.whole.matrices.clear();  // no mapping reads them
-      break;
-  }
-}
+      chunk_rows_(std::max<std::size_t>(1, chunk_rows)),
+      source_(FormatInfo(format_).open(path, dialect, chunk_rows_)) {}
 
 FlightChunkReader::~FlightChunkReader() = default;
-
-void FlightChunkReader::Select(const std::vector<std::size_t>& columns, std::size_t rows) {
-  impl_->selected = columns;
-  impl_->rows = rows;
-  impl_->next = 0;
-}
-
-bool FlightChunkReader::Next(ColumnTable& chunk, std::size_t& first_row) {
-  Impl& m = *impl_;
-  if (m.csv || m.xyz) {
-    if (m.has_first) {
-      m.has_first = false;
-      chunk = std::move(m.first);
-      m.first = ColumnTable();
-    } else if (!(m.csv ? m.csv->Next(chunk, chunk_rows_) : m.xyz->Next(chunk, chunk_rows_))) {
-      return false;
-    }
-    first_row = m.text_rows;
-    m.text_rows += chunk.line_of_row.size();
-    return true;
-  }
-  if (m.next >= m.rows) return false;
-  const std::size_t count = std::min(chunk_rows_, m.rows - m.next);
-  if (chunk.names.size() != header_.names.size()) {
-    chunk.source = header_.source;
-    chunk.row_word = header_.row_word;
-    chunk.names = header_.names;
-  }
-  chunk.columns.resize(header_.names.size());
-  chunk.line_of_row.clear();
-  for (std::size_t c : m.selected) {
-    std::vector<double>& v = chunk.columns[c];
-    v.resize(count);
-    if (m.h5) m.h5->Read(c, m.next, count, v.data());
-    else std::copy_n(m.whole.columns[c].begin() + static_cast<std::ptrdiff_t>(m.next), count, v.begin());
-  }
-  first_row = m.next;
-  m.next += count;
-  return true;
-}
-
-void FlightChunkReader::Drain() {
-  Impl& m = *impl_;
-  ColumnTable chunk;
-  std::size_t first = 0;
-  if (m.csv || m.xyz) {
-    while (Next(chunk, first)) {
-    }
-  } else if (m.h5) {
-    // Every dataset, as ReadHdf5File reads them all.
-    std::vector<double> buf;
-    for (std::size_t c = 0; c < lengths_.size(); ++c)
-      for (std::size_t r = 0; r < lengths_[c]; r += chunk_rows_) {
-        buf.resize(std::min(chunk_rows_, lengths_[c] - r));
-        m.h5->Read(c, r, buf.size(), buf.data());
-      }
-  }
-}
 
 namespace {
 

@@ -36,19 +36,19 @@ class FlightChunkReader {
   FlightChunkReader& operator=(const FlightChunkReader&) = delete;
 
   // Names, scalars, others, row_word, source; no rows.
-  const ColumnTable& header() const { return header_; }
+  const ColumnTable& header() const { return source_->header(); }
   // Rows of each column (binary formats, whose columns may differ in length); empty
   // for text, whose columns are of one length.
-  const std::vector<std::size_t>& lengths() const { return lengths_; }
+  const std::vector<std::size_t>& lengths() const { return source_->lengths(); }
   // Binary formats: read only these columns (the others stay empty in a chunk), rows
   // [0, rows). Text formats parse every column (the checks of a line are on all of it).
-  void Select(const std::vector<std::size_t>& columns, std::size_t rows);
+  void Select(const std::vector<std::size_t>& columns, std::size_t rows) { source_->Select(columns, rows); }
   // The next chunk: columns as header().names (selected ones filled), line_of_row for
   // text; first_row its first row's index in the file's rows. False at the end.
-  bool Next(ColumnTable& chunk, std::size_t& first_row);
+  bool Next(ColumnTable& chunk, std::size_t& first_row) { return source_->Next(chunk, first_row); }
   // Reads the rest of the file, so that an error in it is reported before one found in
   // the mapping, as when the file is read whole first.
-  void Drain();
+  void Drain() { source_->Drain(); }
 
   const std::string& path() const { return path_; }
   FlightFormat format() const { return format_; }
@@ -56,14 +56,11 @@ class FlightChunkReader {
   std::size_t chunk_rows() const { return chunk_rows_; }
 
  private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
   std::string path_;
   FlightFormat format_;
   CsvDialect dialect_;
   std::size_t chunk_rows_;
-  ColumnTable header_;
-  std::vector<std::size_t> lengths_;
+  std::unique_ptr<FlightSource> source_;  // the format's (FlightFormats)
 };
 
 struct ImportSummary {

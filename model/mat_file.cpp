@@ -1,5 +1,6 @@
 #include "model/mat_file.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <fmt/format.h>
 #include <matio.h>
@@ -106,6 +107,25 @@ ColumnTable ReadMatFile(const std::string& path) {
   if (t.names.empty() && t.scalars.empty())
     throw InputError(fmt::format("{}: no numeric variables in this .mat file", path));
   return t;
+}
+
+std::unique_ptr<FlightSource> OpenMatSource(const std::string& path, const CsvDialect&, std::size_t chunk_rows) {
+  auto whole = std::make_shared<ColumnTable>(ReadMatFile(path));
+  whole->matrices.clear();  // no mapping reads them
+  ColumnTable header;
+  header.source = whole->source;
+  header.row_word = whole->row_word;
+  header.names = whole->names;
+  header.scalars = whole->scalars;
+  header.others = whole->others;
+  std::vector<std::size_t> lengths;
+  for (const auto& c : whole->columns) lengths.push_back(c.size());
+  return std::make_unique<ColumnFlightSource>(
+      std::move(header), std::move(lengths),
+      [whole](std::size_t c, std::size_t first, std::size_t count, double* out) {
+        std::copy_n(whole->columns[c].begin() + static_cast<std::ptrdiff_t>(first), count, out);
+      },
+      chunk_rows);
 }
 
 }  // namespace gradcomp

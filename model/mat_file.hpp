@@ -5,6 +5,7 @@
 #include <string>
 
 #include "model/column_table.hpp"
+#include "model/flight_source.hpp"
 
 namespace gradcomp {
 
@@ -15,5 +16,9 @@ namespace gradcomp {
 // it is. Integer and single classes are
 // converted to double. Throws InputError when the file cannot be opened or read.
 ColumnTable ReadMatFile(const std::string& path);
+// The file as a source of chunks (flight_source.hpp): read whole (matio reads each
+// variable whole; a v5 file's compressed variables cannot be read in part), handed out
+// a chunk at a time.
+std::unique_ptr<FlightSource> OpenMatSource(const std::string& path, const CsvDialect& dialect, std::size_t chunk_rows);
 
 }  // namespace gradcomp

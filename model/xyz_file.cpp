@@ -145,4 +145,8 @@ ColumnTable ReadXyzFile(const std::string& path) {
   return t;
 }
 
+std::unique_ptr<FlightSource> OpenXyzSource(const std::string& path, const CsvDialect&, std::size_t chunk_rows) {
+  return std::make_unique<TextFlightSource<XyzFileReader>>(std::make_unique<XyzFileReader>(path), chunk_rows);
+}
+
 }  // namespace gradcomp

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "model/column_table.hpp"
+#include "model/flight_source.hpp"
 
 namespace gradcomp {
 
@@ -21,6 +22,8 @@ namespace gradcomp {
 // that is neither a number nor missing, a line longer than the header's columns, no
 // header or no data.
 ColumnTable ReadXyzFile(const std::string& path);
+// The file a chunk of rows at a time (flight_source.hpp); the dialect is CSV's, unused.
+std::unique_ptr<FlightSource> OpenXyzSource(const std::string& path, const CsvDialect& dialect, std::size_t chunk_rows);
 ColumnTable ParseXyz(std::string_view text, const std::string& source);
 
 // The same file read a chunk of rows at a time (gradcomp import), with the same checks

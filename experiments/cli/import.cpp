@@ -40,7 +40,7 @@ Runner AddImport(CLI::App& app) {
                   "Column mapping: a built-in name (magnav-tl, sgl) or a mapping TOML file; default: the file "
                   "already uses gradcomp's column names");
   sub->add_option("--line", a->line, "Keep only the rows of this flight line (the mapping's line_column)");
-  sub->add_option("--format", a->format, "mat, hdf5, xyz or csv (default: from the name or the first bytes; a pipe, whose bytes cannot be looked at first, needs csv or xyz)");
+  sub->add_option("--format", a->format, "csv, xyz, mat or hdf5 (default: from the name or the first bytes; a pipe, whose bytes cannot be looked at first, needs csv or xyz)");
   sub->add_option("--separator", a->separator, "CSV separator: ',', ';' or tab (default: from the header)");
   sub->add_option("--decimal", a->decimal, "CSV decimal mark: '.' or ',' (default: detected)");
   sub->add_option("--print-map", a->print_map, "Print a built-in mapping (to copy and edit) and exit");
