@@ -78,7 +78,8 @@ std::shared_ptr<const CalibrationModel> CalibrationModel::Configure(const Settin
   for (const auto& [key, value] : settings.values()) {
     if (table.empty())
       throw InputError(fmt::format("model '{}' has no settings; got '{}={}'", Name(), key, value));
-    const auto row = std::find_if(table.begin(), table.end(), [&](const SettingSpec& r) { return r.name == key; });
+    const std::string& name = key;  // (a structured binding cannot be captured before C++20's clang)
+    const auto row = std::find_if(table.begin(), table.end(), [&](const SettingSpec& r) { return r.name == name; });
     if (row == table.end())
       throw InputError(fmt::format("model '{}': unknown setting '{}'{}; known settings: {} (`gradcomp models` lists "
                                    "them)",

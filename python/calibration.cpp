@@ -106,10 +106,15 @@ Calibration FromFile(const CoefficientsFile& f) {
 py::tuple CompensateBinding(const RecordingData& data, const Calibration& cal) {
   const Compensator compensator(cal.file, cal.file.source.empty() ? "the calibration" : cal.file.source,
                                 "coefficients=");
+  // The array a simulated or array-built recording carries (a file's comment is checked
+  // by Compensate itself).
+  std::optional<NamedArray> array;
+  if (data.positions_m && !data.rec.has_array)
+    array = NamedArray{"the recording " + data.rec.source + " (its positions_m)", *data.positions_m};
   AppendedColumns cols;
   {
     py::gil_scoped_release unlocked;
-    cols = Compensate(compensator, data.rec);
+    cols = Compensate(compensator, data.rec, array);
   }
   CheckSignals();
   const auto width = static_cast<py::ssize_t>(cols.names.size());
@@ -271,7 +276,8 @@ void BindCalibration(py::module_& m) {
       .def_property_readonly("solve_time_s", [](const Calibration& c) { return c.file.solve_time_s; })
       .def_property_readonly("rank", [](const Calibration& c) { return c.file.rank; })
       .def_property_readonly("usable", [](const Calibration& c) { return c.usable; })
-      .def_property_readonly("report", [](const Calibration& c) { return c.failure; })
+      .def_property_readonly("report", [](const Calibration& c) { return c.report; })
+      .def_property_readonly("failure", [](const Calibration& c) { return c.failure; })
       .def_property_readonly("summary", [](const Calibration& c) { return c.summary; })
       .def_property_readonly("sigma_nT",
                              [](const Calibration& c) -> py::object {

@@ -46,8 +46,9 @@ std::vector<double> Column(const py::handle& obj, const char* name, const std::v
   const auto a = py::reinterpret_borrow<py::array>(obj);
   const py::dtype dt = a.dtype();
   if (dt.kind() != 'f' || dt.itemsize() != 8 || !dt.attr("isnative").cast<bool>())
-    throw InputError(fmt::format("{}: expected dtype float64, got {} (convert with .astype(float))", name,
-                                 dt.attr("name").cast<std::string>()));
+    throw InputError(fmt::format("{}: expected dtype float64 in native byte order, got {} ({}; convert with "
+                                 ".astype(float))",
+                                 name, dt.attr("name").cast<std::string>(), dt.attr("str").cast<std::string>()));
   bool ok = a.ndim() >= 1;
   if (ok && a.ndim() == 1) ok = tail.empty();
   else if (ok && a.ndim() == 2) ok = (tail.size() == 1 && a.shape(1) == tail[0]) || (tail.size() > 1 && a.shape(1) == width);

@@ -52,8 +52,7 @@ Analysis Analyze(const AnalysisRequest& q, Reporter& reporter) {
                                               "analyze", reporter, /*with_estimator=*/false);
   const CalibrationModel& model = *resolved.model;
   const Mode mode = resolved.mode;
-  if (q.sigma_nT && !(*q.sigma_nT >= 0))
-    throw InputError(fmt::format("{}: expected a non-negative number of nT", n.sigma));
+  CheckSigma(q);
   const double tol = q.rank_tol.value_or(1e-7);
   if (!(tol > 0 && tol < 1))
     throw InputError(fmt::format("{}: expected a number in (0, 1)", n.rank_tol));

@@ -89,6 +89,7 @@ Calibration SolveTheta(const Plan& p, const CalibrationProblem& problem, const G
     }
   }
   out.usable = sum.IsUsable();
+  out.report = sum.BriefReport();
   if (!out.usable) out.failure = Failure(p.q, sum);
   out.summary = fmt::format(
       "{} {}: {} samples, rank {} of 36{}, F = {:.6g}, {} iterations, {:.3g} s, {}, bounds {}", p.q.estimator,
@@ -106,6 +107,7 @@ EstimatorSummary SolveModel(const Plan& p, const ModelProblem& problem, Calibrat
   opt.parameter_bounds = p.model.BoundsPreset(p.bounds);
   const EstimatorSummary sum = p.est.Solve(problem, opt);
   out.usable = IsUsable(sum.status);
+  out.report = sum.BriefReport();
   if (!out.usable) out.failure = Failure(p.q, sum);
   return sum;
 }
@@ -310,8 +312,7 @@ Calibration Calibrate(const CalibrationRequest& q, Reporter& reporter) {
   Rows rows;
   ReadRows(q, model, mode, grad, streaming, reporter, rows);
   const EstimatorOptions opt = CheckedOptions(q, model, *est, bounds_choice, resolved.estimator_settings);
-  if (q.sigma_nT && !(*q.sigma_nT >= 0))
-    throw InputError(fmt::format("{}: expected a non-negative number of nT", q.names.sigma));
+  CheckSigma(q);
   if (!gradiometer && q.sigma_nT)
     reporter.Warn(fmt::format("model '{}' writes no coefficient uncertainty: {} ignored", model.Name(), q.names.sigma));
   const Plan plan{q,      model, mode, *est, opt, bounds, prior.prior ? &*prior.prior : nullptr, prior.sigma_nT,

@@ -28,7 +28,8 @@ struct Calibration {
   CoefficientsFile file;               // what calibrate writes (when usable)
   std::vector<std::string> parameter_names;  // the model's, in its order
   bool usable = false;                 // the estimator's status is usable (IsUsable)
-  std::string failure;                 // !usable: "estimator NAME failed: ..."
+  std::string report;                  // the estimator's brief report (EstimatorSummary::BriefReport)
+  std::string failure;                 // !usable: "estimator NAME failed: " and the report
   std::string summary;                 // the line calibrate prints after the solve
 };
 

@@ -75,7 +75,9 @@ void Compensator::CompensateRow(const Recording& rec, std::size_t s, const Vec3&
                                     : model_->Compensate(file_.parameters, *gm, b[0], rate, grad_.a());
 }
 
-AppendedColumns Compensate(const Compensator& calibration, const Recording& rec) {
+AppendedColumns Compensate(const Compensator& calibration, const Recording& rec,
+                           const std::optional<NamedArray>& array) {
+  calibration.CheckRecording(rec, rec.source, {}, array);
   const CalibrationModel& model = calibration.model();
   if (!calibration.PerRow()) return model.CompensationColumns(calibration.file().parameters, rec);
   if (rec.sensors < 4)

@@ -49,7 +49,10 @@ class Compensator {
 // Every row of a recording in memory compensated: the appended columns' names and
 // values (row-major). Per-row models: TensorColumns() (with dB1'/dt from the
 // recording's t when the model needs it); the others: the model's CompensationColumns.
-AppendedColumns Compensate(const Compensator& calibration, const Recording& rec);
+// The recording's array (its '# array positions_m' comment, or `array` when the caller
+// knows it) must be the calibration's (InputError, as CheckRecording).
+AppendedColumns Compensate(const Compensator& calibration, const Recording& rec,
+                           const std::optional<NamedArray>& array = std::nullopt);
 
 // A recording file compensated into a new file (`gradcomp compensate`): every input
 // line and the appended columns (CSV), or for a per-row model and a .h5/.hdf5 `out` an

@@ -39,7 +39,7 @@ CompensationReport CompensateWhole(const CompensationRequest& q, const Compensat
   const Recording& rec = *opened.whole;
   WarnFieldUnits(FieldLevels(rec, 0, rec.rows), q.recording.Name(), reporter);
   const AppendedColumns added = Compensate(cal, rec);
-  cal.CheckRecording(rec, q.recording.Name(), added.names);
+  cal.CheckRecording(rec, q.recording.Name(), added.names);  // the names it appends
   fmt::memory_buffer out;
   auto it = std::back_inserter(out);
   CopyComments(rec, out);

@@ -63,6 +63,11 @@ void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recor
   for (const auto& w : FieldLevelWarnings(levels, recording)) reporter.Warn(w);
 }
 
+void CheckSigma(const ModelRequest& q) {
+  if (q.sigma_nT && !(*q.sigma_nT >= 0 && std::isfinite(*q.sigma_nT)))
+    throw InputError(fmt::format("{} {}: expected a finite, non-negative number of nT", q.names.sigma, *q.sigma_nT));
+}
+
 RecordingFieldLevels FieldLevelsOf(const ProblemStatistics& st) {
   // Phi's top-left block sums B_1 B_1^T kScaleK^2.
   RecordingFieldLevels levels;

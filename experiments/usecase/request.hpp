@@ -84,6 +84,9 @@ struct ModelRequest {
   OptionNames names = OptionNames::CommandLine();
 };
 
+// InputError naming the sigma option unless it is absent or a finite number >= 0.
+void CheckSigma(const ModelRequest& q);
+
 // A recording a use case reads: chunk by chunk (RecordingStream; its ForEachChunk may
 // be called once) or whole (a --map, bad rows skipped, or rows in memory: then `whole`
 // points at them). The bad rows skip_bad_rows left out are reported to `reporter`.

@@ -314,7 +314,7 @@ def calibrate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLi
                                      function_tolerance, parameter_tolerance, intensity_nT, prior_path)
     _warn(said)
     if not cal.usable:
-        raise SolveError(cal.report, cal)
+        raise SolveError(cal.failure, cal)
     return cal
 
 

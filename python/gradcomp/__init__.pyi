@@ -133,6 +133,9 @@ class Calibration:
     def report(self) -> str:
         """The estimator's brief report."""
     @property
+    def failure(self) -> str:
+        """Why the estimate is not usable (the message of SolveError); empty when it is."""
+    @property
     def sigma_nT(self) -> float | None:
         """The noise sigma of the covariance (given or estimated), or None."""
     @property

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import gradcomp
-from conftest import cli_error
+from conftest import cli, cli_error
 
 
 def test_input_error_is_a_value_error():
@@ -103,7 +103,9 @@ def test_any_number_of_sensors_makes_a_recording():
 @pytest.mark.parametrize("dtype", [np.float32, np.int64, np.complex128, ">f8"])
 def test_b_of_the_wrong_dtype_is_refused(dtype):
     m = message(lambda: gradcomp.recording(np.zeros((10, 4, 3), dtype=dtype)))
-    assert m.startswith("b_nT: expected dtype float64, got ") and "astype(float)" in m
+    assert m.startswith("b_nT: expected dtype float64 in native byte order, got ") and "astype(float)" in m
+    # The dtype as numpy spells it, so that a big-endian float64 is told apart.
+    assert f"({np.dtype(dtype).str};" in m
 
 
 def test_not_an_array_is_refused():
@@ -158,3 +160,25 @@ def test_argument_errors_name_the_argument(tiny):
     assert "experiment dict: key 'noise.sigma_nT'" in message(
         lambda: gradcomp.simulate({"noise": {"sigma_nT": object()}}))
 
+
+
+def test_compensate_refuses_a_recording_of_another_array(tiny):
+    # As `gradcomp compensate` does: coefficients belong to the array they were fitted on.
+    import tomllib
+    from conftest import TINY
+    cal = gradcomp.calibrate(gradcomp.simulate("e.toml"), mode="reference", estimator="lls")
+    other = tomllib.loads(TINY)
+    other["array"]["baseline_m"] = 1.5
+    m = message(lambda: gradcomp.compensate(gradcomp.simulate(other), cal))
+    assert m.startswith("array mismatch: ") and "(its positions_m)" in m
+    # The same recording written and read back: its '# array positions_m' comment.
+    cli("simulate", "e.toml", "--out", "same.csv", cwd=tiny)
+    g, _ = gradcomp.compensate("same.csv", cal)
+    assert g.shape == (50, 3, 3)
+
+
+def test_sigma_must_be_finite(tiny):
+    for bad in (float("inf"), float("nan"), -1.0):
+        m = message(lambda: gradcomp.calibrate("rec.csv", array="e.toml", mode="reference", estimator="lls",
+                                               sigma_nT=bad))
+        assert m.startswith("sigma_nT ") and "expected a finite, non-negative number of nT" in m
