@@ -13,16 +13,15 @@
 namespace gradcomp {
 
 OptionNames OptionNames::CommandLine() {
-  return {"--array", "--mode", "--first", "--samples", "--sigma", "--prior", "--intensity-nT", "--set", "--bounds",
-          "--estimator", "a TOML file with an [array] table (an experiment file works)", "", "--rank-tol"};
+  return {"--array", "--mode", "--first", "--samples", "--sigma", "--prior", "--intensity-nT", "--set", "--rank-tol",
+          "a TOML file with an [array] table (an experiment file works)", ""};
 }
 
 OptionNames OptionNames::Python() {
-  return {"array=", "mode=", "first=", "samples=", "sigma_nT", "prior=", "intensity_nT=", "settings=", "bounds=",
-          "estimator=",
+  return {"array=", "mode=", "first=", "samples=", "sigma_nT", "prior=", "intensity_nT=", "settings=", "rank_tol",
           "a TOML file with an [array] table or the (4, 3) sensor positions in m (a simulated recording, or a file "
           "with an '# array positions_m' comment, brings its own)",
-          "read_recording(path, min_sensors={})", "rank_tol"};
+          "read_recording(path, min_sensors={})"};
 }
 
 std::string ArrayInput::What(const OptionNames& names) const {

@@ -1,7 +1,8 @@
-// What every use case (calibrate.hpp, compensate.hpp) takes from a front end: how the
-// front end spells its options in messages, where warnings go, the recording (a file
-// or rows in memory) and the array (a file or positions). The command line and the
-// Python module fill these; the checks, the messages and the flow are the use case's.
+// What every use case (calibrate, compensate, analyze, locate) takes from a front end:
+// how the front end spells its options in messages, where warnings go, the recording (a
+// file or rows in memory) and the array (a file or positions). The command line and
+// the Python module fill these; the checks, the messages and the flow are the use
+// case's.
 #pragma once
 
 #include <array>
@@ -21,10 +22,9 @@ namespace gradcomp {
 // How a front end names the request's options in messages: the command line's
 // "--first", Python's "first=". One table, so that a message is written once.
 struct OptionNames {
-  std::string array, mode, first, samples, sigma, prior, intensity, settings, bounds, estimator;
-  std::string array_forms;     // what an array may be given as
-  std::string more_sensors;    // how to read more sensors of a file ({} the count); empty: automatic
-  std::string rank_tol;
+  std::string array, mode, first, samples, sigma, prior, intensity, settings, rank_tol;
+  std::string array_forms;   // what an array may be given as
+  std::string more_sensors;  // how to read more sensors of a file ({} the count); empty: automatic
   static OptionNames CommandLine();
   static OptionNames Python();
 };
