@@ -41,6 +41,13 @@ struct ColumnTable {
       if (names[c] == name) return c;
     return std::nullopt;
   }
+  // The table without its rows: source, row_word, names, scalars and others (no
+  // columns, lines or matrices), what a chunk reader hands out first.
+  ColumnTable Header() const {
+    ColumnTable h;
+    h.source = source, h.row_word = row_word, h.names = names, h.scalars = scalars, h.others = others;
+    return h;
+  }
   // "row 12" or "line 15" for row r (0-based).
   std::string WhereRow(std::size_t r) const {
     const std::size_t n = r < line_of_row.size() ? line_of_row[r] : r + 1;

@@ -44,9 +44,7 @@ class TextFlightSource final : public FlightSource {
   TextFlightSource(std::unique_ptr<R> reader, std::size_t chunk_rows)
       : reader_(std::move(reader)), chunk_rows_(chunk_rows) {
     reader_->Next(first_, chunk_rows_);  // throws when there is no data row
-    header_.source = first_.source;
-    header_.row_word = first_.row_word;
-    header_.names = first_.names;
+    header_ = first_.Header();
   }
   const ColumnTable& header() const override { return header_; }
   const std::vector<std::size_t>& lengths() const override { return lengths_; }

@@ -112,16 +112,10 @@ ColumnTable ReadMatFile(const std::string& path) {
 std::unique_ptr<FlightSource> OpenMatSource(const std::string& path, const CsvDialect&, std::size_t chunk_rows) {
   auto whole = std::make_shared<ColumnTable>(ReadMatFile(path));
   whole->matrices.clear();  // no mapping reads them
-  ColumnTable header;
-  header.source = whole->source;
-  header.row_word = whole->row_word;
-  header.names = whole->names;
-  header.scalars = whole->scalars;
-  header.others = whole->others;
   std::vector<std::size_t> lengths;
   for (const auto& c : whole->columns) lengths.push_back(c.size());
   return std::make_unique<ColumnFlightSource>(
-      std::move(header), std::move(lengths),
+      whole->Header(), std::move(lengths),
       [whole](std::size_t c, std::size_t first, std::size_t count, double* out) {
         std::copy_n(whole->columns[c].begin() + static_cast<std::ptrdiff_t>(first), count, out);
       },

@@ -1,7 +1,6 @@
-// calibrate, compensate and analyze in Python: the use cases of `gradcomp calibrate`
-// and `compensate` (experiments/usecase/) with Python's spelling of the options, on a
-// recording in memory, and analyze's library calls. Long computations run with the GIL
-// released.
+// calibrate, compensate and analyze in Python: the use cases of `gradcomp calibrate`,
+// `compensate` and `analyze` (experiments/usecase/) with Python's spelling of the
+// options, on a recording in memory. Long computations run with the GIL released.
 #include <fmt/format.h>
 #include <pybind11/stl.h>
 

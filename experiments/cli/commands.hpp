@@ -59,11 +59,6 @@ Reporter& Console();
 // --map (a flight-data file's column mapping) and --skip-bad-rows.
 // skip_help_tail: what the command adds to --skip-bad-rows's help.
 void AddRecordingOptions(CLI::App& sub, RecordingInput& recording, const std::string& skip_help_tail = "");
-// The help text of --skip-bad-rows, the same on every command.
-inline constexpr const char* kSkipBadRowsHelp =
-    "Leave out data rows with a bad value (not a number, nan, out of range) or a wrong number of fields in the "
-    "columns this command reads, instead of refusing the file; says how many and which (--first/--samples count "
-    "the rows kept)";
 
 // Markdown of a settings table (an estimator's or a model's: docs/estimators.md,
 // docs/models.md), and a table cell with its '|' escaped.

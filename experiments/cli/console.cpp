@@ -20,6 +20,12 @@ Reporter& Console() {
   return console;
 }
 
+// The help text of --skip-bad-rows, the same on every command that reads a recording.
+constexpr const char* kSkipBadRowsHelp =
+    "Leave out data rows with a bad value (not a number, nan, out of range) or a wrong number of fields in the "
+    "columns this command reads, instead of refusing the file; says how many and which (--first/--samples count "
+    "the rows kept)";
+
 void AddRecordingOptions(CLI::App& sub, RecordingInput& recording, const std::string& skip_help_tail) {
   sub.add_option("recording", recording.path, "Recording (CSV or HDF5, or a flight-data file with --map)")->required();
   sub.add_option("--map", recording.map,

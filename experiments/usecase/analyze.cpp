@@ -58,33 +58,21 @@ Analysis Analyze(const AnalysisRequest& q, Reporter& reporter) {
     throw InputError(fmt::format("{}: expected a number in (0, 1)", n.rank_tol));
   const bool gradiometer = model.UsesGradiometer();
   const Gradiometer grad = gradiometer ? q.array.Load() : Gradiometer::Trirectangular(1.0);
-  std::optional<GaussianPrior> prior;
-  std::optional<double> sigma = q.sigma_nT;
-  std::string sigma_source;
-  if (!q.prior.empty()) {
-    if (!gradiometer)
-      throw InputError(fmt::format("{}: model '{}' writes no uncertainty of its parameters, so it takes no prior; a "
-                                   "prior is for the gradiometer's models",
-                                   n.prior.back() == '=' ? n.prior.substr(0, n.prior.size() - 1) : n.prior,
-                                   model.Name()));
-    prior = LoadPrior(q.prior, model, q.array.What(n), grad.positions_m(), n);
-    sigma = PriorSigma(*prior, q.sigma_nT, &sigma_source, n);
-  }
+  const PriorInput prior = ReadPrior(q, model, grad);
+  const std::optional<double> sigma = prior.prior ? std::optional<double>(prior.sigma_nT) : q.sigma_nT;
   ReadOptions read;
   read.min_sensors = model.SensorsNeeded();
   // Besides the model's columns: gref_* and gtrue_* (the achievable compensation and
   // the model-error bias) and the attitude (its range is reported).
   read.columns = model.RecordingColumns(mode) | kColumnsGref | kColumnsGtrue | kColumnsAttitude;
   read.skip_bad_rows = q.recording.skip_bad_rows;
-  const bool coefficients = model.ParametersAreTheta() && !prior;
+  const bool coefficients = model.ParametersAreTheta() && !prior.prior;
   if (coefficients && !q.recording.in_memory && q.recording.map.empty() && !q.recording.skip_bad_rows &&
       IsStreamableRecording(q.recording.path))
     return AnalyzeStreamed(q, read, grad, mode, tol, reporter);
   const OpenedRecording opened(q.recording, read, false, reporter);
   const Recording& all = *opened.whole;
-  if (all.sensors < model.SensorsNeeded())
-    throw InputError(fmt::format("{}: has {} vector sensor(s); model '{}' reads {}", q.recording.Name(), all.sensors,
-                                 model.Name(), model.SensorsNeeded()));
+  CheckSensors(q, all, model);
   // The same rows calibrate's first/samples would calibrate on.
   const auto [first, count] = SelectRows(all.rows, q.first, q.samples, n);
   const Recording rec = all.Slice(static_cast<std::size_t>(first), static_cast<std::size_t>(count));
@@ -92,8 +80,8 @@ Analysis Analyze(const AnalysisRequest& q, Reporter& reporter) {
   // With a prior every model, the coefficients too, goes through the model analysis
   // (the information of its Jacobian plus the prior's).
   if (!coefficients) {
-    ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, sigma, tol, prior ? &*prior : nullptr);
-    if (prior) r.sigma_source = sigma_source;
+    ModelAnalysisReport r = AnalyzeModel(model, rec, grad, mode, sigma, tol, prior.prior ? &*prior.prior : nullptr);
+    if (prior.prior) r.sigma_source = prior.sigma_source;
     return Both(r);
   }
   return Both(Analyze(rec, grad, mode, q.sigma_nT, tol));

@@ -196,28 +196,6 @@ Calibration SolveOwnRowsModel(const Plan& p, const Recording& rec, std::size_t f
   return out;
 }
 
-// The prior of a request: checked (model, array, its uncertainty) before the recording
-// is read; its sigma and where that came from.
-struct PriorInput {
-  std::optional<GaussianPrior> prior;
-  double sigma_nT = std::nan("");
-  std::string sigma_source;
-};
-
-PriorInput ReadPrior(const CalibrationRequest& q, const CalibrationModel& model, const Gradiometer& grad) {
-  PriorInput p;
-  if (q.prior.empty()) return p;
-  const OptionNames& n = q.names;
-  if (!model.UsesGradiometer())
-    throw InputError(fmt::format("{}: model '{}' writes no uncertainty of its parameters, so it takes no prior; a "
-                                 "prior is for the gradiometer's models",
-                                 n.prior.back() == '=' ? n.prior.substr(0, n.prior.size() - 1) : n.prior,
-                                 model.Name()));
-  p.prior = LoadPrior(q.prior, model, q.array.What(n), grad.positions_m(), n);
-  p.sigma_nT = PriorSigma(*p.prior, q.sigma_nT, &p.sigma_source, n);
-  return p;
-}
-
 // The rows a calibration reads: the recording (whole, or its sufficient statistics
 // summed chunk by chunk) and the rows chosen of it.
 struct Rows {
@@ -236,12 +214,7 @@ void ReadRows(const CalibrationRequest& q, const CalibrationModel& model, Mode m
   read.skip_bad_rows = q.recording.skip_bad_rows;
   const OpenedRecording& opened = rows.opened.emplace(q.recording, read, streaming, reporter);
   const Recording& header = opened.header();
-  if (q.recording.in_memory && header.sensors < model.SensorsNeeded())
-    throw InputError(fmt::format("{}: has {} vector sensor(s); model '{}' reads {}{}", recording, header.sensors,
-                                 model.Name(), model.SensorsNeeded(),
-                                 model.SensorsNeeded() > 4 && !n.more_sensors.empty()
-                                     ? " (" + fmt::format(fmt::runtime(n.more_sensors), model.SensorsNeeded()) + ")"
-                                     : std::string()));
+  CheckSensors(q, header, model);
   if (model.UsesGradiometer()) RefuseRecordedArrayMismatch(header, recording, {q.array.What(n), grad.positions_m()});
   std::size_t total = streaming ? 0 : opened.whole->rows;
   if (streaming) {

@@ -7,23 +7,6 @@
 
 namespace gradcomp {
 
-namespace {
-// The names of a CSV header line, trimmed of blanks.
-std::vector<std::string> HeaderNames(const std::string& header_line) {
-  std::vector<std::string> names;
-  std::size_t start = 0;
-  while (!header_line.empty() && start <= header_line.size()) {
-    const std::size_t comma = std::min(header_line.find(',', start), header_line.size());
-    std::string name = header_line.substr(start, comma - start);
-    while (!name.empty() && (name.front() == ' ' || name.front() == '\t')) name.erase(0, 1);
-    while (!name.empty() && (name.back() == ' ' || name.back() == '\t')) name.pop_back();
-    names.push_back(std::move(name));
-    start = comma + 1;
-  }
-  return names;
-}
-}  // namespace
-
 Compensator::Compensator(CoefficientsFile file, std::string source, std::string option)
     : file_(std::move(file)), source_(std::move(source)), option_(std::move(option)) {
   model_ = ModelOf(file_, source_);
@@ -60,7 +43,7 @@ void Compensator::CheckRecording(const Recording& header, const std::string& rec
     if (array) RefuseArrayMismatch(*array, mine);
     RefuseRecordedArrayMismatch(header, recording, mine);
   }
-  for (const std::string& name : HeaderNames(header.header_line))
+  for (const std::string& name : SplitFields(header.header_line))
     for (const auto& n : names)
       if (n == name)
         throw InputError(fmt::format("{}: already has a column '{}', which compensate writes; remove or rename it",

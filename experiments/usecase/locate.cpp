@@ -30,21 +30,6 @@ namespace {
 const std::vector<std::string> kVehicleColumns = {"vehicle_n_m", "vehicle_e_m", "vehicle_d_m"};
 const std::vector<std::string> kTruthColumns = {"true_target_x_m", "true_target_y_m", "true_target_z_m"};
 
-std::vector<std::string> SplitFields(const std::string& h) {
-  std::vector<std::string> names;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = std::min(h.find(',', start), h.size());
-    std::string n = h.substr(start, comma - start);
-    while (!n.empty() && (n.front() == ' ' || n.front() == '\t')) n.erase(0, 1);
-    while (!n.empty() && (n.back() == ' ' || n.back() == '\t')) n.pop_back();
-    names.push_back(n);
-    if (comma >= h.size()) break;
-    start = comma + 1;
-  }
-  return names;
-}
-
 // Whether a recording has a group of three columns (all or none: InputError naming the
 // missing ones).
 bool HasGroup(const Recording& rec, const std::vector<std::string>& header, const std::vector<std::string>& group,

@@ -11,8 +11,8 @@ namespace gradcomp {
 GaussianPrior LoadPrior(const std::string& path, const CalibrationModel& model, const std::string& array_what,
                         const std::array<Vec3, 4>& array_positions_m, const OptionNames& names) {
   const CoefficientsFile c = ReadCoefficients(path);
-  const std::string prior = names.prior.back() == '=' ? names.prior + path : names.prior + " " + path;
-  if (model.UsesGradiometer()) RefuseArrayMismatch({prior, c.positions_m}, {array_what, array_positions_m});
+  if (model.UsesGradiometer())
+    RefuseArrayMismatch({OptionNames::Spell(names.prior, path), c.positions_m}, {array_what, array_positions_m});
   return PriorOf(c, model, path);
 }
 
@@ -32,6 +32,18 @@ double PriorSigma(const GaussianPrior& prior, std::optional<double> sigma, std::
                                  prior.source, prior.sigma_nT, names.sigma));
   if (source) *source = fmt::format("the prior's ({}: uncertainty.sigma_nT)", prior.source);
   return prior.sigma_nT;
+}
+
+PriorInput ReadPrior(const ModelRequest& q, const CalibrationModel& model, const Gradiometer& grad) {
+  PriorInput p;
+  if (q.prior.empty()) return p;
+  if (!model.UsesGradiometer())
+    throw InputError(fmt::format("{}: model '{}' writes no uncertainty of its parameters, so it takes no prior; a "
+                                 "prior is for the gradiometer's models",
+                                 OptionNames::Bare(q.names.prior), model.Name()));
+  p.prior = LoadPrior(q.prior, model, q.array.What(q.names), grad.positions_m(), q.names);
+  p.sigma_nT = PriorSigma(*p.prior, q.sigma_nT, &p.sigma_source, q.names);
+  return p;
 }
 
 }  // namespace gradcomp

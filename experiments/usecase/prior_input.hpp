@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <optional>
 #include <string>
 
@@ -21,5 +22,15 @@ GaussianPrior LoadPrior(const std::string& path, const CalibrationModel& model, 
 // that is not positive. *source receives where it came from.
 double PriorSigma(const GaussianPrior& prior, std::optional<double> sigma, std::string* source,
                   const OptionNames& names);
+
+// A request's prior (none when it names no file), checked against the model and the
+// array before the recording is read, with the sigma that weighs it and where that came
+// from. InputError for a model without a gradiometer (it writes no uncertainty).
+struct PriorInput {
+  std::optional<GaussianPrior> prior;
+  double sigma_nT = std::nan("");
+  std::string sigma_source;
+};
+PriorInput ReadPrior(const ModelRequest& q, const CalibrationModel& model, const Gradiometer& grad);
 
 }  // namespace gradcomp

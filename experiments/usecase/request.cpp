@@ -9,6 +9,7 @@
 #include "experiments/config/config.hpp"
 #include "model/array_geometry.hpp"
 #include "model/flight_import.hpp"
+#include "model/line_reader.hpp"
 
 namespace gradcomp {
 
@@ -24,9 +25,16 @@ OptionNames OptionNames::Python() {
           "read_recording(path, min_sensors={})"};
 }
 
+std::string OptionNames::Spell(const std::string& option, const std::string& value) {
+  return option.back() == '=' ? option + value : option + " " + value;
+}
+
+std::string OptionNames::Bare(const std::string& option) {
+  return option.back() == '=' ? option.substr(0, option.size() - 1) : option;
+}
+
 std::string ArrayInput::What(const OptionNames& names) const {
-  if (!path.empty()) return names.array.back() == '=' ? names.array + path : names.array + " " + path;
-  return names.array;
+  return path.empty() ? names.array : OptionNames::Spell(names.array, path);
 }
 
 Gradiometer ArrayInput::Load() const {
@@ -76,11 +84,30 @@ RecordingFieldLevels FieldLevelsOf(const ProblemStatistics& st) {
   return levels;
 }
 
+void CheckSensors(const ModelRequest& q, const Recording& rec, const CalibrationModel& model) {
+  if (!q.recording.in_memory || rec.sensors >= model.SensorsNeeded()) return;
+  const std::string more = model.SensorsNeeded() > 4 && !q.names.more_sensors.empty()
+                               ? " (" + fmt::format(fmt::runtime(q.names.more_sensors), model.SensorsNeeded()) + ")"
+                               : std::string();
+  throw InputError(fmt::format("{}: has {} vector sensor(s); model '{}' reads {}{}", q.recording.Name(), rec.sensors,
+                               model.Name(), model.SensorsNeeded(), more));
+}
+
+std::vector<std::string> SplitFields(const std::string& line) {
+  std::vector<std::string> fields;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = std::min(line.find(',', start), line.size());
+    fields.emplace_back(TrimBlanks(std::string_view(line).substr(start, comma - start)));
+    if (comma >= line.size()) break;
+    start = comma + 1;
+  }
+  return fields;
+}
+
 RowRange SelectRows(std::size_t rows, std::optional<long long> first_arg, std::optional<long long> samples,
                     const OptionNames& names) {
-  const auto spelled = [](const std::string& option, long long v) {
-    return option.back() == '=' ? fmt::format("{}{}", option, v) : fmt::format("{} {}", option, v);
-  };
+  const auto spelled = [](const std::string& option, long long v) { return OptionNames::Spell(option, std::to_string(v)); };
   const long long first = first_arg.value_or(0);
   if (first < 0 || static_cast<std::size_t>(first) >= rows)
     throw InputError(fmt::format("{}: expected a row index from 0 to {}", spelled(names.first, first), rows - 1));

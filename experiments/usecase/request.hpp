@@ -27,6 +27,10 @@ struct OptionNames {
   std::string more_sensors;  // how to read more sensors of a file ({} the count); empty: automatic
   static OptionNames CommandLine();
   static OptionNames Python();
+  // An option with its value as the front end writes it ("--first 5", "first=5"), and
+  // its name alone ("--prior", "prior").
+  static std::string Spell(const std::string& option, const std::string& value);
+  static std::string Bare(const std::string& option);
 };
 
 // Where a use case says what is not its result: warnings (the command line's stderr
@@ -86,6 +90,13 @@ struct ModelRequest {
 
 // InputError naming the sigma option unless it is absent or a finite number >= 0.
 void CheckSigma(const ModelRequest& q);
+// InputError for rows in memory with fewer vector sensors than the model reads (a file
+// is read with the model's ReadOptions::min_sensors, which refuses it there).
+void CheckSensors(const ModelRequest& q, const Recording& rec, const CalibrationModel& model);
+
+// The comma-separated fields of a line in the plain dialect (a recording's header or
+// one of its kept lines), each trimmed of blanks.
+std::vector<std::string> SplitFields(const std::string& line);
 
 // A recording a use case reads: chunk by chunk (RecordingStream; its ForEachChunk may
 // be called once) or whole (a --map, bad rows skipped, or rows in memory: then `whole`
