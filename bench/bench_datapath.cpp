@@ -29,9 +29,9 @@
 
 #include "bench/bench_common.hpp"
 #include "estimators/registry.hpp"
-#include "model/hdf5_recording.hpp"
+#include "model/io/hdf5_recording.hpp"
 #include "model/parallel.hpp"
-#include "model/recording_stream.hpp"
+#include "model/io/recording_stream.hpp"
 
 namespace gradcomp::bench {
 

@@ -21,7 +21,7 @@
 #include "model/compensation.hpp"
 #include "model/gradiometer.hpp"
 #include "model/recording.hpp"
-#include "model/recording_stream.hpp"
+#include "model/io/recording_stream.hpp"
 
 namespace gradcomp {
 
@@ -68,7 +68,7 @@ struct Bounds {
 // Rows per block of the sufficient-statistics sums: each block of samples
 // [first + k B, first + (k + 1) B) is summed on its own from zero, and the block sums
 // are added in block order. A recording read whole and one read chunk by chunk on any
-// number of threads (model/recording_stream.hpp, chunks aligned to `first`) so give
+// number of threads (model/io/recording_stream.hpp, chunks aligned to `first`) so give
 // the same statistics to the last bit; up to B samples it is one plain sum.
 inline constexpr std::size_t kStatisticsBlockRows = 65536;
 

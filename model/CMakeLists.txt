@@ -1,4 +1,7 @@
 # model: physics and simulation of the seed paper. Depends on nothing of ours.
+# Two rooms in one library: the physics (this folder) and the readers and writers of
+# files (io/: one reader per flight-data format behind the table of
+# io/flight_import.cpp, the recording CSV, the atomic output file).
 add_library(gradcomp_model
   dipole.cpp
   suggest.cpp
@@ -12,19 +15,20 @@ add_library(gradcomp_model
   trajectory.cpp
   simulator.cpp
   recording.cpp
-  recording_stream.cpp
-  atomic_file.cpp
   tolles_lawson.cpp
-  mat_file.cpp
-  hdf5_file.cpp
-  hdf5_recording.cpp
-  xyz_file.cpp
-  csv_table.cpp
-  column_map.cpp
-  flight_import.cpp
-  import_stream.cpp
   sensor_errors.cpp
-  plausibility.cpp)
+  plausibility.cpp
+  io/recording_csv.cpp
+  io/recording_stream.cpp
+  io/atomic_file.cpp
+  io/mat_file.cpp
+  io/hdf5_file.cpp
+  io/hdf5_recording.cpp
+  io/xyz_file.cpp
+  io/csv_table.cpp
+  io/column_map.cpp
+  io/flight_import.cpp
+  io/import_stream.cpp)
 target_include_directories(gradcomp_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(gradcomp_model PUBLIC Eigen3::Eigen fmt::fmt PRIVATE gradcomp_warnings)
 
@@ -34,12 +38,12 @@ pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET GLOBAL matio)
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET GLOBAL hdf5)
 target_link_libraries(gradcomp_model PRIVATE PkgConfig::MATIO PkgConfig::HDF5 tomlplusplus::tomlplusplus)
 
-# The built-in column mappings (maps/*.toml) are ordinary mapping files a user can
+# The built-in column mappings (io/maps/*.toml) are ordinary mapping files a user can
 # copy; they are embedded so that `--map NAME` works from any directory.
 set(_gradcomp_maps magnav-tl sgl)
-set(_gradcomp_maps_inc "// Generated from model/maps/*.toml by model/CMakeLists.txt.\n")
+set(_gradcomp_maps_inc "// Generated from model/io/maps/*.toml by model/CMakeLists.txt.\n")
 foreach(_m IN LISTS _gradcomp_maps)
-  set(_f ${CMAKE_CURRENT_SOURCE_DIR}/maps/${_m}.toml)
+  set(_f ${CMAKE_CURRENT_SOURCE_DIR}/io/maps/${_m}.toml)
   file(READ ${_f} _txt)
   string(APPEND _gradcomp_maps_inc "{\"${_m}\", R\"gcmap(${_txt})gcmap\"},\n")
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_f})

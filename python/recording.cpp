@@ -9,7 +9,7 @@
 
 #include "experiments/config/config.hpp"
 #include "model/compensation.hpp"
-#include "model/flight_import.hpp"
+#include "model/io/flight_import.hpp"
 #include "python/bindings.hpp"
 
 namespace gradcomp::python {

@@ -14,7 +14,7 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undef
        -fno-sanitize-recover=undefined -I. -isystem /usr/include/eigen3
        -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
 model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
-       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/csv_table.cpp model/atomic_file.cpp
+       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/io/recording_csv.cpp model/io/csv_table.cpp model/io/atomic_file.cpp
        model/tolles_lawson.cpp model/sensor_errors.cpp model/suggest.cpp model/plausibility.cpp model/array_geometry.cpp
        model/array_simulator.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
@@ -23,14 +23,14 @@ models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estim
         estimators/sensor_model.cpp estimators/prior.cpp estimators/array_model.cpp estimators/array_identifiability.cpp
         estimators/setting_table.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
-flight=(model/flight_import.cpp model/column_map.cpp model/hdf5_file.cpp model/hdf5_recording.cpp model/recording_stream.cpp model/mat_file.cpp model/xyz_file.cpp)
+flight=(model/io/flight_import.cpp model/io/column_map.cpp model/io/hdf5_file.cpp model/io/hdf5_recording.cpp model/io/recording_stream.cpp model/io/mat_file.cpp model/io/xyz_file.cpp)
 read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5)"
 read -r -a flight_libs <<< "$(pkg-config --libs matio hdf5)"
 # The built-in mappings, embedded as model/CMakeLists.txt embeds them.
 mkdir -p "$out/generated/model"
 {
-  echo "// Generated from model/maps/*.toml by scripts/fuzz.sh."
-  for m in magnav-tl sgl; do printf '{"%s", R"gcmap(%s\n)gcmap"},\n' "$m" "$(cat "model/maps/$m.toml")"; done
+  echo "// Generated from model/io/maps/*.toml by scripts/fuzz.sh."
+  for m in magnav-tl sgl; do printf '{"%s", R"gcmap(%s\n)gcmap"},\n' "$m" "$(cat "model/io/maps/$m.toml")"; done
 } > "$out/generated/model/builtin_maps.inc.tmp"
 mv "$out/generated/model/builtin_maps.inc.tmp" "$out/generated/model/builtin_maps.inc"
 flags+=(-I"$out/generated")
@@ -68,7 +68,7 @@ experiment_srcs=(tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp ex
                  experiments/config/array_tables.cpp
                  experiments/config/trial_mode.cpp
                  experiments/config/sweep.cpp "${models[@]}" "${model[@]}" "${flight[@]}")
-# The calibration problem streams recordings (model/recording_stream.cpp, HDF5 too).
+# The calibration problem streams recordings (model/io/recording_stream.cpp, HDF5 too).
 coefficients_srcs=(tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" "${model[@]}"
                    "${flight[@]}")
 compile_all "${recording_srcs[@]}" "${experiment_srcs[@]}" "${coefficients_srcs[@]}"

@@ -17,21 +17,21 @@ add_executable(gradcomp_model_tests
   model/test_trajectory.cpp
   model/test_simulator_chunks.cpp
   model/test_recording.cpp
-  model/test_recording_stream.cpp
+  model/io/test_recording_stream.cpp
   model/test_tolles_lawson.cpp
-  model/test_mat_file.cpp
-  model/test_hdf5_file.cpp
-  model/test_hdf5_recording.cpp
-  model/test_xyz_file.cpp
-  model/test_csv_table.cpp
-  model/test_column_map.cpp
-  model/test_import_stream.cpp
+  model/io/test_mat_file.cpp
+  model/io/test_hdf5_file.cpp
+  model/io/test_hdf5_recording.cpp
+  model/io/test_xyz_file.cpp
+  model/io/test_csv_table.cpp
+  model/io/test_column_map.cpp
+  model/io/test_import_stream.cpp
   model/test_scalar_magnetometer.cpp
-  model/test_read_recording.cpp
+  model/io/test_read_recording.cpp
   model/test_sensor_errors.cpp
   model/test_suggest.cpp
   model/test_plausibility.cpp
-  model/test_recording_skip.cpp)
+  model/io/test_recording_skip.cpp)
 # matio and HDF5 write the test files the readers read.
 target_link_libraries(gradcomp_model_tests
   PRIVATE gradcomp_model gradcomp_test_support GTest::gtest_main gradcomp_warnings
@@ -99,6 +99,7 @@ add_executable(gradcomp_harness_tests
   experiments/test_metrics.cpp
   experiments/test_calibrate_cli.cpp
   experiments/test_harness.cpp
+  experiments/test_harness_parity.cpp
   experiments/test_shards.cpp
   experiments/test_analysis.cpp
   experiments/test_results.cpp

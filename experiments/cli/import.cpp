@@ -5,10 +5,10 @@
 #include <optional>
 
 #include "experiments/cli/commands.hpp"
-#include "model/column_map.hpp"
+#include "model/io/column_map.hpp"
 #include "model/common.hpp"
-#include "model/flight_import.hpp"
-#include "model/import_stream.hpp"
+#include "model/io/flight_import.hpp"
+#include "model/io/import_stream.hpp"
 
 namespace gradcomp::cli {
 
@@ -63,7 +63,7 @@ Runner AddImport(CLI::App& app) {
     if (dialect.decimal == ';' || dialect.decimal == '\t') throw InputError("--decimal: expected '.' or ','");
     std::optional<FlightFormat> format;
     if (!a->format.empty()) format = FlightFormatFromString(a->format);
-    // A chunk of rows at a time (model/import_stream.hpp): the file's header now, its
+    // A chunk of rows at a time (model/io/import_stream.hpp): the file's header now, its
     // rows as they are mapped and written.
     FlightChunkReader reader(a->file, format, dialect);
     const ColumnTable& table = reader.header();

@@ -19,8 +19,8 @@
 #include "experiments/results/columns.hpp"
 #include "experiments/results/output_guard.hpp"
 #include "experiments/run/trial.hpp"
-#include "model/atomic_file.hpp"
-#include "model/csv_table.hpp"
+#include "model/io/atomic_file.hpp"
+#include "model/io/csv_table.hpp"
 
 namespace gradcomp::cli {
 

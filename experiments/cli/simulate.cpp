@@ -11,7 +11,7 @@
 #include "experiments/run/hull_trial.hpp"
 #include "experiments/run/memory_plan.hpp"
 #include "model/compensation.hpp"
-#include "model/hdf5_recording.hpp"
+#include "model/io/hdf5_recording.hpp"
 #include "model/recording.hpp"
 
 namespace gradcomp::cli {

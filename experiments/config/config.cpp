@@ -11,7 +11,7 @@
 #include "estimators/array_model.hpp"
 #include "experiments/config/array_tables.hpp"
 #include "experiments/config/toml_reader.hpp"
-#include "model/flight_import.hpp"
+#include "model/io/flight_import.hpp"
 #include "model/plausibility.hpp"
 
 namespace gradcomp {

@@ -11,7 +11,7 @@
 #include <utility>
 
 #include "estimators/sensor_model.hpp"
-#include "model/atomic_file.hpp"
+#include "model/io/atomic_file.hpp"
 
 namespace gradcomp {
 

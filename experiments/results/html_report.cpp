@@ -17,7 +17,7 @@
 #include "estimators/estimator.hpp"
 #include "experiments/results/plot_script.hpp"
 #include "experiments/results/tables.hpp"
-#include "model/atomic_file.hpp"
+#include "model/io/atomic_file.hpp"
 #include "model/common.hpp"
 
 namespace gradcomp {

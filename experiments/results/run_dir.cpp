@@ -8,7 +8,7 @@
 #include <unistd.h>
 
 #include "estimators/registry.hpp"
-#include "model/atomic_file.hpp"
+#include "model/io/atomic_file.hpp"
 
 #ifndef GRADCOMP_VERSION
 #define GRADCOMP_VERSION "unknown"

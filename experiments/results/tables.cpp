@@ -11,7 +11,7 @@
 #include "experiments/results/columns.hpp"
 #include "experiments/results/results_db.hpp"
 #include "experiments/results/run_dir.hpp"
-#include "model/atomic_file.hpp"
+#include "model/io/atomic_file.hpp"
 #include "model/common.hpp"
 
 namespace gradcomp {

@@ -8,8 +8,8 @@
 #include "estimators/array_model.hpp"
 #include "estimators/model_uncertainty.hpp"
 #include "estimators/registry.hpp"
-#include "model/atomic_file.hpp"
-#include "model/hdf5_recording.hpp"
+#include "model/io/atomic_file.hpp"
+#include "model/io/hdf5_recording.hpp"
 #include "model/rng.hpp"
 
 namespace gradcomp {

@@ -9,8 +9,8 @@
 #include "experiments/config/config.hpp"
 #include "experiments/usecase/compensate.hpp"
 #include "experiments/usecase/ordered_parts.hpp"
-#include "model/atomic_file.hpp"
-#include "model/hdf5_recording.hpp"
+#include "model/io/atomic_file.hpp"
+#include "model/io/hdf5_recording.hpp"
 
 namespace gradcomp {
 

@@ -18,7 +18,7 @@
 #include "experiments/config/toml_reader.hpp"
 #include "experiments/results/coefficients_io.hpp"
 #include "experiments/usecase/ordered_parts.hpp"
-#include "model/atomic_file.hpp"
+#include "model/io/atomic_file.hpp"
 #include "model/background.hpp"
 #include "model/compensation.hpp"
 

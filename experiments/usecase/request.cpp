@@ -8,8 +8,8 @@
 #include "estimators/sensor_model.hpp"
 #include "experiments/config/config.hpp"
 #include "model/array_geometry.hpp"
-#include "model/flight_import.hpp"
-#include "model/line_reader.hpp"
+#include "model/io/flight_import.hpp"
+#include "model/io/line_reader.hpp"
 
 namespace gradcomp {
 

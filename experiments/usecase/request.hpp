@@ -15,7 +15,7 @@
 #include "model/gradiometer.hpp"
 #include "model/plausibility.hpp"
 #include "model/recording.hpp"
-#include "model/recording_stream.hpp"
+#include "model/io/recording_stream.hpp"
 
 namespace gradcomp {
 

@@ -12,9 +12,9 @@
 
 #include "estimators/problem.hpp"
 #include "fixtures.hpp"
-#include "model/hdf5_recording.hpp"
+#include "model/io/hdf5_recording.hpp"
 #include "model/recording.hpp"
-#include "model/recording_stream.hpp"
+#include "model/io/recording_stream.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {

@@ -12,7 +12,7 @@
 #include "estimators/model_uncertainty.hpp"
 #include "estimators/registry.hpp"
 #include "estimators/tolles_lawson_model.hpp"
-#include "model/mat_file.hpp"
+#include "model/io/mat_file.hpp"
 #include "test_support.hpp"
 #include "tl_fixture.hpp"
 

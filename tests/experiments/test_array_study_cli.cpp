@@ -9,8 +9,8 @@
 #include <sstream>
 
 #include "cli_support.hpp"
-#include "model/csv_table.hpp"
-#include "model/flight_import.hpp"
+#include "model/io/csv_table.hpp"
+#include "model/io/flight_import.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {

@@ -7,7 +7,7 @@
 #include "cli_support.hpp"
 #include "experiments/results/coefficients_io.hpp"
 #include "experiments/config/config.hpp"
-#include "model/recording.hpp"
+#include "model/io/recording_csv.hpp"
 #include "test_support.hpp"
 
 namespace gradcomp {

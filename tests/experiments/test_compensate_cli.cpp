@@ -13,7 +13,7 @@
 #include "cli_support.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/results/coefficients_io.hpp"
-#include "model/hdf5_recording.hpp"
+#include "model/io/hdf5_recording.hpp"
 #include "model/recording.hpp"
 #include "test_support.hpp"
 

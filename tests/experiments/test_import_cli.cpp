@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "cli_support.hpp"
-#include "model/flight_import.hpp"
-#include "model/mat_file.hpp"
+#include "model/io/flight_import.hpp"
+#include "model/io/mat_file.hpp"
 #include "model/recording.hpp"
 #include "model/tolles_lawson.hpp"
 #include "test_support.hpp"
@@ -120,7 +120,7 @@ TEST(ImportCli, PrintMapAndBadInput) {
   std::string out;
   auto r = RunCli(dir.path().string(), "import --print-map sgl", &out);
   ASSERT_EQ(r.status, 0);
-  EXPECT_EQ(out, test::ReadFile(test::kSourceDir + "/model/maps/sgl.toml"));
+  EXPECT_EQ(out, test::ReadFile(test::kSourceDir + "/model/io/maps/sgl.toml"));
   r = RunCli(dir.path().string(), "import " + Quote(test::MagNavData("test_data_TL.mat")) + " --out rec.csv");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "--map magnav-tl|sgl")) << r.err;

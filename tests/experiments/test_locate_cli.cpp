@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "model/gradiometer.hpp"
-#include "model/recording.hpp"
+#include "model/io/recording_csv.hpp"
 #include "model/simulator.hpp"
 #include "cli_support.hpp"
 #include "test_support.hpp"

@@ -10,7 +10,7 @@
 
 #include "cli_support.hpp"
 #include "experiments/config/config.hpp"
-#include "model/recording.hpp"
+#include "model/io/recording_csv.hpp"
 #include "model/rng.hpp"
 #include "test_support.hpp"
 #include "tiny_experiment.hpp"

@@ -8,7 +8,7 @@
 
 #include "model/compensation.hpp"
 #include "model/gradiometer.hpp"
-#include "model/recording.hpp"
+#include "model/io/recording_csv.hpp"
 #include "model/vehicle.hpp"
 #include "cli_support.hpp"
 #include "test_support.hpp"

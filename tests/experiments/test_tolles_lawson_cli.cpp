@@ -10,8 +10,8 @@
 
 #include "cli_support.hpp"
 #include "experiments/results/coefficients_io.hpp"
-#include "model/csv_table.hpp"
-#include "model/mat_file.hpp"
+#include "model/io/csv_table.hpp"
+#include "model/io/mat_file.hpp"
 #include "model/recording.hpp"
 #include "test_support.hpp"
 

@@ -9,8 +9,8 @@
 #include <fmt/format.h>
 
 #include "model/array_simulator.hpp"
-#include "model/flight_import.hpp"
-#include "model/hdf5_recording.hpp"
+#include "model/io/flight_import.hpp"
+#include "model/io/hdf5_recording.hpp"
 #include "model/rng.hpp"
 #include "test_support.hpp"
 

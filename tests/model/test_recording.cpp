@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "model/recording.hpp"
+#include "model/io/recording_csv.hpp"
 #include "model/rng.hpp"
 #include "model/simulator.hpp"
 #include "test_support.hpp"

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <vector>
 
-#include "model/recording.hpp"
+#include "model/io/recording_csv.hpp"
 #include "model/simulator.hpp"
 #include "test_support.hpp"
 

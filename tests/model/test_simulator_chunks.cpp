@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "model/gradiometer.hpp"
-#include "model/recording.hpp"
+#include "model/io/recording_csv.hpp"
 #include "model/rng.hpp"
 #include "model/simulator.hpp"
 #include "model/trajectory.hpp"

@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "model/mat_file.hpp"
+#include "model/io/mat_file.hpp"
 #include "model/rng.hpp"
 #include "model/tolles_lawson.hpp"
 #include "test_support.hpp"
