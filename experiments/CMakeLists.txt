@@ -53,7 +53,7 @@ target_link_libraries(gradcomp_experiments_run
   PUBLIC gradcomp_experiments_results Threads::Threads
   PRIVATE gradcomp_warnings)
 
-# usecase: what a front end asks for (calibrate, compensate, analyze, locate) and the one flow
+# usecase: what a front end asks for (calibrate, compensate, analyze, locate, field) and the one flow
 # that does it, under the command line and the Python module.
 add_library(gradcomp_experiments_usecase
   usecase/request.cpp
@@ -62,7 +62,8 @@ add_library(gradcomp_experiments_usecase
   usecase/compensate.cpp
   usecase/compensate_file.cpp
   usecase/analyze.cpp
-  usecase/locate.cpp)
+  usecase/locate.cpp
+  usecase/field.cpp)
 target_link_libraries(gradcomp_experiments_usecase
   PUBLIC gradcomp_experiments_run Threads::Threads
   PRIVATE gradcomp_warnings)
@@ -84,6 +85,7 @@ add_library(gradcomp_experiments_cli
   cli/arrays.cpp
   cli/estimators.cpp
   cli/rerun.cpp
+  cli/field.cpp
   cli/parse_errors.cpp)
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_usecase CLI11::CLI11

@@ -18,6 +18,7 @@ add_library(gradcomp_model
   tolles_lawson.cpp
   sensor_errors.cpp
   plausibility.cpp
+  wmm.cpp
   io/recording_csv.cpp
   io/recording_stream.cpp
   io/atomic_file.cpp
@@ -51,3 +52,11 @@ endforeach()
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/model/builtin_maps.inc
      CONTENT "${_gradcomp_maps_inc}" @ONLY)
 target_include_directories(gradcomp_model PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+
+# The World Magnetic Model shipped with the project (data/WMM.COF, data/WMM.md): its
+# coefficients embedded, so that every command and the Python module have it.
+set(_gradcomp_wmm ${CMAKE_CURRENT_SOURCE_DIR}/data/WMM.COF)
+file(READ ${_gradcomp_wmm} _wmm_txt)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_gradcomp_wmm})
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/model/builtin_wmm.inc
+     CONTENT "// Generated from model/data/WMM.COF by model/CMakeLists.txt.\nR\"gcwmm(${_wmm_txt})gcwmm\"\n" @ONLY)

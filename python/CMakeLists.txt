@@ -18,7 +18,7 @@ find_package(pybind11 2.6 CONFIG REQUIRED)
 
 # NO_EXTRAS: no link-time optimisation of the module (it links static libraries built
 # without it; LTO would only lengthen the build).
-pybind11_add_module(_gradcomp MODULE NO_EXTRAS module.cpp recording.cpp calibration.cpp run.cpp)
+pybind11_add_module(_gradcomp MODULE NO_EXTRAS module.cpp recording.cpp calibration.cpp run.cpp field.cpp)
 target_link_libraries(_gradcomp PRIVATE gradcomp_experiments_usecase gradcomp_warnings)
 target_compile_definitions(_gradcomp PRIVATE GRADCOMP_VERSION="${PROJECT_VERSION}")
 set(GRADCOMP_PYTHON_PACKAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/gradcomp)

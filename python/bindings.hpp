@@ -57,5 +57,6 @@ std::optional<std::uint64_t> SeedArgument(const py::object& seed, const char* wh
 void BindRecording(py::module_& m);    // recording.cpp: Recording, read_recording, simulate
 void BindCalibration(py::module_& m);  // calibration.cpp: calibrate, compensate, analyze, lists
 void BindRun(py::module_& m);          // run.cpp: the run handle behind gradcomp.run
+void BindField(py::module_& m);        // field.cpp: the World Magnetic Model behind gradcomp.field
 
 }  // namespace gradcomp::python

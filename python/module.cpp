@@ -57,4 +57,5 @@ PYBIND11_MODULE(_gradcomp, m) {
   gradcomp::python::BindRecording(m);
   gradcomp::python::BindCalibration(m);
   gradcomp::python::BindRun(m);
+  gradcomp::python::BindField(m);
 }

@@ -31,6 +31,7 @@ add_executable(gradcomp_model_tests
   model/test_sensor_errors.cpp
   model/test_suggest.cpp
   model/test_plausibility.cpp
+  model/test_wmm.cpp
   model/io/test_recording_skip.cpp)
 # matio and HDF5 write the test files the readers read.
 target_link_libraries(gradcomp_model_tests
@@ -59,7 +60,8 @@ add_executable(gradcomp_experiments_tests
   experiments/test_streaming_cli.cpp
   experiments/test_experiment_checks.cpp
   experiments/test_units_and_rows_cli.cpp
-  experiments/test_prior_cli.cpp)
+  experiments/test_prior_cli.cpp
+  experiments/test_field_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE

@@ -40,6 +40,7 @@ Runner AddTable(CLI::App& app);
 Runner AddReport(CLI::App& app);
 Runner AddImport(CLI::App& app);
 Runner AddRerun(CLI::App& app);
+Runner AddField(CLI::App& app);
 
 // The message of a command-line parse error: an unknown command or option is named
 // with the nearest valid one ("did you mean"), otherwise CLI11's message; both with

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   runners.push_back(gradcomp::cli::AddLocate(app));
   runners.push_back(gradcomp::cli::AddImport(app));
   runners.push_back(gradcomp::cli::AddAnalyze(app));
+  runners.push_back(gradcomp::cli::AddField(app));
   runners.push_back(gradcomp::cli::AddRun(app));
   runners.push_back(gradcomp::cli::AddRerun(app));
   runners.push_back(gradcomp::cli::AddMerge(app));

@@ -15,14 +15,16 @@ namespace gradcomp {
 
 OptionNames OptionNames::CommandLine() {
   return {"--array", "--mode", "--first", "--samples", "--sigma", "--prior", "--intensity-nT", "--set", "--rank-tol",
-          "a TOML file with an [array] table (an experiment file works)", ""};
+          "a TOML file with an [array] table (an experiment file works)", "",
+          "--lat", "--lon", "--height-km", "--date"};
 }
 
 OptionNames OptionNames::Python() {
   return {"array=", "mode=", "first=", "samples=", "sigma_nT", "prior=", "intensity_nT=", "settings=", "rank_tol",
           "a TOML file with an [array] table or the (4, 3) sensor positions in m (a simulated recording, or a file "
           "with an '# array positions_m' comment, brings its own)",
-          "read_recording(path, min_sensors={})"};
+          "read_recording(path, min_sensors={})",
+          "lat=", "lon=", "height_km=", "date="};
 }
 
 std::string OptionNames::Spell(const std::string& option, const std::string& value) {

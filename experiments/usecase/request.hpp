@@ -25,6 +25,7 @@ struct OptionNames {
   std::string array, mode, first, samples, sigma, prior, intensity, settings, rank_tol;
   std::string array_forms;   // what an array may be given as
   std::string more_sensors;  // how to read more sensors of a file ({} the count); empty: automatic
+  std::string latitude, longitude, height, date;  // the field use case's point
   static OptionNames CommandLine();
   static OptionNames Python();
   // An option with its value as the front end writes it ("--first 5", "first=5"), and

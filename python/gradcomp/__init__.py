@@ -33,7 +33,7 @@ from ._gradcomp import Calibration, InputError, Recording, __version__
 
 __all__ = [
     "Calibration", "Compensation", "InputError", "Recording", "Run", "ScalarCompensation", "SolveError",
-    "__version__", "analyze", "calibrate", "compensate", "estimators", "import_file", "models", "plan",
+    "__version__", "analyze", "calibrate", "compensate", "estimators", "field", "import_file", "models", "plan",
     "read_coefficients", "read_recording", "read_results", "recording", "run", "simulate",
 ]
 
@@ -371,6 +371,45 @@ def analyze(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike
                                    rank_tol, intensity_nT, _path(prior) if prior is not None else "")
     _warn(said)
     return json.loads(out)
+
+
+def field(lat: Any, lon: Any, height_km: Any, date: Any, *, cof: str | os.PathLike | None = None) -> dict:
+    """The Earth's main field from the World Magnetic Model 2025, as ``gradcomp field``
+    computes it (the same use case).
+
+    Args:
+        lat, lon: geodetic latitude and longitude in degrees (WGS-84; north, east positive).
+        height_km: height above the WGS-84 ellipsoid in km (-1 to 850).
+        date: decimal year (e.g. 2026.5), within the model's five years.
+        cof: a COF coefficient file in place of the built-in WMM2025.
+
+    Numbers or arrays, broadcast together (numpy's rules).
+
+    Returns:
+        A dict of the positions (``lat``, ``lon``, ``height_km``, ``date``) and the
+        elements ``x_nT``, ``y_nT``, ``z_nT`` (north, east, down), ``h_nT``, ``f_nT``,
+        ``inclination_deg``, ``declination_deg`` and their secular variation
+        (``xdot_nT_yr`` .. ``decdot_deg_yr``): floats for numbers, arrays of the broadcast
+        shape for arrays.
+    """
+    names = ("lat", "lon", "height_km", "date")
+    values = []
+    for name, v in zip(names, (lat, lon, height_km, date)):
+        try:
+            values.append(np.asarray(v, dtype=np.float64))
+        except (TypeError, ValueError):
+            raise InputError(f"field: {name}=: expected numbers, got {v!r}") from None
+    try:
+        arrays = np.broadcast_arrays(*values)
+    except ValueError:
+        raise InputError("field: lat, lon, height_km and date have shapes that do not broadcast: "
+                         + ", ".join(f"{n}={a.shape}" for n, a in zip(names, values))) from None
+    shape = arrays[0].shape
+    out = _gradcomp._field(*(np.ascontiguousarray(a).reshape(-1) for a in arrays),
+                           _path(cof) if cof is not None else "")
+    if shape == ():
+        return {k: float(v[0]) for k, v in out.items()}
+    return {k: v.reshape(shape) for k, v in out.items()}
 
 
 def estimators() -> list[dict]:

@@ -200,6 +200,8 @@ def analyze(data: _Data, *, mode: str | None = None, array: _Path | npt.ArrayLik
             rank_tol: float | None = None, intensity_nT: float | None = None,
             prior: _Path | None = None) -> dict[str, Any]:
     """gradcomp analyze --json as a dict."""
+def field(lat: npt.ArrayLike, lon: npt.ArrayLike, height_km: npt.ArrayLike, date: npt.ArrayLike, *,
+          cof: _Path | None = None) -> dict[str, Any]: ...
 def estimators() -> list[dict[str, Any]]:
     """The estimators."""
 def models() -> list[dict[str, Any]]:
