@@ -360,11 +360,19 @@ ColumnPlan PlanColumnMap(const ColumnTable& table, const ColumnMap& map, const I
   return plan;
 }
 
+void RefuseTextInUsedColumns(const ColumnTable& table, const ColumnPlan& plan) {
+  if (table.text_fields.empty()) return;
+  for (const ColumnPlan::Use& u : plan.uses) table.RefuseText(u.index);
+  if (plan.time_index) table.RefuseText(*plan.time_index);
+  if (plan.line_index) table.RefuseText(*plan.line_index);
+}
+
 ImportedTable ApplyColumnMap(const ColumnTable& table, const ColumnMap& map, const ImportOptions& opt) {
   const std::string& file = table.source;
   std::vector<std::size_t> lengths;
   for (const auto& c : table.columns) lengths.push_back(c.size());
   const ColumnPlan plan = PlanColumnMap(table, map, opt, lengths);
+  RefuseTextInUsedColumns(table, plan);
   const std::size_t n = plan.rows;
   const auto& uses = plan.uses;
   std::vector<std::size_t> rows;

@@ -97,6 +97,9 @@ struct ColumnPlan {
   std::vector<std::string> names;  // the output columns: t (when has_t), then the uses
   std::string attitude_error;      // roll, pitch, yaw named in part (empty: fine)
 };
+// InputError for text in a column the plan reads (ColumnTable::text_fields): the
+// columns it maps, its time column and its line column; other columns may hold text.
+void RefuseTextInUsedColumns(const ColumnTable& table, const ColumnPlan& plan);
 // lengths[c]: rows of table column c; empty when the columns are of one length (text).
 ColumnPlan PlanColumnMap(const ColumnTable& table, const ColumnMap& map, const ImportOptions& opt,
                          const std::vector<std::size_t>& lengths);

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "model/common.hpp"
+
 namespace gradcomp {
 
 struct ColumnTable {
@@ -22,6 +24,11 @@ struct ColumnTable {
   std::vector<std::vector<double>> columns;
   // Text line of each row (text formats), for messages; empty for binary formats.
   std::vector<std::size_t> line_of_row;
+  // Columns holding text somewhere (a note, a label), by column index: the message that
+  // names the first such field (file, line, column, what it found). Their values there
+  // are NaN. A column that is read (Numeric, RefuseText) is refused then; a column
+  // no one reads is no error.
+  std::map<std::size_t, std::string> text_fields;
   // Scalars found beside the columns (a .mat file's fs, an HDF5 file's dt, ...).
   std::map<std::string, double> scalars;
   // Numeric matrices (more than one row and column), column-major, by name.
@@ -35,6 +42,16 @@ struct ColumnTable {
   // so that a mapping naming one can say what it found.
   std::map<std::string, std::string> others;
 
+  // InputError with the message of column c's first text field, if it has one.
+  void RefuseText(std::size_t c) const {
+    const auto it = text_fields.find(c);
+    if (it != text_fields.end()) throw InputError(it->second);
+  }
+  // Column c's numbers (RefuseText first).
+  const std::vector<double>& Numeric(std::size_t c) const {
+    RefuseText(c);
+    return columns[c];
+  }
   // Index of a column by exact name.
   std::optional<std::size_t> Find(const std::string& name) const {
     for (std::size_t c = 0; c < names.size(); ++c)

@@ -218,12 +218,16 @@ void CsvTableReader::ParseRow(std::size_t line_no, std::string_view l, ColumnTab
       const char* b = s.data();
       if (*b == '+') ++b;
       const auto res = std::from_chars(b, s.data() + s.size(), v);
-      if (res.ec != std::errc() || res.ptr != s.data() + s.size() || !std::isfinite(v))
-        throw InputError(fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'{}", source, line_no,
-                                     c + 1, names_[c], f[c],
-                                     d.decimal == '.' && f[c].find(',') != std::string::npos
-                                         ? " (a decimal comma? read with --decimal ',')"
-                                         : ""));
+      if (res.ec != std::errc() || res.ptr != s.data() + s.size() || !std::isfinite(v)) {
+        // Text: an error where the column is read (ColumnTable::text_fields), not here.
+        v = std::numeric_limits<double>::quiet_NaN();
+        if (!t.text_fields.count(c))
+          t.text_fields[c] = fmt::format("{}: line {}, column {} ({}): expected a number, got '{}'{}", source, line_no,
+                                         c + 1, names_[c], f[c],
+                                         d.decimal == '.' && f[c].find(',') != std::string::npos
+                                             ? " (a decimal comma? read with --decimal ',')"
+                                             : "");
+      }
     }
     t.columns[c].push_back(v);
   }
@@ -235,6 +239,7 @@ bool CsvTableReader::Next(ColumnTable& chunk, std::size_t max_rows) {
   chunk.names = names_;
   chunk.columns.assign(names_.size(), {});
   chunk.line_of_row.clear();
+  chunk.text_fields.clear();
   if (has_pending_) {
     has_pending_ = false;
     ParseRow(pending_no_, pending_, chunk);

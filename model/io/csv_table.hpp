@@ -33,10 +33,12 @@ CsvDialect DetectCsvDialect(std::string_view header, std::string_view first_data
 std::vector<std::string> SplitCsvLine(std::string_view line, char separator, const std::string& source,
                                       std::size_t line_no);
 
-// Every column is numeric; an empty field, "nan" or "NA" is missing (NaN) and left to
-// the mapping to report when it uses that column. Throws InputError naming file, line
-// and column for text that is not a number, a row with more or fewer fields than the
-// header, an empty or duplicated header name, or no data.
+// Columns of numbers; an empty field, "nan" or "NA" is missing (NaN) and left to the
+// mapping to report when it uses that column. Text that is not a number is NaN too,
+// and recorded (ColumnTable::text_fields: file, line and column) for whoever reads that
+// column to refuse; a text column no one reads (a note, a label) is no error. Throws
+// InputError naming file and line for a row with more or fewer fields than the header,
+// an empty or duplicated header name, or no data.
 ColumnTable ReadCsvTable(const std::string& path, const CsvDialect& dialect = {});
 // The file a chunk of rows at a time (flight_source.hpp).
 std::unique_ptr<FlightSource> OpenCsvSource(const std::string& path, const CsvDialect& dialect, std::size_t chunk_rows);

@@ -74,6 +74,7 @@ void WalkSteps(const FlightChunkReader& like, const ColumnPlan& p, const ImportO
   std::size_t first = 0, kept = 0;
   double prev = 0;
   while (reader.Next(chunk, first)) {
+    RefuseTextInUsedColumns(chunk, p);
     const std::size_t n =
         chunk.line_of_row.empty() ? chunk.columns[p.uses[0].index].size() : chunk.line_of_row.size();
     for (std::size_t i = 0; i < n; ++i) {
@@ -125,6 +126,7 @@ class ChunkMapper {
   void Map(const ColumnTable& chunk, std::size_t first_row, std::vector<std::vector<double>>& out) {
     const ColumnPlan& p = plan_;
     const std::string& file = header_.source;
+    RefuseTextInUsedColumns(chunk, p);
     out.assign(p.names.size(), {});
     const std::size_t n = chunk.line_of_row.empty() ? (p.uses.empty() ? 0 : chunk.columns[p.uses[0].index].size())
                                                     : chunk.line_of_row.size();

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fmt/format.h>
 #include <string>
 #include <vector>
@@ -165,14 +166,37 @@ TEST(ImportCli, FileOfMoreRowsThanAChunkStreamsAndALateBadRowLeavesNothing) {
   EXPECT_TRUE(Contains(r.err, "bad.csv: line 69002, column 3 (b1y): expected a number, got '?69000'")) << r.err;
   r = RunCli(dir.path().string(), "import bad.csv --out bad.h5");
   EXPECT_EQ(r.status, 2);
-  // The same file under other names: the bad row is still reported first, as when
-  // the file was read whole before the names were looked at.
+  // The same file under other names, mapped: the bad row of a mapped column is
+  // reported, in its chunk.
   text.replace(0, text.find('\n'), "t,X,Y,Z");
   test::WriteFile(dir.File("named.csv"), text);
-  r = RunCli(dir.path().string(), "import named.csv --out named.out.csv");
+  test::WriteFile(dir.File("xyz.toml"), "[time]\ncolumn = \"t\"\n[columns]\nb1x = \"X\"\nb1y = \"Y\"\nb1z = \"Z\"\n");
+  r = RunCli(dir.path().string(), "import named.csv --map xyz.toml --out named.out.csv");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(Contains(r.err, "named.csv: line 69002, column 3 (Y): expected a number")) << r.err;
-  EXPECT_EQ(dir.Entries(), (std::vector<std::string>{"bad.csv", "in.csv", "named.csv", "rec.csv"}));
+  EXPECT_EQ(dir.Entries(), (std::vector<std::string>{"bad.csv", "in.csv", "named.csv", "rec.csv", "xyz.toml"}));
+}
+
+// A text column the mapping does not use (a note, a segment label) is no error; the
+// same text in a mapped column is, naming its line and column.
+TEST(ImportCli, TextInAColumnTheMappingDoesNotUseIsNoError) {
+  TempDir dir;
+  test::WriteFile(dir.File("flight.csv"), "time,note,X,Y,Z\n0,seg1,1,2,3\n0.1,seg1,4,5,6\n0.2,seg2,7,8,9\n");
+  test::WriteFile(dir.File("map.toml"), "[time]\ncolumn = \"time\"\n[columns]\nb1x = \"X\"\nb1y = \"Y\"\nb1z = \"Z\"\n");
+  auto r = RunCli(dir.path().string(), "import flight.csv --map map.toml --out rec.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Recording rec = ReadRecordingCsv(dir.File("rec.csv"), [] {
+    ReadOptions o;
+    o.min_sensors = 1;
+    return o;
+  }());
+  ASSERT_EQ(rec.rows, 3u);
+  EXPECT_EQ(rec.B(2, 0), Vec3(7, 8, 9));
+  test::WriteFile(dir.File("text.toml"), "[time]\ncolumn = \"time\"\n[columns]\nb1x = \"note\"\nb1y = \"Y\"\nb1z = \"Z\"\n");
+  r = RunCli(dir.path().string(), "import flight.csv --map text.toml --out text.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(Contains(r.err, "flight.csv: line 2, column 2 (note): expected a number, got 'seg1'")) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("text.csv")));
 }
 
 }  // namespace

@@ -64,10 +64,22 @@ TEST(CsvTable, ExplicitDialectReadsWhatDetectionRefuses) {
   EXPECT_EQ(u.columns[1][0], 2.5);
 }
 
+// Text in a column is refused where the column is read, naming its first such field;
+// a column no one reads may hold text (a note, a segment label).
+TEST(CsvTable, TextIsAnErrorOnlyInAColumnThatIsRead) {
+  const ColumnTable t = ParseCsvTable("t,note,b1x\n1,seg1,2\n2,seg1,3\n3,seg2,abc\n", "bad.csv");
+  ASSERT_EQ(t.columns.size(), 3u);
+  EXPECT_EQ(t.Numeric(0), (std::vector<double>{1, 2, 3}));
+  std::string m = InputErrorMessage([&] { t.Numeric(1); });
+  EXPECT_TRUE(Contains(m, "bad.csv: line 2, column 2 (note): expected a number, got 'seg1'")) << m;
+  m = InputErrorMessage([&] { t.Numeric(2); });
+  EXPECT_TRUE(Contains(m, "bad.csv: line 4, column 3 (b1x): expected a number, got 'abc'")) << m;
+  EXPECT_TRUE(std::isnan(t.columns[2][2]));
+  EXPECT_EQ(t.columns[2][1], 3.0);
+}
+
 TEST(CsvTable, BadInputNamesLineAndColumn) {
-  std::string m = InputErrorMessage([] { ParseCsvTable("t,b1x\n1,abc\n", "bad.csv"); });
-  EXPECT_TRUE(Contains(m, "bad.csv: line 2, column 2 (b1x)")) << m;
-  m = InputErrorMessage([] { ParseCsvTable("t,b1x\n1,2,3\n", "long.csv"); });
+  std::string m = InputErrorMessage([] { ParseCsvTable("t,b1x\n1,2,3\n", "long.csv"); });
   EXPECT_TRUE(Contains(m, "line 2: 3 fields, expected 2")) << m;
   m = InputErrorMessage([] { ParseCsvTable("t,,b1x\n1,2,3\n", "empty.csv"); });
   EXPECT_TRUE(Contains(m, "empty column name")) << m;
