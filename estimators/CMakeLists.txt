@@ -13,6 +13,7 @@ add_library(gradcomp_estimators
   setting_table.cpp
   registry.cpp
   lls.cpp
+  streaming_qr.cpp
   uncertainty.cpp
   array_identifiability.cpp
   array_model.cpp

@@ -1,5 +1,7 @@
 #include "estimators/calibration_model.hpp"
 
+#include "estimators/streaming_qr.hpp"
+
 #include "model/suggest.hpp"
 
 #include <algorithm>
@@ -265,6 +267,9 @@ void ModelProblem::BuildOwnRows(const Recording& rec, std::size_t first, std::si
   syy_ = r.y.squaredNorm();
   h_ = r.a.transpose() * r.a;
   g_ = -(r.a.transpose() * r.y);
+  StreamingQr qr(core_dimension());
+  qr.AddRows(r.a, r.y);
+  factor_ = qr.R();
 }
 
 const CalibrationProblem& ModelProblem::linear() const {
@@ -287,12 +292,16 @@ void ModelProblem::AccumulateDense() {
   Eigen::VectorXd r(n);
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> j(n, c);
   syy_ = 0;
+  // The same rows into the factor of [J | -y], y = -r(0).
+  StreamingQr qr(c);
   for (std::size_t s = 0; s < samples(); ++s) {
     model_->CoreResiduals(*this, s, z0.data(), r.data(), j.data());
     h_.noalias() += j.transpose() * j;
     g_.noalias() += j.transpose() * r;
     syy_ += r.squaredNorm();
+    for (int i = 0; i < n; ++i) qr.AddRow(j.row(i).data(), -r[i]);
   }
+  factor_ = qr.R();
 }
 
 double ModelProblem::Objective(const double* x) const {
@@ -332,6 +341,20 @@ double ModelProblem::DataObjectiveAndGradient(const double* x, double* grad) con
   }
   if (model_->CoreIsCoefficients()) {
     f = linear_->ObjectiveAndGradientInternal(z, gzp);
+  } else if (rows_) {
+    // A model with its own rows: F = |R11 z + r12|^2 + rho^2 from the factor of
+    // [A | -y] (CoreFactor), without the cancellation of |y|^2 + 2 z^T g + z^T H z,
+    // whose terms are each about |y|^2 (a scalar magnetometer's 5e4 nT per row) while
+    // F is nT^2: that form rounds F to about 1e-16 |y|^2.
+    const Eigen::Map<const Eigen::VectorXd> zv(z, c);
+    const auto r11 = factor_.topLeftCorner(c, c).triangularView<Eigen::Upper>();
+    Eigen::VectorXd e = r11 * zv;
+    e += factor_.col(c).head(c);
+    f = e.squaredNorm() + factor_(c, c) * factor_(c, c);
+    if (gzp) {
+      Eigen::VectorXd rte = r11.transpose() * e;
+      Eigen::Map<Eigen::VectorXd>(gzp, c) = 2.0 * rte;
+    }
   } else {
     const Eigen::Map<const Eigen::VectorXd> zv(z, c);
     const Eigen::VectorXd hz = h_ * zv;

@@ -112,6 +112,14 @@ class CalibrationModel {
   // layout preset of N sensors), so the commands' --array and --mode are refused for it
   // and the experiment harness (four sensors of the seed's vehicle) does not run it.
   virtual bool CarriesArray() const { return false; }
+  // Whether lls and the rank analysis take the design with its columns equilibrated
+  // (rank and minimum norm in |D x|, D the columns' norms) rather than in the internal
+  // coordinates. True where those coordinates are the parameters' nominal scales and
+  // the data decide the columns' sizes (Tolles-Lawson: its terms differ by orders of
+  // magnitude from flight to flight); false for the gradiometer's models, scaled to
+  // O(1) by design, whose minimum-norm member of a rank-deficient mode's solutions is
+  // the one the analysis (achievable compensation, the bound) refers to.
+  virtual bool EquilibratesItsDesign() const { return false; }
   // The optional recording columns the model reads in mode m (a mask of
   // model/recording.hpp's ColumnGroup), so that a command ignores the others (a 'nan'
   // in a column nobody reads is no error). Default: gref_* in the reference mode, and
@@ -282,6 +290,11 @@ class ModelProblem {
   Eigen::MatrixXd Hessian(const double* x) const;
   // The core's constant Hessian 2 H (core_dimension^2).
   Eigen::MatrixXd CoreHessian() const;
+  // The upper-triangular factor R ((core_dimension + 1)^2) of the core's augmented
+  // design [J | -y] (F(z) = |J z - y|^2 = |R [z; 1]|^2, streaming_qr.hpp), accumulated
+  // from the same rows as the dense statistics, for a backward-stable solve; empty
+  // for the coefficients model (its statistics are Kronecker-structured, problem.hpp).
+  const Eigen::MatrixXd& CoreFactor() const { return factor_; }
 
   // --- Per-sample path. ---
   // Residuals r (n) at internal x; jac (n x d, row-major) if not null. The data's only:
@@ -311,6 +324,7 @@ class ModelProblem {
   // Dense core statistics: F(z) = syy + 2 z^T g + z^T H z (only when !CoreIsCoefficients).
   Eigen::MatrixXd h_;
   Eigen::VectorXd g_;
+  Eigen::MatrixXd factor_;  // CoreFactor()
   std::shared_ptr<const PriorTerm> prior_;
 };
 

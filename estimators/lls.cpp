@@ -4,7 +4,9 @@
 #include <fmt/format.h>
 
 #include "estimators/pseudo_inverse.hpp"
+#include "estimators/prior.hpp"
 #include "estimators/registry.hpp"
+#include "estimators/streaming_qr.hpp"
 
 namespace gradcomp {
 
@@ -31,7 +33,9 @@ const SettingTable& ClosedFormSettingTable() {
   static const SettingTable table = {
       {"rank_tol", SettingType::kNumber, "1e-7", "(0, 1)",
        "relative singular-value tolerance: singular values below rank_tol times the largest count as zero "
-       "(the numerical rank reported, the minimum-norm solution along the rest)"},
+       "(the numerical rank reported, the minimum-norm solution along the rest); for the coefficients model those "
+       "of its 4x4 Gram and the mode's map, for the other affine models those of a QR of the rows (tolles-lawson: "
+       "with equilibrated columns, minimum |D x|, D the columns' norms)"},
       {"ridge", SettingType::kNumber, "0", ">= 0",
        "ridge lambda: minimise F + lambda |p|^2, p the model's parameters in their physical units "
        "(MagNav.jl's lambda for tolles-lawson; with lambda > 0 the coefficients are solved through the "
@@ -91,9 +95,54 @@ LlsSolution SolveKroneckerMinNorm(const Eigen::Matrix4d& phi, const Eigen::Matri
   return s;
 }
 
+namespace {
+
+// An affine model with a core factor (calibration_model.hpp, CoreFactor): min F
+// (+ ridge |T x|^2, + the prior's term) by an orthogonal factorisation of the data's
+// R with the prior's and the ridge's rows appended, never the normal equations (whose
+// rounding costs eps cond^2: see streaming_qr.hpp). The rank counts the design's
+// singular values above rank_tol times the largest, a rank-deficient problem gets the
+// minimiser of smallest norm: both with equilibrated columns (|D x|, D the columns'
+// norms) for a model that says so (EquilibratesItsDesign), else in internal coordinates.
+GenericLlsResult SolveAffineByQr(const ModelProblem& p, double rank_tol, double ridge) {
+  const int d = p.dimension();
+  const Eigen::MatrixXd& r = p.CoreFactor();
+  StreamingQr qr(d);
+  // R's rows are rows of [J | -y] of a problem with the same F.
+  qr.AddRows(r.leftCols(d), -r.col(d));
+  if (const PriorTerm* prior = p.prior()) {  // rows U (x - x0): J = U, y = U x0
+    const int k = prior->rank();
+    Eigen::VectorXd r0(k);
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> u(k, d);
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(d);
+    prior->Residuals(zero.data(), r0.data(), u.data());
+    qr.AddRows(u, -r0);
+  }
+  if (ridge > 0) {  // lambda |p|^2 with p = T x (FromInternal is linear)
+    Eigen::MatrixXd t(d, d);
+    for (int i = 0; i < d; ++i) t.col(i) = p.FromInternal(Eigen::VectorXd::Unit(d, i));
+    qr.AppendRidge(t, ridge);
+  }
+  // Equilibrated columns or internal coordinates, as the model declares.
+  const bool equilibrate = p.model().EquilibratesItsDesign();
+  const QrSolution s = qr.Solve(rank_tol, equilibrate ? ColumnScaling::kEquilibrate : ColumnScaling::kNone);
+  GenericLlsResult out;
+  out.x = s.x;
+  out.rank = s.rank;
+  out.iterations = 1;
+  out.message = fmt::format("QR of the design{}, {} unknowns, rank {}, condition number {:.3g}",
+                            equilibrate ? " (columns equilibrated)" : "", d, s.rank, s.condition_number);
+  if (ridge > 0) out.message += fmt::format(", ridge {:g}", ridge);
+  if (p.prior() != nullptr) out.message += fmt::format(", with the prior ({} directions)", p.prior()->rank());
+  return out;
+}
+
+}  // namespace
+
 GenericLlsResult SolveModelLeastSquares(const ModelProblem& p, double rank_tol, long long max_iterations,
                                         double ridge) {
   const int d = p.dimension();
+  if (p.affine() && p.CoreFactor().rows() == d + 1) return SolveAffineByQr(p, rank_tol, ridge);
   GenericLlsResult out;
   out.x = Eigen::VectorXd::Zero(d);
   const double eig_tol = rank_tol * rank_tol;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
+#include <Eigen/QR>
 
 #include "estimators/pseudo_inverse.hpp"
 #include "estimators/uncertainty.hpp"
@@ -35,6 +36,31 @@ Eigen::MatrixXd Information(const ModelProblem& p, const Eigen::VectorXd& x, con
   return 0.5 * (info + info.transpose());
 }
 
+// The rank of a symmetric information matrix as lls decides it for a model that
+// equilibrates its design (CalibrationModel::EquilibratesItsDesign): on the matrix with its columns equilibrated,
+// M_s = D^-1 M D^-1 with D = sqrt(diag M), so that the rank does not depend on the
+// units of the internal coordinates. The eigenvalues are M_s's; the null directions
+// (eigenvectors not kept) are D^-1 times M_s's, normalised; the projector is the
+// orthogonal one onto their complement in the caller's coordinates.
+DynamicPseudoInverse EquilibratedDecomposition(const Eigen::MatrixXd& m, double eig_tol) {
+  const Eigen::Index n = m.rows();
+  Eigen::VectorXd dinv(n);
+  for (Eigen::Index i = 0; i < n; ++i) dinv[i] = m(i, i) > 0 ? 1.0 / std::sqrt(m(i, i)) : 1.0;
+  DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(dinv.asDiagonal() * m * dinv.asDiagonal(), eig_tol);
+  const Eigen::Index k = n - e.rank;
+  Eigen::MatrixXd null(n, k);
+  for (Eigen::Index i = 0, c = 0; i < n; ++i)
+    if (e.kept[i] == 0) null.col(c++) = dinv.asDiagonal() * e.eigenvectors.col(i);
+  // An orthonormal basis of those directions (they are no longer orthogonal).
+  const Eigen::MatrixXd q = k > 0 ? Eigen::MatrixXd(Eigen::HouseholderQR<Eigen::MatrixXd>(null).householderQ() *
+                                                    Eigen::MatrixXd::Identity(n, k))
+                                  : Eigen::MatrixXd(n, 0);
+  for (Eigen::Index i = 0, c = 0; i < n; ++i)
+    if (e.kept[i] == 0) e.eigenvectors.col(i) = q.col(c++);
+  e.projector = Eigen::MatrixXd::Identity(n, n) - q * q.transpose();
+  return e;
+}
+
 }  // namespace
 
 ModelIdentifiability AnalyzeModelIdentifiability(const ModelProblem& p, const Eigen::VectorXd& x, double rank_tol) {
@@ -42,10 +68,14 @@ ModelIdentifiability AnalyzeModelIdentifiability(const ModelProblem& p, const Ei
   id.rank_tol = rank_tol;
   id.dimension = p.dimension();
   const Eigen::MatrixXd data = Information(p, x, nullptr);
-  const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(
-      p.prior() != nullptr ? Eigen::MatrixXd(data + p.prior()->lambda()) : data, rank_tol * rank_tol);
+  // The rank as lls decides it: on equilibrated columns where the model says so.
+  const auto decompose = [&](const Eigen::MatrixXd& m) {
+    return p.model().EquilibratesItsDesign() ? EquilibratedDecomposition(m, rank_tol * rank_tol)
+                                             : PseudoInverseOfSymmetricDynamic(m, rank_tol * rank_tol);
+  };
+  const DynamicPseudoInverse e = decompose(p.prior() != nullptr ? Eigen::MatrixXd(data + p.prior()->lambda()) : data);
   id.rank = e.rank;
-  id.data_rank = p.prior() != nullptr ? PseudoInverseOfSymmetricDynamic(data, rank_tol * rank_tol).rank : e.rank;
+  id.data_rank = p.prior() != nullptr ? decompose(data).rank : e.rank;
   id.projector = e.projector;
   for (int i = 0; i < id.dimension; ++i) id.singular_values.push_back(std::sqrt(std::max(0.0, e.eigenvalues[i])));
   std::sort(id.singular_values.begin(), id.singular_values.end(), std::greater<>());

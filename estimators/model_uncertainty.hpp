@@ -26,7 +26,9 @@ struct ModelIdentifiability {
   int dimension = 0;
   int rank = 0;       // with the prior, when the problem has one
   int data_rank = 0;  // of the data alone (rank when there is no prior)
-  std::vector<double> singular_values;  // of the scaled design J (with the prior: of J^T J + Lambda), descending
+  // Of the scaled design J (with the prior: of J^T J + Lambda), descending; for a model
+  // that equilibrates its design, of the design with equilibrated columns (as lls).
+  std::vector<double> singular_values;
   double condition = 0;                 // largest / smallest counted singular value
   Eigen::MatrixXd null_space;           // internal coordinates, orthonormal columns
   Eigen::MatrixXd projector;            // onto the identifiable subspace (internal)

@@ -69,6 +69,7 @@ class TollesLawsonModelImpl final : public CalibrationModel {
   const std::vector<ModelParameter>& Parameters() const override { return parameters_; }
   bool Affine() const override { return true; }
   bool CoreIsCoefficients() const override { return false; }
+  bool EquilibratesItsDesign() const override { return true; }
   int CoreDimension() const override { return static_cast<int>(parameters_.size()); }
   bool UsesGradiometer() const override { return false; }
   int SensorsNeeded() const override { return 1; }

@@ -21,7 +21,7 @@ model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
         estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp estimators/statistics_kernel.cpp
         estimators/sensor_model.cpp estimators/prior.cpp estimators/array_model.cpp estimators/array_identifiability.cpp
-        estimators/setting_table.cpp)
+        estimators/setting_table.cpp estimators/streaming_qr.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
 flight=(model/io/flight_import.cpp model/io/column_map.cpp model/io/hdf5_file.cpp model/io/hdf5_recording.cpp model/io/recording_stream.cpp model/io/mat_file.cpp model/io/xyz_file.cpp)
 read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5)"

@@ -76,6 +76,7 @@ add_executable(gradcomp_estimators_tests
   estimators/test_streaming_statistics.cpp
   estimators/test_statistics_kernel.cpp
   estimators/test_lls.cpp
+  estimators/test_streaming_qr.cpp
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp
   estimators/test_array_identifiability.cpp

@@ -4,6 +4,8 @@
 // flight data through lls with the peer's ridge, settings and bad input.
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
+
 #include <cmath>
 #include <cstdio>
 #include <fmt/format.h>
@@ -51,7 +53,7 @@ struct Columns {
   }
 };
 
-EstimatorSummary SolveLls(const ModelProblem& p, double ridge = 0) {
+EstimatorSummary SolveTlLls(const ModelProblem& p, double ridge = 0) {
   EstimatorOptions o;
   o.bounds = Bounds::None();
   if (ridge > 0) o.settings.Set("ridge", fmt::format("{}", ridge));
@@ -83,7 +85,7 @@ TEST(TollesLawsonModel, RecoversKnownCoefficientsAndItsStatisticsAreTheRows) {
   EXPECT_GT(p.rows().condition_number, 1.0);
   EXPECT_LT(p.rows().condition_number, 1e6);
   EXPECT_TRUE(p.rows().warning.empty()) << p.rows().warning;
-  const EstimatorSummary s = SolveLls(p);
+  const EstimatorSummary s = SolveTlLls(p);
   ASSERT_EQ(s.status, SolveStatus::kConverged) << s.BriefReport();
   EXPECT_LT(test::RelErr(s.parameters, d.truth), 1e-7) << s.parameters.transpose();
   EXPECT_LT(s.objective, 1e-12 * p.ZeroObjective());
@@ -131,11 +133,11 @@ TEST(TollesLawsonModel, RidgeIsMagNavsLambdaOnTheCoefficientsInNanotesla) {
   for (double lambda : {0.0, 1e-4, 1e-2}) {
     fo.ridge = lambda;
     const TlFit core = FitTollesLawson(col.bx, col.by, col.bz, col.f, fo);
-    const EstimatorSummary s = SolveLls(p, lambda);
+    const EstimatorSummary s = SolveTlLls(p, lambda);
     EXPECT_LT(test::RelErr(s.parameters, core.coef), 1e-7) << "lambda " << lambda;
     EXPECT_NEAR(p.rows().condition_number, core.condition_number, 1e-9 * core.condition_number);
     if (lambda > 0) {
-      EXPECT_LT(s.parameters.norm(), SolveLls(p).parameters.norm());
+      EXPECT_LT(s.parameters.norm(), SolveTlLls(p).parameters.norm());
     }
   }
 }
@@ -144,13 +146,10 @@ std::string DataFile(const char* name) { return std::string(GRADCOMP_TEST_DATA_D
 
 // MagNav.jl's check on its real flight data, through the model: lls with the peer's
 // lambda, then the compensation of the whole segment with the unfiltered design.
-TEST(TollesLawsonModel, ReproducesMagNavsCompensationOnRealFlightData) {
-  const ColumnTable d = ReadMatFile(DataFile("test_data_TL.mat"));
-  const ColumnTable prm = ReadMatFile(DataFile("test_data_params.mat"));
-  auto col = [&](const char* n) {
-    const auto& v = d.columns[*d.Find(n)];
-    return Eigen::Map<const Eigen::VectorXd>(v.data(), Eigen::Index(v.size()));
-  };
+// MagNav.jl's real test flight (test_data_TL.mat): fluxgate A and the uncompensated
+// scalar magnetometer, 1000 rows.
+Recording MagNavTlRecording(const ColumnTable& d) {
+  auto col = [&](const char* n) { return d.columns[*d.Find(n)]; };
   Recording rec;
   rec.source = "test_data_TL.mat";
   rec.rows = 1000;
@@ -158,20 +157,31 @@ TEST(TollesLawsonModel, ReproducesMagNavsCompensationOnRealFlightData) {
   rec.has_t = rec.has_f = true;
   rec.b_nT.assign(12 * 1000, 0.0);
   const double fs = d.scalars.at("TL_data.fs");
-  for (int i = 0; i < 1000; ++i) {
-    rec.b_nT[12 * std::size_t(i)] = col("TL_data.flux_a_x")[i];
-    rec.b_nT[12 * std::size_t(i) + 1] = col("TL_data.flux_a_y")[i];
-    rec.b_nT[12 * std::size_t(i) + 2] = col("TL_data.flux_a_z")[i];
+  for (std::size_t i = 0; i < 1000; ++i) {
+    rec.b_nT[12 * i] = col("TL_data.flux_a_x")[i];
+    rec.b_nT[12 * i + 1] = col("TL_data.flux_a_y")[i];
+    rec.b_nT[12 * i + 2] = col("TL_data.flux_a_z")[i];
     rec.f_nT.push_back(col("TL_data.mag_1_uc")[i]);
-    rec.t_s.push_back(i / fs);
+    rec.t_s.push_back(static_cast<double>(i) / fs);
   }
+  return rec;
+}
+
+TEST(TollesLawsonModel, ReproducesMagNavsCompensationOnRealFlightData) {
+  const ColumnTable d = ReadMatFile(DataFile("test_data_TL.mat"));
+  const ColumnTable prm = ReadMatFile(DataFile("test_data_params.mat"));
+  auto col = [&](const char* n) {
+    const auto& v = d.columns[*d.Find(n)];
+    return Eigen::Map<const Eigen::VectorXd>(v.data(), Eigen::Index(v.size()));
+  };
+  const Recording rec = MagNavTlRecording(d);
   const auto model = Tl({{"band_hz", fmt::format("{},{}", prm.scalars.at("params.TL.pass1"),
                                                  prm.scalars.at("params.TL.pass2"))
                                          .c_str()},
                          {"trim", fmt::format("{}", std::lround(prm.scalars.at("params.TL.trim"))).c_str()},
                          {"bt_scale_nT", fmt::format("{}", prm.scalars.at("params.TL.Bt_scale")).c_str()}});
   const ModelProblem p(*model, rec);
-  const EstimatorSummary s = SolveLls(p, prm.scalars.at("params.TL.lambda"));
+  const EstimatorSummary s = SolveTlLls(p, prm.scalars.at("params.TL.lambda"));
   ASSERT_TRUE(s.IsUsable()) << s.BriefReport();
   const Eigen::VectorXd fc = col("TL_data.mag_1_uc") - model->ScalarInterference(s.parameters, rec);
   const Eigen::VectorXd diff = fc - col("TL_data.mag_1_c");
@@ -179,13 +189,49 @@ TEST(TollesLawsonModel, ReproducesMagNavsCompensationOnRealFlightData) {
   EXPECT_LT(sd, 0.1);
   // The default box holds the least-squares solution with a wide margin (without ridge,
   // the largest coefficients: about ten times smaller than the box).
-  const EstimatorSummary plain = SolveLls(p);
+  const EstimatorSummary plain = SolveTlLls(p);
   const ParameterBounds box = model->DefaultBox();
   for (int i = 0; i < 18; ++i) EXPECT_LT(std::abs(plain.parameters[i]), 0.2 * box.upper[i]) << i;
   std::printf("tolles-lawson on MagNav's segment: std(f_c - mag_1_c) %.4f nT, condition number %.4g, "
               "max |coef| %.3g nT (lambda %g), %.3g nT (lambda 0)\n",
               sd, p.rows().condition_number, s.parameters.cwiseAbs().maxCoeff(),
               prm.scalars.at("params.TL.lambda"), plain.parameters.cwiseAbs().maxCoeff());
+}
+
+// lls is exact on real data, unfiltered (the design's condition number about 1e5):
+// MagNav.jl's 18 terms reach the least-squares optimum of an independent solve, a
+// complete orthogonal decomposition of the rows themselves (in long double), with full
+// rank, where the normal equations would square the condition number.
+TEST(TollesLawsonModel, LlsIsTheLeastSquaresOptimumOnUnfilteredRealData) {
+  const Recording rec = MagNavTlRecording(ReadMatFile(DataFile("test_data_TL.mat")));
+  const auto model = Tl({{"band_hz", "none"}});
+  const ModelProblem p(*model, rec);
+  const AffineRows& rows = p.rows();
+  EXPECT_GT(rows.condition_number, 1e4);
+  using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  using VectorL = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+  const MatrixL a = rows.a.cast<long double>();
+  const VectorL y = rows.y.cast<long double>();
+  Eigen::CompleteOrthogonalDecomposition<MatrixL> cod;
+  cod.setThreshold(1e-15L);
+  cod.compute(a);
+  ASSERT_EQ(cod.rank(), 18);
+  const VectorL x = cod.solve(y);
+  const long double f_opt = (y - a * x).squaredNorm();
+  const EstimatorSummary s = SolveTlLls(p);
+  ASSERT_TRUE(s.IsUsable()) << s.BriefReport();
+  EXPECT_EQ(s.rank, 18) << s.message;
+  const Eigen::VectorXd z = p.ToInternal(s.parameters);
+  const long double f = (y - a * z.cast<long double>()).squaredNorm();
+  EXPECT_LE(std::fabs(static_cast<double>(f / f_opt - 1.0L)), 1e-12) << s.message;
+  const double dx = static_cast<double>((z.cast<long double>() - x).norm() / x.norm());
+  EXPECT_LT(dx, 1e-8) << s.message;
+  // The objective the estimators see (from the factor, without |y|^2's cancellation)
+  // and the rank the calibration reports (decided as lls decides it).
+  EXPECT_LE(std::fabs(p.Objective(z.data()) / static_cast<double>(f_opt) - 1.0), 1e-12);
+  EXPECT_EQ(AnalyzeModelIdentifiability(p, z).rank, 18);
+  std::printf("unfiltered: condition number %.3g, F %.10Lg (optimum %.10Lg), relative coefficient error %.2g\n",
+              rows.condition_number, f, f_opt, dx);
 }
 
 // Physics of the design: in a uniform field the 18 default terms are degenerate
@@ -237,7 +283,7 @@ TEST(TollesLawsonModel, SettingsConfigureTheTermsAndRoundTrip) {
   Eigen::VectorXd expected(17);
   expected << d.truth.head(8), 0.0, d.truth.tail(8);  // cz*Bz not in the data
   for (int i : {3, 6, 8}) expected[i] += 50000.0;     // cx*Bx, cy*By, cz*Bz
-  const EstimatorSummary s = SolveLls(p);
+  const EstimatorSummary s = SolveTlLls(p);
   EXPECT_LT(test::RelErr(s.parameters, expected), 1e-8) << s.parameters.transpose();
 }
 
