@@ -1,5 +1,7 @@
 #include "estimators/estimator.hpp"
 
+#include "estimators/lls.hpp"
+
 #include "model/suggest.hpp"
 
 #include <charconv>
@@ -29,6 +31,7 @@ const char* ToString(SolveStatus s) {
     case SolveStatus::kMaxIterations: return "max_iterations";
     case SolveStatus::kMaxEvaluations: return "max_evaluations";
     case SolveStatus::kTimeBudget: return "time_budget";
+    case SolveStatus::kAtBound: return "at_bound";
     case SolveStatus::kNumericalFailure: return "numerical_failure";
     case SolveStatus::kFailed: return "failed";
   }
@@ -37,7 +40,8 @@ const char* ToString(SolveStatus s) {
 
 SolveStatus SolveStatusFromString(const std::string& s) {
   for (SolveStatus v : {SolveStatus::kConverged, SolveStatus::kMaxIterations, SolveStatus::kMaxEvaluations,
-                        SolveStatus::kTimeBudget, SolveStatus::kNumericalFailure, SolveStatus::kFailed})
+                        SolveStatus::kTimeBudget, SolveStatus::kAtBound, SolveStatus::kNumericalFailure,
+                        SolveStatus::kFailed})
     if (s == ToString(v)) return v;
   throw InputError(fmt::format("unknown solve status '{}'", s));
 }
@@ -223,11 +227,16 @@ EstimatorSummary Estimator::Solve(const ModelProblem& problem, const EstimatorOp
                                    model.Name()));
     bounds = ParameterBounds::Unbounded(d);
   }
+  // The bounds no one chose: the default box of an estimator that needs one, scaled to
+  // the problem, and a solution that ends on one of them said as such (kAtBound).
+  std::vector<bool> chosen_for_it(static_cast<std::size_t>(d), false);
+  std::string box_note;
   if (Info().needs_box && !bounds.IsFinite()) {
-    const ParameterBounds box = model.DefaultBox();
+    const ParameterBounds box = ProblemScaledBox(problem, &box_note);
     for (int i = 0; i < d; ++i) {
-      if (!std::isfinite(bounds.lower[i])) bounds.lower[i] = box.lower[i];
-      if (!std::isfinite(bounds.upper[i])) bounds.upper[i] = box.upper[i];
+      const std::size_t k = static_cast<std::size_t>(i);
+      if (!std::isfinite(bounds.lower[i])) bounds.lower[i] = box.lower[i], chosen_for_it[k] = true;
+      if (!std::isfinite(bounds.upper[i])) bounds.upper[i] = box.upper[i], chosen_for_it[k] = true;
     }
   }
   const ParameterBounds internal = model.ToInternal(bounds);
@@ -260,7 +269,46 @@ EstimatorSummary Estimator::Solve(const ModelProblem& problem, const EstimatorOp
       if (!std::isfinite(sum.objective)) sum.status = SolveStatus::kNumericalFailure;
     }
   }
+  if (!box_note.empty()) sum.message += (sum.message.empty() ? "" : "; ") + box_note;
+  if (IsUsable(sum.status)) {
+    // On a bound of the box it was given: within 1e-6 of the box's width.
+    std::vector<std::string> on;
+    for (int i = 0; i < d; ++i) {
+      if (!chosen_for_it[static_cast<std::size_t>(i)]) continue;
+      const double tol = 1e-6 * (bounds.upper[i] - bounds.lower[i]);
+      if (sum.parameters[i] <= bounds.lower[i] + tol || sum.parameters[i] >= bounds.upper[i] - tol)
+        on.push_back(model.Parameters()[static_cast<std::size_t>(i)].name);
+    }
+    if (!on.empty()) {
+      sum.message += fmt::format("{}stopped on the default box's bound of {} ({}{}); widen it with explicit bounds",
+                                 sum.message.empty() ? "" : "; ", on.size() == 1 ? "one parameter" : "parameters",
+                                 fmt::join(on.begin(), on.begin() + std::min<std::ptrdiff_t>(5, std::ssize(on)), ", "),
+                                 on.size() > 5 ? fmt::format(" and {} more", on.size() - 5) : "");
+      sum.status = SolveStatus::kAtBound;
+    }
+  }
   return sum;
+}
+
+ParameterBounds ProblemScaledBox(const ModelProblem& problem, std::string* note) {
+  const CalibrationModel& model = problem.model();
+  ParameterBounds box = model.DefaultBox();
+  // An affine model with a factor of its rows: the least-squares estimate costs one
+  // small solve; the box holds it with a margin of kBoxMargin times its magnitude.
+  if (!problem.affine() || problem.CoreFactor().size() == 0) return box;
+  const Eigen::VectorXd p = problem.FromInternal(SolveModelLeastSquares(problem, 1e-7, 1).x);
+  if (!p.allFinite()) return box;
+  int widened = 0;
+  for (Eigen::Index i = 0; i < p.size(); ++i) {
+    const double reach = kBoxMargin * std::fabs(p[i]);
+    if (-reach < box.lower[i] || reach > box.upper[i]) ++widened;
+    box.lower[i] = std::min(box.lower[i], -reach);
+    box.upper[i] = std::max(box.upper[i], reach);
+  }
+  if (widened > 0 && note)
+    *note = fmt::format("default box widened on {} of {} parameters to {:g} times the least-squares estimate", widened,
+                        p.size(), kBoxMargin);
+  return box;
 }
 
 }  // namespace gradcomp

@@ -19,6 +19,7 @@ enum class SolveStatus {
   kMaxIterations,   // iteration or generation limit reached
   kMaxEvaluations,  // evaluation limit reached
   kTimeBudget,      // ran out of its time budget; theta is the best found
+  kAtBound,         // stopped on a bound of the default box (one it did not choose): usable, said as such
   kNumericalFailure,// NaN/Inf or a solver-reported numerical error
   kFailed,          // the back-end failed or threw
 };
@@ -29,6 +30,15 @@ SolveStatus SolveStatusFromString(const std::string& s);  // throws InputError
 // time budget; theta is then the best found, as Ceres counts NO_CONVERGENCE). Failures
 // and numerical failures are not usable.
 bool IsUsable(SolveStatus s);
+
+class ModelProblem;
+struct ParameterBounds;
+// The box an estimator that needs one gets when given none: the model's default box,
+// widened for an affine model with a factor of its rows (calibration_model.hpp) to hold
+// kBoxMargin times the magnitude of each parameter's least-squares estimate. *note
+// (when not null) says how many parameters were widened, else stays empty.
+inline constexpr double kBoxMargin = 4.0;
+ParameterBounds ProblemScaledBox(const ModelProblem& problem, std::string* note);
 
 // Estimator-specific settings as key -> value text, from the command line or from an
 // experiment's [estimators.NAME] table. Each estimator reads the keys it knows with

@@ -77,6 +77,7 @@ add_executable(gradcomp_estimators_tests
   estimators/test_statistics_kernel.cpp
   estimators/test_lls.cpp
   estimators/test_streaming_qr.cpp
+  estimators/test_default_box.cpp
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp
   estimators/test_array_identifiability.cpp
@@ -146,6 +147,14 @@ if(EXISTS /usr/bin/python3)
             ${GRADCOMP_DOC_PAGES} --results ${PROJECT_SOURCE_DIR}/results)
   set_tests_properties(readme_numbers_script readme_numbers PROPERTIES LABELS scripts TIMEOUT 60
     ENVIRONMENT "GRADCOMP_README_NUMBERS=${PROJECT_SOURCE_DIR}/scripts/readme_numbers.py")
+endif()
+
+# Statements corrected once (tests/data/docs/retired_claims.txt) stay out of the pages.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME docs_claims
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_doc_claims.py
+            ${CMAKE_CURRENT_SOURCE_DIR}/data/docs/retired_claims.txt ${PROJECT_SOURCE_DIR}/README.md ${GRADCOMP_DOC_PAGES})
+  set_tests_properties(docs_claims PROPERTIES LABELS docs TIMEOUT 60)
 endif()
 
 # The run report in headless Chromium (Debian's chromium, installed by

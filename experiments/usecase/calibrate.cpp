@@ -55,6 +55,12 @@ struct Plan {
   Reporter& reporter;
 };
 
+// A solve that stopped on the default box's bound (status at_bound): a warning with
+// the estimator's message, which names the parameters.
+void WarnAtBound(const Plan& p, const EstimatorSummary& sum) {
+  if (sum.status == SolveStatus::kAtBound) p.reporter.Warn(fmt::format("estimator {}: {}", p.q.estimator, sum.message));
+}
+
 // The seed's coefficients (the model's parameters are theta): their own problem, its
 // closed-form rank and uncertainty (CramerRaoBound), or, with a prior, the model
 // problem with the prior attached (the MAP estimate and the posterior's bound).
@@ -62,6 +68,7 @@ Calibration SolveTheta(const Plan& p, const CalibrationProblem& problem, const G
   ModelProblem map_problem(problem);
   if (p.prior) AttachPrior(map_problem, *p.prior, p.prior_sigma_nT);
   const EstimatorSummary sum = p.prior ? p.est.Solve(map_problem, p.opt) : p.est.Solve(problem, p.opt);
+  WarnAtBound(p, sum);
   const Eigen::VectorXd map_x = map_problem.ToInternal(sum.parameters);
   const int data_rank = SolveLeastSquaresMinNorm(problem).rank;
   const int rank = p.prior ? AnalyzeModelIdentifiability(map_problem, map_x).rank : data_rank;
@@ -106,6 +113,7 @@ EstimatorSummary SolveModel(const Plan& p, const ModelProblem& problem, Calibrat
   EstimatorOptions opt = p.opt;
   opt.parameter_bounds = p.model.BoundsPreset(p.bounds);
   const EstimatorSummary sum = p.est.Solve(problem, opt);
+  WarnAtBound(p, sum);
   out.usable = IsUsable(sum.status);
   out.report = sum.BriefReport();
   if (!out.usable) out.failure = Failure(p.q, sum);
