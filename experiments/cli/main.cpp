@@ -7,6 +7,11 @@
 
 #include "experiments/cli/commands.hpp"
 #include "model/common.hpp"
+#include "model/io/atomic_file.hpp"
+
+#include <cstdio>
+#include <string>
+#include <unistd.h>
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -41,6 +46,18 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     fmt::print(stderr, "gradcomp: error: {}\n", gradcomp::cli::ExplainParseError(app, argc, argv, e));
     return gradcomp::cli::kExitBadInput;
+  }
+  // An output written to standard output (--out - or --out /dev/stdout) has it to
+  // itself: what the command says goes to stderr.
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool to_stdout = (a == "--out" && i + 1 < argc && gradcomp::IsStandardOutput(argv[i + 1])) ||
+                           (a.rfind("--out=", 0) == 0 && gradcomp::IsStandardOutput(a.substr(6)));
+    if (!to_stdout) continue;
+    std::fflush(stdout);
+    gradcomp::SetStandardOutputForOutputs(::dup(1));
+    ::dup2(2, 1);
+    break;
   }
   // The one place where errors become exit statuses: bad input (InputError, and
   // command-line parse errors above) 2, any other failure 1; a run stopped by a signal

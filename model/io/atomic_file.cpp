@@ -1,9 +1,15 @@
 #include "model/io/atomic_file.hpp"
 
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fmt/format.h>
+#include <mutex>
+
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -12,6 +18,7 @@
 namespace gradcomp {
 
 namespace {
+
 // The process umask, read without changing it where /proc allows (umask() sets it,
 // a race with threads creating files).
 mode_t CurrentUmask() {
@@ -27,31 +34,175 @@ mode_t CurrentUmask() {
   ::umask(m);
   return m;
 }
+
+// The temporary files alive, for the signal handler: fixed slots (no allocation in the
+// handler), each a path and whether it is in use.
+constexpr int kTemporarySlots = 64;
+constexpr std::size_t kTemporaryPathMax = 4096;
+struct TemporarySlot {
+  std::atomic<bool> claimed{false};
+  std::atomic<bool> live{false};
+  char path[kTemporaryPathMax] = {};
+};
+TemporarySlot g_temporaries[kTemporarySlots];
+
+extern "C" void RemoveTemporariesAndReraise(int sig) {
+  for (TemporarySlot& s : g_temporaries)
+    if (s.live.load()) ::unlink(s.path);
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);
+}
+
+// The handler for each signal left at its default (a command's own, e.g. run's
+// graceful stop, or an interpreter's, is kept).
+void InstallSignalCleanup() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+      struct sigaction old {};
+      if (::sigaction(sig, nullptr, &old) != 0 || old.sa_handler != SIG_DFL) continue;
+      struct sigaction sa {};
+      sa.sa_handler = RemoveTemporariesAndReraise;
+      sigemptyset(&sa.sa_mask);
+      ::sigaction(sig, &sa, nullptr);
+    }
+  });
+}
+
+int RegisterTemporary(const std::string& path) {
+  if (path.size() >= kTemporaryPathMax) return -1;
+  InstallSignalCleanup();
+  for (int i = 0; i < kTemporarySlots; ++i) {
+    bool expected = false;
+    if (!g_temporaries[i].claimed.compare_exchange_strong(expected, true)) continue;
+    std::memcpy(g_temporaries[i].path, path.c_str(), path.size() + 1);
+    g_temporaries[i].live.store(true);
+    return i;
+  }
+  return -1;  // more than kTemporarySlots at once: removed by the destructor only
+}
+
+void UnregisterTemporary(const std::string& path) {
+  for (TemporarySlot& s : g_temporaries)
+    if (s.live.load() && path == s.path) {
+      s.live.store(false);
+      s.claimed.store(false);
+      return;
+    }
+}
+
+void SyncDirectoryOf(const std::string& file) {
+  const std::filesystem::path dir = std::filesystem::path(file).parent_path();
+  const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd < 0) return;  // best effort: the rename is done
+  ::fsync(fd);
+  ::close(fd);
+}
+
+int g_standard_output_fd = 1;
+
 }  // namespace
 
-AtomicOutputFile::AtomicOutputFile(std::string path) : path_(std::move(path)) {
-  std::string templ = path_ + ".tmp.XXXXXX";
-  const int fd = mkstemp(templ.data());
-  if (fd < 0)
-    throw InputError(fmt::format("{}: cannot create output file: {}", path_, std::strerror(errno)));
+bool IsStandardOutput(const std::string& path) { return path == "-" || path == "/dev/stdout"; }
+
+void SetStandardOutputForOutputs(int fd) { g_standard_output_fd = fd; }
+
+OutputPlace PlaceOutput(const std::string& path, bool allow_stream) {
+  namespace fs = std::filesystem;
+  OutputPlace place;
+  place.target = path;
+  const auto refuse_stream = [&](const char* what) {
+    throw InputError(fmt::format("{}: {}: this output is a binary file and needs a regular file (write it to a file, "
+                                 "or write CSV to a stream)",
+                                 path, what));
+  };
+  if (IsStandardOutput(path)) {
+    if (!allow_stream) refuse_stream("standard output");
+    place.stream = true;
+    return place;
+  }
+  std::error_code ec;
+  const fs::file_status link = fs::symlink_status(path, ec);
+  if (fs::is_symlink(link)) {
+    // The file the link points to is the output (a dangling link: the file it names).
+    fs::path to = fs::read_symlink(path, ec);
+    if (to.is_relative()) to = fs::path(path).parent_path() / to;
+    place.target = fs::weakly_canonical(to, ec).string();
+    if (ec) place.target = to.string();
+  }
+  struct stat st {};
+  if (::stat(place.target.c_str(), &st) != 0) return place;  // a new file
+  if (S_ISREG(st.st_mode)) {
+    place.mode = st.st_mode & 07777;
+    return place;
+  }
+  if (S_ISCHR(st.st_mode) || S_ISFIFO(st.st_mode) || S_ISSOCK(st.st_mode)) {
+    if (!allow_stream) refuse_stream(S_ISFIFO(st.st_mode) ? "a pipe" : "a device");
+    place.stream = true;
+    return place;
+  }
+  throw InputError(fmt::format("{}: {}, not a file: expected the path of a file to write", path,
+                               S_ISDIR(st.st_mode) ? "a directory" : "a special file"));
+}
+
+TemporaryOutput::TemporaryOutput(const std::string& what, const OutputPlace& place)
+    : what_(what), target_(place.target) {
+  std::string templ = target_ + ".tmp.XXXXXX";
+  fd_ = ::mkstemp(templ.data());
+  if (fd_ < 0) throw InputError(fmt::format("{}: cannot create output file: {}", what_, std::strerror(errno)));
   tmp_ = templ;
-  // mkstemp creates the file 0600; give the output the mode of any newly created file
-  // (0666 less the umask). Best effort: where chmod is refused, 0600 stays.
-  if (::fchmod(fd, 0666 & ~CurrentUmask()) != 0) {
-    // Keep 0600 (e.g. a file system without permissions); the write itself may succeed.
+  RegisterTemporary(tmp_);
+  // mkstemp creates the file 0600: give it the output's permissions (an existing
+  // file's, else those of a newly created file, 0666 less the umask). Best effort:
+  // where chmod is refused, 0600 stays.
+  if (::fchmod(fd_, place.mode ? *place.mode : (0666 & ~CurrentUmask())) != 0) {
   }
-  f_ = fdopen(fd, "wb");
-  if (!f_) {
-    ::close(fd);
+}
+
+TemporaryOutput::~TemporaryOutput() {
+  if (fd_ >= 0) ::close(fd_);
+  if (!committed_ && !tmp_.empty()) {
     std::remove(tmp_.c_str());
-    throw InputError(fmt::format("{}: cannot open output file: {}", path_, std::strerror(errno)));
+    UnregisterTemporary(tmp_);
   }
+}
+
+void TemporaryOutput::Close() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+}
+
+void TemporaryOutput::Commit() {
+  // On the disk before it replaces the output, so that a crash leaves the old file or
+  // the new one, never an empty one.
+  const int fd = fd_ >= 0 ? fd_ : ::open(tmp_.c_str(), O_RDONLY);
+  const bool synced = fd >= 0 && ::fsync(fd) == 0;
+  if (fd >= 0 && fd != fd_) ::close(fd);
+  Close();
+  if (!synced) throw InputError(fmt::format("{}: cannot write to the disk: {}", what_, std::strerror(errno)));
+  if (std::rename(tmp_.c_str(), target_.c_str()) != 0)
+    throw InputError(fmt::format("{}: cannot rename into place: {}", what_, std::strerror(errno)));
+  committed_ = true;
+  UnregisterTemporary(tmp_);
+  SyncDirectoryOf(target_);
+}
+
+AtomicOutputFile::AtomicOutputFile(std::string path) : path_(std::move(path)) {
+  const OutputPlace place = PlaceOutput(path_, true);
+  if (place.stream) {
+    stream_ = true;
+    f_ = IsStandardOutput(path_) ? ::fdopen(::dup(g_standard_output_fd), "wb") : std::fopen(place.target.c_str(), "wb");
+    if (!f_) throw InputError(fmt::format("{}: cannot open for writing: {}", path_, std::strerror(errno)));
+    return;
+  }
+  tmp_.emplace(path_, place);
+  f_ = ::fdopen(::dup(tmp_->fd()), "wb");
+  if (!f_) throw InputError(fmt::format("{}: cannot open output file: {}", path_, std::strerror(errno)));
   std::setvbuf(f_, nullptr, _IOFBF, 1 << 20);
 }
 
 AtomicOutputFile::~AtomicOutputFile() {
   if (f_) std::fclose(f_);
-  if (!committed_ && !tmp_.empty()) std::remove(tmp_.c_str());
 }
 
 void AtomicOutputFile::Write(std::string_view s) {
@@ -62,12 +213,17 @@ void AtomicOutputFile::Write(std::string_view s) {
 
 void AtomicOutputFile::Commit() {
   const bool ok = std::fflush(f_) == 0 && !std::ferror(f_);
+  if (stream_) {
+    const int close_rc = std::fclose(f_);
+    f_ = nullptr;
+    if (!ok || close_rc != 0) throw InputError(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));
+    committed_ = true;
+    return;
+  }
   const int close_rc = std::fclose(f_);
   f_ = nullptr;
-  if (!ok || close_rc != 0)
-    throw InputError(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));
-  if (std::rename(tmp_.c_str(), path_.c_str()) != 0)
-    throw InputError(fmt::format("{}: cannot rename into place: {}", path_, std::strerror(errno)));
+  if (!ok || close_rc != 0) throw InputError(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));
+  tmp_->Commit();
   committed_ = true;
 }
 

@@ -1,33 +1,89 @@
-// Output files that appear whole or not at all: written to a temporary file in the
-// same directory, then renamed over the target on Commit().
+// Output files that appear whole or not at all, and never replace what is not a
+// regular file. Every writer goes through here: a text output (AtomicOutputFile) or
+// a binary one (TemporaryOutput, the HDF5 writer's).
+//
+// Where an output goes (PlaceOutput):
+// - a regular file, new or existing: written to a temporary file beside it, flushed to
+//   the disk (fsync) and renamed over it, its directory synced; an existing file keeps
+//   its permissions (a 0600 file stays 0600), a new one gets 0666 less the umask;
+// - a symbolic link: the file it points to is replaced, the link stays;
+// - "-" (standard output), a pipe, a terminal or a character device such as /dev/null:
+//   a stream, written through (text outputs only; nothing is replaced);
+// - a directory or any other kind of file: refused (InputError), nothing written.
+// A temporary file is removed when its writer is destroyed uncommitted, and by SIGINT,
+// SIGTERM or SIGHUP (a handler installed where the signal's disposition is the default,
+// which then re-raises the signal), so that no X.tmp.* file outlives an interruption.
 #pragma once
 
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <string_view>
 
+#include <sys/types.h>
+
 namespace gradcomp {
+
+struct OutputPlace {
+  std::string target;          // the file replaced (path, or what a symbolic link points to)
+  bool stream = false;         // written through: "-", a pipe, a terminal, a character device
+  std::optional<mode_t> mode;  // an existing regular file's permissions
+};
+// InputError naming path for a directory or other non-file, and for a stream where
+// !allow_stream (a binary output). "-" and "/dev/stdout" are standard output.
+OutputPlace PlaceOutput(const std::string& path, bool allow_stream);
+bool IsStandardOutput(const std::string& path);
+
+// The descriptor standard output's outputs are written to: 1, unless the command line
+// moved its own messages off standard output (to stderr) and kept the real one here.
+void SetStandardOutputForOutputs(int fd);
+
+// A temporary file beside a regular output (PlaceOutput, not a stream), with the
+// output's permissions, removed unless committed (and by the signals above). Commit
+// syncs it to the disk, renames it over the target and syncs the directory.
+class TemporaryOutput {
+ public:
+  // `what`: the output's path for messages. Throws InputError when the directory cannot
+  // be written.
+  TemporaryOutput(const std::string& what, const OutputPlace& place);
+  ~TemporaryOutput();
+  TemporaryOutput(const TemporaryOutput&) = delete;
+  TemporaryOutput& operator=(const TemporaryOutput&) = delete;
+  const std::string& path() const { return tmp_; }
+  // The open descriptor (ownership stays here until Close or Commit).
+  int fd() const { return fd_; }
+  // Closes the descriptor (for a writer that reopens the file by name).
+  void Close();
+  void Commit();
+
+ private:
+  std::string what_, target_, tmp_;
+  int fd_ = -1;
+  bool committed_ = false;
+};
 
 class AtomicOutputFile {
  public:
-  // Throws InputError when the directory cannot be written.
+  // Throws InputError when the output cannot be placed or the directory written.
   explicit AtomicOutputFile(std::string path);
   ~AtomicOutputFile();  // removes the temporary file unless committed
   AtomicOutputFile(const AtomicOutputFile&) = delete;
   AtomicOutputFile& operator=(const AtomicOutputFile&) = delete;
 
   void Write(std::string_view s);
-  // Flushes, checks for write errors and renames into place. Throws on failure.
+  // Flushes, checks for write errors and puts the file in place (a stream: flushed).
+  // Throws on failure.
   void Commit();
   const std::string& path() const { return path_; }
 
  private:
-  std::string path_, tmp_;
+  std::string path_;
+  std::optional<TemporaryOutput> tmp_;
   std::FILE* f_ = nullptr;
-  bool committed_ = false;
+  bool stream_ = false, committed_ = false;
 };
 
-// Writes a whole string atomically.
+// Writes a whole string atomically (or through, to a stream).
 void WriteFileAtomically(const std::string& path, std::string_view content);
 
 // The whole content of a file (any kind, pipes too); InputError naming the path when it

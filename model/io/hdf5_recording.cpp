@@ -1,5 +1,7 @@
 #include "model/io/hdf5_recording.hpp"
 
+#include <optional>
+
 #include <algorithm>
 #include <bit>
 #include <cctype>
@@ -86,7 +88,8 @@ bool HasHdf5Signature(const std::string& path) {
 }
 
 struct Hdf5RecordingWriter::Impl {
-  std::string path, tmp;
+  std::string path;
+  std::optional<TemporaryOutput> tmp;  // beside the output (model/io/atomic_file.hpp)
   std::vector<RecordingColumn> columns;
   std::vector<H5Handle> datasets;
   H5Handle file, dcpl;
@@ -152,19 +155,13 @@ Hdf5RecordingWriter::Hdf5RecordingWriter(const std::string& path, const Recordin
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   Impl& m = *impl_;
   m.path = path;
-  std::string templ = path + ".tmp-XXXXXX";
-  const int fd = ::mkstemp(templ.data());
-  if (fd < 0) throw InputError(fmt::format("{}: cannot write here: {}", path, std::strerror(errno)));
-  // mkstemp creates 0600: give the file the mode a newly created file gets (0666
-  // less the umask), as the other writers' files have.
-  const mode_t mask = ::umask(0);
-  ::umask(mask);
-  ::fchmod(fd, 0666 & ~mask);
-  ::close(fd);
-  m.tmp = templ;
+  // A regular file only (an HDF5 file cannot be streamed): its temporary beside it,
+  // with the output's permissions, reopened by name by the HDF5 library.
+  m.tmp.emplace(path, PlaceOutput(path, false));
+  m.tmp->Close();
   H5Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
   H5Pset_link_creation_order(fcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
-  m.file = H5Handle(H5Fcreate(m.tmp.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT), H5Fclose);
+  m.file = H5Handle(H5Fcreate(m.tmp->path().c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT), H5Fclose);
   if (m.file.get() < 0) throw InputError(fmt::format("{}: cannot create an HDF5 file", path));
   std::string comments;
   for (const auto& c : header.comments) comments += (comments.empty() ? "" : "\n") + c;
@@ -192,7 +189,7 @@ Hdf5RecordingWriter::~Hdf5RecordingWriter() {
   if (!impl_->committed) {
     impl_->datasets.clear();
     impl_->file.Reset();
-    if (!impl_->tmp.empty()) std::remove(impl_->tmp.c_str());
+    impl_->tmp.reset();  // removes the temporary file
   }
 }
 
@@ -219,8 +216,7 @@ void Hdf5RecordingWriter::Commit() {
   ok = m.dcpl.Reset() && ok;
   ok = m.file.Reset() && ok;
   if (!ok) throw InputError(fmt::format("{}: cannot finish the HDF5 file (disk full?)", m.path));
-  if (std::rename(m.tmp.c_str(), m.path.c_str()) != 0)
-    throw InputError(fmt::format("{}: cannot rename into place: {}", m.path, std::strerror(errno)));
+  m.tmp->Commit();
   m.committed = true;
 }
 
