@@ -86,7 +86,8 @@ add_library(gradcomp_experiments_cli
   cli/estimators.cpp
   cli/rerun.cpp
   cli/field.cpp
-  cli/parse_errors.cpp)
+  cli/parse_errors.cpp
+  cli/input_arguments.cpp)
 target_link_libraries(gradcomp_experiments_cli
   PUBLIC gradcomp_experiments_usecase CLI11::CLI11
   PRIVATE gradcomp_warnings)

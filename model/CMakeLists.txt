@@ -22,6 +22,7 @@ add_library(gradcomp_model
   io/recording_csv.cpp
   io/recording_stream.cpp
   io/atomic_file.cpp
+  io/input_files.cpp
   io/mat_file.cpp
   io/hdf5_file.cpp
   io/hdf5_recording.cpp

@@ -6,7 +6,6 @@
 
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/config.hpp"
-#include "experiments/results/output_guard.hpp"
 #include "experiments/usecase/calibrate.hpp"
 
 namespace gradcomp::cli {
@@ -101,11 +100,6 @@ Runner AddCalibrate(CLI::App& app) {
                   "them: --sigma, else the prior's)");
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
-    std::vector<NamedPath> inputs = {{"the recording", a->recording.path}};
-    if (!a->recording.map.empty()) inputs.push_back({"--map", a->recording.map});
-    if (!a->array.empty()) inputs.push_back({"--array", a->array});
-    if (!a->prior.empty()) inputs.push_back({"--prior", a->prior});
-    RefuseOverwrite({"--out", a->out}, inputs);
     const Calibration c = Calibrate(RequestOf(*a), Console());
     if (!c.usable) {
       fmt::print(stderr, "gradcomp: {}\n", c.failure);

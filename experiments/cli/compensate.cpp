@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include "experiments/cli/commands.hpp"
-#include "experiments/results/output_guard.hpp"
 #include "experiments/usecase/compensate.hpp"
 
 namespace gradcomp::cli {
@@ -23,10 +22,6 @@ Runner AddCompensate(CLI::App& app) {
                   "(the recording's '# array positions_m' comment, which simulate writes, is checked too)");
   return [sub, q]() -> int {
     if (!sub->parsed()) return -1;
-    std::vector<NamedPath> inputs = {{"the recording", q->recording.path}, {"--coeffs", q->coefficients}};
-    if (!q->recording.map.empty()) inputs.push_back({"--map", q->recording.map});
-    if (!q->array.empty()) inputs.push_back({"--array", q->array});
-    RefuseOverwrite({"--out", q->out}, inputs);
     for (const std::string& line : CompensateFile(*q, Console()).lines) fmt::print("{}\n", line);
     return kExitOk;
   };

@@ -4,7 +4,6 @@
 #include <optional>
 
 #include "experiments/cli/commands.hpp"
-#include "experiments/results/output_guard.hpp"
 #include "experiments/usecase/field.hpp"
 #include "model/io/atomic_file.hpp"
 
@@ -44,8 +43,6 @@ Runner AddField(CLI::App& app) {
       return kExitOk;
     }
     if (a->json) throw InputError("--json: only for a point (a file of positions gives a CSV)");
-    if (!a->out.empty())
-      RefuseOverwrite({"--out", a->out}, {{"the positions", a->q.positions}, {"--cof", a->q.cof}});
     const std::string csv = FieldCsv(FieldAlong(model, a->q));
     if (a->out.empty()) {
       fmt::print("{}", csv);

@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include "experiments/cli/commands.hpp"
-#include "experiments/results/output_guard.hpp"
 #include "experiments/usecase/locate.hpp"
 
 namespace gradcomp::cli {
@@ -40,11 +39,6 @@ Runner AddLocate(CLI::App& app) {
   sub->add_option("--out", a->out, "Localisation CSV to write")->required();
   return [sub, a]() -> int {
     if (!sub->parsed()) return -1;
-    std::vector<NamedPath> inputs = {{"the recording", a->recording.path}, {"--array", a->array}};
-    for (const auto& [flag, path] : {std::pair<const char*, const std::string*>{"--map", &a->recording.map},
-                                     {"--coeffs", &a->coefficients}, {"--background", &a->background}})
-      if (!path->empty()) inputs.push_back({flag, *path});
-    RefuseOverwrite({"--out", a->out}, inputs);
     for (const std::string& line : Locate(*a, Console()).lines) fmt::print("{}\n", line);
     return kExitOk;
   };

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "experiments/cli/commands.hpp"
+#include "experiments/cli/input_arguments.hpp"
 #include "model/common.hpp"
 #include "model/io/atomic_file.hpp"
 
@@ -63,6 +64,9 @@ int main(int argc, char** argv) {
   // command-line parse errors above) 2, any other failure 1; a run stopped by a signal
   // returns 128 + signal itself.
   try {
+    // Every file named on the command line is an input no output may replace.
+    gradcomp::InputFiles inputs;
+    gradcomp::cli::NoteInputArguments(app, inputs);
     for (auto& run : runners) {
       const int rc = run();
       if (rc >= 0) return rc;

@@ -17,7 +17,6 @@
 #include "experiments/config/estimator_specs.hpp"
 #include "experiments/config/sweep.hpp"
 #include "experiments/results/columns.hpp"
-#include "experiments/results/output_guard.hpp"
 #include "experiments/run/trial.hpp"
 #include "model/io/atomic_file.hpp"
 #include "model/io/csv_table.hpp"
@@ -161,7 +160,6 @@ Runner AddRerun(CLI::App& app) {
     const long long rep = Index(std::string_view(a->trial).substr(slash + 1), a->trial);
     const std::string manifest_path = (std::filesystem::path(a->dir) / "manifest.json").string();
     const std::string trials_path = (std::filesystem::path(a->dir) / "trials.csv").string();
-    if (!a->out.empty()) RefuseOverwrite({"--out", a->out}, {{"the manifest", manifest_path}, {"trials.csv", trials_path}});
     const ExperimentConfig cfg = ManifestExperiment(manifest_path);
     const std::vector<SweepPoint> points = ExpandSweep(cfg);
     if (point >= static_cast<long long>(points.size()) || rep >= cfg.repetitions)

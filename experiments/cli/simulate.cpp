@@ -6,7 +6,6 @@
 #include "experiments/cli/commands.hpp"
 #include "experiments/config/array_study_config.hpp"
 #include "experiments/config/config.hpp"
-#include "experiments/results/output_guard.hpp"
 #include "experiments/run/array_study.hpp"
 #include "experiments/run/hull_trial.hpp"
 #include "experiments/run/memory_plan.hpp"
@@ -227,7 +226,6 @@ Runner AddSimulate(CLI::App& app) {
                   "level)");
   return [sub, args]() -> int {
     if (!sub->parsed()) return -1;
-    RefuseOverwrite({"--out", args->out}, {{"the scenario", args->scenario}});
     if (IsArrayStudyFile(args->scenario)) return SimulateArrayStudy(*args);
     if (!args->geometry.empty() || args->noise_nT)
       throw InputError(fmt::format("{}: {} is for an arrays study file (with [[geometry]] tables); an experiment "

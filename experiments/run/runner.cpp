@@ -158,8 +158,9 @@ RunResult RunExperiment(const std::string& experiment_path, const RunOptions& ro
   for (const auto& w : prepared.warnings) fmt::print(stderr, "gradcomp: warning: {}\n", w);
   CheckRunMemory(prepared, ropt.shard, ropt.threads);  // before anything is written
   const std::string dir = ropt.out_dir.empty() ? DefaultRunDir(cfg.name, ropt.shard) : ropt.out_dir;
-  for (const auto& f : RunDirectoryFiles(dir))
-    RefuseOverwrite({"--out", f}, {{"the experiment file", experiment_path}});
+  std::vector<std::string> run_files = RunDirectoryFiles(dir);
+  run_files.push_back(dir + "/report.html");  // written by --report, at the end: refused before the run
+  for (const auto& f : run_files) RefuseOverwrite({"--out", f}, {{"the experiment file", experiment_path}});
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError(fmt::format("{}: cannot create the output directory: {}", dir, ec.message()));

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "model/common.hpp"
+#include "model/io/input_files.hpp"
 
 namespace gradcomp {
 
@@ -133,6 +134,7 @@ OutputPlace PlaceOutput(const std::string& path, bool allow_stream) {
   struct stat st {};
   if (::stat(place.target.c_str(), &st) != 0) return place;  // a new file
   if (S_ISREG(st.st_mode)) {
+    RefuseNotedInput(path, place.target);
     place.mode = st.st_mode & 07777;
     return place;
   }
@@ -148,10 +150,22 @@ OutputPlace PlaceOutput(const std::string& path, bool allow_stream) {
 TemporaryOutput::TemporaryOutput(const std::string& what, const OutputPlace& place)
     : what_(what), target_(place.target) {
   std::string templ = target_ + ".tmp.XXXXXX";
+  // The file is created and registered for the signal handler with the cleanup
+  // signals blocked, so that no signal lands between the two (one that arrives
+  // meanwhile is delivered at the unblock, and removes the file).
+  InstallSignalCleanup();
+  sigset_t cleanup_signals, previous;
+  sigemptyset(&cleanup_signals);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&cleanup_signals, sig);
+  ::pthread_sigmask(SIG_BLOCK, &cleanup_signals, &previous);
   fd_ = ::mkstemp(templ.data());
-  if (fd_ < 0) throw InputError(fmt::format("{}: cannot create output file: {}", what_, std::strerror(errno)));
-  tmp_ = templ;
-  RegisterTemporary(tmp_);
+  const int create_errno = errno;
+  if (fd_ >= 0) {
+    tmp_ = templ;
+    RegisterTemporary(tmp_);
+  }
+  ::pthread_sigmask(SIG_SETMASK, &previous, nullptr);
+  if (fd_ < 0) throw InputError(fmt::format("{}: cannot create output file: {}", what_, std::strerror(create_errno)));
   // mkstemp creates the file 0600: give it the output's permissions (an existing
   // file's, else those of a newly created file, 0666 less the umask). Best effort:
   // where chmod is refused, 0600 stays.
@@ -217,14 +231,12 @@ void AtomicOutputFile::Commit() {
     const int close_rc = std::fclose(f_);
     f_ = nullptr;
     if (!ok || close_rc != 0) throw InputError(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));
-    committed_ = true;
     return;
   }
   const int close_rc = std::fclose(f_);
   f_ = nullptr;
   if (!ok || close_rc != 0) throw InputError(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));
   tmp_->Commit();
-  committed_ = true;
 }
 
 std::string ReadWholeFile(const std::string& path) {

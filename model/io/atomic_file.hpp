@@ -9,7 +9,9 @@
 // - a symbolic link: the file it points to is replaced, the link stays;
 // - "-" (standard output), a pipe, a terminal or a character device such as /dev/null:
 //   a stream, written through (text outputs only; nothing is replaced);
-// - a directory or any other kind of file: refused (InputError), nothing written.
+// - a directory or any other kind of file: refused (InputError), nothing written;
+// - a file the command reads (noted in an InputFiles scope, model/io/input_files.hpp),
+//   by whatever path or link: refused (InputError), the input untouched.
 // A temporary file is removed when its writer is destroyed uncommitted, and by SIGINT,
 // SIGTERM or SIGHUP (a handler installed where the signal's disposition is the default,
 // which then re-raises the signal), so that no X.tmp.* file outlives an interruption.
@@ -80,7 +82,7 @@ class AtomicOutputFile {
   std::string path_;
   std::optional<TemporaryOutput> tmp_;
   std::FILE* f_ = nullptr;
-  bool stream_ = false, committed_ = false;
+  bool stream_ = false;
 };
 
 // Writes a whole string atomically (or through, to a stream).

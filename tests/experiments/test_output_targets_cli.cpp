@@ -2,12 +2,16 @@
 // a symbolic link (the file it points to is replaced, the link stays), an existing
 // file's permissions (kept), a pipe and standard output (written through, nothing
 // replaced; the command's own messages then go to stderr), a directory (refused, exit
-// 2). One table of the writers; each case runs over all of them.
+// 2), and each of its own inputs by every kind of alias (the path, another path, a
+// symbolic link, a hard link: refused, exit 2, the input byte-identical). One table of
+// the writers; each case runs over all of them.
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cctype>
 #include <filesystem>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -40,9 +44,16 @@ class Inputs {
 
  private:
   Inputs() {
-    const std::string d = dir_.path().string();
-    Must("simulate " + test::kLv + " --samples 60 --out rec.csv");
-    Must("calibrate rec.csv --array " + test::kLv + " --mode reference --estimator lls --out c.json");
+    // A copy of the seed's experiment, so that it can be an input aliased by an output.
+    test::WriteFile(dir_.File("lv.toml"), test::ReadFile(test::kLv2013));
+    Must("simulate lv.toml --samples 60 --out rec.csv");
+    Must("calibrate rec.csv --array lv.toml --mode reference --estimator lls --out c.json");
+    Must("calibrate rec.csv --array lv.toml --mode reference --estimator lls --sigma 1 --out prior.json");
+    std::string map = "[time]\ncolumn = \"t\"\n[columns]\n";
+    for (const char* q : {"roll", "pitch", "yaw"}) map += fmt::format("{0} = \"{0}\"\n", q);
+    for (int i = 1; i <= 4; ++i)
+      for (char c : {'x', 'y', 'z'}) map += fmt::format("b{0}{1} = \"b{0}{1}\"\n", i, c);
+    test::WriteFile(dir_.File("map.toml"), map);
     test::WriteFile(dir_.File("pos.csv"), "lat,lon\n0,120\n45,10\n");
     test::WriteFile(dir_.File("tiny.toml"), std::string(test::kTinyExperiment) + "[estimators]\nnames = [\"lls\"]\n");
     Must("run tiny.toml --out run --quiet");
@@ -58,24 +69,64 @@ struct Writer {
   const char* name;
   const char* args;  // OUT stands for the output's path
   bool text;         // may be written to a stream
+  std::vector<const char*> inputs;  // the files it reads (a run directory: the files of its own)
 };
 const Writer kWriters[] = {
-    {"simulate", "simulate LV --samples 20 --out OUT", true},
-    {"simulate_hdf5", "simulate LV --samples 20 --format hdf5 --out OUT", false},
-    {"calibrate", "calibrate rec.csv --array LV --mode reference --estimator lls --out OUT", true},
-    {"compensate", "compensate rec.csv --coeffs c.json --out OUT", true},
-    {"locate", "locate rec.csv --array LV --out OUT", true},
-    {"import", "import rec.csv --out OUT", true},
-    {"field", "field pos.csv --height-km 0 --date 2026 --out OUT", true},
-    {"report", "report run --out OUT", true},
-    {"rerun", "rerun run --trial 0/0 --out OUT", true},
+    {"simulate", "simulate lv.toml --samples 20 --out OUT", true, {"lv.toml"}},
+    {"simulate_hdf5", "simulate lv.toml --samples 20 --format hdf5 --out OUT", false, {"lv.toml"}},
+    {"calibrate", "calibrate rec.csv --array lv.toml --mode reference --estimator lls --out OUT", true,
+     {"rec.csv", "lv.toml"}},
+    {"calibrate_mapped_prior",
+     "calibrate rec.csv --map map.toml --array lv.toml --mode reference --estimator lls --prior prior.json --out OUT",
+     true, {"map.toml", "prior.json"}},
+    {"compensate", "compensate rec.csv --coeffs c.json --array lv.toml --out OUT", true,
+     {"rec.csv", "c.json", "lv.toml"}},
+    {"locate", "locate rec.csv --array lv.toml --coeffs c.json --background lv.toml --out OUT", true,
+     {"rec.csv", "lv.toml", "c.json"}},
+    {"import", "import rec.csv --out OUT", true, {"rec.csv"}},
+    {"import_mapped", "import rec.csv --map map.toml --out OUT", true, {"rec.csv", "map.toml"}},
+    {"field", "field pos.csv --height-km 0 --date 2026 --out OUT", true, {"pos.csv"}},
+    {"report", "report run --out OUT", true,
+     {"run/results.sqlite", "run/manifest.json", "run/trials.csv", "run/summary.csv", "run/table.md"}},
+    {"rerun", "rerun run --trial 0/0 --out OUT", true, {"run/results.sqlite", "run/manifest.json"}},
 };
 
 std::string Command(const Writer& w, const std::string& out) {
   std::string s = w.args;
   s.replace(s.find("OUT"), 3, test::Quote(out));
-  if (const auto lv = s.find("LV"); lv != std::string::npos) s.replace(lv, 2, test::kLv);
   return s;
+}
+
+// An output less what differs between two solves of the same input: a coefficients
+// file's solve_time_s, a trial CSV's solve_s column.
+std::string WithoutTiming(const std::string& text) {
+  if (!text.empty() && text[0] == '{') {
+    nlohmann::json j = nlohmann::json::parse(text);
+    j.erase("solve_time_s");
+    return j.dump();
+  }
+  std::size_t start = 0, timing = std::string::npos;
+  std::string kept;
+  while (start < text.size()) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    std::vector<std::string> cells;
+    std::size_t c = start;
+    for (;;) {
+      const std::size_t comma = text.find(',', c);
+      const std::size_t stop = comma < end ? comma : end;
+      cells.push_back(text.substr(c, stop - c));
+      if (stop == end) break;
+      c = stop + 1;
+    }
+    if (start == 0)
+      for (std::size_t i = 0; i < cells.size(); ++i)
+        if (cells[i] == "solve_s") timing = i;
+    for (std::size_t i = 0; i < cells.size(); ++i)
+      if (i != timing) kept += cells[i] + ",";
+    kept += "\n";
+    start = end + 1;
+  }
+  return kept;
 }
 
 class OutputTargets : public ::testing::TestWithParam<Writer> {
@@ -157,13 +208,7 @@ TEST_P(OutputTargets, StandardOutputCarriesTheOutputAlone) {
   // The same bytes as the file the command writes.
   const std::string file = Out("file");
   ASSERT_EQ(RunCli(cwd(), Command(GetParam(), file)).status, 0);
-  std::string expected = test::ReadFile(file);
-  if (std::string(GetParam().name) == "rerun" || std::string(GetParam().name) == "calibrate") {
-    // Their timing fields differ between two solves.
-    EXPECT_EQ(out.size() > 0, true);
-  } else {
-    EXPECT_EQ(out, expected);
-  }
+  EXPECT_EQ(WithoutTiming(out), WithoutTiming(test::ReadFile(file)));
 }
 
 TEST_P(OutputTargets, ADirectoryIsRefused) {
@@ -176,6 +221,54 @@ TEST_P(OutputTargets, ADirectoryIsRefused) {
 
 INSTANTIATE_TEST_SUITE_P(EveryWriter, OutputTargets, ::testing::ValuesIn(kWriters),
                          [](const ::testing::TestParamInfo<Writer>& i) { return std::string(i.param.name); });
+
+// Every writer x each of its inputs x every way to name that input as --out.
+struct Alias {
+  const Writer* writer;
+  std::string input, kind;
+};
+std::vector<Alias> EveryAlias() {
+  std::vector<Alias> out;
+  for (const Writer& w : kWriters)
+    for (const char* in : w.inputs)
+      for (const char* kind : {"path", "other_path", "symlink", "hardlink"}) out.push_back({&w, in, kind});
+  return out;
+}
+
+class InputAliases : public ::testing::TestWithParam<Alias> {};
+
+TEST_P(InputAliases, AnOutputThatIsAnInputIsRefusedAndTheInputKept) {
+  const Alias& a = GetParam();
+  const fs::path dir = Inputs::Get().dir();
+  const fs::path input = dir / a.input;
+  std::string out = a.input;
+  const fs::path alias = dir / fmt::format("alias-{}-{}", a.writer->name, a.kind);
+  fs::remove(alias);
+  if (a.kind == "other_path") {
+    out = "./" + (input.parent_path().filename().string() == "run" ? std::string("run/../") : std::string()) + a.input;
+  } else if (a.kind == "symlink") {
+    fs::create_symlink(input, alias);
+    out = alias.filename().string();
+  } else if (a.kind == "hardlink") {
+    fs::create_hard_link(input, alias);
+    out = alias.filename().string();
+  }
+  const std::string before = test::ReadFile(input.string());
+  const std::string args = Command(*a.writer, out);
+  const auto r = RunCli(dir.string(), args);
+  EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
+  EXPECT_NE(r.err.find("the output would replace an input"), std::string::npos) << args << "\n" << r.err;
+  EXPECT_EQ(test::ReadFile(input.string()), before) << args;
+  fs::remove(alias);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryWriterAndInput, InputAliases, ::testing::ValuesIn(EveryAlias()),
+                         [](const ::testing::TestParamInfo<Alias>& i) {
+                           std::string in = i.param.input;
+                           for (char& c : in)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return fmt::format("{}_{}_{}", i.param.writer->name, in, i.param.kind);
+                         });
 
 // An interrupted write leaves no temporary file: SIGTERM during a long simulate.
 TEST(OutputTargetsSignals, AnInterruptedWriteLeavesNoTemporaryFile) {

@@ -1,6 +1,7 @@
-// No command writes its output over one of its own inputs: the same file by the same
-// path, by another path, through a symbolic link or a hard link -> exit 2, the input
-// unchanged and nothing written.
+// The commands that write a directory (run, merge) never write over one of their own
+// inputs: the experiment file or a shard's file, in the output directory by any path,
+// symbolic link or hard link -> exit 2, the input unchanged and nothing written. (The
+// commands that write one file: the table of writers in test_output_targets_cli.cpp.)
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -19,21 +20,11 @@ using test::Contains;
 using test::RunCli;
 using test::TempDir;
 
-using test::kLv;
 
 class Overwrite : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_EQ(RunCli(Cwd(), "simulate " + kLv + " --out rec.csv --samples 40").status, 0);
-    ASSERT_EQ(RunCli(Cwd(), "calibrate rec.csv --array " + kLv + " --mode reference --estimator lls --out c.json")
-                  .status,
-              0);
-    fs::create_directory(dir.File("sub"));
-    fs::create_symlink(dir.File("rec.csv"), dir.File("rec-link.csv"));
-    fs::create_hard_link(dir.File("rec.csv"), dir.File("rec-hard.csv"));
-    fs::create_symlink(dir.File("c.json"), dir.File("c-link.json"));
     test::WriteFile(dir.File("e.toml"), std::string(test::kTinyExperiment) + "[estimators]\nnames = [\"lls\"]\n");
-    fs::create_hard_link(dir.File("e.toml"), dir.File("e-hard.toml"));
   }
   std::string Cwd() const { return dir.path().string(); }
 
@@ -47,36 +38,6 @@ class Overwrite : public ::testing::Test {
   }
   TempDir dir;
 };
-
-TEST_F(Overwrite, CalibrateRefusesItsRecordingAndArrayByAnyPath) {
-  const std::string cal = "calibrate rec.csv --array " + kLv + " --mode reference --estimator lls --out ";
-  ExpectRefused(cal + "rec.csv", "rec.csv");
-  ExpectRefused(cal + "./sub/../rec.csv", "rec.csv");
-  ExpectRefused(cal + "rec-link.csv", "rec.csv");
-  ExpectRefused(cal + "rec-hard.csv", "rec.csv");
-  // The array file is an input too.
-  const auto r = RunCli(Cwd(), "calibrate rec.csv --array e.toml --mode reference --estimator lls --out e-hard.toml");
-  EXPECT_EQ(r.status, 2) << r.err;
-  EXPECT_EQ(test::ReadFile(dir.File("e.toml")), test::ReadFile(dir.File("e-hard.toml")));
-  EXPECT_TRUE(Contains(test::ReadFile(dir.File("e.toml")), "name = \"tiny\""));
-  // Another output file is fine.
-  EXPECT_EQ(RunCli(Cwd(), cal + "other.json").status, 0);
-}
-
-TEST_F(Overwrite, CompensateRefusesItsRecordingAndCoefficients) {
-  ExpectRefused("compensate rec.csv --coeffs c.json --out rec.csv", "rec.csv");
-  ExpectRefused("compensate rec.csv --coeffs c.json --out rec-hard.csv", "rec.csv");
-  ExpectRefused("compensate rec.csv --coeffs c.json --out c.json", "c.json");
-  ExpectRefused("compensate rec.csv --coeffs c-link.json --out ./c.json", "c.json");
-  EXPECT_FALSE(fs::exists(dir.File("comp.csv")));
-  EXPECT_EQ(RunCli(Cwd(), "compensate rec.csv --coeffs c.json --out comp.csv").status, 0);
-}
-
-TEST_F(Overwrite, SimulateRefusesItsScenario) {
-  ExpectRefused("simulate e.toml --out e.toml", "e.toml");
-  ExpectRefused("simulate e.toml --out e-hard.toml", "e.toml");
-  ExpectRefused("simulate e-hard.toml --out sub/../e.toml", "e.toml");
-}
 
 TEST_F(Overwrite, RunRefusesAnOutputDirectoryHoldingItsExperiment) {
   // The experiment file is the --out "directory", or a file the run writes there.
