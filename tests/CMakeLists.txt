@@ -22,6 +22,7 @@ add_executable(gradcomp_model_tests
   model/io/test_mat_file.cpp
   model/io/test_hdf5_file.cpp
   model/io/test_hdf5_recording.cpp
+  model/io/test_hdf5_strict.cpp
   model/io/test_xyz_file.cpp
   model/io/test_csv_table.cpp
   model/io/test_column_map.cpp

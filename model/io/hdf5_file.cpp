@@ -33,6 +33,7 @@ struct VisitState {
   bool header_only = false;
   std::vector<std::size_t>* lengths = nullptr;
   std::vector<Hdf5FlightReader::Layout>* layouts = nullptr;
+  std::string last;  // the last object visited, for a damaged file's message
 };
 
 void ReadDataset(hid_t file, const std::string& name, VisitState& st) {
@@ -44,7 +45,11 @@ void ReadDataset(hid_t file, const std::string& name, VisitState& st) {
   Handle type(H5Dget_type(ds.get()), H5Tclose);
   const H5T_class_t cls = H5Tget_class(type.get());
   Handle space(H5Dget_space(ds.get()), H5Sclose);
-  const int rank = H5Sget_simple_extent_ndims(space.get());
+  const int rank = space.get() < 0 ? -1 : H5Sget_simple_extent_ndims(space.get());
+  if (type.get() < 0 || rank < 0) {
+    st.table->others[name] = "unreadable dataset";
+    return;
+  }
   std::vector<hsize_t> dims(static_cast<std::size_t>(rank > 0 ? rank : 0));
   if (rank > 0) H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
   std::string shape;
@@ -104,6 +109,7 @@ using ObjectInfo = H5O_info_t;
 
 herr_t Visit(hid_t obj, const char* name, const ObjectInfo* info, void* data) {
   auto& st = *static_cast<VisitState*>(data);
+  if (std::string(name) != ".") st.last = name;
   if (info->type == H5O_TYPE_DATASET && std::string(name) != ".") ReadDataset(obj, name, st);
   return st.error.empty() ? 0 : 1;
 }
@@ -119,11 +125,18 @@ hid_t OpenFlightFile(const std::string& path) {
 
 void VisitFile(hid_t file, const std::string& path, VisitState& st) {
 #if H5_VERSION_GE(1, 12, 0)
-  H5Ovisit3(file, H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
+  const herr_t rc = H5Ovisit3(file, H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
 #else
-  H5Ovisit2(file, H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
+  const herr_t rc = H5Ovisit2(file, H5_INDEX_NAME, H5_ITER_INC, Visit, &st, H5O_INFO_BASIC);
 #endif
   if (!st.error.empty()) throw InputError(fmt::format("{}: {}", path, st.error));
+  // A damaged object stops the listing: never a file read as if what follows it were
+  // not there.
+  if (rc < 0)
+    throw InputError(fmt::format("{}: the file is damaged: its objects cannot all be listed ({}); expected an "
+                                 "intact HDF5 file",
+                                 path,
+                                 st.last.empty() ? std::string("none could be") : "the last listed is '" + st.last + "'"));
   if (st.table->names.empty() && st.table->scalars.empty())
     throw InputError(fmt::format("{}: no numeric datasets in this HDF5 file", path));
 }
@@ -134,14 +147,14 @@ ColumnTable ReadHdf5File(const std::string& path) {
   Handle file(OpenFlightFile(path), H5Fclose);
   ColumnTable t;
   t.source = path;
-  VisitState st{&t, {}};
+  VisitState st{&t, {}, false, nullptr, nullptr, {}};
   VisitFile(file.get(), path, st);
   return t;
 }
 
 Hdf5FlightReader::Hdf5FlightReader(const std::string& path) : file_(OpenFlightFile(path)) {
   header_.source = path;
-  VisitState st{&header_, {}, true, &lengths_, &layouts_};
+  VisitState st{&header_, {}, true, &lengths_, &layouts_, {}};
   try {
     VisitFile(file_, path, st);
   } catch (...) {

@@ -26,6 +26,13 @@ namespace gradcomp {
 
 namespace {
 
+// The HDF5 library's own clean-up at exit is turned off, before any other call into
+// it: after a close that failed (a full disk), HDF5 1.10 still holds the file and its
+// clean-up at exit crashes on it. Every file gradcomp opens is closed by its owner (a
+// failed output removed), so that nothing is left for that clean-up to do.
+[[maybe_unused]] const bool kNoHdf5CleanupAtExit = H5dont_atexit() >= 0;
+
+
 // Closes an HDF5 handle on scope exit.
 class H5Handle {
  public:
@@ -61,6 +68,90 @@ void WriteStringAttribute(hid_t obj, const char* name, const std::string& value)
   std::string buf = value.empty() ? std::string(1, '\0') : value;
   if (attr.get() < 0 || H5Awrite(attr.get(), type.get(), buf.data()) < 0)
     throw std::runtime_error(fmt::format("cannot write HDF5 attribute {}", name));
+}
+
+// A string attribute as text, whichever way it is stored: fixed-length or
+// variable-length (what h5py writes), a scalar or a 1-D array of strings (joined by
+// '\n'). InputError naming the file and the attribute otherwise.
+std::string ReadStringsAttribute(hid_t obj, const char* name, const std::string& path) {
+  H5Handle attr(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose);
+  H5Handle type(attr.get() >= 0 ? H5Aget_type(attr.get()) : -1, H5Tclose);
+  H5Handle space(attr.get() >= 0 ? H5Aget_space(attr.get()) : -1, H5Sclose);
+  const auto bad = [&](const char* what) {
+    return InputError(fmt::format("{}: attribute '{}': {}; expected text (a string, or a 1-D array of strings)", path,
+                                  name, what));
+  };
+  if (type.get() < 0 || space.get() < 0) throw bad("cannot be read");
+  if (H5Tget_class(type.get()) != H5T_STRING) throw bad("not a string");
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0 || rank > 1) throw bad("an array of more than one dimension");
+  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+  if (count < 0) throw bad("cannot be read");
+  std::string text;
+  const auto n = static_cast<std::size_t>(count);
+  if (H5Tis_variable_str(type.get()) > 0) {
+    H5Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(mem.get(), H5T_VARIABLE);
+    H5Tset_cset(mem.get(), H5Tget_cset(type.get()));
+    std::vector<char*> strings(n, nullptr);
+    if (n > 0 && H5Aread(attr.get(), mem.get(), strings.data()) < 0) throw bad("cannot be read");
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i) text.push_back('\n');
+      if (strings[i]) text.append(strings[i]);
+    }
+#if H5_VERSION_GE(1, 12, 0)
+    if (n > 0) H5Treclaim(mem.get(), space.get(), H5P_DEFAULT, strings.data());
+#else
+    if (n > 0) H5Dvlen_reclaim(mem.get(), space.get(), H5P_DEFAULT, strings.data());
+#endif
+    return text;
+  }
+  const std::size_t size = H5Tget_size(type.get());
+  std::string buf(size * n, '\0');
+  if (n > 0 && H5Aread(attr.get(), type.get(), buf.data()) < 0) throw bad("cannot be read");
+  for (std::size_t i = 0; i < n; ++i) {
+    std::string one = buf.substr(i * size, size);
+    one.resize(std::strlen(one.c_str()));
+    if (i) text.push_back('\n');
+    text.append(one);
+  }
+  return text;
+}
+
+// The "array_positions_m" attribute: N x 3 finite numbers (m), N sensors from 2 to
+// kMaxRecordingSensors; InputError naming the file and the attribute otherwise.
+std::vector<Vec3> ReadArrayAttribute(hid_t obj, const std::string& path) {
+  H5Handle attr(H5Aopen(obj, "array_positions_m", H5P_DEFAULT), H5Aclose);
+  H5Handle type(attr.get() >= 0 ? H5Aget_type(attr.get()) : -1, H5Tclose);
+  H5Handle space(attr.get() >= 0 ? H5Aget_space(attr.get()) : -1, H5Sclose);
+  const auto bad = [&](const std::string& what) {
+    return InputError(fmt::format("{}: attribute 'array_positions_m': {}; expected the sensors' positions in m, N x 3 "
+                                  "finite numbers for 2 to {} sensors",
+                                  path, what, kMaxRecordingSensors));
+  };
+  if (type.get() < 0 || space.get() < 0) throw bad("cannot be read");
+  const H5T_class_t cls = H5Tget_class(type.get());
+  if (cls != H5T_FLOAT && cls != H5T_INTEGER) throw bad("not numbers");
+  hsize_t dims[2] = {0, 0};
+  if (H5Sget_simple_extent_ndims(space.get()) != 2 || H5Sget_simple_extent_dims(space.get(), dims, nullptr) < 0 ||
+      dims[1] != 3 || dims[0] < 2 || dims[0] > static_cast<hsize_t>(kMaxRecordingSensors)) {
+    std::string shape;
+    const int rank = H5Sget_simple_extent_ndims(space.get());
+    std::vector<hsize_t> d(static_cast<std::size_t>(std::max(rank, 0)));
+    if (rank > 0) H5Sget_simple_extent_dims(space.get(), d.data(), nullptr);
+    for (std::size_t k = 0; k < d.size(); ++k) shape += fmt::format("{}{}", k ? " x " : "", d[k]);
+    throw bad(fmt::format("shape {}", shape.empty() ? std::string("scalar") : shape));
+  }
+  std::vector<double> v(static_cast<std::size_t>(dims[0] * 3));
+  if (H5Aread(attr.get(), H5T_NATIVE_DOUBLE, v.data()) < 0) throw bad("cannot be read as numbers");
+  std::vector<Vec3> out;
+  for (std::size_t i = 0; i < dims[0]; ++i) {
+    for (int k = 0; k < 3; ++k)
+      if (!std::isfinite(v[3 * i + static_cast<std::size_t>(k)]))
+        throw bad(fmt::format("sensor {} has a value that is not a finite number", i + 1));
+    out.emplace_back(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+  }
+  return out;
 }
 
 }  // namespace
@@ -276,6 +367,7 @@ struct Hdf5RecordingFile::Impl {
   std::string path;
   H5Handle file;
   std::vector<std::string> names, comments;
+  std::vector<Vec3> array_positions_m;  // the attribute's (empty when absent)
   std::vector<H5Handle> datasets;
   std::vector<RawColumn> raw;
   int fd = -1;  // the file, for the direct reads
@@ -360,13 +452,28 @@ Hdf5RecordingFile::Hdf5RecordingFile(const std::string& path) : impl_(std::make_
   if (Iterate(m.file.get(), H5_INDEX_CRT_ORDER, &idx, ListLink, &st) < 0) {
     st.names.clear();
     idx = 0;
-    Iterate(m.file.get(), H5_INDEX_NAME, &idx, ListLink, &st);
+    if (Iterate(m.file.get(), H5_INDEX_NAME, &idx, ListLink, &st) < 0)
+      throw InputError(fmt::format("{}: the file is damaged: the root group's links cannot all be listed; expected an "
+                                   "intact HDF5 file",
+                                   path));
   }
   bool have_rows = false;
   std::string first_name;
   for (const auto& name : st.names) {
-    H5Handle ds(H5Dopen2(m.file.get(), name.c_str(), H5P_DEFAULT), H5Dclose);
-    if (ds.get() < 0) continue;
+    // A group or a named type is not a column; an object that cannot be looked at, or a
+    // dataset that cannot be opened, is damage, never a column quietly left out.
+#if H5_VERSION_GE(1, 12, 0)
+    H5O_info2_t info{};
+    const herr_t looked = H5Oget_info_by_name3(m.file.get(), name.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT);
+#else
+    H5O_info_t info{};
+    const herr_t looked = H5Oget_info_by_name2(m.file.get(), name.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT);
+#endif
+    if (looked >= 0 && info.type != H5O_TYPE_DATASET) continue;
+    H5Handle ds(looked >= 0 ? H5Dopen2(m.file.get(), name.c_str(), H5P_DEFAULT) : -1, H5Dclose);
+    if (ds.get() < 0)
+      throw InputError(fmt::format("{}: object '{}' is damaged: it cannot be opened; expected an intact HDF5 file",
+                                   path, name));
     H5Handle type(H5Dget_type(ds.get()), H5Tclose);
     const H5T_class_t cls = H5Tget_class(type.get());
     H5Handle space(H5Dget_space(ds.get()), H5Sclose);
@@ -397,21 +504,22 @@ Hdf5RecordingFile::Hdf5RecordingFile(const std::string& path) : impl_(std::make_
                                  "column (b1x..b4z, ...)",
                                  path));
   if (H5Aexists(m.file.get(), "comments") > 0) {
-    H5Handle attr(H5Aopen(m.file.get(), "comments", H5P_DEFAULT), H5Aclose);
-    H5Handle type(H5Aget_type(attr.get()), H5Tclose);
-    if (H5Tget_class(type.get()) == H5T_STRING && !H5Tis_variable_str(type.get())) {
-      std::string text(H5Tget_size(type.get()), '\0');
-      if (H5Aread(attr.get(), type.get(), text.data()) >= 0) {
-        text.resize(std::strlen(text.c_str()));
-        std::size_t pos = 0;
-        while (pos < text.size()) {
-          std::size_t nl = text.find('\n', pos);
-          if (nl == std::string::npos) nl = text.size();
-          m.comments.push_back(text.substr(pos, nl - pos));
-          pos = nl + 1;
-        }
-      }
+    const std::string text = ReadStringsAttribute(m.file.get(), "comments", path);
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+      std::size_t nl = text.find('\n', pos);
+      if (nl == std::string::npos) nl = text.size();
+      m.comments.push_back(text.substr(pos, nl - pos));
+      pos = nl + 1;
     }
+  }
+  if (H5Aexists(m.file.get(), "array_positions_m") > 0) {
+    m.array_positions_m = ReadArrayAttribute(m.file.get(), path);
+    // Without an array comment, the attribute is the array (the CSV reader's rules
+    // then hold for it); with one, the two must agree (RecordingStream checks).
+    bool commented = false;
+    for (const std::string& c : m.comments) commented = commented || c.find(kArrayCommentKey) != std::string::npos;
+    if (!commented) m.comments.push_back("# " + ArrayComment(m.array_positions_m));
   }
 }
 
@@ -420,6 +528,7 @@ Hdf5RecordingFile::~Hdf5RecordingFile() = default;
 const std::vector<std::string>& Hdf5RecordingFile::names() const { return impl_->names; }
 std::size_t Hdf5RecordingFile::rows() const { return impl_->rows; }
 const std::vector<std::string>& Hdf5RecordingFile::comments() const { return impl_->comments; }
+const std::vector<Vec3>& Hdf5RecordingFile::array_positions_m() const { return impl_->array_positions_m; }
 
 bool Hdf5RecordingFile::ReadsDirectly(std::size_t c) const { return impl_->raw.at(c).direct; }
 

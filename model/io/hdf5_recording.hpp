@@ -85,8 +85,14 @@ class Hdf5RecordingFile {
 
   const std::vector<std::string>& names() const;
   std::size_t rows() const;
-  // The "comments" attribute as lines (empty when absent).
+  // The "comments" attribute as lines (empty when absent): a fixed- or variable-length
+  // string or a 1-D array of strings (InputError for any other attribute). With an
+  // "array_positions_m" attribute and no array comment, the array's comment line is
+  // added (ArrayComment).
   const std::vector<std::string>& comments() const;
+  // The "array_positions_m" attribute (N x 3 finite doubles, 2 <= N <=
+  // kMaxRecordingSensors: InputError otherwise); empty when absent.
+  const std::vector<Vec3>& array_positions_m() const;
   // Rows [first, first + count) of column c into out (count doubles). Thread-safe for
   // a column that ReadsDirectly, not otherwise (the HDF5 library is serial).
   void Read(std::size_t c, std::size_t first, std::size_t count, double* out) const;

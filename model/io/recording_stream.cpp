@@ -120,6 +120,18 @@ RecordingStream::RecordingStream(const std::string& path, const ReadOptions& opt
     }
     m.header_text += "\n";
     m.parser.emplace(m.header_text, path, opt);
+    // The array attribute and the array comment are one array.
+    const std::vector<Vec3>& attribute = m.h5->array_positions_m();
+    const Recording& h = m.parser->header();
+    if (!attribute.empty() && h.has_array) {
+      bool same = attribute.size() == h.array_positions_m.size();
+      for (std::size_t i = 0; same && i < attribute.size(); ++i)
+        same = (attribute[i] - h.array_positions_m[i]).norm() <= 1e-9 * (1.0 + attribute[i].norm());
+      if (!same)
+        throw InputError(fmt::format("{}: attribute 'array_positions_m' ({} sensors) and the comment '{}' ({} "
+                                     "sensors) give different arrays: expected one array",
+                                     path, attribute.size(), kArrayCommentKey, h.array_positions_m.size()));
+    }
     return;
   }
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);

@@ -3,11 +3,15 @@
 // file's permissions (kept), a pipe and standard output (written through, nothing
 // replaced; the command's own messages then go to stderr), a directory (refused, exit
 // 2), and each of its own inputs by every kind of alias (the path, another path, a
-// symbolic link, a hard link: refused, exit 2, the input byte-identical). One table of
-// the writers; each case runs over all of them.
+// symbolic link, a hard link: refused, exit 2, the input byte-identical), and a full
+// disk (exit 2 naming the output, nothing left on it). One table of the writers; each
+// case runs over all of them.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <cctype>
 #include <filesystem>
 #include <fmt/format.h>
@@ -20,6 +24,7 @@
 #include <sys/wait.h>
 #include <fcntl.h>
 #include <poll.h>
+#include <sys/mount.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -217,6 +222,55 @@ TEST_P(OutputTargets, ADirectoryIsRefused) {
   const auto r = RunCli(cwd(), Command(GetParam(), out));
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_TRUE(fs::is_directory(out));
+}
+
+// A file system of 1 MiB, filled up, for as long as the object lives: mounted where the
+// process may mount (as root), else the test is skipped with the reason.
+class FullDisk {
+ public:
+  FullDisk() : path_(dir_.File("disk")) {
+    fs::create_directories(path_);
+    if (::mount("tmpfs", path_.c_str(), "tmpfs", 0, "size=1m") != 0) {
+      reason_ = fmt::format("cannot mount a small tmpfs here ({}): the disk-full case needs one", std::strerror(errno));
+      return;
+    }
+    mounted_ = true;
+    // Fill it: write until the file system says it is full.
+    const int fd = ::open((path_ + "/filler").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const std::string block(4096, 'x');
+    while (fd >= 0 && ::write(fd, block.data(), block.size()) > 0) {
+    }
+    if (fd >= 0) ::close(fd);
+  }
+  ~FullDisk() {
+    if (mounted_) ::umount2(path_.c_str(), MNT_DETACH);
+  }
+  FullDisk(const FullDisk&) = delete;
+  FullDisk& operator=(const FullDisk&) = delete;
+  bool mounted() const { return mounted_; }
+  const std::string& reason() const { return reason_; }
+  const std::string& path() const { return path_; }
+  std::vector<std::string> Entries() const {
+    std::vector<std::string> out;
+    for (const auto& e : fs::directory_iterator(path_)) out.push_back(e.path().filename().string());
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+
+ private:
+  test::TempDir dir_;
+  std::string path_, reason_;
+  bool mounted_ = false;
+};
+
+TEST_P(OutputTargets, AFullDiskIsExitTwoNamingTheOutputAndLeavesNothing) {
+  FullDisk disk;
+  if (!disk.mounted()) GTEST_SKIP() << disk.reason();
+  const std::string out = disk.path() + "/" + GetParam().name + ".out";
+  const auto r = RunCli(cwd(), Command(GetParam(), out));
+  EXPECT_EQ(r.status, 2) << r.err;  // not a crash (128 + signal), not 0
+  EXPECT_NE(r.err.find(out), std::string::npos) << r.err;
+  EXPECT_EQ(disk.Entries(), std::vector<std::string>{"filler"});
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryWriter, OutputTargets, ::testing::ValuesIn(kWriters),
