@@ -18,6 +18,9 @@
 //   DataPath/hdf5_read/rows:N               ReadRecordingChunked of the same rows as an
 //                                           HDF5 recording (bytes: its 8 B per value read)
 //   DataPath/stream_hdf5_lls/rows:N         calibrate's path from that HDF5 recording
+//   DataPath/import_wide_header/columns:C   import's reader opening a flight CSV of C
+//                                           columns and 3 rows (the header's checks):
+//                                           linear in C (Complexity oN)
 // bytes_per_second counts the bytes each benchmark actually reads (the CSV text for
 // the CSV benchmarks); items_per_second counts samples (rows).
 #include <cstdio>
@@ -30,6 +33,7 @@
 #include "bench/bench_common.hpp"
 #include "estimators/registry.hpp"
 #include "model/io/hdf5_recording.hpp"
+#include "model/io/import_stream.hpp"
 #include "model/parallel.hpp"
 #include "model/io/recording_stream.hpp"
 
@@ -195,6 +199,36 @@ void BM_Hdf5Read(benchmark::State& state) {
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * f.rows * columns * sizeof(double)));
 }
 
+void BM_ImportWideHeader(benchmark::State& state) {
+  const auto columns = static_cast<std::size_t>(state.range(0));
+  const char* tmp = std::getenv("TMPDIR");
+  const std::string path = fmt::format("{}/gradcomp_bench_wide_{}.csv", tmp && *tmp ? tmp : "/tmp", ::getpid());
+  {
+    std::string text = "t,b1x,b1y,b1z";
+    for (std::size_t c = 4; c < columns; ++c) text += fmt::format(",c{}", c);
+    text += "\n";
+    for (int r = 0; r < 3; ++r) {
+      text += fmt::format("{}", 0.1 * r);
+      for (std::size_t c = 1; c < columns; ++c) text += ",1";
+      text += "\n";
+    }
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) return Fail(state, "cannot write the fixture");
+    std::fwrite(text.data(), 1, text.size(), f);
+    std::fclose(f);
+  }
+  for (auto _ : state) {
+    FlightChunkReader reader(path, std::nullopt);
+    benchmark::DoNotOptimize(reader.header().names.size());
+    if (reader.header().names.size() != columns) {
+      std::remove(path.c_str());
+      return Fail(state, "column count mismatch");
+    }
+  }
+  std::remove(path.c_str());
+  state.SetComplexityN(static_cast<std::int64_t>(columns));
+}
+
 }  // namespace
 
 void RegisterDataPathBenchmarks() {
@@ -237,6 +271,11 @@ void RegisterDataPathBenchmarks() {
                      BM_StreamLls(st, true);
                    })->ArgName("rows")->Arg(csv_rows)->Unit(benchmark::kMillisecond)->UseRealTime(),
                    1.0);
+  auto* wide = benchmark::RegisterBenchmark("DataPath/import_wide_header", BM_ImportWideHeader)->ArgName("columns");
+  for (const std::int64_t c : SmokeMode() ? std::vector<std::int64_t>{1000, 4000}
+                                          : std::vector<std::int64_t>{10000, 100000, 1000000})
+    wide->Arg(c);
+  ApplyRunSettings(wide->Complexity(benchmark::oN)->Unit(benchmark::kMillisecond)->UseRealTime(), 0.5);
 }
 
 }  // namespace gradcomp::bench

@@ -30,15 +30,18 @@ add_library(gradcomp_model
   io/csv_table.cpp
   io/column_map.cpp
   io/flight_import.cpp
-  io/import_stream.cpp)
+  io/import_stream.cpp
+  io/mat_v5_check.cpp)
 target_include_directories(gradcomp_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(gradcomp_model PUBLIC Eigen3::Eigen fmt::fmt PRIVATE gradcomp_warnings)
 
 # Foreign flight-data formats: MATLAB .mat (v5 and v7.3) through matio, HDF5 through
-# its C library (scripts/install-deps.sh: libmatio-dev, libhdf5-dev).
+# its C library (scripts/install-deps.sh: libmatio-dev, libhdf5-dev); zlib (zlib1g-dev)
+# for the structural check of a v5 file's compressed variables (io/mat_v5_check.cpp).
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET GLOBAL matio)
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET GLOBAL hdf5)
-target_link_libraries(gradcomp_model PRIVATE PkgConfig::MATIO PkgConfig::HDF5 tomlplusplus::tomlplusplus)
+find_package(ZLIB REQUIRED)
+target_link_libraries(gradcomp_model PRIVATE PkgConfig::MATIO PkgConfig::HDF5 ZLIB::ZLIB tomlplusplus::tomlplusplus)
 
 # The built-in column mappings (io/maps/*.toml) are ordinary mapping files a user can
 # copy; they are embedded so that `--map NAME` works from any directory.

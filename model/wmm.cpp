@@ -7,6 +7,7 @@
 // a = 6371.2 km the geomagnetic reference radius, P_n^m the Schmidt semi-normalised
 // associated Legendre functions of sin(phi') = cos(theta).
 #include "model/wmm.hpp"
+#include "model/io/atomic_file.hpp"
 
 #include <fmt/format.h>
 
@@ -14,7 +15,6 @@
 #include <charconv>
 #include <cmath>
 #include <exception>
-#include <fstream>
 #include <iterator>
 #include <string>
 #include <system_error>
@@ -147,18 +147,7 @@ const std::array<FieldElementColumn, 14>& FieldElementColumns() {
 }
 
 MagneticModel MagneticModel::Load(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw InputError(fmt::format("{}: cannot open the magnetic model coefficient file", path));
-  // Reading a directory, for one, fails in the stream buffer with an exception.
-  std::string text;
-  try {
-    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  } catch (const std::exception& e) {
-    throw InputError(
-        fmt::format("{}: error reading the magnetic model coefficient file: {}", path, e.what()));
-  }
-  return Parse(text, path);
+  return Parse(ReadWholeFile(path, "a magnetic model coefficient file (WMM.COF)"), path);
 }
 
 MagneticModel MagneticModel::Parse(std::string_view text, std::string_view source_name) {

@@ -103,8 +103,9 @@ Calibration FromFile(const CoefficientsFile& f) {
 
 // compensate: the appended columns' names and their values (rows, columns).
 py::tuple CompensateBinding(const RecordingData& data, const Calibration& cal) {
-  const Compensator compensator(cal.file, cal.file.source.empty() ? "the calibration" : cal.file.source,
-                                "coefficients=");
+  // Messages say "the calibration of REC.csv has sensors at ...".
+  const Compensator compensator(cal.file, cal.file.source.empty() ? "its recording" : cal.file.source,
+                                "the calibration of");
   // The array a simulated or array-built recording carries (a file's comment is checked
   // by Compensate itself).
   std::optional<NamedArray> array;

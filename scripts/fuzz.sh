@@ -14,7 +14,7 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undef
        -fno-sanitize-recover=undefined -I. -isystem /usr/include/eigen3
        -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
 model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
-       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/io/recording_csv.cpp model/io/csv_table.cpp model/io/atomic_file.cpp
+       model/trajectory.cpp model/simulator.cpp model/recording.cpp model/io/recording_csv.cpp model/io/csv_table.cpp model/io/atomic_file.cpp model/io/input_files.cpp
        model/tolles_lawson.cpp model/sensor_errors.cpp model/suggest.cpp model/plausibility.cpp model/array_geometry.cpp
        model/array_simulator.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
@@ -23,9 +23,9 @@ models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estim
         estimators/sensor_model.cpp estimators/prior.cpp estimators/array_model.cpp estimators/array_identifiability.cpp
         estimators/setting_table.cpp estimators/streaming_qr.cpp)
 # An experiment's [recording] reads flight-data files (MATLAB through matio, HDF5).
-flight=(model/io/flight_import.cpp model/io/column_map.cpp model/io/hdf5_file.cpp model/io/hdf5_recording.cpp model/io/recording_stream.cpp model/io/mat_file.cpp model/io/xyz_file.cpp)
-read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5)"
-read -r -a flight_libs <<< "$(pkg-config --libs matio hdf5)"
+flight=(model/io/flight_import.cpp model/io/column_map.cpp model/io/hdf5_file.cpp model/io/hdf5_recording.cpp model/io/recording_stream.cpp model/io/mat_file.cpp model/io/mat_v5_check.cpp model/io/xyz_file.cpp)
+read -r -a flight_cflags <<< "$(pkg-config --cflags matio hdf5 zlib)"
+read -r -a flight_libs <<< "$(pkg-config --libs matio hdf5 zlib)"
 # The built-in mappings, embedded as model/CMakeLists.txt embeds them.
 mkdir -p "$out/generated/model"
 {
@@ -71,13 +71,19 @@ experiment_srcs=(tests/fuzz/fuzz_experiment.cpp experiments/config/config.cpp ex
 # The calibration problem streams recordings (model/io/recording_stream.cpp, HDF5 too).
 coefficients_srcs=(tests/fuzz/fuzz_coefficients.cpp experiments/results/coefficients_io.cpp "${models[@]}" "${model[@]}"
                    "${flight[@]}")
-compile_all "${recording_srcs[@]}" "${experiment_srcs[@]}" "${coefficients_srcs[@]}"
+# The MATLAB and SGL XYZ readers of import.
+mat_srcs=(tests/fuzz/fuzz_mat.cpp "${model[@]}" "${flight[@]}")
+xyz_srcs=(tests/fuzz/fuzz_xyz.cpp "${model[@]}" "${flight[@]}")
+compile_all "${recording_srcs[@]}" "${experiment_srcs[@]}" "${coefficients_srcs[@]}" tests/fuzz/fuzz_mat.cpp \
+  tests/fuzz/fuzz_xyz.cpp
 link fuzz_recording "${recording_srcs[@]}"
+link fuzz_mat "${mat_srcs[@]}" -- -ltomlplusplus "${flight_libs[@]}"
+link fuzz_xyz "${xyz_srcs[@]}" -- -ltomlplusplus "${flight_libs[@]}"
 link fuzz_experiment "${experiment_srcs[@]}" -- -ltomlplusplus "${flight_libs[@]}"
 link fuzz_coefficients "${coefficients_srcs[@]}" -- -ltomlplusplus "${flight_libs[@]}"
 
 status=0
-for target in recording experiment coefficients; do
+for target in recording experiment coefficients mat xyz; do
   work=$(mktemp -d)
   echo "fuzz: fuzz_$target for ${seconds} s" >&2
   if ! ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 "$out/fuzz_$target" -max_total_time="$seconds" \

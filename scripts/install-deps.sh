@@ -33,7 +33,7 @@ packages=(
   nlohmann-json3-dev
   libfmt-dev
   libsqlite3-dev
-  libmatio-dev libhdf5-dev
+  libmatio-dev libhdf5-dev zlib1g-dev
   python3 python3-numpy python3-matplotlib
   pybind11-dev python3-pybind11 python3-dev python3-pandas
   python3-pytest chromium fonts-dejavu-core

@@ -23,6 +23,7 @@ add_executable(gradcomp_model_tests
   model/io/test_hdf5_file.cpp
   model/io/test_hdf5_recording.cpp
   model/io/test_hdf5_strict.cpp
+  model/io/test_mat_v5_check.cpp
   model/io/test_xyz_file.cpp
   model/io/test_csv_table.cpp
   model/io/test_column_map.cpp
@@ -63,7 +64,8 @@ add_executable(gradcomp_experiments_tests
   experiments/test_units_and_rows_cli.cpp
   experiments/test_prior_cli.cpp
   experiments/test_field_cli.cpp
-  experiments/test_output_targets_cli.cpp)
+  experiments/test_output_targets_cli.cpp
+  experiments/test_bad_inputs_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE

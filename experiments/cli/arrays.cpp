@@ -16,6 +16,7 @@
 #include "experiments/results/output_guard.hpp"
 #include "experiments/run/array_study.hpp"
 #include "experiments/config/toml_reader.hpp"
+#include "model/io/atomic_file.hpp"
 
 namespace gradcomp::cli {
 
@@ -98,6 +99,7 @@ int RunStudy(const ArraysArgs& a, const CLI::App& sub) {
   for (const char* f : kArrayStudyFiles)
     RefuseOverwrite({"--out", (std::filesystem::path(a.out) / f).string()}, {{"the study file", a.experiment}});
   for (const std::string& w : cfg.warnings) fmt::print(stderr, "warning: {}\n", w);
+  PrepareOutputDirectory(a.out);  // before the study, not after it
   const ArrayStudyResult result =
       RunArrayStudy(cfg, [](const std::string& line) { fmt::print(stderr, "{}\n", line); }, a.recordings);
   WriteArrayStudy(cfg, result, a.out);

@@ -1,5 +1,6 @@
 #include "experiments/config/toml_reader.hpp"
 
+#include "model/io/atomic_file.hpp"
 #include "model/suggest.hpp"
 
 #include <cmath>
@@ -10,7 +11,8 @@ namespace gradcomp {
 
 toml::table ParseTomlFile(const std::string& path) {
   try {
-    return toml::parse_file(path);
+    // Read as every file is (a directory is an error, never an empty table).
+    return toml::parse(ReadWholeFile(path, "a TOML file"), path);
   } catch (const toml::parse_error& e) {
     const auto& src = e.source();
     if (src.begin.line == 0)

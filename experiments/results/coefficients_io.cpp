@@ -5,9 +5,7 @@
 #include <fmt/format.h>
 #include <limits>
 #include <set>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <utility>
 
 #include "estimators/sensor_model.hpp"
@@ -363,11 +361,7 @@ GaussianPrior PriorOf(const CoefficientsFile& c, const CalibrationModel& model, 
 }
 
 CoefficientsFile ReadCoefficients(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open coefficients file", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ParseCoefficients(ss.str(), path);
+  return ParseCoefficients(ReadWholeFile(path, "a coefficients file (JSON, from calibrate)"), path);
 }
 
 }  // namespace gradcomp

@@ -5,11 +5,9 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 #include <tuple>
 
 #include <stdlib.h>
@@ -149,11 +147,7 @@ std::string MarkdownToHtml(std::string_view markdown) {
 }
 
 std::vector<std::vector<std::string>> ReadCsvFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  const std::string text = ReadWholeFile(path, "a CSV file");
   std::vector<std::vector<std::string>> rows;
   std::vector<std::string> row;
   std::string field;
@@ -234,10 +228,7 @@ std::vector<ReportFigure> DrawReportFigures(const std::string& run_dir, std::str
       if (e.path().extension() == ".svg") files.push_back(e.path());
     std::sort(files.begin(), files.end());
     for (const auto& f : files) {
-      std::ifstream in(f, std::ios::binary);
-      std::stringstream ss;
-      ss << in.rdbuf();
-      std::string svg = ss.str();
+      std::string svg = ReadWholeFile(f.string(), "an SVG figure");
       // Inline SVG: drop the XML prolog and DOCTYPE, keep the <svg> element.
       const auto at = svg.find("<svg");
       if (at == std::string::npos) continue;
@@ -430,9 +421,9 @@ std::string BuildRunReport(const std::string& run_dir, const std::vector<ReportF
       throw InputError(fmt::format("{}: not a run directory ({} is missing)", run_dir, p.filename().string()));
   nlohmann::json manifest;
   {
-    std::ifstream in(manifest_path);
+    const std::string text = ReadWholeFile(manifest_path.string(), "a run's manifest (JSON)");
     try {
-      manifest = nlohmann::json::parse(in);
+      manifest = nlohmann::json::parse(text);
     } catch (const nlohmann::json::exception& e) {
       throw InputError(fmt::format("{}: not valid JSON ({})", manifest_path.string(), e.what()));
     }

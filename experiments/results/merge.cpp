@@ -15,6 +15,7 @@
 #include "experiments/results/shard.hpp"
 #include "experiments/results/tables.hpp"
 #include "experiments/results/results_db.hpp"
+#include "model/io/atomic_file.hpp"
 #include "model/common.hpp"
 
 namespace gradcomp {
@@ -206,8 +207,7 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
     throw InputError(fmt::format("gradcomp merge: refused:\n  {}", fmt::join(problems, "\n  ")));
 
   // The output: refuse to replace anything but an earlier merge.
-  fs::create_directories(out_dir, ec);
-  if (ec) throw InputError(fmt::format("{}: cannot create the output directory: {}", out_dir, ec.message()));
+  PrepareOutputDirectory(out_dir);
   DirLock lock(out_dir);
   const std::string db_path = out_dir + "/results.sqlite";
   if (fs::exists(db_path, ec)) {
@@ -273,7 +273,7 @@ MergeReport MergeShards(const std::vector<std::string>& dirs, const std::string&
   {
     ResultsDb out(db_path);
     WriteManifest(out_dir, out, nullptr, NowIso(),
-                  {{"merged_from", nlohmann::json::parse(out.Meta(meta::kMergedFrom).value_or("[]"))}});
+                  {{"merged_from", out.MetaJson(meta::kMergedFrom, "[]")}});
   }
   return {n, merged, cfg.name};
 }

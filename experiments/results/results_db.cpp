@@ -199,6 +199,39 @@ std::optional<std::string> ResultsDb::Meta(const std::string& key) const {
   return std::nullopt;
 }
 
+namespace {
+// Stored JSON, parsed: InputError naming the database and what holds it otherwise.
+nlohmann::json ParseStored(const std::string& text, const std::string& db, const std::string& where) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception&) {
+    throw InputError(fmt::format("{}: {} is not valid JSON: the database is damaged or was edited; expected a "
+                                 "run's results.sqlite as gradcomp writes it",
+                                 db, where));
+  }
+}
+
+// Stored JSON that must be a list of strings (a point's keys and values).
+std::vector<std::string> ParseStoredStrings(const std::string& text, const std::string& db, const std::string& where) {
+  const nlohmann::json j = ParseStored(text, db, where);
+  std::vector<std::string> out;
+  if (j.is_array())
+    for (const auto& v : j) {
+      if (!v.is_string()) break;
+      out.push_back(v.get<std::string>());
+    }
+  if (!j.is_array() || out.size() != j.size())
+    throw InputError(fmt::format("{}: {} is not a list of strings: the database is damaged or was edited; expected "
+                                 "a run's results.sqlite as gradcomp writes it",
+                                 db, where));
+  return out;
+}
+}  // namespace
+
+nlohmann::json ResultsDb::MetaJson(const std::string& key, const std::string& fallback) const {
+  return ParseStored(Meta(key).value_or(fallback), path_, fmt::format("meta '{}'", key));
+}
+
 void ResultsDb::SetMeta(const std::string& key, const std::string& value) {
   Stmt s(db_, "INSERT OR REPLACE INTO meta(key, value) VALUES(?, ?)");
   s.Bind(1, key).Bind(2, value);
@@ -222,8 +255,8 @@ std::vector<PointRow> ResultsDb::Points() const {
   while (s.Step()) {
     PointRow p;
     p.point = s.Int(0);
-    p.keys = nlohmann::json::parse(s.Text(1)).get<std::vector<std::string>>();
-    p.values = nlohmann::json::parse(s.Text(2)).get<std::vector<std::string>>();
+    p.keys = ParseStoredStrings(s.Text(1), path_, fmt::format("point {}'s keys", p.point));
+    p.values = ParseStoredStrings(s.Text(2), path_, fmt::format("point {}'s values", p.point));
     out.push_back(std::move(p));
   }
   return out;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <string>
@@ -38,6 +39,9 @@ class ResultsDb {
   ResultsDb& operator=(const ResultsDb&) = delete;
 
   std::optional<std::string> Meta(const std::string& key) const;
+  // A meta value that holds JSON (fallback when absent), parsed; InputError naming the
+  // database and the key when it is not valid JSON (a damaged or edited database).
+  nlohmann::json MetaJson(const std::string& key, const std::string& fallback) const;
   void SetMeta(const std::string& key, const std::string& value);
   void SetPoints(const std::vector<PointRow>& points);
   std::vector<PointRow> Points() const;

@@ -84,7 +84,7 @@ void WriteManifest(const std::string& dir, const ResultsDb& db, const nlohmann::
   j["version"] = db.Meta(meta::kVersion).value_or(GRADCOMP_VERSION);
   j["git_commit"] = db.Meta(meta::kGitCommit).value_or(GRADCOMP_GIT_COMMIT);
   j["compiler"] = fmt::format("{} {}", "gcc-compatible", __VERSION__);
-  j["libraries"] = nlohmann::json::parse(db.Meta(meta::kBackends).value_or(BackendVersionsJson()));
+  j["libraries"] = db.MetaJson(meta::kBackends, BackendVersionsJson());
   j["host"] = HostName();
   j["start_time"] = db.Meta(meta::kStartTime).value_or("");
   j["end_time"] = end_time;

@@ -21,6 +21,7 @@
 #include "experiments/run/memory_plan.hpp"
 #include "experiments/run/shard_plan.hpp"
 #include "experiments/run/trial.hpp"
+#include "model/io/atomic_file.hpp"
 
 namespace gradcomp {
 
@@ -161,9 +162,8 @@ RunResult RunExperiment(const std::string& experiment_path, const RunOptions& ro
   std::vector<std::string> run_files = RunDirectoryFiles(dir);
   run_files.push_back(dir + "/report.html");  // written by --report, at the end: refused before the run
   for (const auto& f : run_files) RefuseOverwrite({"--out", f}, {{"the experiment file", experiment_path}});
+  PrepareOutputDirectory(dir);
   std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw InputError(fmt::format("{}: cannot create the output directory: {}", dir, ec.message()));
   DirLock lock(dir);
   const std::string db_path = dir + "/results.sqlite";
   ResultsDb db(db_path);

@@ -239,16 +239,33 @@ void AtomicOutputFile::Commit() {
   tmp_->Commit();
 }
 
-std::string ReadWholeFile(const std::string& path) {
+void PrepareOutputDirectory(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot create the output directory: {}", dir, ec.message()));
+  if (!std::filesystem::is_directory(dir, ec))
+    throw InputError(fmt::format("{}: not a directory: expected the output directory", dir));
+  std::string probe = (std::filesystem::path(dir) / ".gradcomp-write-check.XXXXXX").string();
+  const int fd = ::mkstemp(probe.data());
+  if (fd < 0)
+    throw InputError(fmt::format("{}: cannot write in the output directory: {}", dir, std::strerror(errno)));
+  ::close(fd);
+  ::unlink(probe.c_str());
+}
+
+std::string ReadWholeFile(const std::string& path, std::string_view what) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+    throw InputError(fmt::format("{}: a directory, not a file: expected {}", path, what));
   std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+  if (!f) throw InputError(fmt::format("{}: cannot open {}: {}", path, what, std::strerror(errno)));
   std::string text;
   char buf[1 << 16];
   std::size_t n;
   while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
   const bool err = std::ferror(f);
   std::fclose(f);
-  if (err) throw InputError(fmt::format("{}: read error", path));
+  if (err) throw InputError(fmt::format("{}: read error (expected {})", path, what));
   return text;
 }
 

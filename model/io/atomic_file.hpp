@@ -85,12 +85,18 @@ class AtomicOutputFile {
   bool stream_ = false;
 };
 
+// Creates the output directory `dir` (and its parents) and checks that files can be
+// written in it; InputError naming dir otherwise. What writes into a directory calls
+// this before its work, so that a directory it cannot write is refused at once.
+void PrepareOutputDirectory(const std::string& dir);
+
 // Writes a whole string atomically (or through, to a stream).
 void WriteFileAtomically(const std::string& path, std::string_view content);
 
-// The whole content of a file (any kind, pipes too); InputError naming the path when it
-// cannot be opened or read.
-std::string ReadWholeFile(const std::string& path);
+// The whole content of a file (any kind, pipes too): every reader of a whole file goes
+// through here. InputError naming the path and `what` was expected (e.g. "a column
+// mapping (TOML)") for a directory, and when it cannot be opened or read.
+std::string ReadWholeFile(const std::string& path, std::string_view what = "a file");
 
 // True when path names a regular file (after symbolic links), whose first bytes can be
 // looked at and read again; false for a pipe, a terminal, /dev/stdin fed by a pipe, or

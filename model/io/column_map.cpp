@@ -4,11 +4,12 @@
 #include <charconv>
 #include <cmath>
 #include <fmt/format.h>
-#include <fstream>
+#include <filesystem>
 #include <iterator>
 #include <toml++/toml.h>
 
 #include "model/common.hpp"
+#include "model/io/atomic_file.hpp"
 
 namespace gradcomp {
 
@@ -214,12 +215,11 @@ ColumnMap ParseColumnMap(std::string_view text, const std::string& source) {
 ColumnMap LoadColumnMap(const std::string& name_or_path) {
   const std::string_view text = BuiltinMapText(name_or_path);
   if (!text.empty()) return ParseColumnMap(text, fmt::format("built-in map '{}'", name_or_path));
-  std::ifstream in(name_or_path, std::ios::binary);
-  if (!in)
-    throw InputError(fmt::format("--map {}: neither a built-in mapping ({}) nor a readable mapping file",
+  std::error_code ec;
+  if (!std::filesystem::exists(name_or_path, ec))
+    throw InputError(fmt::format("--map {}: neither a built-in mapping ({}) nor a mapping file",
                                  name_or_path, fmt::join(BuiltinMapNames(), ", ")));
-  const std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return ParseColumnMap(s, name_or_path);
+  return ParseColumnMap(ReadWholeFile(name_or_path, "a column mapping (TOML)"), name_or_path);
 }
 
 ColumnMap IdentityMap(const ColumnTable& table) {

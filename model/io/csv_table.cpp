@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <fmt/format.h>
+#include <unordered_map>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -189,14 +190,19 @@ void CsvTableReader::Begin(const std::string& source, const CsvDialect& requeste
     names_.pop_back();
     trailing_empty_ = true;
   }
-  for (std::size_t c = 0; c < names_.size(); ++c) {
-    if (names_[c].empty())
-      throw InputError(fmt::format("{}: line {}, column {}: empty column name in the header", source, header_line_,
-                                   c + 1));
-    for (std::size_t k = 0; k < c; ++k)
-      if (names_[k] == names_[c])
-        throw InputError(fmt::format("{}: line {}: column name '{}' appears twice (columns {} and {})", source,
-                                     header_line_, names_[c], k + 1, c + 1));
+  CheckColumnNames(names_, source, header_line_);
+}
+
+void CheckColumnNames(const std::vector<std::string>& names, const std::string& source, std::size_t line_no) {
+  std::unordered_map<std::string_view, std::size_t> seen;
+  seen.reserve(names.size());
+  for (std::size_t c = 0; c < names.size(); ++c) {
+    if (names[c].empty())
+      throw InputError(fmt::format("{}: line {}, column {}: empty column name in the header", source, line_no, c + 1));
+    const auto [it, fresh] = seen.emplace(names[c], c);
+    if (!fresh)
+      throw InputError(fmt::format("{}: line {}: column name '{}' appears twice (columns {} and {})", source, line_no,
+                                   names[c], it->second + 1, c + 1));
   }
 }
 

@@ -30,6 +30,10 @@ CsvDialect DetectCsvDialect(std::string_view header, std::string_view first_data
 
 // Splits one line into fields (RFC 4180: "a ""quoted"" field", separators inside
 // quotes); throws InputError for an unterminated quote.
+// A header's column names: InputError naming source, the line and the columns (1-based)
+// for an empty name or one that appears twice. Linear in the number of names.
+void CheckColumnNames(const std::vector<std::string>& names, const std::string& source, std::size_t line_no);
+
 std::vector<std::string> SplitCsvLine(std::string_view line, char separator, const std::string& source,
                                       std::size_t line_no);
 

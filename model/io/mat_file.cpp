@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "model/common.hpp"
+#include "model/io/mat_v5_check.hpp"
 
 namespace gradcomp {
 
@@ -45,6 +46,10 @@ std::string Shape(const matvar_t* v) {
 
 void Collect(matvar_t* v, const std::string& name, ColumnTable& t) {
   if (v == nullptr) return;
+  if (v->rank < 0 || (v->rank > 0 && v->dims == nullptr)) {
+    t.others[name] = "unreadable variable";
+    return;
+  }
   if (v->class_type == MAT_C_STRUCT) {
     std::size_t n = 1;
     for (int k = 0; k < v->rank; ++k) n *= v->dims[k];
@@ -55,7 +60,8 @@ void Collect(matvar_t* v, const std::string& name, ColumnTable& t) {
     const unsigned nf = Mat_VarGetNumberOfFields(v);
     char* const* fields = Mat_VarGetStructFieldnames(v);
     for (unsigned f = 0; f < nf; ++f)
-      Collect(Mat_VarGetStructFieldByIndex(v, f, 0), name + "." + fields[f], t);
+      Collect(Mat_VarGetStructFieldByIndex(v, f, 0),
+              name + "." + (fields && fields[f] ? std::string(fields[f]) : fmt::format("field{}", f + 1)), t);
     return;
   }
   std::size_t n = 1;
@@ -94,6 +100,10 @@ void Collect(matvar_t* v, const std::string& name, ColumnTable& t) {
 }  // namespace
 
 ColumnTable ReadMatFile(const std::string& path) {
+  // Every size the file declares against its bytes, first: matio would read a truncated
+  // file's missing samples as zeros, crash inside a cut header and allocate what a
+  // damaged dimension claims.
+  CheckMatV5Structure(path);
   std::unique_ptr<mat_t, MatCloser> mat(Mat_Open(path.c_str(), MAT_ACC_RDONLY));
   if (!mat)
     throw InputError(fmt::format("{}: cannot open as a MATLAB .mat file (v5 or v7.3)", path));

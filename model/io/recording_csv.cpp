@@ -249,16 +249,9 @@ CsvRecordingParser::CsvRecordingParser(std::string_view text, const std::string&
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
+  CheckColumnNames(names, source, header_line_no);
   std::unordered_map<std::string, std::size_t> seen;
-  for (std::size_t c = 0; c < names.size(); ++c) {
-    if (names[c].empty())
-      throw InputError(fmt::format("{}: line {}, column {}: empty column name in the header", source,
-                                   header_line_no, c + 1));
-    auto [it, fresh] = seen.emplace(names[c], c);
-    if (!fresh)
-      throw InputError(fmt::format("{}: line {}: column name '{}' appears twice (columns {} and {})",
-                                   source, header_line_no, names[c], it->second + 1, c + 1));
-  }
+  for (std::size_t c = 0; c < names.size(); ++c) seen.emplace(names[c], c);
   std::vector<Target> targets(names.size());
   auto find = [&](const std::string& n) -> long {
     auto it = seen.find(n);

@@ -1,4 +1,5 @@
 #include "model/io/xyz_file.hpp"
+#include "model/io/csv_table.hpp"
 #include "model/io/line_reader.hpp"
 
 #include <charconv>
@@ -84,13 +85,11 @@ bool XyzFileReader::Next(ColumnTable& t, std::size_t max_rows) {
         const std::size_t b = i;
         while (i < header_.size() && header_[i] != ' ' && header_[i] != '\t') ++i;
         if (i > b) {
-          const std::string name = header_.substr(b, i - b);
-          if (std::find(names_.begin(), names_.end(), name) != names_.end())
-            throw InputError(fmt::format("{}: line {}: column name '{}' appears twice", source, header_line_, name));
-          names_.push_back(name);
+          names_.push_back(header_.substr(b, i - b));
           ends_.push_back(i);
         }
       }
+      CheckColumnNames(names_, source, header_line_);
       t.columns.assign(names_.size(), {});
     }
     const std::size_t nc = names_.size();

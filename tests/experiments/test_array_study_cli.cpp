@@ -12,6 +12,7 @@
 #include "model/io/csv_table.hpp"
 #include "model/io/flight_import.hpp"
 #include "test_support.hpp"
+#include "tiny_experiment.hpp"
 
 namespace gradcomp {
 namespace {
@@ -20,25 +21,7 @@ using test::Contains;
 using test::RunCli;
 using test::RunCliBoth;
 
-// No target, a uniform field: the reference mode's model is exact.
-constexpr const char* kTinyStudy = R"(name = "tiny"
-seed = 3
-samples = 60
-validation_samples = 20
-noise_nT = [0.0]
-[[geometry]]
-layout = "trirectangular"
-[[geometry]]
-layout = "axial"
-[[source]]
-position_m = [-2.5, 0.2, 0.3]
-polarisability_m3 = 0.3
-moment_Am2 = [0.6, 0.2, -0.3]
-[trajectory]
-kind = "random_attitude"
-[estimators]
-names = ["lls", "ceres"]
-)";
+using test::kTinyStudy;
 
 // summary.csv as maps from column name to value, one per row.
 std::vector<std::map<std::string, std::string>> ReadRows(const std::string& path) {

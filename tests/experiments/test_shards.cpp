@@ -11,6 +11,7 @@
 #include <set>
 
 #include "cli_support.hpp"
+#include "sqlite_support.hpp"
 #include "experiments/tiny_experiment.hpp"
 #include "estimators/registry.hpp"
 #include "experiments/config/estimator_specs.hpp"
@@ -176,14 +177,7 @@ void RunShards(const TempDir& dir, int n, const std::string& prefix = "s") {
   }
 }
 
-void Sql(const std::string& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);
-  char* err = nullptr;
-  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
-  sqlite3_free(err);
-  sqlite3_close(db);
-}
+void Sql(const std::string& db_path, const std::string& sql) { test::ExecSql(db_path, sql); }
 
 TEST(MergeCli, MergedShardsEqualASingleProcessRun) {
   TempDir dir;

@@ -48,4 +48,25 @@ test_samples = 10
 bounds = "none"
 )";
 
+// A tiny arrays study (gradcomp arrays --experiment): two arrays, no noise, no target,
+// a uniform field: the reference mode's model is exact.
+inline constexpr const char* kTinyStudy = R"(name = "tiny"
+seed = 3
+samples = 60
+validation_samples = 20
+noise_nT = [0.0]
+[[geometry]]
+layout = "trirectangular"
+[[geometry]]
+layout = "axial"
+[[source]]
+position_m = [-2.5, 0.2, 0.3]
+polarisability_m3 = 0.3
+moment_Am2 = [0.6, 0.2, -0.3]
+[trajectory]
+kind = "random_attitude"
+[estimators]
+names = ["lls", "ceres"]
+)";
+
 }  // namespace gradcomp::test

@@ -681,9 +681,11 @@ TEST(WmmCof, LoadNamesAMissingFile) {
 }
 
 TEST(WmmCof, LoadNamesAnUnreadableFile) {
-  test::TempDir dir;  // a directory opens but cannot be read
+  test::TempDir dir;  // a directory is not a coefficient file; a missing file cannot be opened
   const std::string msg = InputErrorMessage([&] { MagneticModel::Load(dir.path().string()); });
-  EXPECT_TRUE(Contains(msg, dir.path().string() + ": error reading")) << msg;
+  EXPECT_TRUE(Contains(msg, dir.path().string() + ": a directory, not a file: expected a magnetic model")) << msg;
+  const std::string missing = InputErrorMessage([&] { MagneticModel::Load(dir.File("none.COF")); });
+  EXPECT_TRUE(Contains(missing, "none.COF: cannot open a magnetic model coefficient file")) << missing;
 }
 
 TEST(WmmCof, LoadNamesTheFileInParseErrors) {

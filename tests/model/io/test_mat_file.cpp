@@ -102,7 +102,7 @@ TEST(MatFile, ReadsVersion73) {
 TEST(MatFile, RefusesWhatIsNotAMatFile) {
   TempDir dir;
   test::WriteFile(dir.File("x.mat"), "not a mat file\n");
-  EXPECT_TRUE(Contains(InputErrorMessage([&] { ReadMatFile(dir.File("x.mat")); }), "cannot open as a MATLAB"));
+  EXPECT_TRUE(Contains(InputErrorMessage([&] { ReadMatFile(dir.File("x.mat")); }), "x.mat: not a MATLAB .mat file"));
   EXPECT_TRUE(Contains(InputErrorMessage([&] { ReadMatFile(dir.File("missing.mat")); }), "missing.mat"));
 }
 
