@@ -324,31 +324,67 @@ INSTANTIATE_TEST_SUITE_P(EveryWriterAndInput, InputAliases, ::testing::ValuesIn(
                            return fmt::format("{}_{}_{}", i.param.writer->name, in, i.param.kind);
                          });
 
-// An interrupted write leaves no temporary file: SIGTERM during a long simulate.
-TEST(OutputTargetsSignals, AnInterruptedWriteLeavesNoTemporaryFile) {
+// An interrupted write never replaces its target: every signal x every long writer,
+// the output's old content kept. A signal the process handles (SIGINT, SIGTERM,
+// SIGHUP) also leaves no temporary file; SIGKILL cannot be handled, so its temporary
+// file stays beside the untouched target.
+struct Interruption {
+  const char* writer;  // a long simulate: CSV or HDF5
+  const char* out;
+  int signal;
+};
+std::vector<Interruption> EveryInterruption() {
+  std::vector<Interruption> out;
+  for (const auto& [writer, file] : {std::pair<const char*, const char*>{"csv", "big.csv"}, {"hdf5", "big.h5"}})
+    for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGKILL}) out.push_back({writer, file, sig});
+  return out;
+}
+
+class OutputTargetsSignals : public ::testing::TestWithParam<Interruption> {};
+
+TEST_P(OutputTargetsSignals, AnInterruptedWriteKeepsTheTargetAndLeavesNoTemporaryFile) {
+  const Interruption& c = GetParam();
   test::TempDir dir;
+  test::WriteFile(dir.File(c.out), "old\n");
   const std::string cmd = "cd " + test::Quote(dir.path().string()) + " && exec " + test::Quote(test::kExe) +
-                          " simulate " + test::kLv + " --samples 3000000 --out big.csv >/dev/null 2>&1";
+                          " simulate " + test::kLv + " --samples 3000000 --format " + c.writer + " --out " + c.out +
+                          " >/dev/null 2>&1";
   const pid_t pid = ::fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
+    // The signals at their defaults, whatever the test runner ignores (nohup: SIGHUP).
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) ::signal(sig, SIG_DFL);
     ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   // Until the temporary file exists (the write is under way), then stop it.
+  const std::string tmp_prefix = std::string(c.out) + ".tmp";
   bool started = false;
   for (int i = 0; i < 600 && !started; ++i) {
     for (const auto& e : fs::directory_iterator(dir.path()))
-      if (e.path().filename().string().rfind("big.csv.tmp", 0) == 0) started = true;
+      if (e.path().filename().string().rfind(tmp_prefix, 0) == 0) started = true;
     if (!started) ::usleep(10000);
   }
-  ::kill(pid, SIGTERM);
+  ::kill(pid, c.signal);
   int status = 0;
   ::waitpid(pid, &status, 0);
   EXPECT_TRUE(started);
-  EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM);
-  EXPECT_EQ(dir.Entries(), std::vector<std::string>{});
+  EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == c.signal) << status;
+  EXPECT_EQ(test::ReadFile(dir.File(c.out)), "old\n");
+  std::vector<std::string> left;
+  for (const std::string& e : dir.Entries())
+    if (e != c.out) left.push_back(e);
+  if (c.signal == SIGKILL) {
+    EXPECT_LE(left.size(), 1u);
+  } else {
+    EXPECT_EQ(left, std::vector<std::string>{});
+  }
 }
+
+INSTANTIATE_TEST_SUITE_P(EveryLongWriter, OutputTargetsSignals, ::testing::ValuesIn(EveryInterruption()),
+                         [](const ::testing::TestParamInfo<Interruption>& i) {
+                           return fmt::format("{}_signal{}", i.param.writer, i.param.signal);
+                         });
 
 }  // namespace
 }  // namespace gradcomp

@@ -48,8 +48,13 @@ TEST_F(Overwrite, RunRefusesAnOutputDirectoryHoldingItsExperiment) {
   fs::create_directory(dir.File("out2"));
   fs::create_symlink(dir.File("e.toml"), dir.File("out2/table.md"));
   ExpectRefused("run out2/table.md --out out2 --quiet", "e.toml");
+  // The report a run writes at its end is refused at its start.
+  fs::create_directory(dir.File("out3"));
+  fs::create_hard_link(dir.File("e.toml"), dir.File("out3/report.html"));
+  ExpectRefused("run out3/report.html --out out3 --report --quiet", "e.toml");
   EXPECT_FALSE(fs::exists(dir.File("out/results.sqlite")));
   EXPECT_FALSE(fs::exists(dir.File("out2/results.sqlite")));
+  EXPECT_FALSE(fs::exists(dir.File("out3/results.sqlite")));
 }
 
 TEST_F(Overwrite, MergeRefusesAnOutputThatIsAShardsFile) {
