@@ -38,6 +38,7 @@
 #include "estimators/prior.hpp"
 #include "estimators/problem.hpp"
 #include "estimators/setting_table.hpp"
+#include "model/figures_of_merit.hpp"
 #include "model/vehicle.hpp"
 
 namespace gradcomp {
@@ -80,6 +81,8 @@ struct AffineRows {
 struct AppendedColumns {
   std::vector<std::string> names;
   std::vector<double> values;
+  // A scalar model's figures of merit of what it compensated (model/figures_of_merit.hpp).
+  std::optional<ScalarFigures> figures;
 };
 
 class CalibrationModel {

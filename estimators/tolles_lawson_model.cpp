@@ -292,6 +292,29 @@ AppendedColumns TollesLawsonModelImpl::CompensationColumns(const Eigen::VectorXd
     const double f_tl = tl[static_cast<Eigen::Index>(s)];
     out.values.insert(out.values.end(), {f_tl, rec.f_nT[s] - f_tl});
   }
+  // Scored in the band the calibration fitted (its filter at the recording's rate), where
+  // the recording allows it: evenly sampled t, more rows than the trim takes.
+  const auto n = static_cast<Eigen::Index>(rec.rows);
+  const Eigen::VectorXd before = Eigen::Map<const Eigen::VectorXd>(rec.f_nT.data(), n);
+  const Eigen::VectorXd after = before - tl;
+  std::optional<FigureBand> band;
+  if (settings_.filter && rec.has_t && rec.rows > static_cast<std::size_t>(2 * settings_.trim + 2)) {
+    try {
+      const double fs = SampleRate(rec, 0, rec.rows);
+      if (settings_.band_high_hz <= fs / 2.0 && (settings_.band_low_hz > 0 || settings_.band_high_hz < fs / 2.0))
+        band = FigureBand{DesignButterworth(settings_.filter_order, settings_.band_low_hz, settings_.band_high_hz, fs),
+                          settings_.band_low_hz, settings_.band_high_hz, settings_.trim};
+    } catch (const InputError&) {
+      // t unevenly sampled: the figures unfiltered only.
+    }
+  }
+  if (rec.rows >= 2) {
+    try {
+      out.figures = ScoreScalarCompensation(before, after, band);
+    } catch (const InputError&) {
+      out.figures = ScoreScalarCompensation(before, after, std::nullopt);
+    }
+  }
   return out;
 }
 

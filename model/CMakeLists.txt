@@ -16,6 +16,7 @@ add_library(gradcomp_model
   simulator.cpp
   recording.cpp
   tolles_lawson.cpp
+  figures_of_merit.cpp
   sensor_errors.cpp
   plausibility.cpp
   wmm.cpp

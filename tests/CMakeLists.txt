@@ -19,6 +19,7 @@ add_executable(gradcomp_model_tests
   model/test_recording.cpp
   model/io/test_recording_stream.cpp
   model/test_tolles_lawson.cpp
+  model/test_figures_of_merit.cpp
   model/io/test_mat_file.cpp
   model/io/test_hdf5_file.cpp
   model/io/test_hdf5_recording.cpp

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -71,6 +72,8 @@ struct CompensationReport {
   bool has_gref = false;
   // Means over the rows of ||G_m - G_ref||_2 and ||G^ - G_ref||_2 (nT/m), with gref_*.
   double before_nT_m = 0, after_nT_m = 0;
+  // A scalar model's figures of merit (std before and after, in band, improvement ratio).
+  std::optional<ScalarFigures> figures;
   std::vector<std::string> lines;  // what the command prints
 };
 CompensationReport CompensateFile(const CompensationRequest& request, Reporter& reporter);

@@ -55,6 +55,8 @@ CompensationReport CompensateWhole(const CompensationRequest& q, const Compensat
   report.rows = rec.rows;
   report.lines.push_back(fmt::format("wrote {}: {} compensated samples ({} coefficients, model {})", q.out, rec.rows,
                                      EstimatorOf(cal.file()), model.Name()));
+  report.figures = added.figures;
+  if (added.figures) report.lines.push_back(DescribeScalarFigures(*added.figures));
   if (!q.array.empty()) reporter.Warn(fmt::format("model '{}' uses no array: --array ignored", model.Name()));
   return report;
 }

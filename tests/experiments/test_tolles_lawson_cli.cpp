@@ -14,6 +14,7 @@
 #include "model/io/mat_file.hpp"
 #include "model/recording.hpp"
 #include "test_support.hpp"
+#include "model/tolles_lawson.hpp"
 
 namespace gradcomp {
 namespace {
@@ -61,7 +62,8 @@ TEST_F(TollesLawsonCli, CalibrateAndCompensateReproduceMagNavsCompensation) {
   EXPECT_LT(json.find("\"cx\",\n"), json.find("\"cx*Bx\",\n"));
   EXPECT_LT(json.find("\"cz*Bz\",\n"), json.find("\"cx*dBx\",\n"));
 
-  r = RunCli(Path(), "compensate rec.csv --coeffs c.json --out comp.csv");
+  std::string said;
+  r = RunCli(Path(), "compensate rec.csv --coeffs c.json --out comp.csv", &said);
   ASSERT_EQ(r.status, 0) << r.err;
   const ColumnTable t = ReadCsvTable(dir_.File("comp.csv"));
   const ColumnTable peer = ReadMatFile(test::MagNavData("test_data_TL.mat"));
@@ -78,6 +80,24 @@ TEST_F(TollesLawsonCli, CalibrateAndCompensateReproduceMagNavsCompensation) {
   mean /= 1000;
   for (std::size_t i = 0; i < 1000; ++i) sq += std::pow(fc[i] - mag_1_c[i] - mean, 2);
   EXPECT_LT(std::sqrt(sq / 999), 0.1);
+  // The figures of merit compensate prints, against the columns it wrote: the sample
+  // std of f_nT and f_c_nT, and in the calibration's band (the peer's pass band at
+  // 10 Hz, its trim) their ratio.
+  const auto std_of = [](const Eigen::VectorXd& x) {
+    return std::sqrt((x.array() - x.mean()).square().sum() / static_cast<double>(x.size() - 1));
+  };
+  const Eigen::VectorXd fv = Eigen::Map<const Eigen::VectorXd>(f.data(), 1000);
+  const Eigen::VectorXd fcv = Eigen::Map<const Eigen::VectorXd>(fc.data(), 1000);
+  EXPECT_TRUE(Contains(said, fmt::format("std of f_nT over 1000 rows: {:.4g} nT before, {:.4g} nT after", std_of(fv),
+                                         std_of(fcv))))
+      << said;
+  const Butterworth bpf =
+      DesignButterworth(4, prm.scalars.at("params.TL.pass1"), prm.scalars.at("params.TL.pass2"), 10.0);
+  const auto trim = static_cast<Eigen::Index>(std::lround(prm.scalars.at("params.TL.trim")));
+  const Eigen::VectorXd fb = FiltFilt(bpf, fv).segment(trim, 1000 - 2 * trim);
+  const Eigen::VectorXd fcb = FiltFilt(bpf, fcv).segment(trim, 1000 - 2 * trim);
+  EXPECT_TRUE(Contains(said, fmt::format("improvement ratio {:.4g} (in band)", std_of(fb) / std_of(fcb)))) << said;
+  EXPECT_GT(std_of(fb) / std_of(fcb), 1.0);  // the compensation reduces the in-band variation
   // Once more: compensate refuses to write its columns twice.
   r = RunCli(Path(), "compensate comp.csv --coeffs c.json --out comp2.csv");
   EXPECT_EQ(r.status, 2) << r.err;
