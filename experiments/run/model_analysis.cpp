@@ -37,6 +37,10 @@ ModelAnalysisReport AnalyzeModel(const CalibrationModel& model, const Recording&
   r.estimate_note = fit.message;
   r.objective = p.DataObjective(fit.x.data());
   r.id = AnalyzeModelIdentifiability(p, fit.x, rank_tol);
+  if (!model.UsesGradiometer()) {
+    r.design_condition = p.rows().condition_number;
+    r.design_note = p.rows().note;
+  }
   if (sigma_nT) {
     r.sigma_nT = *sigma_nT;
     r.sigma_source = "given";
@@ -73,7 +77,12 @@ std::string ToText(const ModelAnalysisReport& r) {
   std::vector<std::string> sv;
   for (double s : r.id.singular_values) sv.push_back(fmt::format("{:.3g}", s));
   fmt::format_to(it, "singular values (scaled Jacobian): {}\n", fmt::join(sv, " "));
-  fmt::format_to(it, "condition number (nonzero part): {:.4g}\n", r.id.condition);
+  fmt::format_to(it, "condition number (nonzero part) of the scaled Jacobian: {:.4g}\n", r.id.condition);
+  // Not the scaled Jacobian's (columns in the model's internal scaling): the design's,
+  // in the coefficients' units, as calibrate reports it.
+  if (std::isfinite(r.design_condition))
+    fmt::format_to(it, "condition number of the design {:.4g} ({}), as calibrate reports it\n", r.design_condition,
+                   r.design_note);
   if (r.id.unobservable.empty()) {
     fmt::format_to(it, "unobservable: nothing - all {} parameters are identifiable\n", r.dimension);
   } else {
@@ -109,7 +118,8 @@ std::string ToJson(const ModelAnalysisReport& r) {
   if (!r.prior_source.empty())
     j["prior"] = {{"source", r.prior_source}, {"rank", r.prior_rank}, {"data_rank", r.id.data_rank}};
   j["singular_values"] = r.id.singular_values;
-  j["condition_number"] = number(r.id.condition);
+  j["condition_number"] = number(r.id.condition);  // the scaled Jacobian's
+  if (std::isfinite(r.design_condition)) j["design_condition_number"] = r.design_condition;
   j["unobservable"] = r.id.unobservable;
   j["sigma_nT"] = number(r.sigma_nT);
   j["sigma_source"] = r.sigma_source;

@@ -3,6 +3,7 @@
 // (estimators/model_uncertainty.hpp) at the least-squares estimate.
 #pragma once
 
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -33,6 +34,11 @@ struct ModelAnalysisReport {
   // bound the posterior's.
   std::string prior_source;
   int prior_rank = 0;
+  // A model with rows of its own (no gradiometer): the condition number of its design
+  // as calibrate reports it (the rows it fits, in the coefficients' units) and what
+  // those rows are; NaN for the gradiometer's models.
+  double design_condition = std::nan("");
+  std::string design_note;
 };
 
 // Throws InputError for too few samples or a model that needs what the recording lacks.

@@ -38,11 +38,12 @@ class TollesLawsonCli : public ::testing::Test {
 
 TEST_F(TollesLawsonCli, CalibrateAndCompensateReproduceMagNavsCompensation) {
   const ColumnTable prm = ReadMatFile(test::MagNavData("test_data_params.mat"));
-  const std::string sets =
-      fmt::format("--set band_hz={},{} --set trim={} --set bt_scale_nT={} --set ridge={}",
-                  prm.scalars.at("params.TL.pass1"), prm.scalars.at("params.TL.pass2"),
-                  std::lround(prm.scalars.at("params.TL.trim")), prm.scalars.at("params.TL.Bt_scale"),
-                  prm.scalars.at("params.TL.lambda"));
+  const std::string model_sets =
+      fmt::format("--set band_hz={},{} --set trim={} --set bt_scale_nT={}", prm.scalars.at("params.TL.pass1"),
+                  prm.scalars.at("params.TL.pass2"), std::lround(prm.scalars.at("params.TL.trim")),
+                  prm.scalars.at("params.TL.Bt_scale"));
+  // ridge is lls's setting, not the model's.
+  const std::string sets = model_sets + fmt::format(" --set ridge={}", prm.scalars.at("params.TL.lambda"));
   std::string out;
   auto r = test::RunCliBoth(Path(), "calibrate rec.csv --model tolles-lawson --estimator lls " + sets + " --out c.json",
                             &out);
@@ -62,6 +63,12 @@ TEST_F(TollesLawsonCli, CalibrateAndCompensateReproduceMagNavsCompensation) {
   EXPECT_LT(json.find("\"cx\",\n"), json.find("\"cx*Bx\",\n"));
   EXPECT_LT(json.find("\"cz*Bz\",\n"), json.find("\"cx*dBx\",\n"));
 
+  // analyze names the design's condition number as calibrate does: one number.
+  std::string analysis;
+  ASSERT_EQ(RunCli(Path(), "analyze rec.csv --model tolles-lawson " + model_sets, &analysis).status, 0);
+  EXPECT_TRUE(Contains(analysis, fmt::format("condition number of the design {:.4g} (", c.condition_number)))
+      << analysis;
+  EXPECT_TRUE(Contains(out, fmt::format("condition number of the design {:.4g} (", c.condition_number))) << out;
   std::string said;
   r = RunCli(Path(), "compensate rec.csv --coeffs c.json --out comp.csv", &said);
   ASSERT_EQ(r.status, 0) << r.err;
