@@ -66,7 +66,8 @@ add_executable(gradcomp_experiments_tests
   experiments/test_prior_cli.cpp
   experiments/test_field_cli.cpp
   experiments/test_output_targets_cli.cpp
-  experiments/test_bad_inputs_cli.cpp)
+  experiments/test_bad_inputs_cli.cpp
+  experiments/test_user_messages_cli.cpp)
 target_link_libraries(gradcomp_experiments_tests
   PRIVATE gradcomp_experiments gradcomp_test_support GTest::gtest_main gradcomp_warnings)
 target_compile_definitions(gradcomp_experiments_tests PRIVATE

@@ -248,6 +248,7 @@ Runner AddSimulate(CLI::App& app) {
     if (args->deflate < 0 || args->deflate > 9) throw InputError("--deflate: expected a level from 0 to 9");
     Hdf5WriteOptions ho;
     ho.deflate_level = args->deflate;
+    ho.expected_rows = n;
     CheckSimulationMemory(n, cfg.scenario.vehicle.scalar.has_value(), format, ho);
     const SimulationSums sums = SimulateInto(*args, cfg, n, seed, format, ho);
     const double m = static_cast<double>(n);

@@ -67,7 +67,8 @@ std::string ToText(const ModelAnalysisReport& r) {
     fmt::format_to(it, "{}: {} samples, model {}{}\n", r.source, r.samples, r.model,
                    settings.empty() ? std::string() : fmt::format(" ({})", fmt::join(settings, ", ")));
   fmt::format_to(it, "estimate: {} (F = {:.6g} {})\n", r.estimate_note, r.objective,
-                 r.uses_gradiometer ? "(nT/m)^2" : "nT^2");
+                 // The sensors' modes fit fields (nT), the gradiometer's others tensors (nT/m).
+                 r.uses_gradiometer && !SensorsMode(r.mode) ? "(nT/m)^2" : "nT^2");
   fmt::format_to(it, "rank {} of {} (tolerance {:g} relative on singular values, Jacobian at the estimate)\n",
                  r.id.rank, r.dimension, r.id.rank_tol);
   if (!r.prior_source.empty())

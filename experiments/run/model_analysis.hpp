@@ -25,7 +25,7 @@ struct ModelAnalysisReport {
   ModelIdentifiability id;     // at the estimate below
   Eigen::VectorXd estimate;    // the model's parameters (physical units) where J is taken
   std::string estimate_note;   // how the estimate was found (Gauss-Newton from zero)
-  double objective = 0;        // F at the estimate: (nT/m)^2 for a gradiometer model, else nT^2
+  double objective = 0;        // F at the estimate: (nT/m)^2 for a gradiometer mode, nT^2 for the others
   double sigma_nT = 0;         // given, or estimated from the residuals
   std::string sigma_source;
   double crlb_rms_internal = 0;  // sqrt(trace) of the bound, the model's internal coordinates

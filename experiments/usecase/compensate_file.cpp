@@ -26,31 +26,43 @@ std::string EstimatorOf(const CoefficientsFile& c) { return c.estimator.empty() 
 // A model with rows of its own appends its columns (CompensationColumns) to every line
 // of the whole recording: tolles-lawson f_tl_nT and f_c_nT; array-coefficients the
 // fitted tensor of the compensated and of the measured differences.
+// (An HDF5 --out: the recording's columns under gradcomp's names as read, then the
+// appended ones, as the gradiometer's models write theirs.)
 CompensationReport CompensateWhole(const CompensationRequest& q, const Compensator& cal, Reporter& reporter) {
   const CalibrationModel& model = cal.model();
-  if (OutputRecordingFormat("", q.out) == RecordingFormat::kHdf5)
-    throw InputError(fmt::format("--out {}: model '{}' writes a CSV (every input line and its columns); an HDF5 "
-                                 "output is for the gradiometer's models",
-                                 q.out, model.Name()));
+  const bool hdf5_out = OutputRecordingFormat("", q.out) == RecordingFormat::kHdf5;
   ReadOptions ro = cal.Reading();
-  ro.keep_lines = true;
+  ro.keep_lines = !hdf5_out;
+  if (hdf5_out) ro.columns = kAllColumnGroups;
   ro.skip_bad_rows = q.recording.skip_bad_rows;
   const OpenedRecording opened(q.recording, ro, false, reporter);
   const Recording& rec = *opened.whole;
   WarnFieldUnits(FieldLevels(rec, 0, rec.rows), q.recording.Name(), reporter);
   const AppendedColumns added = Compensate(cal, rec);
   cal.CheckRecording(rec, q.recording.Name(), added.names);  // the names it appends
-  fmt::memory_buffer out;
-  auto it = std::back_inserter(out);
-  CopyComments(rec, out);
-  fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added.names, ","));
   const std::size_t width = added.names.size();
-  for (std::size_t s = 0; s < rec.rows; ++s) {
-    out.append(rec.lines[s]);
-    for (std::size_t k = 0; k < width; ++k) fmt::format_to(it, ",{}", added.values[width * s + k]);
-    out.push_back('\n');
+  if (hdf5_out) {
+    std::vector<std::vector<double>> columns(width, std::vector<double>(rec.rows));
+    for (std::size_t s = 0; s < rec.rows; ++s)
+      for (std::size_t k = 0; k < width; ++k) columns[k][s] = added.values[width * s + k];
+    Hdf5WriteOptions sized;
+    sized.expected_rows = rec.rows;
+    Hdf5RecordingWriter h5(q.out, rec, sized);
+    h5.Append(rec);
+    h5.AppendNamed(added.names, columns);
+    h5.Commit();
+  } else {
+    fmt::memory_buffer out;
+    auto it = std::back_inserter(out);
+    CopyComments(rec, out);
+    fmt::format_to(it, "{},{}\n", rec.header_line, fmt::join(added.names, ","));
+    for (std::size_t s = 0; s < rec.rows; ++s) {
+      out.append(rec.lines[s]);
+      for (std::size_t k = 0; k < width; ++k) fmt::format_to(it, ",{}", added.values[width * s + k]);
+      out.push_back('\n');
+    }
+    WriteFileAtomically(q.out, std::string_view(out.data(), out.size()));
   }
-  WriteFileAtomically(q.out, std::string_view(out.data(), out.size()));
   CompensationReport report;
   report.rows = rec.rows;
   report.lines.push_back(fmt::format("wrote {}: {} compensated samples ({} coefficients, model {})", q.out, rec.rows,

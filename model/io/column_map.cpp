@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 
 #include "model/common.hpp"
+#include "model/suggest.hpp"
 #include "model/io/atomic_file.hpp"
 
 namespace gradcomp {
@@ -148,9 +149,13 @@ ColumnMap ParseColumnMap(std::string_view text, const std::string& source) {
         if (q == "t")
           throw InputError(fmt::format("{}: the time comes from [time] (column = \"...\" or fs_hz)",
                                        Where(source, qn, k2)));
-        if (!FindQuantity(q))
-          throw InputError(fmt::format("{}: unknown gradcomp quantity '{}'; known: roll, pitch, yaw, b1x..b16z, f_nT, f1_nT..f4_nT",
-                                       Where(source, qn, k2), q));
+        if (!FindQuantity(q)) {
+          std::vector<std::string> names;
+          for (const auto& known : Quantities()) names.emplace_back(known.name);
+          throw InputError(fmt::format("{}: unknown gradcomp quantity '{}'{}; known: roll, pitch, yaw, b1x..b16z, "
+                                       "f_nT, f1_nT..f4_nT",
+                                       Where(source, qn, k2), q, DidYouMean(q, names)));
+        }
         m.columns.emplace_back(q, StringAt(qn, source, k2));
       }
     } else if (key == "units") {
@@ -240,10 +245,21 @@ ColumnPlan PlanColumnMap(const ColumnTable& table, const ColumnMap& map, const I
     const auto o = table.others.find(col);
     if (o != table.others.end()) return fmt::format("'{}' is a {}, not a column", col, o->second);
     if (table.scalars.count(col)) return fmt::format("'{}' is a scalar, not a column", col);
-    std::string some;
-    for (std::size_t i = 0; i < table.names.size() && i < 12; ++i) some += (i ? ", " : "") + table.names[i];
-    if (table.names.size() > 12) some += ", ...";
-    return fmt::format("the file has no column '{}' (it has {})", col, some);
+    // What the file has instead: its columns, else its scalars and other variables (a
+    // parameter file has no columns at all).
+    const auto list = [](const std::vector<std::string>& names) {
+      std::string some;
+      for (std::size_t i = 0; i < names.size() && i < 12; ++i) some += (i ? ", " : "") + names[i];
+      if (names.size() > 12) some += fmt::format(", ... ({} in all)", names.size());
+      return some;
+    };
+    if (!table.names.empty()) return fmt::format("the file has no column '{}' (it has {})", col, list(table.names));
+    std::vector<std::string> scalars, others;
+    for (const auto& [name, value] : table.scalars) scalars.push_back(name);
+    for (const auto& [name, what] : table.others) others.push_back(name);
+    return fmt::format("the file has no column '{}': it has no columns at all (scalars: {}; other variables: {}): "
+                       "is it the data file?",
+                       col, scalars.empty() ? "none" : list(scalars), others.empty() ? "none" : list(others));
   };
   auto column = [&](const std::string& col, const std::string& quantity) -> std::size_t {
     const auto c = table.Find(col);

@@ -69,12 +69,74 @@ FlightFormat FlightFormatFromString(const std::string& s) {
   throw InputError(fmt::format("--format '{}': expected {} or {}", s, fmt::join(names, ", "), last));
 }
 
-FlightFormat DetectFlightFormat(const std::string& path) {
+namespace {
+
+std::string LowerExtension(const std::string& path) {
   std::string ext;
   const auto dot = path.find_last_of('.');
   const auto slash = path.find_last_of('/');
   if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) ext = path.substr(dot + 1);
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+bool StartsWith(std::string_view head, std::string_view prefix) { return head.substr(0, prefix.size()) == prefix; }
+
+// Formats told apart but not read: one row each.
+struct UnreadableFormat {
+  const char* label;
+  std::vector<std::string> extensions;
+  bool (*signature)(std::string_view head);
+  const char* advice;
+};
+const std::vector<UnreadableFormat>& UnreadableFormats() {
+  static const std::vector<UnreadableFormat> formats = {
+      {"an Excel workbook", {"xlsx", "xlsm", "xls"},
+       [](std::string_view h) { return StartsWith(h, "\xD0\xCF\x11\xE0") || StartsWith(h, "PK\x03\x04"); },
+       "export the sheet as CSV"},
+      {"an OpenDocument spreadsheet", {"ods"}, nullptr, "export the sheet as CSV"},
+      {"a Python pickle", {"pkl", "pickle"}, [](std::string_view h) { return StartsWith(h, "\x80") && h.size() > 1 && h[1] >= 2 && h[1] <= 5; },
+       "write it as CSV (DataFrame.to_csv), or pass the DataFrame to the Python module"},
+      {"a Parquet file", {"parquet"}, [](std::string_view h) { return StartsWith(h, "PAR1"); },
+       "write it as CSV or HDF5"},
+      {"an Arrow/Feather file", {"feather", "arrow"}, [](std::string_view h) { return StartsWith(h, "ARROW1"); },
+       "write it as CSV or HDF5"},
+      {"a NumPy array file", {"npy", "npz"}, [](std::string_view h) { return StartsWith(h, "\x93NUMPY"); },
+       "write it as CSV, or pass the array to the Python module"},
+      {"a JSON file", {"json"},
+       [](std::string_view h) {
+         const auto first = h.find_first_not_of(" \t\r\n");
+         return first != std::string_view::npos && (h[first] == '{' || h[first] == '[');
+       },
+       "gradcomp's JSON files are coefficients, for --coeffs or --prior; a recording is CSV or HDF5"},
+  };
+  return formats;
+}
+
+}  // namespace
+
+void RefuseUnreadableFormat(const std::string& path) {
+  const std::string ext = LowerExtension(path);
+  std::string head;
+  if (IsRegularFile(path)) {
+    if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
+      char buf[64];
+      head.assign(buf, std::fread(buf, 1, sizeof buf, f));
+      std::fclose(f);
+    }
+  }
+  for (const UnreadableFormat& u : UnreadableFormats()) {
+    const bool by_name = std::find(u.extensions.begin(), u.extensions.end(), ext) != u.extensions.end();
+    if (by_name || (u.signature && !head.empty() && u.signature(head)))
+      throw InputError(fmt::format("{}: {} is not a format gradcomp reads; {} (gradcomp reads CSV, SGL XYZ, MATLAB "
+                                   ".mat and HDF5)",
+                                   path, u.label, u.advice));
+  }
+}
+
+FlightFormat DetectFlightFormat(const std::string& path) {
+  RefuseUnreadableFormat(path);
+  const std::string ext = LowerExtension(path);
   for (const auto& f : FlightFormats())
     if (std::find(f.extensions.begin(), f.extensions.end(), ext) != f.extensions.end()) return f.format;
   if (!IsRegularFile(path) && ::access(path.c_str(), R_OK) == 0) {
@@ -186,6 +248,7 @@ Recording MappedRecording(const ColumnTable& table, const std::string& map, std:
 }
 
 Recording ReadRecording(const std::string& path, const ReadOptions& opt, const std::string& map) {
+  RefuseUnreadableFormat(path);
   // What the format detection cannot tell (no known extension or signature) is read as
   // a recording CSV, whose reader says what is wrong with it.
   std::optional<FlightFormat> format;

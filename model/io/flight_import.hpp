@@ -37,6 +37,13 @@ const FlightFormatInfo& FormatInfo(FlightFormat format);
 // From the extension, else from the first bytes (FlightFormats); InputError when it
 // cannot tell.
 FlightFormat DetectFlightFormat(const std::string& path);
+
+// InputError saying what the file is and what to do instead, for a file of a format
+// gradcomp does not read but can tell (by its extension, or the first bytes of a regular
+// file): a spreadsheet, a Python pickle, Parquet, Arrow/Feather, a NumPy array file, or
+// JSON (gradcomp's JSON files are coefficients). Nothing for any other file. Every
+// reader of flight data and recordings calls this first.
+void RefuseUnreadableFormat(const std::string& path);
 // A format's name ("mat", "hdf5", "xyz", "csv"; FlightFormats) -> format; InputError
 // otherwise.
 FlightFormat FlightFormatFromString(const std::string& s);

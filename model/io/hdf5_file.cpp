@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 #include <hdf5.h>
+#include <unistd.h>
+#include <cstring>
+#include <cerrno>
 
 #include "model/common.hpp"
 
@@ -116,8 +119,10 @@ herr_t Visit(hid_t obj, const char* name, const ObjectInfo* info, void* data) {
 
 hid_t OpenFlightFile(const std::string& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are ours to report
+  if (::access(path.c_str(), R_OK) != 0)
+    throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
   if (H5Fis_hdf5(path.c_str()) <= 0)
-    throw InputError(fmt::format("{}: not an HDF5 file (or cannot be opened)", path));
+    throw InputError(fmt::format("{}: not an HDF5 file", path));
   const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (file < 0) throw InputError(fmt::format("{}: cannot open as an HDF5 file", path));
   return file;

@@ -268,7 +268,8 @@ Hdf5RecordingWriter::Hdf5RecordingWriter(const std::string& path, const Recordin
       throw InputError(fmt::format("{}: cannot write the array attribute", path));
   }
   m.columns = RecordingColumnsOf(header);
-  const hsize_t chunk = std::max<std::size_t>(1, options.chunk_rows);
+  const hsize_t chunk = std::max<std::size_t>(
+      1, options.expected_rows > 0 ? std::min(options.chunk_rows, options.expected_rows) : options.chunk_rows);
   m.dcpl = H5Handle(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
   H5Pset_chunk(m.dcpl.get(), 1, &chunk);
   if (options.deflate_level > 0)
@@ -312,7 +313,9 @@ void Hdf5RecordingWriter::Commit() {
 }
 
 void WriteRecordingHdf5(const std::string& path, const Recording& rec, const Hdf5WriteOptions& options) {
-  Hdf5RecordingWriter w(path, rec, options);
+  Hdf5WriteOptions sized = options;
+  if (sized.expected_rows == 0) sized.expected_rows = rec.rows;
+  Hdf5RecordingWriter w(path, rec, sized);
   w.Append(rec);
   w.Commit();
 }
@@ -332,7 +335,9 @@ void WriteRecordingHdf5(const std::string& path, const std::vector<SimulatedSamp
   CheckRecordable(path, samples);
   const Recording header =
       SimulatedRecordingHeader(path, !samples.empty() && !std::isnan(samples.front().f_nT), comment, positions_m);
-  Hdf5RecordingWriter w(path, header, options);
+  Hdf5WriteOptions sized = options;
+  if (sized.expected_rows == 0) sized.expected_rows = samples.size();
+  Hdf5RecordingWriter w(path, header, sized);
   const std::size_t step = std::max<std::size_t>(1, options.chunk_rows);
   for (std::size_t i = 0; i < samples.size(); i += step) {
     const std::vector<SimulatedSample> part(samples.begin() + static_cast<std::ptrdiff_t>(i),
@@ -349,7 +354,9 @@ void WriteHdf5Columns(const std::string& path, const std::vector<std::string>& n
   Recording header;
   header.comments = comments;
   header.sensors = 0;
-  Hdf5RecordingWriter w(path, header, options);
+  Hdf5WriteOptions sized = options;
+  if (sized.expected_rows == 0 && !columns.empty()) sized.expected_rows = columns.front().size();
+  Hdf5RecordingWriter w(path, header, sized);
   w.AppendNamed(names, columns);
   w.Commit();
 }
@@ -443,7 +450,9 @@ Hdf5RecordingFile::Hdf5RecordingFile(const std::string& path) : impl_(std::make_
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   Impl& m = *impl_;
   m.path = path;
-  if (H5Fis_hdf5(path.c_str()) <= 0) throw InputError(fmt::format("{}: not an HDF5 file (or cannot be opened)", path));
+  if (::access(path.c_str(), R_OK) != 0)
+    throw InputError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+  if (H5Fis_hdf5(path.c_str()) <= 0) throw InputError(fmt::format("{}: not an HDF5 file", path));
   m.file = H5Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (m.file.get() < 0) throw InputError(fmt::format("{}: cannot open as an HDF5 file", path));
   ListState st;

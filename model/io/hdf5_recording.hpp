@@ -25,6 +25,9 @@ RecordingFormat OutputRecordingFormat(const std::string& format, const std::stri
 struct Hdf5WriteOptions {
   std::size_t chunk_rows = 65536;  // rows per HDF5 chunk (>= 1)
   int deflate_level = 0;           // 0: no compression; 1..9: gzip (deflate) level
+  // The rows to be written, when the writer knows them (> 0): chunks are then no larger
+  // than that, so that a short recording is not padded out to a whole chunk per column.
+  std::size_t expected_rows = 0;
 };
 
 // Writes a recording's columns (those its has_* flags and sensors say), its comment

@@ -302,18 +302,28 @@ class ChunkMapper {
 };
 
 // The output, created at the first rows (so that an error found before any row is
-// written leaves no temporary file behind either).
+// written leaves no temporary file behind either). An HDF5 output holds back its first
+// rows, up to one chunk (Hdf5WriteOptions::chunk_rows), so that a short import gets
+// chunks of its own size: when fewer rows than a chunk come, they are all there are.
 class ImportOutput {
  public:
-  ImportOutput(const std::string& path, const std::vector<std::string>& names, const std::string& comment)
-      : path_(path), names_(names), comment_(comment), hdf5_(OutputRecordingFormat("", path) == RecordingFormat::kHdf5) {}
+  // rows: the source's rows when known (an upper bound of those written), else 0.
+  ImportOutput(const std::string& path, const std::vector<std::string>& names, const std::string& comment,
+               std::size_t rows)
+      : path_(path), names_(names), comment_(comment), rows_(rows),
+        hdf5_(OutputRecordingFormat("", path) == RecordingFormat::kHdf5), pending_(names.size()) {}
 
   void Write(const std::vector<std::vector<double>>& cols) {
-    Open();
     if (hdf5_) {
-      h5_->AppendNamedRows(names_, cols);
+      if (h5_) {
+        h5_->AppendNamedRows(names_, cols);
+        return;
+      }
+      for (std::size_t c = 0; c < cols.size(); ++c) pending_[c].insert(pending_[c].end(), cols[c].begin(), cols[c].end());
+      if (!pending_.empty() && pending_[0].size() >= Hdf5WriteOptions{}.chunk_rows) OpenHdf5();
       return;
     }
+    OpenCsv();
     fmt::memory_buffer out;
     auto it = std::back_inserter(out);
     const std::size_t rows = cols.empty() ? 0 : cols[0].size();
@@ -329,32 +339,44 @@ class ImportOutput {
     csv_->Write(std::string_view(out.data(), out.size()));
   }
   void Commit() {
-    Open();
-    if (hdf5_) h5_->Commit();
-    else csv_->Commit();
+    if (hdf5_) {
+      OpenHdf5();
+      h5_->Commit();
+    } else {
+      OpenCsv();
+      csv_->Commit();
+    }
   }
 
  private:
-  void Open() {
-    if (csv_ || h5_) return;
-    if (hdf5_) {
-      Recording header;
-      header.comments = {"# " + comment_};
-      header.sensors = 0;
-      h5_ = std::make_unique<Hdf5RecordingWriter>(path_, header);
-      h5_->AppendNamedRows(names_, std::vector<std::vector<double>>(names_.size()));
-    } else {
-      csv_ = std::make_unique<AtomicOutputFile>(path_);
-      std::string head;
-      if (!comment_.empty()) head = fmt::format("# {}\n", comment_);
-      head += fmt::format("{}\n", fmt::join(names_, ","));
-      csv_->Write(head);
-    }
+  // The HDF5 file with the rows held back: chunks of their number when they are all
+  // (fewer than a chunk), of the source's rows when known, else of a whole chunk.
+  void OpenHdf5() {
+    if (h5_) return;
+    Recording header;
+    header.comments = {"# " + comment_};
+    header.sensors = 0;
+    Hdf5WriteOptions sized;
+    const std::size_t held = pending_.empty() ? 0 : pending_[0].size();
+    sized.expected_rows = held < sized.chunk_rows ? std::max<std::size_t>(held, 1) : rows_;
+    h5_ = std::make_unique<Hdf5RecordingWriter>(path_, header, sized);
+    h5_->AppendNamedRows(names_, pending_);
+    pending_.assign(names_.size(), {});
+  }
+  void OpenCsv() {
+    if (csv_) return;
+    csv_ = std::make_unique<AtomicOutputFile>(path_);
+    std::string head;
+    if (!comment_.empty()) head = fmt::format("# {}\n", comment_);
+    head += fmt::format("{}\n", fmt::join(names_, ","));
+    csv_->Write(head);
   }
   std::string path_;
   std::vector<std::string> names_;
   std::string comment_;
+  std::size_t rows_;
   bool hdf5_;
+  std::vector<std::vector<double>> pending_;  // HDF5: the rows held back, a column each
   std::unique_ptr<AtomicOutputFile> csv_;
   std::unique_ptr<Hdf5RecordingWriter> h5_;
 };
@@ -383,7 +405,7 @@ ImportSummary ImportFlightChunks(FlightChunkReader& reader, const ColumnMap& map
   summary.names = plan.names;
   summary.sensors = plan.sensors;
   {
-    ImportOutput output(out, plan.names, comment);
+    ImportOutput output(out, plan.names, comment, plan.rows);
     ColumnTable chunk;
     std::vector<std::vector<double>> cols;
     std::size_t first = 0;

@@ -284,10 +284,11 @@ CsvRecordingParser::CsvRecordingParser(std::string_view text, const std::string&
       throw InputError(fmt::format("{}: line {}: missing required column(s) {}; a recording needs "
                                    "b1x,b1y,b1z,b2x,b2y,b2z,b3x,b3y,b3z,b4x,b4y,b4z (nT)",
                                    source, header_line_no, fmt::join(missing, ", ")));
-    throw InputError(fmt::format("{}: line {}: missing column(s) {}; this command needs sensors b1..b{} "
-                                 "complete (bNx,bNy,bNz in nT) and any further sensors complete and numbered "
-                                 "without gaps",
-                                 source, header_line_no, fmt::join(missing, ", "), min_sensors));
+    throw InputError(fmt::format("{}: line {}: missing column(s) {}; this command needs {} complete "
+                                 "(bNx,bNy,bNz in nT) and any further sensors complete and numbered without gaps",
+                                 source, header_line_no, fmt::join(missing, ", "),
+                                 min_sensors == 1 ? std::string("sensor b1")
+                                                  : fmt::format("sensors b1..b{}", min_sensors)));
   }
   // Optional groups: all members or none.
   auto group = [&](const std::string& what, const std::vector<std::string>& members, Slot slot) {

@@ -1,4 +1,5 @@
 #include "model/io/recording_stream.hpp"
+#include "model/io/flight_import.hpp"
 
 #include <algorithm>
 #include <array>
@@ -99,6 +100,7 @@ struct RecordingStream::Impl {
 };
 
 RecordingStream::RecordingStream(const std::string& path, const ReadOptions& opt) : impl_(std::make_unique<Impl>()) {
+  RefuseUnreadableFormat(path);
   Impl& m = *impl_;
   m.path = path;
   m.keep_lines = opt.keep_lines;

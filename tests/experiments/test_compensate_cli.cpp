@@ -13,6 +13,8 @@
 #include "cli_support.hpp"
 #include "experiments/config/config.hpp"
 #include "experiments/results/coefficients_io.hpp"
+#include "model/io/csv_table.hpp"
+#include "model/io/hdf5_file.hpp"
 #include "model/io/hdf5_recording.hpp"
 #include "model/recording.hpp"
 #include "test_support.hpp"
@@ -187,10 +189,21 @@ TEST_F(CompensateCli, Hdf5OutputHoldsTheRecordingAndTheTensors) {
   const std::vector<double> gxy = column("gxy"), gref_xy = column("gref_xy");
   for (std::size_t s = 0; s < in.rows; ++s) EXPECT_NEAR(gxy[s], gref_xy[s], 1e-6) << s;
   ASSERT_EQ(RunCli(Cwd(), "calibrate rec.csv --model array-coefficients --estimator lls --out ac.json").status, 0);
+  // A model with rows of its own writes HDF5 too: the recording's columns, then its own,
+  // the same doubles as its CSV.
+  ASSERT_EQ(RunCli(Cwd(), "compensate rec.csv --coeffs ac.json --out ac.csv").status, 0);
   const auto ac = RunCli(Cwd(), "compensate rec.csv --coeffs ac.json --out ac.h5");
-  EXPECT_EQ(ac.status, 2);
-  EXPECT_TRUE(Contains(ac.err, "HDF5 output is for the gradiometer's models")) << ac.err;
-  EXPECT_FALSE(std::filesystem::exists(dir.File("ac.h5")));
+  ASSERT_EQ(ac.status, 0) << ac.err;
+  const ColumnTable ac_csv = ReadCsvTable(dir.File("ac.csv"));
+  const ColumnTable ac_h5 = ReadHdf5File(dir.File("ac.h5"));
+  std::size_t shared = 0;
+  for (std::size_t c = 0; c < ac_csv.names.size(); ++c) {
+    const auto in_h5 = ac_h5.Find(ac_csv.names[c]);
+    if (!in_h5) continue;
+    ++shared;
+    EXPECT_EQ(ac_h5.columns[*in_h5], ac_csv.columns[c]) << ac_csv.names[c];
+  }
+  EXPECT_GE(shared, 12u + 18u) << "the sensors and the appended tensors";
 }
 
 }  // namespace

@@ -72,6 +72,10 @@ TEST_F(ScalarModeCli, CalibratesFromTheIntensityAndCompensates) {
   ASSERT_EQ(RunCli(Cwd(), "analyze rec.csv --array s.toml --mode scalar --intensity-nT 50000 --json", &out).status,
             0);
   EXPECT_EQ(nlohmann::json::parse(out)["rank"], 45);
+  // The mode fits field magnitudes: its objective is in nT^2, not (nT/m)^2.
+  ASSERT_EQ(RunCli(Cwd(), "analyze rec.csv --array s.toml --mode scalar --intensity-nT 50000", &out).status, 0);
+  EXPECT_TRUE(Contains(out, " nT^2)\n")) << out;
+  EXPECT_FALSE(Contains(out, "(nT/m)^2")) << out;
 }
 
 TEST_F(ScalarModeCli, RefusesWhatItCannotUse) {
