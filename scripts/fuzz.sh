@@ -16,7 +16,7 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undef
 model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
        model/trajectory.cpp model/simulator.cpp model/recording.cpp model/io/recording_csv.cpp model/io/csv_table.cpp model/io/atomic_file.cpp model/io/input_files.cpp
        model/tolles_lawson.cpp model/sensor_errors.cpp model/suggest.cpp model/plausibility.cpp model/array_geometry.cpp
-       model/array_simulator.cpp)
+       model/array_simulator.cpp model/figures_of_merit.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
         estimators/eddy_model.cpp estimators/tolles_lawson_model.cpp estimators/problem.cpp estimators/statistics_kernel.cpp
