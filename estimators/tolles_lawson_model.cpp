@@ -192,6 +192,10 @@ TlFitOptions TollesLawsonModelImpl::FitOptions(double fs_hz) const {
   return o;
 }
 
+bool TollesLawsonModelImpl::BandFits(double fs_hz) const {
+  return settings_.band_high_hz <= fs_hz / 2.0 && (settings_.band_low_hz > 0 || settings_.band_high_hz < fs_hz / 2.0);
+}
+
 double TollesLawsonModelImpl::SampleRate(const Recording& rec, std::size_t first, std::size_t count) {
   if (!rec.has_t)
     throw InputError(fmt::format("{}: model '{}' needs a t column (s) for the sample rate of its band-pass filter "
@@ -241,7 +245,7 @@ AffineRows TollesLawsonModelImpl::BuildRows(const Recording& rec, std::size_t fi
   if (rec.sensors < 1)
     throw InputError(fmt::format("{}: model '{}' needs the vector sensor columns b1x, b1y, b1z", rec.source, kModel));
   const double fs = settings_.filter ? SampleRate(rec, first, count) : 1.0;
-  if (settings_.filter && !(settings_.band_high_hz <= fs / 2.0 && (settings_.band_low_hz > 0 || settings_.band_high_hz < fs / 2.0)))
+  if (settings_.filter && !BandFits(fs))
     throw InputError(fmt::format("{}: model '{}' setting 'band_hz' = {},{}: expected 0 <= LOW < HIGH <= {:.6g} Hz (the "
                                  "Nyquist frequency of {:.6g} Hz sampling; LOW = 0 is a low-pass, HIGH = Nyquist a "
                                  "high-pass, not both), or none",
@@ -301,7 +305,7 @@ AppendedColumns TollesLawsonModelImpl::CompensationColumns(const Eigen::VectorXd
   if (settings_.filter && rec.has_t && rec.rows > static_cast<std::size_t>(2 * settings_.trim + 2)) {
     try {
       const double fs = SampleRate(rec, 0, rec.rows);
-      if (settings_.band_high_hz <= fs / 2.0 && (settings_.band_low_hz > 0 || settings_.band_high_hz < fs / 2.0))
+      if (BandFits(fs))
         band = FigureBand{DesignButterworth(settings_.filter_order, settings_.band_low_hz, settings_.band_high_hz, fs),
                           settings_.band_low_hz, settings_.band_high_hz, settings_.trim};
     } catch (const InputError&) {

@@ -95,6 +95,9 @@ class TollesLawsonModelImpl final : public CalibrationModel {
   // Sample rate from t (1 / median spacing); InputError without t, with fewer than 2
   // rows, non-increasing or uneven (> 1 %) spacing.
   static double SampleRate(const Recording& rec, std::size_t first, std::size_t count);
+  // Whether the band (band_hz) is a filter at sample rate fs: HIGH at most the Nyquist
+  // frequency, and not LOW = 0 and HIGH = Nyquist at once.
+  bool BandFits(double fs_hz) const;
 
  private:
   std::string name_ = "tolles-lawson", description_;

@@ -39,6 +39,8 @@ mode_t CurrentUmask() {
 // The temporary files alive, for the signal handler: fixed slots (no allocation in the
 // handler), each a path and whether it is in use.
 constexpr int kTemporarySlots = 64;
+// The signals whose default action ends the process and which remove the temporaries.
+constexpr int kCleanupSignals[] = {SIGINT, SIGTERM, SIGHUP};
 constexpr std::size_t kTemporaryPathMax = 4096;
 struct TemporarySlot {
   std::atomic<bool> claimed{false};
@@ -59,7 +61,7 @@ extern "C" void RemoveTemporariesAndReraise(int sig) {
 void InstallSignalCleanup() {
   static std::once_flag once;
   std::call_once(once, [] {
-    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    for (int sig : kCleanupSignals) {
       struct sigaction old {};
       if (::sigaction(sig, nullptr, &old) != 0 || old.sa_handler != SIG_DFL) continue;
       struct sigaction sa {};
@@ -156,7 +158,7 @@ TemporaryOutput::TemporaryOutput(const std::string& what, const OutputPlace& pla
   InstallSignalCleanup();
   sigset_t cleanup_signals, previous;
   sigemptyset(&cleanup_signals);
-  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&cleanup_signals, sig);
+  for (int sig : kCleanupSignals) sigaddset(&cleanup_signals, sig);
   ::pthread_sigmask(SIG_BLOCK, &cleanup_signals, &previous);
   fd_ = ::mkstemp(templ.data());
   const int create_errno = errno;

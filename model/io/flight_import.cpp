@@ -134,8 +134,9 @@ void RefuseUnreadableFormat(const std::string& path) {
   }
 }
 
-FlightFormat DetectFlightFormat(const std::string& path) {
-  RefuseUnreadableFormat(path);
+namespace {
+// DetectFlightFormat once the file is known not to be of a format told apart but not read.
+FlightFormat DetectReadableFormat(const std::string& path) {
   const std::string ext = LowerExtension(path);
   for (const auto& f : FlightFormats())
     if (std::find(f.extensions.begin(), f.extensions.end(), ext) != f.extensions.end()) return f.format;
@@ -159,6 +160,12 @@ FlightFormat DetectFlightFormat(const std::string& path) {
   throw InputError(fmt::format("{}: cannot tell the format from the name or the first bytes; say which with "
                                "--format {}",
                                path, fmt::join(Names([](const FlightFormatInfo&) { return true; }), "|")));
+}
+}  // namespace
+
+FlightFormat DetectFlightFormat(const std::string& path) {
+  RefuseUnreadableFormat(path);
+  return DetectReadableFormat(path);
 }
 
 ColumnTable ReadFlightFile(const std::string& path, std::optional<FlightFormat> format, const CsvDialect& dialect) {
@@ -253,7 +260,7 @@ Recording ReadRecording(const std::string& path, const ReadOptions& opt, const s
   // a recording CSV, whose reader says what is wrong with it.
   std::optional<FlightFormat> format;
   try {
-    format = DetectFlightFormat(path);
+    format = DetectReadableFormat(path);
   } catch (const InputError&) {
   }
   // An HDF5 recording under gradcomp's own names (simulate --format hdf5, import),
@@ -264,7 +271,7 @@ Recording ReadRecording(const std::string& path, const ReadOptions& opt, const s
     throw InputError(fmt::format("{}: --skip-bad-rows reads recordings (CSV, or HDF5 under gradcomp's column names); "
                                  "a file read through a column mapping has every row checked and cannot skip rows",
                                  path));
-  const ColumnTable table = ReadFlightFile(path);
+  const ColumnTable table = ReadFlightFile(path, format);
   ImportedTable t;
   try {
     t = ApplyColumnMap(table, map.empty() ? IdentityMap(table) : LoadColumnMap(map));

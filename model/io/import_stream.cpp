@@ -307,11 +307,9 @@ class ChunkMapper {
 // chunks of its own size: when fewer rows than a chunk come, they are all there are.
 class ImportOutput {
  public:
-  // rows: the source's rows when known (an upper bound of those written), else 0.
-  ImportOutput(const std::string& path, const std::vector<std::string>& names, const std::string& comment,
-               std::size_t rows)
-      : path_(path), names_(names), comment_(comment), rows_(rows),
-        hdf5_(OutputRecordingFormat("", path) == RecordingFormat::kHdf5), pending_(names.size()) {}
+  ImportOutput(const std::string& path, const std::vector<std::string>& names, const std::string& comment)
+      : path_(path), names_(names), comment_(comment), hdf5_(OutputRecordingFormat("", path) == RecordingFormat::kHdf5),
+        pending_(names.size()) {}
 
   void Write(const std::vector<std::vector<double>>& cols) {
     if (hdf5_) {
@@ -350,7 +348,7 @@ class ImportOutput {
 
  private:
   // The HDF5 file with the rows held back: chunks of their number when they are all
-  // (fewer than a chunk), of the source's rows when known, else of a whole chunk.
+  // (fewer than a chunk), else whole chunks.
   void OpenHdf5() {
     if (h5_) return;
     Recording header;
@@ -358,7 +356,7 @@ class ImportOutput {
     header.sensors = 0;
     Hdf5WriteOptions sized;
     const std::size_t held = pending_.empty() ? 0 : pending_[0].size();
-    sized.expected_rows = held < sized.chunk_rows ? std::max<std::size_t>(held, 1) : rows_;
+    if (held < sized.chunk_rows) sized.expected_rows = std::max<std::size_t>(held, 1);
     h5_ = std::make_unique<Hdf5RecordingWriter>(path_, header, sized);
     h5_->AppendNamedRows(names_, pending_);
     pending_.assign(names_.size(), {});
@@ -374,7 +372,6 @@ class ImportOutput {
   std::string path_;
   std::vector<std::string> names_;
   std::string comment_;
-  std::size_t rows_;
   bool hdf5_;
   std::vector<std::vector<double>> pending_;  // HDF5: the rows held back, a column each
   std::unique_ptr<AtomicOutputFile> csv_;
@@ -405,7 +402,7 @@ ImportSummary ImportFlightChunks(FlightChunkReader& reader, const ColumnMap& map
   summary.names = plan.names;
   summary.sensors = plan.sensors;
   {
-    ImportOutput output(out, plan.names, comment, plan.rows);
+    ImportOutput output(out, plan.names, comment);
     ColumnTable chunk;
     std::vector<std::vector<double>> cols;
     std::size_t first = 0;
