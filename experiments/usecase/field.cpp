@@ -15,25 +15,32 @@ MagneticModel FieldModel(const FieldRequest& q) {
   return q.cof.empty() ? MagneticModel::Builtin() : MagneticModel::Load(q.cof);
 }
 
+// The point's four coordinates: where the request holds each, what names it, where it
+// goes.
+struct Coordinate {
+  std::optional<double> FieldRequest::*value;
+  std::string OptionNames::*name;
+  double GeodeticPoint::*point;
+};
+constexpr Coordinate kCoordinates[] = {
+    {&FieldRequest::latitude_deg, &OptionNames::latitude, &GeodeticPoint::latitude_deg},
+    {&FieldRequest::longitude_deg, &OptionNames::longitude, &GeodeticPoint::longitude_deg},
+    {&FieldRequest::height_km, &OptionNames::height, &GeodeticPoint::height_km},
+    {&FieldRequest::decimal_year, &OptionNames::date, &GeodeticPoint::decimal_year},
+};
+
 GeodeticPoint FieldPoint(const FieldRequest& q) {
-  std::vector<std::string> missing;
-  const auto need = [&](const std::optional<double>& v, const std::string& name) {
-    if (!v) missing.push_back(OptionNames::Bare(name));
-    return v.value_or(0.0);
-  };
+  std::vector<std::string> all, missing;
   GeodeticPoint p;
-  p.latitude_deg = need(q.latitude_deg, q.names.latitude);
-  p.longitude_deg = need(q.longitude_deg, q.names.longitude);
-  p.height_km = need(q.height_km, q.names.height);
-  p.decimal_year = need(q.decimal_year, q.names.date);
+  for (const Coordinate& c : kCoordinates) {
+    const std::string name = OptionNames::Bare(q.names.*c.name);
+    all.push_back(name);
+    if (!(q.*c.value)) missing.push_back(name);
+    p.*c.point = (q.*c.value).value_or(0.0);
+  }
   if (!missing.empty())
     throw InputError(fmt::format("the field at a point needs {} (missing: {}); or give a file of positions",
-                                 fmt::join(std::vector<std::string>{OptionNames::Bare(q.names.latitude),
-                                                                    OptionNames::Bare(q.names.longitude),
-                                                                    OptionNames::Bare(q.names.height),
-                                                                    OptionNames::Bare(q.names.date)},
-                                           ", "),
-                                 fmt::join(missing, ", ")));
+                                 fmt::join(all, ", "), fmt::join(missing, ", ")));
   return p;
 }
 

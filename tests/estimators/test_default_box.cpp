@@ -42,12 +42,15 @@ TEST(DefaultBox, ASolutionOnTheDefaultBoxIsAtBoundAndNamesTheParameter) {
   EXPECT_TRUE(Has(cmaes.message, "default box's bound")) << cmaes.message;
   EXPECT_TRUE(Has(cmaes.message, "b31_x")) << cmaes.message;
   EXPECT_NEAR(Coefficients::FromTheta(cmaes.theta).b_nT(0, 1), 200.0, 0.4);
-  // Inside a box that holds the truth, the same estimator is not at a bound.
+  // Inside a box the user gives that holds the truth, the same estimator reaches it (a
+  // box the user chose is never "at_bound": that status is the default box's).
   EstimatorOptions wide = o;
   wide.bounds.lower.setConstant(-1.0), wide.bounds.upper.setConstant(1.0);
   for (int i = 27; i < 36; ++i) wide.bounds.lower[i] = -1000.0, wide.bounds.upper[i] = 1000.0;
   const EstimatorSummary inside = DefaultRegistry().Create("cmaes")->Solve(problem, wide);
-  EXPECT_NE(inside.status, SolveStatus::kAtBound) << inside.message;
+  EXPECT_TRUE(inside.IsUsable()) << inside.message;
+  EXPECT_NEAR(Coefficients::FromTheta(inside.theta).b_nT(0, 1), Coefficients::FromTheta(lls.theta).b_nT(0, 1), 5.0);
+  EXPECT_FALSE(Has(inside.message, "default box's bound")) << inside.message;
 }
 
 // Tolles-Lawson with a permanent term far beyond the model's default box (+-1000 nT):
