@@ -30,8 +30,13 @@ std::vector<std::string> Candidates(const std::string& value) {
   return out;
 }
 
+// `table` reads a run directory's database alone and rewrites (--write) the tables
+// derived from it: those are its outputs, never its inputs. Every other command that
+// takes a run directory may read any file of it (the report reads trials.csv).
+bool ReadsTheDerivedTables(const CLI::App& sub) { return sub.get_name() != "table"; }
+
 void NoteValue(const std::string& file_label, const std::string& dir_label, const std::string& value,
-               InputFiles& inputs) {
+               bool derived_tables, InputFiles& inputs) {
   namespace fs = std::filesystem;
   for (const std::string& path : Candidates(value)) {
     std::error_code ec;
@@ -40,7 +45,8 @@ void NoteValue(const std::string& file_label, const std::string& dir_label, cons
       const bool run_directory =
           fs::exists(fs::path(path) / "results.sqlite", ec) || fs::exists(fs::path(path) / "manifest.json", ec);
       if (!run_directory) continue;
-      for (const std::string& f : RunDirectoryFiles(path)) inputs.Add(dir_label, f);
+      for (const std::string& f : derived_tables ? RunDirectoryFiles(path) : RunDirectoryStore(path))
+        inputs.Add(dir_label, f);
       continue;
     }
     inputs.Add(file_label, path);
@@ -62,7 +68,7 @@ void NoteInputArguments(const CLI::App& app, InputFiles& inputs) {
       const std::string file_label = positional ? "the input" : "the file given as " + name;
       const std::string dir_label =
           positional ? "a file of the run directory" : "a file of the run directory given as " + name;
-      for (const std::string& value : opt->results()) NoteValue(file_label, dir_label, value, inputs);
+      for (const std::string& value : opt->results()) NoteValue(file_label, dir_label, value, ReadsTheDerivedTables(*sub), inputs);
     }
     if (!out.empty() && !IsStandardOutput(out)) RefuseNotedInput("--out " + out, out);
   }

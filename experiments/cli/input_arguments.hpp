@@ -11,7 +11,9 @@ namespace gradcomp::cli {
 // Notes in `inputs` every value of every option and positional argument of the chosen
 // subcommand except --out, the output: a value that names a file (also a piece of a
 // comma-separated list, and the value of a key=value) is that file; a run directory
-// (one with results.sqlite or manifest.json) is the files the run wrote. Then refuses
+// (one with results.sqlite or manifest.json) is the files the run wrote (for `table`,
+// which reads the database alone and rewrites the tables derived from it, the store
+// without those tables). Then refuses
 // at once an existing --out file that is one of them (InputError), before any work.
 void NoteInputArguments(const CLI::App& app, InputFiles& inputs);
 

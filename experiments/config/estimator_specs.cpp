@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "estimators/registry.hpp"
+#include "experiments/config/toml_reader.hpp"
 
 namespace gradcomp {
 
@@ -14,18 +15,6 @@ const std::vector<std::string>& DefaultEstimatorNames() {
       "nlopt:GN_ISRES", "nlopt:GN_CRS2_LM", "nlopt:LN_BOBYQA", "nlopt:LD_LBFGS", "nlopt:LD_SLSQP"};
   return names;
 }
-
-namespace {
-
-std::string NodeText(const toml::node& n) {
-  if (auto i = n.as_integer()) return fmt::format("{}", i->get());
-  if (auto f = n.as_floating_point()) return fmt::format("{}", f->get());
-  if (auto s = n.as_string()) return s->get();
-  if (auto b = n.as_boolean()) return b->get() ? "true" : "false";
-  throw InputError("estimator settings must be numbers, strings or booleans");
-}
-
-}  // namespace
 
 std::vector<EstimatorSpec> BuildEstimatorSpecs(const ExperimentConfig& cfg) {
   const EstimatorRegistry& reg = DefaultRegistry();
@@ -62,7 +51,7 @@ std::vector<EstimatorSpec> BuildEstimatorSpecs(const EstimatorsConfig& est, cons
         const std::string where = fmt::format("{}: estimators.\"{}\".{}", file, name, key);
         std::string text;
         try {
-          text = NodeText(v);
+          text = ScalarNodeText(v);
         } catch (const InputError& e) {
           throw InputError(fmt::format("{}: {}", where, e.what()));
         }

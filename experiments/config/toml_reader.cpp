@@ -9,6 +9,14 @@
 
 namespace gradcomp {
 
+std::string ScalarNodeText(const toml::node& n) {
+  if (auto i = n.as_integer()) return fmt::format("{}", i->get());
+  if (auto f = n.as_floating_point()) return fmt::format("{}", f->get());
+  if (auto s = n.as_string()) return s->get();
+  if (auto b = n.as_boolean()) return b->get() ? "true" : "false";
+  throw InputError("estimator settings must be numbers, strings or booleans");
+}
+
 toml::table ParseTomlFile(const std::string& path) {
   try {
     // Read as every file is (a directory is an error, never an empty table).

@@ -12,6 +12,10 @@
 
 namespace gradcomp {
 
+// The text of a number, string or boolean ("20", "gray", "true"), as a setting's value
+// is written on the command line; InputError for any other node.
+std::string ScalarNodeText(const toml::node& n);
+
 class TomlReader {
  public:
   TomlReader(const toml::table& table, std::string file, std::string prefix);

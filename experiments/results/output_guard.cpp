@@ -19,11 +19,23 @@ void RefuseOverwrite(const NamedPath& output, const std::vector<NamedPath>& inpu
   }
 }
 
-std::vector<std::string> RunDirectoryFiles(const std::string& dir) {
+std::vector<std::string> RunDirectoryStore(const std::string& dir) {
   std::vector<std::string> out = {dir};
   for (const char* f : {"results.sqlite", "results.sqlite-wal", "results.sqlite-shm", ".results.sqlite.merging",
-                        "trials.csv", "summary.csv", "table.md", "table.tex", "manifest.json", ".lock"})
+                        "manifest.json", ".lock"})
     out.push_back(dir + "/" + f);
+  return out;
+}
+
+std::vector<std::string> RunDirectoryTables(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const char* f : {"trials.csv", "summary.csv", "table.md", "table.tex"}) out.push_back(dir + "/" + f);
+  return out;
+}
+
+std::vector<std::string> RunDirectoryFiles(const std::string& dir) {
+  std::vector<std::string> out = RunDirectoryStore(dir);
+  for (std::string& f : RunDirectoryTables(dir)) out.push_back(std::move(f));
   return out;
 }
 

@@ -18,7 +18,11 @@ struct NamedPath {
 // is no input.
 void RefuseOverwrite(const NamedPath& output, const std::vector<NamedPath>& inputs);
 
-// The files a run or a merge writes into its output directory.
+// The files a run or a merge writes into its output directory: the store (the database,
+// its journal, the manifest, the lock) and the tables derived from the database
+// (trials.csv, summary.csv, table.md, table.tex), which `table --write` rewrites.
 std::vector<std::string> RunDirectoryFiles(const std::string& dir);
+std::vector<std::string> RunDirectoryStore(const std::string& dir);
+std::vector<std::string> RunDirectoryTables(const std::string& dir);
 
 }  // namespace gradcomp

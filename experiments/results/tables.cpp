@@ -8,6 +8,10 @@
 #include <numeric>
 #include <set>
 
+#include <toml++/toml.h>
+
+#include "estimators/registry.hpp"
+#include "experiments/config/toml_reader.hpp"
 #include "experiments/results/columns.hpp"
 #include "experiments/results/results_db.hpp"
 #include "experiments/results/run_dir.hpp"
@@ -121,7 +125,45 @@ struct RunData {
   std::vector<TrialRow> trials;
   std::vector<PerSampleRow> per_sample;
   long long total = 0;
+  // The estimator settings the experiment gives ([estimators.NAME] keys), each with its
+  // default: a row of an estimator stopped early by a small budget says so beside it.
+  std::vector<std::string> settings;
 };
+
+// "ga: generations = 20 (default: max_iterations, else 5000)" per key of each
+// [estimators.NAME] table of the run's experiment.
+std::vector<std::string> GivenEstimatorSettings(const std::string& experiment_toml, const std::string& where) {
+  toml::table cfg;
+  try {
+    cfg = toml::parse(experiment_toml);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}: the stored experiment is not TOML ({})", where, e.description()));
+  }
+  std::vector<std::string> out;
+  const toml::table* est = cfg["estimators"].as_table();
+  if (!est) return out;
+  const EstimatorRegistry& reg = DefaultRegistry();
+  for (const auto& [name, node] : *est) {
+    const toml::table* options = node.as_table();
+    if (!options || !reg.Contains(std::string(name.str()))) continue;
+    const EstimatorInfo info = reg.Create(std::string(name.str()))->Info();
+    for (const auto& [key, value] : *options) {
+      std::string line = fmt::format("{} {} = {}", name.str(), key.str(), ScalarNodeText(value));
+      for (const SettingSpec& s : info.settings)
+        if (s.name == key.str()) line += fmt::format(" (default: {})", s.default_text);
+      out.push_back(std::move(line));
+    }
+  }
+  return out;
+}
+
+// The settings line under a table's heading (nothing when the experiment gives none).
+std::string SettingsNote(const RunData& d, bool tex) {
+  if (d.settings.empty()) return "";
+  const std::string text = fmt::format("Estimator settings the experiment gives (every other at its default): {}.",
+                                       fmt::join(d.settings, "; "));
+  return tex ? "% " + text + "\n" : text + "\n\n";
+}
 
 RunData Load(const std::string& dir) {
   const std::string path = dir + "/results.sqlite";
@@ -135,6 +177,7 @@ RunData Load(const std::string& dir) {
   d.trials = db.Trials();
   d.per_sample = db.PerSample();
   d.total = std::stoll(db.Meta(meta::kTrialsTotal).value_or("0"));
+  d.settings = GivenEstimatorSettings(*db.Meta(meta::kExperiment), path);
   return d;
 }
 
@@ -203,11 +246,11 @@ std::string ScalarTableText(const RunData& d, TableFormat fmt_) {
     fmt::format_to(it, fmt::runtime(tex ? "{} \\\\\n" : "| {} |\n"), fmt::join(cells, tex ? " & " : " | "));
   };
   if (tex) {
-    fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n\\begin{{tabular}}{{lrrrrrrr}}\n\\toprule\n",
-                   d.name, trials.size(), d.total);
+    fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n{}\\begin{{tabular}}{{lrrrrrrr}}\n\\toprule\n",
+                   d.name, trials.size(), d.total, SettingsNote(d, true));
     line(head);
   } else {
-    fmt::format_to(it, "## {} — {} of {} trials\n\n", d.name, trials.size(), d.total);
+    fmt::format_to(it, "## {} — {} of {} trials\n\n{}", d.name, trials.size(), d.total, SettingsNote(d, false));
   }
   long long current = -1;
   for (const auto& g : groups) {
@@ -273,14 +316,14 @@ std::string TableText(const RunData& d, TableFormat fmt_) {
   const bool locates = std::any_of(d.trials.begin(), d.trials.end(),
                                    [](const TrialRow& r) { return std::isfinite(r.loc_before_m); });
   if (tex) {
-    fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n", d.name, done_trials, d.total);
+    fmt::format_to(it, "% gradcomp run {}: {} of {} trials\n{}", d.name, done_trials, d.total, SettingsNote(d, true));
     fmt::format_to(it, "\\begin{{tabular}}{{llrrrrrrrrr{}r}}\n\\toprule\n", locates ? "r" : "");
     fmt::format_to(it, "Mode & Estimator & Comp.\\ (\\%) & Comp.\\ Frobenius (\\%) & Achievable (\\%) & After (nT/m) & "
                        "After vs true (nT/m) & $\\theta$ err.\\ (ident.) & Efficiency & Eff.\\ with bias & "
                        "{}Time (s) & OK \\\\\n",
                    locates ? "Located (m) & " : "");
   } else {
-    fmt::format_to(it, "## {} — {} of {} trials\n\n", d.name, done_trials, d.total);
+    fmt::format_to(it, "## {} — {} of {} trials\n\n{}", d.name, done_trials, d.total, SettingsNote(d, false));
   }
   long long current = -1;
   for (const auto& g : groups) {

@@ -57,6 +57,19 @@ TEST_F(Overwrite, RunRefusesAnOutputDirectoryHoldingItsExperiment) {
   EXPECT_FALSE(fs::exists(dir.File("out3/results.sqlite")));
 }
 
+// `table --write` rewrites the tables its run directory derives from its database
+// (they are its outputs, not its inputs): each comes back, the same as the run wrote it.
+TEST_F(Overwrite, TableWriteRewritesTheTablesOfItsOwnRunDirectory) {
+  ASSERT_EQ(RunCli(Cwd(), "run e.toml --out run --quiet").status, 0);
+  for (const char* f : {"trials.csv", "summary.csv", "table.md", "table.tex"}) {
+    const std::string before = test::ReadFile(dir.File(std::string("run/") + f));
+    fs::remove(dir.File(std::string("run/") + f));
+    const auto r = RunCli(Cwd(), "table run --write");
+    ASSERT_EQ(r.status, 0) << f << "\n" << r.err;
+    EXPECT_EQ(test::ReadFile(dir.File(std::string("run/") + f)), before) << f;
+  }
+}
+
 TEST_F(Overwrite, MergeRefusesAnOutputThatIsAShardsFile) {
   for (int i = 1; i <= 2; ++i)
     ASSERT_EQ(RunCli(Cwd(), "run e.toml --shard " + std::to_string(i) + "/2 --out s" + std::to_string(i) + " --quiet")

@@ -204,6 +204,28 @@ TEST_F(RunDirectory, SummaryAndTableAverageTheUsableTrials) {
   EXPECT_TRUE(Contains(md, "| 0.08 | 0.14 |")) << md;
 }
 
+// The table names every estimator setting the experiment gives, beside the setting's
+// default (issue: the tour's `ga` rows come from a 20-generation cap): a reader of the
+// table sees a search stopped early where its number appears. No settings, no line.
+TEST_F(RunDirectory, TableNamesTheEstimatorSettingsTheExperimentGives) {
+  const std::string bare = RunTable(dir.path().string(), TableFormat::kMarkdown);
+  EXPECT_FALSE(Contains(bare, "Estimator settings")) << bare;
+  {
+    ResultsDb db(dir.File("results.sqlite"));
+    db.SetMeta(meta::kExperiment,
+               "name = \"hand\"\n[estimators]\nnames = [\"ga\", \"cmaes\"]\n"
+               "[estimators.ga]\ngenerations = 20\ncoding = \"binary\"\n[estimators.cmaes]\nmax_iterations = 7\n");
+  }
+  const std::string md = RunTable(dir.path().string(), TableFormat::kMarkdown);
+  EXPECT_TRUE(Contains(md, "ga generations = 20 (default: max_iterations, else 5000)")) << md;
+  EXPECT_TRUE(Contains(md, "ga coding = binary (default: gray)")) << md;
+  EXPECT_TRUE(Contains(md, "cmaes max_iterations = 7")) << md;
+  // Under the heading, before the first sub-table.
+  EXPECT_LT(md.find("Estimator settings"), md.find("| mode |")) << md;
+  const std::string tex = RunTable(dir.path().string(), TableFormat::kLatex);
+  EXPECT_TRUE(Contains(tex, "% Estimator settings the experiment gives")) << tex;
+}
+
 TEST(EstimatorSpecs, EverySettingIsCheckedWithoutSolving) {
   const auto parse = [](const std::string& names, const std::string& table) {
     return ParseExperiment(toml::parse(std::string(test::kTinyExperiment) + "[estimators]\nnames = [" + names +
