@@ -14,6 +14,7 @@ add_library(gradcomp_estimators
   registry.cpp
   lls.cpp
   streaming_qr.cpp
+  online_least_squares.cpp
   uncertainty.cpp
   array_identifiability.cpp
   array_model.cpp

@@ -83,6 +83,7 @@ add_executable(gradcomp_estimators_tests
   estimators/test_statistics_kernel.cpp
   estimators/test_lls.cpp
   estimators/test_streaming_qr.cpp
+  estimators/test_online_least_squares.cpp
   estimators/test_default_box.cpp
   estimators/test_conformance.cpp
   estimators/test_uncertainty.cpp
