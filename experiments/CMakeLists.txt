@@ -60,6 +60,7 @@ add_library(gradcomp_experiments_usecase
   usecase/prior_input.cpp
   usecase/calibrate.cpp
   usecase/compensate.cpp
+  usecase/online.cpp
   usecase/compensate_file.cpp
   usecase/analyze.cpp
   usecase/locate.cpp

@@ -58,6 +58,16 @@ void Compensator::CompensateRow(const Recording& rec, std::size_t s, const Vec3&
                                     : model_->Compensate(file_.parameters, *gm, b[0], rate, grad_.a());
 }
 
+void Compensator::CompensateRowWith(const Eigen::VectorXd& p, const Recording& rec, std::size_t s, const Vec3& rate,
+                                    Mat3* g, Mat3* gm) const {
+  std::array<Vec3, 4> b;
+  for (int i = 0; i < 4; ++i) b[static_cast<std::size_t>(i)] = rec.B(s, i);
+  *gm = grad_.DifferenceTensor(b);
+  *g = model_->ParametersAreTheta()
+           ? gradcomp::Compensate(*gm, Coefficients::FromTheta(Theta(p)), b[0], grad_.a())  // seed eq. 18
+           : model_->Compensate(p, *gm, b[0], rate, grad_.a());
+}
+
 AppendedColumns Compensate(const Compensator& calibration, const Recording& rec,
                            const std::optional<NamedArray>& array) {
   calibration.CheckRecording(rec, rec.source, {}, array);

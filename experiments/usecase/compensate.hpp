@@ -24,6 +24,7 @@ class Compensator {
 
   const CoefficientsFile& file() const { return file_; }
   const CalibrationModel& model() const { return *model_; }
+  const std::string& source() const { return source_; }  // the coefficients file, as named
   // Seed eq. 18 row by row (CompensateRow); false: the whole recording at once.
   bool PerRow() const { return model_->UsesGradiometer(); }
   // Per-row models: the columns CompensateRow fills, gxx..gzz then gm_xx..gm_zz.
@@ -39,6 +40,12 @@ class Compensator {
   // Seed eq. 18 on row s of rec: *gm the measured tensor (difference algorithm), *g the
   // compensated one. rate: dB1'/dt of the row (NeedsRate models; zero otherwise).
   void CompensateRow(const Recording& rec, std::size_t s, const Vec3& rate, Mat3* g, Mat3* gm) const;
+  // The same with parameters p of the model (its order and units) instead of the file's:
+  // an online calibration's current ones (online.hpp).
+  void CompensateRowWith(const Eigen::VectorXd& p, const Recording& rec, std::size_t s, const Vec3& rate, Mat3* g,
+                         Mat3* gm) const;
+  // The calibration's array (per-row models).
+  const Gradiometer& gradiometer() const { return grad_; }
 
  private:
   CoefficientsFile file_;
@@ -61,11 +68,15 @@ AppendedColumns Compensate(const Compensator& calibration, const Recording& rec,
 // stream a recording under gradcomp's names chunk by chunk on every core (a few chunks
 // in memory), written in file order and committed after the last row: a bad row
 // anywhere leaves no output. InputError for bad input, nothing written.
+struct OnlineSettings;  // online.hpp
 struct CompensationRequest {
   RecordingInput recording;
   std::string coefficients;  // the coefficients file
   std::string array;         // an array file that must be the calibration's; empty: none
   std::string out;
+  // Set: the coefficients follow the recording row by row (online.hpp), the whole
+  // recording in memory; the appended columns then add drift_<parameter>.
+  std::shared_ptr<const OnlineSettings> online;
 };
 struct CompensationReport {
   std::size_t rows = 0;

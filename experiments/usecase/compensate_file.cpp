@@ -8,6 +8,7 @@
 
 #include "experiments/config/config.hpp"
 #include "experiments/usecase/compensate.hpp"
+#include "experiments/usecase/online.hpp"
 #include "experiments/usecase/ordered_parts.hpp"
 #include "model/io/atomic_file.hpp"
 #include "model/io/hdf5_recording.hpp"
@@ -22,6 +23,38 @@ void CopyComments(const Recording& rec, fmt::memory_buffer& out) {
 }
 
 std::string EstimatorOf(const CoefficientsFile& c) { return c.estimator.empty() ? "unnamed" : c.estimator; }
+
+// What an online compensation prints: how it ran, the largest drift at the end, and
+// (with gref_*) the mean tensor error before and after, as the per-row path prints it.
+void DescribeOnline(const Recording& rec, const AppendedColumns& added, const OnlineSettings& online,
+                    CompensationReport& report) {
+  const std::size_t width = added.names.size();
+  report.lines.push_back(fmt::format("online: {}; each row compensated with the coefficients known before it",
+                                     online.Describe()));
+  if (rec.rows > 0) {
+    const double* last = added.values.data() + width * (rec.rows - 1);
+    std::size_t largest = 18;
+    for (std::size_t k = 18; k < width; ++k)
+      if (std::abs(last[k]) > std::abs(last[largest])) largest = k;
+    if (largest < width)
+      report.lines.push_back(fmt::format("largest drift at the last row: {} {:+.4g}", added.names[largest],
+                                         last[largest]));
+  }
+  report.has_gref = rec.has_gref;
+  if (!rec.has_gref || rec.rows == 0) return;
+  double before = 0, after = 0;
+  for (std::size_t s = 0; s < rec.rows; ++s) {
+    const double* row = added.values.data() + width * s;
+    Mat3 g, gm;
+    for (int k = 0; k < 9; ++k) g(k / 3, k % 3) = row[k], gm(k / 3, k % 3) = row[9 + k];
+    before += SpectralNorm(gm - rec.Gref(s)), after += SpectralNorm(g - rec.Gref(s));
+  }
+  const double m = static_cast<double>(rec.rows);
+  report.before_nT_m = before / m, report.after_nT_m = after / m;
+  report.lines.push_back(fmt::format(
+      "against gref_*: mean ||G_m - G_ref||_2 {:.4g} nT/m before, mean ||G^ - G_ref||_2 {:.4g} nT/m after",
+      report.before_nT_m, report.after_nT_m));
+}
 
 // A model with rows of its own appends its columns (CompensationColumns) to every line
 // of the whole recording: tolles-lawson f_tl_nT and f_c_nT; array-coefficients the
@@ -38,7 +71,7 @@ CompensationReport CompensateWhole(const CompensationRequest& q, const Compensat
   const OpenedRecording opened(q.recording, ro, false, reporter);
   const Recording& rec = *opened.whole;
   WarnFieldUnits(FieldLevels(rec, 0, rec.rows), q.recording.Name(), reporter);
-  const AppendedColumns added = Compensate(cal, rec);
+  const AppendedColumns added = q.online ? CompensateOnline(cal, rec, *q.online) : Compensate(cal, rec);
   cal.CheckRecording(rec, q.recording.Name(), added.names);  // the names it appends
   const std::size_t width = added.names.size();
   if (hdf5_out) {
@@ -69,6 +102,7 @@ CompensationReport CompensateWhole(const CompensationRequest& q, const Compensat
                                      EstimatorOf(cal.file()), model.Name()));
   report.figures = added.figures;
   if (added.figures) report.lines.push_back(DescribeScalarFigures(*added.figures));
+  if (q.online) DescribeOnline(rec, added, *q.online, report);
   if (!q.array.empty()) reporter.Warn(fmt::format("model '{}' uses no array: --array ignored", model.Name()));
   return report;
 }
@@ -165,7 +199,7 @@ class RowsOutput {
 
 CompensationReport CompensateFile(const CompensationRequest& q, Reporter& reporter) {
   const Compensator cal(ReadCoefficients(q.coefficients), q.coefficients);
-  if (!cal.PerRow()) return CompensateWhole(q, cal, reporter);
+  if (!cal.PerRow() || q.online) return CompensateWhole(q, cal, reporter);
   const CalibrationModel& model = cal.model();
   // A .h5/.hdf5 out is an HDF5 recording: the input's columns under gradcomp's names
   // as read (every group), then the 18 tensor columns; a CSV keeps every input line.
