@@ -18,6 +18,7 @@
 #include "experiments/usecase/analyze.hpp"
 #include "experiments/usecase/calibrate.hpp"
 #include "experiments/usecase/compensate.hpp"
+#include "experiments/usecase/online.hpp"
 #include "python/bindings.hpp"
 
 namespace gradcomp::python {
@@ -101,8 +102,10 @@ Calibration FromFile(const CoefficientsFile& f) {
   return c;
 }
 
-// compensate: the appended columns' names and their values (rows, columns).
-py::tuple CompensateBinding(const RecordingData& data, const Calibration& cal) {
+// compensate: the appended columns' names and their values (rows, columns). online:
+// "" (the calibration as it is), "rls" or "kalman" (online.hpp), with its settings.
+py::tuple CompensateBinding(const RecordingData& data, const Calibration& cal, const std::string& online,
+                            double forgetting, double drift_nT_per_sqrt_s) {
   // Messages say "the calibration of REC.csv has sensors at ...".
   const Compensator compensator(cal.file, cal.file.source.empty() ? "its recording" : cal.file.source,
                                 "the calibration of");
@@ -111,10 +114,20 @@ py::tuple CompensateBinding(const RecordingData& data, const Calibration& cal) {
   std::optional<NamedArray> array;
   if (data.positions_m && !data.rec.has_array)
     array = NamedArray{"the recording " + data.rec.source + " (its positions_m)", *data.positions_m};
+  std::optional<OnlineSettings> settings;
+  if (!online.empty()) {
+    settings.emplace();
+    if (online == "rls") settings->kind = OnlineKind::kRecursiveLeastSquares;
+    else if (online == "kalman") settings->kind = OnlineKind::kKalman;
+    else throw InputError(fmt::format("online='{}': expected 'rls' or 'kalman'", online));
+    settings->forgetting = forgetting, settings->drift_nT_per_sqrt_s = drift_nT_per_sqrt_s;
+    settings->Check("forgetting=", "drift_rate_nT_per_sqrt_s=");
+    if (array) compensator.CheckRecording(data.rec, data.rec.source, {}, array);
+  }
   AppendedColumns cols;
   {
     py::gil_scoped_release unlocked;
-    cols = Compensate(compensator, data.rec, array);
+    cols = settings ? CompensateOnline(compensator, data.rec, *settings) : Compensate(compensator, data.rec, array);
   }
   CheckSignals();
   const auto width = static_cast<py::ssize_t>(cols.names.size());
@@ -300,7 +313,8 @@ void BindCalibration(py::module_& m) {
         py::arg("parameter_tolerance"), py::arg("intensity_nT"), py::arg("prior"));
   m.def("_read_coefficients", [](const std::string& path) { return FromFile(ReadCoefficients(path)); },
         py::arg("path"));
-  m.def("_compensate", &CompensateBinding, py::arg("recording"), py::arg("calibration"));
+  m.def("_compensate", &CompensateBinding, py::arg("recording"), py::arg("calibration"), py::arg("online") = "",
+        py::arg("forgetting") = 1.0, py::arg("drift_rate_nT_per_sqrt_s") = 0.0);
   m.def("_analyze", &AnalyzeBinding, py::arg("recording"), py::arg("array"), py::arg("mode"), py::arg("model"),
         py::arg("settings"), py::arg("first"), py::arg("samples"), py::arg("sigma_nT"), py::arg("rank_tol"),
         py::arg("intensity_nT"), py::arg("prior"));

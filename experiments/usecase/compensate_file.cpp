@@ -66,6 +66,7 @@ CompensationReport CompensateWhole(const CompensationRequest& q, const Compensat
   const bool hdf5_out = OutputRecordingFormat("", q.out) == RecordingFormat::kHdf5;
   ReadOptions ro = cal.Reading();
   ro.keep_lines = !hdf5_out;
+  if (q.online) ro.columns |= kColumnsTime;  // the Kalman filter's time step
   if (hdf5_out) ro.columns = kAllColumnGroups;
   ro.skip_bad_rows = q.recording.skip_bad_rows;
   const OpenedRecording opened(q.recording, ro, false, reporter);

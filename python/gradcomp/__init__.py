@@ -32,7 +32,8 @@ from . import _gradcomp
 from ._gradcomp import Calibration, InputError, Recording, __version__
 
 __all__ = [
-    "Calibration", "Compensation", "InputError", "Recording", "Run", "ScalarCompensation", "SolveError",
+    "Calibration", "Compensation", "InputError", "OnlineCompensation", "Recording", "Run", "ScalarCompensation",
+    "SolveError",
     "__version__", "analyze", "calibrate", "compensate", "estimators", "field", "import_file", "models", "plan",
     "read_coefficients", "read_recording", "read_results", "recording", "run", "simulate",
 ]
@@ -66,6 +67,22 @@ class Compensation(NamedTuple):
     """The compensated tensor G^ = G_m - D of every row (seed eq. 18)."""
     gm: np.ndarray
     """The measured tensor G_m of every row (difference algorithm, seed eq. 5)."""
+
+
+class OnlineCompensation(NamedTuple):
+    """What :func:`compensate` returns with ``online=``: the tensors as
+    :class:`Compensation`, each row compensated with the coefficients known before it,
+    and the coefficients' drift after each row."""
+
+    g: np.ndarray
+    """The compensated tensor of every row (rows, 3, 3), nT/m."""
+    gm: np.ndarray
+    """The measured tensor G_m of every row (rows, 3, 3), nT/m."""
+    drift: np.ndarray
+    """(rows, parameters): each parameter's current value minus the calibration's, in
+    the model's units, after the row's update (the command's drift_<name> columns)."""
+    parameter_names: list[str]
+    """The model's parameter names, in the order of ``drift``'s columns."""
 
 
 class ScalarCompensation(NamedTuple):
@@ -328,7 +345,9 @@ def read_coefficients(path: str | os.PathLike) -> Calibration:
 
 
 def compensate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathLike,
-               coefficients: Calibration | str | os.PathLike) -> Compensation | ScalarCompensation:
+               coefficients: Calibration | str | os.PathLike, *, online: str | None = None,
+               forgetting: float | None = None,
+               drift_rate_nT_per_sqrt_s: float | None = None) -> Compensation | ScalarCompensation | OnlineCompensation:
     """Apply a calibration to every row, as ``gradcomp compensate`` does, for every model.
 
     Args:
@@ -336,16 +355,37 @@ def compensate(data: Recording | Mapping[str, Any] | np.ndarray | str | os.PathL
         coefficients: a :class:`Calibration` or a coefficients JSON file; for the
             gradiometer's models its array (``positions_m``) gives the difference
             algorithm.
+        online: ``"rls"`` or ``"kalman"``: the coefficients follow the recording row by
+            row from the calibration and its covariance, as ``compensate --online``
+            (the per-row models: coefficients, eddy).
+        forgetting: ``online="rls"``: the forgetting factor in (0, 1] (default 1).
+        drift_rate_nT_per_sqrt_s: ``online="kalman"``: the permanent coefficients'
+            random walk, nT/sqrt(s) (default 0).
 
     Returns:
         The columns the command appends: :class:`Compensation` ``(g, gm)`` for the
         gradiometer's models and ``array-coefficients``, the compensated and the
         measured tensors (rows, 3, 3) in nT/m (gxx..gzz and gm_xx..gm_zz);
-        :class:`ScalarCompensation` ``(f_tl_nT, f_c_nT)`` for ``tolles-lawson``.
+        :class:`ScalarCompensation` ``(f_tl_nT, f_c_nT)`` for ``tolles-lawson``;
+        :class:`OnlineCompensation` with ``online``.
     """
+    if online is None and (forgetting is not None or drift_rate_nT_per_sqrt_s is not None):
+        raise InputError("forgetting= and drift_rate_nT_per_sqrt_s= apply with online= only")
+    if online == "kalman" and forgetting is not None:
+        raise InputError("forgetting= applies to online='rls'; the Kalman filter takes drift_rate_nT_per_sqrt_s=")
+    if online == "rls" and drift_rate_nT_per_sqrt_s is not None:
+        raise InputError("drift_rate_nT_per_sqrt_s= applies to online='kalman'; recursive least squares takes "
+                         "forgetting=")
     if not isinstance(coefficients, Calibration):
         coefficients = read_coefficients(coefficients)
-    names, values = _gradcomp._compensate(_as_recording(data), coefficients)
+    names, values = _gradcomp._compensate(_as_recording(data), coefficients, online or "",
+                                          1.0 if forgetting is None else float(forgetting),
+                                          0.0 if drift_rate_nT_per_sqrt_s is None else float(drift_rate_nT_per_sqrt_s))
+    if online is not None:
+        rows = values.shape[0]
+        return OnlineCompensation(np.ascontiguousarray(values[:, :9]).reshape(rows, 3, 3),
+                                  np.ascontiguousarray(values[:, 9:18]).reshape(rows, 3, 3),
+                                  np.ascontiguousarray(values[:, 18:]), [n[len("drift_"):] for n in names[18:]])
     if list(names) == list(ScalarCompensation._fields):
         return ScalarCompensation(*(np.ascontiguousarray(values[:, j]) for j in range(len(names))))
     rows = values.shape[0]

@@ -157,6 +157,12 @@ class ScalarCompensation(NamedTuple):
     f_tl_nT: npt.NDArray[np.float64]
     f_c_nT: npt.NDArray[np.float64]
 
+class OnlineCompensation(NamedTuple):
+    g: npt.NDArray[np.float64]
+    gm: npt.NDArray[np.float64]
+    drift: npt.NDArray[np.float64]
+    parameter_names: list[str]
+
 class Run:
     dir: Path
     report: Path | None
@@ -192,8 +198,11 @@ def calibrate(data: _Data, *, estimator: str, mode: str | None = None, array: _P
     """Estimate the coefficients, as gradcomp calibrate."""
 def read_coefficients(path: _Path) -> Calibration:
     """Read a coefficients JSON."""
-def compensate(data: _Data, coefficients: Calibration | _Path) -> Compensation | ScalarCompensation:
-    """Apply a calibration of any model: (g, gm), (rows, 3, 3) each, or (f_tl_nT, f_c_nT) for tolles-lawson."""
+def compensate(data: _Data, coefficients: Calibration | _Path, *, online: str | None = None,
+               forgetting: float | None = None,
+               drift_rate_nT_per_sqrt_s: float | None = None) -> Compensation | ScalarCompensation | OnlineCompensation:
+    """Apply a calibration of any model: (g, gm), (rows, 3, 3) each, or (f_tl_nT, f_c_nT) for tolles-lawson;
+    online='rls'|'kalman': (g, gm, drift, parameter_names), the coefficients following the rows."""
 def analyze(data: _Data, *, mode: str | None = None, array: _Path | npt.ArrayLike | None = None,
             model: str = "coefficients", settings: Mapping[str, str | int | float | bool] | None = None,
             first: int | None = None, samples: int | None = None, sigma_nT: float | None = None,

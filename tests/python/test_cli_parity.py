@@ -107,6 +107,35 @@ def test_compensate_matches_the_command_line(tiny):
         assert close(comp.g, g_cli) and close(comp.gm, gm_cli)
 
 
+@pytest.mark.parametrize("options,kw", [
+    (["--online", "rls", "--forgetting", "0.9"], {"online": "rls", "forgetting": 0.9}),
+    (["--online", "kalman", "--drift-rate", "0.5"], {"online": "kalman", "drift_rate_nT_per_sqrt_s": 0.5}),
+])
+def test_online_compensate_matches_the_command_line(tiny, options, kw):
+    cli("calibrate", "rec.csv", "--array", "e.toml", "--mode", "reference", "--estimator", "lls",
+        "--samples", "20", "--sigma", "0.5", "--out", "c.json", cwd=tiny)
+    cli("compensate", "rec.csv", "--coeffs", "c.json", "--out", "on.csv", *options, cwd=tiny)
+    with open("on.csv") as f:
+        rows = list(csv.reader(line for line in f if not line.startswith("#")))
+    header, data = rows[0], np.array([[float(x) for x in r] for r in rows[1:]])
+    suffix = ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")
+    on = gradcomp.compensate("rec.csv", "c.json", **kw)
+    assert close(on.g, data[:, [header.index("g" + s) for s in suffix]].reshape(-1, 3, 3))
+    assert on.drift.shape == (50, 36) and len(on.parameter_names) == 36
+    assert close(on.drift, data[:, [header.index("drift_" + n) for n in on.parameter_names]])
+    # The first row is compensated with the calibration itself (nothing known before it).
+    assert close(on.g[0], gradcomp.compensate("rec.csv", "c.json").g[0])
+
+
+def test_online_options_need_online(tiny):
+    with pytest.raises(gradcomp.InputError, match="apply with online= only"):
+        gradcomp.compensate("rec.csv", "c.json", forgetting=0.9)
+    with pytest.raises(gradcomp.InputError, match="expected 'rls' or 'kalman'"):
+        cli("calibrate", "rec.csv", "--array", "e.toml", "--mode", "reference", "--estimator", "lls",
+            "--sigma", "0.5", "--out", "c.json", cwd=tiny)
+        gradcomp.compensate("rec.csv", "c.json", online="ekf")
+
+
 def test_analyze_matches_the_command_line(tiny):
     out = cli("analyze", "rec.csv", "--array", "e.toml", "--mode", "constraint", "--json", cwd=tiny).stdout
     assert gradcomp.analyze("rec.csv", array="e.toml", mode="constraint") == json.loads(out)
