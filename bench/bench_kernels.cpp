@@ -6,6 +6,9 @@
 //                              readings -> G_m (eq. 5) -> G^ (eq. 18)
 //   Kernel/sample_residuals    CalibrationProblem::SampleResidualsInternal with Jacobian
 //                              (the per-sample path ceres uses)
+//   Kernel/online_update/p:P  one row of online least squares (compensate --online):
+//                              P parameters, 9 residuals (the reference mode's),
+//                              O(P^2) per row: 36 the coefficients, 63 eddy
 // and the objective from the sufficient statistics at several m (it must not grow):
 //   Objective/value/m:M, Objective/value_and_gradient/m:M
 #include <fmt/format.h>
@@ -13,6 +16,7 @@
 #include "bench/bench_common.hpp"
 #include "estimators/calibration_model.hpp"
 #include "estimators/lls.hpp"
+#include "estimators/online_least_squares.hpp"
 #include "model/compensation.hpp"
 #include "model/vehicle.hpp"
 
@@ -141,6 +145,29 @@ void BM_ModelObjective(benchmark::State& state, const CalibrationModel& model, M
   state.SetItemsProcessed(state.iterations());
 }
 
+// One update of the online estimator (rls, forgetting 0.99) with 9 residual rows, on
+// a cycle of 64 precomputed rows so that the data stay in cache.
+void BM_OnlineUpdate(benchmark::State& state) {
+  const auto p = static_cast<Eigen::Index>(state.range(0));
+  constexpr int kRows = 9, kCycle = 64;
+  std::vector<Eigen::MatrixXd> a;
+  std::vector<Eigen::VectorXd> y;
+  for (int i = 0; i < kCycle; ++i) {
+    a.push_back(Eigen::MatrixXd::Random(kRows, p));
+    y.push_back(Eigen::VectorXd::Random(kRows));
+  }
+  OnlineOptions o;
+  o.forgetting = 0.99;
+  OnlineLeastSquares filter(Eigen::VectorXd::Zero(p), Eigen::MatrixXd::Identity(p, p), o);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    filter.Update(a[i], y[i]);
+    benchmark::DoNotOptimize(filter.x().data());
+    i = (i + 1) % kCycle;
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
 }  // namespace
 
 void RegisterKernelBenchmarks() {
@@ -149,6 +176,8 @@ void RegisterKernelBenchmarks() {
   ApplyRunSettings(benchmark::RegisterBenchmark("Kernel/difference_tensor", BM_DifferenceTensor), t);
   ApplyRunSettings(benchmark::RegisterBenchmark("Kernel/compensate", BM_Compensate), t);
   ApplyRunSettings(benchmark::RegisterBenchmark("Kernel/compensate_readings", BM_CompensateReadings), t);
+  ApplyRunSettings(
+      benchmark::RegisterBenchmark("Kernel/online_update", BM_OnlineUpdate)->ArgName("p")->Arg(18)->Arg(36)->Arg(63), t);
   for (Mode mode : {Mode::kConstraint, Mode::kReference}) {
     const std::string name = fmt::format("Kernel/sample_residuals/{}", ToString(mode));
     ApplyRunSettings(benchmark::RegisterBenchmark(name.c_str(), [mode](benchmark::State& st) {

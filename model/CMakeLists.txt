@@ -18,6 +18,7 @@ add_library(gradcomp_model
   tolles_lawson.cpp
   figures_of_merit.cpp
   sensor_errors.cpp
+  hard_iron_drift.cpp
   plausibility.cpp
   wmm.cpp
   io/recording_csv.cpp

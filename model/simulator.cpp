@@ -81,6 +81,8 @@ class Simulator {
                           (2 * kRateStep_s);
         for (int i = 0; i < 4; ++i) smp.b_nT[i] += sc.vehicle.E_s[i] * rate;
       }
+      if (sc.vehicle.hard_iron_drift)  // B_i^h(t): the permanent field's change by now
+        for (int i = 0; i < 4; ++i) smp.b_nT[i] += sc.vehicle.hard_iron_drift->At(i, smp.pose.t_s);
       if (sc.vehicle.sensor_errors)  // model/sensor_errors.hpp: M_i B + o_i, before the noise
         for (int i = 0; i < 4; ++i)
           smp.b_nT[i] = (*sc.vehicle.sensor_errors)[static_cast<std::size_t>(i)].Read(smp.b_nT[i]);

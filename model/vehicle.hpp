@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "model/common.hpp"
+#include "model/hard_iron_drift.hpp"
 #include "model/sensor_errors.hpp"
 #include "model/tolles_lawson.hpp"
 
@@ -45,6 +46,9 @@ struct Vehicle {
   // reads M_i B + o_i of the field B at it (interference and eddy field included),
   // before its noise. None by default.
   std::optional<SensorErrorSet> sensor_errors;
+  // A permanent field that changes during the recording (model/hard_iron_drift.hpp):
+  // added to B_i^h at each sample's time. None by default.
+  std::optional<HardIronDrift> hard_iron_drift;
   // Seed eq. 8: B_i' = B_i + K_i B^b + B_i^h.
   std::array<Vec3, 4> Measure(const std::array<Vec3, 4>& true_b_nT, const Vec3& driver_nT) const;
 

@@ -32,6 +32,7 @@ add_executable(gradcomp_model_tests
   model/test_scalar_magnetometer.cpp
   model/io/test_read_recording.cpp
   model/test_sensor_errors.cpp
+  model/test_hard_iron_drift.cpp
   model/test_suggest.cpp
   model/test_plausibility.cpp
   model/test_wmm.cpp

@@ -614,6 +614,28 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     cfg.scenario.vehicle.sensor_errors = ParseSensorErrors(r);
   }
 
+  if (const toml::table* hd = top.Table("hard_iron_drift")) {
+    TomlReader r(*hd, file, "hard_iron_drift");
+    HardIronDrift d;
+    d.start_s = r.Number("start_s", 0.0);
+    if (auto v = r.Vectors3("rate_nT_per_s", 4)) std::copy(v->begin(), v->end(), d.rate_nT_per_s.begin());
+    const bool has_step = r.Has("step_nT");
+    if (auto v = r.Vectors3("step_nT", 4)) std::copy(v->begin(), v->end(), d.step_nT.begin());
+    if (auto t = r.Number("step_s")) {
+      if (!has_step) r.Fail("step_s", "step_nT beside it (the step of each sensor's permanent field)");
+      d.step_s = *t;
+    } else if (has_step) {
+      r.Fail("step_nT", "step_s beside it (when the step happens, s)");
+    }
+    try {
+      d.Validate("hard_iron_drift");
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: {}", file, e.what()));
+    }
+    r.RejectUnknown();
+    cfg.scenario.vehicle.hard_iron_drift = d;
+  }
+
   if (const toml::table* sm = top.Table("scalar_magnetometer")) {
     TomlReader r(*sm, file, "scalar_magnetometer");
     cfg.scenario.vehicle.scalar = ParseScalarMagnetometer(r, cfg.scenario.noise.f_sigma_nT);

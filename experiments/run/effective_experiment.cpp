@@ -1,5 +1,6 @@
 #include "experiments/run/effective_experiment.hpp"
 
+#include <cmath>
 #include <fmt/format.h>
 #include <sstream>
 
@@ -92,6 +93,12 @@ json ScenarioJson(const ExperimentConfig& cfg) {
     v["E_s"] = Each(sc.vehicle.E_s, Matrix);
     v["induced_driver"] = sc.induced_driver == InducedDriver::kReferenceTotal ? "reference_total" : "earth";
     j["vehicle"] = v;
+    if (const auto& d = sc.vehicle.hard_iron_drift) {
+      json h = {{"start_s", d->start_s}, {"rate_nT_per_s", Each(d->rate_nT_per_s, Vector)},
+                {"step_nT", Each(d->step_nT, Vector)}};
+      if (std::isfinite(d->step_s)) h["step_s"] = d->step_s;
+      j["hard_iron_drift"] = h;
+    }
   }
   j["background"] = {{"intensity_nT", sc.background.intensity_nT},
                      {"inclination_deg", sc.background.inclination_deg},
