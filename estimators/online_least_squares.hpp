@@ -22,6 +22,15 @@
 // covariance when the model's noise is sigma^2 I, so that its normalised estimation
 // error (x - x_true)^T P^-1 (x - x_true) is chi-squared with n degrees of freedom.
 //
+// A prior that holds some directions exactly (P0 singular: a calibration in the
+// constraint mode knows 16 of the 36 coefficients' combinations, and its covariance is
+// zero on the other 20) keeps them held: in exact arithmetic P stays zero there (the
+// data's gain has no component in them), but rounding leaves ~1e-16 relative there,
+// which forgetting would multiply by lambda^-t without bound (covariance windup: after
+// 2700 rows at lambda = 0.95, by 1e60). So the eigenvectors of P0 below null_tolerance
+// times its largest eigenvalue are held: P0 is zero on them and, with forgetting, P is
+// projected off them after each prediction (O(n^2 h) for h held directions).
+//
 // Cost per sample: O(n^2 m) (P- A^T, then the rank-m downdate K S K^T), independent
 // of the samples seen; memory O(n^2). The covariance is kept symmetric after each update.
 #pragma once
@@ -43,6 +52,8 @@ struct OnlineOptions {
   // (n entries, >= 0; the square of its drift rate in internal units).
   Eigen::VectorXd drift_variance_per_s;
   double sigma = 1.0;  // noise standard deviation of one residual (> 0)
+  // Eigenvalues of P0 at most this times its largest are held directions (see above).
+  double null_tolerance = 1e-14;
 };
 
 class OnlineLeastSquares {
@@ -59,11 +70,14 @@ class OnlineLeastSquares {
   const Eigen::MatrixXd& covariance() const { return p_; }
   long long samples() const { return samples_; }
   const OnlineOptions& options() const { return options_; }
+  int held_directions() const { return static_cast<int>(held_.cols()); }
 
  private:
+  void ProjectOffHeld();
   OnlineOptions options_;
   Eigen::VectorXd x_;
   Eigen::MatrixXd p_;
+  Eigen::MatrixXd held_;  // n x h, orthonormal: the prior's held directions
   long long samples_ = 0;
 };
 

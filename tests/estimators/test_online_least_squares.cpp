@@ -138,6 +138,44 @@ TEST_F(OnlineLeastSquaresTest, ForgettingWeighsSampleTByLambdaToTheTMinusT) {
   EXPECT_LT(RelativeError(rls.covariance(), b.covariance), 1e-9);
 }
 
+// A prior that holds a direction exactly (P0 = U S U^T of rank n - 1, as a constraint-
+// mode calibration's covariance is zero on what that mode cannot see): with forgetting
+// 0.9 over 2000 samples (0.9^-2000 = 1e91 would multiply any rounding left on it), the
+// estimate is the batch one restricted to x0 + range(U), to 1e-9, and the covariance
+// stays zero on the held direction.
+TEST_F(OnlineLeastSquaresTest, AHeldDirectionStaysHeldUnderForgetting) {
+  const double sigma = 0.4, lambda = 0.9;
+  const int count = 2000;
+  Eigen::MatrixXd q = Eigen::MatrixXd::Random(kN, kN).householderQr().householderQ();
+  const Eigen::MatrixXd u = q.leftCols(kN - 1);
+  const Eigen::VectorXd held = q.col(kN - 1);
+  const Eigen::VectorXd s = Eigen::VectorXd::LinSpaced(kN - 1, 0.1, 0.6);
+  const Eigen::MatrixXd p_held = u * s.asDiagonal() * u.transpose();
+  const auto samples = Samples(count, x_true, sigma, rng);
+  OnlineOptions o;
+  o.sigma = sigma;
+  o.forgetting = lambda;
+  OnlineLeastSquares rls(x0, p_held, o);
+  EXPECT_EQ(rls.held_directions(), 1);
+  for (const Sample& smp : samples) rls.Update(smp.a, smp.y);
+  // Batch in z (x = x0 + U z): weights lambda^(T-t), prior z ~ N(0, S) weighted lambda^T.
+  const int rows = (kN - 1) + kM * count;
+  Eigen::MatrixXd stacked = Eigen::MatrixXd::Zero(rows, kN - 1);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(rows);
+  stacked.topRows(kN - 1) = std::pow(lambda, count / 2.0) * s.cwiseSqrt().cwiseInverse().asDiagonal();
+  for (int t = 0; t < count; ++t) {
+    const Sample& smp = samples[static_cast<std::size_t>(t)];
+    const double f = std::pow(lambda, (count - 1 - t) / 2.0) / sigma;
+    stacked.middleRows(kN - 1 + kM * t, kM) = f * smp.a * u;
+    rhs.segment(kN - 1 + kM * t, kM) = f * (smp.y - smp.a * x0);
+  }
+  const Eigen::VectorXd z = stacked.householderQr().solve(rhs);
+  EXPECT_LT(RelativeError(rls.x(), x0 + u * z), 1e-9);
+  EXPECT_NEAR(held.dot(rls.x() - x0), 0.0, 1e-12);
+  EXPECT_LT((rls.covariance() * held).norm(), 1e-12 * rls.covariance().norm());
+  EXPECT_TRUE(rls.covariance().allFinite());
+}
+
 // A step in the truth after 100 noise-free samples, then 100 more. Forgetting 0.9 keeps
 // a window of ~10 samples: the old data weigh 0.9^100 = 2.7e-5 of their first weight,
 // so the estimate reaches the new truth; forgetting 1 weighs both halves alike and ends
