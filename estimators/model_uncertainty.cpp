@@ -121,9 +121,22 @@ ModelCramerRao ModelCramerRaoBound(const ModelProblem& p, const Eigen::VectorXd&
   c.prior_information_internal =
       p.prior() != nullptr ? p.prior()->information_internal() : Eigen::MatrixXd::Zero(d, d);
   const double s2 = sigma_nT * sigma_nT;
-  const DynamicPseudoInverse e =
-      PseudoInverseOfSymmetricDynamic(c.fisher_internal + s2 * c.prior_information_internal, rank_tol * rank_tol);
-  c.covariance_internal = s2 * e.inverse;
+  const Eigen::MatrixXd information = c.fisher_internal + s2 * c.prior_information_internal;
+  if (p.model().EquilibratesItsDesign()) {
+    // The rank and the inverse on the equilibrated information D^-1 M D^-1 (D = sqrt
+    // diag M), as lls and the rank analysis take such a model's design: its internal
+    // coordinates leave columns orders of magnitude apart (Tolles-Lawson's eddy terms),
+    // and a tolerance on M's own eigenvalues would drop directions the data determine.
+    const Eigen::Index dim = information.rows();
+    Eigen::VectorXd dinv(dim);
+    for (Eigen::Index i = 0; i < dim; ++i)
+      dinv[i] = information(i, i) > 0 ? 1.0 / std::sqrt(information(i, i)) : 1.0;
+    const DynamicPseudoInverse e = PseudoInverseOfSymmetricDynamic(
+        dinv.asDiagonal() * information * dinv.asDiagonal(), rank_tol * rank_tol);
+    c.covariance_internal = s2 * (dinv.asDiagonal() * e.inverse * dinv.asDiagonal());
+  } else {
+    c.covariance_internal = s2 * PseudoInverseOfSymmetricDynamic(information, rank_tol * rank_tol).inverse;
+  }
   c.mse_internal = c.covariance_internal.trace();
   // p = FromInternal(x) is linear (a scaling, possibly permuted): its matrix maps
   // internal covariances to physical ones.

@@ -195,6 +195,20 @@ Calibration SolveOwnRowsModel(const Plan& p, const Recording& rec, std::size_t f
   c.condition_number = rows.condition_number;
   c.warning = rows.warning;
   c.rows_fitted = static_cast<long long>(problem.samples());
+  // The parameters' least-squares covariance sigma^2 (A^T A)^-1 on the rows fitted,
+  // sigma given or estimated from their residuals, sigma^2 = F / (rows - rank). It takes
+  // the rows for independent: exact without a filter (band_hz=none) for white noise;
+  // the band-pass filter correlates neighbouring rows, so there it is indicative.
+  const Eigen::VectorXd x = problem.ToInternal(sum.parameters);
+  const double dof = static_cast<double>(problem.samples()) - id.data_rank;
+  c.sigma_nT = p.q.sigma_nT ? *p.q.sigma_nT
+                            : (dof > 0 ? std::sqrt(std::max(0.0, problem.DataObjective(x.data())) / dof) : std::nan(""));
+  c.sigma_source = p.q.sigma_nT ? "given (" + p.q.names.sigma + ")"
+                                : "estimated from the residuals of the rows fitted (taken as independent)";
+  if (std::isfinite(c.sigma_nT)) {
+    c.has_uncertainty = true;
+    c.parameter_covariance = ModelCramerRaoBound(problem, x, c.sigma_nT).covariance;
+  }
   const double rms = std::sqrt(sum.objective / static_cast<double>(std::max<std::size_t>(1, problem.samples())));
   out.summary = fmt::format(
       "{} {}: {} rows fitted, rank {} of {}, F = {:.6g} nT^2 (rms {:.4g} nT), condition number {:.4g}, {} "

@@ -3,6 +3,8 @@
 // compensated signal reproduces the peer's mag_1_c; bad input exits 2 naming the key.
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fmt/format.h>
@@ -109,6 +111,46 @@ TEST_F(TollesLawsonCli, CalibrateAndCompensateReproduceMagNavsCompensation) {
   r = RunCli(Path(), "compensate comp.csv --coeffs c.json --out comp2.csv");
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_TRUE(Contains(r.err, "f_tl_nT")) << r.err;
+}
+
+// The coefficients file carries the coefficients' covariance. Without a filter
+// (band_hz=none, the rows independent) it is the least-squares covariance
+// sigma^2 (A^T A)^-1 of the design A of every row, sigma^2 = |f - A c|^2 / (rows - 18):
+// computed here from the recording's columns by a QR of A; with the default band-pass
+// filter it is present and says that it takes the rows for independent.
+TEST_F(TollesLawsonCli, TheCoefficientsFileCarriesTheLeastSquaresCovariance) {
+  ASSERT_EQ(RunCli(Path(), "calibrate rec.csv --model tolles-lawson --estimator lls --set band_hz=none --out n.json")
+                .status,
+            0);
+  const CoefficientsFile c = ReadCoefficients(dir_.File("n.json"));
+  ASSERT_TRUE(c.has_uncertainty);
+  const ColumnTable t = ReadCsvTable(dir_.File("rec.csv"));
+  const auto column = [&](const std::string& name) {
+    const auto it = std::find(t.names.begin(), t.names.end(), name);
+    EXPECT_NE(it, t.names.end()) << name;
+    const std::vector<double>& v = t.columns[static_cast<std::size_t>(it - t.names.begin())];
+    return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size())));
+  };
+  const Eigen::MatrixXd a = TlDesignMatrix(column("b1x"), column("b1y"), column("b1z"));
+  ASSERT_EQ(a.cols(), 18);
+  const Eigen::VectorXd r = column("f_nT") - a * c.parameters;
+  const double sigma2 = r.squaredNorm() / static_cast<double>(a.rows() - 18);
+  EXPECT_NEAR(c.sigma_nT * c.sigma_nT, sigma2, 1e-6 * sigma2);
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
+  // The coefficients are the least-squares solution itself (condition number 1.7e5).
+  const Eigen::VectorXd ls = qr.solve(column("f_nT"));
+  EXPECT_LT((c.parameters - ls).norm(), 1e-8 * ls.norm());
+  const Eigen::MatrixXd rinv =
+      Eigen::MatrixXd(qr.matrixQR().topRows(18).triangularView<Eigen::Upper>()).inverse();
+  const Eigen::MatrixXd want = sigma2 * rinv * rinv.transpose();
+  ASSERT_EQ(c.parameter_covariance.rows(), 18);
+  EXPECT_LT((c.parameter_covariance - want).norm(), 1e-4 * want.norm());
+  // With the filter: present, and what it assumes said.
+  ASSERT_EQ(RunCli(Path(), "calibrate rec.csv --model tolles-lawson --estimator lls --out f.json").status, 0);
+  const CoefficientsFile f = ReadCoefficients(dir_.File("f.json"));
+  ASSERT_TRUE(f.has_uncertainty);
+  EXPECT_TRUE(Contains(f.sigma_source, "taken as independent")) << f.sigma_source;
+  EXPECT_GT(f.parameter_covariance.diagonal().minCoeff(), 0.0);
 }
 
 TEST_F(TollesLawsonCli, BadInputExitsTwoNamingTheKeyOrColumn) {
