@@ -22,7 +22,7 @@ const Scenario& BenchScenario() {
     s.positions_m = Gradiometer::Trirectangular(1.0).positions_m();
     s.vehicle = Lv2013Vehicle();
     s.induced_driver = InducedDriver::kReferenceTotal;
-    s.background = EarthField{50000.0, 60.0, -5.0};
+    s.background = EarthField::Constant(50000.0, 60.0, -5.0);
     s.targets = {Dipole{Vec3(0.0, 0.0, 30.0), Vec3(2e4, 1e4, 5e4)}};
     s.trajectory.kind = TrajectoryKind::kRandomAttitude;
     s.trajectory.center_m = Vec3::Zero();

@@ -19,6 +19,7 @@ add_library(gradcomp_model
   figures_of_merit.cpp
   sensor_errors.cpp
   hard_iron_drift.cpp
+  geographic_field.cpp
   plausibility.cpp
   wmm.cpp
   io/recording_csv.cpp

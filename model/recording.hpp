@@ -124,6 +124,12 @@ void ReserveLarge(std::vector<double>& v, std::size_t n);
 // A recording in memory from simulated samples, as simulate would write and the reader
 // would read it (t, attitude, b, gref, gtrue; f_nT and fref_nT with a scalar magnetometer).
 Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::string& source);
+// Sets rec's f1_nT..f4_nT, row for row, to the World Magnetic Model's total intensity at
+// each sample's place and date (samples of a [background] model = "wmm"): the magnitude
+// the scalar and integrated modes are given on a survey, as calibrate --wmm-intensity
+// gives it from a file's lat, lon, height_km and date. std::logic_error for samples
+// without a place or of another count.
+void SetModelIntensity(Recording& rec, const std::vector<SimulatedSample>& samples);
 
 // The key of the comment line that records an array ("# array positions_m = [...]").
 inline constexpr std::string_view kArrayCommentKey = "array positions_m";

@@ -9,7 +9,7 @@ namespace gradcomp {
 
 std::array<Vec3, 4> TrueSensorFields(const Scenario& sc, const Pose& pose) {
   const Mat3& r = pose.body_to_ned;
-  const Vec3 earth_body = r.transpose() * sc.background.Ned_nT();
+  const Vec3 earth_body = r.transpose() * sc.background.NedAt_nT(pose.position_m, pose.t_s);
   std::array<Vec3, 4> b;
   for (int i = 0; i < 4; ++i) {
     const Vec3 world = pose.position_m + r * sc.positions_m[i];
@@ -49,7 +49,7 @@ class Simulator {
  public:
   Simulator(const Scenario& sc, std::uint64_t seed)
       : sc_(sc), grad_(Gradiometer::FromPositions(sc.positions_m)), traj_rng_(DeriveSeed({seed, 1})),
-        noise_rng_(DeriveSeed({seed, 2})), earth_ned_(sc.background.Ned_nT()), centroid_(grad_.Centroid_m()),
+        noise_rng_(DeriveSeed({seed, 2})), centroid_(grad_.Centroid_m()),
         eddy_(sc.vehicle.HasEddyCurrents()) {
     // Eddy currents: E_i dB_1/dt, with dB_1/dt (true field at sensor 1, body frame) by
     // central differences of the smooth trajectory over +-1 ms (truncation ~1e-7 relative).
@@ -72,7 +72,7 @@ class Simulator {
       const std::array<Vec3, 4> b_true = TrueSensorFields(sc, smp.pose);
       const Vec3 driver = sc.induced_driver == InducedDriver::kReferenceTotal
                               ? b_true[0]
-                              : Vec3(r.transpose() * earth_ned_);
+                              : Vec3(r.transpose() * sc.background.NedAt_nT(smp.pose.position_m, smp.pose.t_s));
       smp.b_nT = sc.vehicle.Measure(b_true, driver);
       if (eddy_) {
         const double t = smp.pose.t_s;
@@ -90,6 +90,11 @@ class Simulator {
         for (int c = 0; c < 3; ++c) smp.b_nT[i][c] += sc.noise.sigma_nT * noise_rng_.Normal();
         if (sc.noise.bias_nT) smp.b_nT[i] += (*sc.noise.bias_nT)[i];
       }
+      if (sc.background.wmm) {
+        const GeodeticPoint g = sc.background.wmm->At(smp.pose.position_m, smp.pose.t_s);
+        smp.latitude_deg = g.latitude_deg, smp.longitude_deg = g.longitude_deg;
+        smp.height_km = g.height_km, smp.decimal_year = g.decimal_year;
+      }
       smp.gref = grad_.DifferenceTensor(b_true);
       smp.f_nT = smp.fref_nT = std::numeric_limits<double>::quiet_NaN();
       if (sc.vehicle.scalar) smp.fref_nT = b_true[0].norm();
@@ -102,7 +107,7 @@ class Simulator {
   const Scenario& sc_;
   Gradiometer grad_;
   Rng traj_rng_, noise_rng_;
-  Vec3 earth_ned_, centroid_;
+  Vec3 centroid_;
   bool eddy_;
 };
 

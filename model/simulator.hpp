@@ -42,6 +42,12 @@ struct SimulatedSample {
   // interference-free total field at sensor 1, |B_1|.
   double f_nT = std::numeric_limits<double>::quiet_NaN();
   double fref_nT = std::numeric_limits<double>::quiet_NaN();
+  // With a [background] model = "wmm": where the vehicle is on the globe and when
+  // (model/geographic_field.hpp), the recording's lat, lon, height_km and date; else NaN.
+  double latitude_deg = std::numeric_limits<double>::quiet_NaN();
+  double longitude_deg = std::numeric_limits<double>::quiet_NaN();
+  double height_km = std::numeric_limits<double>::quiet_NaN();
+  double decimal_year = std::numeric_limits<double>::quiet_NaN();
 };
 
 // n samples from `seed`. The trajectory, the sensor noise and the scalar

@@ -15,7 +15,7 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undef
        -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
 model=(model/dipole.cpp model/gradiometer.cpp model/background.cpp model/vehicle.cpp model/compensation.cpp
        model/trajectory.cpp model/simulator.cpp model/recording.cpp model/io/recording_csv.cpp model/io/csv_table.cpp model/io/atomic_file.cpp model/io/input_files.cpp
-       model/tolles_lawson.cpp model/sensor_errors.cpp model/hard_iron_drift.cpp model/suggest.cpp model/plausibility.cpp model/array_geometry.cpp
+       model/tolles_lawson.cpp model/sensor_errors.cpp model/hard_iron_drift.cpp model/geographic_field.cpp model/wmm.cpp model/suggest.cpp model/plausibility.cpp model/array_geometry.cpp
        model/array_simulator.cpp model/figures_of_merit.cpp)
 # The coefficients reader knows the calibration models (their parameter names).
 models=(estimators/calibration_model.cpp estimators/coefficients_model.cpp estimators/physical_model.cpp
@@ -33,6 +33,12 @@ mkdir -p "$out/generated/model"
   for m in magnav-tl sgl; do printf '{"%s", R"gcmap(%s\n)gcmap"},\n' "$m" "$(cat "model/io/maps/$m.toml")"; done
 } > "$out/generated/model/builtin_maps.inc.tmp"
 mv "$out/generated/model/builtin_maps.inc.tmp" "$out/generated/model/builtin_maps.inc"
+# The built-in World Magnetic Model (the simulator's [background] model = "wmm").
+{
+  echo "// Generated from model/data/WMM.COF by scripts/fuzz.sh."
+  printf 'R"gcwmm(%s\n)gcwmm"\n' "$(cat model/data/WMM.COF)"
+} > "$out/generated/model/builtin_wmm.inc.tmp"
+mv "$out/generated/model/builtin_wmm.inc.tmp" "$out/generated/model/builtin_wmm.inc"
 flags+=(-I"$out/generated")
 
 # Every source is compiled once, both cores at a time, into $out/obj; the targets

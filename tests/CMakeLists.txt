@@ -55,6 +55,7 @@ add_executable(gradcomp_experiments_tests
   experiments/test_tolles_lawson_cli.cpp
   experiments/test_compensate_cli.cpp
   experiments/test_online_cli.cpp
+  experiments/test_wmm_background_cli.cpp
   experiments/test_seed_cli.cpp
   experiments/test_did_you_mean_cli.cpp
   experiments/test_calibrate_bounds_cli.cpp

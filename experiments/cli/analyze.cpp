@@ -13,7 +13,7 @@ struct AnalyzeArgs {
   RecordingInput recording;
   std::string array, mode, model = "coefficients", prior;
   std::vector<std::string> settings;
-  bool json = false;
+  bool json = false, wmm_intensity = false;
   std::optional<double> sigma, rank_tol, intensity_nT;
   std::optional<long long> first, samples;
 };
@@ -34,6 +34,7 @@ Runner AddAnalyze(CLI::App& app) {
   sub->add_option("--intensity-nT", a->intensity_nT,
                   "Scalar and integrated modes: the field's magnitude (nT) of a quiet area, for recordings without "
                   "f_nT or f1_nT..f4_nT");
+  sub->add_flag("--wmm-intensity", a->wmm_intensity, kWmmIntensityHelp);
   sub->add_option("--model", a->model, "Calibration model (see `gradcomp models`)")->capture_default_str();
   sub->add_option("--set", a->settings,
                   "KEY=VALUE, repeatable: a setting of the model (gradcomp models lists them), e.g. --set layout=cube "
@@ -53,6 +54,7 @@ Runner AddAnalyze(CLI::App& app) {
     q.model = a->model;
     q.settings = ParseSettings(a->settings);
     q.intensity_nT = a->intensity_nT;
+    q.intensity_from_wmm = a->wmm_intensity;
     q.mode = a->mode;
     q.array.path = a->array;
     q.first = a->first, q.samples = a->samples;

@@ -18,6 +18,7 @@ struct CalibrateArgs {
   std::optional<long long> max_iterations, max_evaluations, samples, first;
   std::optional<double> time_budget_s, sigma, intensity_nT, function_tolerance, parameter_tolerance;
   std::vector<std::string> settings;
+  bool wmm_intensity = false;
 };
 
 CalibrationRequest RequestOf(const CalibrateArgs& a) {
@@ -26,6 +27,7 @@ CalibrationRequest RequestOf(const CalibrateArgs& a) {
   q.model = a.model;
   q.settings = ParseSettings(a.settings);
   q.intensity_nT = a.intensity_nT;
+  q.intensity_from_wmm = a.wmm_intensity;
   q.mode = a.mode;
   q.array.path = a.array;
   q.estimator = a.estimator;
@@ -70,6 +72,7 @@ Runner AddCalibrate(CLI::App& app) {
   sub->add_option("--intensity-nT", a->intensity_nT,
                   "Scalar and integrated modes: the field's magnitude (nT) of a quiet area, for recordings without "
                   "f_nT or f1_nT..f4_nT");
+  sub->add_flag("--wmm-intensity", a->wmm_intensity, kWmmIntensityHelp);
   sub->add_option("--estimator", a->estimator, "Estimator name (see `gradcomp estimators`)")->required();
   sub->add_option("--bounds", a->bounds,
                   "none (default) or paper (the seed's eq. 21 box 0<=k<=0.01, 0<=b<=10 nT; coefficients model only); the "

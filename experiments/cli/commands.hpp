@@ -56,6 +56,11 @@ class ConsoleReporter final : public Reporter {
 };
 Reporter& Console();
 
+// What --wmm-intensity does, said by every command that takes it (calibrate, analyze).
+inline constexpr const char* kWmmIntensityHelp =
+    "Scalar and integrated modes: the field's magnitude per row from the World Magnetic Model at the recording's "
+    "lat, lon, height_km and date columns (a survey over which the Earth's field changes), instead of one constant";
+
 // The option group of every command that reads a recording: the positional recording,
 // --map (a flight-data file's column mapping) and --skip-bad-rows.
 // skip_help_tail: what the command adds to --skip-bad-rows's help.

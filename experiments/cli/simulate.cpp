@@ -170,10 +170,15 @@ SimulationSums SimulateInto(const SimulateArgs& args, const ExperimentConfig& cf
   const bool scalar = cfg.scenario.vehicle.scalar.has_value();
   std::optional<SimulatedCsvWriter> csv;
   std::optional<Hdf5RecordingWriter> h5;
+  const bool geographic = cfg.scenario.background.wmm.has_value();
+  if (format == RecordingFormat::kHdf5 && geographic)
+    throw InputError(fmt::format("{}: [background] model = \"wmm\" writes the vehicle's place (lat, lon, height_km, "
+                                 "date) as CSV columns, which the HDF5 writer does not carry: write a .csv",
+                                 args.out));
   if (format == RecordingFormat::kHdf5)
     h5.emplace(args.out, SimulatedRecordingHeader(args.out, scalar, comment, &cfg.scenario.positions_m), ho);
   else
-    csv.emplace(args.out, scalar, comment, &cfg.scenario.positions_m);
+    csv.emplace(args.out, scalar, comment, &cfg.scenario.positions_m, geographic);
   const Gradiometer grad = Gradiometer::FromPositions(cfg.scenario.positions_m);
   SimulationSums sums;
   std::vector<SimulatedSample> pending;

@@ -351,6 +351,33 @@ EstimatorsConfig ParseEstimators(const toml::table& est, TomlReader& r) {
 
 EarthField ParseBackground(TomlReader& r, std::vector<std::string>& warnings) {
   EarthField e;
+  const std::string model = r.String("model").value_or("constant");
+  if (model == "wmm") {
+    // The World Magnetic Model along the track (model/geographic_field.hpp): the origin
+    // and date; the constant field's keys are the model's values there.
+    for (const char* k : {"intensity_nT", "inclination_deg", "declination_deg"})
+      if (r.Has(k)) r.Fail(k, "no value with model = \"wmm\" (the model gives the field)");
+    GeographicTrack track;
+    for (const char* k : {"latitude_deg", "longitude_deg", "date"})
+      if (!r.Has(k)) r.Fail(k, "a number: model = \"wmm\" needs latitude_deg, longitude_deg and date (decimal year)");
+    track.origin.latitude_deg = r.Number("latitude_deg", 0.0);
+    track.origin.longitude_deg = r.Number("longitude_deg", 0.0);
+    track.origin.height_km = r.Number("height_km", 0.0);
+    track.origin.decimal_year = r.Number("date", 0.0);
+    try {
+      track.Validate("background");
+    } catch (const InputError& err) {
+      throw InputError(fmt::format("{}: {}", r.Where("latitude_deg"), err.what()));
+    }
+    const FieldElements at = MagneticModel::Builtin().Evaluate(track.origin);
+    e.intensity_nT = at.f_nT, e.inclination_deg = at.inclination_deg, e.declination_deg = at.declination_deg;
+    e.wmm = track;
+    r.RejectUnknown();
+    return e;
+  }
+  if (model != "constant") r.Fail("model", "\"constant\" (the default) or \"wmm\" (the World Magnetic Model)");
+  for (const char* k : {"latitude_deg", "longitude_deg", "height_km", "date"})
+    if (r.Has(k)) r.Fail(k, "no value unless model = \"wmm\"");
   e.intensity_nT = r.Number("intensity_nT", e.intensity_nT);
   if (!(e.intensity_nT >= 0) || e.intensity_nT > 1e6) r.Fail("intensity_nT", "a field intensity from 0 to 1e6 nT");
   CheckValue(r, "intensity_nT", Quantity::kEarthField_nT, e.intensity_nT, warnings);

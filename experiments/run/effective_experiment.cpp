@@ -103,6 +103,12 @@ json ScenarioJson(const ExperimentConfig& cfg) {
   j["background"] = {{"intensity_nT", sc.background.intensity_nT},
                      {"inclination_deg", sc.background.inclination_deg},
                      {"declination_deg", sc.background.declination_deg}};
+  if (const auto& w = sc.background.wmm)
+    j["background"].update({{"model", "wmm"},
+                            {"latitude_deg", w->origin.latitude_deg},
+                            {"longitude_deg", w->origin.longitude_deg},
+                            {"height_km", w->origin.height_km},
+                            {"date", w->origin.decimal_year}});
   j["target"] = Each(sc.targets, [](const Dipole& d) {
     return json{{"position_m", Vector(d.position_m)}, {"moment_Am2", Vector(d.moment_Am2)}};
   });

@@ -146,8 +146,9 @@ std::shared_ptr<const CalibrationModel> ModelForMode(const CalibrationModel& mod
       if (key != "mode") s.Set(key, value);
     s.Set("mode", ToString(mode));
     out = m.Configure(s);
-  } else if (&m == &SensorModel() && !scenario.vehicle.scalar) {
-    // No scalar magnetometer: the simulated area's intensity, as in a quiet area.
+  } else if (&m == &SensorModel() && !scenario.vehicle.scalar && !scenario.background.wmm) {
+    // No scalar magnetometer: the simulated area's intensity, as in a quiet area (over
+    // the World Magnetic Model the trial's rows carry the model's, SetModelIntensity).
     Settings s;
     s.Set("intensity_nT", fmt::format("{}", scenario.background.intensity_nT));
     out = m.Configure(s);

@@ -37,7 +37,9 @@ GaussianPrior QuietAreaPrior(const ExperimentConfig& cfg, Mode mode, std::uint64
   quiet.targets.clear();
   for (std::size_t i = 0; i < 4; ++i) quiet.vehicle.Bh_nT[i] -= pc.hard_iron_drift_nT[i];
   const auto n = static_cast<std::size_t>(pc.samples);
-  const Recording rec = ToRecording(Simulate(quiet, n, DeriveSeed({trial_seed, kPriorStream})), cfg.name + " [prior]");
+  const std::vector<SimulatedSample> samples = Simulate(quiet, n, DeriveSeed({trial_seed, kPriorStream}));
+  Recording rec = ToRecording(samples, cfg.name + " [prior]");
+  if (quiet.background.wmm && !quiet.vehicle.scalar) SetModelIntensity(rec, samples);
   const Gradiometer grad = Gradiometer::FromPositions(quiet.positions_m);
 
   const Mode qmode = QuietAreaMode(ModelForMode(*cfg.calibration.model, mode));

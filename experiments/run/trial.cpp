@@ -45,7 +45,11 @@ TrialOutput RunTrial(const SweepPoint& pt, long long rep, const std::vector<Esti
   const bool seed_vehicle = !cfg.recording && !hull;
   const std::vector<SimulatedSample> simulated =
       seed_vehicle ? Simulate(cfg.scenario, ncal + ntest, seed) : std::vector<SimulatedSample>{};
-  const Recording simulated_rec = seed_vehicle ? ToRecording(simulated, cfg.name) : Recording{};
+  Recording simulated_rec = seed_vehicle ? ToRecording(simulated, cfg.name) : Recording{};
+  // A survey over the World Magnetic Model: the model's intensity per row for the
+  // scalar and integrated modes (ModelForMode gives them no constant then).
+  if (seed_vehicle && cfg.scenario.background.wmm && !cfg.scenario.vehicle.scalar)
+    SetModelIntensity(simulated_rec, simulated);
   const Recording& all = cfg.recording ? *cfg.recording->data : hull ? hull->recording() : simulated_rec;
   const Recording test = all.Slice(ncal, ntest);
   const CalibrationModel& model = *cfg.calibration.model;

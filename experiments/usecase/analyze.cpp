@@ -71,7 +71,9 @@ Analysis Analyze(const AnalysisRequest& q, Reporter& reporter) {
       IsStreamableRecording(q.recording.path))
     return AnalyzeStreamed(q, read, grad, mode, tol, reporter);
   const OpenedRecording opened(q.recording, read, false, reporter);
-  const Recording& all = *opened.whole;
+  std::optional<Recording> with_intensity;  // the rows with the model's magnitude
+  if (q.intensity_from_wmm) with_intensity.emplace(WithModelIntensity(q, mode, *opened.whole));
+  const Recording& all = with_intensity ? *with_intensity : *opened.whole;
   CheckSensors(q, all, model);
   // The same rows calibrate's first/samples would calibrate on.
   const auto [first, count] = SelectRows(all.rows, q.first, q.samples, n);

@@ -223,6 +223,7 @@ Calibration SolveOwnRowsModel(const Plan& p, const Recording& rec, std::size_t f
 struct Rows {
   std::optional<OpenedRecording> opened;
   std::optional<ProblemStatistics> streamed;  // the streamed path's statistics
+  std::optional<Recording> with_intensity;    // the rows with the model's magnitude (intensity_from_wmm)
   std::size_t first = 0, count = 0;
 };
 
@@ -308,11 +309,10 @@ Calibration Calibrate(const CalibrationRequest& q, Reporter& reporter) {
   ReadRows(q, model, mode, grad, streaming, reporter, rows);
   const EstimatorOptions opt = CheckedOptions(q, model, *est, bounds_choice, resolved.estimator_settings);
   CheckSigma(q);
-  if (!gradiometer && q.sigma_nT)
-    reporter.Warn(fmt::format("model '{}' writes no coefficient uncertainty: {} ignored", model.Name(), q.names.sigma));
   const Plan plan{q,      model, mode, *est, opt, bounds, prior.prior ? &*prior.prior : nullptr, prior.sigma_nT,
                   prior.sigma_source, reporter};
   const Recording* whole = rows.opened->whole;
+  if (q.intensity_from_wmm) whole = &rows.with_intensity.emplace(WithModelIntensity(q, mode, *whole));
   Calibration out;
   if (!gradiometer) {
     out = SolveOwnRowsModel(plan, *whole, rows.first, rows.count);

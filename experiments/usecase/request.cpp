@@ -7,6 +7,7 @@
 
 #include "estimators/sensor_model.hpp"
 #include "experiments/config/config.hpp"
+#include "experiments/usecase/field.hpp"
 #include "model/array_geometry.hpp"
 #include "model/io/flight_import.hpp"
 #include "model/io/line_reader.hpp"
@@ -15,13 +16,13 @@ namespace gradcomp {
 
 OptionNames OptionNames::CommandLine() {
   return {"--array", "--mode", "--first", "--samples", "--sigma", "--prior", "--intensity-nT", "--set", "--rank-tol",
-          "a TOML file with an [array] table (an experiment file works)", "",
+          "--wmm-intensity", "a TOML file with an [array] table (an experiment file works)", "",
           "--lat", "--lon", "--height-km", "--date"};
 }
 
 OptionNames OptionNames::Python() {
   return {"array=", "mode=", "first=", "samples=", "sigma_nT", "prior=", "intensity_nT=", "settings=", "rank_tol",
-          "a TOML file with an [array] table or the (4, 3) sensor positions in m (a simulated recording, or a file "
+          "intensity_nT='wmm'", "a TOML file with an [array] table or the (4, 3) sensor positions in m (a simulated recording, or a file "
           "with an '# array positions_m' comment, brings its own)",
           "read_recording(path, min_sensors={})",
           "lat=", "lon=", "height_km=", "date="};
@@ -187,6 +188,36 @@ ResolvedModel ResolveModel(const std::string& name, const std::string& mode_text
                                                         : names.mode));
   }
   out.mode = model.UsesGradiometer() ? ModeFromString(mode_text) : Mode::kReference;
+  return out;
+}
+
+Recording WithModelIntensity(const ModelRequest& q, Mode mode, const Recording& rec) {
+  const std::string& option = q.names.wmm_intensity;
+  if (mode != Mode::kScalar && mode != Mode::kIntegrated)
+    throw InputError(fmt::format("{} applies to the scalar and integrated modes (their field magnitude), not {}",
+                                 option, ToString(mode)));
+  if (q.intensity_nT)
+    throw InputError(fmt::format("{} and {}: give one magnitude (the model's per row, or a constant)", option,
+                                 q.names.intensity));
+  if (q.recording.in_memory || q.recording.path.empty() || !q.recording.map.empty() || q.recording.skip_bad_rows)
+    throw InputError(fmt::format("{} reads the lat, lon, height_km and date columns of a recording file under "
+                                 "gradcomp's names, row for row: not with a mapping, skipped rows or rows in memory",
+                                 option));
+  FieldRequest f;
+  f.positions = q.recording.path;
+  f.names = q.names;
+  const FieldTable t = FieldAlong(FieldModel(f), f);
+  if (t.rows != rec.rows)
+    throw InputError(fmt::format("{}: {} rows of positions for {} rows of readings", q.recording.Name(), t.rows,
+                                 rec.rows));
+  const auto it = std::find(t.names.begin(), t.names.end(), "f_nT");
+  if (it == t.names.end()) throw std::logic_error("the field table has no f_nT");
+  const std::vector<double>& f_nT = t.columns[static_cast<std::size_t>(it - t.names.begin())];
+  Recording out = rec;
+  out.has_f_sensors = true;
+  out.f_sensors_nT.assign(4 * rec.rows, 0.0);
+  for (std::size_t s = 0; s < rec.rows; ++s)
+    for (std::size_t i = 0; i < 4; ++i) out.f_sensors_nT[4 * s + i] = f_nT[s];
   return out;
 }
 

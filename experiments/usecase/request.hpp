@@ -22,7 +22,7 @@ namespace gradcomp {
 // How a front end names the request's options in messages: the command line's
 // "--first", Python's "first=". One table, so that a message is written once.
 struct OptionNames {
-  std::string array, mode, first, samples, sigma, prior, intensity, settings, rank_tol;
+  std::string array, mode, first, samples, sigma, prior, intensity, settings, rank_tol, wmm_intensity;
   std::string array_forms;   // what an array may be given as
   std::string more_sensors;  // how to read more sensors of a file ({} the count); empty: automatic
   std::string latitude, longitude, height, date;  // the field use case's point
@@ -81,6 +81,9 @@ struct ModelRequest {
   std::string model = "coefficients";
   Settings settings;  // the model's keys (and, for calibrate, the estimator's), mixed
   std::optional<double> intensity_nT;
+  // The scalar and integrated modes' magnitude per row from the World Magnetic Model at
+  // the recording file's lat, lon, height_km and date columns (WithModelIntensity).
+  bool intensity_from_wmm = false;
   std::string mode;  // empty: not given (a model without a gradiometer)
   ArrayInput array;
   std::optional<long long> first, samples;
@@ -122,6 +125,16 @@ void ReportSkippedRows(const Recording& rec, const std::string& recording, Repor
 void WarnFieldUnits(const RecordingFieldLevels& levels, const std::string& recording, Reporter& reporter);
 // The levels of rows summed in sufficient statistics (sensor 1 only; f_rms_nT NaN).
 RecordingFieldLevels FieldLevelsOf(const ProblemStatistics& st);
+
+// The recording with f1_nT..f4_nT set, on every row, to the World Magnetic Model's
+// total intensity at the row's place and date (the file's lat, lon, height_km and date
+// columns, as `gradcomp field FILE` reads them): the scalar and integrated modes then
+// fit each row's magnitude to the model's instead of one constant, for a survey long
+// enough that the Earth's field changes along it. InputError naming the option for a
+// mode other than scalar or integrated, with intensity_nT, for a recording not read
+// from a file under gradcomp's names (a mapping, memory, skipped rows), and naming the
+// file for a missing column or a place outside the model.
+Recording WithModelIntensity(const ModelRequest& q, Mode mode, const Recording& rec);
 
 // The rows first/samples choose of a recording of `rows` rows: [first, first + count),
 // default all; InputError naming the option when they are out of range.

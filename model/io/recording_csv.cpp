@@ -553,8 +553,8 @@ void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>
 }
 
 SimulatedCsvWriter::SimulatedCsvWriter(const std::string& path, bool scalar, const std::string& comment,
-                                       const std::array<Vec3, 4>* positions_m)
-    : path_(path), scalar_(scalar), file_(path) {
+                                       const std::array<Vec3, 4>* positions_m, bool geographic)
+    : path_(path), scalar_(scalar), geographic_(geographic), file_(path) {
   auto it = fmt::appender(buf_);
   if (!comment.empty()) fmt::format_to(it, "# {}\n", comment);
   if (positions_m) fmt::format_to(it, "# {}\n", ArrayComment(*positions_m));
@@ -562,6 +562,7 @@ SimulatedCsvWriter::SimulatedCsvWriter(const std::string& path, bool scalar, con
   for (const char* s : kTensorSuffix) fmt::format_to(it, ",gref_{}", s);
   for (const char* s : kTensorSuffix) fmt::format_to(it, ",gtrue_{}", s);
   if (scalar) fmt::format_to(it, ",f_nT,fref_nT");
+  if (geographic) fmt::format_to(it, ",lat,lon,height_km,date");
   buf_.push_back('\n');
 }
 
@@ -606,10 +607,10 @@ void SimulatedCsvWriter::Append(const std::vector<SimulatedSample>& samples, std
 
 void SimulatedCsvWriter::FormatRows(const std::vector<SimulatedSample>& samples, std::size_t from, std::size_t to,
                                     fmt::memory_buffer& out) const {
-  // Each row straight into the buffer's reserved room: at most 36 numbers of at most
+  // Each row straight into the buffer's reserved room: at most 40 numbers of at most
   // 24 characters each (as "{}" formats them, the shortest round-trip form, without
   // parsing a format string), their separators and the line end.
-  constexpr std::size_t kRowRoom = 36 * 25 + 1;
+  constexpr std::size_t kRowRoom = 40 * 25 + 1;
   for (std::size_t row = from; row < to; ++row) {
     const SimulatedSample& smp = samples[row];
     const std::size_t at = out.size();
@@ -626,6 +627,7 @@ void SimulatedCsvWriter::FormatRows(const std::vector<SimulatedSample>& samples,
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) next(smp.gtrue(r, c));
     if (scalar_) next(smp.f_nT), next(smp.fref_nT);
+    if (geographic_) next(smp.latitude_deg), next(smp.longitude_deg), next(smp.height_km), next(smp.decimal_year);
     *p++ = '\n';
     out.resize(static_cast<std::size_t>(p - out.data()));
   }
@@ -641,7 +643,8 @@ void WriteRecordingCsv(const std::string& path, const std::vector<SimulatedSampl
                        const std::string& comment, const std::array<Vec3, 4>* positions_m) {
   CheckRecordable(path, samples);
   const bool scalar = !samples.empty() && !std::isnan(samples.front().f_nT);
-  SimulatedCsvWriter w(path, scalar, comment, positions_m);
+  const bool geographic = !samples.empty() && !std::isnan(samples.front().latitude_deg);
+  SimulatedCsvWriter w(path, scalar, comment, positions_m, geographic);
   w.Append(samples, 0);
   w.Commit();
 }

@@ -126,9 +126,11 @@ void CheckRecordable(const std::string& path, const std::vector<SimulatedSample>
 // (through a bounded buffer), the file in place at Commit (absent if never committed).
 class SimulatedCsvWriter {
  public:
-  // scalar: the samples carry the scalar magnetometer (f_nT, fref_nT columns).
+  // scalar: the samples carry the scalar magnetometer (f_nT, fref_nT columns);
+  // geographic: their place on the globe (lat, lon, height_km, date columns: a
+  // [background] model = "wmm").
   SimulatedCsvWriter(const std::string& path, bool scalar, const std::string& comment = "",
-                     const std::array<Vec3, 4>* positions_m = nullptr);
+                     const std::array<Vec3, 4>* positions_m = nullptr, bool geographic = false);
   // Checks (CheckRecordable) and appends samples; `first` is the index of samples[0].
   void Append(const std::vector<SimulatedSample>& samples, std::size_t first);
   void Commit();
@@ -138,7 +140,7 @@ class SimulatedCsvWriter {
   void FormatRows(const std::vector<SimulatedSample>& samples, std::size_t from, std::size_t to,
                   fmt::memory_buffer& out) const;
   std::string path_;
-  bool scalar_;
+  bool scalar_, geographic_;
   AtomicOutputFile file_;
   fmt::memory_buffer buf_;  // the header, until rows are written after it
   std::vector<fmt::memory_buffer> pieces_;  // one per piece of a chunk (Append)

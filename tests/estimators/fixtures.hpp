@@ -20,7 +20,7 @@ inline Dataset MakeDataset(std::size_t n, std::uint64_t seed, bool with_target =
   Dataset d;
   d.scenario.positions_m = d.grad.positions_m();
   d.scenario.vehicle = Lv2013Vehicle();
-  d.scenario.background = EarthField{50000.0, 60.0, -5.0};
+  d.scenario.background = EarthField::Constant(50000.0, 60.0, -5.0);
   if (with_target) d.scenario.targets.push_back(Dipole{Vec3(0, 0, 30), Vec3(2e4, 1e4, 5e4)});
   d.scenario.trajectory.kind = kind;
   d.scenario.trajectory.spread_m = 4.0;

@@ -65,7 +65,7 @@ const test::Dataset& HardData() {
         {Vec3(0, 0, 0), Vec3(1.2, 0.1, -0.1), Vec3(0.2, 0.8, 0.3), Vec3(-0.1, 0.3, 1.1)});
     h.scenario.positions_m = h.grad.positions_m();
     h.scenario.vehicle = Lv2013Vehicle();
-    h.scenario.background = EarthField{50000.0, 60.0, -5.0};
+    h.scenario.background = EarthField::Constant(50000.0, 60.0, -5.0);
     h.scenario.targets.push_back(Dipole{Vec3(3, -2, 7), Vec3(2e4, 1e4, 5e4)});
     h.scenario.trajectory.spread_m = 2.0;
     h.scenario.noise.sigma_nT = 1.0;

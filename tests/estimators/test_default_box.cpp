@@ -24,7 +24,7 @@ TEST(DefaultBox, ASolutionOnTheDefaultBoxIsAtBoundAndNamesTheParameter) {
   d.scenario.positions_m = d.grad.positions_m();
   d.scenario.vehicle = Lv2013Vehicle();
   d.scenario.vehicle.Bh_nT[2] += Vec3(500.0, 0.0, 0.0);
-  d.scenario.background = EarthField{50000.0, 60.0, -5.0};
+  d.scenario.background = EarthField::Constant(50000.0, 60.0, -5.0);
   d.scenario.trajectory.spread_m = 4.0;
   d.rec = ToRecording(Simulate(d.scenario, 200, 3), "box");
   const CalibrationProblem problem(d.rec, d.grad, Mode::kReference);

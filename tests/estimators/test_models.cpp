@@ -296,7 +296,7 @@ TEST(EddyModel, RecoversKnownEddyCurrentsFromNoiseFreeSimulation) {
   d.scenario.vehicle.E_s[1] << 2e-4, 1e-4, 0, 0, -1e-4, 5e-5, 0, 0, 3e-4;
   d.scenario.vehicle.E_s[2] << -1e-4, 0, 2e-4, 1e-4, 1e-4, 0, 0, -2e-4, 0;
   d.scenario.vehicle.E_s[3] << 0, 3e-4, 0, 0, 2e-4, -1e-4, 1e-4, 0, -2e-4;
-  d.scenario.background = EarthField{50000.0, 60.0, -5.0};
+  d.scenario.background = EarthField::Constant(50000.0, 60.0, -5.0);
   d.scenario.trajectory.kind = TrajectoryKind::kSmooth;
   d.scenario.trajectory.roll_amplitude_deg = 30;
   d.scenario.trajectory.pitch_amplitude_deg = 30;

@@ -42,7 +42,7 @@ const Files& RecordingFiles() {
     Scenario sc;
     sc.positions_m = files->grad.positions_m();
     sc.vehicle = Lv2013Vehicle();
-    sc.background = EarthField{50000.0, 60.0, -5.0};
+    sc.background = EarthField::Constant(50000.0, 60.0, -5.0);
     sc.targets.push_back(Dipole{Vec3(0, 0, 30), Vec3(2e4, 1e4, 5e4)});
     sc.trajectory.spread_m = 4.0;
     sc.noise.sigma_nT = 0.5;

@@ -18,7 +18,7 @@ Recording NoiseFreeNoTarget(std::size_t n, std::uint64_t seed) {
   Scenario sc;
   sc.positions_m = Gradiometer::Trirectangular(1.0).positions_m();
   sc.vehicle = Lv2013Vehicle();
-  sc.background = EarthField{50000, 60, -5};
+  sc.background = EarthField::Constant(50000, 60, -5);
   sc.trajectory.kind = TrajectoryKind::kRandomAttitude;
   return ToRecording(Simulate(sc, n, seed), "rec");
 }
@@ -77,7 +77,7 @@ Recording StillThenTurning(bool with_target) {
   Scenario still;
   still.positions_m = Gradiometer::Trirectangular(1.0).positions_m();
   still.vehicle = Lv2013Vehicle();
-  still.background = EarthField{50000, 60, -5};
+  still.background = EarthField::Constant(50000, 60, -5);
   if (with_target) still.targets.push_back(Dipole{Vec3(0, 0, 30), Vec3(2e4, 1e4, 5e4)});
   still.trajectory.kind = TrajectoryKind::kSurvey;
   still.trajectory.lines = 1;
@@ -181,7 +181,7 @@ TEST(Analyze, BlockSumsEqualTheWholeRecordingsFigures) {
   Scenario sc;
   sc.positions_m = Gradiometer::Trirectangular(1.0).positions_m();
   sc.vehicle = Lv2013Vehicle();
-  sc.background = EarthField{50000, 60, -5};
+  sc.background = EarthField::Constant(50000, 60, -5);
   sc.targets.push_back(Dipole{Vec3(0, 0, 30), Vec3(2e4, 1e4, 5e4)});
   sc.trajectory.kind = TrajectoryKind::kRandomAttitude;
   const Recording rec = ToRecording(Simulate(sc, 150000, 3), "rec");

@@ -24,7 +24,7 @@ Scenario MakeScenario(bool interference, const Vec3& target_m) {
   } else {
     for (int i = 0; i < 4; ++i) sc.vehicle.K[i].setZero(), sc.vehicle.Bh_nT[i].setZero();
   }
-  sc.background = EarthField{50000, 60, -5};
+  sc.background = EarthField::Constant(50000, 60, -5);
   sc.targets = {Dipole{target_m, Vec3(2e4, 1e4, 3e4)}};
   sc.trajectory.kind = TrajectoryKind::kRandomAttitude;
   sc.trajectory.spread_m = 2.0;

@@ -37,7 +37,7 @@ Scenario MakeScenario(bool interference, const Dipole& target = kTarget) {
   } else {
     for (int i = 0; i < 4; ++i) sc.vehicle.K[i].setZero(), sc.vehicle.Bh_nT[i].setZero();
   }
-  sc.background = EarthField{50000, 60, -5};
+  sc.background = EarthField::Constant(50000, 60, -5);
   sc.targets = {target};
   sc.trajectory.kind = TrajectoryKind::kRandomAttitude;
   sc.trajectory.spread_m = 2.0;

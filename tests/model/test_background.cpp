@@ -18,15 +18,15 @@ void ExpectVecNear(const Vec3& a, const Vec3& b, double tol, const std::string& 
 
 TEST(EarthField, NedComponentsForKnownAngles) {
   const double f = 48000.0, tol = 1e-10 * f;
-  ExpectVecNear(EarthField{f, 90.0, 0.0}.Ned_nT(), Vec3(0, 0, f), tol, "inc 90 (north magnetic pole)");
-  ExpectVecNear(EarthField{f, 90.0, 37.0}.Ned_nT(), Vec3(0, 0, f), tol, "inc 90, any declination");
-  ExpectVecNear(EarthField{f, -90.0, 0.0}.Ned_nT(), Vec3(0, 0, -f), tol, "inc -90 (points up)");
-  ExpectVecNear(EarthField{f, 0.0, 0.0}.Ned_nT(), Vec3(f, 0, 0), tol, "inc 0 dec 0");
-  ExpectVecNear(EarthField{f, 0.0, 90.0}.Ned_nT(), Vec3(0, f, 0), tol, "inc 0 dec 90 (east)");
-  ExpectVecNear(EarthField{f, 0.0, -90.0}.Ned_nT(), Vec3(0, -f, 0), tol, "inc 0 dec -90 (west)");
-  ExpectVecNear(EarthField{f, 60.0, 0.0}.Ned_nT(), Vec3(0.5 * f, 0, std::sqrt(3.0) / 2 * f), tol, "inc 60");
+  ExpectVecNear(EarthField::Constant(f, 90.0, 0.0).Ned_nT(), Vec3(0, 0, f), tol, "inc 90 (north magnetic pole)");
+  ExpectVecNear(EarthField::Constant(f, 90.0, 37.0).Ned_nT(), Vec3(0, 0, f), tol, "inc 90, any declination");
+  ExpectVecNear(EarthField::Constant(f, -90.0, 0.0).Ned_nT(), Vec3(0, 0, -f), tol, "inc -90 (points up)");
+  ExpectVecNear(EarthField::Constant(f, 0.0, 0.0).Ned_nT(), Vec3(f, 0, 0), tol, "inc 0 dec 0");
+  ExpectVecNear(EarthField::Constant(f, 0.0, 90.0).Ned_nT(), Vec3(0, f, 0), tol, "inc 0 dec 90 (east)");
+  ExpectVecNear(EarthField::Constant(f, 0.0, -90.0).Ned_nT(), Vec3(0, -f, 0), tol, "inc 0 dec -90 (west)");
+  ExpectVecNear(EarthField::Constant(f, 60.0, 0.0).Ned_nT(), Vec3(0.5 * f, 0, std::sqrt(3.0) / 2 * f), tol, "inc 60");
   // Horizontal intensity F cos(inc), split by declination: north F cos(inc) cos(dec).
-  ExpectVecNear(EarthField{f, 30.0, 45.0}.Ned_nT(),
+  ExpectVecNear(EarthField::Constant(f, 30.0, 45.0).Ned_nT(),
                 Vec3(std::sqrt(3.0) / 2 * f * std::sqrt(0.5), std::sqrt(3.0) / 2 * f * std::sqrt(0.5), 0.5 * f),
                 tol, "inc 30 dec 45");
 }
@@ -34,7 +34,8 @@ TEST(EarthField, NedComponentsForKnownAngles) {
 TEST(EarthField, IntensityIsPreserved) {
   Rng rng(401);
   for (int trial = 0; trial < 100; ++trial) {
-    const EarthField e{rng.Uniform(2e4, 7e4), rng.Uniform(-90, 90), rng.Uniform(-180, 180)};
+    const double intensity = rng.Uniform(2e4, 7e4), inclination = rng.Uniform(-90, 90);  // drawn in this order
+    const EarthField e = EarthField::Constant(intensity, inclination, rng.Uniform(-180, 180));
     const Vec3 b = e.Ned_nT();
     EXPECT_NEAR(b.norm(), e.intensity_nT, 1e-10 * e.intensity_nT);
     // Inclination: angle below the horizontal.

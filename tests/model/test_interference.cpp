@@ -56,7 +56,7 @@ Scenario Lv2013Scenario() {
   Scenario sc;
   sc.positions_m = {Vec3::Zero(), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
   sc.vehicle = Lv2013Vehicle();
-  sc.background = EarthField{50000.0, 60.0, -5.0};
+  sc.background = EarthField::Constant(50000.0, 60.0, -5.0);
   sc.targets = {Dipole{Vec3(0, 0, 15), Vec3(2000, 1000, 3000)}};
   sc.trajectory.kind = TrajectoryKind::kRandomAttitude;
   sc.trajectory.spread_m = 4.0;
@@ -67,7 +67,8 @@ Scenario RandomScenario(Rng& rng) {
   Scenario sc;
   sc.positions_m = RandomArray(rng);
   sc.vehicle = RandomVehicle(rng);
-  sc.background = EarthField{rng.Uniform(2e4, 6.5e4), rng.Uniform(-90, 90), rng.Uniform(-30, 30)};
+  const double intensity = rng.Uniform(2e4, 6.5e4), inclination = rng.Uniform(-90, 90);  // drawn in this order
+  sc.background = EarthField::Constant(intensity, inclination, rng.Uniform(-30, 30));
   const int ntargets = static_cast<int>(rng.Below(3));  // 0, 1 or 2
   for (int t = 0; t < ntargets; ++t)
     sc.targets.push_back(Dipole{rng.Uniform(6.0, 20.0) * RandomUnit(rng), RandomVec(rng, 5e3)});

@@ -187,7 +187,7 @@ std::vector<ArrayError> ArrayErrors(double baseline_m, double distance_m, std::u
     Scenario sc;
     sc.positions_m = Gradiometer::Trirectangular(baseline_m).positions_m();
     for (int i = 0; i < 4; ++i) sc.vehicle.K[i].setZero(), sc.vehicle.Bh_nT[i].setZero();
-    sc.background = EarthField{50000, 60, -5};
+    sc.background = EarthField::Constant(50000, 60, -5);
     sc.trajectory.kind = TrajectoryKind::kRandomAttitude;
     Dipole d;
     d.position_m = distance_m * RandomUnit(rng);

@@ -34,7 +34,7 @@ std::vector<SimulatedSample> Samples(std::size_t n, bool scalar) {
   Scenario sc;
   sc.positions_m = Gradiometer::Trirectangular(1.0).positions_m();
   sc.vehicle = Lv2013Vehicle();
-  sc.background = EarthField{50000.0, 60.0, -5.0};
+  sc.background = EarthField::Constant(50000.0, 60.0, -5.0);
   sc.trajectory.spread_m = 4.0;
   sc.noise.sigma_nT = 0.3;
   if (scalar) {
