@@ -24,30 +24,7 @@ using test::RunCli;
 
 // A 60 km line due north at 60 deg N (smooth attitude changes for the scalar mode's
 // excitation), noise 0.05 nT: the field's magnitude changes by about 116 nT along it.
-constexpr const char* kSurvey = R"(name = "wmm-survey"
-seed = 7
-[array]
-layout = "trirectangular"
-baseline_m = 1.0
-[vehicle]
-preset = "lv2013"
-[background]
-model = "wmm"
-latitude_deg = 60.0
-longitude_deg = 5.0
-height_km = 0.3
-date = 2026.5
-[trajectory]
-kind = "smooth"
-heading_deg = 0.0
-speed_mps = 200.0
-roll_amplitude_deg = 25.0
-pitch_amplitude_deg = 20.0
-yaw_amplitude_deg = 40.0
-period_s = 20.0
-[noise]
-sigma_nT = 0.05
-)";
+const std::string kSurvey = test::ReadFile(test::kSourceDir + "/experiments/wmm_survey.toml");
 
 std::vector<double> Column(const ColumnTable& t, const std::string& name) {
   const auto it = std::find(t.names.begin(), t.names.end(), name);
