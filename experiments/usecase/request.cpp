@@ -22,7 +22,8 @@ OptionNames OptionNames::CommandLine() {
 
 OptionNames OptionNames::Python() {
   return {"array=", "mode=", "first=", "samples=", "sigma_nT", "prior=", "intensity_nT=", "settings=", "rank_tol",
-          "the command line's --wmm-intensity", "a TOML file with an [array] table or the (4, 3) sensor positions in m (a simulated recording, or a file "
+          "the command line's --wmm-intensity",
+          "a TOML file with an [array] table or the (4, 3) sensor positions in m (a simulated recording, or a file "
           "with an '# array positions_m' comment, brings its own)",
           "read_recording(path, min_sensors={})",
           "lat=", "lon=", "height_km=", "date="};
