@@ -468,6 +468,7 @@ constexpr std::pair<const char*, const char*> kNotWithHull[] = {
     {"sensors", "its arrays are simulated with ideal sensors"},
     {"scalar_magnetometer", "its arrays are simulated without one"},
     {"prior", "its modes (constraint, reference) take no prior"},
+    {"hard_iron_drift", "its sources' permanent moments do not change during a trial"},
 };
 
 // [array] (a layout preset or N positions) placed at array_centre_m, and the hull's
@@ -558,7 +559,7 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
     cfg.recording = ParseRecordingSource(r, file);
     // What the simulator would use does not apply to data from a file.
     for (const char* t : {"vehicle", "background", "target", "trajectory", "noise", "sensors",
-                          "scalar_magnetometer", "localisation"})
+                          "scalar_magnetometer", "localisation", "hard_iron_drift"})
       if (table.contains(t))
         throw InputError(fmt::format("{}: [{}] does not apply with [recording] (the data come from {}); remove it",
                                      file, t, cfg.recording->file));
@@ -598,6 +599,8 @@ ExperimentConfig ParseExperiment(const toml::table& table, const std::string& fi
   if (const toml::table* bg = top.Table("background")) {
     TomlReader r(*bg, file, "background");
     cfg.scenario.background = ParseBackground(r, cfg.warnings);
+    if (cfg.scenario.background.wmm && cfg.hull)
+      r.Fail("model", "\"constant\" with [[source]] (a hull's arrays are simulated in one constant field)");
   }
   if (const toml::array* targets = top.Array("target")) cfg.scenario.targets = ParseTargets(*targets, file, cfg.warnings);
 

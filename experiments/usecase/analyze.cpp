@@ -52,6 +52,7 @@ Analysis Analyze(const AnalysisRequest& q, Reporter& reporter) {
                                               "analyze", reporter, /*with_estimator=*/false);
   const CalibrationModel& model = *resolved.model;
   const Mode mode = resolved.mode;
+  CheckModelIntensity(q, mode);  // before a mode that streams its rows
   CheckSigma(q);
   const double tol = q.rank_tol.value_or(1e-7);
   if (!(tol > 0 && tol < 1))

@@ -293,6 +293,7 @@ Calibration Calibrate(const CalibrationRequest& q, Reporter& reporter) {
   const CalibrationModel& model = *resolved.model;
   const bool gradiometer = model.UsesGradiometer(), theta = model.ParametersAreTheta();
   const Mode mode = resolved.mode;
+  CheckModelIntensity(q, mode);  // before a mode that streams its rows
   const std::string bounds = q.bounds.empty() ? "none" : q.bounds;
   if (!theta) model.BoundsPreset(bounds);  // InputError for a preset the model lacks
   const BoundsChoice bounds_choice = BoundsChoiceFromString(bounds);

@@ -38,8 +38,8 @@ PriorInput ReadPrior(const ModelRequest& q, const CalibrationModel& model, const
   PriorInput p;
   if (q.prior.empty()) return p;
   if (!model.UsesGradiometer())
-    throw InputError(fmt::format("{}: model '{}' writes no uncertainty of its parameters, so it takes no prior; a "
-                                 "prior is for the gradiometer's models",
+    throw InputError(fmt::format("{}: model '{}' takes no prior: it is fitted to its own rows alone (a prior is for "
+                                 "the gradiometer's models)",
                                  OptionNames::Bare(q.names.prior), model.Name()));
   p.prior = LoadPrior(q.prior, model, q.array.What(q.names), grad.positions_m(), q.names);
   p.sigma_nT = PriorSigma(*p.prior, q.sigma_nT, &p.sigma_source, q.names);

@@ -192,7 +192,8 @@ ResolvedModel ResolveModel(const std::string& name, const std::string& mode_text
   return out;
 }
 
-Recording WithModelIntensity(const ModelRequest& q, Mode mode, const Recording& rec) {
+void CheckModelIntensity(const ModelRequest& q, Mode mode) {
+  if (!q.intensity_from_wmm) return;
   const std::string& option = q.names.wmm_intensity;
   if (mode != Mode::kScalar && mode != Mode::kIntegrated)
     throw InputError(fmt::format("{} applies to the scalar and integrated modes (their field magnitude), not {}",
@@ -204,6 +205,10 @@ Recording WithModelIntensity(const ModelRequest& q, Mode mode, const Recording& 
     throw InputError(fmt::format("{} reads the lat, lon, height_km and date columns of a recording file under "
                                  "gradcomp's names, row for row: not with a mapping, skipped rows or rows in memory",
                                  option));
+}
+
+Recording WithModelIntensity(const ModelRequest& q, Mode mode, const Recording& rec) {
+  CheckModelIntensity(q, mode);
   FieldRequest f;
   f.positions = q.recording.path;
   f.names = q.names;

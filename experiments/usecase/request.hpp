@@ -135,6 +135,8 @@ RecordingFieldLevels FieldLevelsOf(const ProblemStatistics& st);
 // from a file under gradcomp's names (a mapping, memory, skipped rows), and naming the
 // file for a missing column or a place outside the model.
 Recording WithModelIntensity(const ModelRequest& q, Mode mode, const Recording& rec);
+// Those refusals alone, before anything is read (nothing without intensity_from_wmm).
+void CheckModelIntensity(const ModelRequest& q, Mode mode);
 
 // The rows first/samples choose of a recording of `rows` rows: [first, first + count),
 // default all; InputError naming the option when they are out of range.

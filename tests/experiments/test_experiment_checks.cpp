@@ -66,6 +66,42 @@ TEST(ExperimentChecks, ImpossibleValuesAreRefused) {
   EXPECT_EQ(Parse(Tiny("preset = \"lv2013\"", k5)).warnings.size(), 1u);
 }
 
+// The World Magnetic Model as background and a drifting hard iron: read as written, and
+// each key that cannot hold refused naming it.
+TEST(ExperimentChecks, AModelBackgroundAndADriftingHardIronAreCheckedKeyByKey) {
+  const std::string wmm = "[background]\nmodel = \"wmm\"\nlatitude_deg = 60.0\nlongitude_deg = 5.0\ndate = 2026.5\n";
+  const ExperimentConfig c = Parse(Tiny("[trajectory]", wmm + "\n[trajectory]"));
+  ASSERT_TRUE(c.scenario.background.wmm.has_value());
+  EXPECT_EQ(c.scenario.background.wmm->origin.latitude_deg, 60.0);
+  EXPECT_GT(c.scenario.background.intensity_nT, 4e4);  // the model's at the origin
+  const std::string drift = "[hard_iron_drift]\nstep_s = 3.0\nstep_nT = [[0,0,0],[1,2,3],[0,0,0],[0,0,0]]\n";
+  const ExperimentConfig d = Parse(Tiny("[trajectory]", drift + "\n[trajectory]"));
+  ASSERT_TRUE(d.scenario.vehicle.hard_iron_drift.has_value());
+  EXPECT_EQ(d.scenario.vehicle.hard_iron_drift->At(1, 3.0), Vec3(1, 2, 3));
+  const struct {
+    std::string from, to, says;
+  } kBad[] = {
+      {"[trajectory]", wmm + "intensity_nT = 5e4\n[trajectory]", "background.intensity_nT"},
+      {"[trajectory]", "[background]\nmodel = \"wmm\"\nlatitude_deg = 60.0\nlongitude_deg = 5.0\n[trajectory]",
+       "background.date"},
+      {"[trajectory]", "[background]\nmodel = \"igrf\"\n[trajectory]", "background.model"},
+      {"[trajectory]", "[background]\nlatitude_deg = 60.0\n[trajectory]", "unless model = \"wmm\""},
+      {"[trajectory]", "[background]\nmodel = \"wmm\"\nlatitude_deg = 60.0\nlongitude_deg = 5.0\ndate = 2040.0\n"
+                       "[trajectory]", "outside the World Magnetic Model"},
+      {"[trajectory]", "[hard_iron_drift]\nstep_nT = [[0,0,0],[1,2,3],[0,0,0],[0,0,0]]\n[trajectory]",
+       "hard_iron_drift.step_nT"},
+      {"[trajectory]", "[hard_iron_drift]\nstep_s = 1.0\n[trajectory]", "hard_iron_drift.step_s"},
+  };
+  for (const auto& b : kBad) {
+    try {
+      Parse(Tiny(b.from, b.to));
+      ADD_FAILURE() << b.to << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_TRUE(Contains(e.what(), b.says)) << b.to << ": " << e.what();
+    }
+  }
+}
+
 TEST(ExperimentChecks, TrajectoryKnobOfAnotherKindIsAnError) {
   try {
     Parse(Tiny("spread_m = 4.0", "spread_m = 4.0\nline_length_m = 50"));

@@ -163,6 +163,7 @@ TEST_F(TollesLawsonCli, BadInputExitsTwoNamingTheKeyOrColumn) {
            {"calibrate rec.csv --model tolles-lawson --estimator lls --set ridge=-1 --out c.json", "ridge"},
            {"calibrate rec.csv --model tolles-lawson --estimator lls --set colour=red --out c.json", "terms"},
            {"calibrate rec.csv --estimator lls --out c.json", "--array"},
+           {"calibrate rec.csv --model tolles-lawson --estimator lls --prior p.json --out c.json", "takes no prior"},
        }) {
     const auto r = RunCli(Path(), c.args);
     EXPECT_EQ(r.status, 2) << c.args << ": " << r.err;

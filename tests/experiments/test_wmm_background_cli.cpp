@@ -136,6 +136,7 @@ TEST_F(WmmBackground, WhatItRefuses) {
       {"calibrate rec.csv --array survey.toml --mode scalar --estimator lls --wmm-intensity --intensity-nT 5e4 "
        "--out c.json",
        "give one magnitude"},
+      {"analyze rec.csv --array survey.toml --mode constraint --wmm-intensity", "applies to the scalar and integrated"},
       {"simulate survey.toml --samples 20 --out rec.h5", "write a .csv"},
   };
   for (const auto& c : kCases) {
