@@ -133,18 +133,24 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
   return rec;
 }
 
-void SetModelIntensity(Recording& rec, const std::vector<SimulatedSample>& samples) {
-  if (samples.size() != rec.rows) throw std::logic_error("SetModelIntensity: samples and rows differ");
+void SetIntensityPerRow(Recording& rec, const std::vector<double>& f_nT) {
+  if (f_nT.size() != rec.rows) throw std::logic_error("SetIntensityPerRow: values and rows differ");
   rec.has_f_sensors = true;
   rec.f_sensors_nT.assign(4 * rec.rows, 0.0);
-  for (std::size_t s = 0; s < rec.rows; ++s) {
-    const SimulatedSample& smp = samples[s];
+  for (std::size_t s = 0; s < rec.rows; ++s)
+    for (std::size_t i = 0; i < 4; ++i) rec.f_sensors_nT[4 * s + i] = f_nT[s];
+}
+
+void SetModelIntensity(Recording& rec, const std::vector<SimulatedSample>& samples) {
+  std::vector<double> f_nT;
+  f_nT.reserve(samples.size());
+  for (const SimulatedSample& smp : samples) {
     if (std::isnan(smp.latitude_deg)) throw std::logic_error("SetModelIntensity: a sample without a place");
-    const double f = MagneticModel::Builtin()
-                         .Evaluate({smp.latitude_deg, smp.longitude_deg, smp.height_km, smp.decimal_year})
-                         .f_nT;
-    for (std::size_t i = 0; i < 4; ++i) rec.f_sensors_nT[4 * s + i] = f;
+    f_nT.push_back(MagneticModel::Builtin()
+                       .Evaluate({smp.latitude_deg, smp.longitude_deg, smp.height_km, smp.decimal_year})
+                       .f_nT);
   }
+  SetIntensityPerRow(rec, f_nT);
 }
 
 }  // namespace gradcomp

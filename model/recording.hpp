@@ -130,6 +130,9 @@ Recording ToRecording(const std::vector<SimulatedSample>& samples, const std::st
 // gives it from a file's lat, lon, height_km and date. std::logic_error for samples
 // without a place or of another count.
 void SetModelIntensity(Recording& rec, const std::vector<SimulatedSample>& samples);
+// Sets rec's f1_nT..f4_nT to f_nT[s] on every row s (one magnitude for the four
+// sensors: the Earth's field model's, which does not change across the array).
+void SetIntensityPerRow(Recording& rec, const std::vector<double>& f_nT);
 
 // The key of the comment line that records an array ("# array positions_m = [...]").
 inline constexpr std::string_view kArrayCommentKey = "array positions_m";

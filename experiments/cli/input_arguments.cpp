@@ -58,6 +58,7 @@ void NoteValue(const std::string& file_label, const std::string& dir_label, cons
 void NoteInputArguments(const CLI::App& app, InputFiles& inputs) {
   for (const CLI::App* sub : app.get_subcommands()) {
     std::string out;
+    const bool derived_tables = ReadsTheDerivedTables(*sub);
     for (const CLI::Option* opt : sub->get_options()) {
       const std::string name = opt->get_name();
       if (name == "--out") {
@@ -68,7 +69,7 @@ void NoteInputArguments(const CLI::App& app, InputFiles& inputs) {
       const std::string file_label = positional ? "the input" : "the file given as " + name;
       const std::string dir_label =
           positional ? "a file of the run directory" : "a file of the run directory given as " + name;
-      for (const std::string& value : opt->results()) NoteValue(file_label, dir_label, value, ReadsTheDerivedTables(*sub), inputs);
+      for (const std::string& value : opt->results()) NoteValue(file_label, dir_label, value, derived_tables, inputs);
     }
     if (!out.empty() && !IsStandardOutput(out)) RefuseNotedInput("--out " + out, out);
   }

@@ -50,22 +50,23 @@ void Compensator::CheckRecording(const Recording& header, const std::string& rec
                                      recording, name));
 }
 
-void Compensator::CompensateRow(const Recording& rec, std::size_t s, const Vec3& rate, Mat3* g, Mat3* gm) const {
+void Compensator::CompensateRowBy(const Coefficients& c, const Eigen::VectorXd& p, const Recording& rec,
+                                  std::size_t s, const Vec3& rate, Mat3* g, Mat3* gm) const {
   std::array<Vec3, 4> b;
   for (int i = 0; i < 4; ++i) b[static_cast<std::size_t>(i)] = rec.B(s, i);
   *gm = grad_.DifferenceTensor(b);
-  *g = model_->ParametersAreTheta() ? gradcomp::Compensate(*gm, file_.coefficients, b[0], grad_.a())  // seed eq. 18
-                                    : model_->Compensate(file_.parameters, *gm, b[0], rate, grad_.a());
+  *g = model_->ParametersAreTheta() ? gradcomp::Compensate(*gm, c, b[0], grad_.a())  // seed eq. 18
+                                    : model_->Compensate(p, *gm, b[0], rate, grad_.a());
+}
+
+void Compensator::CompensateRow(const Recording& rec, std::size_t s, const Vec3& rate, Mat3* g, Mat3* gm) const {
+  CompensateRowBy(file_.coefficients, file_.parameters, rec, s, rate, g, gm);
 }
 
 void Compensator::CompensateRowWith(const Eigen::VectorXd& p, const Recording& rec, std::size_t s, const Vec3& rate,
                                     Mat3* g, Mat3* gm) const {
-  std::array<Vec3, 4> b;
-  for (int i = 0; i < 4; ++i) b[static_cast<std::size_t>(i)] = rec.B(s, i);
-  *gm = grad_.DifferenceTensor(b);
-  *g = model_->ParametersAreTheta()
-           ? gradcomp::Compensate(*gm, Coefficients::FromTheta(Theta(p)), b[0], grad_.a())  // seed eq. 18
-           : model_->Compensate(p, *gm, b[0], rate, grad_.a());
+  CompensateRowBy(model_->ParametersAreTheta() ? Coefficients::FromTheta(Theta(p)) : file_.coefficients, p, rec, s,
+                  rate, g, gm);
 }
 
 AppendedColumns Compensate(const Compensator& calibration, const Recording& rec,

@@ -48,6 +48,10 @@ class Compensator {
   const Gradiometer& gradiometer() const { return grad_; }
 
  private:
+  // Seed eq. 18 on row s with the coefficients c (the coefficients model) or the
+  // parameters p (any other model).
+  void CompensateRowBy(const Coefficients& c, const Eigen::VectorXd& p, const Recording& rec, std::size_t s,
+                       const Vec3& rate, Mat3* g, Mat3* gm) const;
   CoefficientsFile file_;
   std::string source_, option_;
   std::shared_ptr<const CalibrationModel> model_;

@@ -220,10 +220,7 @@ Recording WithModelIntensity(const ModelRequest& q, Mode mode, const Recording& 
   if (it == t.names.end()) throw std::logic_error("the field table has no f_nT");
   const std::vector<double>& f_nT = t.columns[static_cast<std::size_t>(it - t.names.begin())];
   Recording out = rec;
-  out.has_f_sensors = true;
-  out.f_sensors_nT.assign(4 * rec.rows, 0.0);
-  for (std::size_t s = 0; s < rec.rows; ++s)
-    for (std::size_t i = 0; i < 4; ++i) out.f_sensors_nT[4 * s + i] = f_nT[s];
+  SetIntensityPerRow(out, f_nT);
   return out;
 }
 
